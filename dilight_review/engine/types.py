@@ -1,0 +1,229 @@
+"""Values the engine hands to its callers: transforms, correspondences and frames.
+
+These are the contract between the correspondence engine, the inbetweening engine, the
+exporter and the reviewer. All are frozen; arrays are float64 in canvas units.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+MatchSource = Literal["auto", "forced", "locked"]
+PointMap = Callable[[FloatArray], FloatArray]
+
+
+@dataclass(frozen=True)
+class Similarity:
+    """A similarity transform ``p ↦ s·R(θ)·p + t`` of the plane.
+
+    Attributes:
+        scale: the scale factor ``s`` (> 0).
+        angle: the rotation ``θ`` in radians (counter-clockwise in a y-up frame; with SVG's
+            y-down axis it turns clockwise on screen).
+        tx: the x translation in canvas units.
+        ty: the y translation in canvas units.
+    """
+
+    scale: float = 1.0
+    angle: float = 0.0
+    tx: float = 0.0
+    ty: float = 0.0
+
+    @property
+    def matrix(self) -> FloatArray:
+        """The 3×3 homogeneous matrix, shape ``(3, 3)``."""
+        c, s = self.scale * math.cos(self.angle), self.scale * math.sin(self.angle)
+        return np.array([[c, -s, self.tx], [s, c, self.ty], [0.0, 0.0, 1.0]])
+
+    def apply(self, points: npt.ArrayLike) -> FloatArray:
+        """Transform points of shape ``(..., 2)``; returns the same shape."""
+        array = np.asarray(points, dtype=np.float64)
+        c, s = self.scale * math.cos(self.angle), self.scale * math.sin(self.angle)
+        x, y = array[..., 0], array[..., 1]
+        return np.stack((c * x - s * y + self.tx, s * x + c * y + self.ty), axis=-1)
+
+    def inverse(self) -> Similarity:
+        """The inverse transform."""
+        inverse_scale = 1.0 / self.scale
+        c, s = math.cos(-self.angle), math.sin(-self.angle)
+        tx = -inverse_scale * (c * self.tx - s * self.ty)
+        ty = -inverse_scale * (s * self.tx + c * self.ty)
+        return Similarity(inverse_scale, -self.angle, tx, ty)
+
+    def compose(self, first: Similarity) -> Similarity:
+        """``self ∘ first``: apply ``first``, then ``self``."""
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        tx = self.scale * (c * first.tx - s * first.ty) + self.tx
+        ty = self.scale * (s * first.tx + c * first.ty) + self.ty
+        return Similarity(self.scale * first.scale, self.angle + first.angle, tx, ty)
+
+    @property
+    def angle_deg(self) -> float:
+        """The rotation in degrees, in (−180, 180]."""
+        degrees = math.degrees(self.angle) % 360.0
+        return degrees - 360.0 if degrees > 180.0 else degrees
+
+
+IDENTITY = Similarity()
+
+
+@dataclass(frozen=True)
+class Match:
+    """A pair of corresponding curves of one layer between key i (``a``) and key j (``b``).
+
+    Attributes:
+        a: the curve id in key i.
+        b: the curve id in key j.
+        distance: the curve distance of Eq. (1) between ``a`` warped by M∘A and ``b``, canvas
+            units.
+        confidence: in [0, 1]; near 0 when another partner was nearly as close, near 1 when
+            the match stands out. Reviewers go through the lowest first.
+        reversed: true when ``b`` runs the other way (dfw > dbw): interpolation reverses it.
+        source: ``"auto"`` (found by the matcher), ``"forced"`` (a user's fix) or
+            ``"locked"`` (an automatic match a user confirmed).
+    """
+
+    a: str
+    b: str
+    distance: float
+    confidence: float = 1.0
+    reversed: bool = False
+    source: MatchSource = "auto"
+
+
+@dataclass(frozen=True)
+class RegionMatch:
+    """A pair of corresponding regions (section 5.2), ids in key i and key j."""
+
+    a: str
+    b: str
+    distance: float = 0.0
+
+
+@dataclass(frozen=True)
+class LayerCorrespondence:
+    """What the correspondence engine found for one layer between keys i and j.
+
+    Attributes:
+        layer: the layer's path.
+        key_i: index of the first key in ``Scene.keys``.
+        key_j: index of the second key.
+        similarity: A, fitted on the guidelines after the parent's A (Eq. 4). Key i's
+            drawing of this layer is carried into key j's space by ``warp ∘ similarity ∘
+            parent_similarity``.
+        parent_similarity: the parent layer's full similarity (identity at the top level).
+        warp: M, the MFFD warp fitted after A; a function of points ``(N, 2) → (N, 2)``.
+        guides: the guideline matches (ids of guidelines).
+        matches: the final-art matches.
+        unmatched_a: final-art curve ids of key i left unmatched.
+        unmatched_b: final-art curve ids of key j left unmatched.
+        regions: region matches.
+        threshold: the threshold used, percent of ``max_distance``.
+        threshold_auto: true when the threshold was chosen automatically.
+        max_distance: the largest distance among the layer's curve pairs (the 100% mark).
+        guides_from_art: true when the layer had no guidelines and its final art stood in.
+    """
+
+    layer: str
+    key_i: int
+    key_j: int
+    similarity: Similarity = IDENTITY
+    parent_similarity: Similarity = IDENTITY
+    warp: PointMap | None = None
+    guides: tuple[Match, ...] = ()
+    matches: tuple[Match, ...] = ()
+    unmatched_a: tuple[str, ...] = ()
+    unmatched_b: tuple[str, ...] = ()
+    regions: tuple[RegionMatch, ...] = ()
+    threshold: float = 100.0
+    threshold_auto: bool = True
+    max_distance: float = 0.0
+    guides_from_art: bool = False
+
+    @property
+    def full_similarity(self) -> Similarity:
+        """``A ∘ A_p``: key i's space to key j's, before the warp."""
+        return self.similarity.compose(self.parent_similarity)
+
+    def transform_points(self, points: npt.ArrayLike) -> FloatArray:
+        """Map key-i points of shape ``(N, 2)`` into key j's space by M∘A∘A_p."""
+        moved = self.full_similarity.apply(points)
+        return self.warp(moved) if self.warp is not None else moved
+
+
+@dataclass(frozen=True)
+class PairCorrespondence:
+    """Every layer's correspondence for one key pair, by layer path (parents first)."""
+
+    key_i: int
+    key_j: int
+    layers: Mapping[str, LayerCorrespondence] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "layers", MappingProxyType(dict(self.layers)))
+
+
+DrawableKind = Literal["fill", "stroke"]
+
+
+@dataclass(frozen=True, eq=False)
+class Drawable:
+    """One thing to paint in a frame: a stroked curve or a filled region.
+
+    Attributes:
+        layer: the layer's path.
+        kind: ``"stroke"`` or ``"fill"``.
+        paths: the geometry: one or more piecewise cubic paths, each of shape ``(3n+1, 2)``
+            in canvas units. A stroke has exactly one; a fill has one per closed loop.
+        closed: whether a stroke's path is closed (fills are always closed).
+        color: ``"#rrggbb"``: stroke colour or fill colour.
+        opacity: in [0, 1].
+        stroke_width: stroke width in canvas units (0 for fills).
+        fill_rule: ``"nonzero"`` or ``"evenodd"`` (fills).
+        source_a: id in key i of the curve or region this comes from, ``None`` when it comes
+            from key j alone.
+        source_b: id in key j, ``None`` when it comes from key i alone.
+        z: the interpolated z index of its layer.
+    """
+
+    layer: str
+    kind: DrawableKind
+    paths: tuple[FloatArray, ...]
+    color: str
+    opacity: float = 1.0
+    stroke_width: float = 0.0
+    closed: bool = False
+    fill_rule: Literal["nonzero", "evenodd"] = "nonzero"
+    source_a: str | None = None
+    source_b: str | None = None
+    z: float = 0.0
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One frame of the shot, ready to paint.
+
+    Attributes:
+        number: the scene's frame number.
+        span: ``(i, j)`` key indices of the span it lies in (a key frame ending a span reports
+            that span; the first key reports ``(0, 1)``; a one-key scene ``(0, 0)``).
+        alpha: the interpolation parameter after timing, 0 at key i and 1 at key j.
+        key_index: the key's index when this frame is a key frame, else ``None``.
+        drawables: everything to paint, in paint order (ascending z, then fills below strokes).
+        layer_order: ``(layer path, z)`` of the layers in paint order.
+    """
+
+    number: int
+    span: tuple[int, int]
+    alpha: float
+    key_index: int | None
+    drawables: tuple[Drawable, ...]
+    layer_order: tuple[tuple[str, float], ...] = ()

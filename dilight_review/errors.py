@@ -1,0 +1,25 @@
+"""The one error type that reaches a user: a one-line message naming the file, the element or
+field, and what is wrong. The CLI prints it and exits with status 2."""
+
+from __future__ import annotations
+
+
+class InputError(ValueError):
+    """Bad input the user can fix.
+
+    Attributes:
+        source: the file (or other input) at fault, as the user named it; may be empty.
+        where: the element or field at fault (``path#arm``, ``layers[2].threshold``); may be empty.
+        problem: what is wrong, in a few words.
+    """
+
+    def __init__(self, source: object, where: str, problem: str) -> None:
+        self.source = str(source) if source is not None else ""
+        self.where = where
+        self.problem = " ".join(str(problem).split())
+        super().__init__(self.one_line())
+
+    def one_line(self) -> str:
+        """``file: element: problem`` with empty parts left out, on a single line."""
+        parts = [part for part in (self.source, self.where, self.problem) if part]
+        return ": ".join(parts).replace("\n", " ")

@@ -1,0 +1,249 @@
+"""The scene model: immutable values that every other part of DiLight Review reads.
+
+A scene is an ordered list of key frames. Each key holds, for every layer it draws, the
+layer's guidelines, its final-art curves, its filled regions, its pivot (centre of rotation)
+and its z index. Layers are identified by their path in the hierarchy (``"arm/forearm"``);
+layers with the same path in two keys are the same layer.
+
+Coordinates are SVG user units of the canvas (y pointing down). Curves are piecewise cubic
+Bézier curves: ``n`` segments stored as ``3n + 1`` control points, segment ``k`` being
+``points[3k : 3k + 4]`` (the paper's section 3).
+
+Everything here is frozen; an edit builds a new value (``dataclasses.replace``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+FillRule = Literal["nonzero", "evenodd"]
+
+DEFAULT_FPS = 24.0
+
+
+def frozen_points(points: npt.ArrayLike) -> FloatArray:
+    """Return ``points`` as a read-only C-contiguous float64 array of shape ``(3n+1, 2)``.
+
+    Raises:
+        ValueError: when the shape is not ``(3n+1, 2)`` with ``n >= 0`` or a value is not finite.
+    """
+    array = np.array(points, dtype=np.float64, copy=True).reshape(-1, 2) if np.size(
+        points
+    ) else np.zeros((0, 2))
+    if array.shape[0] == 0 or (array.shape[0] - 1) % 3 != 0:
+        raise ValueError(f"a curve needs 3n+1 control points, got {array.shape[0]}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError("a curve has a control point that is not a finite number")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Curve:
+    """One stroke: a piecewise cubic Bézier curve.
+
+    Attributes:
+        id: the curve's id (DESIGN.md §3): the element id, ``id.k`` for subpath ``k``, or a
+            generated id. For people and fixes only; matching never looks at it.
+        points: control points, float64 array of shape ``(3n+1, 2)`` in canvas units.
+        stroke: stroke colour ``"#rrggbb"``, or ``None`` when the curve is not painted as a
+            stroke (the contour of a fill-only region).
+        stroke_width: stroke width in canvas units.
+        opacity: stroke opacity in [0, 1] (element opacity times stroke-opacity).
+        closed: whether the last control point joins the first (a closed subpath).
+    """
+
+    id: str
+    points: FloatArray
+    stroke: str | None = "#000000"
+    stroke_width: float = 1.0
+    opacity: float = 1.0
+    closed: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "points", frozen_points(self.points))
+
+    @property
+    def segment_count(self) -> int:
+        """Number of cubic segments ``n`` (``points`` has ``3n + 1`` rows)."""
+        return (self.points.shape[0] - 1) // 3
+
+    def with_points(self, points: npt.ArrayLike) -> Curve:
+        """A copy of this curve with other control points (same id and style)."""
+        return Curve(self.id, frozen_points(points), self.stroke, self.stroke_width,
+                     self.opacity, self.closed)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Curve):
+            return NotImplemented
+        return (
+            self.id == other.id
+            and self.stroke == other.stroke
+            and self.stroke_width == other.stroke_width
+            and self.opacity == other.opacity
+            and self.closed == other.closed
+            and self.points.shape == other.points.shape
+            and bool(np.array_equal(self.points, other.points))
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.id, self.points.shape, self.points.tobytes()))
+
+
+@dataclass(frozen=True)
+class Region:
+    """A filled area bounded by final-art curves (the paper's section 5.2).
+
+    The contour is read in order: a closed curve is a loop of its own; a run of consecutive
+    open curves is chained into one loop, with straight segments bridging any gaps and
+    closing it.
+
+    Attributes:
+        id: the region's id (the id of the filled element it came from).
+        contour: ids of the curves of the same layer and key that bound it, in order.
+        fill: fill colour ``"#rrggbb"``.
+        opacity: fill opacity in [0, 1] (element opacity times fill-opacity).
+        fill_rule: ``"nonzero"`` or ``"evenodd"``.
+    """
+
+    id: str
+    contour: tuple[str, ...]
+    fill: str = "#808080"
+    opacity: float = 1.0
+    fill_rule: FillRule = "nonzero"
+
+
+@dataclass(frozen=True)
+class Layer:
+    """A layer of the scene, the same across all keys.
+
+    Attributes:
+        path: the layer's path in the hierarchy, names joined by ``/`` (``"arm/forearm"``).
+        name: the last part of the path, as the artist named it.
+        parent: the parent layer's path, or ``None`` for a top-level layer.
+        hidden: true when the layer is hidden in every key that has it.
+    """
+
+    path: str
+    name: str
+    parent: str | None = None
+    hidden: bool = False
+
+
+@dataclass(frozen=True)
+class LayerKey:
+    """What one layer draws in one key frame.
+
+    Attributes:
+        guides: the guidelines (rough construction strokes), in document order.
+        curves: the final-art curves, in document order (paint order of the strokes).
+        regions: the filled regions, in document order (painted below the strokes).
+        pivot: the centre of rotation ``(x, y)`` in canvas units, or ``None`` when the
+            drawing gives none.
+        z: the layer's z index in this key; layers paint in ascending z.
+        hidden: whether the layer is hidden in this key (kept, flagged).
+    """
+
+    guides: tuple[Curve, ...] = ()
+    curves: tuple[Curve, ...] = ()
+    regions: tuple[Region, ...] = ()
+    pivot: tuple[float, float] | None = None
+    z: float = 0.0
+    hidden: bool = False
+
+    def curve(self, curve_id: str) -> Curve:
+        """The final-art curve with this id.
+
+        Raises:
+            KeyError: when no final-art curve has that id.
+        """
+        for curve in self.curves:
+            if curve.id == curve_id:
+                return curve
+        raise KeyError(curve_id)
+
+
+@dataclass(frozen=True)
+class Key:
+    """A key frame.
+
+    Attributes:
+        frame: the frame number in the shot (from the file name's last run of digits).
+        source: the file the key was read from (as given), for messages.
+        layers: what each layer draws in this key, by layer path, in document order.
+    """
+
+    frame: int
+    source: str = ""
+    layers: Mapping[str, LayerKey] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "layers", MappingProxyType(dict(self.layers)))
+
+    def layer(self, path: str) -> LayerKey:
+        """What layer ``path`` draws in this key; an empty ``LayerKey`` when it is absent."""
+        return self.layers.get(path, EMPTY_LAYER_KEY)
+
+
+EMPTY_LAYER_KEY = LayerKey()
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A shot: a canvas, a frame rate, the layers and the key frames in frame order.
+
+    Attributes:
+        width: canvas width in user units (pixels at scale 1).
+        height: canvas height in user units.
+        fps: frames per second of playback.
+        layers: every layer of every key, parents before children, in document order.
+        keys: the key frames, sorted by frame number, frame numbers unique.
+    """
+
+    width: float
+    height: float
+    fps: float = DEFAULT_FPS
+    layers: tuple[Layer, ...] = ()
+    keys: tuple[Key, ...] = ()
+
+    def __post_init__(self) -> None:
+        frames = [key.frame for key in self.keys]
+        if frames != sorted(frames) or len(set(frames)) != len(frames):
+            raise ValueError(f"key frames must be in increasing frame order, got {frames}")
+
+    def layer(self, path: str) -> Layer:
+        """The layer with this path.
+
+        Raises:
+            KeyError: when the scene has no such layer.
+        """
+        for layer in self.layers:
+            if layer.path == path:
+                return layer
+        raise KeyError(path)
+
+    def children(self, path: str | None) -> tuple[Layer, ...]:
+        """The direct sub-layers of ``path`` (top-level layers for ``None``)."""
+        return tuple(layer for layer in self.layers if layer.parent == path)
+
+    @property
+    def pairs(self) -> tuple[tuple[int, int], ...]:
+        """Consecutive key pairs as key indices: ``((0, 1), (1, 2), ...)``."""
+        return tuple((k, k + 1) for k in range(len(self.keys) - 1))
+
+    @property
+    def first_frame(self) -> int:
+        """Frame number of the first key (0 for a scene without keys)."""
+        return self.keys[0].frame if self.keys else 0
+
+    @property
+    def last_frame(self) -> int:
+        """Frame number of the last key (0 for a scene without keys)."""
+        return self.keys[-1].frame if self.keys else 0

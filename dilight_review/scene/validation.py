@@ -1,0 +1,45 @@
+"""Validation of JSON documents against the JSON Schemas shipped in ``dilight_review/schemas``."""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+from importlib import resources
+from typing import Any
+
+import jsonschema
+
+from dilight_review.errors import InputError
+
+
+@cache
+def _validator(schema_name: str) -> jsonschema.protocols.Validator:
+    text = resources.files("dilight_review.schemas").joinpath(schema_name).read_text("utf-8")
+    schema = json.loads(text)
+    validator_class = jsonschema.validators.validator_for(schema)
+    validator_class.check_schema(schema)
+    return validator_class(schema)
+
+
+def field_path(path: Any) -> str:
+    """``layers[2].threshold`` from a jsonschema error path ``deque(['layers', 2, 'threshold'])``."""
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text or "(document)"
+
+
+def validate_document(document: Any, schema_name: str, source: object = "") -> None:
+    """Check ``document`` against the named schema.
+
+    Raises:
+        InputError: for the first error (by field path), naming the field path and the problem.
+    """
+    errors = sorted(_validator(schema_name).iter_errors(document),
+                    key=lambda error: (len(error.absolute_path), list(map(str, error.path))))
+    if errors:
+        error = errors[0]
+        message = error.message
+        if len(message) > 160:
+            message = message[:157] + "..."
+        raise InputError(source, field_path(error.absolute_path), message)
