@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
-MatchSource = Literal["auto", "forced", "locked"]
+MatchSource = Literal["auto", "forced"]
 PointMap = Callable[[FloatArray], FloatArray]
 
 
@@ -87,8 +87,8 @@ class Match:
         confidence: in [0, 1]; near 0 when another partner was nearly as close, near 1 when
             the match stands out. Reviewers go through the lowest first.
         reversed: true when ``b`` runs the other way (dfw > dbw): interpolation reverses it.
-        source: ``"auto"`` (found by the matcher), ``"forced"`` (a user's fix) or
-            ``"locked"`` (an automatic match a user confirmed).
+        source: ``"auto"`` (found by the matcher) or ``"forced"`` (a user's fix, including
+            an automatic match the user locked).
     """
 
     a: str
@@ -192,6 +192,8 @@ class Drawable:
             from key j alone.
         source_b: id in key j, ``None`` when it comes from key i alone.
         z: the interpolated z index of its layer.
+        guide: true for a guideline (drawn only when asked: ``--guides``, the reviewer's
+            guide view); false for final art.
     """
 
     layer: str
@@ -205,6 +207,7 @@ class Drawable:
     source_a: str | None = None
     source_b: str | None = None
     z: float = 0.0
+    guide: bool = False
 
 
 @dataclass(frozen=True)
