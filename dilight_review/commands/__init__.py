@@ -1,0 +1,1 @@
+"""The `dilight` subcommands, one module each; cli.py registers them."""

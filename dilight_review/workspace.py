@@ -1,0 +1,144 @@
+"""Opening a shot from what a user names on the command line: a project file or key files.
+
+Every front end (the CLI commands, the reviewer, pipelines) opens shots through ``open_shot``
+so that they all read the same files the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from dilight_review.errors import InputError
+from dilight_review.scene.io import load_scene
+from dilight_review.scene.model import Scene
+from dilight_review.scene.project import (
+    PROJECT_SUFFIX,
+    Project,
+    check_project,
+    default_project_path,
+    key_paths,
+    project_for_keys,
+    read_project,
+    save_project,
+)
+
+SAMPLES_FOLDER = Path(__file__).resolve().parent.parent / "samples"
+DEFAULT_SAMPLE = "limb-swing"
+
+
+@dataclass
+class Shot:
+    """A scene and the project that goes with it.
+
+    Attributes:
+        scene: the key frames as loaded.
+        project: the user's settings and fixes (a fresh one for bare key files).
+        project_path: where the project lives on disk, or ``None`` when it was not saved.
+        messages: warnings for the user (changed key files, fixes that no longer apply,
+            a project created), one line each.
+    """
+
+    scene: Scene
+    project: Project
+    project_path: Path | None
+    messages: list[str] = field(default_factory=list)
+
+
+def is_project_path(path: Path) -> bool:
+    """True when the path names a project file (``NAME.dilight.json``)."""
+    return str(path).endswith(PROJECT_SUFFIX)
+
+
+def open_shot(paths: Sequence[Path], *, create_project: bool = False) -> Shot:
+    """Open a project file, or key files (SVG or JSON scenes).
+
+    Args:
+        paths: one project file, or one or more key files in any order.
+        create_project: for key files, write ``NAME.dilight.json`` beside the first one (or
+            reuse the one already there when it lists the same files) and say so.
+
+    Raises:
+        InputError: when a file is missing or not a valid key or project file.
+    """
+    paths = [Path(path) for path in paths]
+    if not paths:
+        raise InputError("", "", "name a project file or at least one key file")
+    projects = [path for path in paths if is_project_path(path)]
+    if projects:
+        if len(paths) != 1:
+            raise InputError(projects[0], "", "a project file is opened on its own, without "
+                                              "key files beside it on the command line")
+        return _open_project(projects[0])
+    for path in paths:
+        if not path.is_file():
+            raise InputError(path, "", "no such file")
+    scene = load_scene(paths)
+    if not create_project:
+        return Shot(scene, Project(), None)
+    project_path = default_project_path(paths)
+    if project_path.exists():
+        existing = _open_project(project_path)
+        wanted = {path.resolve() for path in paths}
+        if {path.resolve() for path in key_paths(existing.project, project_path)} == wanted:
+            existing.messages.insert(0, f"opened the existing project {project_path}")
+            return existing
+        raise InputError(project_path, "", "a project for other key files is already here; "
+                                           "open it, or move it away to start a new one")
+    project = new_project(paths, project_path, scene)
+    save_project(project, project_path)
+    return Shot(scene, project, project_path, [f"created the project {project_path}"])
+
+
+def _open_project(project_path: Path) -> Shot:
+    if not project_path.is_file():
+        raise InputError(project_path, "", "no such file")
+    project = read_project(project_path)
+    if not project.keys:
+        raise InputError(project_path, "keys", "the project lists no key files")
+    files = key_paths(project, project_path)
+    for index, path in enumerate(files):
+        if not path.is_file():
+            raise InputError(project_path, f"keys[{index}].path",
+                             f"the key file {project.keys[index].path} is missing")
+    frames = [key.frame for key in project.keys]
+    scene = load_scene(files, frames=frames if all(f is not None for f in frames) else None,
+                       fps=project.fps)
+    report = check_project(project, project_path, scene)
+    return Shot(scene, project, project_path, report.messages(project_path))
+
+
+def new_project(paths: Sequence[Path], project_path: Path, scene: Scene) -> Project:
+    """A project over key files already loaded as ``scene``: their paths relative to
+    ``project_path``, their checksums and frame numbers, in frame order."""
+    project = project_for_keys(paths, project_path)
+    by_source = {Path(key.source).resolve(): key.frame for key in scene.keys}
+    keys = sorted(
+        (replace(entry, frame=by_source.get(Path(path).resolve()))
+         for entry, path in zip(project.keys, paths, strict=True)),
+        key=lambda entry: (entry.frame is None, entry.frame or 0),
+    )
+    return replace(project, keys=tuple(keys))
+
+
+def sample_folders() -> list[Path]:
+    """The bundled sample scenes, each a folder of ``NAME.####.svg`` key files."""
+    if not SAMPLES_FOLDER.is_dir():
+        return []
+    return sorted(folder for folder in SAMPLES_FOLDER.iterdir()
+                  if folder.is_dir() and any(folder.glob("*.svg")))
+
+
+def sample_key_files(name: str = DEFAULT_SAMPLE) -> list[Path]:
+    """The key files of a bundled sample, in name order.
+
+    Raises:
+        InputError: when no bundled sample has that name.
+    """
+    folder = SAMPLES_FOLDER / name
+    files = sorted(folder.glob("*.svg")) if folder.is_dir() else []
+    if not files:
+        known = ", ".join(path.name for path in sample_folders()) or "none"
+        raise InputError(folder, "", f"no bundled sample of that name (bundled: {known})")
+    return files
