@@ -148,3 +148,55 @@ def bounding_box(points: FloatArray) -> tuple[float, float, float, float]:
     """``(min_x, min_y, max_x, max_y)`` of the control points."""
     low, high = points.min(axis=0), points.max(axis=0)
     return float(low[0]), float(low[1]), float(high[0]), float(high[1])
+
+
+def parameter_breaks_batch(points: FloatArray) -> FloatArray:
+    """:func:`parameter_breaks` of ``K`` curves with the same segment count at once.
+
+    Args:
+        points: control points of shape ``(K, 3n+1, 2)``, ``n >= 1``.
+
+    Returns:
+        the breaks, shape ``(K, n+1)``, equal to ``parameter_breaks`` of each curve.
+    """
+    count = (points.shape[1] - 1) // 3
+    index = 3 * np.arange(count)[:, None] + np.arange(4)[None, :]
+    control = points[:, index]  # (K, n, 4, 2)
+    polylines = np.einsum("mk,bnkd->bnmd", _LENGTH_BASIS, control)
+    lengths = np.linalg.norm(np.diff(polylines, axis=2), axis=3).sum(axis=2)  # (K, n)
+    totals = lengths.sum(axis=1, keepdims=True)
+    usable = (totals > 0.0) & np.isfinite(totals)
+    safe_totals = np.where(usable, totals, 1.0)
+    shares = np.where(usable, 0.999 * lengths / safe_totals + 0.001 / count, 1.0 / count)
+    breaks = np.concatenate((np.zeros((points.shape[0], 1)), np.cumsum(shares, axis=1)), axis=1)
+    breaks[:, -1] = 1.0
+    return breaks
+
+
+def sample_uniform_batch(points: FloatArray, count: int) -> FloatArray:
+    """:func:`sample_uniform` of ``K`` curves with the same segment count at once.
+
+    Args:
+        points: control points of shape ``(K, 3n+1, 2)``, ``n >= 0``.
+        count: samples per curve, at ``t = k/(count−1)``.
+
+    Returns:
+        the samples, shape ``(K, count, 2)``, equal (to rounding) to ``sample_uniform`` of
+        each curve.
+    """
+    curves = points.shape[0]
+    if points.shape[1] == 1:
+        return np.repeat(points, count, axis=1)
+    t = np.linspace(0.0, 1.0, count)
+    breaks = parameter_breaks_batch(points)  # (K, n+1)
+    # segment of each sample: how many interior breaks lie at or before it
+    index = (breaks[:, None, 1:-1] <= t[None, :, None]).sum(axis=2)  # (K, count)
+    low = np.take_along_axis(breaks, index, axis=1)
+    high = np.take_along_axis(breaks, index + 1, axis=1)
+    width = high - low
+    local = np.where(width > 0, (t[None, :] - low) / np.where(width > 0, width, 1.0), 0.0)
+    local = np.clip(local, 0.0, 1.0)
+    point_index = 3 * index[:, :, None] + np.arange(4)[None, None, :]  # (K, count, 4)
+    control = points[np.arange(curves)[:, None, None], point_index]  # (K, count, 4, 2)
+    basis = bernstein(local)  # (K, count, 4)
+    return np.einsum("bmk,bmkd->bmd", basis, control)

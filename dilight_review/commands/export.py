@@ -1,0 +1,232 @@
+"""``dilight export``: write the shot's frames as a PNG sequence or SVG files, with an
+OpenToonz timesheet, a contact sheet and an animated preview if asked."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import click
+
+from dilight_review.engine.types import Frame, PairCorrespondence
+from dilight_review.errors import InputError
+from dilight_review.export.patterns import format_frames, parse_frames, parse_pattern
+from dilight_review.export.preview import PREVIEW_WIDTH, write_contact_sheet, write_preview_gif
+from dilight_review.export.render import output_size, parse_color, renderer_notice
+from dilight_review.export.sequence import (
+    ExportKind,
+    ExportOptions,
+    ExportResult,
+    Progress,
+    export_sequence,
+    provide_frames,
+)
+from dilight_review.export.xdts import timesheet_text
+from dilight_review.fsutil import atomic_write_text
+from dilight_review.scene.model import Scene
+
+#: Exit status when some frames could not be written.
+EXIT_SOME_FAILED = 1
+
+
+class ShotFrames:
+    """The frames provider of a shot: computes each key pair's correspondence the first time
+    a frame needs it, then the frames by the inbetweening engine."""
+
+    def __init__(self, scene: Scene, project: Any) -> None:
+        self.scene = scene
+        self.project = project
+        self.pairs: dict[tuple[int, int], PairCorrespondence] = {}
+
+    def pair_of(self, frame: int) -> tuple[int, int] | None:
+        """The key pair whose span holds ``frame`` (a key ending a span reports that span,
+        the first key the first span); ``None`` for a one-key scene."""
+        keys = [key.frame for key in self.scene.keys]
+        if len(keys) < 2:
+            return None
+        for index in range(1, len(keys)):
+            if frame <= keys[index]:
+                return (index - 1, index)
+        return (len(keys) - 2, len(keys) - 1)
+
+    def __call__(self, numbers: Sequence[int]) -> list[Frame]:
+        from dilight_review.engine.correspond import correspond_pair
+        from dilight_review.engine.inbetween import scene_frames
+
+        for number in numbers:
+            pair = self.pair_of(number)
+            if pair is not None and pair not in self.pairs:
+                self.pairs[pair] = correspond_pair(self.scene, pair[0], pair[1], self.project)
+        return list(scene_frames(self.scene, self.project, dict(self.pairs),
+                                 frames=list(numbers)))
+
+
+@contextmanager
+def _progress_bar(label: str) -> Iterator[Progress | None]:
+    """A rich progress bar on stderr when it is a terminal; nothing otherwise."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    with Progress("[progress.description]{task.description}", BarColumn(),
+                  MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(label, total=None)
+
+        def update(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield update
+
+
+def _check_outputs(result_paths: Sequence[Path], scene: Scene, project_path: Path | None,
+                   pattern: str) -> None:
+    protected = {Path(key.source).resolve() for key in scene.keys if key.source}
+    if project_path is not None:
+        protected.add(project_path.resolve())
+    for path in result_paths:
+        if path.resolve() in protected:
+            raise InputError(pattern, "", f"the output {path} would overwrite an input file")
+
+
+def _summary(result: ExportResult, kind: str) -> str:
+    parts = [f"wrote {len(result.written)} {kind.upper()} frame"
+             f"{'' if len(result.written) == 1 else 's'}"]
+    if result.skipped:
+        parts.append(f"skipped {len(result.skipped)} already there "
+                     f"({format_frames(result.skipped)}; --overwrite rewrites them)")
+    if result.failed:
+        parts.append(f"{len(result.failed)} failed")
+    line = ", ".join(parts)
+    if result.paths:
+        frames = sorted(result.paths)
+        first, last = result.paths[frames[0]], result.paths[frames[-1]]
+        line += f": {first}" if first == last else f": {first} … {last}"
+    if result.size is not None:
+        line += f" ({result.size[0]}×{result.size[1]}, {result.renderer})"
+    return line
+
+
+@click.command()
+@click.argument("inputs", nargs=-1, required=True,
+                type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--png", "png_pattern", metavar="PATTERN",
+              help="write PNG frames: shot.####.png, shot.%04d.png or shot.{frame:04d}.png")
+@click.option("--svg", "svg_pattern", metavar="PATTERN", help="write SVG frames instead")
+@click.option("--frames", "frames_spec", metavar="SPEC",
+              help="which frames, such as 1-48,60 (default: all)")
+@click.option("--width", type=int, help="PNG width in pixels (height follows the canvas)")
+@click.option("--scale", type=float, help="PNG size as a factor of the canvas size")
+@click.option("--background", metavar="COLOR",
+              help="paint under the frame: #rrggbb, #rrggbbaa, r,g,b[,a] or a name "
+                   "(default: transparent)")
+@click.option("--guides", is_flag=True, help="draw the guidelines too")
+@click.option("--depth", type=click.Choice(["8", "16"]), default="8", show_default=True,
+              help="PNG bits per channel")
+@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="render in this many processes")
+@click.option("--renderer", type=click.Choice(["auto", "skia", "resvg"]), default="auto",
+              show_default=True, help="rasteriser (auto: skia, else resvg)")
+@click.option("--xdts", "xdts_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="also write an XDTS timesheet (OpenToonz) for the sequence")
+@click.option("--overwrite", is_flag=True, help="rewrite frames whose files exist")
+@click.option("--contact-sheet", "contact_path", type=click.Path(path_type=Path,
+                                                                 dir_okay=False),
+              help="also write every frame tiled on one PNG")
+@click.option("--preview", "preview_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="also write an animated GIF at the scene's frame rate")
+def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_pattern: str | None,
+                   frames_spec: str | None, width: int | None, scale: float | None,
+                   background: str | None, guides: bool, depth: str, jobs: int, renderer: str,
+                   xdts_path: Path | None, overwrite: bool, contact_path: Path | None,
+                   preview_path: Path | None) -> None:
+    """Write the frames of the shot (key frames and inbetweens) as PNG or SVG files.
+
+    Frames already written are skipped on a rerun (an interrupted export resumes); every
+    file is written whole or not at all. Exit status 1 when some frames failed.
+    """
+    if (png_pattern is None) == (svg_pattern is None):
+        raise click.UsageError("give one of --png PATTERN or --svg PATTERN")
+    kind: ExportKind = "png" if png_pattern is not None else "svg"
+    pattern = png_pattern if png_pattern is not None else svg_pattern
+    assert pattern is not None
+    if width is not None and scale is not None:
+        raise click.UsageError("give --width or --scale, not both")
+    if kind == "svg":
+        for name, given in (("--width", width is not None), ("--scale", scale is not None),
+                            ("--depth", depth != "8")):
+            if given:
+                raise click.UsageError(f"{name} applies to --png; SVG frames keep the canvas "
+                                       "size")
+    parse_pattern(pattern)
+    fill = parse_color(background) if background is not None else None
+
+    from dilight_review.workspace import open_shot
+
+    shot = open_shot(inputs)
+    for message in shot.messages:
+        click.echo(f"dilight: {message}", err=True)
+    scene = shot.scene
+    if not scene.keys:
+        raise InputError(inputs[0], "", "the shot has no key frames")
+    frames = None
+    if frames_spec is not None:
+        frames = parse_frames(frames_spec, first=scene.first_frame, last=scene.last_frame)
+    if kind == "png":
+        output_size((scene.width, scene.height), width=width, scale=scale)
+
+    options = ExportOptions(kind=kind, pattern=pattern, frames=frames, width=width,
+                            scale=scale, background=fill, guides=guides, depth=int(depth),
+                            jobs=jobs, renderer=renderer, overwrite=overwrite)
+    from dilight_review.export.patterns import resolve_output
+
+    wanted = frames if frames is not None else tuple(range(scene.first_frame,
+                                                           scene.last_frame + 1))
+    _check_outputs([resolve_output(pattern, frame, Path.cwd()) for frame in wanted], scene,
+                   shot.project_path, pattern)
+    provider = ShotFrames(scene, shot.project)
+    with _progress_bar(f"export {kind}") as progress:
+        result = export_sequence(scene, provider, options, progress)
+    notice = renderer_notice()
+    if notice:
+        click.echo(f"dilight: {notice}", err=True)
+    click.echo(_summary(result, kind))
+    for frame, message in result.failed:
+        click.echo(f"dilight: frame {frame} ({result.paths.get(frame, '?')}) failed: {message}",
+                   err=True)
+
+    if xdts_path is not None:
+        present = sorted(set(result.written) | set(result.skipped))
+        if present:
+            name = parse_pattern(pattern).stem
+            atomic_write_text(xdts_path, timesheet_text(present, name=name,
+                                                        first_frame=scene.first_frame))
+            click.echo(f"wrote {xdts_path}: timesheet of {len(present)} frames")
+        else:
+            click.echo("dilight: no frames were written, so no timesheet either", err=True)
+
+    if contact_path is not None or preview_path is not None:
+        shown = [frame for _, frame in provide_frames(provider, wanted, 16)
+                 if isinstance(frame, Frame)]
+        canvas = (float(scene.width), float(scene.height))
+        if not shown:
+            click.echo("dilight: no frames to preview", err=True)
+        else:
+            if contact_path is not None:
+                write_contact_sheet(contact_path, shown, canvas, background=fill,
+                                    guides=guides, renderer=renderer)
+                click.echo(f"wrote {contact_path}: contact sheet of {len(shown)} frames")
+            if preview_path is not None:
+                size = output_size(canvas, width=width, scale=scale)
+                write_preview_gif(preview_path, shown, canvas, scene.fps,
+                                  width=min(PREVIEW_WIDTH, size[0]), background=fill,
+                                  guides=guides, renderer=renderer)
+                click.echo(f"wrote {preview_path}: {len(shown)} frames at {scene.fps:g} fps")
+
+    if not result.ok:
+        click.get_current_context().exit(EXIT_SOME_FAILED)

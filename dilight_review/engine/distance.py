@@ -1,0 +1,286 @@
+"""The curve distance of Eq. (1), vectorised over many curve pairs at once.
+
+For curves ``a`` and ``b`` with ``n_a`` and ``n_b`` cubic segments, both are sampled uniformly
+in their arc-length parameter at ``n = 5·max(n_a, n_b)`` points ``p_a[k]``, ``p_b[k]``. With the
+sample means ``p̄_a``, ``p̄_b``::
+
+    dfw = Σ_k |(p_a[k] − p̄_a) − (p_b[k]         − p̄_b)|
+    dbw = Σ_k |(p_a[k] − p̄_a) − (p_b[n − 1 − k] − p̄_b)|
+    d   = (1/n) Σ_k |p_a[k] − p_b[k]|          when dfw ≤ dbw (b runs the same way)
+          (1/n) Σ_k |p_a[k] − p_b[n − 1 − k]|  otherwise (b is reversed)
+
+Distances are in canvas units (the mean distance between corresponding samples). The
+orientation is returned with the distance: interpolation needs it.
+
+Pairs are grouped by their ``n``: each curve is sampled once per distinct ``n`` it takes part
+in (:class:`CurveSampler` caches those), and every group is one batched array operation,
+chunked so that no temporary exceeds :data:`CHUNK_ELEMENTS` complex numbers.
+
+Degenerate curves are fine: a one-point curve (no segment) is sampled as ``n`` copies of its
+point, a zero-length curve likewise; nothing divides by a length, so no NaN can appear.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from dilight_review.engine.bezier import sample_uniform_batch
+from dilight_review.engine.types import Similarity
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+ComplexArray = npt.NDArray[np.complex128]
+
+#: Samples per cubic segment in Eq. (1): "5 points usually describe the shape of a cubic
+#: segment fairly well" (section 3).
+SAMPLES_PER_SEGMENT = 5
+
+#: Largest temporary of a batched distance computation, in complex numbers (16 bytes each):
+#: 2 Mi elements is 32 MiB, small enough to stay cache-friendly and bounded on big layers.
+CHUNK_ELEMENTS = 1 << 21
+
+
+def segment_count(points: FloatArray) -> int:
+    """Number of cubic segments of a ``(3n+1, 2)`` control-point array."""
+    return (points.shape[0] - 1) // 3
+
+
+def sample_count(segments_a: int, segments_b: int) -> int:
+    """Eq. (1)'s ``n = 5·max(n_a, n_b)``; a pair of one-point curves still gets 5 samples."""
+    return SAMPLES_PER_SEGMENT * max(segments_a, segments_b, 1)
+
+
+class CurveSampler:
+    """Uniform samples of a fixed list of curves, computed once per sample count.
+
+    Sampling commutes with similarities (they scale every arc length alike), so
+    :meth:`moved` gives the sampler of the moved curves from the same samples, moved.
+
+    Args:
+        curves: control points of each curve, arrays of shape ``(3n+1, 2)`` in canvas units.
+    """
+
+    def __init__(self, curves: Sequence[FloatArray]) -> None:
+        self._curves: list[FloatArray] | None = [np.asarray(points, dtype=np.float64)
+                                                 for points in curves]
+        #: segment count of each curve, shape ``(N,)``.
+        self.segment_counts: IntArray = np.array(
+            [segment_count(points) for points in self._curves], dtype=np.intp)
+        self._base: CurveSampler | None = None
+        self._transform: Similarity | None = None
+        self._complex_cache: dict[int, ComplexArray] = {}
+
+    @property
+    def curves(self) -> list[FloatArray]:
+        """Control points of each curve, ``(3n+1, 2)`` arrays (moved ones made on demand)."""
+        if self._curves is None:
+            assert self._base is not None and self._transform is not None
+            self._curves = [self._transform.apply(points) for points in self._base.curves]
+        return self._curves
+
+    def moved(self, transform: Similarity) -> CurveSampler:
+        """The sampler of these curves carried by a similarity (shares the base samples)."""
+        base = self._base if self._base is not None else self
+        combined = transform if self._transform is None else transform.compose(self._transform)
+        moved = CurveSampler.__new__(CurveSampler)
+        moved._curves = None
+        moved.segment_counts = base.segment_counts
+        moved._base, moved._transform = base, combined
+        moved._complex_cache = {}
+        return moved
+
+    def __len__(self) -> int:
+        return int(self.segment_counts.shape[0])
+
+    def samples(self, count: int) -> FloatArray:
+        """Every curve sampled at ``count`` points, shape ``(N, count, 2)``."""
+        values = self.complex_samples(count)
+        return np.stack((values.real, values.imag), axis=-1)
+
+    def complex_samples(self, count: int) -> ComplexArray:
+        """The samples as complex numbers ``x + iy``, shape ``(N, count)`` (cached)."""
+        cached = self._complex_cache.get(count)
+        if cached is None:
+            if self._base is not None and self._transform is not None:
+                move = self._transform
+                factor = move.scale * complex(math.cos(move.angle), math.sin(move.angle))
+                cached = factor * self._base.complex_samples(count) + complex(move.tx, move.ty)
+            else:
+                cached = np.empty((len(self), count), dtype=np.complex128)
+                curves = self.curves
+                for segments in np.unique(self.segment_counts):
+                    members = np.flatnonzero(self.segment_counts == segments)
+                    stacked = np.stack([curves[index] for index in members])
+                    points = sample_uniform_batch(stacked, count)
+                    cached[members] = points[..., 0] + 1j * points[..., 1]
+            self._complex_cache[count] = cached
+        return cached
+
+    def centroids(self) -> FloatArray:
+        """Mean of each curve's own Eq. (1) samples (``n = 5·n_c``), shape ``(N, 2)``."""
+        result = np.zeros((len(self.curves), 2))
+        for segments in np.unique(self.segment_counts):
+            members = np.flatnonzero(self.segment_counts == segments)
+            count = sample_count(int(segments), int(segments))
+            values = self.complex_samples(count)[members].mean(axis=1)
+            result[members, 0], result[members, 1] = values.real, values.imag
+        return result
+
+
+def _block(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
+    """Eq. (1) for every pair of a block: ``za`` ``(R, n)`` against ``zb`` ``(C, n)``.
+
+    Returns distances ``(R, C)`` and reversed flags ``(R, C)``.
+    """
+    rows, count = za.shape
+    columns = zb.shape[0]
+    distance = np.empty((rows, columns))
+    flipped = np.empty((rows, columns), dtype=bool)
+    if rows == 0 or columns == 0:
+        return distance, flipped
+    mean_a, mean_b = za.mean(axis=1), zb.mean(axis=1)
+    zb_back = zb[:, ::-1]
+    step = max(1, CHUNK_ELEMENTS // max(columns * count, 1))
+    for start in range(0, rows, step):
+        stop = min(rows, start + step)
+        a = za[start:stop, None, :]
+        shift = (mean_a[start:stop, None] - mean_b[None, :])[..., None]
+        forward = a - zb[None, :, :]
+        backward = a - zb_back[None, :, :]
+        dfw = np.abs(forward - shift).sum(axis=2)
+        dbw = np.abs(backward - shift).sum(axis=2)
+        back = dfw > dbw
+        distance[start:stop] = np.where(back, np.abs(backward).mean(axis=2),
+                                        np.abs(forward).mean(axis=2))
+        flipped[start:stop] = back
+    return distance, flipped
+
+
+def _pairs(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
+    """Eq. (1) for aligned pairs: ``za[k]`` against ``zb[k]``, both ``(P, n)``.
+
+    Returns distances ``(P,)`` and reversed flags ``(P,)``.
+    """
+    pairs, count = za.shape
+    distance = np.empty(pairs)
+    flipped = np.empty(pairs, dtype=bool)
+    step = max(1, CHUNK_ELEMENTS // max(count, 1))
+    for start in range(0, pairs, step):
+        stop = min(pairs, start + step)
+        a, b = za[start:stop], zb[start:stop]
+        shift = (a.mean(axis=1) - b.mean(axis=1))[:, None]
+        forward = a - b
+        backward = a - b[:, ::-1]
+        back = np.abs(forward - shift).sum(axis=1) > np.abs(backward - shift).sum(axis=1)
+        distance[start:stop] = np.where(back, np.abs(backward).mean(axis=1),
+                                        np.abs(forward).mean(axis=1))
+        flipped[start:stop] = back
+    return distance, flipped
+
+
+def distance_matrix(curves_a: Sequence[FloatArray] | CurveSampler,
+                    curves_b: Sequence[FloatArray] | CurveSampler,
+                    ) -> tuple[FloatArray, BoolArray]:
+    """Eq. (1) between every curve of ``a`` and every curve of ``b``.
+
+    Args:
+        curves_a: ``Na`` curves (control points ``(3n+1, 2)``) or a sampler over them.
+        curves_b: ``Nb`` curves or a sampler over them.
+
+    Returns:
+        ``(distance, reversed)``: the distances, float64 ``(Na, Nb)`` in canvas units, and
+        ``reversed[i, j]`` true when ``b[j]`` runs the other way (dfw > dbw).
+    """
+    sampler_a = curves_a if isinstance(curves_a, CurveSampler) else CurveSampler(curves_a)
+    sampler_b = curves_b if isinstance(curves_b, CurveSampler) else CurveSampler(curves_b)
+    count_a, count_b = len(sampler_a), len(sampler_b)
+    distance = np.zeros((count_a, count_b))
+    flipped = np.zeros((count_a, count_b), dtype=bool)
+    if count_a == 0 or count_b == 0:
+        return distance, flipped
+    seg_a = np.maximum(sampler_a.segment_counts, 1)
+    seg_b = np.maximum(sampler_b.segment_counts, 1)
+    for largest in np.union1d(seg_a, seg_b):
+        count = sample_count(int(largest), int(largest))
+        za = sampler_a.complex_samples(count)
+        zb = sampler_b.complex_samples(count)
+        # rows with exactly `largest` segments against columns with at most that many ...
+        rows = np.flatnonzero(seg_a == largest)
+        columns = np.flatnonzero(seg_b <= largest)
+        if len(rows) and len(columns):
+            block, back = _block(za[rows], zb[columns])
+            distance[np.ix_(rows, columns)] = block
+            flipped[np.ix_(rows, columns)] = back
+        # ... and rows with fewer against columns with exactly that many
+        rows = np.flatnonzero(seg_a < largest)
+        columns = np.flatnonzero(seg_b == largest)
+        if len(rows) and len(columns):
+            block, back = _block(za[rows], zb[columns])
+            distance[np.ix_(rows, columns)] = block
+            flipped[np.ix_(rows, columns)] = back
+    return distance, flipped
+
+
+def pair_distances(curves_a: Sequence[FloatArray] | CurveSampler,
+                   curves_b: Sequence[FloatArray] | CurveSampler,
+                   rows: npt.ArrayLike, columns: npt.ArrayLike,
+                   ) -> tuple[FloatArray, BoolArray]:
+    """Eq. (1) for chosen pairs ``(a[rows[k]], b[columns[k]])`` only (sparse candidates).
+
+    Args:
+        curves_a: ``Na`` curves or a sampler over them.
+        curves_b: ``Nb`` curves or a sampler over them.
+        rows: indices into ``a``, shape ``(P,)``.
+        columns: indices into ``b``, shape ``(P,)``.
+
+    Returns:
+        ``(distance, reversed)``, each of shape ``(P,)``.
+    """
+    sampler_a = curves_a if isinstance(curves_a, CurveSampler) else CurveSampler(curves_a)
+    sampler_b = curves_b if isinstance(curves_b, CurveSampler) else CurveSampler(curves_b)
+    row_index = np.asarray(rows, dtype=np.intp).ravel()
+    column_index = np.asarray(columns, dtype=np.intp).ravel()
+    distance = np.zeros(row_index.shape[0])
+    flipped = np.zeros(row_index.shape[0], dtype=bool)
+    if row_index.shape[0] == 0:
+        return distance, flipped
+    largest = np.maximum(np.maximum(sampler_a.segment_counts[row_index],
+                                    sampler_b.segment_counts[column_index]), 1)
+    for value in np.unique(largest):
+        count = sample_count(int(value), int(value))
+        chosen = np.flatnonzero(largest == value)
+        za = sampler_a.complex_samples(count)[row_index[chosen]]
+        zb = sampler_b.complex_samples(count)[column_index[chosen]]
+        distance[chosen], flipped[chosen] = _pairs(za, zb)
+    return distance, flipped
+
+
+def distance_matrix_fixed(samples_a: FloatArray, samples_b: FloatArray,
+                          ) -> tuple[FloatArray, BoolArray]:
+    """Eq. (1)'s formula on samples already taken at one common count ``n``.
+
+    A faster approximation for callers that sample every curve at the same ``n`` whatever
+    its segment count (one batched operation instead of one per distinct ``n``). The engine
+    itself uses the exact per-pair ``n``: grouping makes it nearly as fast.
+
+    Args:
+        samples_a: shape ``(Na, n, 2)``.
+        samples_b: shape ``(Nb, n, 2)``.
+
+    Returns:
+        ``(distance, reversed)``, each of shape ``(Na, Nb)``.
+    """
+    za = samples_a[..., 0] + 1j * samples_a[..., 1]
+    zb = samples_b[..., 0] + 1j * samples_b[..., 1]
+    return _block(za, zb)
+
+
+def curve_distance(points_a: FloatArray, points_b: FloatArray) -> tuple[float, bool]:
+    """Eq. (1) for one pair: ``(distance, reversed)``."""
+    distance, flipped = distance_matrix([points_a], [points_b])
+    return float(distance[0, 0]), bool(flipped[0, 0])

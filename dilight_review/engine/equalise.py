@@ -1,0 +1,520 @@
+"""Segment equalisation of two matched curves (the paper's section 4.4, Fig. 8).
+
+Sederberg & Greenwood's vertex correspondence ("A physically based approach to 2-D shape
+blending", SIGGRAPH 1992) on samples of the two curves, then cuts so that both curves have the
+same number of cubic segments and segment ``k`` of one becomes segment ``k`` of the other.
+
+1. Each curve is sampled at ``n = 5·max(n_a, n_b)`` parameters ``k/(n−1)`` plus its segment
+   end points; an end point closer than ``0.2/(n−1)`` in parameter to a sample replaces it.
+2. A monotone path through the ``(m+1)×(n+1)`` grid of sample pairs minimises stretching plus
+   bending work. Moves: diagonal (a sample segment of each curve correspond), or one step
+   along one curve alone (a sample segment collapses to a point of the other).
+   Stretching work of a segment going from length ``L0`` to ``L1``:
+   ``k_s·|L1−L0|^e_s / ((1−c_s)·min(L0, L1) + c_s·max(L0, L1))`` with ``e_s = 2`` and
+   ``c_s > 0``, so a collapse stays finite. Bending work where vertex ``a_i`` meets ``b_j``:
+   ``k_b·Δθ^e_b`` with ``Δθ`` the change of the turning angle (the short way round), plus
+   ``FOLD_PENALTY`` when that way passes through a fold (the vertex angle through zero).
+   Lengths are divided by the longer curve's length, so the work does not depend on scale.
+3. Of the matched sample pairs only those holding a segment end point of either curve are
+   kept; each curve is cut at the kept parameters (exact sub-segments by blossoming), so the
+   two results trace their inputs exactly and have equal segment counts.
+
+The grid is solved for many pairs at once: pairs of similar size are stacked and the rows are
+swept together, the horizontal moves of a row resolved by a running minimum (no inner Python
+loop), and the traceback steps every pair of a batch at once.
+
+Closed curves: when both curves of a pair are closed, each is made an explicit loop (a
+straight closing segment is appended where the last point is not the first) and the second
+loop is re-started, and re-oriented when that fits better, at the sample that best lines the
+loops up (least squares over all cyclic shifts, by FFT). The loops are then equalised as open
+curves from the common start, with turning angles wrapping round the start.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from dilight_review.engine.bezier import (
+    evaluate,
+    line_to_cubic,
+    parameter_breaks,
+    reverse,
+    split_segment,
+)
+from dilight_review.engine.types import PointMap
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+
+#: Samples per segment of the curve with more segments (the paper: 5 describe a cubic).
+SAMPLES_PER_SEGMENT = 5
+#: An end point replaces a sample closer than this many sample spacings (the paper's 0.2).
+ENDPOINT_SNAP = 0.2
+#: k_s, the stretching stiffness.
+STRETCH_WEIGHT = 1.0
+#: e_s, the stretching exponent (Sederberg & Greenwood use 2).
+STRETCH_EXPONENT = 2.0
+#: c_s in (0, 1]: how much the longer length weighs in the stretching denominator; > 0 keeps
+#: the work of collapsing a segment to a point finite (``k_s·L/c_s``).
+STRETCH_BLEND = 0.5
+#: k_b, the bending stiffness, against lengths normalised to the longer curve. Shifting the
+#: correspondence by a fraction Δ of the curve costs about 2Δ/c_s in collapsed segments, and a
+#: right-angle corner met by a straight stretch costs k_b·(π/2)² ≈ 2.5, so corners line up
+#: unless they sit more than about half the curve apart.
+BEND_WEIGHT = 1.0
+#: e_b, the bending exponent.
+BEND_EXPONENT = 2.0
+#: Work added when a vertex would fold (its angle passes through zero): far above the total
+#: work of any reasonable correspondence (order 1 in normalised units).
+FOLD_PENALTY = 50.0
+#: Most grid cells solved in one stacked batch (float64 cost and uint8 move per cell).
+BATCH_CELLS = 4_000_000
+#: Pairs are stacked only when their grids differ by at most this factor per side.
+BATCH_SIZE_RATIO = 1.5
+
+_DIAGONAL, _ALONG_A, _ALONG_B = 0, 1, 2
+_TINY = 1e-300
+
+
+@dataclass(frozen=True)
+class EqualisedPair:
+    """Two curves cut to the same segment count, segment ``k`` matching segment ``k``.
+
+    Attributes:
+        a: the first curve, shape ``(3ñ+1, 2)``, tracing the input ``a`` (closed input: the
+            explicit loop).
+        b: the second curve, shape ``(3ñ+1, 2)``, tracing the input ``b``; for a closed pair,
+            re-started and possibly re-oriented.
+        b_reversed: true when ``b`` runs against the input ``b`` (closed pairs only).
+    """
+
+    a: FloatArray
+    b: FloatArray
+    b_reversed: bool = False
+
+
+@dataclass
+class _Sampled:
+    """One curve's samples: parameters ``(K,)``, end-point flags ``(K,)``, points ``(K, 2)``."""
+
+    points: FloatArray
+    breaks: FloatArray
+    params: FloatArray
+    is_end: npt.NDArray[np.bool_]
+    xy: FloatArray
+
+
+def segment_count(points: FloatArray) -> int:
+    """Number of cubic segments of a ``(3n+1, 2)`` array."""
+    return (int(points.shape[0]) - 1) // 3
+
+
+def close_loop(points: FloatArray) -> FloatArray:
+    """The curve with a straight closing segment appended when it does not end where it starts.
+
+    Returns ``points`` itself (a copy) when it already ends at its first point.
+    """
+    if points.shape[0] < 2 or np.array_equal(points[0], points[-1]):
+        return np.array(points, dtype=np.float64)
+    closing = line_to_cubic(points[-1], points[0])
+    return np.concatenate((points, closing[1:]), axis=0)
+
+
+def point_curve(point: npt.ArrayLike, count: int) -> FloatArray:
+    """A curve of ``count`` segments all at one point, shape ``(3·count+1, 2)``."""
+    return np.repeat(np.asarray(point, dtype=np.float64).reshape(1, 2), 3 * count + 1, axis=0)
+
+
+def restart_loop(points: FloatArray, t: float) -> FloatArray:
+    """An explicit loop (first point = last) re-started at global parameter ``t``.
+
+    The shape is unchanged; the segment holding ``t`` is split there (de Casteljau) unless
+    ``t`` falls on a segment end.
+    """
+    count = segment_count(points)
+    if count == 0:
+        return points.copy()
+    breaks = parameter_breaks(points)
+    k = int(np.clip(np.searchsorted(breaks, t, side="right") - 1, 0, count - 1))
+    u = (t - breaks[k]) / (breaks[k + 1] - breaks[k])
+    if u <= 1e-9:
+        joint, loop = 3 * k, points
+    elif u >= 1.0 - 1e-9:
+        joint, loop = 3 * (k + 1), points
+    else:
+        left, right = split_segment(points[3 * k:3 * k + 4], float(u))
+        loop = np.concatenate((points[:3 * k], left, right[1:], points[3 * k + 4:]), axis=0)
+        joint = 3 * k + 3
+    if joint in (0, loop.shape[0] - 1):
+        return np.array(loop, dtype=np.float64)
+    return np.concatenate((loop[joint:], loop[1:joint + 1]), axis=0)
+
+
+def _sample(points: FloatArray, count: int) -> _Sampled:
+    """Samples at ``k/(count−1)`` plus the segment ends, snapped as the paper says."""
+    breaks = parameter_breaks(points)
+    base = np.linspace(0.0, 1.0, count)
+    params = base.copy()
+    is_end = np.zeros(count, dtype=bool)
+    is_end[0] = is_end[-1] = True
+    inner = breaks[1:-1]
+    extra = inner
+    if inner.size:
+        nearest = np.rint(inner * (count - 1)).astype(np.intp)
+        claims = ((nearest > 0) & (nearest < count - 1)
+                  & (np.abs(base[nearest] - inner) < ENDPOINT_SNAP / (count - 1)))
+        claimed = np.flatnonzero(claims)
+        if claimed.size > 1:  # two ends near one sample: the first replaces it, the next is added
+            repeated = np.concatenate(([False], nearest[claimed][1:] == nearest[claimed][:-1]))
+            claims[claimed[repeated]] = False
+        params[nearest[claims]] = inner[claims]
+        is_end[nearest[claims]] = True
+        extra = inner[~claims]
+    if extra.size:
+        params = np.concatenate((params, extra))
+        is_end = np.concatenate((is_end, np.ones(extra.size, dtype=bool)))
+        order = np.argsort(params, kind="stable")
+        params, is_end = params[order], is_end[order]
+    return _Sampled(points, breaks, params, is_end, evaluate(points, params, breaks))
+
+
+def _turning_angles(xy: FloatArray, closed: bool) -> FloatArray:
+    """Signed turning angle at each sample, shape ``(K,)``; 0 at the ends of an open curve."""
+    steps = np.diff(xy, axis=0)
+    angles = np.zeros(xy.shape[0])
+    if steps.shape[0] < 1:
+        return angles
+    incoming, outgoing = steps[:-1], steps[1:]
+    cross = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
+    dot = np.einsum("kd,kd->k", incoming, outgoing)
+    angles[1:-1] = np.arctan2(cross, dot)
+    if closed:
+        last, first = steps[-1], steps[0]
+        wrap = math.atan2(float(last[0] * first[1] - last[1] * first[0]),
+                          float(last @ first))
+        angles[0] = angles[-1] = wrap
+    return angles
+
+
+def _stretch_work(before: FloatArray, after: FloatArray) -> FloatArray:
+    """Stretching work of segments going from length ``before`` to ``after`` (broadcast)."""
+    shorter, longer = np.minimum(before, after), np.maximum(before, after)
+    denominator = (1.0 - STRETCH_BLEND) * shorter + STRETCH_BLEND * longer
+    work = STRETCH_WEIGHT * np.abs(after - before) ** STRETCH_EXPONENT
+    return np.where(denominator > _TINY, work / np.maximum(denominator, _TINY), 0.0)
+
+
+@dataclass
+class _GridInput:
+    """One pair's grid: sample-segment lengths and turning angles, normalised."""
+
+    length_a: FloatArray  # (m,)
+    length_b: FloatArray  # (n,)
+    turn_a: FloatArray    # (m+1,)
+    turn_b: FloatArray    # (n+1,)
+
+
+def _solve_batch(grids: Sequence[_GridInput]) -> list[IntArray]:
+    """Least-work monotone paths for stacked grids; each path is ``(L, 2)`` of ``(i, j)``."""
+    count = len(grids)
+    sizes_a = np.array([grid.length_a.size for grid in grids], dtype=np.intp)
+    sizes_b = np.array([grid.length_b.size for grid in grids], dtype=np.intp)
+    rows, cols = int(sizes_a.max()), int(sizes_b.max())
+    length_a = np.zeros((count, rows))
+    length_b = np.zeros((count, cols))
+    turn_a = np.zeros((count, rows + 1))
+    turn_b = np.zeros((count, cols + 1))
+    for p, grid in enumerate(grids):
+        length_a[p, :grid.length_a.size] = grid.length_a
+        length_b[p, :grid.length_b.size] = grid.length_b
+        turn_a[p, :grid.turn_a.size] = grid.turn_a
+        turn_b[p, :grid.turn_b.size] = grid.turn_b
+    # Padding past a pair's own (m, n) is harmless: cells only feed cells of higher index.
+    change = np.abs(turn_b[:, None, :] - turn_a[:, :, None])          # (P, m+1, n+1)
+    folds = change > math.pi
+    change = np.where(folds, 2.0 * math.pi - change, change)
+    bend = BEND_WEIGHT * change ** BEND_EXPONENT + FOLD_PENALTY * folds
+    diagonal = _stretch_work(length_a[:, :, None], length_b[:, None, :])  # (P, m, n)
+    along_a = _stretch_work(length_a, np.zeros_like(length_a))           # (P, m)
+    along_b = _stretch_work(np.zeros_like(length_b), length_b)           # (P, n)
+
+    work = np.empty((count, rows + 1, cols + 1))
+    move = np.empty((count, rows + 1, cols + 1), dtype=np.uint8)
+    work[:, 0, 0] = bend[:, 0, 0]
+    work[:, 0, 1:] = bend[:, 0, :1] + np.cumsum(along_b + bend[:, 0, 1:], axis=1)
+    move[:, 0, :] = _ALONG_B
+    steps_b = np.zeros((count, cols + 1))
+    diag = np.full((count, cols + 1), np.inf)
+    for i in range(1, rows + 1):
+        previous = work[:, i - 1, :]
+        vertical = previous + along_a[:, i - 1, None]
+        diag[:, 1:] = previous[:, :-1] + diagonal[:, i - 1, :]
+        take_diagonal = diag <= vertical
+        entering = np.where(take_diagonal, diag, vertical) + bend[:, i, :]
+        steps_b[:, 1:] = along_b + bend[:, i, 1:]
+        chain = np.cumsum(steps_b, axis=1)
+        offset = entering - chain
+        best = np.minimum.accumulate(offset, axis=1)
+        work[:, i, :] = chain + best
+        move[:, i, :] = np.where(offset > best, _ALONG_B,
+                                 np.where(take_diagonal, _DIAGONAL, _ALONG_A))
+
+    at_i, at_j = sizes_a.copy(), sizes_b.copy()
+    pair_index = np.arange(count)
+    trail_i, trail_j = [at_i.copy()], [at_j.copy()]
+    while True:
+        active = (at_i > 0) | (at_j > 0)
+        if not bool(active.any()):
+            break
+        step = move[pair_index, at_i, at_j]
+        at_i = at_i - (active & (step != _ALONG_B))
+        at_j = at_j - (active & (step != _ALONG_A))
+        trail_i.append(at_i.copy())
+        trail_j.append(at_j.copy())
+    stacked_i, stacked_j = np.stack(trail_i), np.stack(trail_j)   # (steps, P)
+    paths = []
+    for p in range(count):
+        column_i, column_j = stacked_i[:, p], stacked_j[:, p]
+        length = int(np.argmax((column_i == 0) & (column_j == 0))) + 1
+        paths.append(np.stack((column_i[:length][::-1], column_j[:length][::-1]), axis=1))
+    return paths
+
+
+def _solve(grids: Sequence[_GridInput]) -> list[IntArray]:
+    """Solve many grids, stacking those of similar size into batches."""
+    order = sorted(range(len(grids)),
+                   key=lambda k: (grids[k].length_a.size, grids[k].length_b.size))
+    results: list[IntArray | None] = [None] * len(grids)
+    start = 0
+    while start < len(order):
+        first = grids[order[start]]
+        end = start + 1
+        rows, cols = first.length_a.size + 1, first.length_b.size + 1
+        while end < len(order):
+            grid = grids[order[end]]
+            new_rows = max(rows, grid.length_a.size + 1)
+            new_cols = max(cols, grid.length_b.size + 1)
+            if (new_rows > BATCH_SIZE_RATIO * (first.length_a.size + 1) + 8
+                    or new_cols > BATCH_SIZE_RATIO * (first.length_b.size + 1) + 8
+                    or (end - start + 1) * new_rows * new_cols > BATCH_CELLS):
+                break
+            rows, cols, end = new_rows, new_cols, end + 1
+        for k, path in zip(order[start:end], _solve_batch([grids[k] for k in order[start:end]]),
+                           strict=True):
+            results[k] = path
+        start = end
+    return [path for path in results if path is not None]
+
+
+def _kept_nodes(path: IntArray, end_a: npt.NDArray[np.bool_],
+                end_b: npt.NDArray[np.bool_]) -> IntArray:
+    """Indices into ``path`` of the pairs kept for cutting, in path order.
+
+    Pairs of two end points are kept. An end point matched only to ordinary samples of the
+    other curve keeps one pair: the middle one of its run (its run is contiguous because the
+    path is monotone).
+    """
+    on_a, on_b = end_a[path[:, 0]], end_b[path[:, 1]]
+    both = on_a & on_b
+    keep = both.copy()
+    both_count = np.concatenate(([0], np.cumsum(both)))
+    for column, ends in ((0, end_a), (1, end_b)):
+        vertices = np.flatnonzero(ends)
+        first = np.searchsorted(path[:, column], vertices, side="left")
+        last = np.searchsorted(path[:, column], vertices, side="right")
+        lonely = (both_count[last] - both_count[first]) == 0
+        keep[(first[lonely] + last[lonely] - 1) // 2] = True
+    return np.flatnonzero(keep)
+
+
+def _blossom(control: FloatArray, u: FloatArray, v: FloatArray, w: FloatArray) -> FloatArray:
+    """Blossom ``f(u, v, w)`` of cubics ``(K, 4, 2)`` at ``(K,)`` parameters; ``(K, 2)``.
+
+    Written as ``(1−u)·p + u·q`` so that parameters 0 and 1 return control points exactly.
+    """
+    uu, vv, ww = u[:, None, None], v[:, None, None], w[:, None, None]
+    level = (1.0 - uu) * control[:, :-1] + uu * control[:, 1:]
+    level = (1.0 - vv) * level[:, :-1] + vv * level[:, 1:]
+    level = (1.0 - ww) * level[:, :-1] + ww * level[:, 1:]
+    return level[:, 0]
+
+
+def _local_parameter(t: FloatArray, low: FloatArray, high: FloatArray) -> FloatArray:
+    """Local parameter in ``[low, high]``, exactly 0 and 1 at the ends."""
+    u = (t - low) / (high - low)
+    u[t <= low] = 0.0
+    u[t >= high] = 1.0
+    return u
+
+
+def cut_between(points: FloatArray, breaks: FloatArray, params: FloatArray) -> FloatArray:
+    """The curve re-cut so that its segment ``k`` runs from ``params[k]`` to ``params[k+1]``.
+
+    Args:
+        points: the curve, ``(3n+1, 2)``.
+        breaks: its parameter breaks (``parameter_breaks(points)``), ``(n+1,)``.
+        params: non-decreasing global parameters ``(K+1,)`` from 0 to 1 holding every value of
+            ``breaks`` (so no piece crosses a segment end); equal neighbours give a
+            one-point segment.
+
+    Returns:
+        ``(3K+1, 2)``, each piece the exact sub-segment (by blossoming).
+    """
+    start, stop = params[:-1], params[1:]
+    count = breaks.size - 1
+    k = np.searchsorted(breaks, 0.5 * (start + stop), side="right") - 1
+    k = np.minimum(np.maximum(k, 0), count - 1)
+    low, high = breaks[k], breaks[k + 1]
+    u0, u1 = _local_parameter(start, low, high), _local_parameter(stop, low, high)
+    pieces = start.size
+    index = 3 * k[:, None] + np.arange(4)[None, :]
+    control = np.tile(points[index], (3, 1, 1))
+    inner = _blossom(control, np.concatenate((u0, u0, u1)), np.concatenate((u0, u1, u1)),
+                     np.concatenate((u1, u1, u1)))
+    out = np.empty((3 * pieces + 1, 2))
+    out[0] = _blossom(control[:1], u0[:1], u0[:1], u0[:1])[0]
+    out[1::3] = inner[:pieces]
+    out[2::3] = inner[pieces:2 * pieces]
+    out[3::3] = inner[2 * pieces:]
+    return out
+
+
+def _loop_samples(points: FloatArray, count: int) -> FloatArray:
+    """``count`` samples of a loop at ``k/count``, ``k < count``; shape ``(count, 2)``."""
+    return evaluate(points, np.arange(count, dtype=np.float64) / count)
+
+
+def _best_shift(first: FloatArray, second: FloatArray) -> tuple[int, float]:
+    """Cyclic shift ``s`` minimising ``Σ_k |first_k − second_{k+s}|²``, and that sum."""
+    centred = first - first.mean(axis=0)
+    other = second - first.mean(axis=0)
+    spectrum = np.conj(np.fft.rfft(centred, axis=0)) * np.fft.rfft(other, axis=0)
+    correlation = np.fft.irfft(spectrum, n=first.shape[0], axis=0).sum(axis=1)
+    costs = (centred ** 2).sum() + (other ** 2).sum() - 2.0 * correlation
+    shift = int(np.argmin(costs))
+    return shift, float(costs[shift])
+
+
+def align_loops(a: FloatArray, b: FloatArray,
+                warp: PointMap | None = None) -> tuple[FloatArray, FloatArray, bool]:
+    """Make both curves explicit loops and re-start (and maybe reverse) ``b`` to line up.
+
+    Args:
+        a: the first loop, ``(3n_a+1, 2)``.
+        b: the second loop, ``(3n_b+1, 2)``, in the same space.
+        warp: optional point map applied to ``a``'s samples before comparing (matching only).
+
+    Returns:
+        ``(loop_a, loop_b, reversed)``: explicit loops, ``loop_b`` starting at the sample
+        that best matches ``loop_a``'s start, and whether ``loop_b`` runs against ``b``.
+    """
+    loop_a, loop_b = close_loop(a), close_loop(b)
+    count = SAMPLES_PER_SEGMENT * max(segment_count(loop_a), segment_count(loop_b), 1)
+    samples_a = _loop_samples(loop_a, count)
+    if warp is not None:
+        warped = np.asarray(warp(samples_a), dtype=np.float64)
+        if warped.shape == samples_a.shape and bool(np.all(np.isfinite(warped))):
+            samples_a = warped
+    forward = _loop_samples(loop_b, count)
+    backward_loop = reverse(loop_b)
+    backward = _loop_samples(backward_loop, count)
+    shift_f, cost_f = _best_shift(samples_a, forward)
+    shift_b, cost_b = _best_shift(samples_a, backward)
+    if cost_b < cost_f:
+        return loop_a, restart_loop(backward_loop, shift_b / count), True
+    return loop_a, restart_loop(loop_b, shift_f / count), False
+
+
+def _grid_input(sampled_a: _Sampled, warped_a: FloatArray, sampled_b: _Sampled,
+                closed: bool) -> _GridInput:
+    steps_a = np.linalg.norm(np.diff(warped_a, axis=0), axis=1)
+    steps_b = np.linalg.norm(np.diff(sampled_b.xy, axis=0), axis=1)
+    scale = max(float(steps_a.sum()), float(steps_b.sum()))
+    if not math.isfinite(scale) or scale <= 0.0:
+        scale = 1.0
+    return _GridInput(steps_a / scale, steps_b / scale,
+                      _turning_angles(warped_a, closed), _turning_angles(sampled_b.xy, closed))
+
+
+def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
+                  closed: Sequence[bool] | None = None,
+                  warp: PointMap | None = None) -> list[EqualisedPair]:
+    """Equalise many matched pairs at once (one stacked solve for pairs of similar size).
+
+    Args:
+        pairs: ``(a, b)`` curves, each ``(3n+1, 2)``, in one space (key j's), ``b`` already
+            oriented like ``a``.
+        closed: per pair, true when both curves are closed loops (see the module notes).
+        warp: optional point map ``(N, 2) → (N, 2)`` applied to ``a``'s samples before the
+            work is measured. It only steers which samples correspond; the curves returned
+            are cuts of the inputs, never warped.
+
+    Returns:
+        one :class:`EqualisedPair` per input pair, in order.
+    """
+    flags = list(closed) if closed is not None else [False] * len(pairs)
+    if len(flags) != len(pairs):
+        raise ValueError(f"{len(pairs)} pairs but {len(flags)} closed flags")
+    results: list[EqualisedPair | None] = [None] * len(pairs)
+    pending: list[tuple[int, _Sampled, _Sampled, bool, bool]] = []
+    for index, ((a_in, b_in), is_closed) in enumerate(zip(pairs, flags, strict=True)):
+        a, b = np.asarray(a_in, dtype=np.float64), np.asarray(b_in, dtype=np.float64)
+        if a.ndim != 2 or b.ndim != 2 or a.shape[1] != 2 or b.shape[1] != 2:
+            raise ValueError(f"curves must be (3n+1, 2) arrays, got {a.shape} and {b.shape}")
+        b_reversed = False
+        if is_closed and segment_count(a) > 0 and segment_count(b) > 0:
+            a, b, b_reversed = align_loops(a, b, warp)
+        count_a, count_b = segment_count(a), segment_count(b)
+        if count_a == 0 or count_b == 0:
+            longest = max(count_a, count_b)
+            results[index] = EqualisedPair(
+                a.copy() if count_a == longest else point_curve(a[0], longest),
+                b.copy() if count_b == longest else point_curve(b[0], longest), b_reversed)
+            continue
+        samples = SAMPLES_PER_SEGMENT * max(count_a, count_b)
+        pending.append((index, _sample(a, samples), _sample(b, samples),
+                        is_closed, b_reversed))
+    if not pending:
+        return [result for result in results if result is not None]
+
+    warped = [entry[1].xy for entry in pending]
+    if warp is not None:
+        stacked = np.concatenate(warped, axis=0)
+        moved = np.asarray(warp(stacked), dtype=np.float64)
+        if moved.shape == stacked.shape and bool(np.all(np.isfinite(moved))):
+            warped = np.split(moved, np.cumsum([w.shape[0] for w in warped])[:-1])
+    grids = [_grid_input(entry[1], warped_a, entry[2], entry[3])
+             for entry, warped_a in zip(pending, warped, strict=True)]
+    paths = _solve(grids)
+    for (index, sampled_a, sampled_b, _, b_reversed), path in zip(pending, paths, strict=True):
+        kept = path[_kept_nodes(path, sampled_a.is_end, sampled_b.is_end)]
+        params_a = sampled_a.params[kept[:, 0]]
+        params_b = sampled_b.params[kept[:, 1]]
+        results[index] = EqualisedPair(
+            cut_between(sampled_a.points, sampled_a.breaks, params_a),
+            cut_between(sampled_b.points, sampled_b.breaks, params_b), b_reversed)
+    return [result for result in results if result is not None]
+
+
+def equalise(a: FloatArray, b: FloatArray, *, closed: bool = False,
+             warp: PointMap | None = None) -> tuple[FloatArray, FloatArray]:
+    """Cut two matched curves to the same number of segments, segment ``k`` matching ``k``.
+
+    Args:
+        a: the first curve, ``(3n_a+1, 2)``, canvas units.
+        b: the second curve, ``(3n_b+1, 2)``, in the same space, already oriented like ``a``.
+        closed: true when both are closed loops: ``b`` is then re-started, and re-oriented
+            when that fits better, to line up with ``a`` (see the module notes).
+        warp: optional point map used on ``a``'s samples when measuring the work.
+
+    Returns:
+        ``(ã, b̃)``, both ``(3ñ+1, 2)``, tracing ``a`` and ``b`` exactly. A one-point curve
+        (no segments) becomes ``ñ`` one-point segments at that point.
+    """
+    result = equalise_many([(a, b)], [closed], warp)[0]
+    return result.a, result.b

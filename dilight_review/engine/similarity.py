@@ -1,0 +1,278 @@
+"""Guideline matching (section 4.1) and the least-squares similarity A (section 4.2).
+
+:func:`fit_similarity` is Umeyama's closed form written with complex numbers (DESIGN.md §4):
+for points ``x`` and ``y`` as ``x + iy``, with means ``μx``, ``μy`` and centred ``x̃``, ``ỹ``,
+``a = Σ conj(x̃)·ỹ / Σ|x̃|²``, scale ``|a|``, angle ``arg a``, translation ``μy − a·μx``. It
+minimises ``Σ |A(x_k) − y_k|²`` over all similarities without reflection.
+
+:func:`match_guides` finds which guideline of key i goes with which of key j:
+
+1. both keys' guidelines are moved so that the barycentre of their control points is the
+   origin, and key i's are scaled by ``max(w_j, h_j) / max(w_i, h_i)`` (control-point
+   bounding boxes);
+2. for each trial rotation ``k·step`` (45° by default) of key i's normalised guides, Eq. (1)
+   distances to key j's and a maximum-cardinality, minimum-distance matching (the paper's
+   search). For the :data:`REFINED_TRIALS` best trials, the similarity fitted on those
+   pairs is applied and the matching solved again (:data:`REFINE_ROUNDS` times), so that a
+   rotation between two trial angles is not judged by its up to 22.5° error;
+3. the best trial wins: the most pairs first (without a threshold every trial pairs
+   ``min(N_i, N_j)`` guides, but a mask may make some impossible), then the smallest total
+   distance of its pairs. Totals are comparable across trials: they are all measured in key
+   j's normalised frame and, at equal cardinality, sum the same number of terms;
+4. A is fitted on the original samples of the matched pairs (Eq. 2), the samples ``p_j``
+   reversed where the pair runs the other way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from dilight_review.engine.bezier import segment_lengths
+from dilight_review.engine.distance import (
+    CurveSampler,
+    distance_matrix,
+    sample_count,
+)
+from dilight_review.engine.matching import match_dense
+from dilight_review.engine.types import IDENTITY, Similarity
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+#: The paper's rotation step (section 4.1): 45°, 8 trials.
+DEFAULT_ROTATION_STEP_DEG = 45.0
+
+#: Match → fit → match again rounds per trial rotation. Two rounds take a trial from up to
+#: 22.5° off to the fitted rotation; more seldom change a matching.
+REFINE_ROUNDS = 2
+
+#: How many of the best trial rotations (by their unrefined total distance) are refined.
+#: The true rotation is within half a step of some trial; refining the best three keeps
+#: the search robust to a symmetric drawing whose wrong trial scores well unrefined.
+REFINED_TRIALS = 3
+
+#: Largest number of curves per side used to score the trial rotations (the longest ones).
+#: Guidelines are few; when the final art stands in for them, its longest strokes carry the
+#: motion and the rest would only slow the search down.
+MAX_SEARCH_CURVES = 48
+
+#: Below this, a squared spread ``Σ|x̃|²`` is treated as zero (all source points coincide):
+#: rotation and scale are then undetermined and left at the identity.
+DEGENERATE_SPREAD = 1e-24
+
+#: Smallest scale a fit returns (relative to 1): a target that collapses to a point has no
+#: similarity, and a zero scale could not be inverted.
+MIN_SCALE = 1e-9
+
+
+def fit_similarity(source: npt.ArrayLike, target: npt.ArrayLike,
+                   weights: npt.ArrayLike | None = None) -> Similarity:
+    """The similarity ``A`` minimising ``Σ w_k |A(source_k) − target_k|²``.
+
+    Args:
+        source: points ``(N, 2)``.
+        target: points ``(N, 2)``, paired with ``source`` row by row.
+        weights: non-negative weights ``(N,)``; all ones when ``None``.
+
+    Returns:
+        ``A``. With no points, the identity; with all source points at one place, the
+        translation between the (weighted) means.
+    """
+    x = np.asarray(source, dtype=np.float64).reshape(-1, 2)
+    y = np.asarray(target, dtype=np.float64).reshape(-1, 2)
+    if x.shape != y.shape:
+        raise ValueError(f"source and target differ in shape: {x.shape} vs {y.shape}")
+    if x.shape[0] == 0:
+        return IDENTITY
+    w = np.ones(x.shape[0]) if weights is None else np.asarray(weights, dtype=np.float64)
+    total = float(w.sum())
+    if total <= 0.0:
+        return IDENTITY
+    zx = x[:, 0] + 1j * x[:, 1]
+    zy = y[:, 0] + 1j * y[:, 1]
+    mean_x = complex((w * zx).sum() / total)
+    mean_y = complex((w * zy).sum() / total)
+    cx, cy = zx - mean_x, zy - mean_y
+    spread = float((w * (cx.real**2 + cx.imag**2)).sum())
+    if spread <= DEGENERATE_SPREAD * max(1.0, abs(mean_x) ** 2) * total:
+        a = 1.0 + 0.0j
+    else:
+        a = complex((w * np.conj(cx) * cy).sum() / spread)
+        if abs(a) < MIN_SCALE:
+            a = MIN_SCALE + 0.0j
+    shift = mean_y - a * mean_x
+    return Similarity(abs(a), math.atan2(a.imag, a.real), shift.real, shift.imag)
+
+
+def _points_bounds(curves: Sequence[FloatArray]) -> tuple[FloatArray, float]:
+    """Barycentre of all control points ``(2,)`` and ``max(w, h)`` of their bounding box."""
+    points = np.concatenate([np.asarray(c).reshape(-1, 2) for c in curves])
+    size = float((points.max(axis=0) - points.min(axis=0)).max())
+    return points.mean(axis=0), size
+
+
+def _rotation(angle: float) -> Similarity:
+    return Similarity(1.0, angle, 0.0, 0.0)
+
+
+def paired_samples(curves_a: Sequence[FloatArray] | CurveSampler,
+                   curves_b: Sequence[FloatArray] | CurveSampler,
+                   pairs: Sequence[tuple[int, int]], flipped: Sequence[bool],
+                   ) -> tuple[FloatArray, FloatArray]:
+    """The Eq. (1) samples of matched pairs, stacked: ``(P, 2)`` from ``a``, ``(P, 2)`` from ``b``.
+
+    Each pair contributes ``n = 5·max(n_a, n_b)`` samples per side, ``b``'s in reverse where
+    ``flipped`` says the pair runs the other way.
+    """
+    sampler_a = curves_a if isinstance(curves_a, CurveSampler) else CurveSampler(curves_a)
+    sampler_b = curves_b if isinstance(curves_b, CurveSampler) else CurveSampler(curves_b)
+    if not pairs:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    from_a: list[npt.NDArray[np.complex128]] = []
+    from_b: list[npt.NDArray[np.complex128]] = []
+    for (row, column), back in zip(pairs, flipped, strict=True):
+        count = sample_count(int(sampler_a.segment_counts[row]),
+                             int(sampler_b.segment_counts[column]))
+        from_a.append(sampler_a.complex_samples(count)[row])
+        samples_b = sampler_b.complex_samples(count)[column]
+        from_b.append(samples_b[::-1] if back else samples_b)
+    za, zb = np.concatenate(from_a), np.concatenate(from_b)
+    return np.stack((za.real, za.imag), axis=-1), np.stack((zb.real, zb.imag), axis=-1)
+
+
+@dataclass(frozen=True)
+class GuideMatching:
+    """Which guidelines of key i go with which of key j, and the similarity between them.
+
+    Attributes:
+        pairs: ``(index in a, index in b)`` of each pair, by index in ``a``.
+        distances: Eq. (1) distance of each pair after ``similarity``, canvas units, ``(P,)``.
+        reversed: true where ``b``'s guideline runs the other way, ``(P,)``.
+        similarity: ``A``, fitted on the pairs' samples, key i's space to key j's.
+        rotation_trial: the trial angle that won, in degrees.
+        distance_matrix: Eq. (1) between every guideline of ``a`` after ``A`` and every one
+            of ``b``, ``(Na, Nb)`` (for confidences); only the searched curves when the
+            final matching was limited to them.
+        search_a: indices of ``a``'s curves that ``pairs`` and ``distance_matrix`` refer to
+            through their position (all of them unless ``match_all`` was false).
+        search_b: the same for ``b``.
+    """
+
+    pairs: tuple[tuple[int, int], ...]
+    distances: FloatArray
+    reversed: BoolArray
+    similarity: Similarity
+    rotation_trial: float
+    distance_matrix: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    search_a: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    search_b: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+
+
+def _longest(curves: Sequence[FloatArray], limit: int) -> IntArray:
+    """Indices of at most ``limit`` longest curves (by arc length), in their original order."""
+    if len(curves) <= limit:
+        return np.arange(len(curves), dtype=np.intp)
+    lengths = np.array([segment_lengths(c).sum() if c.shape[0] > 1 else 0.0 for c in curves])
+    return np.sort(np.argsort(-lengths, kind="stable")[:limit]).astype(np.intp)
+
+
+def _solve(sampler_a: CurveSampler, sampler_b: CurveSampler,
+           ) -> tuple[list[tuple[int, int]], FloatArray, BoolArray, float]:
+    """Unthresholded matching: pairs, their distances and orientation, total distance."""
+    distance, flipped = distance_matrix(sampler_a, sampler_b)
+    assignment = match_dense(distance)
+    chosen = distance[assignment.rows, assignment.columns]
+    return (assignment.pairs(), chosen, flipped[assignment.rows, assignment.columns],
+            float(chosen.sum()))
+
+
+def _fit_and_solve(base_a: CurveSampler, sampler_b: CurveSampler, transform: Similarity,
+                   rounds: int) -> tuple[Similarity, list[tuple[int, int]], BoolArray, float]:
+    """From ``transform``: match, refit A on the pairs, ``rounds`` times; then match again.
+
+    Returns the last fitted similarity, the pairs and orientation found under it, and their
+    total distance.
+    """
+    pairs, _, flipped, total = _solve(base_a.moved(transform), sampler_b)
+    for _ in range(rounds):
+        source, target = paired_samples(base_a, sampler_b, pairs, flipped.tolist())
+        refitted = fit_similarity(source, target)
+        new_pairs, _, new_flipped, new_total = _solve(base_a.moved(refitted), sampler_b)
+        transform = refitted
+        unchanged = new_pairs == pairs and bool(np.array_equal(new_flipped, flipped))
+        pairs, flipped, total = new_pairs, new_flipped, new_total
+        if unchanged:
+            break
+    return transform, pairs, flipped, total
+
+
+def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray], *,
+                 rotation_step_deg: float = DEFAULT_ROTATION_STEP_DEG,
+                 search_limit: int = MAX_SEARCH_CURVES,
+                 match_all: bool = True) -> GuideMatching:
+    """Match key i's guidelines to key j's and fit the similarity A between them.
+
+    Args:
+        guides_a: key i's guidelines (control points ``(3n+1, 2)``), already carried by the
+            parent's similarity for a sub-layer (Eq. 4).
+        guides_b: key j's guidelines.
+        rotation_step_deg: the trial rotation step; ``360/step`` trials (rounded up).
+        search_limit: at most this many longest curves per side score the trials.
+        match_all: whether the final matching and fit use every curve (dense ``Na × Nb``);
+            when false they use the searched curves only (for thousands of curves).
+
+    Returns:
+        the matching and ``A``; pair indices are into ``guides_a`` and ``guides_b``. With no
+        curves on a side, no pairs and the identity.
+    """
+    if not guides_a or not guides_b:
+        return GuideMatching((), np.zeros(0), np.zeros(0, dtype=bool), IDENTITY, 0.0)
+    guides_a = [np.asarray(c, dtype=np.float64) for c in guides_a]
+    guides_b = [np.asarray(c, dtype=np.float64) for c in guides_b]
+    centre_a, size_a = _points_bounds(guides_a)
+    centre_b, size_b = _points_bounds(guides_b)
+    scale = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 1.0
+    normalise_a = Similarity(scale, 0.0, -scale * centre_a[0], -scale * centre_a[1])
+    normalise_b = Similarity(1.0, 0.0, -centre_b[0], -centre_b[1])
+    chosen_a = _longest(guides_a, search_limit)
+    chosen_b = _longest(guides_b, search_limit)
+    search_a = CurveSampler([guides_a[k] for k in chosen_a])
+    search_b = CurveSampler([guides_b[k] for k in chosen_b])
+    trials = max(1, math.ceil(360.0 / rotation_step_deg - 1e-9))
+    starts = [normalise_b.inverse().compose(
+        _rotation(math.radians(k * rotation_step_deg)).compose(normalise_a))
+        for k in range(trials)]
+    coarse = []
+    for trial, start in enumerate(starts):
+        pairs, _, _, total = _solve(search_a.moved(start), search_b)
+        coarse.append(((-len(pairs), total), trial))
+    coarse.sort()
+    best_key: tuple[int, float] | None = None
+    best_transform = IDENTITY
+    best_angle = 0.0
+    for _, trial in coarse[:REFINED_TRIALS]:
+        transform, pairs, _, total = _fit_and_solve(search_a, search_b, starts[trial],
+                                                    REFINE_ROUNDS)
+        key = (-len(pairs), total)
+        if best_key is None or key < best_key:
+            best_key, best_transform, best_angle = key, transform, trial * rotation_step_deg
+    if match_all:
+        chosen_a = np.arange(len(guides_a), dtype=np.intp)
+        chosen_b = np.arange(len(guides_b), dtype=np.intp)
+        sampler_a, sampler_b = CurveSampler(guides_a), CurveSampler(guides_b)
+    else:
+        sampler_a, sampler_b = search_a, search_b
+    similarity, pairs, _, _ = _fit_and_solve(sampler_a, sampler_b, best_transform,
+                                             REFINE_ROUNDS)
+    distance, orientation = distance_matrix(sampler_a.moved(similarity), sampler_b)
+    rows = np.array([r for r, _ in pairs], dtype=np.intp)
+    columns = np.array([c for _, c in pairs], dtype=np.intp)
+    original = tuple((int(chosen_a[r]), int(chosen_b[c])) for r, c in pairs)
+    return GuideMatching(original, distance[rows, columns], orientation[rows, columns],
+                         similarity, best_angle, distance, chosen_a, chosen_b)

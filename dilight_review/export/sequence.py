@@ -1,0 +1,370 @@
+"""Exporting a shot's frames as a PNG sequence or as SVG files.
+
+``export_sequence`` asks a frames provider for the frames it needs, in batches, renders each
+one (PNG) or writes its SVG, and writes every file through a temporary file that is renamed
+into place (``atomic_write_bytes``). So a file under its final name is always complete, and a
+rerun skips the frames whose files exist, unless ``overwrite``: an interrupted export
+resumes where it stopped.
+
+With ``jobs > 1`` frames are rendered and written by worker processes (``spawn`` start
+method: no state is inherited, the same on every platform). A frame's bytes depend on that
+frame alone, never on its batch, its worker or the job count: any split of the frames and
+any number of jobs give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import stat
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from dilight_review.engine.types import Frame
+from dilight_review.errors import InputError
+from dilight_review.export.patterns import NamePattern, parse_pattern, resolve_output
+from dilight_review.export.png import encode_png
+from dilight_review.export.render import (
+    DEPTHS,
+    RGBA,
+    output_size,
+    render_frame,
+    resolve_renderer,
+)
+from dilight_review.export.svg import CanvasLike, build_svg
+from dilight_review.fsutil import atomic_write_bytes
+from dilight_review.scene.model import Layer
+
+ExportKind = Literal["png", "svg"]
+FramesProvider = Callable[[Sequence[int]], list[Frame]]
+Progress = Callable[[int, int], None]
+
+#: Frames asked of the provider at once, per job: enough to keep the workers busy while the
+#: next batch is computed, few enough to keep memory flat.
+BATCH_PER_JOB = 4
+#: Rendered-but-unwritten frames in flight per job.
+IN_FLIGHT_PER_JOB = 3
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    """What to export and how.
+
+    Attributes:
+        kind: ``"png"`` or ``"svg"``.
+        pattern: the file name pattern (``shot.####.png``, ``shot.%04d.png``,
+            ``shot.{frame:04d}.png``), relative to ``base_dir`` unless absolute.
+        frames: the scene frame numbers to export, or ``None`` for every frame from the
+            first key to the last.
+        width: output width in pixels (PNG), the height following the canvas's aspect.
+        scale: output size as a factor of the canvas size (PNG); default 1.
+        background: ``(r, g, b, a)`` in 0–255 under everything, or ``None`` (transparent).
+        guides: draw the guidelines too.
+        depth: PNG bits per channel, 8 or 16.
+        jobs: worker processes; 1 renders in this process.
+        renderer: ``"auto"``, ``"skia"`` or ``"resvg"``.
+        overwrite: rewrite frames whose files exist (otherwise they are skipped).
+        base_dir: the folder relative patterns start from (default: the current folder).
+        confine: refuse a pattern that leads out of ``base_dir`` (for patterns read from
+            files).
+        batch_size: frames per provider call; 0 picks ``BATCH_PER_JOB × jobs``.
+    """
+
+    kind: ExportKind
+    pattern: str
+    frames: tuple[int, ...] | None = None
+    width: int | None = None
+    scale: float | None = None
+    background: RGBA | None = None
+    guides: bool = False
+    depth: int = 8
+    jobs: int = 1
+    renderer: str = "auto"
+    overwrite: bool = False
+    base_dir: Path | None = None
+    confine: bool = False
+    batch_size: int = 0
+
+
+@dataclass
+class ExportResult:
+    """What an export did.
+
+    Attributes:
+        written: frame numbers written in this run, ascending.
+        skipped: frame numbers whose files were already there, ascending.
+        failed: ``(frame, message)`` for frames that could not be made, ascending.
+        paths: every requested frame's output path.
+        renderer: the rasteriser used (``"skia"``/``"resvg"``), ``None`` for SVG.
+        size: the PNG size ``(width, height)`` in pixels, ``None`` for SVG.
+    """
+
+    written: list[int] = field(default_factory=list)
+    skipped: list[int] = field(default_factory=list)
+    failed: list[tuple[int, str]] = field(default_factory=list)
+    paths: dict[int, Path] = field(default_factory=dict)
+    renderer: str | None = None
+    size: tuple[int, int] | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when every frame was written or skipped."""
+        return not self.failed
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """Everything a worker needs besides the frame; sent once per worker."""
+
+    kind: ExportKind
+    scene_size: tuple[float, float]
+    layers: tuple[Layer, ...]
+    pixel_size: tuple[int, int]
+    background: RGBA | None
+    guides: bool
+    depth: int
+    renderer: str
+
+
+_worker_settings: _Settings | None = None
+
+
+def frame_bytes(frame: Frame, settings: _Settings) -> bytes:
+    """The file content of one frame: PNG bytes, or the SVG document as UTF-8."""
+    if settings.kind == "svg":
+        document = build_svg(frame, settings.scene_size, layers=settings.layers,
+                             guides=settings.guides, background=settings.background)
+        return document.encode("utf-8")
+    width, height = settings.pixel_size
+    pixels = render_frame(frame, settings.scene_size, width, height,
+                          background=settings.background, guides=settings.guides,
+                          depth=settings.depth, renderer=settings.renderer)
+    return encode_png(pixels)
+
+
+def _write_frame(frame: Frame, path: Path, settings: _Settings) -> None:
+    atomic_write_bytes(path, frame_bytes(frame, settings))
+
+
+def _init_worker(settings: _Settings) -> None:
+    global _worker_settings
+    _worker_settings = settings
+
+
+def _worker_write(frame: Frame, path: Path) -> int:
+    assert _worker_settings is not None, "worker started without settings"
+    _write_frame(frame, path, _worker_settings)
+    return frame.number
+
+
+def _is_complete(path: Path) -> bool:
+    """A regular file under the final name is complete: only whole files are renamed there.
+    A symlink is not (it is replaced, never followed)."""
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
+    except OSError:
+        return False
+
+
+def _describe(error: BaseException) -> str:
+    if isinstance(error, InputError):
+        return error.one_line()
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
+
+
+def _batches(frames: Sequence[int], size: int) -> Iterator[list[int]]:
+    for start in range(0, len(frames), size):
+        yield list(frames[start:start + size])
+
+
+def scene_frame_numbers(first: int, last: int) -> tuple[int, ...]:
+    """Every frame number of a shot from its first key to its last."""
+    return tuple(range(first, last + 1))
+
+
+def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
+                    options: ExportOptions, progress: Progress | None = None) -> ExportResult:
+    """Write the frames of a shot as files.
+
+    Args:
+        scene: the scene (canvas size, layers; ``first_frame``/``last_frame`` when it has
+            them, for the default frame range).
+        frames_provider: called with a batch of frame numbers; returns their frames (any
+            order). An exception fails the frames it was asked for (each is retried alone
+            to name the ones at fault).
+        options: what to export.
+        progress: called as ``progress(done, total)`` after each frame is written, skipped
+            or failed.
+
+    Returns:
+        What was written, skipped and failed.
+
+    Raises:
+        InputError: for bad options (pattern, size, depth, renderer, jobs, frames).
+    """
+    if options.kind not in ("png", "svg"):
+        raise InputError("", "kind", f"unknown export kind {options.kind!r}")
+    if options.depth not in DEPTHS:
+        raise InputError("--depth", str(options.depth), "must be 8 or 16")
+    if options.jobs < 1:
+        raise InputError("--jobs", str(options.jobs), "must be at least 1")
+    pattern: NamePattern = parse_pattern(options.pattern)
+    frames = _requested_frames(scene, options)
+    if not pattern.has_frame and len(frames) > 1:
+        raise InputError("", options.pattern, "the pattern has no frame number (####, %04d or "
+                                              "{frame:04d}) but several frames are exported")
+    scene_size = (float(scene.width), float(scene.height))
+    base_dir = Path(options.base_dir) if options.base_dir is not None else Path.cwd()
+
+    result = ExportResult()
+    if options.kind == "png":
+        result.size = output_size(scene_size, width=options.width, scale=options.scale)
+        result.renderer = resolve_renderer(options.renderer)
+    settings = _Settings(
+        kind=options.kind, scene_size=scene_size, layers=tuple(scene.layers),
+        pixel_size=result.size or (0, 0), background=options.background,
+        guides=options.guides, depth=options.depth, renderer=result.renderer or "auto",
+    )
+    for frame in frames:
+        result.paths[frame] = resolve_output(pattern, frame, base_dir, confine=options.confine)
+
+    total = len(frames)
+    done = 0
+
+    def tick() -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
+    todo: list[int] = []
+    for frame in frames:
+        path = result.paths[frame]
+        if not options.overwrite and _is_complete(path):
+            result.skipped.append(frame)
+            tick()
+        elif path.is_dir() and not path.is_symlink():
+            result.failed.append((frame, f"{path} is a folder"))
+            tick()
+        else:
+            todo.append(frame)
+    folders = {result.paths[frame].parent for frame in todo}
+    for folder in sorted(folders):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise InputError(folder, "", f"cannot create the output folder: "
+                                         f"{error.strerror or error}") from None
+
+    batch_size = options.batch_size or BATCH_PER_JOB * options.jobs
+    if options.jobs == 1:
+        for number, frame_or_error in provide_frames(frames_provider, todo, batch_size):
+            if isinstance(frame_or_error, str):
+                result.failed.append((number, frame_or_error))
+            else:
+                try:
+                    _write_frame(frame_or_error, result.paths[number], settings)
+                except Exception as error:
+                    result.failed.append((number, _describe(error)))
+                else:
+                    result.written.append(number)
+            tick()
+    else:
+        _export_parallel(frames_provider, todo, batch_size, settings, options.jobs, result, tick)
+    result.written.sort()
+    result.skipped.sort()
+    result.failed.sort()
+    return result
+
+
+def _requested_frames(scene: CanvasLike, options: ExportOptions) -> tuple[int, ...]:
+    first = getattr(scene, "first_frame", None)
+    last = getattr(scene, "last_frame", None)
+    if options.frames is None:
+        if first is None or last is None:
+            raise InputError("--frames", "", "name the frames to export")
+        return scene_frame_numbers(int(first), int(last))
+    frames = tuple(sorted(set(int(frame) for frame in options.frames)))
+    if not frames:
+        raise InputError("--frames", "", "no frames selected")
+    if first is not None and last is not None:
+        outside = [frame for frame in frames if not int(first) <= frame <= int(last)]
+        if outside:
+            raise InputError("--frames", str(outside[0]),
+                             f"frame outside the shot ({first}-{last})")
+    return frames
+
+
+def provide_frames(provider: FramesProvider, numbers: Sequence[int],
+                   batch_size: int) -> Iterator[tuple[int, Frame | str]]:
+    """Ask ``provider`` for ``numbers`` in batches of ``batch_size``; yield ``(number,
+    frame)`` in the order asked, or ``(number, message)`` for a frame it could not make (a
+    failing batch is retried frame by frame, to name the frames at fault)."""
+    for batch in _batches(numbers, batch_size):
+        try:
+            made = provider(batch)
+        except Exception as error:
+            if len(batch) == 1:
+                yield batch[0], _describe(error)
+                continue
+            for number in batch:  # alone, to name the frames at fault
+                yield from provide_frames(provider, [number], 1)
+            continue
+        by_number = {frame.number: frame for frame in made}
+        for number in batch:
+            frame = by_number.get(number)
+            yield number, frame if frame is not None else "the engine made no frame for it"
+
+
+def _export_parallel(provider: FramesProvider, todo: Sequence[int], batch_size: int,
+                     settings: _Settings, jobs: int, result: ExportResult,
+                     tick: Callable[[], None]) -> None:
+    context = multiprocessing.get_context("spawn")
+    pending: dict[Future[int], int] = {}
+    limit = IN_FLIGHT_PER_JOB * jobs
+
+    def collect(block: bool) -> None:
+        if not pending:
+            return
+        finished, _ = wait(list(pending), timeout=None if block else 0,
+                           return_when=FIRST_COMPLETED)
+        for future in finished:
+            number = pending.pop(future)
+            error = future.exception()
+            if error is None:
+                result.written.append(number)
+            elif isinstance(error, BrokenProcessPool):
+                result.failed.append((number, "the worker process rendering it died"))
+            else:
+                result.failed.append((number, _describe(error)))
+            tick()
+
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_init_worker,
+                             initargs=(settings,)) as pool:
+        try:
+            for number, frame_or_error in provide_frames(provider, todo, batch_size):
+                if isinstance(frame_or_error, str):
+                    result.failed.append((number, frame_or_error))
+                    tick()
+                    continue
+                while len(pending) >= limit:
+                    collect(block=True)
+                try:
+                    future = pool.submit(_worker_write, frame_or_error, result.paths[number])
+                except BrokenProcessPool:
+                    result.failed.append((number, "the worker process rendering it died"))
+                    tick()
+                    continue
+                pending[future] = number
+                collect(block=False)
+            while pending:
+                collect(block=True)
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise

@@ -1,0 +1,688 @@
+"""A review session: a scene, its project, and everything derived from them, without any
+user interface.
+
+The reviewer (and any other front end) works through a ``Session``. It holds the scene, the
+project and the project file's path; it computes correspondences and inbetween frames on
+demand and caches them; and it applies every edit the same way: the new project is saved
+atomically first, then it becomes current and goes onto the undo stack.
+
+Caching. A layer's correspondence for a key pair depends on the layer's threshold, the fixes
+of that layer in that span, and (for a sub-layer) its parent's correspondence. Each cached
+result is stored under a fingerprint of exactly those inputs, so an edit invalidates only the
+layers and pairs it touches (and the sub-layers below them), and undoing an edit finds the
+earlier results still cached. Span frames are cached the same way under a fingerprint that
+adds the span's easing, the keys' pivots and z indices and the unmatched-curve policies.
+
+Threads. Computations may run in worker threads while the user keeps editing: a computation
+reads one snapshot of the project and stores its result under that snapshot's fingerprints,
+so a result computed for an older project is never mistaken for a current one. Edits, undo
+and redo are serialised by a lock.
+
+This module must not import textual or rich: the engine and the session stay headless.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import OrderedDict
+from collections.abc import Hashable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from dilight_review.engine import correspond, inbetween, settings, timing
+from dilight_review.engine.types import (
+    Frame,
+    LayerCorrespondence,
+    Match,
+    PairCorrespondence,
+)
+from dilight_review.errors import InputError
+from dilight_review.scene.model import Curve, Scene
+from dilight_review.scene.project import (
+    UNMATCHED_POLICIES,
+    Fix,
+    FixKind,
+    Project,
+    UnmatchedPolicy,
+    save_project,
+)
+
+#: Steps of the threshold keys, in percentage points of the layer's largest distance.
+THRESHOLD_STEP = 5.0
+#: The lowest threshold the step keys go down to (0 would forbid every match).
+THRESHOLD_STEP_MIN = 5.0
+#: The threshold range a user may type (percent of the layer's largest curve distance).
+THRESHOLD_MIN, THRESHOLD_MAX = 0.0, 100.0
+#: Automatic matches below this confidence are flagged for review.
+DOUBTFUL_CONFIDENCE = 0.5
+#: Results kept per (pair, layer) for earlier project states, so undo is instant.
+CACHE_DEPTH = 4
+#: Largest z index a user may set (a guard against typos such as 1e300).
+Z_LIMIT = 1e6
+
+Side = Literal["a", "b"]
+
+
+@dataclass(frozen=True)
+class Edit:
+    """One entry of the undo stack.
+
+    Attributes:
+        description: what the edit did, for people ("threshold of arm: 40%").
+        before: the project before the edit.
+        after: the project after it.
+    """
+
+    description: str
+    before: Project
+    after: Project
+
+
+@dataclass(frozen=True)
+class DoubtfulMatch:
+    """A match to review, located in the shot.
+
+    Attributes:
+        pair_index: index of the key pair in ``Scene.pairs``.
+        layer: the layer's path.
+        match: the match itself.
+    """
+
+    pair_index: int
+    layer: str
+    match: Match
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A possible partner of a curve.
+
+    Attributes:
+        curve_id: the partner's id in the other key.
+        distance: curve distance (Eq. 1) after the light-table warp, canvas units.
+        reversed: whether the partner runs the other way.
+    """
+
+    curve_id: str
+    distance: float
+    reversed: bool
+
+
+class _BoundedCache:
+    """A dict of fingerprint → value per slot, keeping the most recent ``depth`` values."""
+
+    def __init__(self, depth: int) -> None:
+        self._depth = depth
+        self._slots: dict[Hashable, OrderedDict[Hashable, object]] = {}
+
+    def get(self, slot: Hashable, fingerprint: Hashable) -> object | None:
+        entries = self._slots.get(slot)
+        if entries is None or fingerprint not in entries:
+            return None
+        entries.move_to_end(fingerprint)
+        return entries[fingerprint]
+
+    def put(self, slot: Hashable, fingerprint: Hashable, value: object) -> None:
+        entries = self._slots.setdefault(slot, OrderedDict())
+        entries[fingerprint] = value
+        entries.move_to_end(fingerprint)
+        while len(entries) > self._depth:
+            entries.popitem(last=False)
+
+    def clear(self) -> None:
+        self._slots.clear()
+
+
+class Session:
+    """A scene and its project under review, with caches, editing and undo.
+
+    Attributes:
+        scene: the key frames (never changed by the session).
+        project_path: where edits are saved; ``None`` keeps them in memory only.
+        messages: warnings from opening the shot, one line each.
+    """
+
+    def __init__(self, scene: Scene, project: Project, project_path: Path | None = None,
+                 messages: Sequence[str] = ()) -> None:
+        self.scene = scene
+        self.project_path = Path(project_path) if project_path is not None else None
+        self.messages = list(messages)
+        self._project = project
+        self._lock = threading.RLock()
+        self._undo: list[Edit] = []
+        self._redo: list[Edit] = []
+        self._layers = {layer.path: layer for layer in scene.layers}
+        self._correspondences = _BoundedCache(CACHE_DEPTH)
+        self._warped = _BoundedCache(CACHE_DEPTH)
+        self._frames = _BoundedCache(CACHE_DEPTH)
+
+    @classmethod
+    def open(cls, paths: Sequence[Path], *, create_project: bool = False) -> Session:
+        """Open a project file or key files (see ``workspace.open_shot``).
+
+        Raises:
+            InputError: when a file is missing or not a valid key or project file.
+        """
+        from dilight_review.workspace import open_shot
+
+        shot = open_shot(list(paths), create_project=create_project)
+        return cls(shot.scene, shot.project, shot.project_path, shot.messages)
+
+    # State ---------------------------------------------------------------------------------
+
+    @property
+    def project(self) -> Project:
+        """The current project (after every edit so far)."""
+        return self._project
+
+    @property
+    def pair_count(self) -> int:
+        """Number of consecutive key pairs (spans) in the shot."""
+        return len(self.scene.pairs)
+
+    @property
+    def fps(self) -> float:
+        """Playback rate: the project's when set, else the scene's."""
+        return self._project.fps or self.scene.fps
+
+    @property
+    def can_undo(self) -> bool:
+        """Whether there is an edit to undo."""
+        return bool(self._undo)
+
+    @property
+    def can_redo(self) -> bool:
+        """Whether there is an undone edit to redo."""
+        return bool(self._redo)
+
+    @property
+    def history(self) -> tuple[Edit, ...]:
+        """The edits that can be undone, oldest first."""
+        return tuple(self._undo)
+
+    def pair_keys(self, pair_index: int) -> tuple[int, int]:
+        """Key indices ``(i, j)`` of a pair.
+
+        Raises:
+            InputError: when the shot has no such pair.
+        """
+        pairs = self.scene.pairs
+        if not 0 <= pair_index < len(pairs):
+            raise InputError("", "pair", f"no key pair {pair_index + 1} (the shot has "
+                                         f"{len(pairs)})")
+        return pairs[pair_index]
+
+    def pair_frames(self, pair_index: int) -> tuple[int, int]:
+        """Frame numbers of a pair's two keys."""
+        key_i, key_j = self.pair_keys(pair_index)
+        return self.scene.keys[key_i].frame, self.scene.keys[key_j].frame
+
+    def layer_curves(self, key_index: int, layer: str) -> tuple[Curve, ...]:
+        """The final-art curves of a layer in a key."""
+        return self.scene.keys[key_index].layer(layer).curves
+
+    def layer_guides(self, key_index: int, layer: str) -> tuple[Curve, ...]:
+        """The guidelines of a layer in a key."""
+        return self.scene.keys[key_index].layer(layer).guides
+
+    # Fingerprints of what a result depends on ----------------------------------------------
+
+    def _layer_fingerprint(self, project: Project, pair_index: int, layer: str) -> Hashable:
+        frame_i, frame_j = self.pair_frames(pair_index)
+        fixes = tuple((fix.kind, fix.a, fix.b)
+                      for fix in project.fixes_for(layer, frame_i, frame_j))
+        parent = self._layers[layer].parent if layer in self._layers else None
+        parent_fingerprint = (self._layer_fingerprint(project, pair_index, parent)
+                              if parent is not None else None)
+        return (project.layer_settings(layer).threshold, fixes, parent_fingerprint)
+
+    def _frames_fingerprint(self, project: Project, pair_index: int) -> Hashable:
+        frame_i, frame_j = self.pair_frames(pair_index)
+        layers = tuple(self._layer_fingerprint(project, pair_index, layer.path)
+                       for layer in self.scene.layers)
+        overrides = tuple(sorted(
+            (frame, layer, value.pivot, value.z)
+            for (frame, layer), value in project.key_layers.items()
+            if frame in (frame_i, frame_j)
+        ))
+        policies = tuple(project.layer_settings(layer.path).unmatched
+                         for layer in self.scene.layers)
+        return (layers, project.easing(frame_i, frame_j), overrides, policies,
+                project.fps)
+
+    # Correspondence ------------------------------------------------------------------------
+
+    def layer_correspondence(self, pair_index: int, layer: str,
+                             project: Project | None = None) -> LayerCorrespondence:
+        """One layer's correspondence for a key pair, computed (with its parents) when needed.
+
+        Raises:
+            InputError: when the shot has no such pair or layer.
+        """
+        if layer not in self._layers:
+            raise InputError("", "layer", f"the shot has no layer {layer!r}")
+        project = self._project if project is None else project
+        fingerprint = self._layer_fingerprint(project, pair_index, layer)
+        with self._lock:
+            cached = self._correspondences.get((pair_index, layer), fingerprint)
+        if isinstance(cached, LayerCorrespondence):
+            return cached
+        parent_path = self._layers[layer].parent
+        parent = (self.layer_correspondence(pair_index, parent_path, project)
+                  if parent_path is not None else None)
+        key_i, key_j = self.pair_keys(pair_index)
+        result = correspond.correspond_layer(self.scene, layer, key_i, key_j, project,
+                                             parent=parent)
+        with self._lock:
+            self._correspondences.put((pair_index, layer), fingerprint, result)
+        return result
+
+    def correspondence(self, pair_index: int) -> PairCorrespondence:
+        """Every layer's correspondence for a key pair (cached layer by layer)."""
+        project = self._project
+        key_i, key_j = self.pair_keys(pair_index)
+        layers = {layer.path: self.layer_correspondence(pair_index, layer.path, project)
+                  for layer in self.scene.layers}
+        return PairCorrespondence(key_i, key_j, layers)
+
+    def cached_layer_correspondence(self, pair_index: int,
+                                    layer: str) -> LayerCorrespondence | None:
+        """A layer's correspondence for the current project when it is already computed."""
+        if layer not in self._layers or not 0 <= pair_index < self.pair_count:
+            return None
+        fingerprint = self._layer_fingerprint(self._project, pair_index, layer)
+        with self._lock:
+            cached = self._correspondences.get((pair_index, layer), fingerprint)
+        return cached if isinstance(cached, LayerCorrespondence) else None
+
+    def cached_correspondence(self, pair_index: int) -> PairCorrespondence | None:
+        """The pair's correspondence for the current project when every layer is computed."""
+        if not 0 <= pair_index < self.pair_count:
+            return None
+        layers = {}
+        for layer in self.scene.layers:
+            found = self.cached_layer_correspondence(pair_index, layer.path)
+            if found is None:
+                return None
+            layers[layer.path] = found
+        key_i, key_j = self.pair_keys(pair_index)
+        return PairCorrespondence(key_i, key_j, layers)
+
+    def warped_curves(self, pair_index: int, layer: str,
+                      guides: bool = False) -> tuple[Curve, ...]:
+        """Key i's curves (or guidelines) of a layer carried into key j's space by M∘A: the
+        light table."""
+        project = self._project
+        found = self.layer_correspondence(pair_index, layer, project)
+        fingerprint = (self._layer_fingerprint(project, pair_index, layer), guides)
+        with self._lock:
+            cached = self._warped.get((pair_index, layer), fingerprint)
+        if isinstance(cached, tuple):
+            return cached
+        key_i, _ = self.pair_keys(pair_index)
+        source = self.layer_guides(key_i, layer) if guides else self.layer_curves(key_i, layer)
+        result = tuple(correspond.warp_curve(found, curve) for curve in source)
+        with self._lock:
+            self._warped.put((pair_index, layer), fingerprint, result)
+        return result
+
+    def cached_warped_curves(self, pair_index: int, layer: str,
+                             guides: bool = False) -> tuple[Curve, ...] | None:
+        """The light-table curves for the current project when already computed."""
+        if self.cached_layer_correspondence(pair_index, layer) is None:
+            return None
+        fingerprint = (self._layer_fingerprint(self._project, pair_index, layer), guides)
+        with self._lock:
+            cached = self._warped.get((pair_index, layer), fingerprint)
+        return cached if isinstance(cached, tuple) else None
+
+    def candidates(self, pair_index: int, layer: str, side: Side, curve_id: str,
+                   limit: int = 20) -> list[Candidate]:
+        """Possible partners of a curve, nearest first.
+
+        Args:
+            side: ``"a"`` for a curve of key i (partners come from key j), ``"b"`` for a
+                curve of key j.
+        """
+        found = self.layer_correspondence(pair_index, layer)
+        return [Candidate(str(other), float(distance), bool(reverse))
+                for other, distance, reverse
+                in correspond.candidates(self.scene, found, side, curve_id, limit=limit)]
+
+    def doubtful(self, include_forced: bool = True) -> list[DoubtfulMatch]:
+        """Every match of every layer and pair, lowest confidence first.
+
+        Ties keep the shot's order (pair, then layer, then key i's curve order). With
+        ``include_forced`` false, matches a user fixed are left out: they were reviewed.
+        """
+        found: list[tuple[float, int, int, int, DoubtfulMatch]] = []
+        layer_order = {layer.path: index for index, layer in enumerate(self.scene.layers)}
+        for pair_index in range(self.pair_count):
+            pair = self.correspondence(pair_index)
+            for layer, result in pair.layers.items():
+                for position, match in enumerate(result.matches):
+                    if match.source == "forced" and not include_forced:
+                        continue
+                    found.append((match.confidence, pair_index, layer_order[layer], position,
+                                  DoubtfulMatch(pair_index, layer, match)))
+        found.sort(key=lambda entry: entry[:4])
+        return [entry[4] for entry in found]
+
+    def needs_review(self, result: LayerCorrespondence) -> bool:
+        """Whether a layer's correspondence has unmatched curves or doubtful automatic
+        matches."""
+        if result.unmatched_a or result.unmatched_b:
+            return True
+        return any(match.source == "auto" and match.confidence < DOUBTFUL_CONFIDENCE
+                   for match in result.matches)
+
+    # Inbetweens ----------------------------------------------------------------------------
+
+    def span_frames(self, pair_index: int) -> list[Frame]:
+        """Every frame of a span, both keys included, computed when needed."""
+        project = self._project
+        fingerprint = self._frames_fingerprint(project, pair_index)
+        with self._lock:
+            cached = self._frames.get(pair_index, fingerprint)
+        if isinstance(cached, list):
+            return cached
+        key_i, key_j = self.pair_keys(pair_index)
+        layers = {layer.path: self.layer_correspondence(pair_index, layer.path, project)
+                  for layer in self.scene.layers}
+        pair = PairCorrespondence(key_i, key_j, layers)
+        frames = list(inbetween.span_frames(self.scene, project, pair, include_keys=True))
+        with self._lock:
+            self._frames.put(pair_index, fingerprint, frames)
+        return frames
+
+    def cached_span_frames(self, pair_index: int) -> list[Frame] | None:
+        """The span's frames for the current project when already computed."""
+        if not 0 <= pair_index < self.pair_count:
+            return None
+        fingerprint = self._frames_fingerprint(self._project, pair_index)
+        with self._lock:
+            cached = self._frames.get(pair_index, fingerprint)
+        return cached if isinstance(cached, list) else None
+
+    def all_pairs(self) -> list[PairCorrespondence]:
+        """The correspondence of every pair (what the exporter needs)."""
+        return [self.correspondence(index) for index in range(self.pair_count)]
+
+    def scene_frames(self, frames: Iterable[int] | None = None) -> list[Frame]:
+        """Frames of the whole shot (or the given frame numbers) for the current project."""
+        project = self._project
+        pairs = [self.correspondence(index) for index in range(self.pair_count)]
+        wanted = None if frames is None else list(frames)
+        return list(inbetween.scene_frames(self.scene, project, pairs, frames=wanted))
+
+    def resolved_pivot(self, key_index: int, layer: str) -> tuple[float, float]:
+        """The pivot of a layer in a key: the user's, else the drawing's, else the engine's
+        default."""
+        x, y = settings.resolved_pivot(self.scene, self._project, key_index, layer)
+        return float(x), float(y)
+
+    def resolved_z(self, key_index: int, layer: str) -> float:
+        """The z index of a layer in a key: the user's, else the drawing's."""
+        return float(settings.resolved_z(self.scene, self._project, key_index, layer))
+
+    # Editing -------------------------------------------------------------------------------
+
+    def edit(self, new_project: Project, description: str) -> bool:
+        """Make ``new_project`` current: save it, push it on the undo stack.
+
+        Returns false (and does nothing) when it equals the current project.
+
+        Raises:
+            OSError: when the project file cannot be written; the project stays as it was.
+        """
+        with self._lock:
+            if new_project == self._project:
+                return False
+            self._save(new_project)
+            self._undo.append(Edit(description, self._project, new_project))
+            self._redo.clear()
+            self._project = new_project
+            return True
+
+    def undo(self) -> Edit | None:
+        """Undo the last edit (saved at once); returns it, or ``None`` when there is none."""
+        with self._lock:
+            if not self._undo:
+                return None
+            last = self._undo[-1]
+            self._save(last.before)
+            self._undo.pop()
+            self._redo.append(last)
+            self._project = last.before
+            return last
+
+    def redo(self) -> Edit | None:
+        """Redo the last undone edit (saved at once); returns it, or ``None``."""
+        with self._lock:
+            if not self._redo:
+                return None
+            last = self._redo[-1]
+            self._save(last.after)
+            self._redo.pop()
+            self._undo.append(last)
+            self._project = last.after
+            return last
+
+    def _save(self, project: Project) -> None:
+        if self.project_path is not None:
+            save_project(project, self.project_path)
+
+    # Convenience edits ---------------------------------------------------------------------
+
+    def _require_layer(self, layer: str) -> None:
+        if layer not in self._layers:
+            raise InputError("", "layer", f"the shot has no layer {layer!r}")
+
+    def _require_key(self, key_index: int) -> int:
+        if not 0 <= key_index < len(self.scene.keys):
+            raise InputError("", "key", f"no key {key_index + 1} (the shot has "
+                                        f"{len(self.scene.keys)})")
+        return self.scene.keys[key_index].frame
+
+    def effective_threshold(self, pair_index: int, layer: str) -> float:
+        """The threshold a layer uses in a pair: the user's, else the automatic one."""
+        chosen = self._project.layer_settings(layer).threshold
+        if chosen is not None:
+            return chosen
+        return self.layer_correspondence(pair_index, layer).threshold
+
+    def set_threshold(self, layer: str, value: float | None) -> bool:
+        """Set a layer's matching threshold in percent (``None``: automatic).
+
+        Raises:
+            InputError: when the value is not a number in [0, 100].
+        """
+        self._require_layer(layer)
+        if value is not None:
+            value = float(value)
+            if not math.isfinite(value) or not THRESHOLD_MIN <= value <= THRESHOLD_MAX:
+                raise InputError("", "threshold", f"{value:g} is not a percentage between "
+                                                  f"{THRESHOLD_MIN:g} and {THRESHOLD_MAX:g}")
+            value = round(value, 3)
+        description = (f"threshold of {layer}: automatic" if value is None
+                       else f"threshold of {layer}: {value:g}%")
+        return self.edit(self._project.with_layer_settings(layer, threshold=value),
+                         description)
+
+    def step_threshold(self, pair_index: int, layer: str, steps: int) -> bool:
+        """Move a layer's threshold by whole steps of ``THRESHOLD_STEP`` points, snapping to
+        the step grid (from the automatic value when none is set), within
+        [``THRESHOLD_STEP_MIN``, 100]."""
+        current = self.effective_threshold(pair_index, layer)
+        if steps > 0:
+            target = (math.floor(current / THRESHOLD_STEP + 1e-9) + steps) * THRESHOLD_STEP
+        else:
+            target = (math.ceil(current / THRESHOLD_STEP - 1e-9) + steps) * THRESHOLD_STEP
+        target = min(max(target, THRESHOLD_STEP_MIN), THRESHOLD_MAX)
+        return self.set_threshold(layer, target)
+
+    def _fix(self, pair_index: int, layer: str, kind: FixKind, a: str, b: str) -> Fix:
+        self._require_layer(layer)
+        key_i, key_j = self.pair_keys(pair_index)
+        ids_a = {curve.id for curve in self.layer_curves(key_i, layer)}
+        ids_b = {curve.id for curve in self.layer_curves(key_j, layer)}
+        if a not in ids_a:
+            raise InputError("", "curve", f"layer {layer} has no curve {a!r} in key "
+                                          f"{self.scene.keys[key_i].frame}")
+        if b not in ids_b:
+            raise InputError("", "curve", f"layer {layer} has no curve {b!r} in key "
+                                          f"{self.scene.keys[key_j].frame}")
+        frame_i, frame_j = self.pair_frames(pair_index)
+        return Fix(layer, frame_i, frame_j, kind, a, b)
+
+    def force(self, pair_index: int, layer: str, a: str, b: str) -> bool:
+        """Pair key i's curve ``a`` with key j's curve ``b`` (replacing their other forces)."""
+        fix = self._fix(pair_index, layer, "force", a, b)
+        return self.edit(self._project.with_fix(fix), f"match {a} → {b} in {layer}")
+
+    def forbid(self, pair_index: int, layer: str, a: str, b: str) -> bool:
+        """Never pair key i's ``a`` with key j's ``b``."""
+        fix = self._fix(pair_index, layer, "forbid", a, b)
+        return self.edit(self._project.with_fix(fix), f"unmatch {a} ✕ {b} in {layer}")
+
+    def lock(self, pair_index: int, layer: str, a: str, b: str) -> bool:
+        """Keep the automatic match ``a``–``b`` whatever later edits do (a force of it).
+
+        Raises:
+            InputError: when ``a``–``b`` is not a current match of the layer.
+        """
+        found = self.layer_correspondence(pair_index, layer)
+        if not any(match.a == a and match.b == b for match in found.matches):
+            raise InputError("", "match", f"{a} → {b} is not a match of layer {layer} now")
+        fix = self._fix(pair_index, layer, "force", a, b)
+        return self.edit(self._project.with_fix(fix), f"lock {a} → {b} in {layer}")
+
+    def fixes_of(self, pair_index: int, layer: str, a: str | None = None,
+                 b: str | None = None) -> tuple[Fix, ...]:
+        """The fixes of a layer in a span, narrowed to those naming curve ``a`` of key i or
+        curve ``b`` of key j when given."""
+        frame_i, frame_j = self.pair_frames(pair_index)
+        fixes = self._project.fixes_for(layer, frame_i, frame_j)
+        if a is None and b is None:
+            return fixes
+        return tuple(fix for fix in fixes
+                     if (a is not None and fix.a == a) or (b is not None and fix.b == b))
+
+    def clear_fixes(self, pair_index: int, layer: str, a: str | None = None,
+                    b: str | None = None) -> bool:
+        """Remove the fixes of a layer in a span (those naming ``a`` or ``b`` when given)."""
+        self._require_layer(layer)
+        dropped = self.fixes_of(pair_index, layer, a, b)
+        if not dropped:
+            return False
+        which = " ".join(name for name in (a, b) if name) or "all curves"
+        noun = "fix" if len(dropped) == 1 else "fixes"
+        return self.edit(self._project.without_fixes(dropped),
+                         f"clear {len(dropped)} {noun} of {which} in {layer}")
+
+    def set_pivot(self, key_index: int, layer: str,
+                  pivot: tuple[float, float] | None) -> bool:
+        """Set a layer's pivot in a key (``None``: the drawing's pivot).
+
+        Raises:
+            InputError: when a coordinate is not a finite number.
+        """
+        self._require_layer(layer)
+        frame = self._require_key(key_index)
+        if pivot is not None:
+            x, y = float(pivot[0]), float(pivot[1])
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise InputError("", "pivot", "the pivot needs two finite numbers")
+            pivot = (round(x, 3), round(y, 3))
+        description = (f"pivot of {layer} in key {frame}: the drawing's" if pivot is None
+                       else f"pivot of {layer} in key {frame}: {pivot[0]:g}, {pivot[1]:g}")
+        return self.edit(self._project.with_key_layer_settings(frame, layer, pivot=pivot),
+                         description)
+
+    def nudge_pivot(self, key_index: int, layer: str, dx: float, dy: float) -> bool:
+        """Move a layer's pivot in a key by ``(dx, dy)`` canvas units."""
+        x, y = self.resolved_pivot(key_index, layer)
+        return self.set_pivot(key_index, layer, (x + dx, y + dy))
+
+    def set_z(self, key_index: int, layer: str, z: float | None) -> bool:
+        """Set a layer's z index in a key (``None``: the drawing's).
+
+        Raises:
+            InputError: when ``z`` is not a finite number within ±1e6.
+        """
+        self._require_layer(layer)
+        frame = self._require_key(key_index)
+        if z is not None:
+            z = float(z)
+            if not math.isfinite(z) or abs(z) > Z_LIMIT:
+                raise InputError("", "z", f"{z:g} is not a z index between {-Z_LIMIT:g} and "
+                                          f"{Z_LIMIT:g}")
+        description = (f"z of {layer} in key {frame}: the drawing's" if z is None
+                       else f"z of {layer} in key {frame}: {z:g}")
+        return self.edit(self._project.with_key_layer_settings(frame, layer, z=z),
+                         description)
+
+    def set_key_settings(self, key_index: int, layer: str, pivot: tuple[float, float] | None,
+                         z: float | None) -> bool:
+        """Set a layer's pivot and z index in a key in one edit (``None``: the drawing's).
+
+        Raises:
+            InputError: when a value is not a finite number (z within ±1e6).
+        """
+        self._require_layer(layer)
+        frame = self._require_key(key_index)
+        if pivot is not None:
+            x, y = float(pivot[0]), float(pivot[1])
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise InputError("", "pivot", "the pivot needs two finite numbers")
+            pivot = (round(x, 3), round(y, 3))
+        if z is not None:
+            z = float(z)
+            if not math.isfinite(z) or abs(z) > Z_LIMIT:
+                raise InputError("", "z", f"{z:g} is not a z index between {-Z_LIMIT:g} and "
+                                          f"{Z_LIMIT:g}")
+        project = self._project.with_key_layer_settings(frame, layer, pivot=pivot, z=z)
+        return self.edit(project, f"pivot and z of {layer} in key {frame}")
+
+    def step_z(self, key_index: int, layer: str, delta: float) -> bool:
+        """Move a layer's z index in a key by ``delta``."""
+        return self.set_z(key_index, layer, self.resolved_z(key_index, layer) + delta)
+
+    def easing(self, pair_index: int) -> str:
+        """The easing text of a span."""
+        return self._project.easing(*self.pair_frames(pair_index))
+
+    def set_easing(self, pair_index: int, text: str) -> bool:
+        """Set a span's easing: a preset name or ``cubic-bezier(x1, y1, x2, y2)``.
+
+        Raises:
+            InputError: when the text is not an easing; the project is unchanged.
+        """
+        cleaned = " ".join(str(text).split())
+        try:
+            timing.parse_easing(cleaned)
+        except ValueError as error:
+            raise InputError("", "easing", str(error)) from None
+        frame_i, frame_j = self.pair_frames(pair_index)
+        return self.edit(self._project.with_easing(frame_i, frame_j, cleaned),
+                         f"easing of keys {frame_i} → {frame_j}: {cleaned}")
+
+    def set_unmatched(self, layer: str, policy: UnmatchedPolicy) -> bool:
+        """Set what happens to a layer's unmatched curves: ``"carry"`` or ``"drop"``.
+
+        Raises:
+            InputError: for any other policy.
+        """
+        self._require_layer(layer)
+        if policy not in UNMATCHED_POLICIES:
+            raise InputError("", "unmatched", f"{policy!r} is not one of "
+                                              f"{', '.join(UNMATCHED_POLICIES)}")
+        return self.edit(self._project.with_layer_settings(layer, unmatched=policy),
+                         f"unmatched curves of {layer}: {policy}")
+
+    def toggle_unmatched(self, layer: str) -> bool:
+        """Switch a layer's unmatched-curve policy between carry and drop."""
+        current = self._project.layer_settings(layer).unmatched
+        return self.set_unmatched(layer, "drop" if current == "carry" else "carry")

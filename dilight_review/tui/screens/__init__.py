@@ -1,0 +1,1 @@
+"""The reviewer's screens: the main review screen and its dialogs."""

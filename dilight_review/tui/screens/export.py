@@ -1,0 +1,156 @@
+"""The export dialog: PNG sequence or SVG frames, name pattern, frame range and size.
+
+The dialog only gathers and checks the options; the review screen runs the export in a
+worker, with a progress bar, while the user goes on reviewing.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import ClassVar
+
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Button, Checkbox, Input, Label, RadioButton, RadioSet, Static
+
+from dilight_review.errors import InputError
+from dilight_review.export.patterns import parse_frames, parse_pattern
+from dilight_review.export.sequence import ExportKind, ExportOptions
+from dilight_review.tui import keymap
+
+#: Default folder of exported frames, relative to the project file.
+RENDER_FOLDER = "renders"
+#: Largest PNG width the dialog accepts (the renderer's own limit).
+MAX_WIDTH = 16384
+
+
+def default_pattern(shot: str, kind: ExportKind) -> str:
+    """``renders/<shot>.####.png`` (or ``.svg``)."""
+    return f"{RENDER_FOLDER}/{shot}.####.{kind}"
+
+
+def parse_size(text: str) -> tuple[int | None, float | None]:
+    """Read the size field: blank (canvas size), a width in pixels (``1920``) or a scale
+    (``50%``, ``0.5x``).
+
+    Returns:
+        ``(width, scale)``, at most one of them set.
+
+    Raises:
+        InputError: for anything else, or a width or scale out of range.
+    """
+    cleaned = text.strip().lower()
+    if not cleaned:
+        return None, None
+    percent = re.fullmatch(r"(\d+(?:\.\d+)?)\s*%", cleaned)
+    factor = re.fullmatch(r"(\d+(?:\.\d+)?)\s*x", cleaned)
+    number = percent or factor
+    if number is not None:
+        scale = float(number.group(1)) / (100.0 if percent else 1.0)
+        if not 0.01 <= scale <= 16.0:
+            raise InputError("", "size", f"scale {text.strip()} is outside 1%–1600%")
+        return None, scale
+    if re.fullmatch(r"\d+", cleaned):
+        width = int(cleaned)
+        if not 1 <= width <= MAX_WIDTH:
+            raise InputError("", "size", f"width {width} is outside 1–{MAX_WIDTH} pixels")
+        return width, None
+    raise InputError("", "size", f"{text.strip()!r} is not a width in pixels (1920) or a "
+                                 "scale (50%)")
+
+
+class ExportDialog(ModalScreen[ExportOptions | None]):
+    """Gathers export options; dismisses with them, or ``None`` on cancel."""
+
+    BINDINGS: ClassVar = keymap.bindings(keymap.DIALOG_KEYS)
+
+    def __init__(self, shot: str, base_dir: Path, first_frame: int, last_frame: int,
+                 canvas: tuple[float, float], kind: ExportKind = "png") -> None:
+        super().__init__(classes="dialog-screen")
+        self.shot = shot
+        self.base_dir = base_dir
+        self.first_frame = first_frame
+        self.last_frame = last_frame
+        self.canvas = canvas
+        self.kind: ExportKind = kind
+
+    def compose(self) -> ComposeResult:
+        with Vertical(classes="dialog", id="export"):
+            yield Label("Export frames", classes="dialog-title")
+            with RadioSet(id="export-kind"):
+                yield RadioButton("PNG sequence", value=self.kind == "png", id="kind-png")
+                yield RadioButton("SVG frames", value=self.kind == "svg", id="kind-svg")
+            with Horizontal(classes="field"):
+                yield Label("pattern", classes="field-label")
+                yield Input(default_pattern(self.shot, self.kind), id="export-pattern")
+            with Horizontal(classes="field"):
+                yield Label("frames", classes="field-label")
+                yield Input(f"{self.first_frame}-{self.last_frame}", id="export-frames")
+            with Horizontal(classes="field"):
+                yield Label("size", classes="field-label")
+                width, height = self.canvas
+                yield Input("", placeholder=f"{width:g}×{height:g} (or 1920, 50%)",
+                            id="export-size")
+            with Horizontal(classes="field"):
+                yield Checkbox("guidelines", id="export-guides")
+                yield Checkbox("overwrite", value=True, id="export-overwrite")
+            yield Static("Relative patterns start in the project's folder; ####, %04d or "
+                         "{frame:04d} is the frame number.", classes="dialog-hint")
+            yield Static("", id="dialog-error", classes="dialog-error")
+            with Horizontal(classes="dialog-buttons"):
+                yield Button("Export", variant="primary", id="apply")
+                yield Button("Cancel", id="cancel")
+
+    def on_mount(self) -> None:
+        self.query_one("#export-pattern", Input).focus()
+
+    def on_radio_set_changed(self, event: RadioSet.Changed) -> None:
+        kind: ExportKind = "svg" if event.pressed.id == "kind-svg" else "png"
+        pattern = self.query_one("#export-pattern", Input)
+        if pattern.value == default_pattern(self.shot, self.kind):
+            pattern.value = default_pattern(self.shot, kind)
+        self.kind = kind
+
+    def options(self) -> ExportOptions:
+        """The options as typed.
+
+        Raises:
+            InputError: for a bad pattern, frame range or size.
+        """
+        pattern = self.query_one("#export-pattern", Input).value.strip()
+        parse_pattern(pattern)
+        frames = parse_frames(self.query_one("#export-frames", Input).value,
+                              first=self.first_frame, last=self.last_frame, source="frames")
+        width, scale = parse_size(self.query_one("#export-size", Input).value)
+        return ExportOptions(
+            kind=self.kind, pattern=pattern, frames=frames, width=width, scale=scale,
+            guides=self.query_one("#export-guides", Checkbox).value,
+            overwrite=self.query_one("#export-overwrite", Checkbox).value,
+            base_dir=self.base_dir,
+        )
+
+    def apply(self) -> None:
+        """Close with the options, or show what is wrong with them."""
+        try:
+            options = self.options()
+        except InputError as error:
+            self.query_one("#dialog-error", Static).update(error.one_line())
+            return
+        self.dismiss(options)
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        self.apply()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        event.stop()
+        if event.button.id == "apply":
+            self.apply()
+        else:
+            self.dismiss(None)
+
+    def action_close(self) -> None:
+        """Close without exporting."""
+        self.dismiss(None)

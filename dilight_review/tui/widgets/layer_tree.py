@@ -1,0 +1,96 @@
+"""The layer tree: the shot's layer hierarchy with each layer's state for the current pair."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from rich.text import Text
+from textual.widgets import Tree
+from textual.widgets.tree import TreeNode
+
+from dilight_review.scene.model import Scene
+
+#: Mark shown after a layer that needs review (doubtful matches or unmatched curves).
+REVIEW_MARK = "!"
+
+
+@dataclass(frozen=True)
+class LayerSummary:
+    """What the tree shows about one layer in the current pair.
+
+    Attributes:
+        matched: number of matched curve pairs.
+        unmatched: curves left unmatched, both keys together.
+        threshold: the threshold in use, percent.
+        automatic: whether the threshold is the automatic one.
+        needs_review: whether something needs a look (the review mark).
+    """
+
+    matched: int
+    unmatched: int
+    threshold: float
+    automatic: bool
+    needs_review: bool
+
+
+def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
+    """A tree label: ``arm  4↔ 1∅  35% auto !`` (``…`` while the layer is being matched)."""
+    label = Text(name, style="dim" if hidden else "")
+    if hidden:
+        label.append(" (hidden)", style="dim italic")
+    if summary is None:
+        label.append("  …", style="dim")
+        return label
+    label.append(f"  {summary.matched}↔", style="green")
+    label.append(f" {summary.unmatched}∅", style="red" if summary.unmatched else "dim")
+    threshold = f"{summary.threshold:.0f}%"
+    label.append(f"  {threshold} auto" if summary.automatic else f"  {threshold}",
+                 style="dim" if summary.automatic else "bold")
+    if summary.needs_review:
+        label.append(f" {REVIEW_MARK}", style="bold red")
+    return label
+
+
+class LayerTree(Tree[str]):
+    """The layers of a scene; each node's data is the layer's path."""
+
+    DEFAULT_CSS = """
+    LayerTree {
+        height: 1fr;
+    }
+    """
+
+    def __init__(self, scene: Scene, *, id: str | None = None) -> None:
+        super().__init__("layers", id=id)
+        self.scene = scene
+        self.nodes_by_path: dict[str, TreeNode[str]] = {}
+        self._add_layers()
+        self.show_root = False
+        self.guide_depth = 2
+
+    def _add_layers(self) -> None:
+        for layer in self.scene.layers:
+            parent = (self.nodes_by_path.get(layer.parent, self.root)
+                      if layer.parent is not None else self.root)
+            node = parent.add(layer_label(layer.name, layer.hidden, None), data=layer.path,
+                              expand=True, allow_expand=bool(self.scene.children(layer.path)))
+            self.nodes_by_path[layer.path] = node
+
+    def show_summaries(self, summaries: Mapping[str, LayerSummary | None]) -> None:
+        """Relabel every layer from its summary (``None``: still being matched)."""
+        for layer in self.scene.layers:
+            node = self.nodes_by_path[layer.path]
+            node.set_label(layer_label(layer.name, layer.hidden, summaries.get(layer.path)))
+
+    def select_layer(self, path: str) -> None:
+        """Move the cursor to a layer."""
+        node = self.nodes_by_path.get(path)
+        if node is not None and self.cursor_node is not node:
+            self.move_cursor(node)
+
+    @property
+    def selected_layer(self) -> str | None:
+        """The layer under the cursor."""
+        node = self.cursor_node
+        return node.data if node is not None else None

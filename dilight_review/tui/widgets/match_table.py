@@ -1,0 +1,150 @@
+"""The match table: the selected layer's matches in the current pair, and its unmatched
+curves."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from rich.text import Text
+from textual.widgets import DataTable
+from textual.widgets.data_table import CellDoesNotExist
+
+from dilight_review.engine.types import LayerCorrespondence, Match
+from dilight_review.session import DOUBTFUL_CONFIDENCE
+
+#: The other side of an unmatched curve.
+NO_PARTNER = "—"
+#: Longest curve id shown in full; longer ones are shortened with an ellipsis.
+ID_WIDTH = 12
+
+
+@dataclass(frozen=True)
+class MatchRow:
+    """What a row of the table stands for.
+
+    Attributes:
+        a: the curve of key i, or ``None`` for an unmatched curve of key j.
+        b: the curve of key j, or ``None`` for an unmatched curve of key i.
+        match: the match, for a matched pair.
+        forbidden: for an unmatched curve, the partners a user forbade.
+    """
+
+    a: str | None
+    b: str | None
+    match: Match | None = None
+    forbidden: tuple[str, ...] = ()
+
+    @property
+    def key(self) -> str:
+        """The row key in the table."""
+        return f"{self.a or ''}\x1f{self.b or ''}"
+
+    def names(self, side: str, curve_id: str) -> bool:
+        """Whether this row is about curve ``curve_id`` of side ``"a"`` or ``"b"``."""
+        return (self.a if side == "a" else self.b) == curve_id
+
+
+def short_id(curve_id: str) -> str:
+    """A curve id cut to ``ID_WIDTH`` characters."""
+    return curve_id if len(curve_id) <= ID_WIDTH else curve_id[:ID_WIDTH - 1] + "…"
+
+
+def rows_of(result: LayerCorrespondence, forbidden: Iterable[tuple[str, str]] = (),
+            order_a: Iterable[str] = ()) -> list[MatchRow]:
+    """The table's rows: matches and key i's unmatched curves in key i's drawing order, then
+    key j's unmatched curves."""
+    forbids = list(forbidden)
+    position = {curve_id: index for index, curve_id in enumerate(order_a)}
+    rows = [MatchRow(match.a, match.b, match) for match in result.matches]
+    rows += [MatchRow(a, None, forbidden=tuple(b for fa, b in forbids if fa == a))
+             for a in result.unmatched_a]
+    rows.sort(key=lambda row: position.get(row.a or "", len(position)))
+    rows += [MatchRow(None, b, forbidden=tuple(a for a, fb in forbids if fb == b))
+             for b in result.unmatched_b]
+    return rows
+
+
+class MatchTable(DataTable[Text | str]):
+    """Rows of key-i curve, key-j curve, distance, confidence and state."""
+
+    DEFAULT_CSS = """
+    MatchTable {
+        height: 1fr;
+    }
+    """
+
+    def __init__(self, *, id: str | None = None) -> None:
+        super().__init__(id=id, cursor_type="row", zebra_stripes=True)
+        self.rows_by_key: dict[str, MatchRow] = {}
+        self._frames: tuple[int, int] | None = None
+
+    def show_message(self, frames: tuple[int, int], message: str) -> None:
+        """Empty the table and show a message in it (while matching, or on an error)."""
+        self._columns_for(frames)
+        self.clear()
+        self.rows_by_key = {}
+        self.add_row(Text(message, style="dim"), "", "", "", "", key="\x1fmessage")
+
+    def show_rows(self, frames: tuple[int, int], rows: list[MatchRow],
+                  keep: tuple[str, str] | None = None) -> None:
+        """Show rows, keeping the cursor on the curve ``keep = (side, id)`` when it is
+        still there."""
+        self._columns_for(frames)
+        previous_row = self.cursor_row
+        self.clear()
+        self.rows_by_key = {}
+        for row in rows:
+            self.rows_by_key[row.key] = row
+            self.add_row(*self._cells(row), key=row.key)
+        target = previous_row
+        if keep is not None:
+            side, curve_id = keep
+            for index, row in enumerate(rows):
+                if row.names(side, curve_id):
+                    target = index
+                    break
+        if rows:
+            self.move_cursor(row=min(max(target, 0), len(rows) - 1), animate=False)
+
+    def _columns_for(self, frames: tuple[int, int]) -> None:
+        if self._frames == frames and self.columns:
+            return
+        self._frames = frames
+        self.clear(columns=True)
+        self.add_column(f"key {frames[0]}", key="a")
+        self.add_column(f"key {frames[1]}", key="b")
+        self.add_column("dist", key="distance")
+        self.add_column("conf", key="confidence")
+        self.add_column("state", key="state")
+
+    @staticmethod
+    def _cells(row: MatchRow) -> tuple[Text | str, ...]:
+        a = short_id(row.a) if row.a is not None else NO_PARTNER
+        b = short_id(row.b) if row.b is not None else NO_PARTNER
+        match = row.match
+        if match is None:
+            state = Text("forbid" if row.forbidden else "alone", style="red")
+            return a, b, "", "", state
+        distance = Text(f"{match.distance:.1f}", justify="right")
+        low = match.source == "auto" and match.confidence < DOUBTFUL_CONFIDENCE
+        confidence = Text(f"{match.confidence:.2f}", justify="right",
+                          style="bold yellow" if low else "")
+        if match.source == "forced":
+            state = Text("fixed", style="bold green")
+        else:
+            state = Text("auto?" if low else "auto", style="yellow" if low else "dim")
+        if match.reversed:
+            b = f"{b} ↺"
+        return a, b, distance, confidence, state
+
+    @property
+    def selected(self) -> MatchRow | None:
+        """The row under the cursor, if it is a curve row."""
+        if not self.row_count:
+            return None
+        try:
+            key = self.coordinate_to_cell_key(self.cursor_coordinate).row_key.value
+        except CellDoesNotExist:
+            return None
+        return self.rows_by_key.get(key or "")
