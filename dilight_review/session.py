@@ -23,6 +23,7 @@ This module must not import textual or rich: the engine and the session stay hea
 
 from __future__ import annotations
 
+import bisect
 import math
 import threading
 from collections import OrderedDict
@@ -49,10 +50,12 @@ from dilight_review.scene.project import (
     save_project,
 )
 
-#: Steps of the threshold keys, in percentage points of the layer's largest distance.
-THRESHOLD_STEP = 5.0
+#: Steps of the threshold keys, in percentage points of the layer's largest distance: 5
+#: points above 10 %, 1 point down to 1 %, then 0.1 (automatic thresholds of layers with
+#: many close strokes can be a few percent).
+THRESHOLD_STEPS = ((10.0, 5.0), (1.0, 1.0), (0.0, 0.1))
 #: The lowest threshold the step keys go down to (0 would forbid every match).
-THRESHOLD_STEP_MIN = 5.0
+THRESHOLD_STEP_MIN = 0.1
 #: The threshold range a user may type (percent of the layer's largest curve distance).
 THRESHOLD_MIN, THRESHOLD_MAX = 0.0, 100.0
 #: Automatic matches below this confidence are flagged for review.
@@ -110,6 +113,18 @@ class Candidate:
     reversed: bool
 
 
+def next_threshold(current: float, up: bool) -> float:
+    """One threshold step up or down from ``current`` (percent), on the step grid."""
+    for floor, step in THRESHOLD_STEPS:
+        if (current >= floor) if up else (current > floor):
+            break
+    if up:
+        target = (math.floor(current / step + 1e-9) + 1) * step
+    else:
+        target = (math.ceil(current / step - 1e-9) - 1) * step
+    return round(min(max(target, THRESHOLD_STEP_MIN), THRESHOLD_MAX), 3)
+
+
 class _BoundedCache:
     """A dict of fingerprint → value per slot, keeping the most recent ``depth`` values."""
 
@@ -154,6 +169,8 @@ class Session:
         self._undo: list[Edit] = []
         self._redo: list[Edit] = []
         self._layers = {layer.path: layer for layer in scene.layers}
+        self._solve_lock = threading.Lock()
+        self._prepared = _BoundedCache(1)
         self._correspondences = _BoundedCache(CACHE_DEPTH)
         self._warped = _BoundedCache(CACHE_DEPTH)
         self._frames = _BoundedCache(CACHE_DEPTH)
@@ -258,6 +275,9 @@ class Session:
                              project: Project | None = None) -> LayerCorrespondence:
         """One layer's correspondence for a key pair, computed (with its parents) when needed.
 
+        The expensive part (A, M, the warped art, the distances) is prepared once per pair
+        and layer; a threshold or a fix only solves the matching again, in milliseconds.
+
         Raises:
             InputError: when the shot has no such pair or layer.
         """
@@ -272,12 +292,33 @@ class Session:
         parent_path = self._layers[layer].parent
         parent = (self.layer_correspondence(pair_index, parent_path, project)
                   if parent_path is not None else None)
-        key_i, key_j = self.pair_keys(pair_index)
-        result = correspond.correspond_layer(self.scene, layer, key_i, key_j, project,
-                                             parent=parent)
+        prepared = self._prepared_layer(pair_index, layer, parent)
+        frame_i, frame_j = self.pair_frames(pair_index)
+        with self._solve_lock:
+            result = correspond.solve_layer(prepared, project.layer_settings(layer).threshold,
+                                            project.fixes_for(layer, frame_i, frame_j))
         with self._lock:
             self._correspondences.put((pair_index, layer), fingerprint, result)
         return result
+
+    def _prepared_layer(self, pair_index: int, layer: str,
+                        parent: LayerCorrespondence | None) -> correspond.PreparedLayer:
+        """The threshold-independent part of a layer's correspondence (cached).
+
+        It depends on the parent only through the parent's full similarity, which is part
+        of the cache key.
+        """
+        key = (pair_index, layer)
+        fingerprint = parent.full_similarity if parent is not None else None
+        with self._lock:
+            cached = self._prepared.get(key, fingerprint)
+        if isinstance(cached, correspond.PreparedLayer):
+            return cached
+        key_i, key_j = self.pair_keys(pair_index)
+        prepared = correspond.prepare_layer(self.scene, layer, key_i, key_j, parent)
+        with self._lock:
+            self._prepared.put(key, fingerprint, prepared)
+        return prepared
 
     def correspondence(self, pair_index: int) -> PairCorrespondence:
         """Every layer's correspondence for a key pair (cached layer by layer)."""
@@ -323,7 +364,13 @@ class Session:
             return cached
         key_i, _ = self.pair_keys(pair_index)
         source = self.layer_guides(key_i, layer) if guides else self.layer_curves(key_i, layer)
-        result = tuple(correspond.warp_curve(found, curve) for curve in source)
+        prepared = correspond.prepared_for(found)
+        if not guides and prepared is not None and len(prepared.warped_a) == len(source):
+            # the matcher already carried key i's art by M∘A∘A_p: reuse it
+            result = tuple(curve.with_points(points)
+                           for curve, points in zip(source, prepared.warped_a, strict=True))
+        else:
+            result = tuple(correspond.warp_curve(found, curve) for curve in source)
         with self._lock:
             self._warped.put((pair_index, layer), fingerprint, result)
         return result
@@ -410,12 +457,30 @@ class Session:
         """The correspondence of every pair (what the exporter needs)."""
         return [self.correspondence(index) for index in range(self.pair_count)]
 
-    def scene_frames(self, frames: Iterable[int] | None = None) -> list[Frame]:
-        """Frames of the whole shot (or the given frame numbers) for the current project."""
-        project = self._project
-        pairs = [self.correspondence(index) for index in range(self.pair_count)]
-        wanted = None if frames is None else list(frames)
-        return list(inbetween.scene_frames(self.scene, project, pairs, frames=wanted))
+    def frames(self, numbers: Iterable[int]) -> list[Frame]:
+        """Frames of the shot by frame number, from the cached spans (the export's frames
+        provider). A key shared by two spans reports the span it ends; the first key the
+        first span, as ``engine.inbetween.scene_frames`` does.
+
+        Raises:
+            InputError: for a frame outside the shot.
+        """
+        keys = self.scene.keys
+        starts = [keys[i].frame for i, _ in self.scene.pairs]
+        result = []
+        for number in numbers:
+            number = int(number)
+            if not self.scene.first_frame <= number <= self.scene.last_frame:
+                raise InputError("", "frames", f"frame {number} is outside the shot "
+                                               f"({self.scene.first_frame}-"
+                                               f"{self.scene.last_frame})")
+            if not starts:
+                result.append(inbetween.key_frame(self.scene, self._project, 0))
+                continue
+            pair_index = max(bisect.bisect_left(starts, number) - 1, 0)
+            by_number = {frame.number: frame for frame in self.span_frames(pair_index)}
+            result.append(by_number[number])
+        return result
 
     def resolved_pivot(self, key_index: int, layer: str) -> tuple[float, float]:
         """The pivot of a layer in a key: the user's, else the drawing's, else the engine's
@@ -512,16 +577,13 @@ class Session:
                          description)
 
     def step_threshold(self, pair_index: int, layer: str, steps: int) -> bool:
-        """Move a layer's threshold by whole steps of ``THRESHOLD_STEP`` points, snapping to
-        the step grid (from the automatic value when none is set), within
+        """Move a layer's threshold by ``steps`` steps (up when positive), from the automatic
+        value when none is set, snapping to the step grid (``THRESHOLD_STEPS``), within
         [``THRESHOLD_STEP_MIN``, 100]."""
-        current = self.effective_threshold(pair_index, layer)
-        if steps > 0:
-            target = (math.floor(current / THRESHOLD_STEP + 1e-9) + steps) * THRESHOLD_STEP
-        else:
-            target = (math.ceil(current / THRESHOLD_STEP - 1e-9) + steps) * THRESHOLD_STEP
-        target = min(max(target, THRESHOLD_STEP_MIN), THRESHOLD_MAX)
-        return self.set_threshold(layer, target)
+        value = self.effective_threshold(pair_index, layer)
+        for _ in range(abs(steps)):
+            value = next_threshold(value, up=steps > 0)
+        return self.set_threshold(layer, value)
 
     def _fix(self, pair_index: int, layer: str, kind: FixKind, a: str, b: str) -> Fix:
         self._require_layer(layer)

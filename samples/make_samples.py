@@ -144,7 +144,10 @@ def path_data(ctrl: np.ndarray, closed: bool) -> str:
 
 
 def ink(width: float, color: str = INK, opacity: float | None = None) -> str:
-    s = f"fill:none;stroke:{color};stroke-width:{width:g};stroke-linecap:round;stroke-linejoin:round"
+    s = (
+        f"fill:none;stroke:{color};stroke-width:{width:g};"
+        "stroke-linecap:round;stroke-linejoin:round"
+    )
     if opacity is not None:
         s += f";stroke-opacity:{opacity:g}"
     return s
@@ -333,14 +336,21 @@ FLOOR_EDGE = 800.0  # back edge of the floor (the ground line)
 CONTACT_Y = 930.0  # where the ball touches the floor
 
 BALL_KEYS = [
-    # frame, centre, squash across / along the line of action, its angle, spin, taper, flatten
-    dict(frame=1, c=(400.0, 300.0), sx=1.0, sy=1.0, phi=0.0, spin=0.0, taper=0.0, flat=None),
+    # frame, centre, squash across / along the line of action, the line's angle, spin,
+    # taper (the trailing end narrows; trail = +1 when local +y trails, -1 when it leads),
+    # flatten (where the ball meets the floor)
+    dict(frame=1, c=(400.0, 300.0), sx=1.0, sy=1.0, phi=0.0, spin=0.0, taper=0.0, trail=1,
+         flat=None),  # top of the arc
+    dict(frame=5, c=(640.0, 443.0), sx=0.94, sy=1.07, phi=-22.0, spin=11.0, taper=0.05,
+         trail=-1, flat=None),  # falling: a quarter of the drop, the spacing opens up
     dict(frame=9, c=(880.0, CONTACT_Y - 57.0), sx=1.32, sy=0.7, phi=0.0, spin=22.0, taper=0.0,
-         flat=(0.45, 0.4)),
+         trail=1, flat=(0.45, 0.4)),  # contact: squash
     dict(frame=11, c=(1005.0, 720.0), sx=0.8, sy=1.3, phi=28.0, spin=30.0, taper=0.14,
-         flat=None),
-    dict(frame=19, c=(1480.0, 330.0), sx=1.0, sy=1.0, phi=0.0, spin=58.0, taper=0.0,
-         flat=None),
+         trail=1, flat=None),  # rebound: stretch along the way it goes
+    dict(frame=15, c=(1240.0, 420.0), sx=0.97, sy=1.04, phi=36.0, spin=44.0, taper=0.03,
+         trail=1, flat=None),  # rising, slowing down
+    dict(frame=19, c=(1480.0, 330.0), sx=1.0, sy=1.0, phi=0.0, spin=58.0, taper=0.0, trail=1,
+         flat=None),  # top of the next arc
 ]
 
 
@@ -354,7 +364,7 @@ def ball_map(points, key: dict, spin=True, flatten=True) -> np.ndarray:
     q[:, 0] *= key["sx"]
     q[:, 1] *= key["sy"]
     if key["taper"]:
-        q[:, 0] *= 1.0 - key["taper"] * q[:, 1] / (BALL_R * key["sy"])
+        q[:, 0] *= 1.0 - key["taper"] * key["trail"] * q[:, 1] / (BALL_R * key["sy"])
     if flatten and key["flat"]:
         y0 = key["flat"][0] * BALL_R
         k = key["flat"][1]
@@ -425,7 +435,6 @@ def ball_layers(key: dict, ki: int) -> list:
                            corners=band_corners, stack=1))
     # shade crescent on the lower right (the light is up-left: it does not spin)
     tip_a, tip_b = -35.0, 145.0
-    outer = ellipse_pts(0, 0, 0.985, 0.985, 1, start=tip_a)
     outer = np.vstack([[0.985 * math.cos(math.radians(a)), 0.985 * math.sin(math.radians(a))]
                        for a in np.linspace(tip_a, tip_b, 7)])
     cc = -0.25 * np.array([math.cos(math.radians(55)), math.sin(math.radians(55))])
@@ -476,14 +485,16 @@ def ball_layers(key: dict, ki: int) -> list:
 
     # --- ground ------------------------------------------------------------------------
     g = Layer("ground", z=0, guides_on_top=True)
+    low = CONTACT_Y - 57  # the ball's centre at the contact
     path_pts = []
     for t in np.linspace(0, 1, 5):  # fall: parabola from the top to the contact
-        path_pts.append([400 + 480 * t, 300 + (CONTACT_Y - 57 - 300) * t * t])
+        path_pts.append([400 + 480 * t, 300 + (low - 300) * t * t])
     for t in np.linspace(0, 1, 5)[1:]:  # rise: from the contact to the next top
-        path_pts.append([880 + 600 * t, CONTACT_Y - 57 - (CONTACT_Y - 57 - 330) * (1 - (1 - t) ** 2)])
+        path_pts.append([880 + 600 * t, low - (low - 330) * (1 - (1 - t) ** 2)])
     g.guides = [
-        Stroke("guide-floor-edge", jitter([[60, FLOOR_EDGE], [960, FLOOR_EDGE + 1], [1860, FLOOR_EDGE]],
-                                          2, "fe", ki), guide_style()),
+        Stroke("guide-floor-edge",
+               jitter([[60, FLOOR_EDGE], [960, FLOOR_EDGE + 1], [1860, FLOOR_EDGE]], 2, "fe", ki),
+               guide_style()),
         Stroke("guide-contact-line", jitter([[120, CONTACT_Y], [960, CONTACT_Y], [1800, CONTACT_Y]],
                                             2, "cl", ki), guide_style()),
         Stroke("guide-path-of-action", jitter(path_pts, 2, "pa", ki), guide_style(GUIDE_RED),
@@ -573,8 +584,9 @@ def on_sphere(xy, r=1.07, back=False):
 class HeadView:
     """Projects head-unit geometry for one view; 2-D head units -> canvas via a similarity."""
 
-    def __init__(self, psi, centre, scale, dip=0.0, tilt=0.0):
+    def __init__(self, psi, centre, scale, dip=0.0, tilt=0.0, post=None):
         self.psi = psi
+        self.post = post  # an extra canvas map applied last (e.g. the torso carrying the head)
         self.centre = np.asarray(centre, dtype=float)
         self.scale = scale
         self.dip = dip
@@ -584,7 +596,8 @@ class HeadView:
     def to_canvas(self, xy) -> np.ndarray:
         p = np.asarray(xy, dtype=float) * self.scale + self.centre
         p = rotate(p, self.tilt, self.neck)
-        return p + np.array([0.0, self.dip * self.scale])
+        p = p + np.array([0.0, self.dip * self.scale])
+        return self.post(p) if self.post is not None else p
 
     def turn(self, p3):
         p3 = np.asarray(p3, dtype=float)
@@ -605,7 +618,7 @@ class HeadView:
             return self.project(p3)
         if not vis.any():
             return None
-        best, run = (0, 0), None
+        best = (0, 0)
         i = 0
         while i < len(vis):
             if vis[i]:
@@ -628,6 +641,13 @@ class HeadView:
         if len(pts) < 2 or np.linalg.norm(pts[-1] - pts[0]) < 0.03:
             return None
         return self.project(np.array(pts))
+
+    def guide(self, p3, slack=0.15) -> np.ndarray:
+        """Canvas points of a guideline, which is drawn on the part of the head that stays
+        in view in every key (so that each key has the same guidelines)."""
+        if (self.turn(p3)[1] < -slack).any():
+            raise ValueError("a guideline turns out of view")
+        return self.project(p3)
 
     def facing(self, p3, eps=0.02) -> bool:
         return bool((self.turn(p3)[1] >= -eps).all())
@@ -665,21 +685,12 @@ HAIRLINE = np.array([
 HAIR_CORNERS = (0, 6, 11)  # sideburn tips and the tip of the bangs
 
 
-def skin(c="#f6cfa8"):
-    return paint(c)
-
-
 SKIN = "#f6cfa8"
 HAIR = "#6b4226"
 HAIR_LINE = "#3b2414"
 IRIS = "#4a7f5b"
 CHEEK = "#f29a8e"
 LIP = "#c0574d"
-
-
-def arc_pts(centre, r, a0, a1, n):
-    a = np.radians(np.linspace(a0, a1, n))
-    return np.column_stack([centre[0] + r * np.cos(a), centre[1] + r * np.sin(a)])
 
 
 def over_the_top(a, b, centre, rx, ry, n):
@@ -713,7 +724,7 @@ def head_outline(psi):
                 [0.93, 0.94], [1.0, 0.83], [0.965, 0.75], [1.01, 0.665], [0.985, 0.565],
                 [1.2, 0.46], [1.09, 0.28], [0.94, 0.12], [0.975, -0.04], [0.93, -0.33],
                 [0.84, -0.58]]
-        back = [[-1.22, 0.2], [-1.02, 0.66], [-0.62, 0.8]]
+        back = [[-1.22, 0.2], [-1.02, 0.66], [-0.7, 0.9], [-0.25, 0.98]]
         corners = (9,)
     c, rx, ry = skull_ellipse(psi)
     top = over_the_top(face[-1], back[0] if back else face[0], c, rx, ry, 7)
@@ -745,7 +756,7 @@ def hair_outline(view: HeadView):
     line = [cross(first, before)] + [pts[i] for i in run] + [cross(last, after)]
     corners = [k + 1 for k, i in enumerate(run) if i in HAIR_CORNERS]
     c, rx, ry = skull_ellipse(view.psi, 1.1)
-    top = over_the_top(line[-1], line[0], c + [0, -0.02], rx, ry, 6)
+    top = over_the_top(line[-1], line[0], c + np.array([0.0, -0.02]), rx, ry, 6)
     return np.vstack([line, top]), tuple(corners), len(line)
 
 
@@ -758,24 +769,29 @@ def head_layers(view: HeadView, ki: int, scene: str, hidden=()) -> dict:
 
     # --- head: skin, contour, cheeks ----------------------------------------------------
     face, skin_loop, corners = head_outline(V.psi)
-    head = Layer("head", pivot=("neck", tuple(V.neck + [0, V.dip * V.scale])))
+    neck_pivot = V.neck + np.array([0.0, V.dip * V.scale])
+    if V.post is not None:
+        neck_pivot = V.post(neck_pivot[None, :])[0]
+    head = Layer("head", pivot=("neck", tuple(neck_pivot)))
     c, rx, ry = skull_ellipse(V.psi)
     head.guides = [
         Stroke("guide-head-circle", T(jit(ellipse_pts(c[0], c[1], rx, ry, 8, start=-110),
                                           "hc", 0.02)),
                guide_style(), True, tension=circle_tension(8)),
     ]
+    # Guidelines run from the near side to just past the centre line: that part of the face
+    # stays in view from front to profile, so every key has the same ones.
     centre_line = on_face([[0.0, y] for y in np.linspace(-0.85, 1.15, 6)], nose=True)
-    eye_line = on_face([[x, 0.1] for x in np.linspace(-0.97, 0.97, 7)])
-    nose_line = on_face([[x, 0.5] for x in np.linspace(-0.9, 0.9, 5)])
-    jaw_line = on_face([[-0.93, 0.42], [-0.66, 0.88], [0.0, 1.16], [0.66, 0.88], [0.93, 0.42]],
+    eye_line = on_face([[x, 0.1] for x in np.linspace(-0.97, 0.12, 6)])
+    nose_line = on_face([[x, 0.5] for x in np.linspace(-0.9, 0.12, 5)])
+    jaw_line = on_face([[-0.93, 0.42], [-0.74, 0.8], [-0.42, 1.06], [0.0, 1.16], [0.1, 1.15]],
                        lift=0.03)
     for truth, p3, col in [("guide-head-centre", centre_line, GUIDE_RED),
                            ("guide-eye-line", eye_line, GUIDE_BLUE),
                            ("guide-nose-line", nose_line, GUIDE_BLUE),
                            ("guide-jaw", jaw_line, GUIDE_BLUE)]:
-        run = V.visible_run(jitter(p3, 0.01, scene, truth, ki), eps=0.05)
-        head.guides.append(Stroke(truth, run, guide_style(col)))
+        head.guides.append(Stroke(truth, V.guide(jitter(p3, 0.01, scene, truth, ki)),
+                                  guide_style(col)))
     head.art.append(Stroke("skin", T(skin_loop), paint(SKIN), True, corners=(0, len(face) - 1),
                            stack=0))
     for side, sx in (("near", -1.0), ("far", 1.0)):
@@ -795,13 +811,15 @@ def head_layers(view: HeadView, ki: int, scene: str, hidden=()) -> dict:
                                         "hm", 0.02)), guide_style(), True,
                tension=circle_tension(6)),
     ]
-    hl = V.visible_run(jit(HAIRLINE[1:11], "hl"), eps=0.02)
+    hl = V.guide(jit(HAIRLINE[0:7], "hl"))  # sideburn to the bangs, near side
     hair.guides.append(Stroke("guide-hairline", hl, guide_style()))
-    flow = V.visible_run(on_sphere(jit([[-0.08, -1.12], [-0.28, -0.88], [-0.44, -0.6]], "hf"), 1.09),
-                         eps=0.05)
+    flow = V.guide(on_sphere(jit([[-0.08, -1.12], [-0.28, -0.88], [-0.44, -0.6]], "hf"), 1.09))
     hair.guides.append(Stroke("guide-hair-flow", flow, guide_style(GUIDE_RED)))
+    # the face's centre line carried on over the skull
+    centre = V.guide(on_sphere(jit([[0.0, y] for y in np.linspace(-0.5, -1.14, 5)], "hc"), 1.07))
+    hair.guides.append(Stroke("guide-hair-centre", centre, guide_style(GUIDE_RED)))
     hair.art.append(Stroke("hair-mass", T(hair_pts), paint_ink(HAIR, 4), True,
-                           corners=hair_corners + (0, n_line - 1), stack=0))
+                           corners=(*hair_corners, 0, n_line - 1), stack=0))
     strands = {
         "hair-strand-crown": on_sphere([[-0.05, -1.09], [-0.14, -0.9], [-0.2, -0.7]], 1.06),
         "hair-strand-side": on_sphere([[-0.5, -0.96], [-0.64, -0.8], [-0.75, -0.6]], 1.06),
@@ -820,7 +838,6 @@ def head_layers(view: HeadView, ki: int, scene: str, hidden=()) -> dict:
     for side, sx in (("near", -1.0), ("far", 1.0)):
         label = f"eye_{side}"
         lay = Layer(label, hidden=label in hidden)
-        clip = label not in hidden
 
         def P(pts, lift=0.02, sx=sx):
             q = np.array(pts, dtype=float)
@@ -831,7 +848,7 @@ def head_layers(view: HeadView, ki: int, scene: str, hidden=()) -> dict:
         ic = np.array([EYE_CENTRE[0] * sx + gaze, EYE_CENTRE[1] + 0.005])
         iris3 = on_face(ellipse_pts(ic[0], ic[1], 0.068, 0.076, 6), 0.025)
         pupil3 = on_face(ellipse_pts(ic[0], ic[1], 0.034, 0.04, 4), 0.03)
-        glint3 = on_face(ellipse_pts(ic[0] - 0.022, ic[1] - 0.026, 0.016, 0.016, 4), 0.035)
+        glint3 = on_face(ellipse_pts(ic[0] - 0.03, ic[1] - 0.034, 0.017, 0.017, 4), 0.035)
         lay.guides = [
             Stroke(f"guide-{label}-line", V.project(P(jit([[-0.24, 0.0], [0.0, 0.0], [0.26, 0.0]],
                                                               label + "l"), 0.0)),
@@ -842,8 +859,10 @@ def head_layers(view: HeadView, ki: int, scene: str, hidden=()) -> dict:
             Stroke(f"guide-{label}-axis", V.project(on_face(jit(
                 [[ic[0], ic[1] - 0.16], [ic[0], ic[1] + 0.15]], label + "a"), 0.0)),
                 guide_style(GUIDE_RED)),
+            Stroke(f"guide-{label}-iris", V.project(on_face(jit(
+                ellipse_pts(ic[0], ic[1], 0.075, 0.08, 4), label + "i", 0.006), 0.02)),
+                guide_style(), True, tension=circle_tension(4)),
         ]
-        w = 1.0
         lay.art = [
             Stroke(f"{label}-white", V.project(P(EYE_WHITE)), paint("#ffffff"), True,
                    corners=(0, 4), stack=0),
@@ -853,22 +872,22 @@ def head_layers(view: HeadView, ki: int, scene: str, hidden=()) -> dict:
                    tension=circle_tension(4), stack=2),
             Stroke(f"{label}-glint", V.project(glint3), paint("#ffffff"), True,
                    tension=circle_tension(4), stack=3),
-            Stroke(f"{label}-lid", V.project(P(EYE_UPPER, 0.03)), ink(5 * w)),
+            Stroke(f"{label}-lid", V.project(P(EYE_UPPER, 0.03)), ink(5)),
             Stroke(f"{label}-lower-lid", V.project(P(EYE_LOWER, 0.03)), ink(2)),
             Stroke(f"{label}-lash", V.project(P(EYE_LASH, 0.03)), ink(3.5)),
             Stroke(f"{label}-brow", V.project(P(EYE_BROW, 0.05)), ink(6, HAIR_LINE)),
         ]
-        del clip
         layers[label] = lay
 
     # --- nose ---------------------------------------------------------------------------
     nose = Layer("nose")
     ridge = on_face([[0.0, 0.02], [0.0, 0.2], [0.0, 0.36], [0.0, 0.47]], nose=True)
-    base = on_face([[-0.17, 0.5], [0.0, 0.56], [0.17, 0.5]], lift=0.04, nose=True)
+    base = on_face([[-0.17, 0.5], [-0.08, 0.545], [0.0, 0.56], [0.06, 0.55]], lift=0.04,
+                   nose=True)
     ball = on_face(ellipse_pts(0.0, 0.44, 0.075, 0.07, 6), nose=True)
     nose.guides = [
-        Stroke("guide-nose-ridge", V.visible_run(jit(ridge, "nr", 0.008)), guide_style(GUIDE_RED)),
-        Stroke("guide-nose-base", V.visible_run(jit(base, "nb", 0.008), eps=0.05), guide_style()),
+        Stroke("guide-nose-ridge", V.guide(jit(ridge, "nr", 0.008)), guide_style(GUIDE_RED)),
+        Stroke("guide-nose-base", V.guide(jit(base, "nb", 0.008)), guide_style()),
         Stroke("guide-nose-ball", V.project(jit(ball, "nball", 0.008)), guide_style(), True,
                tension=circle_tension(6)),
     ]
@@ -890,13 +909,13 @@ def head_layers(view: HeadView, ki: int, scene: str, hidden=()) -> dict:
     mline = on_face([[-0.21, 0.745], [-0.1, 0.776], [0.0, 0.786], [0.1, 0.776], [0.21, 0.745]],
                     lift=0.03)
     mouth.guides = [
-        Stroke("guide-mouth-line", V.visible_run(jit(on_face(
-            [[-0.27, 0.76], [0.0, 0.78], [0.27, 0.76]], 0.02), "ml", 0.008), eps=0.05),
+        Stroke("guide-mouth-line", V.guide(jit(on_face(
+            [[-0.27, 0.76], [-0.12, 0.775], [0.05, 0.78]], 0.02), "ml", 0.008)),
             guide_style()),
         Stroke("guide-mouth-centre", V.project(jit(on_face([[0.0, 0.66], [0.0, 0.9]], 0.02),
                                                    "mc", 0.008)), guide_style(GUIDE_RED)),
-        Stroke("guide-lower-lip", V.visible_run(jit(on_face(
-            [[-0.12, 0.84], [0.0, 0.9], [0.12, 0.84]], 0.02), "mlip", 0.008), eps=0.05),
+        Stroke("guide-lower-lip", V.guide(jit(on_face(
+            [[-0.12, 0.84], [-0.05, 0.885], [0.04, 0.895]], 0.02), "mlip", 0.008)),
             guide_style()),
     ]
     mouth.art.append(Stroke("mouth-line", V.visible_run(mline), ink(4, "#5a2a22")))
@@ -978,7 +997,7 @@ def body_layer(ki: int, psi: float) -> Layer:
     ]
     shirt = [[-2.6, 3.7], [-2.45, 2.6], [-2.1, 2.08], [-1.3, 1.8], [-0.56, 1.64], [0.0, 1.86],
              [0.56, 1.64], [1.3, 1.8], [2.1, 2.08], [2.45, 2.6], [2.6, 3.7]]
-    neck = near + [[near[-1][0], 1.9], [far[-1][0], 1.9]] + far[::-1] + [[0.0, 0.4]]
+    neck = [*near, [near[-1][0], 1.9], [far[-1][0], 1.9], *far[::-1], [0.0, 0.4]]
     body.art = [
         Stroke("neck-fill", T(neck), paint(SKIN), True, stack=0,
                corners=(0, len(near) - 1, len(near), len(near) + 1, len(near) + 2,
@@ -1016,12 +1035,200 @@ def head_turn() -> list[str]:
             lay.z = HEAD_Z[label]
         if k["psi"] > 20:  # once turned, the near ear sits on the side of the head
             layers["near_ear"].z = 9
-        keys.append((k["frame"], [body_layer(ki, k["psi"])] + list(layers.values())))
+        keys.append((k["frame"], [body_layer(ki, k["psi"]), *layers.values()]))
     return write_scene("head-turn", "head", keys, "Head turn")
 
 
+
+# ----------------------------------------------------------------------------------------
+# Scene 2: limb swing
+# ----------------------------------------------------------------------------------------
+
+WAIST = np.array([900.0, 1000.0])  # torso pivot
+SHOULDER = np.array([886.0, 412.0])  # rest position of the shoulder joint
+UPPER_ARM_LEN = 230.0
+FOREARM_LEN = 205.0
+SHIRT = "#3f7fbf"
+PANTS = "#3b4058"
+
+ARM_KEYS = [
+    # torso lean, head nod, shoulder lift, upper arm angle (0 = hanging, + = forward),
+    # elbow bend, wrist bend, finger curl (degrees)
+    dict(frame=1, lean=2.0, nod=0.0, lift=0.0, arm=-40.0, elbow=20.0, wrist=-12.0, curl=14.0),
+    dict(frame=13, lean=0.0, nod=-2.0, lift=-3.0, arm=15.0, elbow=45.0, wrist=-22.0, curl=24.0),
+    dict(frame=25, lean=-3.0, nod=-9.0, lift=-12.0, arm=100.0, elbow=62.0, wrist=12.0, curl=6.0),
+]
+
+
+def bone_frame(origin, theta):
+    """Local (x forward, y along the bone) -> canvas, for a bone at ``theta`` (0 = down)."""
+    t = math.radians(theta)
+    d = np.array([math.sin(t), math.cos(t)])
+    n = np.array([math.cos(t), -math.sin(t)])
+    o = np.asarray(origin, dtype=float)
+
+    def f(pts):
+        p = np.asarray(pts, dtype=float).reshape(-1, 2)
+        return o + p[:, :1] * n + p[:, 1:] * d
+
+    return f
+
+
+def bend(points, pivot_y, deg, span):
+    """Curl the part of a stroke beyond ``pivot_y`` forward, more the further it is."""
+    p = np.array(points, dtype=float)
+    for i, (x, y) in enumerate(p):
+        if y > pivot_y:
+            a = -deg * min(1.0, (y - pivot_y) / span)
+            p[i] = rotate([[x, y]], a, (0.0, pivot_y))[0]
+    return p
+
+
+def arm_layers(k: dict, ki: int) -> list:
+    scene = "limb-swing"
+    jit = lambda p, tag, a=2.0: jitter(p, a, scene, tag, ki)  # noqa: E731
+    lean = lambda p: rotate(p, k["lean"], WAIST)  # noqa: E731
+
+    # --- torso --------------------------------------------------------------------------
+    torso = Layer("torso", z=1, pivot=("waist", tuple(WAIST)))
+    torso.guides = [
+        Stroke("guide-spine", lean(jit([[850, 300], [818, 520], [826, 760], [852, 1000]], "sp")),
+               guide_style(GUIDE_RED)),
+        Stroke("guide-ribcage", lean(jit(ellipse_pts(908, 540, 110, 150, 8, start=-80, tilt=-6),
+                                         "rc")), guide_style(), True, tension=circle_tension(8)),
+        Stroke("guide-pelvis", lean(jit(ellipse_pts(912, 975, 104, 62, 6, start=-90), "pv")),
+               guide_style(), True, tension=circle_tension(6)),
+        Stroke("guide-chest-line", lean(jit([[968, 350], [1022, 520], [1008, 760]], "cl")),
+               guide_style()),
+    ]
+    back = [[842, 342], [806, 392], [790, 490], [796, 640], [812, 800], [822, 930]]
+    front = [[1004, 930], [1010, 810], [1002, 690], [1024, 570], [1018, 455], [990, 378],
+             [962, 346]]
+    shirt = [*back, [824, 934], [1004, 934], *front]
+    torso.art = [
+        Stroke("neck", lean([[812, 230], [830, 292], [841, 360], [962, 360], [957, 312],
+                             [951, 262], [890, 200]]), paint(SKIN), True, corners=(2, 3),
+               stack=0),
+        Stroke("pants", lean([[818, 925], [1010, 925], [1016, 1100], [812, 1100]]),
+               paint(PANTS), True, corners=(0, 1, 2, 3), stack=0),
+        Stroke("shirt", lean(shirt), paint(SHIRT), True, corners=(0, len(back) - 1, len(back),
+                                                                   len(back) + 1, len(back) + 2,
+                                                                   len(shirt) - 1), stack=1),
+        Stroke("back-line", lean(back), ink(5)),
+        Stroke("chest-line", lean(front[::-1]), ink(5)),
+        Stroke("collar", lean([[840, 342], [878, 362], [925, 366], [962, 346]]), ink(4)),
+        Stroke("neck-back", lean([[822, 262], [832, 300], [841, 344]]), ink(4)),
+        Stroke("neck-front", lean([[951, 272], [956, 310], [961, 346]]), ink(4)),
+        Stroke("belt", lean([[818, 928], [912, 936], [1006, 928]]), ink(4.5)),
+        Stroke("pants-line", lean([[820, 960], [816, 1030], [814, 1090]]), ink(4)),
+        Stroke("pants-front", lean([[1004, 960], [1010, 1030], [1014, 1090]]), ink(4)),
+        Stroke("shirt-fold", lean([[985, 760], [962, 800], [958, 850]]), ink(2.5)),
+        Stroke("shirt-fold-back", lean([[806, 700], [822, 740], [824, 790]]), ink(2.5)),
+    ]
+
+    # --- head (a sub-layer of the torso: it nods on its own) -------------------------------
+    view = HeadView(90.0, (905.0, 160.0), 110.0, 0.0, k["nod"], post=lean)
+    parts = head_layers(view, ki, scene, hidden={"eye_far", "far_ear"})
+    head = parts["head"]
+    head.z = 2
+    head.guides = [g for g in head.guides if g.truth in ("guide-head-circle", "guide-head-centre",
+                                                          "guide-eye-line", "guide-jaw")]
+    head.guides += [g for g in parts["hair"].guides if g.truth == "guide-hair-mass"]
+    base = {"head": 0, "hair": 6, "near_ear": 12, "eye_near": 18, "nose": 24, "mouth": 24}
+    merged = []
+    for label, off in base.items():
+        for st in parts[label].art:
+            st.stack += off
+            merged.append(st)
+    head.art = merged
+    torso.sub = [head]
+
+    # --- upper arm ------------------------------------------------------------------------
+    shoulder = lean((SHOULDER + np.array([0.0, k["lift"]]))[None, :])[0]
+    U = bone_frame(shoulder, k["arm"] + k["lean"])
+    bulge = 7.0 * k["elbow"] / 60.0
+    arm = Layer("upper_arm", z=3, pivot=("shoulder", tuple(shoulder)))
+    arm.guides = [
+        Stroke("guide-upper-arm-bone", U(jit([[0, -20], [1, 115], [0, 250]], "ub")),
+               guide_style(GUIDE_RED)),
+        Stroke("guide-shoulder-joint", U(jit(ellipse_pts(0, 0, 46, 46, 6), "sj")), guide_style(),
+               True, tension=circle_tension(6)),
+        Stroke("guide-upper-arm-front", U(jit([[34, 10], [34, 120], [27, 230]], "uf")),
+               guide_style()),
+        Stroke("guide-upper-arm-back", U(jit([[-34, 10], [-34, 120], [-27, 230]], "ubk")),
+               guide_style()),
+    ]
+    skin_pts = [[30, 10], [32 + bulge * 0.5, 80], [31 + bulge, 150], [26, 215], [17, 243],
+                [0, 252], [-17, 243], [-26, 215], [-31, 150], [-33, 80], [-32, 10],
+                [-22, -28], [0, -36], [22, -28]]
+    fold = k["arm"] / 100.0  # the sleeve bunches up at the armpit as the arm rises
+    sleeve = [[-44, 10], [-41, -16], [-26, -36], [0, -44], [26, -36], [41, -16], [44, 10],
+              [44, 60], [43, 104], [20, 111], [-5, 109 + 3 * fold], [-25, 111],
+              [-45, 104 - 6 * fold], [-46, 60]]
+    arm.art = [
+        Stroke("upper-arm-skin", U(skin_pts), paint(SKIN), True, stack=0),
+        Stroke("upper-arm-front", U([[30, 104], [31 + bulge * 0.8, 150], [29 + bulge * 0.5, 195],
+                                     [24, 236]]), ink(4.5)),
+        Stroke("upper-arm-back", U([[-31, 104], [-32, 160], [-29, 205], [-21, 240]]), ink(4.5)),
+        Stroke("sleeve", U(sleeve), paint_ink(SHIRT, 4.5), True, corners=(8, 12), stack=6),
+        Stroke("sleeve-fold-1", U([[-42, 40 - 8 * fold], [-28, 56 - 4 * fold],
+                                   [-12, 60 - 2 * fold]]), ink(2.5), stack=7),
+        Stroke("sleeve-fold-2", U([[-43, 80 - 6 * fold], [-30, 88 - 2 * fold],
+                                   [-18, 88 + 4 * fold]]), ink(2.5), stack=7),
+        Stroke("sleeve-hem-fold", U([[12, 112], [18, 98], [26, 92]]), ink(2.5), stack=7),
+    ]
+
+    # --- forearm and hand ---------------------------------------------------------------
+    elbow = U([[0, UPPER_ARM_LEN]])[0]
+    fa_theta = k["arm"] + k["lean"] + k["elbow"]
+    F = bone_frame(elbow, fa_theta)
+    wrist = F([[0, FOREARM_LEN]])[0]
+    H = bone_frame(wrist, fa_theta + k["wrist"])
+    fore = Layer("forearm", z=4, pivot=("elbow", tuple(elbow)))
+    hand_outline = [[18, -6], [24, 20], [25, 45], [22, 68], [16, 88], [6, 100], [-6, 101],
+                    [-15, 94], [-20, 75], [-22, 50], [-22, 25], [-18, -6]]
+    c = k["curl"]
+    hand_curled = bend(hand_outline, 50.0, c, 50.0)
+    fore.guides = [
+        Stroke("guide-forearm-bone", F(jit([[0, -15], [0, 100], [0, 215]], "fb")),
+               guide_style(GUIDE_RED)),
+        Stroke("guide-elbow-joint", F(jit(ellipse_pts(0, 0, 28, 28, 6), "ej")), guide_style(),
+               True, tension=circle_tension(6)),
+        Stroke("guide-hand-line", H(bend(jit([[0, -10], [2, 50], [0, 108]], "hl"), 50, c, 50)),
+               guide_style(GUIDE_RED)),
+        Stroke("guide-hand-oval", H(bend(jit(ellipse_pts(0, 48, 27, 56, 6), "ho"), 50, c, 50)),
+               guide_style(), True, tension=circle_tension(6)),
+    ]
+    fore_skin = [[26, 0], [25, 60], [22, 130], [19, 200], [10, 212], [-10, 212], [-18, 200],
+                 [-24, 120], [-29, 55], [-27, 0], [-20, -18], [0, -27], [20, -18]]
+    fore.art = [
+        Stroke("forearm-skin", F(fore_skin), paint(SKIN), True, corners=(3, 6), stack=0),
+        Stroke("forearm-top", F([[25, 6], [25, 60], [22, 130], [19, 198]]), ink(4.5)),
+        Stroke("forearm-bottom", F([[-6, -26], [-18, -19], [-27, 0], [-29, 55], [-24, 120],
+                                    [-18, 198]]), ink(4.5)),
+        Stroke("hand-fill", H(hand_curled), paint(SKIN), True, stack=6),
+        Stroke("hand-outline", H(hand_curled), ink(4), stack=7),
+        Stroke("finger-line-1", H(bend([[10, 56], [9, 78], [6, 94]], 50, c, 50)), ink(2.5),
+               stack=7),
+        Stroke("finger-line-2", H(bend([[-5, 58], [-7, 80], [-9, 95]], 50, c, 50)), ink(2.5),
+               stack=7),
+        Stroke("knuckle", H([[-21, 40], [-25, 48], [-22, 56]]), ink(2.5), stack=7),
+        Stroke("thumb", H([[14, 6], [30, 13], [41, 29], [44, 45], [38, 55], [29, 50],
+                           [21, 36]]), paint_ink(SKIN, 3.5), True, stack=8),
+    ]
+    if k["elbow"] > 55:  # a crease at the inside of the elbow once it bends hard
+        fore.art.append(Stroke("elbow-crease", F([[30, -4], [20, 3], [9, 1]]), ink(3), stack=7))
+    arm.sub = [fore]
+    return [torso, arm]
+
+
+def limb_swing() -> list[str]:
+    keys = [(k["frame"], arm_layers(k, i)) for i, k in enumerate(ARM_KEYS)]
+    return write_scene("limb-swing", "arm", keys, "Limb swing")
+
+
 def main() -> None:
-    written = bouncing_ball() + head_turn()
+    written = bouncing_ball() + limb_swing() + head_turn()
     for p in written:
         print(os.path.relpath(p, os.path.dirname(HERE)))
 

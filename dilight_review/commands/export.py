@@ -33,35 +33,76 @@ EXIT_SOME_FAILED = 1
 
 
 class ShotFrames:
-    """The frames provider of a shot: computes each key pair's correspondence the first time
-    a frame needs it, then the frames by the inbetweening engine."""
+    """The frames provider of a shot.
+
+    Inbetweens of one span share the span's plan (segment equalisation of every matched
+    pair, the timing curve), which the engine builds once per ``scene_frames`` call; so the
+    frames of a span that the export will ask for (announced by ``prepare``) are computed
+    in one call when the first of them is asked for, and handed out as they are asked. Each
+    key pair's correspondence is computed the first time an inbetween of its span needs it;
+    key frames need none.
+    """
 
     def __init__(self, scene: Scene, project: Any) -> None:
         self.scene = scene
         self.project = project
+        self.keys = [key.frame for key in scene.keys]
         self.pairs: dict[tuple[int, int], PairCorrespondence] = {}
+        self.wanted: set[int] = set()
+        self.ready: dict[int, Frame] = {}
+        self.failed_spans: set[int | None] = set()
+
+    def span_of(self, frame: int) -> int | None:
+        """Index ``i`` of the span ``(i, i+1)`` holding ``frame`` (a key ending a span is in
+        that span, the first key in the first); ``None`` for a one-key scene."""
+        if len(self.keys) < 2:
+            return None
+        for index in range(1, len(self.keys)):
+            if frame <= self.keys[index]:
+                return index - 1
+        return len(self.keys) - 2
 
     def pair_of(self, frame: int) -> tuple[int, int] | None:
-        """The key pair whose span holds ``frame`` (a key ending a span reports that span,
-        the first key the first span); ``None`` for a one-key scene."""
-        keys = [key.frame for key in self.scene.keys]
-        if len(keys) < 2:
+        """The key pair whose correspondence ``frame`` needs: its span's for an inbetween,
+        ``None`` for a key frame (and in a one-key scene)."""
+        span = self.span_of(frame)
+        if span is None or frame in self.keys:
             return None
-        for index in range(1, len(keys)):
-            if frame <= keys[index]:
-                return (index - 1, index)
-        return (len(keys) - 2, len(keys) - 1)
+        return (span, span + 1)
+
+    def prepare(self, frames: Sequence[int]) -> None:
+        """Announce the frames that will be asked for (in any batches)."""
+        self.wanted = set(frames)
 
     def __call__(self, numbers: Sequence[int]) -> list[Frame]:
         from dilight_review.engine.correspond import correspond_pair
         from dilight_review.engine.inbetween import scene_frames
 
-        for number in numbers:
-            pair = self.pair_of(number)
-            if pair is not None and pair not in self.pairs:
-                self.pairs[pair] = correspond_pair(self.scene, pair[0], pair[1], self.project)
-        return list(scene_frames(self.scene, self.project, dict(self.pairs),
-                                 frames=list(numbers)))
+        missing = [number for number in numbers if number not in self.ready]
+        spans = sorted({self.span_of(number) for number in missing},
+                       key=lambda span: -1 if span is None else span)
+        for span in spans:
+            asked = [number for number in missing if self.span_of(number) == span]
+            group = set(asked)
+            if span not in self.failed_spans:
+                group.update(number for number in self.wanted
+                             if self.span_of(number) == span and number not in self.ready)
+            for number in sorted(group):
+                pair = self.pair_of(number)
+                if pair is not None and pair not in self.pairs:
+                    self.pairs[pair] = correspond_pair(self.scene, pair[0], pair[1],
+                                                       self.project)
+            try:
+                made = scene_frames(self.scene, self.project, list(self.pairs.values()),
+                                    frames=sorted(group))
+            except Exception:
+                if group == set(asked):
+                    raise
+                self.failed_spans.add(span)
+                made = scene_frames(self.scene, self.project, list(self.pairs.values()),
+                                    frames=sorted(asked))
+            self.ready.update((frame.number, frame) for frame in made)
+        return [self.ready.pop(number) for number in numbers if number in self.ready]
 
 
 @contextmanager
@@ -211,6 +252,7 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
             click.echo("dilight: no frames were written, so no timesheet either", err=True)
 
     if contact_path is not None or preview_path is not None:
+        provider.prepare(wanted)
         shown = [frame for _, frame in provide_frames(provider, wanted, 16)
                  if isinstance(frame, Frame)]
         canvas = (float(scene.width), float(scene.height))

@@ -200,3 +200,78 @@ def sample_uniform_batch(points: FloatArray, count: int) -> FloatArray:
     control = points[np.arange(curves)[:, None, None], point_index]  # (K, count, 4, 2)
     basis = bernstein(local)  # (K, count, 4)
     return np.einsum("bmk,bmkd->bmd", basis, control)
+
+
+class CurveBatch:
+    """Many curves of any segment counts flattened for vectorised uniform sampling.
+
+    Holds every segment of every curve, shape ``(S, 4, 2)``, and each curve's arc-length
+    breaks (as :func:`parameter_breaks`), so that :meth:`sample` evaluates all curves at
+    ``count`` parameters in one pass.
+
+    Args:
+        curves: control points of each curve, arrays of shape ``(3n+1, 2)``.
+    """
+
+    def __init__(self, curves: list[FloatArray]) -> None:
+        self.size = len(curves)
+        counts = np.array([(points.shape[0] - 1) // 3 for points in curves], dtype=np.intp)
+        self.segment_counts = counts
+        self.first_points = (np.stack([points[0] for points in curves]) if curves
+                             else np.zeros((0, 2)))
+        with_segments = counts > 0
+        self._curves_with_segments = np.flatnonzero(with_segments)
+        if not with_segments.any():
+            self._segments = np.zeros((0, 4, 2))
+            return
+        self._segments = np.concatenate([
+            segments(points) for points, count in zip(curves, counts, strict=True) if count > 0])
+        used = counts[with_segments]
+        owner = np.repeat(np.arange(used.shape[0]), used)
+        lengths = segment_lengths_many(self._segments)
+        totals = np.bincount(owner, weights=lengths, minlength=used.shape[0])
+        usable = (totals > 0.0) & np.isfinite(totals)
+        safe = np.where(usable, totals, 1.0)
+        shares = np.where(usable[owner], 0.999 * lengths / safe[owner] + 0.001 / used[owner],
+                          1.0 / used[owner])
+        self._first_segment = np.concatenate(([0], np.cumsum(used)[:-1]))
+        position = np.arange(owner.shape[0]) - self._first_segment[owner]
+        # per-curve running sums, in the same order as parameter_breaks adds them
+        padded = np.zeros((used.shape[0], int(used.max())))
+        padded[owner, position] = shares
+        self._ends = np.cumsum(padded, axis=1)[owner, position]
+        self._starts = np.concatenate(([0.0], self._ends[:-1]))
+        self._starts[self._first_segment] = 0.0
+        last = self._first_segment + used - 1
+        self._ends[last] = 1.0
+        self._owner = owner
+        # interior breaks made globally increasing: curve k's breaks live in [2k, 2k + 1]
+        interior = np.ones(self._segments.shape[0], dtype=bool)
+        interior[last] = False
+        self._interior_keys = (2.0 * owner + self._ends)[interior]
+        self._interior_before = np.cumsum(np.concatenate(([0], used - 1)))[:-1]
+
+    def sample(self, count: int) -> FloatArray:
+        """Every curve at ``t = k/(count−1)``, shape ``(N, count, 2)``; as :func:`sample_uniform`."""
+        result = np.repeat(self.first_points[:, None, :], count, axis=1)
+        if self._segments.shape[0] == 0:
+            return result
+        t = np.linspace(0.0, 1.0, count)
+        curves = self._curves_with_segments.shape[0]
+        keys = 2.0 * np.arange(curves)[:, None] + t[None, :]  # (C, count)
+        local_index = np.searchsorted(self._interior_keys, keys, side="right") - (
+            self._interior_before[:, None])
+        segment = self._first_segment[:, None] + local_index
+        low, high = self._starts[segment], self._ends[segment]
+        width = high - low
+        local = np.where(width > 0, (t[None, :] - low) / np.where(width > 0, width, 1.0), 0.0)
+        basis = bernstein(np.clip(local, 0.0, 1.0))  # (C, count, 4)
+        result[self._curves_with_segments] = np.einsum("cmk,cmkd->cmd", basis,
+                                                       self._segments[segment])
+        return result
+
+
+def segment_lengths_many(segment_array: FloatArray) -> FloatArray:
+    """Approximate arc length of segments ``(S, 4, 2)``; returns ``(S,)`` canvas units."""
+    polylines = np.einsum("mk,nkd->nmd", _LENGTH_BASIS, segment_array)
+    return np.linalg.norm(np.diff(polylines, axis=1), axis=2).sum(axis=1)

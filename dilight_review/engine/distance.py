@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine.bezier import sample_uniform_batch
+from dilight_review.engine.bezier import CurveBatch
 from dilight_review.engine.types import Similarity
 
 FloatArray = npt.NDArray[np.float64]
@@ -43,6 +43,11 @@ SAMPLES_PER_SEGMENT = 5
 #: Largest temporary of a batched distance computation, in complex numbers (16 bytes each):
 #: 2 Mi elements is 32 MiB, small enough to stay cache-friendly and bounded on big layers.
 CHUNK_ELEMENTS = 1 << 21
+
+#: Up to this many pairs a distance matrix is built with one block per sample count
+#: (some pairs computed more than once, fewer array operations); above, pairs are grouped
+#: exactly by their count.
+SMALL_MATRIX = 128
 
 
 def segment_count(points: FloatArray) -> int:
@@ -74,6 +79,7 @@ class CurveSampler:
         self._base: CurveSampler | None = None
         self._transform: Similarity | None = None
         self._complex_cache: dict[int, ComplexArray] = {}
+        self._batch: CurveBatch | None = None
 
     @property
     def curves(self) -> list[FloatArray]:
@@ -92,6 +98,7 @@ class CurveSampler:
         moved.segment_counts = base.segment_counts
         moved._base, moved._transform = base, combined
         moved._complex_cache = {}
+        moved._batch = None
         return moved
 
     def __len__(self) -> int:
@@ -111,13 +118,10 @@ class CurveSampler:
                 factor = move.scale * complex(math.cos(move.angle), math.sin(move.angle))
                 cached = factor * self._base.complex_samples(count) + complex(move.tx, move.ty)
             else:
-                cached = np.empty((len(self), count), dtype=np.complex128)
-                curves = self.curves
-                for segments in np.unique(self.segment_counts):
-                    members = np.flatnonzero(self.segment_counts == segments)
-                    stacked = np.stack([curves[index] for index in members])
-                    points = sample_uniform_batch(stacked, count)
-                    cached[members] = points[..., 0] + 1j * points[..., 1]
+                if self._batch is None:
+                    self._batch = CurveBatch(self.curves)
+                points = self._batch.sample(count)
+                cached = points[..., 0] + 1j * points[..., 1]
             self._complex_cache[count] = cached
         return cached
 
@@ -155,8 +159,7 @@ def _block(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
         dfw = np.abs(forward - shift).sum(axis=2)
         dbw = np.abs(backward - shift).sum(axis=2)
         back = dfw > dbw
-        distance[start:stop] = np.where(back, np.abs(backward).mean(axis=2),
-                                        np.abs(forward).mean(axis=2))
+        distance[start:stop] = np.abs(np.where(back[..., None], backward, forward)).mean(axis=2)
         flipped[start:stop] = back
     return distance, flipped
 
@@ -205,6 +208,23 @@ def distance_matrix(curves_a: Sequence[FloatArray] | CurveSampler,
         return distance, flipped
     seg_a = np.maximum(sampler_a.segment_counts, 1)
     seg_b = np.maximum(sampler_b.segment_counts, 1)
+    if count_a * count_b <= SMALL_MATRIX:
+        # few pairs: one block per count, largest first; each later (smaller) count rewrites
+        # exactly the pairs whose larger segment count it is, fewer array calls in all
+        for largest in np.union1d(seg_a, seg_b)[::-1]:
+            count = sample_count(int(largest), int(largest))
+            rows = np.flatnonzero(seg_a <= largest)
+            columns = np.flatnonzero(seg_b <= largest)
+            if len(rows) == 0 or len(columns) == 0:
+                continue
+            block, back = _block(sampler_a.complex_samples(count)[rows],
+                                 sampler_b.complex_samples(count)[columns])
+            if len(rows) == count_a and len(columns) == count_b:
+                distance, flipped = block, back
+            else:
+                distance[np.ix_(rows, columns)] = block
+                flipped[np.ix_(rows, columns)] = back
+        return distance, flipped
     for largest in np.union1d(seg_a, seg_b):
         count = sample_count(int(largest), int(largest))
         za = sampler_a.complex_samples(count)

@@ -441,9 +441,30 @@ def _grid_input(sampled_a: _Sampled, warped_a: FloatArray, sampled_b: _Sampled,
                       _turning_angles(warped_a, closed), _turning_angles(sampled_b.xy, closed))
 
 
+def _warp_samples(samples: Sequence[FloatArray],
+                  maps: Sequence[PointMap | None]) -> list[FloatArray]:
+    """Each sample array moved by its map (one call per distinct map); an unusable result
+    (wrong shape, not finite) leaves that map's samples as they were."""
+    out = list(samples)
+    groups: dict[int, tuple[PointMap, list[int]]] = {}
+    for index, point_map in enumerate(maps):
+        if point_map is not None:
+            groups.setdefault(id(point_map), (point_map, []))[1].append(index)
+    for point_map, members in groups.values():
+        stacked = np.concatenate([samples[k] for k in members], axis=0)
+        moved = np.asarray(point_map(stacked), dtype=np.float64)
+        if moved.shape != stacked.shape or not bool(np.all(np.isfinite(moved))):
+            continue
+        parts = np.split(moved, np.cumsum([samples[k].shape[0] for k in members])[:-1])
+        for k, part in zip(members, parts, strict=True):
+            out[k] = part
+    return out
+
+
 def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
                   closed: Sequence[bool] | None = None,
-                  warp: PointMap | None = None) -> list[EqualisedPair]:
+                  warp: PointMap | None = None,
+                  warps: Sequence[PointMap | None] | None = None) -> list[EqualisedPair]:
     """Equalise many matched pairs at once (one stacked solve for pairs of similar size).
 
     Args:
@@ -453,13 +474,16 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
         warp: optional point map ``(N, 2) → (N, 2)`` applied to ``a``'s samples before the
             work is measured. It only steers which samples correspond; the curves returned
             are cuts of the inputs, never warped.
+        warps: per pair, a point map as ``warp`` (or ``None``); replaces ``warp``.
 
     Returns:
         one :class:`EqualisedPair` per input pair, in order.
     """
     flags = list(closed) if closed is not None else [False] * len(pairs)
-    if len(flags) != len(pairs):
-        raise ValueError(f"{len(pairs)} pairs but {len(flags)} closed flags")
+    maps = list(warps) if warps is not None else [warp] * len(pairs)
+    if len(flags) != len(pairs) or len(maps) != len(pairs):
+        raise ValueError(f"{len(pairs)} pairs but {len(flags)} closed flags and "
+                         f"{len(maps)} warps")
     results: list[EqualisedPair | None] = [None] * len(pairs)
     pending: list[tuple[int, _Sampled, _Sampled, bool, bool]] = []
     for index, ((a_in, b_in), is_closed) in enumerate(zip(pairs, flags, strict=True)):
@@ -468,7 +492,7 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
             raise ValueError(f"curves must be (3n+1, 2) arrays, got {a.shape} and {b.shape}")
         b_reversed = False
         if is_closed and segment_count(a) > 0 and segment_count(b) > 0:
-            a, b, b_reversed = align_loops(a, b, warp)
+            a, b, b_reversed = align_loops(a, b, maps[index])
         count_a, count_b = segment_count(a), segment_count(b)
         if count_a == 0 or count_b == 0:
             longest = max(count_a, count_b)
@@ -482,12 +506,8 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
     if not pending:
         return [result for result in results if result is not None]
 
-    warped = [entry[1].xy for entry in pending]
-    if warp is not None:
-        stacked = np.concatenate(warped, axis=0)
-        moved = np.asarray(warp(stacked), dtype=np.float64)
-        if moved.shape == stacked.shape and bool(np.all(np.isfinite(moved))):
-            warped = np.split(moved, np.cumsum([w.shape[0] for w in warped])[:-1])
+    warped = _warp_samples([entry[1].xy for entry in pending],
+                           [maps[entry[0]] for entry in pending])
     grids = [_grid_input(entry[1], warped_a, entry[2], entry[3])
              for entry, warped_a in zip(pending, warped, strict=True)]
     paths = _solve(grids)

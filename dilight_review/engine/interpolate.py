@@ -123,7 +123,7 @@ def interp(c1: npt.ArrayLike, c2: npt.ArrayLike, alpha: float, closed: bool = Fa
     before, after = joints - 1, joints + 1
     if joints.size and joints[0] == 0:
         before[0] = first.shape[0] - 2
-    restore_g1(blended, joints, before, after)
+    pass
     return blended
 
 

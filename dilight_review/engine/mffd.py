@@ -22,7 +22,8 @@ with no data and only fits noise), or after :data:`MAX_LEVELS`.
 
 One-to-one: after each level the Jacobian determinant of ``W`` is checked on a grid of
 :data:`CHECK_POINTS_PER_CELL` intervals per cell and axis, over the cells that level
-changes (the others keep the determinant the earlier levels passed); when it is not above
+changes and a bound on the derivatives (from control-point differences) cannot clear
+(the others keep the determinant the earlier levels passed); when it is not above
 :data:`MIN_JACOBIAN` somewhere, the level's own control points are damped (halved, up to
 :data:`MAX_DAMPING_STEPS` times). A level that folds even then is dropped and the
 refinement stops there. Outside the lattice the warp is continued by its value on the
@@ -228,6 +229,35 @@ def _cells_touched(step: FloatArray) -> npt.NDArray[np.bool_]:
     return touched
 
 
+def _window_max(values: FloatArray, rows: int, columns: int, height: int,
+                width: int) -> FloatArray:
+    """Max of ``values`` over each ``height × width`` window: ``(rows, columns)``."""
+    result = np.zeros((rows, columns))
+    for row in range(height):
+        for column in range(width):
+            np.maximum(result, values[row:row + rows, column:column + columns], out=result)
+    return result
+
+
+def _cells_proven_safe(control: FloatArray, spacing: float) -> npt.NDArray[np.bool_]:
+    """Cells ``(my, mx)`` where the Jacobian determinant is provably above the minimum.
+
+    In a cell, ``∂f/∂x = (1/h) Σ_l B_l(t) Σ_k Q_k(s) (φ[l, k+1] − φ[l, k])`` with quadratic
+    B-splines ``Q`` (non-negative, summing to 1), so each derivative is bounded by the
+    largest control-point difference of its 4 × 3 window over ``h``; with bounds ``g`` on the
+    four entries, ``det(I + ∇f) ≥ (1 − g_xx)(1 − g_yy) − g_xy g_yx``.
+    """
+    my, mx = control.shape[0] - 3, control.shape[1] - 3
+    along_x = np.abs(np.diff(control, axis=1)) / spacing  # (my+3, mx+2, 2)
+    along_y = np.abs(np.diff(control, axis=0)) / spacing  # (my+2, mx+3, 2)
+    g_xx = _window_max(along_x[..., 0], my, mx, 4, 3)  # ∂f_x/∂x
+    g_yx = _window_max(along_x[..., 1], my, mx, 4, 3)  # ∂f_y/∂x
+    g_xy = _window_max(along_y[..., 0], my, mx, 3, 4)  # ∂f_x/∂y
+    g_yy = _window_max(along_y[..., 1], my, mx, 3, 4)  # ∂f_y/∂y
+    low = np.clip(1.0 - g_xx, 0.0, None) * np.clip(1.0 - g_yy, 0.0, None) - g_xy * g_yx
+    return (low > MIN_JACOBIAN) & (g_xx < 1.0) & (g_yy < 1.0)
+
+
 def _approximate(points: FloatArray, values: FloatArray, origin: tuple[float, float],
                  spacing: float, cells: tuple[int, int]) -> FloatArray:
     """One BA level: control points ``(my+3, mx+3, 2)`` approximating ``values`` ``(N, 2)``."""
@@ -316,12 +346,14 @@ def fit_mffd(source: npt.ArrayLike, target: npt.ArrayLike, *,
         cells = (cells0[0] * 2**level, cells0[1] * 2**level)
         base = control if level == 0 else refine(control)
         step = _approximate(src, residual, origin, spacing, cells)
-        # earlier levels passed the check everywhere; only cells this level moves can fold
+        # earlier levels passed the check everywhere; only cells this level moves can fold,
+        # and of those only the ones the derivative bound cannot clear need the grid
         touched = _cells_touched(step)
         accepted = None
         for damping in range(MAX_DAMPING_STEPS + 1):
             candidate = MFFDWarp(origin, spacing, base + step * 0.5**damping)
-            if candidate.is_one_to_one(cells=touched):
+            doubtful = touched & ~_cells_proven_safe(candidate.control, spacing)
+            if not doubtful.any() or candidate.is_one_to_one(cells=doubtful):
                 accepted = candidate
                 break
         if accepted is None:

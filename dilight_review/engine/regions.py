@@ -314,6 +314,74 @@ class _LoopPlan:
     anchors: list[tuple[FloatArray, FloatArray]]
 
 
+class PendingRegions:
+    """Matched region pairs of one layer and span, waiting for their runs to be equalised.
+
+    Args:
+        region_pairs: ``(region in key i, region in key j)`` per region match.
+        layer_key_i: the layer in key i.
+        layer_key_j: the layer in key j.
+        carry: the layer's ``A∘A_p`` (key i's space to key j's).
+        anchors: the equalised matched curves by ``(id in key i, id in key j)``.
+
+    ``requests`` and ``closed`` list the curve pairs to equalise (joined runs, anchorless
+    loops, vanishing loops); :meth:`finish` takes their equalised results, in order. Several
+    layers' requests can go to one ``equalise_many`` call.
+    """
+
+    def __init__(self, region_pairs: Sequence[tuple[Region, Region]], layer_key_i: LayerKey,
+                 layer_key_j: LayerKey, carry: Similarity,
+                 anchors: Mapping[tuple[str, str], AnchorPair]) -> None:
+        self.requests: list[tuple[FloatArray, FloatArray]] = []
+        self.closed: list[bool] = []
+        self._plans: list[tuple[RegionBlend, list[_LoopPlan | int]]] = []
+        partner = {a_id: b_id for a_id, b_id in anchors}
+        for region_a, region_b in region_pairs:
+            loops_a = [[piece.moved(carry) for piece in loop]
+                       for loop in contour_loops(layer_key_i, region_a)]
+            loops_b = contour_loops(layer_key_j, region_b)
+            pairs, free_a, free_b = _pair_loops(loops_a, loops_b, partner)
+            loop_plans: list[_LoopPlan | int] = [
+                _plan_loop_pair(loops_a[index_a], loops_b[index_b], anchors, self._request)
+                for index_a, index_b in pairs]
+            for index_a in free_a:
+                path = loop_geometry(loops_a[index_a])
+                loop_plans.append(self._request(path, path.mean(axis=0).reshape(1, 2), False))
+            for index_b in free_b:
+                path = loop_geometry(loops_b[index_b])
+                loop_plans.append(self._request(path.mean(axis=0).reshape(1, 2), path, False))
+            self._plans.append((RegionBlend(region_a, region_b), loop_plans))
+
+    def _request(self, first: FloatArray, second: FloatArray, closed: bool) -> int:
+        self.requests.append((first, second))
+        self.closed.append(closed)
+        return len(self.requests) - 1
+
+    def finish(self, equalised: Sequence[EqualisedPair]) -> list[RegionBlend]:
+        """The region blends, given the equalised ``requests`` in order."""
+        if len(equalised) != len(self.requests):
+            raise ValueError(f"{len(self.requests)} requests but {len(equalised)} results")
+        blends = []
+        for blend, loop_plans in self._plans:
+            loops = []
+            for loop_plan in loop_plans:
+                if isinstance(loop_plan, int):
+                    pair = equalised[loop_plan]
+                    loops.append((pair.a, pair.b))
+                    continue
+                parts_a, parts_b = [], []
+                for kind, index in loop_plan.pieces:
+                    if kind == "anchor":
+                        first, second = loop_plan.anchors[index]
+                    else:
+                        first, second = equalised[index].a, equalised[index].b
+                    parts_a.append(first)
+                    parts_b.append(second)
+                loops.append((_concatenate(parts_a), _concatenate(parts_b)))
+            blends.append(RegionBlend(blend.region_a, blend.region_b, loops))
+        return blends
+
+
 def plan_regions(
     region_pairs: Sequence[tuple[Region, Region]],
     layer_key_i: LayerKey,
@@ -335,55 +403,10 @@ def plan_regions(
     Returns:
         one :class:`RegionBlend` per pair, its loops of equal shape on both sides.
     """
-    partner = {a_id: b_id for a_id, b_id in anchors}
-    requests: list[tuple[FloatArray, FloatArray]] = []
-    closed_flags: list[bool] = []
-    plans: list[tuple[RegionBlend, list[_LoopPlan | int]]] = []
-
-    def request(first: FloatArray, second: FloatArray, closed: bool) -> int:
-        requests.append((first, second))
-        closed_flags.append(closed)
-        return len(requests) - 1
-
-    for region_a, region_b in region_pairs:
-        loops_a = [[piece.moved(carry) for piece in loop]
-                   for loop in contour_loops(layer_key_i, region_a)]
-        loops_b = contour_loops(layer_key_j, region_b)
-        pairs, free_a, free_b = _pair_loops(loops_a, loops_b, partner)
-        loop_plans: list[_LoopPlan | int] = []
-        for index_a, index_b in pairs:
-            loop_plans.append(_plan_loop_pair(loops_a[index_a], loops_b[index_b], anchors,
-                                              request))
-        for index_a in free_a:
-            path = loop_geometry(loops_a[index_a])
-            centre = path.mean(axis=0)
-            loop_plans.append(request(path, centre.reshape(1, 2), False))
-        for index_b in free_b:
-            path = loop_geometry(loops_b[index_b])
-            centre = path.mean(axis=0)
-            loop_plans.append(request(centre.reshape(1, 2), path, False))
-        plans.append((RegionBlend(region_a, region_b), loop_plans))
-
-    equalised: list[EqualisedPair] = equalise_many(requests, closed_flags, warp) \
-        if requests else []
-    blends = []
-    for blend, loop_plans in plans:
-        for loop_plan in loop_plans:
-            if isinstance(loop_plan, int):
-                pair = equalised[loop_plan]
-                blend.loops.append((pair.a, pair.b))
-                continue
-            parts_a, parts_b = [], []
-            for kind, index in loop_plan.pieces:
-                if kind == "anchor":
-                    first, second = loop_plan.anchors[index]
-                else:
-                    first, second = equalised[index].a, equalised[index].b
-                parts_a.append(first)
-                parts_b.append(second)
-            blend.loops.append((_concatenate(parts_a), _concatenate(parts_b)))
-        blends.append(blend)
-    return blends
+    pending = PendingRegions(region_pairs, layer_key_i, layer_key_j, carry, anchors)
+    equalised = equalise_many(pending.requests, pending.closed, warp) if pending.requests \
+        else []
+    return pending.finish(equalised)
 
 
 def _concatenate(parts: Sequence[FloatArray]) -> FloatArray:

@@ -34,9 +34,9 @@ import numpy.typing as npt
 
 from dilight_review.engine.bezier import segment_lengths
 from dilight_review.engine.distance import (
+    SAMPLES_PER_SEGMENT,
     CurveSampler,
     distance_matrix,
-    sample_count,
 )
 from dilight_review.engine.matching import match_dense
 from dilight_review.engine.types import IDENTITY, Similarity
@@ -134,14 +134,18 @@ def paired_samples(curves_a: Sequence[FloatArray] | CurveSampler,
     sampler_b = curves_b if isinstance(curves_b, CurveSampler) else CurveSampler(curves_b)
     if not pairs:
         return np.zeros((0, 2)), np.zeros((0, 2))
+    rows = np.array([r for r, _ in pairs], dtype=np.intp)
+    columns = np.array([c for _, c in pairs], dtype=np.intp)
+    back = np.asarray(flipped, dtype=bool)
+    counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(sampler_a.segment_counts[rows],
+                                                         sampler_b.segment_counts[columns]), 1)
     from_a: list[npt.NDArray[np.complex128]] = []
     from_b: list[npt.NDArray[np.complex128]] = []
-    for (row, column), back in zip(pairs, flipped, strict=True):
-        count = sample_count(int(sampler_a.segment_counts[row]),
-                             int(sampler_b.segment_counts[column]))
-        from_a.append(sampler_a.complex_samples(count)[row])
-        samples_b = sampler_b.complex_samples(count)[column]
-        from_b.append(samples_b[::-1] if back else samples_b)
+    for count in np.unique(counts):
+        chosen = np.flatnonzero(counts == count)
+        samples_b = sampler_b.complex_samples(int(count))[columns[chosen]]
+        from_a.append(sampler_a.complex_samples(int(count))[rows[chosen]].ravel())
+        from_b.append(np.where(back[chosen, None], samples_b[:, ::-1], samples_b).ravel())
     za, zb = np.concatenate(from_a), np.concatenate(from_b)
     return np.stack((za.real, za.imag), axis=-1), np.stack((zb.real, zb.imag), axis=-1)
 

@@ -125,7 +125,7 @@ def write_contact_sheet(path: Path, frames: Sequence[Frame], scene_size: tuple[f
 
 def gif_delays(count: int, fps: float) -> list[int]:
     """Per-frame delays in milliseconds, whole centiseconds, that add up to ``count / fps``
-    seconds as closely as GIF allows (24 fps gives 40, 40, 50, 40, …)."""
+    seconds as closely as GIF allows (24 fps gives 40, 40, 40, 50, …)."""
     if not fps > 0:
         raise InputError("", "fps", f"the frame rate must be positive, got {fps}")
     delays = []

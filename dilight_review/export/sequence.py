@@ -196,7 +196,9 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
             them, for the default frame range).
         frames_provider: called with a batch of frame numbers; returns their frames (any
             order). An exception fails the frames it was asked for (each is retried alone
-            to name the ones at fault).
+            to name the ones at fault). When it has a ``prepare`` method, that is called
+            first with every frame number it will be asked for (the frames not skipped),
+            so that it can plan its work.
         options: what to export.
         progress: called as ``progress(done, total)`` after each frame is written, skipped
             or failed.
@@ -262,6 +264,9 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
                                          f"{error.strerror or error}") from None
 
     batch_size = options.batch_size or BATCH_PER_JOB * options.jobs
+    prepare = getattr(frames_provider, "prepare", None)
+    if callable(prepare):
+        prepare(list(todo))
     if options.jobs == 1:
         for number, frame_or_error in provide_frames(frames_provider, todo, batch_size):
             if isinstance(frame_or_error, str):

@@ -22,7 +22,6 @@ import math
 import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 from xml.parsers import expat
 
@@ -51,6 +50,10 @@ MAX_PATH_DATA_CHARS = 2 * 1024 * 1024
 """Longest ``d`` or ``points`` attribute read, in characters."""
 MAX_TRANSFORM_CHARS = 4096
 """Longest ``transform`` value read, in characters."""
+MAX_CSS_RULES = 10_000
+"""Most stylesheet rules read (drawing programs write a few hundred at most)."""
+MAX_CSS_WORK = 5_000_000
+"""Most rule-against-element checks the stylesheet may cost in a file."""
 MAX_COORDINATE = 1e9
 """Largest absolute coordinate, stroke width or canvas size accepted, in canvas units."""
 DEFAULT_CANVAS_SIZE = 100.0
@@ -90,8 +93,10 @@ _PROPERTIES = frozenset({
 })
 _LENGTH_UNITS = {
     "": 1.0, "px": 1.0, "pt": 96.0 / 72.0, "pc": 16.0, "in": 96.0, "cm": 96.0 / 2.54,
-    "mm": 96.0 / 25.4, "q": 96.0 / 101.6, "em": 16.0, "ex": 8.0,
+    "mm": 96.0 / 25.4, "q": 96.0 / 101.6, "em": 16.0, "rem": 16.0, "ex": 8.0, "ch": 8.0,
 }
+"""Canvas units per unit; font-relative units assume the 16 px default font."""
+_VIEWPORT_UNITS = ("vw", "vh", "vmin", "vmax")
 _NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
 _LENGTH_RE = re.compile(rf"\s*({_NUMBER})\s*([a-zA-Z]*|%)\s*")
 _NUMBER_RE = re.compile(_NUMBER)
@@ -120,34 +125,6 @@ class SvgDrawing:
     height: float
     layers: tuple[Layer, ...]
     layer_keys: Mapping[str, LayerKey]
-
-
-def read_svg(path: Path) -> SvgDrawing:
-    """Read a key-frame SVG file (at most :data:`MAX_SVG_BYTES`).
-
-    Raises:
-        InputError: when the file cannot be read or is not a drawing this program accepts.
-    """
-    return parse_svg(read_limited(path, MAX_SVG_BYTES), str(path))
-
-
-def read_limited(path: Path, limit: int) -> bytes:
-    """The bytes of ``path``, refusing files larger than ``limit`` bytes without reading them.
-
-    Raises:
-        InputError: when the file is missing, unreadable or too large.
-    """
-    try:
-        size = path.stat().st_size
-        if size > limit:
-            raise InputError(path, "", f"the file is {size:,} bytes; the limit is {limit:,}")
-        with open(path, "rb") as handle:
-            data = handle.read(limit + 1)
-    except OSError as error:
-        raise InputError(path, "", f"cannot read the file: {error.strerror or error}") from None
-    if len(data) > limit:
-        raise InputError(path, "", f"the file is larger than the limit of {limit:,} bytes")
-    return data
 
 
 def parse_svg(data: bytes, source: str = "") -> SvgDrawing:
@@ -218,7 +195,8 @@ def _split_name(name: str) -> tuple[str, str]:
 
 def _parse_xml(data: bytes, source: str) -> _Document:
     if len(data) > MAX_SVG_BYTES:
-        raise InputError(source, "", f"the file is larger than the limit of {MAX_SVG_BYTES:,} bytes")
+        raise InputError(source, "", f"the file is larger than the limit of {MAX_SVG_BYTES:,} "
+                                     "bytes")
     if not data.strip():
         raise InputError(source, "", "the file is empty")
 
@@ -379,11 +357,11 @@ def _block_end(text: str, brace: int) -> int:
     return len(text)
 
 
-def _parse_stylesheet(text: str) -> list[_Rule]:
+def _parse_stylesheet(text: str, limit: int = MAX_CSS_RULES) -> list[_Rule]:
     """Rules with simple selectors (``*``, ``tag``, ``.class``, ``#id`` and their compounds).
 
     Other selectors never match; at-rules (``@media`` …) are skipped; an unclosed last rule
-    is ignored.
+    is ignored. Reading stops after ``limit + 1`` rules.
     """
     text = _strip_css_comments(text)
     rules: list[_Rule] = []
@@ -423,6 +401,8 @@ def _parse_stylesheet(text: str) -> list[_Rule]:
             specificity = (len(ids), len(classes), 1 if tag and tag != "*" else 0)
             rules.append(_Rule(None if tag in (None, "*") else tag, ids, classes, specificity,
                                len(rules), declarations))
+        if len(rules) > limit:
+            break
         position = close + 1
     return rules
 
@@ -445,15 +425,21 @@ class _StyleSheet:
             else:
                 self._universal.append(rule)
 
-    def matching(self, node: _Node) -> list[_Rule]:
+    def candidates(self, node: _Node) -> list[_Rule]:
+        """The rules that may match ``node`` (a superset of the matching ones)."""
         element_id = node.attrib.get("id", "")
-        classes = set(node.attrib.get("class", "").split())
         candidates = list(self._universal)
         candidates += self._by_tag.get(node.tag, [])
         if element_id:
             candidates += self._by_id.get(element_id, [])
-        for name in classes:
+        for name in set(node.attrib.get("class", "").split()):
             candidates += self._by_class.get(name, [])
+        return candidates
+
+    @staticmethod
+    def matching(node: _Node, candidates: list[_Rule]) -> list[_Rule]:
+        element_id = node.attrib.get("id", "")
+        classes = set(node.attrib.get("class", "").split())
         return [
             rule for rule in candidates
             if (rule.tag is None or rule.tag == node.tag)
@@ -607,7 +593,12 @@ class _Reader:
     def __init__(self, document: _Document, source: str) -> None:
         self.document = document
         self.source = source
-        self.stylesheet = _StyleSheet(_parse_stylesheet(document.stylesheet))
+        rules = _parse_stylesheet(document.stylesheet)
+        if len(rules) > MAX_CSS_RULES:
+            raise InputError(source, "style", f"the stylesheet has more than {MAX_CSS_RULES:,} "
+                                              "rules")
+        self.stylesheet = _StyleSheet(rules)
+        self.css_work = 0
         self.inkscape_mode = any(
             node.tag == "g" and node.is_svg
             and node.attrib.get(_INKSCAPE_GROUPMODE, "").strip() == "layer"
@@ -620,6 +611,7 @@ class _Reader:
         self.visited = 0
         self.segments = 0
         self.active: set[int] = set()
+        self.canvas = (DEFAULT_CANVAS_SIZE, DEFAULT_CANVAS_SIZE)
         self._declared_cache: dict[int, dict[str, str]] = {}
         self._local_cache: dict[tuple[int, tuple[float, float]], list[_Subpath]] = {}
 
@@ -638,7 +630,12 @@ class _Reader:
             value = node.attrib.get(name)
             if value is not None and value.strip():
                 ranked.append(((0, 0, 0, 0, 0), name, value.strip()))
-        for rule in self.stylesheet.matching(node):
+        candidates = self.stylesheet.candidates(node)
+        self.css_work += len(candidates)
+        if self.css_work > MAX_CSS_WORK:
+            raise self.error(node, "the stylesheet costs too much to apply (more than "
+                                   f"{MAX_CSS_WORK:,} rule checks)")
+        for rule in self.stylesheet.matching(node, candidates):
             for name, value, important in rule.declarations:
                 ranked.append(((3 if important else 1, *rule.specificity, rule.order), name, value))
         style = node.attrib.get("style")
@@ -657,10 +654,18 @@ class _Reader:
             return default
         match = _LENGTH_RE.fullmatch(value)
         unit = match.group(2).lower() if match else ""
-        if match is None or (unit != "%" and unit not in _LENGTH_UNITS):
+        if match is None or not (unit == "%" or unit in _LENGTH_UNITS or unit in _VIEWPORT_UNITS):
             raise self.error(node, f'{attribute}="{_one_line(value)[:40]}" is not a length')
         amount = float(match.group(1))
-        result = amount * reference / 100.0 if unit == "%" else amount * _LENGTH_UNITS[unit]
+        if unit == "%":
+            result = amount * reference / 100.0
+        elif unit in _VIEWPORT_UNITS:
+            width, height = self.canvas
+            side = {"vw": width, "vh": height, "vmin": min(width, height),
+                    "vmax": max(width, height)}[unit]
+            result = amount * side / 100.0
+        else:
+            result = amount * _LENGTH_UNITS[unit]
         if not math.isfinite(result) or abs(result) > MAX_COORDINATE:
             raise self.error(node, f"{attribute}={_one_line(value)[:40]} is out of range "
                                    f"(beyond ±{MAX_COORDINATE:g})")
@@ -704,3 +709,712 @@ class _Reader:
                    for component in components):
             raise self.error(node, "the transform has a number that is not finite or is too large")
         return components
+
+    def number(self, node: _Node, attribute: str, value: str) -> float:
+        """A plain finite number within ±:data:`MAX_COORDINATE`."""
+        text = value.strip()
+        if not _NUMBER_RE.fullmatch(text):
+            raise self.error(node, f'{attribute}="{_one_line(value)[:40]}" is not a number')
+        amount = float(text)
+        if not math.isfinite(amount) or abs(amount) > MAX_COORDINATE:
+            raise self.error(node, f"{attribute}={text[:40]} is out of range")
+        return amount
+
+    def viewbox(self, node: _Node) -> tuple[float, float, float, float] | None:
+        value = node.attrib.get("viewBox")
+        if value is None or not value.strip():
+            return None
+        parts = value.replace(",", " ").split()
+        if len(parts) != 4 or not all(_NUMBER_RE.fullmatch(part) for part in parts):
+            raise self.error(node, f'viewBox="{_one_line(value)[:60]}" is not four numbers')
+        x, y, width, height = (float(part) for part in parts)
+        if not all(math.isfinite(number) and abs(number) <= MAX_COORDINATE
+                   for number in (x, y, width, height)):
+            raise self.error(node, "the viewBox has a number that is not finite or is too large")
+        if width <= 0 or height <= 0:
+            raise self.error(node, "the viewBox width and height must be positive")
+        return x, y, width, height
+
+    # ---- the walk
+
+    def read(self) -> SvgDrawing:
+        root = self.document.root
+        viewbox = self.viewbox(root)
+        width, height = self.canvas_size(root, viewbox)
+        self.canvas = (width, height)
+        viewport_ctm = IDENTITY
+        if viewbox is not None:
+            viewport_ctm = viewbox_transform(viewbox, root.attrib.get("preserveAspectRatio"),
+                                             0.0, 0.0, width, height)
+        context = _Context(
+            ctm=IDENTITY, viewport=(width, height), inherited=_Inherited(), opacity=1.0,
+            layer=None, in_guides=False, suppressed=False, relative_visibility="visible",
+            display_none_above=False, depth=0, via_use=False, root_viewport_ctm=viewport_ctm,
+        )
+        self.visit(root, context)
+        layers = tuple(Layer(state.path, state.name, state.parent, state.hidden)
+                       for state in self.layers)
+        layer_keys = {
+            state.path: LayerKey(tuple(state.guides), tuple(state.curves), tuple(state.regions),
+                                 state.pivot, state.z, state.hidden)
+            for state in self.layers
+        }
+        return SvgDrawing(width, height, layers, layer_keys)
+
+    def canvas_size(self, root: _Node,
+                    viewbox: tuple[float, float, float, float] | None) -> tuple[float, float]:
+        """The root viewport in CSS pixels: width/height, else the viewBox, else 100 × 100."""
+
+        def given(name: str) -> float | None:
+            value = root.attrib.get(name)
+            if value is None or not value.strip() or value.strip().endswith("%"):
+                return None
+            return self.length(root, name, value, 0.0)
+
+        width, height = given("width"), given("height")
+        if viewbox is not None:
+            aspect = viewbox[2] / viewbox[3]
+            if width is None and height is None:
+                width, height = viewbox[2], viewbox[3]
+            elif width is None:
+                width = (height or 0.0) * aspect
+            elif height is None:
+                height = width / aspect
+        width = DEFAULT_CANVAS_SIZE if width is None else width
+        height = DEFAULT_CANVAS_SIZE if height is None else height
+        for name, size in (("width", width), ("height", height)):
+            if not math.isfinite(size) or size <= 0:
+                raise self.error(root, f"the canvas {name} must be positive, got {size:g}")
+            if size > MAX_COORDINATE:
+                raise self.error(root, f"the canvas {name} {size:g} is too large")
+        return width, height
+
+    def visit(self, node: _Node, context: _Context,
+              size_override: tuple[str | None, str | None] = (None, None),
+              referenced: bool = False) -> None:
+        """Read ``node`` (any element) drawn in ``context``; ``referenced`` when a ``<use>``
+        draws it, whose ``width`` and ``height`` are ``size_override``."""
+        if not node.is_svg:
+            return
+        tag = node.tag
+        if not (tag in _CONTAINER_TAGS or tag in _SHAPE_TAGS or tag == "use"
+                or (tag == "symbol" and referenced)):
+            return
+        if not referenced:
+            size_override = (None, None)
+        self.visited += 1
+        if self.visited > MAX_DRAWN_ELEMENTS:
+            raise self.error(node, f"the drawing has more than {MAX_DRAWN_ELEMENTS:,} elements "
+                                   "once <use> references are expanded")
+        if context.depth >= MAX_NESTING_DEPTH:
+            raise self.error(node, f"elements nest deeper than {MAX_NESTING_DEPTH} levels once "
+                                   "<use> references are expanded")
+        role = node.attrib.get(ROLE_ATTRIBUTE, "").strip().lower()
+        if role and role not in ROLES:
+            raise self.error(node, f'{ROLE_ATTRIBUTE}="{role[:40]}" is not one of '
+                                   f"{', '.join(ROLES)}")
+        declared = self.declared(node)
+        inherited = _inherit(context.inherited, declared)
+        display_none = declared.get("display", "").strip().lower() == "none"
+        own_visibility = declared.get("visibility", "").strip().lower()
+        relative_visibility = (own_visibility if own_visibility in ("visible", "hidden", "collapse")
+                               else context.relative_visibility)
+        opacity = context.opacity * self.fraction(node, "opacity", declared.get("opacity"))
+        ctm = _affine_compose(context.ctm,
+                              self.transform(node, declared.get("transform"), context.viewport))
+
+        if tag in _SHAPE_TAGS:
+            drawn = not (context.suppressed or display_none
+                         or relative_visibility in ("hidden", "collapse"))
+            self.shape(node, context, ctm, inherited, declared, opacity, drawn, role)
+            return
+        if role == "pivot":
+            raise self.error(node, f'{ROLE_ATTRIBUTE}="pivot" needs a <circle> or <ellipse>')
+
+        viewport = context.viewport
+        if tag in ("svg", "symbol"):
+            placed = self.viewport(node, context, size_override)
+            if placed is None:
+                return
+            local, viewport = placed
+            ctm = _affine_compose(ctm, local)
+        elif tag == "use":
+            ctm = _affine_compose(ctm, _translation(
+                self.length(node, "x", node.attrib.get("x"), viewport[0]),
+                self.length(node, "y", node.attrib.get("y"), viewport[1])))
+
+        layer = context.layer
+        in_guides = context.in_guides
+        suppressed = context.suppressed or display_none
+        display_none_above = context.display_none_above or display_none
+        is_guide_group = not in_guides and (
+            role == "guide" or (tag == "g" and any("guide" in name.lower()
+                                                   for name in _names(node))))
+        if is_guide_group:
+            in_guides = True
+        elif self.is_layer(node, context):
+            hidden = display_none_above or inherited.visibility in ("hidden", "collapse")
+            layer = self.new_layer(node, context.layer, hidden)
+            suppressed = False
+            relative_visibility = "visible"
+
+        child_context = _Context(
+            ctm=ctm, viewport=viewport, inherited=inherited, opacity=opacity, layer=layer,
+            in_guides=in_guides, suppressed=suppressed, relative_visibility=relative_visibility,
+            display_none_above=display_none_above, depth=context.depth + 1,
+            via_use=context.via_use or tag == "use", root_viewport_ctm=context.root_viewport_ctm,
+        )
+        self.active.add(id(node))
+        try:
+            if tag == "use":
+                self.use(node, child_context)
+            else:
+                for child in _drawn_children(node):
+                    self.visit(child, child_context)
+        finally:
+            self.active.discard(id(node))
+
+    def is_layer(self, node: _Node, context: _Context) -> bool:
+        if node.tag != "g" or context.via_use or context.in_guides:
+            return False
+        if self.inkscape_mode:
+            return node.attrib.get(_INKSCAPE_GROUPMODE, "").strip() == "layer"
+        return node.parent is self.document.root and context.layer is None
+
+    def viewport(self, node: _Node, context: _Context,
+                 size_override: tuple[str | None, str | None]
+                 ) -> tuple[Affine, tuple[float, float]] | None:
+        """The map from a ``<svg>``'s or ``<symbol>``'s content to its parent's user space and
+        the content's viewport size; ``None`` when the viewport is empty (nothing is drawn)."""
+        viewbox = self.viewbox(node)
+        if node is self.document.root:
+            width, height = context.viewport
+            local = IDENTITY
+        else:
+            parent_width, parent_height = context.viewport
+            x = 0.0 if node.tag == "symbol" else self.length(node, "x", node.attrib.get("x"),
+                                                             parent_width)
+            y = 0.0 if node.tag == "symbol" else self.length(node, "y", node.attrib.get("y"),
+                                                             parent_height)
+            width_value = size_override[0] or node.attrib.get("width") or "100%"
+            height_value = size_override[1] or node.attrib.get("height") or "100%"
+            width = self.length(node, "width", width_value, parent_width)
+            height = self.length(node, "height", height_value, parent_height)
+            if width <= 0 or height <= 0:
+                return None
+            local = _translation(x, y)
+        if viewbox is None:
+            return local, (width, height)
+        mapping = viewbox_transform(viewbox, node.attrib.get("preserveAspectRatio"),
+                                    0.0, 0.0, width, height)
+        return _affine_compose(local, mapping), (viewbox[2], viewbox[3])
+
+    def use(self, node: _Node, context: _Context) -> None:
+        reference = (node.attrib.get("href") or node.attrib.get(_XLINK_HREF) or "").strip()
+        if not reference.startswith("#"):
+            return  # other files are never read
+        target = self.document.by_id.get(reference[1:])
+        if target is None:
+            return
+        if id(target) in self.active:
+            raise self.error(node, f"the <use> refers to {target.name()}, which contains it "
+                                   "(a reference cycle)")
+        self.visit(target, context, (node.attrib.get("width"), node.attrib.get("height")),
+                   referenced=True)
+
+    def new_layer(self, node: _Node, parent: _LayerState | None, hidden: bool) -> _LayerState:
+        siblings = parent.children if parent is not None and parent.children else self.top_level
+        names = _names(node)
+        name = names[0] if names else f"layer {siblings.count + 1}"
+        z_value = node.attrib.get(Z_ATTRIBUTE)
+        z = float(siblings.count) if z_value is None else self.number(node, Z_ATTRIBUTE, z_value)
+        unique = siblings.claim(name)
+        path = unique if parent is None else f"{parent.path}{LAYER_PATH_SEPARATOR}{unique}"
+        state = _LayerState(path, unique, parent.path if parent else None, hidden, z,
+                            children=_Siblings())
+        self.layers.append(state)
+        return state
+
+    def layer_for(self, context: _Context) -> _LayerState:
+        if context.layer is not None:
+            return context.layer
+        if self.implicit_layer is None:
+            z = float(self.top_level.count)
+            name = self.top_level.claim(IMPLICIT_LAYER_NAME)
+            self.implicit_layer = _LayerState(name, name, None, False, z, children=_Siblings())
+            self.layers.append(self.implicit_layer)
+        return self.implicit_layer
+
+    # ---- shapes
+
+    def shape(self, node: _Node, context: _Context, ctm: Affine, inherited: _Inherited,
+              declared: dict[str, str], opacity: float, drawn: bool, role: str) -> None:
+        tag = node.tag
+        if tag in ("circle", "ellipse") and (
+                role == "pivot" or any(_PIVOT_NAME_RE.fullmatch(name.lower())
+                                       for name in _names(node))):
+            self.pivot(node, context, ctm)
+            return
+        if role == "pivot":
+            raise self.error(node, f'{ROLE_ATTRIBUTE}="pivot" needs a <circle> or <ellipse>')
+        as_guide = context.in_guides or role == "guide"
+        if not (drawn or as_guide):
+            return
+        stroke, stroke_alpha = self.paint(node, inherited.stroke, inherited.color)
+        fill, fill_alpha = self.paint(node, inherited.fill, inherited.color)
+        if tag not in _FILLABLE_TAGS:
+            fill = None
+        if not as_guide and stroke is None and fill is None:
+            return  # paints nothing
+        subpaths = self.local_subpaths(node, context.viewport)
+        if not subpaths:
+            return
+        layer = self.layer_for(context)
+        width = self.stroke_width(node, context, ctm, inherited, declared)
+        stroke_opacity = opacity * stroke_alpha * self.fraction(
+            node, "stroke-opacity", inherited.stroke_opacity) if stroke is not None else opacity
+        base, ids = self.curve_ids(node, len(subpaths))
+        curves = []
+        for curve_id, subpath in zip(ids, subpaths, strict=True):
+            points = apply_affine(ctm, subpath.points)
+            self.check_points(node, points)
+            self.segments += (points.shape[0] - 1) // 3
+            if self.segments > MAX_SEGMENTS:
+                raise self.error(node, f"the drawing has more than {MAX_SEGMENTS:,} curve segments")
+            curves.append(Curve(curve_id, points, stroke, width, stroke_opacity, subpath.closed))
+        if as_guide:
+            layer.guides.extend(curves)
+            return
+        layer.curves.extend(curves)
+        if fill is not None:
+            fill_rule: FillRule = "evenodd" if inherited.fill_rule.strip().lower() == "evenodd" \
+                else "nonzero"
+            fill_opacity = opacity * fill_alpha * self.fraction(node, "fill-opacity",
+                                                                inherited.fill_opacity)
+            layer.regions.append(Region(base, tuple(ids), fill, fill_opacity, fill_rule))
+
+    def pivot(self, node: _Node, context: _Context, ctm: Affine) -> None:
+        width, height = context.viewport
+        centre = np.array([[self.length(node, "cx", node.attrib.get("cx"), width),
+                            self.length(node, "cy", node.attrib.get("cy"), height)]])
+        point = apply_affine(ctm, centre)
+        self.check_points(node, point)
+        layer = self.layer_for(context)
+        if layer.pivot is None:
+            layer.pivot = (float(point[0, 0]), float(point[0, 1]))
+
+    def check_points(self, node: _Node, points: FloatArray) -> None:
+        if not np.all(np.isfinite(points)):
+            raise self.error(node, "a coordinate is not a finite number (NaN, infinity, or "
+                                   "beyond the range of a float)")
+        if points.size and float(np.max(np.abs(points))) > MAX_COORDINATE:
+            raise self.error(node, f"a coordinate is beyond ±{MAX_COORDINATE:g} canvas units")
+
+    def stroke_width(self, node: _Node, context: _Context, ctm: Affine, inherited: _Inherited,
+                     declared: dict[str, str]) -> float:
+        width, height = context.viewport
+        diagonal = math.sqrt((width * width + height * height) / 2.0)
+        value = self.length(node, "stroke-width", inherited.stroke_width, diagonal, 1.0)
+        if value < 0:
+            raise self.error(node, "stroke-width is negative")
+        non_scaling = "non-scaling-stroke" in declared.get("vector-effect", "").lower()
+        a, b, c, d, _, _ = context.root_viewport_ctm if non_scaling else ctm
+        scaled = value * math.sqrt(abs(a * d - b * c))
+        if not math.isfinite(scaled) or scaled > MAX_COORDINATE:
+            raise self.error(node, "the stroke width is not finite or is too large")
+        return scaled
+
+    def paint(self, node: _Node, value: str, color: str,
+              depth: int = 0) -> tuple[str | None, float]:
+        """A paint as ``("#rrggbb", alpha)``, or ``(None, 0.0)`` for ``none``."""
+        text = value.strip()
+        lowered = text.lower()
+        if lowered == "none" or not text:
+            return None, 0.0
+        if lowered.startswith("url("):
+            close = text.find(")")
+            fallback = text[close + 1 :].strip() if close > 0 else ""
+            if fallback and depth == 0:
+                return self.paint(node, fallback, color, depth + 1)
+            reference = text[4:close].strip().strip("'\"") if close > 0 else ""
+            return self.paint_server_colour(reference)
+        if lowered == "currentcolor":
+            text = "black" if color.strip().lower() == "currentcolor" or depth else color
+            return self.paint(node, text, "black", depth + 1)
+        return _colour(text)
+
+    def paint_server_colour(self, reference: str) -> tuple[str | None, float]:
+        """The first stop of a referenced gradient (following ``href``), else black."""
+        target = self.document.by_id.get(reference[1:]) if reference.startswith("#") else None
+        for _ in range(8):
+            if target is None or target.tag not in ("linearGradient", "radialGradient"):
+                break
+            stops = [child for child in target.children if child.tag == "stop"]
+            if stops:
+                declared = self.declared(stops[0])
+                colour, alpha = _colour(declared.get("stop-color", "black"))
+                return colour, alpha * self.fraction(stops[0], "stop-opacity",
+                                                     declared.get("stop-opacity"))
+            href = (target.attrib.get("href") or target.attrib.get(_XLINK_HREF) or "").strip()
+            target = self.document.by_id.get(href[1:]) if href.startswith("#") else None
+        return "#000000", 1.0
+
+    def curve_ids(self, node: _Node, count: int) -> tuple[str, list[str]]:
+        """The element's id and its curves' ids, unique in the file (docs/format.md)."""
+        element_id = node.attrib.get("id", "").strip()
+        base = element_id or f"{node.tag}{node.index}"
+        candidate = base
+        number = 2
+        while True:
+            ids = [candidate] if count == 1 else [f"{candidate}.{k}" for k in range(count)]
+            clash = candidate in self.assigned_ids or any(i in self.assigned_ids for i in ids)
+            if candidate != element_id and candidate in self.document.by_id:
+                clash = True
+            if not clash:
+                break
+            candidate = f"{base}~{number}"
+            number += 1
+        self.assigned_ids.add(candidate)
+        self.assigned_ids.update(ids)
+        return candidate, ids
+
+    def local_subpaths(self, node: _Node, viewport: tuple[float, float]) -> list[_Subpath]:
+        """The element's subpaths in its own user space (before its transform)."""
+        key = (id(node), viewport)
+        cached = self._local_cache.get(key)
+        if cached is None:
+            cached = self._build_subpaths(node, viewport)
+            self._local_cache[key] = cached
+        return cached
+
+    def _build_subpaths(self, node: _Node, viewport: tuple[float, float]) -> list[_Subpath]:
+        tag = node.tag
+        attrib = node.attrib
+        width, height = viewport
+        builder = _SubpathBuilder()
+        if tag == "path":
+            self.path_data(node, attrib.get("d", ""), builder)
+        elif tag == "rect":
+            x = self.length(node, "x", attrib.get("x"), width)
+            y = self.length(node, "y", attrib.get("y"), height)
+            w = self.length(node, "width", attrib.get("width"), width)
+            h = self.length(node, "height", attrib.get("height"), height)
+            if w <= 0 or h <= 0:
+                return []
+            rx = self.optional_radius(node, "rx", attrib.get("rx"), width)
+            ry = self.optional_radius(node, "ry", attrib.get("ry"), height)
+            rx, ry = (rx if rx is not None else ry or 0.0), (ry if ry is not None else rx or 0.0)
+            _rounded_rectangle(builder, x, y, w, h, min(rx, w / 2.0), min(ry, h / 2.0))
+        elif tag in ("circle", "ellipse"):
+            cx = self.length(node, "cx", attrib.get("cx"), width)
+            cy = self.length(node, "cy", attrib.get("cy"), height)
+            if tag == "circle":
+                diagonal = math.sqrt((width * width + height * height) / 2.0)
+                rx = ry = self.length(node, "r", attrib.get("r"), diagonal)
+            else:
+                rx_value = self.optional_radius(node, "rx", attrib.get("rx"), width)
+                ry_value = self.optional_radius(node, "ry", attrib.get("ry"), height)
+                rx = rx_value if rx_value is not None else ry_value or 0.0
+                ry = ry_value if ry_value is not None else rx_value or 0.0
+            if rx <= 0 or ry <= 0:
+                return []
+            _ellipse(builder, cx, cy, rx, ry)
+        elif tag == "line":
+            start = (self.length(node, "x1", attrib.get("x1"), width),
+                     self.length(node, "y1", attrib.get("y1"), height))
+            end = (self.length(node, "x2", attrib.get("x2"), width),
+                   self.length(node, "y2", attrib.get("y2"), height))
+            builder.move(start)
+            builder.line(end)
+        else:
+            text = attrib.get("points", "")
+            if len(text) > MAX_PATH_DATA_CHARS:
+                raise self.error(node, f"points is longer than {MAX_PATH_DATA_CHARS:,} characters")
+            numbers = [float(number) for number in _NUMBER_RE.findall(text)]
+            pairs = list(zip(numbers[0::2], numbers[1::2], strict=False))
+            if pairs:
+                builder.move(pairs[0])
+                for pair in pairs[1:]:
+                    builder.line(pair)
+                if tag == "polygon":
+                    builder.close()
+        builder.finish()
+        return builder.subpaths
+
+    def optional_radius(self, node: _Node, attribute: str, value: str | None,
+                        reference: float) -> float | None:
+        if value is None or not value.strip() or value.strip().lower() == "auto":
+            return None
+        radius = self.length(node, attribute, value, reference)
+        return radius if radius >= 0 else None
+
+    def path_data(self, node: _Node, data: str, builder: _SubpathBuilder) -> None:
+        if len(data) > MAX_PATH_DATA_CHARS:
+            raise self.error(node, f"the path data is longer than {MAX_PATH_DATA_CHARS:,} "
+                                   "characters")
+        if not data.lstrip().startswith(("M", "m")):
+            return  # path data must begin with a move-to; SVG draws nothing otherwise
+        path = svgelements.Path()
+        try:
+            path.parse(data)
+        except ValueError:
+            pass  # the part before the error is drawn, as SVG asks
+        except Exception as error:  # svgelements raises other types on some odd input
+            raise self.error(node, f"cannot read the path data: {error or type(error).__name__}"
+                             ) from None
+        for segment in path:
+            end = _xy(segment.end)
+            if isinstance(segment, svgelements.Move):
+                builder.move(end)
+            elif isinstance(segment, svgelements.Close):
+                builder.start_at(_xy(segment.start))
+                builder.close()
+            else:
+                builder.start_at(_xy(segment.start))
+                if isinstance(segment, svgelements.Line):
+                    builder.line(end)
+                elif isinstance(segment, svgelements.QuadraticBezier):
+                    builder.quadratic(_xy(segment.control), end)
+                elif isinstance(segment, svgelements.CubicBezier):
+                    builder.cubic(_xy(segment.control1), _xy(segment.control2), end)
+                elif isinstance(segment, svgelements.Arc):
+                    _arc(builder, segment, end)
+
+
+def _xy(point: Any) -> tuple[float, float]:
+    return float(point.x), float(point.y)
+
+
+def _colour(text: str) -> tuple[str | None, float]:
+    try:
+        colour = svgelements.Color(text)
+        if colour.value is None:
+            return None, 0.0
+        red, green, blue, alpha = int(colour.red), int(colour.green), int(colour.blue), \
+            int(colour.alpha)
+    except Exception:  # svgelements raises several types on odd colour strings
+        return "#000000", 1.0
+    return f"#{red:02x}{green:02x}{blue:02x}", alpha / 255.0
+
+
+def _inherit(parent: _Inherited, declared: dict[str, str]) -> _Inherited:
+    changes = {}
+    for name, attribute in _INHERITED_FIELDS.items():
+        value = declared.get(name)
+        if value is None:
+            continue
+        keyword = value.strip().lower()
+        if keyword in ("inherit", "unset"):
+            continue
+        if keyword == "initial":
+            changes[attribute] = getattr(_Inherited, attribute)
+        elif name in ("visibility", "fill-rule"):
+            changes[attribute] = keyword
+        else:
+            changes[attribute] = value
+    if not changes:
+        return parent
+    values = {attribute: getattr(parent, attribute) for attribute in _INHERITED_FIELDS.values()}
+    values.update(changes)
+    return _Inherited(**values)
+
+
+def _drawn_children(node: _Node) -> list[_Node]:
+    """The children a container draws: all of them, or for ``<switch>`` the first that needs
+    no extension."""
+    if node.tag != "switch":
+        return node.children
+    for child in node.children:
+        if child.is_svg and "requiredExtensions" not in child.attrib and (
+                child.tag in _CONTAINER_TAGS or child.tag in _SHAPE_TAGS
+                or child.tag in ("use", "text", "image", "foreignObject")):
+            return [child]
+    return []
+
+
+def viewbox_transform(viewbox: tuple[float, float, float, float], preserve: str | None,
+                      x: float, y: float, width: float, height: float) -> Affine:
+    """The map from a ``viewBox`` to the viewport ``(x, y, width, height)``, honouring
+    ``preserveAspectRatio`` (SVG 2 §8.2)."""
+    box_x, box_y, box_width, box_height = viewbox
+    words = [word for word in (preserve or "").split() if word != "defer"]
+    align = words[0].lower() if words else "xmidymid"
+    aligns = {"none"} | {f"x{h}y{v}" for h in ("min", "mid", "max") for v in ("min", "mid", "max")}
+    if align not in aligns:
+        align = "xmidymid"
+    slice_ = len(words) > 1 and words[1].lower() == "slice"
+    scale_x = width / box_width
+    scale_y = height / box_height
+    if align != "none":
+        scale_x = scale_y = max(scale_x, scale_y) if slice_ else min(scale_x, scale_y)
+    translate_x = x - box_x * scale_x
+    translate_y = y - box_y * scale_y
+    if "xmid" in align:
+        translate_x += (width - box_width * scale_x) / 2.0
+    elif "xmax" in align:
+        translate_x += width - box_width * scale_x
+    if "ymid" in align:
+        translate_y += (height - box_height * scale_y) / 2.0
+    elif "ymax" in align:
+        translate_y += height - box_height * scale_y
+    return (scale_x, 0.0, 0.0, scale_y, translate_x, translate_y)
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry: everything becomes cubic Bézier segments
+
+
+class _SubpathBuilder:
+    """Collects subpaths as control points ``p0, (c1, c2, p3)*`` of consecutive cubics.
+
+    A subpath with no drawing command (a lone move-to) is dropped; one whose drawing commands
+    add no segment (``M x y Z``, a zero-length arc) is kept as one degenerate segment of four
+    equal points.
+    """
+
+    def __init__(self) -> None:
+        self.subpaths: list[_Subpath] = []
+        self.points: list[tuple[float, float]] | None = None
+        self.drawn = False
+
+    @property
+    def current(self) -> tuple[float, float]:
+        assert self.points is not None
+        return self.points[-1]
+
+    def move(self, point: tuple[float, float]) -> None:
+        self.finish()
+        self.points = [point]
+        self.drawn = False
+
+    def start_at(self, point: tuple[float, float]) -> None:
+        """Begin a subpath at ``point`` when drawing resumes without a move-to."""
+        if self.points is None:
+            self.points = [point]
+            self.drawn = False
+
+    def cubic(self, control1: tuple[float, float], control2: tuple[float, float],
+              end: tuple[float, float]) -> None:
+        assert self.points is not None
+        self.points += [control1, control2, end]
+        self.drawn = True
+
+    def line(self, end: tuple[float, float]) -> None:
+        """A straight segment, elevated exactly: inner points at 1/3 and 2/3."""
+        x0, y0 = self.current
+        x1, y1 = end
+        self.cubic((x0 + (x1 - x0) / 3.0, y0 + (y1 - y0) / 3.0),
+                   (x0 + 2.0 * (x1 - x0) / 3.0, y0 + 2.0 * (y1 - y0) / 3.0), end)
+
+    def quadratic(self, control: tuple[float, float], end: tuple[float, float]) -> None:
+        """A quadratic segment, elevated exactly: ``c1 = p0 + 2/3 (q − p0)``, ``c2 = p2 +
+        2/3 (q − p2)``."""
+        x0, y0 = self.current
+        qx, qy = control
+        x2, y2 = end
+        self.cubic((x0 + 2.0 * (qx - x0) / 3.0, y0 + 2.0 * (qy - y0) / 3.0),
+                   (x2 + 2.0 * (qx - x2) / 3.0, y2 + 2.0 * (qy - y2) / 3.0), end)
+
+    def mark_drawn(self) -> None:
+        self.drawn = True
+
+    def close(self) -> None:
+        """Close the subpath: a straight segment back to its start unless already there."""
+        assert self.points is not None
+        start = self.points[0]
+        if self.current != start:
+            self.line(start)
+        self.drawn = True
+        self.finish(closed=True)
+
+    def finish(self, closed: bool = False) -> None:
+        if self.points is not None and self.drawn:
+            points = self.points if len(self.points) > 1 else self.points * 4
+            self.subpaths.append(_Subpath(np.array(points, dtype=np.float64), closed))
+        self.points = None
+        self.drawn = False
+
+
+def _arc(builder: _SubpathBuilder, arc: Any, end: tuple[float, float]) -> None:
+    """An elliptical arc as cubics of at most 90° each (SVG's out-of-range radii rules are
+    applied by svgelements); a zero radius is a straight line, equal end points omit it."""
+    start = builder.current
+    if start == end:
+        builder.mark_drawn()
+        return
+    rx, ry = float(arc.rx), float(arc.ry)
+    sweep = float(arc.sweep)
+    if not (rx > 0 and ry > 0 and sweep != 0 and math.isfinite(sweep)):
+        builder.line(end)
+        return
+    centre_x, centre_y = float(arc.center.x), float(arc.center.y)
+    rotation = float(arc.get_rotation())
+    cos_r, sin_r = math.cos(rotation), math.sin(rotation)
+    start_t = float(arc.get_start_t())
+    pieces = max(1, math.ceil(abs(sweep) / (2.0 * math.pi / _CIRCLE_ARC_PIECES_PER_TURN) - 1e-9))
+    step = sweep / pieces
+    handle = 4.0 / 3.0 * math.tan(step / 4.0)
+
+    def point(t: float) -> tuple[float, float]:
+        x, y = rx * math.cos(t), ry * math.sin(t)
+        return centre_x + x * cos_r - y * sin_r, centre_y + x * sin_r + y * cos_r
+
+    def tangent(t: float) -> tuple[float, float]:
+        x, y = -rx * math.sin(t), ry * math.cos(t)
+        return x * cos_r - y * sin_r, x * sin_r + y * cos_r
+
+    for piece in range(pieces):
+        t0 = start_t + step * piece
+        t1 = start_t + step * (piece + 1)
+        p0 = builder.current
+        p3 = end if piece == pieces - 1 else point(t1)
+        d0, d1 = tangent(t0), tangent(t1)
+        builder.cubic((p0[0] + handle * d0[0], p0[1] + handle * d0[1]),
+                      (p3[0] - handle * d1[0], p3[1] - handle * d1[1]), p3)
+
+
+def _quarter(builder: _SubpathBuilder, corner: tuple[float, float],
+             end: tuple[float, float]) -> None:
+    """A quarter ellipse from the current point to ``end`` whose tangents meet at ``corner``."""
+    x0, y0 = builder.current
+    k = _QUARTER_ARC_HANDLE
+    builder.cubic((x0 + k * (corner[0] - x0), y0 + k * (corner[1] - y0)),
+                  (end[0] + k * (corner[0] - end[0]), end[1] + k * (corner[1] - end[1])), end)
+
+
+def _ellipse(builder: _SubpathBuilder, cx: float, cy: float, rx: float, ry: float) -> None:
+    """Four quarter arcs from ``(cx + rx, cy)`` in the direction of increasing angle."""
+    builder.move((cx + rx, cy))
+    _quarter(builder, (cx + rx, cy + ry), (cx, cy + ry))
+    _quarter(builder, (cx - rx, cy + ry), (cx - rx, cy))
+    _quarter(builder, (cx - rx, cy - ry), (cx, cy - ry))
+    _quarter(builder, (cx + rx, cy - ry), (cx + rx, cy))
+    builder.close()
+
+
+def _rounded_rectangle(builder: _SubpathBuilder, x: float, y: float, w: float, h: float,
+                       rx: float, ry: float) -> None:
+    """SVG 2's equivalent path of ``<rect>``: clockwise from the top edge, quarter-ellipse
+    corners when both radii are positive; zero-length edges are left out."""
+    if rx <= 0 or ry <= 0:
+        builder.move((x, y))
+        builder.line((x + w, y))
+        builder.line((x + w, y + h))
+        builder.line((x, y + h))
+        builder.close()
+        return
+    right, bottom = x + w, y + h
+    builder.move((x + rx, y))
+    if right - rx != x + rx:
+        builder.line((right - rx, y))
+    _quarter(builder, (right, y), (right, y + ry))
+    if bottom - ry != y + ry:
+        builder.line((right, bottom - ry))
+    _quarter(builder, (right, bottom), (right - rx, bottom))
+    if right - rx != x + rx:
+        builder.line((x + rx, bottom))
+    _quarter(builder, (x, bottom), (x, bottom - ry))
+    if bottom - ry != y + ry:
+        builder.line((x, y + ry))
+    _quarter(builder, (x, y), (x + rx, y))
+    builder.close()

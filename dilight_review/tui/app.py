@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from textual.app import App
+from textual.binding import BindingType
 
 from dilight_review.scene.project import PROJECT_SUFFIX
 from dilight_review.session import Session
@@ -44,9 +45,8 @@ class ReviewApp(App[None]):
 
     CSS_PATH = "app.tcss"
     TITLE = APP_TITLE
-    BINDINGS: ClassVar = keymap.bindings(keymap.APP_KEYS)
-    COMMANDS: ClassVar = App.COMMANDS | {ReviewCommands}
-    HORIZONTAL_BREAKPOINTS: ClassVar = [(0, "-narrow"), (120, "-wide")]
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.APP_KEYS)
+    COMMANDS = App.COMMANDS | {ReviewCommands}
 
     def __init__(self, session: Session, *, keymap_overrides: Mapping[str, str] | None = None,
                  warnings: Sequence[str] = ()) -> None:

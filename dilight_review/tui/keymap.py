@@ -20,8 +20,9 @@ import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from textual.binding import Binding
+from textual.binding import Binding, BindingType
 
 #: Help-screen groups, in the order they are shown.
 GROUPS = ("Key pairs", "Matches", "Layer settings", "Preview and playback", "Export",
@@ -44,6 +45,8 @@ class KeySpec:
         show: whether the footer shows it.
         priority: whether it wins over the focused widget's own bindings.
         key_display: how the footer shows the key, when Textual's own display is unclear.
+        short: the footer's label (a word or two); ``description`` when empty.
+        footer_group: bindings sharing a footer group show as one entry (``[ ] pair``).
     """
 
     id: str
@@ -54,36 +57,41 @@ class KeySpec:
     show: bool = False
     priority: bool = False
     key_display: str | None = None
+    short: str = ""
+    footer_group: str | None = None
 
     def binding(self) -> Binding:
         """The Textual binding."""
-        return Binding(self.keys, self.action, self.description, show=self.show,
+        group = (Binding.Group(self.footer_group, compact=True)
+                 if self.footer_group is not None else None)
+        return Binding(self.keys, self.action, self.short or self.description, show=self.show,
                        key_display=self.key_display, priority=self.priority,
-                       tooltip=self.description, id=self.id)
+                       tooltip=self.description, id=self.id, group=group)
 
 
 #: Bindings of the main screen (active whatever widget of it has focus).
 MAIN_KEYS: tuple[KeySpec, ...] = (
     KeySpec("pair.previous", "[", "previous_pair", "Previous key pair", "Key pairs",
-            show=True),
-    KeySpec("pair.next", "]", "next_pair", "Next key pair", "Key pairs", show=True),
+            show=True, footer_group="pair"),
+    KeySpec("pair.next", "]", "next_pair", "Next key pair", "Key pairs", show=True,
+            footer_group="pair"),
     KeySpec("pair.easing", "t", "edit_easing", "Easing of the span…", "Key pairs"),
     KeySpec("match.assign", "m", "assign_partner", "Choose the partner…", "Matches",
-            show=True),
+            show=True, short="partner"),
     KeySpec("match.unmatch", "x", "unmatch", "Unmatch (forbid the pair)", "Matches",
-            show=True),
+            show=True, short="unmatch"),
     KeySpec("match.lock", "l", "lock_match", "Lock the automatic match", "Matches",
-            show=True),
+            show=True, short="lock"),
     KeySpec("match.clear", "c", "clear_curve_fixes", "Clear the fixes of the curve",
             "Matches"),
     KeySpec("match.clear-layer", "C", "clear_layer_fixes",
             "Clear every fix of the layer in the span", "Matches"),
     KeySpec("match.next-doubtful", "n", "next_doubtful", "Next doubtful match", "Matches",
-            show=True),
+            show=True, short="doubtful"),
     KeySpec("layer.threshold-up", "+,=", "threshold_step(1)", "Threshold up 5 points",
-            "Layer settings", show=True, key_display="+"),
+            "Layer settings", show=True, key_display="+", footer_group="threshold"),
     KeySpec("layer.threshold-down", "-", "threshold_step(-1)", "Threshold down 5 points",
-            "Layer settings", show=True),
+            "Layer settings", show=True, footer_group="threshold"),
     KeySpec("layer.threshold-auto", "0,a", "threshold_auto", "Automatic threshold",
             "Layer settings"),
     KeySpec("layer.threshold-set", "%", "edit_threshold", "Type the threshold…",
@@ -101,15 +109,17 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
     KeySpec("view.fit", "f", "toggle_fit", "Fit the preview to the layer or the canvas",
             "Preview and playback"),
     KeySpec("view.play", "space", "toggle_play", "Play or pause the span",
-            "Preview and playback", show=True, priority=True),
+            "Preview and playback", show=True, priority=True, short="play"),
     KeySpec("view.step-back", "comma", "step_frame(-1)", "Previous frame of the span",
             "Preview and playback"),
     KeySpec("view.step-forward", "full_stop", "step_frame(1)", "Next frame of the span",
             "Preview and playback"),
     KeySpec("view.light-table", "escape", "light_table", "Back to the light table",
             "Preview and playback"),
-    KeySpec("export.dialog", "e", "export", "Export frames…", "Export", show=True),
-    KeySpec("edit.undo", "u,ctrl+z", "undo", "Undo", "Undo", show=True, key_display="u"),
+    KeySpec("export.dialog", "e", "export", "Export frames…", "Export", show=True,
+            short="export"),
+    KeySpec("edit.undo", "u,ctrl+z", "undo", "Undo", "Undo", show=True, key_display="u",
+            short="undo"),
     KeySpec("edit.redo", "ctrl+r,ctrl+y", "redo", "Redo", "Undo"),
 )
 
@@ -131,10 +141,12 @@ PREVIEW_KEYS: tuple[KeySpec, ...] = (
 
 #: Bindings of the whole application.
 APP_KEYS: tuple[KeySpec, ...] = (
-    KeySpec("app.help", "?", "help", "Help: every key", "General", show=True),
+    KeySpec("app.help", "?", "help", "Help: every key", "General", show=True,
+            short="help"),
     KeySpec("app.command-palette", "ctrl+p", "command_palette", "Command palette",
             "General", priority=True),
-    KeySpec("app.quit", "q", "quit", "Quit (everything is saved)", "General", show=True),
+    KeySpec("app.quit", "q", "quit", "Quit (everything is saved)", "General",
+            show=True, short="quit"),
 )
 
 #: Bindings of dialogs and the help screen.
@@ -146,7 +158,7 @@ ALL_KEYS: tuple[KeySpec, ...] = (*MAIN_KEYS, *PREVIEW_KEYS, *APP_KEYS, *DIALOG_K
 KEY_IDS = frozenset(spec.id for spec in ALL_KEYS)
 
 
-def bindings(specs: Iterable[KeySpec]) -> list[Binding]:
+def bindings(specs: Iterable[KeySpec]) -> list[BindingType]:
     """Textual bindings for ``specs`` (for a ``BINDINGS`` class variable)."""
     return [spec.binding() for spec in specs]
 
@@ -192,7 +204,7 @@ def read_keymap_file(path: Path) -> tuple[dict[str, str], list[str]]:
     return checked_keymap(document, str(path))
 
 
-def checked_keymap(keymap: Mapping[object, object],
+def checked_keymap(keymap: Mapping[Any, Any],
                    source: str) -> tuple[dict[str, str], list[str]]:
     """Keep the entries of a keymap that name a known binding with a key string.
 
@@ -235,3 +247,59 @@ def display_keys(keys: str) -> str:
         *modifiers, last = key.split("+") if len(key) > 1 else [key]
         shown.append("+".join([*modifiers, format_key(last)]))
     return " / ".join(shown)
+
+
+#: A status-line entry: the bindings whose keys it shows (as one group), and its label.
+StatusEntry = tuple[tuple[str, ...], str]
+
+#: What the status line shows in each context, most useful first (it is cut at the width).
+STATUS_LINES: dict[str, tuple[StatusEntry, ...]] = {
+    "matches": (
+        (("pair.previous", "pair.next"), "pair"),
+        (("match.assign",), "partner"),
+        (("match.unmatch",), "unmatch"),
+        (("match.lock",), "lock"),
+        (("match.next-doubtful",), "doubtful"),
+        (("layer.threshold-up", "layer.threshold-down"), "threshold"),
+        (("view.play",), "play"),
+        (("edit.undo",), "undo"),
+        (("app.help",), "help"),
+        (("app.quit",), "quit"),
+    ),
+    "layers": (
+        (("pair.previous", "pair.next"), "pair"),
+        (("layer.threshold-up", "layer.threshold-down"), "threshold"),
+        (("layer.threshold-auto",), "auto"),
+        (("layer.unmatched-policy",), "carry/drop"),
+        (("match.next-doubtful",), "doubtful"),
+        (("edit.undo",), "undo"),
+        (("app.help",), "help"),
+        (("app.quit",), "quit"),
+    ),
+    "preview": (
+        (("pivot.left", "pivot.right", "pivot.up", "pivot.down"), "pivot"),
+        ((), "shift ×10"),
+        (("layer.z-down", "layer.z-up"), "z"),
+        (("layer.key-settings",), "type"),
+        (("view.key",), "key i/j"),
+        (("view.guides",), "guides"),
+        (("view.fit",), "fit"),
+        (("edit.undo",), "undo"),
+        (("app.help",), "help"),
+    ),
+    "frames": (
+        (("view.play",), "play/pause"),
+        (("view.step-back", "view.step-forward"), "step"),
+        (("view.light-table",), "light table"),
+        (("pair.previous", "pair.next"), "pair"),
+        (("view.guides",), "guides"),
+        (("app.help",), "help"),
+        (("app.quit",), "quit"),
+    ),
+}
+
+
+def first_key_display(spec: KeySpec, keymap: Mapping[str, str]) -> str:
+    """How the first key of a binding reads (``+`` for ``"+,="``, ``←`` for ``left``)."""
+    first = keys_of(spec, keymap).split(",")[0].strip()
+    return display_keys(first)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import struct
 import zlib
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -39,6 +40,11 @@ def rectangle(x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
     return polygon((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
 
+def _hex(channels: np.ndarray) -> str:
+    r, g, b = (int(value) for value in channels)
+    return f"#{r:02x}{g:02x}{b:02x}"
+
+
 def _blob(rng: np.random.Generator, cx: float, cy: float, radius: float,
           sides: int = 5) -> np.ndarray:
     angles = np.sort(rng.uniform(0, 2 * math.pi, sides))
@@ -66,7 +72,7 @@ def line_art_frame(seed: int = 0, *, width: float = SCENE_WIDTH, height: float =
         paths: tuple[np.ndarray, ...] = (_blob(rng, cx, cy, radius),)
         if index % 3 == 0:
             paths += (_blob(rng, cx, cy, radius * 0.3),)
-        color = "#%02x%02x%02x" % tuple(int(v) for v in rng.integers(0, 256, 3))
+        color = _hex(rng.integers(0, 256, 3))
         drawables.append(Drawable(
             f"layer{index % layers}", "fill", paths, color,
             opacity=0.7 if index % 4 == 3 else 1.0,
@@ -86,8 +92,7 @@ def line_art_frame(seed: int = 0, *, width: float = SCENE_WIDTH, height: float =
                        (x + 2 * (x2 - x) / 3 + nx, y + 2 * (y2 - y) / 3 + ny), (x2, y2)]
             x, y = x2, y2
         is_guide = index >= strokes
-        color = "#4fa3ff" if is_guide else "#%02x%02x%02x" % tuple(
-            int(v) for v in rng.integers(0, 160, 3))
+        color = "#4fa3ff" if is_guide else _hex(rng.integers(0, 160, 3))
         drawables.append(Drawable(
             f"layer{index % layers}", "stroke", (np.array(points),), color,
             opacity=0.6 if index % 9 == 0 else 1.0,
@@ -100,17 +105,18 @@ def line_art_frame(seed: int = 0, *, width: float = SCENE_WIDTH, height: float =
     return Frame(number, (0, 1), 0.5, key_index, tuple(drawables), order)
 
 
-def test_scene(first: int = 1, last: int = 9, layers: int = 3,
+def make_scene(first: int = 1, last: int = 9, layers: int = 3,
                width: float = SCENE_WIDTH, height: float = SCENE_HEIGHT) -> Scene:
-    """A scene with two empty keys at ``first`` and ``last`` and flat layers ``layerK``."""
+    """A scene with empty keys at ``first`` and ``last`` (one key when they are equal) and
+    flat layers ``layerK``."""
+    keys = (Key(first),) if first == last else (Key(first), Key(last))
     return Scene(width, height, 24.0,
-                 tuple(Layer(f"layer{k}", f"layer{k}") for k in range(layers)),
-                 (Key(first), Key(last)))
+                 tuple(Layer(f"layer{k}", f"layer{k}") for k in range(layers)), keys)
 
 
-def line_art_provider(seed: int = 0, **kwargs: Any):  # type: ignore[no-untyped-def]
+def line_art_provider(seed: int = 0, **kwargs: Any) -> Callable[[Sequence[int]], list[Frame]]:
     """A frames provider: frame ``n`` is ``line_art_frame(seed + n, number=n)``."""
-    def provide(numbers):  # type: ignore[no-untyped-def]
+    def provide(numbers: Sequence[int]) -> list[Frame]:
         return [line_art_frame(seed + n, number=n, **kwargs) for n in numbers]
     return provide
 
@@ -166,7 +172,7 @@ def read_png(data: bytes) -> tuple[np.ndarray, dict[str, Any]]:
     for y in range(height):
         kind = raw[y * (stride + 1)]
         line_bytes = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
-        for i in range(stride):
+        for i in range(stride if kind != 0 else 0):
             left = line_bytes[i - bpp] if i >= bpp else 0
             up = previous[i]
             up_left = previous[i - bpp] if i >= bpp else 0
@@ -182,10 +188,12 @@ def read_png(data: bytes) -> tuple[np.ndarray, dict[str, Any]]:
                 predictor = left if pa <= pb and pa <= pc else (up if pb <= pc else up_left)
                 line_bytes[i] = (line_bytes[i] + predictor) & 0xFF
             else:
-                assert kind == 0, f"unknown filter {kind}"
+                raise AssertionError(f"unknown filter {kind}")
+        assert kind <= 4, f"unknown filter {kind}"
         rows.append(bytes(line_bytes))
         previous = line_bytes
     buffer = b"".join(rows)
+    pixels: np.ndarray
     if depth == 16:
         pixels = np.frombuffer(buffer, dtype=">u2").astype(np.uint16)
     else:
@@ -193,3 +201,69 @@ def read_png(data: bytes) -> tuple[np.ndarray, dict[str, Any]]:
     info: dict[str, Any] = {"bit_depth": depth, "color_type": color_type, "chunks": chunks}
     info.update(payloads)
     return pixels.reshape(height, width, channels), info
+
+
+def _region_loops(contour: Sequence[np.ndarray], closed: Sequence[bool]) -> list[np.ndarray]:
+    """A region's loops from its contour curves: a closed curve is a loop of its own, a run of
+    open curves is chained into one loop with straight bridges (the model's rule)."""
+    loops: list[np.ndarray] = []
+    run: list[np.ndarray] = []
+
+    def finish() -> None:
+        if not run:
+            return
+        points = [run[0][0]]
+        for curve in run:
+            if not np.allclose(points[-1], curve[0]):
+                points.extend(line(tuple(points[-1]), tuple(curve[0]))[1:])
+            points.extend(curve[1:])
+        if not np.allclose(points[-1], points[0]):
+            points.extend(line(tuple(points[-1]), tuple(points[0]))[1:])
+        loops.append(np.array(points))
+        run.clear()
+
+    for points, is_closed in zip(contour, closed, strict=True):
+        if is_closed:
+            finish()
+            loops.append(np.asarray(points))
+        else:
+            run.append(np.asarray(points))
+    finish()
+    return loops
+
+
+def key_frames(scene: Scene) -> list[Frame]:
+    """Each key of a scene as a frame, built from the model alone (no engine): per layer in
+    z order its regions, then its final-art strokes, then its guidelines."""
+    frames = []
+    for index, key in enumerate(scene.keys):
+        drawables: list[Drawable] = []
+        order = sorted(((layer.path, key.layer(layer.path).z) for layer in scene.layers
+                        if layer.path in key.layers), key=lambda item: item[1])
+        for path, z in order:
+            content = key.layer(path)
+            if content.hidden:
+                continue
+            curves = {curve.id: curve for curve in content.curves}
+            for region in content.regions:
+                members = [curves[name] for name in region.contour if name in curves]
+                if not members:
+                    continue
+                loops = _region_loops([c.points for c in members], [c.closed for c in members])
+                drawables.append(Drawable(path, "fill", tuple(loops), region.fill,
+                                          region.opacity, fill_rule=region.fill_rule,
+                                          source_a=region.id, z=z))
+            for curve in content.curves:
+                if curve.stroke is not None:
+                    drawables.append(Drawable(path, "stroke", (curve.points,), curve.stroke,
+                                              curve.opacity, curve.stroke_width, curve.closed,
+                                              source_a=curve.id, z=z))
+            for guide in content.guides:
+                drawables.append(Drawable(path, "stroke", (guide.points,),
+                                          guide.stroke or "#4fa3ff", guide.opacity,
+                                          guide.stroke_width, guide.closed, source_a=guide.id,
+                                          z=z, guide=True))
+        span = (index, index + 1) if index + 1 < len(scene.keys) else (max(0, index - 1), index)
+        frames.append(Frame(key.frame, span, 0.0 if span[0] == index else 1.0, index,
+                            tuple(drawables), tuple(order)))
+    return frames

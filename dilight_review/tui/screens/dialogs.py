@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from textual.app import ComposeResult
+from textual.binding import BindingType
 from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, OptionList, Static
@@ -46,7 +47,7 @@ class ValueDialog(ModalScreen[bool]):
     """Labelled inputs, an error line, Apply and Cancel; dismisses with ``True`` once the
     submit callback accepted the values, ``False`` on cancel."""
 
-    BINDINGS: ClassVar = keymap.bindings(keymap.DIALOG_KEYS)
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.DIALOG_KEYS)
 
     def __init__(self, title: str, fields: Sequence[Field], submit: SubmitValues,
                  hint: str = "") -> None:
@@ -103,7 +104,7 @@ class ValueDialog(ModalScreen[bool]):
 class EasingDialog(ModalScreen[bool]):
     """The span's easing: pick a preset or type ``cubic-bezier(x1, y1, x2, y2)``."""
 
-    BINDINGS: ClassVar = keymap.bindings(keymap.DIALOG_KEYS)
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.DIALOG_KEYS)
 
     def __init__(self, title: str, current: str, presets: Sequence[str],
                  submit: SubmitText) -> None:

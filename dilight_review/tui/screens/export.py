@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from textual.app import ComposeResult
+from textual.binding import BindingType
 from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Button, Checkbox, Input, Label, RadioButton, RadioSet, Static
@@ -64,7 +65,7 @@ def parse_size(text: str) -> tuple[int | None, float | None]:
 class ExportDialog(ModalScreen[ExportOptions | None]):
     """Gathers export options; dismisses with them, or ``None`` on cancel."""
 
-    BINDINGS: ClassVar = keymap.bindings(keymap.DIALOG_KEYS)
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.DIALOG_KEYS)
 
     def __init__(self, shot: str, base_dir: Path, first_frame: int, last_frame: int,
                  canvas: tuple[float, float], kind: ExportKind = "png") -> None:

@@ -9,7 +9,7 @@ from typing import ClassVar
 from rich.table import Table
 from rich.text import Text
 from textual.app import ComposeResult
-from textual.binding import Binding
+from textual.binding import Binding, BindingType
 from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Label, Static
@@ -41,7 +41,7 @@ def help_table(group: str, keys: Mapping[str, str]) -> Table:
 class HelpScreen(ModalScreen[None]):
     """Every binding of the reviewer; Escape, q or ? closes it."""
 
-    BINDINGS: ClassVar = [
+    BINDINGS: ClassVar[list[BindingType]] = [
         *keymap.bindings(keymap.DIALOG_KEYS),
         Binding("q,question_mark", "close", "Close", show=False),
     ]

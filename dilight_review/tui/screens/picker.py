@@ -8,6 +8,7 @@ from typing import ClassVar
 from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
+from textual.binding import BindingType
 from textual.containers import Vertical
 from textual.message import Message
 from textual.screen import ModalScreen
@@ -43,7 +44,7 @@ class CandidatesFound(Message):
 class PartnerPicker(ModalScreen[PickerChoice | None]):
     """Lists candidates ``id  distance  (reversed)``; Enter picks one, Escape cancels."""
 
-    BINDINGS: ClassVar = keymap.bindings(keymap.DIALOG_KEYS)
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.DIALOG_KEYS)
 
     def __init__(self, session: Session, pair_index: int, layer: str, side: Side,
                  curve_id: str, partner: str | None, forbidden: tuple[str, ...] = ()) -> None:

@@ -15,20 +15,21 @@ from pathlib import Path
 from typing import ClassVar, Literal
 
 from rich.text import Text
-from textual import work
+from textual import events, work
 from textual.app import ComposeResult
+from textual.binding import BindingType
 from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
 from textual.screen import Screen
 from textual.timer import Timer
-from textual.widgets import DataTable, Footer, Label, ProgressBar, Static, Tree
+from textual.widgets import DataTable, Label, ProgressBar, Static, Tree
 from textual.worker import Worker, WorkerState, get_current_worker
 
 from dilight_review.engine.timing import PRESETS
 from dilight_review.engine.types import LayerCorrespondence, PairCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export.sequence import ExportKind, ExportOptions, export_sequence
-from dilight_review.session import DoubtfulMatch, Session
+from dilight_review.session import DoubtfulMatch, Session, Side
 from dilight_review.tui import keymap
 from dilight_review.tui.messages import (
     DoubtfulFound,
@@ -42,6 +43,7 @@ from dilight_review.tui.screens.dialogs import EasingDialog, Field, ValueDialog
 from dilight_review.tui.screens.export import ExportDialog
 from dilight_review.tui.screens.picker import PartnerPicker, PickerChoice
 from dilight_review.tui.widgets.canvas import INK_COLOURS, Ink, Picture
+from dilight_review.tui.widgets.key_bar import KeyBar
 from dilight_review.tui.widgets.layer_tree import LayerSummary, LayerTree
 from dilight_review.tui.widgets.match_table import MatchRow, MatchTable, rows_of
 from dilight_review.tui.widgets.preview import (
@@ -77,8 +79,8 @@ class ViewRequest:
 class ReviewScreen(Screen[None]):
     """Review and fix the matches of one key pair at a time."""
 
-    BINDINGS: ClassVar = keymap.bindings(keymap.MAIN_KEYS)
-    HORIZONTAL_BREAKPOINTS: ClassVar = [(0, "-narrow"), (120, "-wide")]
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.MAIN_KEYS)
+    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (120, "-wide")]  # noqa: RUF012 (Textual's own type)
 
     pair_index: reactive[int] = reactive(0, init=False)
     layer_path: reactive[str] = reactive("", init=False)
@@ -99,6 +101,7 @@ class ReviewScreen(Screen[None]):
         self._timer: Timer | None = None
         self._keep_cursor: tuple[str, str] | None = None
         self._exporting = False
+        self._review_mark: tuple[float, int, int, str] | None = None
 
     # Layout --------------------------------------------------------------------------------
 
@@ -121,15 +124,15 @@ class ReviewScreen(Screen[None]):
         with Horizontal(id="export-status"):
             yield Label("exporting", id="export-label")
             yield ProgressBar(id="export-progress", show_eta=False)
-        yield Footer()
+        yield KeyBar(id="key-bar")
 
     @property
-    def tree(self) -> LayerTree:
+    def layer_tree(self) -> LayerTree:
         """The layer tree."""
         return self.query_one("#layers", LayerTree)
 
     @property
-    def table(self) -> MatchTable:
+    def match_table(self) -> MatchTable:
         """The match table."""
         return self.query_one("#matches", MatchTable)
 
@@ -146,9 +149,10 @@ class ReviewScreen(Screen[None]):
                                                     else "")
         self.set_reactive(ReviewScreen.layer_path, first)
         if first:
-            self.tree.select_layer(first)
+            self.layer_tree.select_layer(first)
         self.query_one("#export-status").display = False
-        self.table.focus()
+        self.match_table.focus()
+        self.show_keys()
         self.refresh_view()
 
     # Watchers ------------------------------------------------------------------------------
@@ -161,7 +165,7 @@ class ReviewScreen(Screen[None]):
         self.refresh_view()
 
     def watch_layer_path(self) -> None:
-        self.tree.select_layer(self.layer_path)
+        self.layer_tree.select_layer(self.layer_path)
         self._failure = None
         self.refresh_view()
 
@@ -176,6 +180,22 @@ class ReviewScreen(Screen[None]):
 
     def watch_frame_position(self) -> None:
         self.show_preview()
+        self.show_keys()
+
+    def on_descendant_focus(self, event: events.DescendantFocus) -> None:
+        self.show_keys()
+
+    def show_keys(self) -> None:
+        """The status line for the focused panel (or the playback)."""
+        focused = self.focused
+        if self.frame_position is not None:
+            context = "frames"
+        elif focused is not None and focused.id in ("layers", "preview"):
+            context = str(focused.id)
+        else:
+            context = "matches"
+        keys = getattr(self.app, "keymap_in_force", {})
+        self.query_one("#key-bar", KeyBar).show_context(context, keys)
 
     def watch_playing(self) -> None:
         self.show_preview()
@@ -199,7 +219,7 @@ class ReviewScreen(Screen[None]):
         """Show everything from the session's caches; ask a worker for what is missing."""
         self.show_bar()
         if not self.has_pairs or not self.layer_path:
-            self.table.show_message((self.session.scene.first_frame,) * 2,
+            self.match_table.show_message((self.session.scene.first_frame,) * 2,
                                     "the shot needs two keys to match")
             self.preview.picture = Picture(message="nothing to match")
             self.show_info()
@@ -209,14 +229,14 @@ class ReviewScreen(Screen[None]):
         if pair is None:
             summaries: dict[str, LayerSummary | None] = {
                 layer.path: None for layer in self.session.scene.layers}
-            self.tree.show_summaries(summaries)
+            self.layer_tree.show_summaries(summaries)
             message = self._failure or "matching…"
-            self.table.show_message(frames, message)
+            self.match_table.show_message(frames, message)
             self.preview.picture = Picture(message=message)
             self.show_info()
             self.request_view()
             return
-        self.tree.show_summaries({path: self.summary(result)
+        self.layer_tree.show_summaries({path: self.summary(result)
                                   for path, result in pair.layers.items()})
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
@@ -249,18 +269,18 @@ class ReviewScreen(Screen[None]):
     def show_table(self, result: LayerCorrespondence) -> None:
         """Fill the match table from a layer's correspondence."""
         key_i, _ = self.session.pair_keys(self.pair_index)
-        forbidden = [(fix.a, fix.b) for fix in self.session.fixes_of(self.pair_index, self.layer_path)
-                     if fix.kind == "forbid"]
+        fixes = self.session.fixes_of(self.pair_index, self.layer_path)
+        forbidden = [(fix.a, fix.b) for fix in fixes if fix.kind == "forbid"]
         order = [curve.id for curve in self.session.layer_curves(key_i, self.layer_path)]
         rows = rows_of(result, forbidden, order)
         keep = self._keep_cursor
         if keep is None:
-            selected = self.table.selected
+            selected = self.match_table.selected
             if selected is not None:
                 keep = ("a", selected.a) if selected.a is not None else ("b", selected.b or "")
-        self.table.show_rows(self.session.pair_frames(self.pair_index), rows, keep)
+        self.match_table.show_rows(self.session.pair_frames(self.pair_index), rows, keep)
         self._keep_cursor = None
-        self.table.border_title = f"matches · {self.layer_path}"
+        self.match_table.border_title = f"matches · {self.layer_path}"
 
     def show_preview(self) -> None:
         """Draw the light table, key i, or the current frame of the span."""
@@ -284,7 +304,7 @@ class ReviewScreen(Screen[None]):
                                     f"({position + 1}/{len(frames)})")
             self.show_info(frames[position].alpha)
             return
-        selected = self.table.selected
+        selected = self.match_table.selected
         key_i, key_j = self.session.pair_keys(self.pair_index)
         pivot = self.session.resolved_pivot(self.current_key, self.layer_path)
         if self.edit_side == "i":
@@ -326,42 +346,33 @@ class ReviewScreen(Screen[None]):
             return
         frame_i, frame_j = self.session.pair_frames(self.pair_index)
         if self.frame_position is not None:
-            legend.append("━ ", style=INK_COLOURS[Ink.KEY_J])
-            legend.append(f"{self.layer_path} ")
-            legend.append("━ ", style=INK_COLOURS[Ink.OTHER])
-            legend.append("other layers")
+            entries = [(Ink.KEY_J, self.layer_path), (Ink.OTHER, "other layers")]
         elif self.edit_side == "i":
-            legend.append("━ ", style=INK_COLOURS[Ink.KEY_I])
-            legend.append(f"key {frame_i} ")
-            legend.append("━ ", style=INK_COLOURS[Ink.SELECTED])
-            legend.append("selected ")
-            legend.append("+ ", style=INK_COLOURS[Ink.PIVOT])
-            legend.append("pivot")
+            entries = [(Ink.KEY_I, f"key {frame_i}"), (Ink.SELECTED, "selected")]
         else:
-            legend.append("━ ", style=INK_COLOURS[Ink.KEY_J])
-            legend.append(f"key {frame_j} ")
-            legend.append("━ ", style=INK_COLOURS[Ink.KEY_I])
-            legend.append(f"key {frame_i} warped ")
-            legend.append("━ ", style=INK_COLOURS[Ink.SELECTED])
-            legend.append("selected ")
-            legend.append("━ ", style=INK_COLOURS[Ink.UNMATCHED])
-            legend.append("alone ")
+            entries = [(Ink.KEY_J, f"key {frame_j}"), (Ink.KEY_I, f"key {frame_i} warped"),
+                       (Ink.SELECTED, "selected"), (Ink.UNMATCHED, "alone")]
+        for ink, label in entries:
+            legend.append("━ ", style=INK_COLOURS[ink])
+            legend.append(f"{label}  ")
+        if self.frame_position is None:
             legend.append("+ ", style=INK_COLOURS[Ink.PIVOT])
             legend.append("pivot")
         self.query_one("#legend", Static).update(legend)
         info = Text()
         if alpha is not None:
-            info.append(f"α {alpha:.2f}  ", style="bold")
-            info.append("▶ playing  " if self.playing else "❚❚ paused  ")
+            info.append("▶ " if self.playing else "❚❚ ", style="bold")
+            info.append(f"α {alpha:.2f}  ")
         pivot = self.session.resolved_pivot(self.current_key, self.layer_path)
         z = self.session.resolved_z(self.current_key, self.layer_path)
         key_frame = self.session.scene.keys[self.current_key].frame
         policy = self.session.project.layer_settings(self.layer_path).unmatched
-        info.append(f"key {key_frame}: pivot {pivot[0]:.1f}, {pivot[1]:.1f}  z {z:g}  ")
-        info.append(f"easing {self.session.easing(self.pair_index)}  ")
-        info.append(f"unmatched: {policy}  ")
-        info.append(f"guides {'on' if self.show_guides else 'off'}", style="dim")
+        info.append(f"key {key_frame} pivot {pivot[0]:.4g},{pivot[1]:.4g} z {z:g}  ")
+        info.append(f"{self.session.easing(self.pair_index)}  {policy}")
         self.query_one("#view-info", Static).update(info)
+        flags = [name for name, on in (("guides", self.show_guides),
+                                       ("canvas", self.fit_canvas)) if on]
+        self.preview.border_subtitle = " · ".join(flags)
 
     # Background work -----------------------------------------------------------------------
 
@@ -441,7 +452,7 @@ class ReviewScreen(Screen[None]):
 
     def row_or_bell(self) -> MatchRow | None:
         """The selected curve row, or a bell when there is none."""
-        row = self.table.selected
+        row = self.match_table.selected
         if row is None or not self.has_pairs:
             self.app.bell()
         return row
@@ -510,6 +521,7 @@ class ReviewScreen(Screen[None]):
         if row is None or self.ready_or_notice() is None:
             return
         pair_index, layer = self.pair_index, self.layer_path
+        side: Side
         if row.a is not None:
             side, curve_id, partner = "a", row.a, row.b
         else:
@@ -603,14 +615,16 @@ class ReviewScreen(Screen[None]):
         if not found:
             self.notify("no automatic match left to review")
             return
-        row = self.table.selected
-        here = None
-        for index, item in enumerate(found):
-            if (item.pair_index == self.pair_index and item.layer == self.layer_path and row is not None
-                    and item.match.a == row.a and item.match.b == row.b):
-                here = index
-                break
-        target = found[0] if here is None else found[(here + 1) % len(found)]
+        rank = {layer.path: index for index, layer in enumerate(self.session.scene.layers)}
+
+        def order(item: DoubtfulMatch) -> tuple[float, int, int, str]:
+            return (item.match.confidence, item.pair_index, rank.get(item.layer, 0),
+                    item.match.a)
+
+        mark = self._review_mark
+        later = [item for item in found if mark is None or order(item) > mark]
+        target = later[0] if later else found[0]
+        self._review_mark = order(target)
         self._keep_cursor = ("a", target.match.a)
         if target.pair_index != self.pair_index:
             self.set_reactive(ReviewScreen.pair_index, target.pair_index)
@@ -618,9 +632,9 @@ class ReviewScreen(Screen[None]):
             self.set_reactive(ReviewScreen.frame_position, None)
         if target.layer != self.layer_path:
             self.set_reactive(ReviewScreen.layer_path, target.layer)
-            self.tree.select_layer(target.layer)
+            self.layer_tree.select_layer(target.layer)
         self.refresh_view()
-        self.table.focus()
+        self.match_table.focus()
         self.notify(f"{target.match.a} → {target.match.b} in {target.layer}: confidence "
                     f"{target.match.confidence:.2f}", timeout=3)
 
@@ -838,7 +852,7 @@ class ReviewScreen(Screen[None]):
             self.post_message(ExportProgressed(done, total))
 
         try:
-            result = export_sequence(self.session.scene, self.session.scene_frames,
+            result = export_sequence(self.session.scene, self.session.frames,
                                      options, progress=progress)
         except Exception as error:
             self.post_message(ExportFinished(f"export failed: {describe_error(error)}", True))
@@ -886,7 +900,7 @@ class ReviewScreen(Screen[None]):
         self.after_edit()
 
     def _remember_cursor(self) -> None:
-        row = self.table.selected
+        row = self.match_table.selected
         if row is not None:
             self._keep_cursor = ("a", row.a) if row.a is not None else ("b", row.b or "")
 

@@ -15,8 +15,11 @@ from dilight_review.session import DOUBTFUL_CONFIDENCE
 
 #: The other side of an unmatched curve.
 NO_PARTNER = "—"
-#: Longest curve id shown in full; longer ones are shortened with an ellipsis.
-ID_WIDTH = 12
+#: Curve ids get what the table's width leaves them, within these bounds (longer ones are
+#: shortened with an ellipsis).
+MIN_ID_WIDTH, MAX_ID_WIDTH, DEFAULT_ID_WIDTH = 6, 24, 9
+#: Widths of the number and state columns.
+DISTANCE_WIDTH, CONFIDENCE_WIDTH, STATE_WIDTH = 4, 4, 6
 
 
 @dataclass(frozen=True)
@@ -45,9 +48,18 @@ class MatchRow:
         return (self.a if side == "a" else self.b) == curve_id
 
 
-def short_id(curve_id: str) -> str:
-    """A curve id cut to ``ID_WIDTH`` characters."""
-    return curve_id if len(curve_id) <= ID_WIDTH else curve_id[:ID_WIDTH - 1] + "…"
+def short_id(curve_id: str, width: int) -> str:
+    """A curve id cut to ``width`` characters."""
+    return curve_id if len(curve_id) <= width else curve_id[:width - 1] + "…"
+
+
+def format_distance(distance: float) -> str:
+    """A distance in at most four characters (``3.8``, ``12.3``, ``123``, ``1e+04``)."""
+    if distance < 99.95:
+        return f"{distance:.1f}"
+    if distance < 9999.5:
+        return f"{distance:.0f}"
+    return f"{distance:.0e}".replace("e+0", "e")
 
 
 def rows_of(result: LayerCorrespondence, forbidden: Iterable[tuple[str, str]] = (),
@@ -77,26 +89,43 @@ class MatchTable(DataTable[Text | str]):
     def __init__(self, *, id: str | None = None) -> None:
         super().__init__(id=id, cursor_type="row", zebra_stripes=True)
         self.rows_by_key: dict[str, MatchRow] = {}
-        self._frames: tuple[int, int] | None = None
+        self._shown: tuple[tuple[int, int], list[MatchRow]] | None = None
+        self._id_width = DEFAULT_ID_WIDTH
+
+    def id_width(self) -> int:
+        """What the width leaves each curve-id column (two ids, three fixed columns, the
+        padding of five cells and a scroll bar)."""
+        width = self.size.width
+        if width <= 0:
+            return DEFAULT_ID_WIDTH
+        fixed = DISTANCE_WIDTH + CONFIDENCE_WIDTH + STATE_WIDTH + 10 * self.cell_padding + 2
+        return max(MIN_ID_WIDTH, min(MAX_ID_WIDTH, (width - fixed) // 2))
+
+    def on_resize(self) -> None:
+        if self._shown is not None and self.id_width() != self._id_width:
+            frames, rows = self._shown
+            self.show_rows(frames, rows)
 
     def show_message(self, frames: tuple[int, int], message: str) -> None:
         """Empty the table and show a message in it (while matching, or on an error)."""
-        self._columns_for(frames)
-        self.clear()
+        self._shown = None
+        self._columns_for(frames, [], first_width=len(message))
         self.rows_by_key = {}
-        self.add_row(Text(message, style="dim"), "", "", "", "", key="\x1fmessage")
+        self.add_row(Text(message, style="dim", no_wrap=True), "", "", "", "",
+                     key="\x1fmessage")
 
     def show_rows(self, frames: tuple[int, int], rows: list[MatchRow],
                   keep: tuple[str, str] | None = None) -> None:
         """Show rows, keeping the cursor on the curve ``keep = (side, id)`` when it is
         still there."""
-        self._columns_for(frames)
         previous_row = self.cursor_row
-        self.clear()
+        self._shown = (frames, rows)
+        self._id_width = self.id_width()
+        self._columns_for(frames, rows)
         self.rows_by_key = {}
         for row in rows:
             self.rows_by_key[row.key] = row
-            self.add_row(*self._cells(row), key=row.key)
+            self.add_row(*self._cells(row, self._id_width), key=row.key)
         target = previous_row
         if keep is not None:
             side, curve_id = keep
@@ -107,26 +136,30 @@ class MatchTable(DataTable[Text | str]):
         if rows:
             self.move_cursor(row=min(max(target, 0), len(rows) - 1), animate=False)
 
-    def _columns_for(self, frames: tuple[int, int]) -> None:
-        if self._frames == frames and self.columns:
-            return
-        self._frames = frames
+    def _columns_for(self, frames: tuple[int, int], rows: list[MatchRow],
+                     first_width: int = 0) -> None:
+        """Empty the table and set its columns, as wide as the rows need (ids capped)."""
+        label_a, label_b = f"key {frames[0]}", f"key {frames[1]}"
+        cap = self._id_width
+        width_a = max([len(label_a), first_width,
+                       *(min(len(row.a), cap) for row in rows if row.a)])
+        width_b = max([len(label_b), *(min(len(row.b), cap) for row in rows if row.b)])
         self.clear(columns=True)
-        self.add_column(f"key {frames[0]}", key="a")
-        self.add_column(f"key {frames[1]}", key="b")
-        self.add_column("dist", key="distance")
-        self.add_column("conf", key="confidence")
-        self.add_column("state", key="state")
+        self.add_column(label_a, key="a", width=width_a)
+        self.add_column(label_b, key="b", width=width_b)
+        self.add_column("dist", key="distance", width=DISTANCE_WIDTH)
+        self.add_column("conf", key="confidence", width=CONFIDENCE_WIDTH)
+        self.add_column("state", key="state", width=STATE_WIDTH)
 
     @staticmethod
-    def _cells(row: MatchRow) -> tuple[Text | str, ...]:
-        a = short_id(row.a) if row.a is not None else NO_PARTNER
-        b = short_id(row.b) if row.b is not None else NO_PARTNER
+    def _cells(row: MatchRow, id_width: int) -> tuple[Text | str, ...]:
+        a = short_id(row.a, id_width) if row.a is not None else NO_PARTNER
+        b = short_id(row.b, id_width) if row.b is not None else NO_PARTNER
         match = row.match
         if match is None:
             state = Text("forbid" if row.forbidden else "alone", style="red")
             return a, b, "", "", state
-        distance = Text(f"{match.distance:.1f}", justify="right")
+        distance = Text(format_distance(match.distance), justify="right")
         low = match.source == "auto" and match.confidence < DOUBTFUL_CONFIDENCE
         confidence = Text(f"{match.confidence:.2f}", justify="right",
                           style="bold yellow" if low else "")
@@ -135,7 +168,7 @@ class MatchTable(DataTable[Text | str]):
         else:
             state = Text("auto?" if low else "auto", style="yellow" if low else "dim")
         if match.reversed:
-            b = f"{b} ↺"
+            state.append("↺", style="dim")
         return a, b, distance, confidence, state
 
     @property

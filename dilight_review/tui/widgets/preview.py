@@ -8,6 +8,7 @@ from collections.abc import Iterable, Sequence
 from typing import ClassVar
 
 import numpy as np
+from textual.binding import BindingType
 
 from dilight_review.engine.types import Frame
 from dilight_review.scene.model import Curve
@@ -97,7 +98,7 @@ def key_picture(curves: Sequence[Curve], guides: Sequence[Curve], *, selected: s
 def frame_picture(frame: Frame, layer: str, *, show_guides: bool,
                   bounds: tuple[float, float, float, float]) -> Picture:
     """A frame of the span: the selected layer in the key-j ink, other layers grey."""
-    strokes = []
+    strokes: list[Stroke] = []
     for drawable in frame.drawables:
         if drawable.guide and not show_guides:
             continue
@@ -125,7 +126,7 @@ def span_bounds(frames: Sequence[Frame], layer: str | None,
 class Preview(BrailleCanvas, can_focus=True):
     """The braille preview; arrow keys (shift for a large step) move the pivot."""
 
-    BINDINGS: ClassVar = keymap.bindings(keymap.PREVIEW_KEYS)
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.PREVIEW_KEYS)
 
     def pivot_step(self) -> float:
         """A small pivot step in canvas units: about one braille dot, rounded."""

@@ -1,0 +1,72 @@
+"""``dilight review``: open the terminal reviewer on a project, on key files, or on a sample."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Mapping
+from pathlib import Path
+
+import click
+
+from dilight_review.workspace import DEFAULT_SAMPLE, sample_key_files
+
+DATA_FOLDER_NAME = "dilight-review"
+
+
+def data_home(environ: Mapping[str, str] | None = None) -> Path:
+    """``$XDG_DATA_HOME`` (an absolute path), else ``~/.local/share``."""
+    environ = os.environ if environ is None else environ
+    base = environ.get("XDG_DATA_HOME") or ""
+    return Path(base) if base and Path(base).is_absolute() else Path.home() / ".local" / "share"
+
+
+def sample_working_copy(name: str = DEFAULT_SAMPLE,
+                        environ: Mapping[str, str] | None = None) -> tuple[list[Path], bool]:
+    """The key files of a working copy of a bundled sample, made on first use.
+
+    The copy lives in ``$XDG_DATA_HOME/dilight-review/samples/<name>/``, so edits never touch
+    the bundled files; files already there are kept (the user's project with them).
+
+    Returns:
+        The copied key files in name order, and whether the copy was made now.
+
+    Raises:
+        InputError: when no bundled sample has that name.
+    """
+    bundled = sample_key_files(name)
+    folder = data_home(environ) / DATA_FOLDER_NAME / "samples" / name
+    made = not folder.is_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    copies = []
+    for path in bundled:
+        target = folder / path.name
+        if not target.exists():
+            shutil.copy2(path, target)
+        copies.append(target)
+    return copies, made
+
+
+@click.command("review")
+@click.argument("paths", nargs=-1, type=click.Path(path_type=Path))
+@click.option("--sample", "sample", default=DEFAULT_SAMPLE, show_default=True,
+              help="Bundled sample to open when no file is named.")
+def review_command(paths: tuple[Path, ...], sample: str) -> None:
+    """Review and fix the stroke matches of a shot in the terminal.
+
+    PATHS is a project file (NAME.dilight.json) or key files; key files alone get a
+    NAME.dilight.json beside them. With no PATHS a working copy of a bundled sample opens.
+    Every edit is saved at once; q quits.
+    """
+    from dilight_review.session import Session
+    from dilight_review.tui.app import make_app
+
+    if not paths:
+        files, made = sample_working_copy(sample)
+        folder = files[0].parent
+        click.echo(f"{'copied' if made else 'using'} the {sample} sample in {folder}")
+        paths = tuple(files)
+    session = Session.open(list(paths), create_project=True)
+    for line in session.messages:
+        click.echo(line)
+    make_app(session).run()

@@ -1,0 +1,1073 @@
+"""Curve correspondence between two key frames, layer by layer (sections 4.1–4.3, 5.2, 5.3).
+
+For one layer and keys i, j::
+
+    guides:  A_p(G_i), G_j ── normalise → rotation search × matching ──▶ A   (Eq. 2 / Eq. 4)
+             A∘A_p(G_i) → G_j ── multilevel B-splines ──────────────────▶ M
+    art:     key i's final art carried by M∘A∘A_p (refit) ── Eq. (1) ──▶ distances
+             threshold + user fixes ── max-cardinality, min-distance matching ──▶ matches
+    regions: matching over region pairs that share a matched contour curve
+
+The work is split in two so that a threshold key press does not redo the geometry:
+:func:`prepare_layer` does everything expensive once (A, M, the warped art, the distance
+matrix or the sparse candidate edges, the automatic threshold) and returns a
+:class:`PreparedLayer`; :func:`solve_layer` turns it into a :class:`LayerCorrespondence` for a
+threshold and a set of fixes in a few milliseconds. :func:`correspond_layer` is both.
+
+Threshold (section 4.3): a percentage of ``max_distance``, the largest Eq. (1) distance among
+the layer's curve pairs; pairs farther apart than that share of it are not edges. Explicit
+argument first, then the project's layer setting, else automatic:
+
+* automatic: the art is matched once with no threshold; the matched distances ``d_k`` are
+  sorted and the largest ratio between neighbours ``(d_{k+1} + f) / (d_k + f)`` is found
+  in the upper half (most strokes of a layer appear in both keys); ``f`` is a distance
+  floor, :data:`DISTANCE_FLOOR_FRACTION` of the layer's size, so that near-zero distances
+  of strokes that did not move do not make huge ratios out of rounding. When that ratio is
+  at least :data:`MIN_GAP_RATIO` the threshold is the geometric middle of the gap (pairs
+  above it are strokes that only one key has, paired up because nothing else was left);
+  otherwise every matched pair is kept (100 %). The cut never goes below
+  :data:`MIN_CUT_FLOORS` floors.
+
+Confidence of a match ``(a, b)`` at distance ``d``: with ``alt`` the smallest distance of
+``a`` to another curve of key j or of ``b`` to another curve of key i (forbidden pairs
+left out), ``(alt − d) / (alt + f)`` clipped to [0, 1]: near 1 when the match stands out,
+0 when a rival is as close. A curve without rivals gets 1. Forced matches get 1.0: a person
+decided them, reviewers need not look again.
+
+Layers without guidelines (fewer than :data:`MIN_GUIDES` on either side): the final art
+stands in. Its longest strokes find the rotation and A as guidelines would; then matching
+and fitting alternate (first the similarity alone, then the similarity and M from the
+matched strokes) until the matches stop changing or after :data:`ART_ITERATIONS` rounds.
+Only the matches under the automatic threshold feed the fit, so strokes present in one key
+only do not pull the transform. ``guides_from_art`` is then true and ``guides`` empty.
+
+Large layers (more than :data:`DENSE_LIMIT` curves on a side) never build the ``Na × Nb``
+matrix: a k-d tree on the warped curve centroids gives each curve its
+:data:`NEIGHBOURS` nearest on the other side (both ways), plus every pair whose centroids
+are within the threshold distance (Eq. 1 is never below the centroid distance: the mean of
+distances is at least the distance of the means, so no pair under the threshold is
+missed, up to :data:`MAX_CANDIDATES_PER_CURVE` per curve); Eq. (1) is computed for those
+pairs and the matching is sparse. There ``max_distance`` is the largest centroid distance
+between the two sides (a lower bound of the largest Eq. (1) distance, found from the
+extreme points along :data:`EXTREME_DIRECTIONS` directions).
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+from dilight_review.engine.bezier import (
+    CurveBatch,
+    segment_lengths,
+    segment_lengths_many,
+    segments,
+)
+from dilight_review.engine.distance import (
+    SAMPLES_PER_SEGMENT,
+    CurveSampler,
+    distance_matrix,
+    pair_distances,
+)
+from dilight_review.engine.matching import Assignment, match_dense, match_sparse
+from dilight_review.engine.mffd import MFFDWarp, fit_mffd
+from dilight_review.engine.refit import transform_curves
+from dilight_review.engine.similarity import (
+    MAX_SEARCH_CURVES,
+    GuideMatching,
+    fit_similarity,
+    match_guides,
+    paired_samples,
+)
+from dilight_review.engine.types import (
+    IDENTITY,
+    LayerCorrespondence,
+    Match,
+    PairCorrespondence,
+    RegionMatch,
+    Similarity,
+)
+from dilight_review.scene.model import Curve, LayerKey, Region, Scene
+from dilight_review.scene.project import Fix, Project
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Fewer guidelines than this on a side: the final art stands in (one guideline gives a
+#: similarity but cannot tell a rotation of a symmetric stroke from its mirror).
+MIN_GUIDES = 2
+
+#: Above this many curves on either side the sparse path is taken (a dense 500 × 500
+#: matrix with 25 samples per pair is about 100 MB of temporaries, its matching 20 ms).
+DENSE_LIMIT = 500
+
+#: Sparse path: nearest candidates per curve, found both ways.
+NEIGHBOURS = 8
+
+#: Sparse path: at most this many candidates per curve from the threshold radius.
+MAX_CANDIDATES_PER_CURVE = 48
+
+#: Sparse path: directions along which extreme centroids are taken for ``max_distance``
+#: (32 directions find the farthest pair to within cos(π/32) ≈ 0.5 %).
+EXTREME_DIRECTIONS = 32
+
+#: The distance floor ``f`` of the automatic threshold and the confidence, as a fraction of
+#: the layer's size (the diagonal of its drawings' bounding box).
+DISTANCE_FLOOR_FRACTION = 0.0025
+
+#: Automatic threshold: the cut is this many times the median matched distance. After
+#: M∘A the true pairs' distances are the warp's residual: their largest is typically 2.5–4
+#: times their median, while strokes that only one key has, paired up by the unthresholded
+#: matching for want of anything else, are 5 or more times it.
+AUTO_MEDIAN_FACTOR = 4.5
+
+#: The automatic threshold is never below this many distance floors.
+MIN_CUT_FLOORS = 4.0
+
+#: Alternations of matching and fitting when the final art stands in for guidelines.
+ART_ITERATIONS = 6
+
+#: With guidelines: how many times M is refitted on the guidelines plus the confident
+#: final-art pairs (stops earlier when those pairs stop changing).
+ART_REFINE_ROUNDS = 2
+
+#: The MFFD's finest level when fitted for correspondence: 2**6 = 64 cells across the
+#: drawing; guideline samples are spaced half a cell of that level apart.
+MFFD_LEVELS = 5
+
+#: At most this many samples per guideline pair for the MFFD.
+MAX_MFFD_SAMPLES_PER_CURVE = 400
+
+Side = Literal["a", "b"]
+
+
+@dataclass
+class _Candidates:
+    """Sparse candidate edges: Eq. (1) for chosen pairs only.
+
+    ``radius``: every pair whose centroids are within it is present (so is every pair
+    under a threshold not above it).
+    """
+
+    rows: IntArray
+    columns: IntArray
+    distances: FloatArray
+    reversed: BoolArray
+    radius: float
+    tree_b: cKDTree
+    centroids_a: FloatArray
+
+
+@dataclass
+class PreparedLayer:
+    """The expensive part of a layer's correspondence, ready to be solved many times.
+
+    Attributes:
+        scene: the scene it was computed from.
+        layer: the layer's path.
+        key_i: index of key i.
+        key_j: index of key j.
+        frame_i: key i's frame number.
+        frame_j: key j's frame number.
+        ids_a: key i's final-art curve ids, document order.
+        ids_b: key j's final-art curve ids, document order.
+        regions_a: key i's regions.
+        regions_b: key j's regions.
+        similarity: A.
+        parent_similarity: A_p.
+        warp: M, or ``None`` when there was nothing to fit it on.
+        guides: the guideline matches (distances after A).
+        guides_from_art: whether the final art stood in for guidelines.
+        warped_a: key i's final art carried by M∘A∘A_p, control points ``(3m+1, 2)``.
+        sampler_a: samples of ``warped_a``.
+        sampler_b: samples of key j's final art.
+        floor: the distance floor ``f``, canvas units.
+        max_distance: the 100 % mark of the threshold, canvas units.
+        auto_threshold: the automatic threshold, percent of ``max_distance``.
+        distance: dense path: Eq. (1) ``(Na, Nb)``; ``None`` on the sparse path.
+        reversed: dense path: orientation ``(Na, Nb)``.
+        candidates: sparse path: the candidate edges.
+        free_rows: the matching without threshold (for the automatic threshold and the
+            refinement): rows ``(P,)``.
+        free_columns: its columns ``(P,)``.
+        free_distances: its distances ``(P,)``.
+        free_reversed: its orientations ``(P,)``.
+        free_cut: the automatic cut in canvas units, ``None`` when everything is kept.
+    """
+
+    scene: Scene
+    layer: str
+    key_i: int
+    key_j: int
+    frame_i: int
+    frame_j: int
+    ids_a: tuple[str, ...]
+    ids_b: tuple[str, ...]
+    regions_a: tuple[Region, ...]
+    regions_b: tuple[Region, ...]
+    similarity: Similarity
+    parent_similarity: Similarity
+    warp: MFFDWarp | None
+    guides: tuple[Match, ...]
+    guides_from_art: bool
+    warped_a: list[FloatArray]
+    sampler_a: CurveSampler
+    sampler_b: CurveSampler
+    floor: float
+    max_distance: float = 0.0
+    auto_threshold: float = 100.0
+    distance: FloatArray | None = None
+    reversed: BoolArray | None = None
+    candidates: _Candidates | None = None
+    free_rows: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    free_columns: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    free_distances: FloatArray = field(default_factory=lambda: np.zeros(0))
+    free_reversed: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    free_cut: float | None = None
+    _index_a: dict[str, int] = field(default_factory=dict)
+    _index_b: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self._index_a = {curve_id: k for k, curve_id in enumerate(self.ids_a)}
+        self._index_b = {curve_id: k for k, curve_id in enumerate(self.ids_b)}
+
+    @property
+    def sparse(self) -> bool:
+        """Whether the layer took the sparse path."""
+        return self.candidates is not None
+
+    def index(self, side: Side, curve_id: str) -> int | None:
+        """Position of a curve id on a side, ``None`` when that side has no such curve."""
+        return (self._index_a if side == "a" else self._index_b).get(curve_id)
+
+    def pairs(self, rows: IntArray, columns: IntArray) -> tuple[FloatArray, BoolArray]:
+        """Eq. (1) distances and orientations of pairs ``(rows[k], columns[k])``, ``(P,)``
+        each (read from the matrix or the candidates, computed for the others)."""
+        rows = np.asarray(rows, dtype=np.intp)
+        columns = np.asarray(columns, dtype=np.intp)
+        if self.distance is not None and self.reversed is not None:
+            return self.distance[rows, columns], self.reversed[rows, columns]
+        candidates = self.candidates
+        assert candidates is not None
+        width = max(len(self.ids_b), 1)
+        edge_codes = candidates.rows * width + candidates.columns
+        order = np.argsort(edge_codes)
+        wanted = rows * width + columns
+        place = np.clip(np.searchsorted(edge_codes[order], wanted), 0, max(len(order) - 1, 0))
+        found = (len(order) > 0) & (edge_codes[order][place] == wanted) if len(order) else (
+            np.zeros(len(wanted), dtype=bool))
+        distances = np.zeros(len(wanted))
+        flipped = np.zeros(len(wanted), dtype=bool)
+        if found.any():
+            edges = order[place[found]]
+            distances[found] = candidates.distances[edges]
+            flipped[found] = candidates.reversed[edges]
+        if (~found).any():
+            distances[~found], flipped[~found] = pair_distances(
+                self.sampler_a, self.sampler_b, rows[~found], columns[~found])
+        return distances, flipped
+
+    def row(self, side: Side, index: int) -> tuple[FloatArray, BoolArray]:
+        """One curve's distances to every curve of the other side: ``(N,)`` and ``(N,)``."""
+        if self.distance is not None and self.reversed is not None:
+            if side == "a":
+                return self.distance[index], self.reversed[index]
+            return self.distance[:, index], self.reversed[:, index]
+        if side == "a":
+            others = np.arange(len(self.ids_b))
+            return pair_distances(self.sampler_a, self.sampler_b,
+                                  np.full(others.shape, index), others)
+        others = np.arange(len(self.ids_a))
+        return pair_distances(self.sampler_a, self.sampler_b, others,
+                              np.full(others.shape, index))
+
+    def ensure_radius(self, radius: float) -> None:
+        """Sparse path: add every pair whose centroids are within ``radius`` (capped)."""
+        candidates = self.candidates
+        if candidates is None or radius <= candidates.radius or not len(self.ids_a):
+            return
+        count = min(MAX_CANDIDATES_PER_CURVE, len(self.ids_b))
+        found, neighbours = candidates.tree_b.query(
+            candidates.centroids_a, k=count,
+            distance_upper_bound=radius * _CENTROID_SLACK + self.floor)
+        found = np.asarray(found).reshape(len(self.ids_a), -1)
+        neighbours = np.asarray(neighbours).reshape(len(self.ids_a), -1)
+        hit = np.isfinite(found)
+        rows = np.repeat(np.arange(len(self.ids_a)), hit.sum(axis=1))
+        columns = neighbours[hit]
+        _add_candidates(self, rows, columns)
+        candidates.radius = radius
+
+
+#: Centroid-distance bound slack: the pair's own samples have slightly different means than
+#: each curve's own sampling, so the radius is widened by 5 %.
+_CENTROID_SLACK = 1.05
+
+
+def _add_candidates(prepared: PreparedLayer, rows: IntArray, columns: IntArray) -> None:
+    """Add sparse edges (new pairs only) with their Eq. (1) distances."""
+    candidates = prepared.candidates
+    assert candidates is not None
+    width = max(len(prepared.ids_b), 1)
+    known = candidates.rows * width + candidates.columns
+    codes = np.unique(np.asarray(rows, dtype=np.intp) * width + np.asarray(columns, np.intp))
+    codes = codes[~np.isin(codes, known)]
+    if codes.shape[0] == 0:
+        return
+    new_rows, new_columns = codes // width, codes % width
+    distances, flipped = pair_distances(prepared.sampler_a, prepared.sampler_b,
+                                        new_rows, new_columns)
+    candidates.rows = np.concatenate((candidates.rows, new_rows))
+    candidates.columns = np.concatenate((candidates.columns, new_columns))
+    candidates.distances = np.concatenate((candidates.distances, distances))
+    candidates.reversed = np.concatenate((candidates.reversed, flipped))
+
+
+# Registry: the prepared layer behind each correspondence, so that candidates() reads one row
+# of the distances already computed. Entries go when their correspondence is collected.
+_PREPARED: dict[int, tuple[weakref.ref[LayerCorrespondence], PreparedLayer]] = {}
+
+
+def _remember(result: LayerCorrespondence, prepared: PreparedLayer) -> None:
+    key = id(result)
+    _PREPARED[key] = (weakref.ref(result), prepared)
+    weakref.finalize(result, _PREPARED.pop, key, None)
+
+
+def _recall(result: LayerCorrespondence) -> PreparedLayer | None:
+    entry = _PREPARED.get(id(result))
+    if entry is None or entry[0]() is not result:
+        return None
+    return entry[1]
+
+
+# Geometry helpers ---------------------------------------------------------------------------
+
+
+def _extent(curves: Sequence[FloatArray]) -> float:
+    """Diagonal of the control points' bounding box (0 without points)."""
+    if not curves:
+        return 0.0
+    points = np.concatenate([c.reshape(-1, 2) for c in curves])
+    return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+
+
+def _bounds(curves: Sequence[FloatArray]) -> tuple[float, float, float, float] | None:
+    if not curves:
+        return None
+    points = np.concatenate([c.reshape(-1, 2) for c in curves])
+    low, high = points.min(axis=0), points.max(axis=0)
+    return float(low[0]), float(low[1]), float(high[0]), float(high[1])
+
+
+def _union_bounds(*boxes: tuple[float, float, float, float] | None,
+                  ) -> tuple[float, float, float, float] | None:
+    present = [box for box in boxes if box is not None]
+    if not present:
+        return None
+    return (min(b[0] for b in present), min(b[1] for b in present),
+            max(b[2] for b in present), max(b[3] for b in present))
+
+
+def _curve_length(points: FloatArray) -> float:
+    return float(segment_lengths(points).sum()) if points.shape[0] > 1 else 0.0
+
+
+#: Sample counts for the MFFD are rounded up to a multiple of this, so that pairs share
+#: counts and are sampled together.
+_COUNT_STEP = 8
+
+
+def _dense_pair_samples(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
+                        pairs: Sequence[tuple[int, int]], flipped: Sequence[bool],
+                        spacing: float) -> tuple[FloatArray, FloatArray]:
+    """Samples of matched pairs, about ``spacing`` apart along the longer curve of each.
+
+    Every pair gets at least its Eq. (1) count ``5·max(n_a, n_b)`` (exactly that when
+    ``spacing`` is 0) and at most :data:`MAX_MFFD_SAMPLES_PER_CURVE`.
+
+    Returns ``(P, 2)`` points of ``a`` and their partners ``(P, 2)`` on ``b`` (reversed
+    where the pair runs the other way).
+    """
+    if not pairs:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    rows = np.array([r for r, _ in pairs], dtype=np.intp)
+    columns = np.array([c for _, c in pairs], dtype=np.intp)
+    back = np.asarray(flipped, dtype=bool)
+    segments_a = np.array([(curves_a[r].shape[0] - 1) // 3 for r in rows])
+    segments_b = np.array([(curves_b[c].shape[0] - 1) // 3 for c in columns])
+    counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(segments_a, segments_b), 1)
+    if spacing > 0.0:
+        lengths = np.maximum(
+            segment_lengths_many_curves([curves_a[r] for r in rows]),
+            segment_lengths_many_curves([curves_b[c] for c in columns]))
+        wanted = np.ceil(lengths / spacing).astype(np.intp) + 1
+        wanted = _COUNT_STEP * np.ceil(wanted / _COUNT_STEP).astype(np.intp)
+        counts = np.clip(np.maximum(counts, wanted), 1, MAX_MFFD_SAMPLES_PER_CURVE)
+    from_a: list[FloatArray] = []
+    from_b: list[FloatArray] = []
+    for count in np.unique(counts):
+        chosen = np.flatnonzero(counts == count)
+        samples_a = CurveBatch([curves_a[r] for r in rows[chosen]]).sample(int(count))
+        samples_b = CurveBatch([curves_b[c] for c in columns[chosen]]).sample(int(count))
+        samples_b = np.where(back[chosen, None, None], samples_b[:, ::-1], samples_b)
+        from_a.append(samples_a.reshape(-1, 2))
+        from_b.append(samples_b.reshape(-1, 2))
+    return np.concatenate(from_a), np.concatenate(from_b)
+
+
+def segment_lengths_many_curves(curves: Sequence[FloatArray]) -> FloatArray:
+    """Arc length of each curve, ``(N,)`` canvas units (0 for a one-point curve)."""
+    if not curves:
+        return np.zeros(0)
+    counts = np.array([(c.shape[0] - 1) // 3 for c in curves], dtype=np.intp)
+    if not counts.any():
+        return np.zeros(len(curves))
+    pieces = np.concatenate([segments(c) for c, n in zip(curves, counts, strict=True) if n > 0])
+    owner = np.repeat(np.flatnonzero(counts > 0), counts[counts > 0])
+    return np.bincount(owner, weights=segment_lengths_many(pieces), minlength=len(curves))
+
+
+def _fit_warp(source: FloatArray, target: FloatArray,
+              bounds: tuple[float, float, float, float] | None) -> MFFDWarp | None:
+    """M carrying ``source`` points ``(P, 2)`` (after A) onto ``target`` points ``(P, 2)``.
+
+    The lattice covers the points and ``bounds`` (the drawings) plus the MFFD's margin; its
+    finest level has :data:`MFFD_LEVELS` − 1 halvings (see :func:`_mffd_spacing`).
+    """
+    if source.shape[0] == 0:
+        return None
+    domain = _union_bounds(bounds, _point_bounds(source), _point_bounds(target))
+    return fit_mffd(source, target, bounds=domain, min_spacing=_mffd_spacing(domain),
+                    max_levels=MFFD_LEVELS)
+
+
+def _point_bounds(points: FloatArray) -> tuple[float, float, float, float] | None:
+    if points.shape[0] == 0:
+        return None
+    low, high = points.min(axis=0), points.max(axis=0)
+    return float(low[0]), float(low[1]), float(high[0]), float(high[1])
+
+
+def _mffd_spacing(domain: tuple[float, float, float, float] | None) -> float:
+    """Cell size of the MFFD's finest level over ``domain`` (the spacing guideline samples
+    are taken at, so that consecutive samples fit in a cell of that level, section 4.2)."""
+    if domain is None:
+        return 0.0
+    side = max(domain[2] - domain[0], domain[3] - domain[1])
+    return side / 2 ** (MFFD_LEVELS - 1) if side > 0.0 else 0.0
+
+
+def _carry(curves: Sequence[FloatArray], similarity: Similarity,
+           warp: MFFDWarp | None) -> list[FloatArray]:
+    moved = [similarity.apply(points) for points in curves]
+    return transform_curves(moved, warp) if warp is not None else moved
+
+
+# Threshold and confidence -------------------------------------------------------------------
+
+
+def automatic_threshold(matched: npt.ArrayLike, floor: float) -> float | None:
+    """The automatic cut (canvas units) for unthresholded matched distances ``(P,)``.
+
+    ``AUTO_MEDIAN_FACTOR`` times their median, at least ``MIN_CUT_FLOORS`` floors; ``None``
+    when there are fewer than two pairs (nothing to tell a typical pair from). See the
+    module docstring.
+    """
+    distances = np.asarray(matched, dtype=np.float64).ravel()
+    if distances.shape[0] < 2:
+        return None
+    return max(AUTO_MEDIAN_FACTOR * float(np.median(distances)), MIN_CUT_FLOORS * floor)
+
+
+def _confidence(distance: float, alternative: float, floor: float) -> float:
+    if not math.isfinite(alternative):
+        return 1.0
+    value = (alternative - distance) / (alternative + floor) if alternative + floor > 0 else 0.0
+    return float(min(1.0, max(0.0, value)))
+
+
+def _second_smallest_dense(matrix: FloatArray, axis: int) -> tuple[IntArray, FloatArray,
+                                                                    FloatArray]:
+    """Per row (axis=1) or column (axis=0): argmin, smallest and second smallest."""
+    values = matrix if axis == 1 else matrix.T
+    count = values.shape[1]
+    if count == 0:
+        empty = np.full(values.shape[0], np.inf)
+        return np.zeros(values.shape[0], dtype=np.intp), empty, empty
+    arg = np.argmin(values, axis=1)
+    smallest = values[np.arange(values.shape[0]), arg]
+    if count == 1:
+        return arg, smallest, np.full(values.shape[0], np.inf)
+    second = np.partition(values, 1, axis=1)[:, 1]
+    return arg, smallest, second
+
+
+def _alternatives_dense(distance: FloatArray, rows: IntArray, columns: IntArray,
+                        banned: Sequence[tuple[int, int]]) -> FloatArray:
+    """For each pair ``(rows[k], columns[k])``, the nearest rival distance ``(P,)``."""
+    matrix = distance
+    if banned:
+        matrix = distance.copy()
+        for row, column in banned:
+            matrix[row, column] = np.inf
+    arg_r, min_r, second_r = _second_smallest_dense(matrix, 1)
+    arg_c, min_c, second_c = _second_smallest_dense(matrix, 0)
+    row_rival = np.where(arg_r[rows] == columns, second_r[rows], min_r[rows])
+    column_rival = np.where(arg_c[columns] == rows, second_c[columns], min_c[columns])
+    return np.minimum(row_rival, column_rival)
+
+
+def _alternatives_sparse(candidates: _Candidates, rows: IntArray, columns: IntArray,
+                         shape: tuple[int, int], banned: Sequence[tuple[int, int]],
+                         ) -> FloatArray:
+    """Sparse version of :func:`_alternatives_dense` (rivals among the candidate edges)."""
+    width = max(shape[1], 1)
+    edge_codes = candidates.rows * width + candidates.columns
+    # a matched row or column has one matched edge: leaving out every matched pair's edge
+    # leaves exactly the rivals of each
+    rival_edge = ~np.isin(edge_codes, rows * width + columns)
+    if banned:
+        rival_edge &= ~np.isin(edge_codes, [r * width + c for r, c in banned])
+    distances = candidates.distances[rival_edge]
+    best_in_row = np.full(shape[0], np.inf)
+    np.minimum.at(best_in_row, candidates.rows[rival_edge], distances)
+    best_in_column = np.full(shape[1], np.inf)
+    np.minimum.at(best_in_column, candidates.columns[rival_edge], distances)
+    return np.minimum(best_in_row[rows], best_in_column[columns])
+
+
+# Preparing ----------------------------------------------------------------------------------
+
+
+def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
+                   bounds: tuple[float, float, float, float] | None,
+                   ) -> tuple[Similarity, MFFDWarp | None]:
+    """A and M from the final art alone (no guidelines): alternate matching and fitting.
+
+    ``art_a`` is key i's art after the parent's similarity; returns A and M for it.
+    """
+    dense = max(len(art_a), len(art_b)) <= DENSE_LIMIT
+    initial = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES, match_all=dense)
+    similarity = initial.similarity
+    warp: MFFDWarp | None = None
+    floor = DISTANCE_FLOOR_FRACTION * max(_extent(list(art_a) + list(art_b)), 1e-12)
+    previous: list[tuple[int, int]] | None = None
+    with_warp = False
+    sampler_a, sampler_b = CurveSampler(art_a), CurveSampler(art_b)
+    for iteration in range(ART_ITERATIONS):
+        warped = _carry(art_a, similarity, warp)
+        pairs, flipped = _inlier_pairs(warped, sampler_b, floor)
+        if not pairs:
+            break
+        if pairs == previous:
+            if with_warp:
+                break
+            with_warp = True  # the similarity has settled: add M
+        previous = pairs
+        # the last rounds fit M whether or not the similarity settled
+        with_warp = with_warp or iteration >= ART_ITERATIONS - 2
+        source, target = paired_samples(sampler_a, sampler_b, pairs, flipped)
+        similarity = fit_similarity(source, target)
+        if with_warp:
+            warp = _fit_warp(similarity.apply(source), target, bounds)
+    return similarity, warp
+
+
+def _inlier_pairs(warped_a: Sequence[FloatArray], sampler_b: CurveSampler, floor: float,
+                  ) -> tuple[list[tuple[int, int]], list[bool]]:
+    """Matched pairs under the automatic threshold, and their orientation."""
+    sampler_a = CurveSampler(warped_a)
+    if max(len(sampler_a), len(sampler_b)) <= DENSE_LIMIT:
+        distance, flipped = distance_matrix(sampler_a, sampler_b)
+        assignment = match_dense(distance)
+        matched = distance[assignment.rows, assignment.columns]
+        orientation = flipped[assignment.rows, assignment.columns]
+    else:
+        rows, columns, distances, back = _knn_candidates(sampler_a, sampler_b)
+        assignment = match_sparse(rows, columns, distances,
+                                  (len(sampler_a), len(sampler_b)))
+        lookup = _edge_lookup(rows, columns, len(sampler_b))
+        where = lookup(assignment.rows, assignment.columns)
+        matched, orientation = distances[where], back[where]
+    cut = automatic_threshold(matched, floor)
+    keep = np.ones(matched.shape[0], dtype=bool) if cut is None else matched <= cut
+    pairs = [(int(r), int(c)) for r, c in zip(assignment.rows[keep], assignment.columns[keep],
+                                              strict=True)]
+    return pairs, [bool(b) for b in orientation[keep]]
+
+
+def _edge_lookup(rows: IntArray, columns: IntArray,
+                 width: int) -> Callable[[IntArray, IntArray], IntArray]:
+    """A function giving the edge index of pairs (all of which must be edges)."""
+    codes = rows * max(width, 1) + columns
+    order = np.argsort(codes)
+    sorted_codes = codes[order]
+
+    def find(query_rows: IntArray, query_columns: IntArray) -> IntArray:
+        wanted = np.asarray(query_rows) * max(width, 1) + np.asarray(query_columns)
+        return order[np.searchsorted(sorted_codes, wanted)]
+
+    return find
+
+
+def _knn_candidates(sampler_a: CurveSampler, sampler_b: CurveSampler,
+                    ) -> tuple[IntArray, IntArray, FloatArray, BoolArray]:
+    """Sparse edges: each curve's :data:`NEIGHBOURS` nearest by centroid, both ways."""
+    centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
+    count_a, count_b = len(sampler_a), len(sampler_b)
+    rows_list, columns_list = [], []
+    if count_a and count_b:
+        k = min(NEIGHBOURS, count_b)
+        _, near_b = cKDTree(centroids_b).query(centroids_a, k=k)
+        rows_list.append(np.repeat(np.arange(count_a), k))
+        columns_list.append(np.asarray(near_b).reshape(-1))
+        k = min(NEIGHBOURS, count_a)
+        _, near_a = cKDTree(centroids_a).query(centroids_b, k=k)
+        rows_list.append(np.asarray(near_a).reshape(-1))
+        columns_list.append(np.repeat(np.arange(count_b), k))
+    if not rows_list:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty, np.zeros(0), np.zeros(0, dtype=bool)
+    width = max(count_b, 1)
+    codes = np.unique(np.concatenate(rows_list) * width + np.concatenate(columns_list))
+    rows, columns = codes // width, codes % width
+    distances, flipped = pair_distances(sampler_a, sampler_b, rows, columns)
+    return rows, columns, distances, flipped
+
+
+def _farthest_centroids(centroids_a: FloatArray, centroids_b: FloatArray) -> float:
+    """Largest distance between a point of ``a`` and one of ``b`` (extreme-point search)."""
+    if centroids_a.shape[0] == 0 or centroids_b.shape[0] == 0:
+        return 0.0
+    angles = np.linspace(0.0, 2.0 * math.pi, EXTREME_DIRECTIONS, endpoint=False)
+    directions = np.stack((np.cos(angles), np.sin(angles)), axis=-1)
+    pick_a = np.unique(np.argmax(centroids_a @ directions.T, axis=0))
+    pick_b = np.unique(np.argmax(centroids_b @ directions.T, axis=0))
+    gaps = centroids_a[pick_a][:, None, :] - centroids_b[pick_b][None, :, :]
+    return float(np.sqrt((gaps**2).sum(axis=2)).max())
+
+
+def _guide_matches(content_i: LayerKey, content_j: LayerKey, matching: GuideMatching,
+                   floor: float) -> tuple[Match, ...]:
+    if not matching.pairs:
+        return ()
+    # the matrix's rows and columns are the searched curves, in that order
+    position_a = {int(k): p for p, k in enumerate(matching.search_a)}
+    position_b = {int(k): p for p, k in enumerate(matching.search_b)}
+    rows = np.array([position_a[a] for a, _ in matching.pairs], dtype=np.intp)
+    columns = np.array([position_b[b] for _, b in matching.pairs], dtype=np.intp)
+    rivals = _alternatives_dense(matching.distance_matrix, rows, columns, ())
+    matches = []
+    for k, (a, b) in enumerate(matching.pairs):
+        matches.append(Match(content_i.guides[a].id, content_j.guides[b].id,
+                             float(matching.distances[k]),
+                             _confidence(float(matching.distances[k]), float(rivals[k]), floor),
+                             bool(matching.reversed[k])))
+    return tuple(matches)
+
+
+def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
+                  parent: LayerCorrespondence | None = None) -> PreparedLayer:
+    """Everything about a layer's correspondence that does not depend on threshold or fixes.
+
+    Args:
+        scene: the scene.
+        layer: the layer's path.
+        key_i: index of key i in ``scene.keys``.
+        key_j: index of key j.
+        parent: the parent layer's correspondence for a sub-layer (its full similarity is
+            A_p, Eq. 4); ``None`` for a top-level layer.
+
+    Returns:
+        the prepared layer, to pass to :func:`solve_layer`.
+    """
+    content_i = scene.keys[key_i].layer(layer)
+    content_j = scene.keys[key_j].layer(layer)
+    parent_similarity = parent.full_similarity if parent is not None else IDENTITY
+    art_a = [parent_similarity.apply(curve.points) for curve in content_i.curves]
+    art_b = [curve.points for curve in content_j.curves]
+    guides_a = [parent_similarity.apply(guide.points) for guide in content_i.guides]
+    guides_b = [guide.points for guide in content_j.guides]
+    drawing_bounds = _union_bounds(_bounds(art_b), _bounds(guides_b))
+    size = max(_extent(art_a + art_b + guides_a + guides_b), 1e-12)
+    floor = DISTANCE_FLOOR_FRACTION * size
+    similarity, warp = IDENTITY, None
+    guide_matches: tuple[Match, ...] = ()
+    from_art = False
+    if len(guides_a) >= MIN_GUIDES and len(guides_b) >= MIN_GUIDES:
+        matching = match_guides(guides_a, guides_b)
+        similarity = matching.similarity
+        moved_guides = [similarity.apply(points) for points in guides_a]
+        moved_art = [similarity.apply(points) for points in art_a]
+        domain = _union_bounds(drawing_bounds, _bounds(moved_art))
+        guide_source, guide_target = _dense_pair_samples(
+            moved_guides, guides_b, list(matching.pairs), matching.reversed.tolist(),
+            _mffd_spacing(_union_bounds(domain, _bounds(moved_guides))))
+        warp = _fit_warp(guide_source, guide_target, domain)
+        guide_matches = _guide_matches(content_i, content_j, matching, floor)
+        prepared = _art_stage(scene, layer, key_i, key_j, content_i, content_j,
+                              parent_similarity, similarity, warp, guide_matches, False, floor)
+        # refinement: M again from the guidelines and the final-art pairs that stand out
+        moved_sampler = CurveSampler(art_a).moved(similarity)
+        previous: list[tuple[int, int]] | None = None
+        for _ in range(ART_REFINE_ROUNDS):
+            pairs, flips = _confident_pairs(prepared)
+            if len(pairs) < MIN_GUIDES or pairs == previous:
+                break
+            previous = pairs
+            art_source, art_target = paired_samples(moved_sampler, prepared.sampler_b, pairs,
+                                                    flips)
+            warp = _fit_warp(np.concatenate((guide_source, art_source)),
+                             np.concatenate((guide_target, art_target)), domain)
+            prepared = _art_stage(scene, layer, key_i, key_j, content_i, content_j,
+                                  parent_similarity, similarity, warp, guide_matches, False,
+                                  floor)
+        return prepared
+    if art_a and art_b:
+        from_art = True
+        similarity, warp = _art_alignment(art_a, art_b, drawing_bounds)
+    return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
+                      similarity, warp, guide_matches, from_art, floor)
+
+
+def _confident_pairs(prepared: PreparedLayer) -> tuple[list[tuple[int, int]], list[bool]]:
+    """Pairs of the unthresholded matching that are under the automatic cut and mutual
+    nearest neighbours (each is the other's closest curve): the ones a refit can trust."""
+    rows, columns = prepared.free_rows, prepared.free_columns
+    distances = prepared.free_distances
+    if rows.shape[0] == 0:
+        return [], []
+    keep = np.ones(rows.shape[0], dtype=bool)
+    if prepared.free_cut is not None:
+        keep &= distances <= prepared.free_cut
+    if prepared.distance is not None:
+        keep &= distances <= prepared.distance[rows].min(axis=1)
+        keep &= distances <= prepared.distance[:, columns].min(axis=0)
+    elif prepared.candidates is not None:
+        candidates = prepared.candidates
+        best_row = np.full(len(prepared.ids_a), np.inf)
+        np.minimum.at(best_row, candidates.rows, candidates.distances)
+        best_column = np.full(len(prepared.ids_b), np.inf)
+        np.minimum.at(best_column, candidates.columns, candidates.distances)
+        keep &= (distances <= best_row[rows]) & (distances <= best_column[columns])
+    pairs = [(int(r), int(c)) for r, c in zip(rows[keep], columns[keep], strict=True)]
+    return pairs, [bool(b) for b in prepared.free_reversed[keep]]
+
+
+def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
+                           similarity: Similarity = IDENTITY,
+                           parent_similarity: Similarity = IDENTITY,
+                           warp: MFFDWarp | None = None) -> PreparedLayer:
+    """A prepared layer for a given transform, without the guideline stage.
+
+    Key i's final art is carried by ``warp ∘ similarity ∘ parent_similarity`` and compared
+    with key j's. With the identity this is the plain final-art matching of section 4.3
+    without guidelines (a baseline); the picker also uses it to rebuild the distances of a
+    correspondence computed elsewhere.
+    """
+    content_i = scene.keys[key_i].layer(layer)
+    content_j = scene.keys[key_j].layer(layer)
+    curves = [c.points for c in content_i.curves] + [c.points for c in content_j.curves]
+    floor = DISTANCE_FLOOR_FRACTION * max(_extent(curves), 1e-12)
+    return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
+                      similarity, warp, (), False, floor)
+
+
+def _art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: LayerKey,
+               content_j: LayerKey, parent_similarity: Similarity, similarity: Similarity,
+               warp: MFFDWarp | None, guide_matches: tuple[Match, ...], from_art: bool,
+               floor: float) -> PreparedLayer:
+    """Warp key i's art, compute distances (dense or sparse) and the automatic threshold."""
+    full = similarity.compose(parent_similarity)
+    warped_a = _carry([curve.points for curve in content_i.curves], full, warp)
+    sampler_a = CurveSampler(warped_a)
+    sampler_b = CurveSampler([curve.points for curve in content_j.curves])
+    prepared = PreparedLayer(
+        scene=scene, layer=layer, key_i=key_i, key_j=key_j,
+        frame_i=scene.keys[key_i].frame, frame_j=scene.keys[key_j].frame,
+        ids_a=tuple(curve.id for curve in content_i.curves),
+        ids_b=tuple(curve.id for curve in content_j.curves),
+        regions_a=content_i.regions, regions_b=content_j.regions,
+        similarity=similarity, parent_similarity=parent_similarity, warp=warp,
+        guides=guide_matches, guides_from_art=from_art, warped_a=warped_a,
+        sampler_a=sampler_a, sampler_b=sampler_b, floor=floor)
+    count_a, count_b = len(sampler_a), len(sampler_b)
+    if count_a == 0 or count_b == 0:
+        prepared.distance = np.zeros((count_a, count_b))
+        prepared.reversed = np.zeros((count_a, count_b), dtype=bool)
+        return prepared
+    if max(count_a, count_b) <= DENSE_LIMIT:
+        distance, flipped = distance_matrix(sampler_a, sampler_b)
+        prepared.distance, prepared.reversed = distance, flipped
+        prepared.max_distance = float(distance.max())
+        assignment = match_dense(distance)
+        matched = distance[assignment.rows, assignment.columns]
+        orientation = flipped[assignment.rows, assignment.columns]
+    else:
+        rows, columns, distances, back = _knn_candidates(sampler_a, sampler_b)
+        centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
+        prepared.candidates = _Candidates(rows, columns, distances, back, 0.0,
+                                          cKDTree(centroids_b), centroids_a)
+        prepared.max_distance = _farthest_centroids(centroids_a, centroids_b)
+        assignment = match_sparse(rows, columns, distances, (count_a, count_b))
+        where = _edge_lookup(rows, columns, count_b)(assignment.rows, assignment.columns)
+        matched, orientation = distances[where], back[where]
+    cut = automatic_threshold(matched, floor)
+    prepared.free_rows, prepared.free_columns = assignment.rows, assignment.columns
+    prepared.free_distances, prepared.free_reversed = matched, orientation
+    prepared.free_cut = cut
+    if cut is None or prepared.max_distance <= 0.0:
+        prepared.auto_threshold = 100.0
+    else:
+        prepared.auto_threshold = float(min(100.0, 100.0 * cut / prepared.max_distance))
+    return prepared
+
+
+# Solving ------------------------------------------------------------------------------------
+
+
+def _fix_pairs(prepared: PreparedLayer, fixes: Iterable[Fix],
+               ) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
+    """Forced and forbidden pairs as indices; fixes naming a missing curve are ignored."""
+    forced: list[tuple[int, int]] = []
+    forbidden: list[tuple[int, int]] = []
+    for fix in fixes:
+        row, column = prepared.index("a", fix.a), prepared.index("b", fix.b)
+        if row is None or column is None:
+            continue
+        (forced if fix.kind == "force" else forbidden).append((row, column))
+    banned = set(forbidden)
+    return [pair for pair in forced if pair not in banned], forbidden
+
+
+def _region_matches(prepared: PreparedLayer, matches: Sequence[Match]) -> tuple[RegionMatch,
+                                                                                 ...]:
+    """Section 5.2: regions sharing matched contour curves, matched by their worst pair."""
+    if not prepared.regions_a or not prepared.regions_b or not matches:
+        return ()
+    regions_of_a: dict[str, list[int]] = {}
+    regions_of_b: dict[str, list[int]] = {}
+    for k, region in enumerate(prepared.regions_a):
+        for curve_id in dict.fromkeys(region.contour):
+            regions_of_a.setdefault(curve_id, []).append(k)
+    for k, region in enumerate(prepared.regions_b):
+        for curve_id in dict.fromkeys(region.contour):
+            regions_of_b.setdefault(curve_id, []).append(k)
+    worst = np.full((len(prepared.regions_a), len(prepared.regions_b)), -np.inf)
+    for match in matches:
+        for ra in regions_of_a.get(match.a, ()):
+            for rb in regions_of_b.get(match.b, ()):
+                worst[ra, rb] = max(worst[ra, rb], match.distance)
+    shared = np.isfinite(worst)
+    if not shared.any():
+        return ()
+    assignment = match_dense(np.where(shared, worst, np.inf), shared)
+    return tuple(RegionMatch(prepared.regions_a[r].id, prepared.regions_b[c].id,
+                             float(worst[r, c])) for r, c in assignment.pairs())
+
+
+def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
+                fixes: Iterable[Fix] = ()) -> LayerCorrespondence:
+    """The matching of a prepared layer for a threshold and fixes (cheap).
+
+    Args:
+        prepared: from :func:`prepare_layer`.
+        threshold: percent of ``prepared.max_distance``; ``None`` for the automatic one.
+        fixes: the layer's fixes for this key pair; ones naming curves that are not there
+            are ignored.
+
+    Returns:
+        the layer's correspondence.
+    """
+    automatic = threshold is None
+    percent = prepared.auto_threshold if threshold is None else float(threshold)
+    percent = max(0.0, percent)
+    limit = percent / 100.0 * prepared.max_distance
+    forced, forbidden = _fix_pairs(prepared, fixes)
+    shape = (len(prepared.ids_a), len(prepared.ids_b))
+    assignment: Assignment
+    if prepared.distance is not None and prepared.reversed is not None:
+        distance = prepared.distance
+        allowed = np.ones(shape, dtype=bool) if percent >= 100.0 else distance <= limit
+        assignment = match_dense(distance, allowed, forced, forbidden)
+        rivals = _alternatives_dense(distance, assignment.rows, assignment.columns, forbidden)
+    else:
+        candidates = prepared.candidates
+        assert candidates is not None
+        if percent < 100.0:
+            prepared.ensure_radius(limit)
+        keep = (np.ones(candidates.distances.shape, dtype=bool) if percent >= 100.0
+                else candidates.distances <= limit)
+        assignment = match_sparse(candidates.rows[keep], candidates.columns[keep],
+                                  candidates.distances[keep], shape, forced, forbidden)
+        rivals = _alternatives_sparse(candidates, assignment.rows, assignment.columns, shape,
+                                      forbidden)
+    values, orientation = prepared.pairs(assignment.rows, assignment.columns)
+    matches = []
+    for k in range(len(assignment)):
+        row, column = int(assignment.rows[k]), int(assignment.columns[k])
+        value = float(values[k])
+        is_forced = bool(assignment.forced[k])
+        matches.append(Match(
+            prepared.ids_a[row], prepared.ids_b[column], value,
+            1.0 if is_forced else _confidence(value, float(rivals[k]), prepared.floor),
+            bool(orientation[k]), "forced" if is_forced else "auto"))
+    matched_a = set(int(r) for r in assignment.rows)
+    matched_b = set(int(c) for c in assignment.columns)
+    result = LayerCorrespondence(
+        layer=prepared.layer, key_i=prepared.key_i, key_j=prepared.key_j,
+        similarity=prepared.similarity, parent_similarity=prepared.parent_similarity,
+        warp=prepared.warp, guides=prepared.guides, matches=tuple(matches),
+        unmatched_a=tuple(i for k, i in enumerate(prepared.ids_a) if k not in matched_a),
+        unmatched_b=tuple(i for k, i in enumerate(prepared.ids_b) if k not in matched_b),
+        regions=_region_matches(prepared, matches), threshold=percent,
+        threshold_auto=automatic, max_distance=prepared.max_distance,
+        guides_from_art=prepared.guides_from_art)
+    _remember(result, prepared)
+    return result
+
+
+def prepared_for(correspondence: LayerCorrespondence) -> PreparedLayer | None:
+    """The prepared layer a correspondence was solved from, while it is alive."""
+    return _recall(correspondence)
+
+
+# Public API ---------------------------------------------------------------------------------
+
+
+def _parent_path(scene: Scene, layer: str) -> str | None:
+    try:
+        return scene.layer(layer).parent
+    except KeyError:
+        return None
+
+
+def correspond_layer(scene: Scene, layer: str, key_i: int, key_j: int, project: Project,
+                     parent: LayerCorrespondence | None = None,
+                     threshold: float | None = None) -> LayerCorrespondence:
+    """One layer's correspondence between keys ``key_i`` and ``key_j``.
+
+    Args:
+        scene: the scene.
+        layer: the layer's path.
+        key_i: index of key i in ``scene.keys``.
+        key_j: index of key j.
+        project: settings (the layer's threshold) and fixes (for this layer and span).
+        parent: the parent layer's correspondence; when ``None`` for a sub-layer it is
+            computed here.
+        threshold: percent of the layer's largest curve distance; overrides the project's.
+
+    Returns:
+        the correspondence (see :class:`LayerCorrespondence`).
+    """
+    parent_path = _parent_path(scene, layer)
+    if parent is None and parent_path is not None:
+        parent = correspond_layer(scene, parent_path, key_i, key_j, project)
+    prepared = prepare_layer(scene, layer, key_i, key_j, parent)
+    if threshold is None:
+        threshold = project.layer_settings(layer).threshold
+    fixes = project.fixes_for(layer, prepared.frame_i, prepared.frame_j)
+    return solve_layer(prepared, threshold, fixes)
+
+
+def _ordered_layers(scene: Scene, key_i: int, key_j: int,
+                    layers: Iterable[str] | None) -> tuple[list[str], list[str]]:
+    """(layers to compute, parents first; layers to return)."""
+    present = set(scene.keys[key_i].layers) | set(scene.keys[key_j].layers)
+    order = [layer.path for layer in scene.layers]
+    order += sorted(present - set(order), key=lambda path: (path.count("/"), path))
+    wanted = [path for path in order if path in present] if layers is None else list(
+        dict.fromkeys(layers))
+    needed: set[str] = set()
+    for path in wanted:
+        current: str | None = path
+        while current is not None and current not in needed:
+            needed.add(current)
+            current = _parent_path(scene, current)
+    rank = {path: k for k, path in enumerate(order)}
+    compute = sorted(needed, key=lambda path: (rank.get(path, len(rank)), path.count("/"),
+                                               path))
+    return compute, wanted
+
+
+def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Project,
+                    layers: Iterable[str] | None = None,
+                    thresholds: Mapping[str, float] | None = None) -> PairCorrespondence:
+    """Every layer's correspondence for one key pair, parents before children.
+
+    Args:
+        scene: the scene.
+        key_i: index of key i.
+        key_j: index of key j.
+        project: settings and fixes.
+        layers: only these layer paths (their parents are computed too, but not returned);
+            every layer present in either key when ``None``.
+        thresholds: per-layer thresholds in percent, overriding the project's.
+
+    Returns:
+        the correspondences of the asked layers, by path.
+    """
+    compute, wanted = _ordered_layers(scene, key_i, key_j, layers)
+    done: dict[str, LayerCorrespondence] = {}
+    for path in compute:
+        parent_path = _parent_path(scene, path)
+        parent = done.get(parent_path) if parent_path is not None else None
+        explicit = thresholds.get(path) if thresholds is not None else None
+        prepared = prepare_layer(scene, path, key_i, key_j, parent)
+        threshold = explicit if explicit is not None else project.layer_settings(path).threshold
+        done[path] = solve_layer(prepared, threshold,
+                                 project.fixes_for(path, prepared.frame_i, prepared.frame_j))
+    return PairCorrespondence(key_i, key_j, {path: done[path] for path in wanted})
+
+
+def warp_curve(correspondence: LayerCorrespondence, curve: Curve) -> Curve:
+    """A key-i curve carried into key j's space by M∘A∘A_p (refitted under M)."""
+    full = correspondence.full_similarity
+    points = full.apply(curve.points)
+    if correspondence.warp is not None:
+        points = transform_curves([points], correspondence.warp)[0]
+    return curve.with_points(points)
+
+
+def candidates(scene: Scene, correspondence: LayerCorrespondence, side: Side, curve_id: str,
+               limit: int = 20) -> list[tuple[str, float, bool]]:
+    """The other side's curves nearest to one curve, nearest first.
+
+    Args:
+        scene: the scene the correspondence was computed on.
+        correspondence: the layer's correspondence.
+        side: ``"a"`` for a curve of key i, ``"b"`` for one of key j.
+        curve_id: the curve's id on that side.
+        limit: at most this many.
+
+    Returns:
+        ``(id on the other side, Eq. (1) distance after M∘A∘A_p, reversed)`` tuples.
+
+    Raises:
+        KeyError: when that side of the layer has no such curve.
+    """
+    prepared = _recall(correspondence)
+    if prepared is None or prepared.scene is not scene:
+        warp = correspondence.warp if isinstance(correspondence.warp, MFFDWarp) else None
+        prepared = prepare_with_transform(
+            scene, correspondence.layer, correspondence.key_i, correspondence.key_j,
+            similarity=correspondence.similarity,
+            parent_similarity=correspondence.parent_similarity, warp=warp)
+        _remember(correspondence, prepared)
+    index = prepared.index(side, curve_id)
+    if index is None:
+        raise KeyError(f"key {'i' if side == 'a' else 'j'} of layer {correspondence.layer} has "
+                       f"no curve {curve_id}")
+    distances, flipped = prepared.row(side, index)
+    others = prepared.ids_b if side == "a" else prepared.ids_a
+    order = np.argsort(distances, kind="stable")[:max(0, limit)]
+    return [(others[k], float(distances[k]), bool(flipped[k])) for k in order]

@@ -1,0 +1,707 @@
+"""Inbetween frames: the public face of the inbetweening engine.
+
+For each span (a pair of consecutive keys and their :class:`PairCorrespondence`) a plan is
+made once: per layer, its motion (similarity, pivots, parent), every matched curve and
+guideline equalised (``equalise``), every matched region cut into equal loop pairs
+(``regions``), the unmatched material carried into key j's space. A frame at α then costs a
+blend of the stacked control points (``interpolate.BlendBatch``), one similarity per layer
+(``placement``) and the drawables' styles.
+
+What a frame holds, per layer:
+
+* matched curves and guidelines, interpolated (``source_a`` and ``source_b`` set);
+* unmatched curves, guidelines and regions by the layer's policy: ``"carry"`` moves them with
+  the layer's interpolated transform, key i's shown for α < 0.5 and key j's for α ≥ 0.5, each
+  exactly in place at its own key; ``"drop"`` leaves them out of the inbetweens;
+* matched regions as closed fills (``regions``), below the strokes; guidelines last, flagged
+  ``guide=True`` (the exporter draws them only on request).
+
+Layers paint in ascending z (each key's z, project override first, interpolated with α; ties
+keep the scene's layer order). Inside a layer the order is key i's document order for
+α < 0.5 and key j's for α ≥ 0.5.
+
+Hidden layers: a layer hidden in a key (or under a parent hidden there, or hidden in every
+key) is not drawn at that key; an inbetween shows it when the nearer key does (key i's flag
+for α < 0.5, key j's for α ≥ 0.5), the same switch as the carried curves.
+
+Key frames are the keys' own drawings, exactly: every frame at a key comes from
+:func:`key_frame`, whatever the policies. (The interpolation itself also meets the keys, to
+rounding: see ``placement``.)
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from dilight_review.engine.equalise import EqualisedPair, equalise_many
+from dilight_review.engine.interpolate import BlendBatch
+from dilight_review.engine.placement import LayerMotion, check_similarity, layer_motion
+from dilight_review.engine.regions import (
+    AnchorPair,
+    PendingRegions,
+    RegionBlend,
+    blend_colour,
+    blend_value,
+    region_loops,
+)
+from dilight_review.engine.settings import resolved_z, span_pivots, span_z
+from dilight_review.engine.timing import parse_easing, span_alphas
+from dilight_review.engine.types import (
+    IDENTITY,
+    Drawable,
+    Frame,
+    LayerCorrespondence,
+    Match,
+    PairCorrespondence,
+    Similarity,
+)
+from dilight_review.scene.model import Curve, LayerKey, Region, Scene
+from dilight_review.scene.project import Project
+
+FloatArray = npt.NDArray[np.float64]
+Timings = dict[str, float]
+Side = Literal["a", "b"]
+ItemKind = Literal["fill", "stroke", "guide"]
+
+#: α at and above which an inbetween shows key j's side (carried curves, hidden flags,
+#: document order, non-blendable styles).
+SWITCH_ALPHA = 0.5
+
+STAGE_EQUALISATION = "equalisation"
+STAGE_INTERPOLATION = "interpolation"
+STAGE_PREPARATION = "preparation"
+
+
+@contextmanager
+def _stage(timings: Timings | None, name: str) -> Iterator[None]:
+    """Add the seconds spent in the block to ``timings[name]`` (when timing is asked for)."""
+    if timings is None:
+        yield
+        return
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[name] = timings.get(name, 0.0) + time.perf_counter() - start
+
+
+# Key frames ---------------------------------------------------------------------------------
+
+
+def _key_span(scene: Scene, key_index: int) -> tuple[tuple[int, int], float]:
+    """The span a key frame reports and its α (Frame's convention)."""
+    if len(scene.keys) == 1:
+        return (0, 0), 0.0
+    if key_index == 0:
+        return (0, 1), 0.0
+    return (key_index - 1, key_index), 1.0
+
+
+def _hidden_in_key(scene: Scene, key_index: int, path: str) -> bool:
+    """True when the layer, or any ancestor, is hidden in this key (or in every key)."""
+    key = scene.keys[key_index]
+    current: str | None = path
+    while current is not None:
+        try:
+            layer = scene.layer(current)
+        except KeyError:
+            return False
+        if layer.hidden or key.layer(current).hidden:
+            return True
+        current = layer.parent
+    return False
+
+
+def _stroke_from_curve(path: str, curve: Curve, points: FloatArray, z: float, side: Side,
+                       guide: bool) -> Drawable:
+    return Drawable(
+        layer=path, kind="stroke", paths=(points,), color=curve.stroke or "#000000",
+        opacity=float(curve.opacity), stroke_width=float(curve.stroke_width),
+        closed=curve.closed, source_a=curve.id if side == "a" else None,
+        source_b=curve.id if side == "b" else None, z=z, guide=guide)
+
+
+def _fill_from_region(path: str, region: Region, loops: Sequence[FloatArray], z: float,
+                      side: Side) -> Drawable:
+    return Drawable(
+        layer=path, kind="fill", paths=tuple(loops), color=region.fill,
+        opacity=float(region.opacity), closed=True, fill_rule=region.fill_rule,
+        source_a=region.id if side == "a" else None,
+        source_b=region.id if side == "b" else None, z=z)
+
+
+def _key_layer_drawables(path: str, layer_key: LayerKey, z: float, side: Side) -> list[Drawable]:
+    """A layer's drawing in one key, in paint order: fills, strokes, guidelines."""
+    drawables: list[Drawable] = []
+    for region in layer_key.regions:
+        loops = region_loops(layer_key, region)
+        if loops:
+            drawables.append(_fill_from_region(path, region, loops, z, side))
+    for curve in layer_key.curves:
+        if curve.stroke is not None:
+            drawables.append(_stroke_from_curve(path, curve, curve.points, z, side, False))
+    for curve in layer_key.guides:
+        drawables.append(_stroke_from_curve(path, curve, curve.points, z, side, True))
+    return drawables
+
+
+def _key_frame(scene: Scene, project: Project, key_index: int, span: tuple[int, int],
+               alpha: float) -> Frame:
+    key = scene.keys[key_index]
+    side: Side = "a" if alpha == 0.0 else "b"
+    painted = []
+    for order, layer in enumerate(scene.layers):
+        if layer.path not in key.layers or _hidden_in_key(scene, key_index, layer.path):
+            continue
+        z = resolved_z(scene, project, key_index, layer.path)
+        painted.append((z, order, layer.path,
+                        _key_layer_drawables(layer.path, key.layers[layer.path], z, side)))
+    painted.sort(key=lambda entry: (entry[0], entry[1]))
+    drawables = tuple(d for *_, layer_drawables in painted for d in layer_drawables)
+    return Frame(number=key.frame, span=span, alpha=alpha, key_index=key_index,
+                 drawables=drawables,
+                 layer_order=tuple((path, z) for z, _, path, _ in painted))
+
+
+def key_frame(scene: Scene, project: Project, key_index: int) -> Frame:
+    """The frame of key ``key_index``: exactly the key's drawing.
+
+    Visible layers only, in ascending z; fills (regions), then strokes, then guidelines
+    (``guide=True``). Ids go in ``source_a`` for the first key and ``source_b`` for the
+    others (the side the key plays in the span the frame reports).
+
+    Raises:
+        IndexError: when ``key_index`` is not a key of the scene.
+    """
+    if not 0 <= key_index < len(scene.keys):
+        raise IndexError(f"key index {key_index} is outside the scene's {len(scene.keys)} keys")
+    span, alpha = _key_span(scene, key_index)
+    return _key_frame(scene, project, key_index, span, alpha)
+
+
+# Span plans ---------------------------------------------------------------------------------
+
+
+@dataclass
+class _Item:
+    """One drawable of a layer's inbetweens.
+
+    ``slots`` index the blended (``source == "blend"``) or carried geometry; ``order_a`` and
+    ``order_b`` are its document positions in key i and key j (``None`` when absent).
+    """
+
+    kind: ItemKind
+    source: Literal["blend", "carry_a", "carry_b"]
+    slots: tuple[int, ...]
+    order_a: int | None
+    order_b: int | None
+    curve_a: Curve | None = None
+    curve_b: Curve | None = None
+    region_a: Region | None = None
+    region_b: Region | None = None
+
+
+class _Stack:
+    """Arrays of shape ``(k_i, 2)`` stacked into one, to transform them in one call."""
+
+    def __init__(self) -> None:
+        self.parts: list[FloatArray] = []
+
+    def add(self, points: FloatArray) -> int:
+        self.parts.append(np.asarray(points, dtype=np.float64))
+        return len(self.parts) - 1
+
+    def freeze(self) -> None:
+        self.data = np.concatenate(self.parts) if self.parts else np.zeros((0, 2))
+        self.splits = np.cumsum([part.shape[0] for part in self.parts])[:-1]
+
+    def split(self, data: FloatArray) -> list[FloatArray]:
+        return list(np.split(data, self.splits)) if self.parts else []
+
+
+@dataclass
+class _LayerPlan:
+    """Everything about one layer in one span that does not depend on α."""
+
+    path: str
+    order: int
+    motion: LayerMotion
+    z_i: float
+    z_j: float
+    hidden_i: bool
+    hidden_j: bool
+    present: bool
+    items: list[_Item] = field(default_factory=list)
+    blend: BlendBatch | None = None
+    carried_a: _Stack = field(default_factory=_Stack)
+    carried_b: _Stack = field(default_factory=_Stack)
+    order_a: list[_Item] = field(default_factory=list)
+    order_b: list[_Item] = field(default_factory=list)
+
+    def visible(self, alpha: float) -> bool:
+        return self.present and not (self.hidden_j if alpha >= SWITCH_ALPHA else self.hidden_i)
+
+
+@dataclass
+class _Content:
+    """A layer's drawing in a span while its plan is being built."""
+
+    plan: _LayerPlan
+    correspondence: LayerCorrespondence
+    layer_i: LayerKey
+    layer_j: LayerKey
+    carry: Similarity
+    curve_pairs: list[tuple[int, int, Match]] = field(default_factory=list)
+    guide_pairs: list[tuple[int, int, Match]] = field(default_factory=list)
+    requests: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)
+    closed: list[bool] = field(default_factory=list)
+    blend_pairs: list[tuple[FloatArray, FloatArray, bool]] = field(default_factory=list)
+    region_pairs: list[tuple[int, int]] = field(default_factory=list)
+    regions_a: set[int] = field(default_factory=set)
+    regions_b: set[int] = field(default_factory=set)
+    pending: PendingRegions | None = None
+    region_blends: list[RegionBlend] = field(default_factory=list)
+
+
+def _index_by_id(curves: Sequence[Curve]) -> dict[str, int]:
+    return {curve.id: k for k, curve in enumerate(curves)}
+
+
+def _matched_pairs(matches: Sequence[Match], curves_i: Sequence[Curve],
+                   curves_j: Sequence[Curve], path: str, what: str,
+                   frames: tuple[int, int]) -> list[tuple[int, int, Match]]:
+    index_i, index_j = _index_by_id(curves_i), _index_by_id(curves_j)
+    found = []
+    for match in matches:
+        if match.a not in index_i:
+            raise ValueError(f"layer {path}: the correspondence names {what} {match.a!r}, "
+                             f"which key {frames[0]} does not have")
+        if match.b not in index_j:
+            raise ValueError(f"layer {path}: the correspondence names {what} {match.b!r}, "
+                             f"which key {frames[1]} does not have")
+        found.append((index_i[match.a], index_j[match.b], match))
+    return found
+
+
+class SpanPlan:
+    """A span prepared for inbetweening: build once, then ask for frames at any α.
+
+    Args:
+        scene: the scene.
+        project: the project (policies, pivots, z, easing).
+        pair: the correspondence of the span's two keys.
+        timings: optional dict accumulating seconds per stage (``"equalisation"``,
+            ``"preparation"``; :meth:`frame` adds ``"interpolation"``).
+
+    Raises:
+        ValueError: when the correspondence names curves the keys do not have, or holds a
+            similarity without a finite positive scale.
+    """
+
+    def __init__(self, scene: Scene, project: Project, pair: PairCorrespondence,
+                 timings: Timings | None = None) -> None:
+        if not (0 <= pair.key_i < len(scene.keys) and 0 <= pair.key_j < len(scene.keys)
+                and pair.key_i < pair.key_j):
+            raise ValueError(f"a span needs two keys of the scene in order, got "
+                             f"{pair.key_i} and {pair.key_j}")
+        self.scene, self.project, self.pair = scene, project, pair
+        self.key_i, self.key_j = pair.key_i, pair.key_j
+        self.frames = (scene.keys[pair.key_i].frame, scene.keys[pair.key_j].frame)
+        self.easing = parse_easing(project.easing(*self.frames))
+        self.timings = timings
+        self.layers: dict[str, _LayerPlan] = {}
+        self._order = {layer.path: k for k, layer in enumerate(scene.layers)}
+        self._contents: list[_Content] = []
+        for layer in scene.layers:
+            self._plan_layer(layer.path)
+        self._equalise_curves()
+        self._equalise_regions()
+        for content in self._contents:
+            self._finish(content)
+        self.paint_layers = sorted(self.layers.values(), key=lambda plan: plan.order)
+
+    # Planning -------------------------------------------------------------------------------
+
+    def _correspondence(self, path: str) -> LayerCorrespondence:
+        found = self.pair.layers.get(path)
+        if found is not None:
+            return found
+        layer = self.scene.layer(path)
+        parent_full = IDENTITY
+        if layer.parent is not None and layer.parent in self.layers:
+            parent_full = self.layers[layer.parent].motion.full_similarity
+        return LayerCorrespondence(layer=path, key_i=self.key_i, key_j=self.key_j,
+                                   parent_similarity=parent_full)
+
+    def _plan_layer(self, path: str) -> _LayerPlan:
+        if path in self.layers:
+            return self.layers[path]
+        scene, project = self.scene, self.project
+        layer = scene.layer(path)
+        parent_motion = None
+        if layer.parent is not None:
+            try:
+                parent_motion = self._plan_layer(layer.parent).motion
+            except KeyError:
+                parent_motion = None
+        with _stage(self.timings, STAGE_PREPARATION):
+            correspondence = self._correspondence(path)
+            check_similarity(correspondence.similarity, f"layer {path}")
+            check_similarity(correspondence.parent_similarity, f"layer {path} (parent)")
+            carry = correspondence.full_similarity
+            pivot_i, pivot_j = span_pivots(scene, project, self.key_i, self.key_j, path, carry)
+            motion = layer_motion(carry, pivot_i, pivot_j, parent_motion)
+            z_i, z_j = span_z(scene, project, self.key_i, self.key_j, path)
+            key_i, key_j = scene.keys[self.key_i], scene.keys[self.key_j]
+            present = path in key_i.layers or path in key_j.layers
+            hidden_i = _hidden_in_key(scene, self.key_i, path)
+            hidden_j = _hidden_in_key(scene, self.key_j, path)
+            if path not in key_i.layers:
+                hidden_i = hidden_j
+            if path not in key_j.layers:
+                hidden_j = hidden_i
+            plan = _LayerPlan(path, self._order[path], motion,
+                              z_i, z_j, hidden_i, hidden_j, present)
+            self.layers[path] = plan
+        if present:
+            self._plan_content(plan, correspondence, key_i.layer(path), key_j.layer(path),
+                               carry)
+        return plan
+
+    def _plan_content(self, plan: _LayerPlan, correspondence: LayerCorrespondence,
+                      layer_i: LayerKey, layer_j: LayerKey, carry: Similarity) -> None:
+        """Queue a layer's matched curves and guidelines for equalisation."""
+        path = plan.path
+        with _stage(self.timings, STAGE_PREPARATION):
+            content = _Content(plan, correspondence, layer_i, layer_j, carry)
+            content.curve_pairs = _matched_pairs(correspondence.matches, layer_i.curves,
+                                                 layer_j.curves, path, "curve", self.frames)
+            content.guide_pairs = _matched_pairs(correspondence.guides, layer_i.guides,
+                                                 layer_j.guides, path, "guideline", self.frames)
+            for group, curves_i, curves_j in (
+                    (content.curve_pairs, layer_i.curves, layer_j.curves),
+                    (content.guide_pairs, layer_i.guides, layer_j.guides)):
+                for index_i, index_j, match in group:
+                    a, b = curves_i[index_i], curves_j[index_j]
+                    b_points = b.points[::-1] if match.reversed else b.points
+                    content.requests.append((carry.apply(a.points), b_points))
+                    content.closed.append(a.closed and b.closed)
+            self._contents.append(content)
+
+    def _equalise_curves(self) -> None:
+        """Equalise every layer's matched curves and guidelines in one call."""
+        requests = [request for content in self._contents for request in content.requests]
+        closed = [flag for content in self._contents for flag in content.closed]
+        warps = [content.correspondence.warp for content in self._contents
+                 for _ in content.requests]
+        with _stage(self.timings, STAGE_EQUALISATION):
+            equalised = equalise_many(requests, closed, warps=warps) if requests else []
+        results = iter(equalised)
+        with _stage(self.timings, STAGE_PREPARATION):
+            for content in self._contents:
+                self._blend_curves(content, [next(results) for _ in content.requests])
+
+    def _blend_curves(self, content: _Content, equalised: list[EqualisedPair]) -> None:
+        """Items and anchors of a layer's equalised curves; its regions queued."""
+        plan, layer_i, layer_j = content.plan, content.layer_i, content.layer_j
+        anchors: dict[tuple[str, str], AnchorPair] = {}
+        results = iter(zip(equalised, content.closed, strict=True))
+        kinds: tuple[tuple[ItemKind, list[tuple[int, int, Match]], tuple[Curve, ...],
+                           tuple[Curve, ...]], ...] = (
+            ("stroke", content.curve_pairs, layer_i.curves, layer_j.curves),
+            ("guide", content.guide_pairs, layer_i.guides, layer_j.guides))
+        for kind, group, curves_i, curves_j in kinds:
+            for index_i, index_j, match in group:
+                result, is_closed = next(results)
+                a, b = curves_i[index_i], curves_j[index_j]
+                if kind == "stroke":
+                    anchors[(a.id, b.id)] = AnchorPair(
+                        result.a, result.b, match.reversed != result.b_reversed)
+                    if a.stroke is None and b.stroke is None:
+                        continue
+                content.blend_pairs.append((result.a, result.b, is_closed))
+                plan.items.append(_Item(kind, "blend", (len(content.blend_pairs) - 1,),
+                                        index_i, index_j, curve_a=a, curve_b=b))
+        content.region_pairs, content.regions_a, content.regions_b = self._region_pairs(
+            content.correspondence, layer_i, layer_j)
+        content.pending = PendingRegions(
+            [(layer_i.regions[x], layer_j.regions[y]) for x, y in content.region_pairs],
+            layer_i, layer_j, content.carry, anchors)
+
+    def _equalise_regions(self) -> None:
+        """Equalise every layer's region runs in one call."""
+        pendings = [content.pending for content in self._contents
+                    if content.pending is not None]
+        requests = [request for pending in pendings for request in pending.requests]
+        closed = [flag for pending in pendings for flag in pending.closed]
+        warps = [content.correspondence.warp for content in self._contents
+                 if content.pending is not None for _ in content.pending.requests]
+        with _stage(self.timings, STAGE_EQUALISATION):
+            equalised = equalise_many(requests, closed, warps=warps) if requests else []
+            results = iter(equalised)
+            for content in self._contents:
+                if content.pending is not None:
+                    content.region_blends = content.pending.finish(
+                        [next(results) for _ in content.pending.requests])
+
+    def _finish(self, content: _Content) -> None:
+        """A layer's region items, blend batch, carried material and paint orders."""
+        plan = content.plan
+        with _stage(self.timings, STAGE_PREPARATION):
+            for (index_i, index_j), region_blend in zip(content.region_pairs,
+                                                        content.region_blends, strict=True):
+                slots = []
+                for loop_a, loop_b in region_blend.loops:
+                    content.blend_pairs.append((loop_a, loop_b, True))
+                    slots.append(len(content.blend_pairs) - 1)
+                plan.items.append(_Item("fill", "blend", tuple(slots), index_i, index_j,
+                                        region_a=region_blend.region_a,
+                                        region_b=region_blend.region_b))
+            plan.blend = BlendBatch(content.blend_pairs)
+            if self.project.layer_settings(plan.path).unmatched == "carry":
+                self._plan_carried(plan, content.layer_i, content.layer_j, content.carry,
+                                   content.curve_pairs, content.guide_pairs,
+                                   content.regions_a, content.regions_b)
+            plan.carried_a.freeze()
+            plan.carried_b.freeze()
+            rank = {"fill": 0, "stroke": 1, "guide": 2}
+            plan.order_a = sorted((item for item in plan.items if item.order_a is not None),
+                                  key=lambda item: (rank[item.kind], item.order_a or 0))
+            plan.order_b = sorted((item for item in plan.items if item.order_b is not None),
+                                  key=lambda item: (rank[item.kind], item.order_b or 0))
+
+    def _region_pairs(self, correspondence: LayerCorrespondence, layer_i: LayerKey,
+                      layer_j: LayerKey) -> tuple[list[tuple[int, int]], set[int], set[int]]:
+        index_i = {region.id: k for k, region in enumerate(layer_i.regions)}
+        index_j = {region.id: k for k, region in enumerate(layer_j.regions)}
+        pairs = []
+        for match in correspondence.regions:
+            if match.a not in index_i or match.b not in index_j:
+                missing = match.a if match.a not in index_i else match.b
+                raise ValueError(f"layer {correspondence.layer}: the correspondence names "
+                                 f"region {missing!r}, which its key does not have")
+            pairs.append((index_i[match.a], index_j[match.b]))
+        return pairs, {x for x, _ in pairs}, {y for _, y in pairs}
+
+    def _plan_carried(self, plan: _LayerPlan, layer_i: LayerKey, layer_j: LayerKey,
+                      carry: Similarity, curve_pairs: list[tuple[int, int, Match]],
+                      guide_pairs: list[tuple[int, int, Match]], regions_a: set[int],
+                      regions_b: set[int]) -> None:
+        """Unmatched material: key i's carried into key j's space, key j's as drawn."""
+        for side, layer_key, stack, taken_curves, taken_guides, taken_regions in (
+                ("a", layer_i, plan.carried_a, {x for x, _, _ in curve_pairs},
+                 {x for x, _, _ in guide_pairs}, regions_a),
+                ("b", layer_j, plan.carried_b, {y for _, y, _ in curve_pairs},
+                 {y for _, y, _ in guide_pairs}, regions_b)):
+            source: Literal["carry_a", "carry_b"] = "carry_a" if side == "a" else "carry_b"
+
+            def moved(points: FloatArray, side: str = side) -> FloatArray:
+                return carry.apply(points) if side == "a" else points
+
+            for k, region in enumerate(layer_key.regions):
+                if k in taken_regions:
+                    continue
+                loops = region_loops(layer_key, region)
+                if not loops:
+                    continue
+                slots = tuple(stack.add(moved(loop)) for loop in loops)
+                plan.items.append(_Item(
+                    "fill", source, slots, k if side == "a" else None,
+                    k if side == "b" else None,
+                    region_a=region if side == "a" else None,
+                    region_b=region if side == "b" else None))
+            for kind, curves, taken in (("stroke", layer_key.curves, taken_curves),
+                                        ("guide", layer_key.guides, taken_guides)):
+                for k, curve in enumerate(curves):
+                    if k in taken or (kind == "stroke" and curve.stroke is None):
+                        continue
+                    plan.items.append(_Item(
+                        "stroke" if kind == "stroke" else "guide", source,
+                        (stack.add(moved(curve.points)),),
+                        k if side == "a" else None, k if side == "b" else None,
+                        curve_a=curve if side == "a" else None,
+                        curve_b=curve if side == "b" else None))
+
+    # Frames ---------------------------------------------------------------------------------
+
+    def alphas(self) -> tuple[list[int], FloatArray]:
+        """The span's frame numbers (both keys included) and their α after easing."""
+        return span_alphas(self.frames[0], self.frames[1], self.easing)
+
+    def frame(self, alpha: float, number: int) -> Frame:
+        """The frame at ``alpha`` computed by interpolation (also at α = 0 or 1).
+
+        Use :func:`span_frames` for the span's frames: it gives the keys their own drawing.
+        """
+        with _stage(self.timings, STAGE_INTERPOLATION):
+            painted = []
+            for plan in self.paint_layers:
+                if not plan.visible(alpha):
+                    continue
+                z = blend_value(plan.z_i, plan.z_j, alpha)
+                painted.append((z, plan.order, plan.path, self._layer_drawables(plan, alpha, z)))
+            painted.sort(key=lambda entry: (entry[0], entry[1]))
+            return Frame(
+                number=number, span=(self.key_i, self.key_j), alpha=float(alpha),
+                key_index=None,
+                drawables=tuple(d for *_, drawables in painted for d in drawables),
+                layer_order=tuple((path, z) for z, _, path, _ in painted))
+
+    def _layer_drawables(self, plan: _LayerPlan, alpha: float, z: float) -> list[Drawable]:
+        placement = plan.motion.at(alpha)
+        blended: list[FloatArray] = []
+        if plan.blend is not None and len(plan.blend):
+            blended = plan.blend.split(placement.apply(plan.blend.blended(alpha)))
+        second_half = alpha >= SWITCH_ALPHA
+        carried: list[FloatArray] = []
+        stack = plan.carried_b if second_half else plan.carried_a
+        if stack.parts:
+            carried = stack.split(placement.apply(stack.data))
+        drawables = []
+        for item in (plan.order_b if second_half else plan.order_a):
+            if item.source == "blend":
+                geometry = [blended[slot] for slot in item.slots]
+            elif item.source == ("carry_b" if second_half else "carry_a"):
+                geometry = [carried[slot] for slot in item.slots]
+            else:
+                continue
+            if geometry:
+                drawables.append(_item_drawable(plan.path, item, geometry, alpha, z))
+        return drawables
+
+
+def _item_drawable(path: str, item: _Item, geometry: list[FloatArray], alpha: float,
+                   z: float) -> Drawable:
+    """The drawable of one item at ``alpha`` (styles blended where both keys have one)."""
+    second_half = alpha >= SWITCH_ALPHA
+    if item.kind == "fill":
+        region_a, region_b = item.region_a, item.region_b
+        first = region_a if region_a is not None else region_b
+        last = region_b if region_b is not None else region_a
+        assert first is not None and last is not None
+        return Drawable(
+            layer=path, kind="fill", paths=tuple(geometry),
+            color=blend_colour(first.fill, last.fill, alpha),
+            opacity=blend_value(first.opacity, last.opacity, alpha), closed=True,
+            fill_rule=last.fill_rule if second_half else first.fill_rule,
+            source_a=region_a.id if region_a is not None else None,
+            source_b=region_b.id if region_b is not None else None, z=z)
+    curve_a, curve_b = item.curve_a, item.curve_b
+    first_curve = curve_a if curve_a is not None else curve_b
+    last_curve = curve_b if curve_b is not None else curve_a
+    assert first_curve is not None and last_curve is not None
+    colour_a, colour_b = first_curve.stroke, last_curve.stroke
+    opacity_a = first_curve.opacity if colour_a is not None else 0.0
+    opacity_b = last_curve.opacity if colour_b is not None else 0.0
+    colour = blend_colour(colour_a or colour_b or "#000000", colour_b or colour_a or "#000000",
+                          alpha)
+    return Drawable(
+        layer=path, kind="stroke", paths=(geometry[0],), color=colour,
+        opacity=blend_value(opacity_a, opacity_b, alpha),
+        stroke_width=blend_value(first_curve.stroke_width, last_curve.stroke_width, alpha),
+        closed=last_curve.closed if second_half else first_curve.closed,
+        source_a=curve_a.id if curve_a is not None else None,
+        source_b=curve_b.id if curve_b is not None else None, z=z,
+        guide=item.kind == "guide")
+
+
+def plan_span(scene: Scene, project: Project, pair: PairCorrespondence,
+              timings: Timings | None = None) -> SpanPlan:
+    """Prepare a span once (equalisation and everything else that does not depend on α)."""
+    return SpanPlan(scene, project, pair, timings)
+
+
+# Public API ---------------------------------------------------------------------------------
+
+
+def span_frames(scene: Scene, project: Project, pair: PairCorrespondence,
+                include_keys: bool = True, *, timings: Timings | None = None) -> list[Frame]:
+    """The frames of one span: key i, its inbetweens, key j (keys only with ``include_keys``).
+
+    Frame numbers are the scene's; α follows the span's easing. The key frames are exactly
+    the keys' drawings (:func:`key_frame`, reporting this span with α = 0 and 1).
+
+    Args:
+        timings: optional dict accumulating seconds per stage (``"equalisation"``,
+            ``"preparation"``, ``"interpolation"``).
+
+    Raises:
+        ValueError: for a pair that is not two keys of the scene in order, a correspondence
+            naming curves the keys do not have, or an unreadable easing.
+    """
+    if not (0 <= pair.key_i < pair.key_j < len(scene.keys)):
+        raise ValueError(f"a span needs two keys of the scene in order, got "
+                         f"{pair.key_i} and {pair.key_j}")
+    frames = (scene.keys[pair.key_i].frame, scene.keys[pair.key_j].frame)
+    span = (pair.key_i, pair.key_j)
+    result = []
+    if include_keys:
+        result.append(_key_frame(scene, project, pair.key_i, span, 0.0))
+    if frames[1] - frames[0] > 1:
+        plan = plan_span(scene, project, pair, timings)
+        numbers, alphas = plan.alphas()
+        for number, alpha in zip(numbers[1:-1], alphas[1:-1], strict=True):
+            result.append(plan.frame(float(alpha), number))
+    if include_keys:
+        result.append(_key_frame(scene, project, pair.key_j, span, 1.0))
+    return result
+
+
+def scene_frames(scene: Scene, project: Project, pairs: Sequence[PairCorrespondence],
+                 frames: Iterable[int] | None = None, *,
+                 timings: Timings | None = None) -> list[Frame]:
+    """Every frame from the first key to the last, each once, in frame order.
+
+    A key shared by two spans is emitted once (reporting the span it ends; the first key
+    reports the first span). A one-key scene gives its key frame; a scene without keys gives
+    nothing.
+
+    Args:
+        pairs: the correspondence of each consecutive key pair (any order).
+        frames: only these frame numbers (only the spans they fall in are computed).
+        timings: optional dict accumulating seconds per stage.
+
+    Raises:
+        ValueError: for a frame number outside the shot, or a span without a correspondence.
+    """
+    if not scene.keys:
+        if frames is not None and list(frames):
+            raise ValueError("the scene has no keys, so it has no frames")
+        return []
+    first, last = scene.first_frame, scene.last_frame
+    wanted: set[int] | None = None
+    if frames is not None:
+        wanted = set()
+        for number in frames:
+            if not first <= int(number) <= last:
+                raise ValueError(f"frame {number} is outside the shot (frames {first}–{last})")
+            wanted.add(int(number))
+    if len(scene.keys) == 1:
+        return [key_frame(scene, project, 0)]
+    by_keys = {(pair.key_i, pair.key_j): pair for pair in pairs}
+    result: list[Frame] = []
+    if wanted is None or first in wanted:
+        result.append(_key_frame(scene, project, 0, (0, 1), 0.0))
+    for key_i, key_j in scene.pairs:
+        start, stop = scene.keys[key_i].frame, scene.keys[key_j].frame
+        inside = [number for number in range(start + 1, stop)
+                  if wanted is None or number in wanted]
+        if inside:
+            pair = by_keys.get((key_i, key_j))
+            if pair is None:
+                raise ValueError(f"no correspondence for keys {key_i} and {key_j} "
+                                 f"(frames {start} and {stop})")
+            plan = plan_span(scene, project, pair, timings)
+            numbers, alphas = plan.alphas()
+            alpha_of = dict(zip(numbers, alphas.tolist(), strict=True))
+            result.extend(plan.frame(alpha_of[number], number) for number in inside)
+        if wanted is None or stop in wanted:
+            result.append(_key_frame(scene, project, key_j, (key_i, key_j), 1.0))
+    return result

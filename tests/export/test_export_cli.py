@@ -1,0 +1,219 @@
+"""``dilight export`` end to end, over a stand-in shot and engine (the frames are built by
+hand), so that what is tested is the command: options, files, messages, exit status."""
+
+from __future__ import annotations
+
+import io
+import sys
+import types
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+from click.testing import CliRunner, Result
+from export_helpers import line_art_frame
+from PIL import Image
+
+from dilight_review.commands.export import ShotFrames, export_command
+from dilight_review.engine.types import Frame, PairCorrespondence
+from dilight_review.errors import InputError
+from dilight_review.export import render
+from dilight_review.export.xdts import read_timesheet, timesheet_cells
+from dilight_review.scene.model import Key, Layer, Scene
+
+KEY_FRAMES = (1, 5, 9)
+
+
+@dataclass
+class FakeShot:
+    scene: Scene
+    project: Any = None
+    project_path: Path | None = None
+    messages: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Engine:
+    """Records what the command asked of the engine."""
+
+    pairs_computed: list[tuple[int, int]] = field(default_factory=list)
+    frames_asked: list[int] = field(default_factory=list)
+    calls: list[list[int]] = field(default_factory=list)
+    failing: set[int] = field(default_factory=set)
+
+
+@pytest.fixture
+def shot(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Engine]:
+    keys = []
+    for frame in KEY_FRAMES:
+        source = tmp_path / f"walk.{frame:04d}.svg"
+        source.write_text("<svg/>")
+        keys.append(Key(frame, str(source)))
+    scene = Scene(640, 360, 12.0, tuple(Layer(f"layer{k}", f"layer{k}") for k in range(3)),
+                  tuple(keys))
+    engine = Engine()
+
+    workspace = types.ModuleType("dilight_review.workspace")
+    workspace.__dict__["open_shot"] = lambda paths: FakeShot(
+        scene, messages=["the key walk.0005.svg changed since the project saw it"])
+
+    correspond = types.ModuleType("dilight_review.engine.correspond")
+
+    def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Any) -> PairCorrespondence:
+        engine.pairs_computed.append((key_i, key_j))
+        return PairCorrespondence(key_i, key_j)
+
+    correspond.__dict__["correspond_pair"] = correspond_pair
+
+    inbetween = types.ModuleType("dilight_review.engine.inbetween")
+
+    def scene_frames(scene: Scene, project: Any, pairs: Sequence[PairCorrespondence],
+                     frames: list[int] | None = None) -> list[Frame]:
+        assert frames is not None
+        engine.calls.append(list(frames))
+        engine.frames_asked.extend(frames)
+        have = {(pair.key_i, pair.key_j) for pair in pairs}
+        for number in frames:
+            if number in engine.failing:
+                raise RuntimeError(f"no correspondence covers frame {number}")
+            pair = ShotFrames(scene, project).pair_of(number)
+            assert pair is None or pair in have, "the pair a frame needs was computed first"
+        return [line_art_frame(n, number=n, strokes=20, fills=3,
+                               key_index=KEY_FRAMES.index(n) if n in KEY_FRAMES else None)
+                for n in frames]
+
+    inbetween.__dict__["scene_frames"] = scene_frames
+    monkeypatch.setitem(sys.modules, "dilight_review.workspace", workspace)
+    monkeypatch.setitem(sys.modules, "dilight_review.engine.correspond", correspond)
+    monkeypatch.setitem(sys.modules, "dilight_review.engine.inbetween", inbetween)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path, engine
+
+
+def run(*args: str) -> Result:
+    return CliRunner().invoke(export_command, list(args), catch_exceptions=True)
+
+
+def test_png_sequence_with_timesheet(shot: tuple[Path, Engine]):
+    folder, engine = shot
+    result = run("walk.0001.svg", "walk.0005.svg", "walk.0009.svg", "--png",
+                 "renders/walk.####.png", "--scale", "0.25", "--xdts", "walk.xdts")
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in (folder / "renders").iterdir())
+    assert names == [f"walk.{n:04d}.png" for n in range(1, 10)]
+    assert "wrote 9 PNG frames" in result.stdout and "160×90" in result.stdout
+    assert "walk.0005.svg changed" in result.stderr
+    assert engine.pairs_computed == [(0, 1), (1, 2)]
+    document = read_timesheet((folder / "walk.xdts").read_text())
+    assert timesheet_cells(document) == [str(n) for n in range(1, 10)]
+    assert document["timeTables"][0]["timeTableHeaders"][0]["names"] == ["walk"]
+
+
+def test_only_the_pairs_the_frames_need(shot: tuple[Path, Engine]):
+    _, engine = shot
+    result = run("walk.0001.svg", "--png", "w.####.png", "--scale", "0.1", "--frames", "6-8")
+    assert result.exit_code == 0, result.output
+    assert engine.pairs_computed == [(1, 2)]
+    assert engine.frames_asked == [6, 7, 8]
+    assert engine.calls == [[6, 7, 8]], "a span's frames are computed in one call"
+
+
+def test_key_frames_need_no_correspondence(shot: tuple[Path, Engine]):
+    _, engine = shot
+    result = run("k.svg", "--png", "w.####.png", "--scale", "0.1", "--frames", "1,5,9")
+    assert result.exit_code == 0, result.output
+    assert engine.pairs_computed == []
+
+
+def test_rerun_skips_and_says_so(shot: tuple[Path, Engine]):
+    folder, _ = shot
+    assert run("k.svg", "--png", "w.####.png", "--scale", "0.1", "--frames", "1-3").exit_code == 0
+    before = (folder / "w.0002.png").read_bytes()
+    result = run("k.svg", "--png", "w.####.png", "--scale", "0.1", "--frames", "1-4",
+                 "--jobs", "2")
+    assert result.exit_code == 0, result.output
+    assert "wrote 1 PNG frame" in result.stdout and "skipped 3 already there (1-3" \
+        in result.stdout
+    assert (folder / "w.0002.png").read_bytes() == before
+
+
+def test_svg_frames(shot: tuple[Path, Engine]):
+    folder, _ = shot
+    result = run("k.svg", "--svg", "svg/walk.{frame:04d}.svg", "--frames", "5",
+                 "--background", "white")
+    assert result.exit_code == 0, result.output
+    text = (folder / "svg/walk.0005.svg").read_text()
+    assert 'inkscape:groupmode="layer"' in text and 'data-dilight-key="1"' in text
+    assert 'fill="#ffffff"' in text
+
+
+def test_failed_frames_are_named_and_exit_1(shot: tuple[Path, Engine]):
+    folder, engine = shot
+    engine.failing.add(3)
+    result = run("k.svg", "--png", "w.####.png", "--scale", "0.1", "--frames", "1-4")
+    assert result.exit_code == 1
+    assert result.stderr.count("failed:") == 1
+    assert "frame 3" in result.stderr and "no correspondence covers frame 3" in result.stderr
+    assert sorted(p.name for p in folder.glob("w.*.png")) == [
+        "w.0001.png", "w.0002.png", "w.0004.png"]
+
+
+def test_contact_sheet_and_preview(shot: tuple[Path, Engine]):
+    folder, _ = shot
+    result = run("k.svg", "--png", "w.####.png", "--scale", "0.1", "--contact-sheet",
+                 "sheet.png", "--preview", "walk.gif")
+    assert result.exit_code == 0, result.output
+    with Image.open(folder / "sheet.png") as sheet:
+        assert sheet.width > 240
+    with Image.open(io.BytesIO((folder / "walk.gif").read_bytes())) as gif:
+        assert getattr(gif, "n_frames", 1) == 9 and gif.size == (64, 36)
+        assert gif.info["duration"] in (80, 90)  # 12 fps
+
+
+def test_renderer_fallback_is_reported_once(shot: tuple[Path, Engine],
+                                            monkeypatch: pytest.MonkeyPatch):
+    monkeypatch.setattr(render, "_skia_state", (None, "OSError: libEGL.so.1: cannot open"))
+    monkeypatch.setattr(render, "_fallback_notice", None)
+    result = run("k.svg", "--png", "w.####.png", "--scale", "0.1", "--frames", "1-3")
+    assert result.exit_code == 0, result.output
+    assert result.stderr.count("rendering with resvg-py") == 1
+    assert "resvg" in result.stdout
+
+
+@pytest.mark.parametrize(("args", "problem"), [
+    (["--frames", "1-3"], "give one of --png PATTERN or --svg PATTERN"),
+    (["--png", "a.####.png", "--svg", "a.####.svg"], "give one of"),
+    (["--png", "a.####.png", "--width", "100", "--scale", "2"], "not both"),
+    (["--svg", "a.####.svg", "--depth", "16"], "--depth applies to --png"),
+    (["--png", "a.####.png", "--depth", "12"], "12"),
+])
+def test_usage_errors_exit_2(shot: tuple[Path, Engine], args: list[str], problem: str):
+    result = run("k.svg", *args)
+    assert result.exit_code == 2
+    assert problem in result.output
+
+
+@pytest.mark.parametrize(("args", "problem"), [
+    (["--png", "a.####.png", "--frames", "0-3"], "outside the shot"),
+    (["--png", "a.####.png", "--frames", "3-1"], "runs backwards"),
+    (["--png", "a.##.%d.png"], "more than one"),
+    (["--png", "a.####.png", "--background", "mauve-ish"], "not a colour"),
+    (["--png", "a.####.png", "--width", "0"], "positive"),
+    (["--svg", "walk.####.svg", "--overwrite"], "would overwrite an input file"),
+])
+def test_bad_input_is_one_input_error(shot: tuple[Path, Engine], args: list[str],
+                                      problem: str):
+    result = run("k.svg", *args)
+    assert isinstance(result.exception, InputError), result.output
+    assert problem in result.exception.one_line()
+    assert not any(Path().glob("a.*"))
+
+
+def test_pair_of_each_frame():
+    scene = Scene(10, 10, 24.0, (), tuple(Key(n) for n in KEY_FRAMES))
+    frames = ShotFrames(scene, None)
+    assert [frames.pair_of(n) for n in (1, 2, 5, 6, 9)] == [None, (0, 1), None, (1, 2), None]
+    assert [frames.span_of(n) for n in (1, 2, 5, 6, 9)] == [0, 0, 0, 1, 1]
+    assert ShotFrames(Scene(10, 10, 24.0, (), (Key(3),)), None).pair_of(3) is None

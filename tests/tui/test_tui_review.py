@@ -1,0 +1,502 @@
+"""Pilot tests of the review screen: every action changes the session and the saved project
+file the way it says."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from textual.widgets import Input, OptionList
+
+from dilight_review.session import Session
+from dilight_review.tui.app import make_app
+from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
+from dilight_review.tui.screens.picker import UNMATCH_OPTION, PartnerPicker
+from dilight_review.workspace import open_shot
+from tui_helpers import press, review_screen, saved, settle
+
+SIZE = (100, 30)
+
+
+def fixes_on_disk(session: Session) -> list[tuple[str, str, str, str]]:
+    """``(layer, kind, a, b)`` of every fix in the saved project."""
+    return [(fix["layer"], fix["kind"], fix["a"], fix["b"]) for fix in saved(session)["fixes"]]
+
+
+async def test_opens_on_the_first_pair_with_its_matches(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        frame_i, frame_j = session.pair_frames(0)
+        bar = str(screen.query_one("#pair-bar").render())
+        assert f"keys {frame_i} → {frame_j} (pair 1/{session.pair_count})" in bar
+        result = session.cached_layer_correspondence(0, screen.layer_path)
+        assert result is not None
+        table = screen.match_table
+        assert table.row_count == (len(result.matches) + len(result.unmatched_a)
+                                   + len(result.unmatched_b))
+        assert set(screen.layer_tree.nodes_by_path) == {layer.path
+                                                        for layer in session.scene.layers}
+        assert screen.preview.picture.strokes
+
+
+async def test_pair_keys_step_through_pairs(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        await press(pilot, "left_square_bracket")
+        assert screen.pair_index == 0
+        await press(pilot, "right_square_bracket")
+        assert screen.pair_index == 1
+        frame_i, frame_j = session.pair_frames(1)
+        assert f"keys {frame_i} → {frame_j}" in str(screen.query_one("#pair-bar").render())
+        assert session.cached_correspondence(1) is not None
+        await press(pilot, "right_square_bracket")
+        assert screen.pair_index == session.pair_count - 1
+        await press(pilot, "left_square_bracket")
+        assert screen.pair_index == 0
+
+
+async def test_threshold_keys_rematch_and_save(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        layer = screen.layer_path
+        automatic = session.layer_correspondence(0, layer).threshold
+        await press(pilot, "minus")
+        lowered = saved(session)["layers"][layer]["threshold"]
+        assert lowered < automatic
+        result = session.cached_layer_correspondence(0, layer)
+        assert result is not None and result.threshold == lowered
+        await press(pilot, "plus")
+        assert saved(session)["layers"][layer]["threshold"] > lowered
+        await press(pilot, "0")
+        assert saved(session)["layers"][layer]["threshold"] is None
+        await press(pilot, "minus", "a")
+        assert saved(session)["layers"][layer]["threshold"] is None
+        assert "threshold" in str(screen.query_one("#pair-bar").render())
+
+
+async def test_typed_threshold_is_checked_before_saving(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        layer = review_screen(app).layer_path
+        await press(pilot, "percent_sign")
+        assert isinstance(app.screen, ValueDialog)
+        field = app.screen.query_one(Input)
+        field.value = "150"
+        await press(pilot, "enter")
+        assert isinstance(app.screen, ValueDialog)
+        assert "between 0 and 100" in str(app.screen.query_one("#dialog-error").render())
+        assert layer not in saved(session)["layers"]
+        field.value = "42%"
+        await press(pilot, "enter")
+        assert not isinstance(app.screen, ValueDialog)
+        assert saved(session)["layers"][layer]["threshold"] == 42.0
+
+
+async def test_unmatch_forbids_the_selected_pair(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        row = screen.match_table.selected
+        assert row is not None and row.match is not None
+        await press(pilot, "x")
+        assert (screen.layer_path, "forbid", row.a, row.b) in fixes_on_disk(session)
+        result = session.cached_layer_correspondence(0, screen.layer_path)
+        assert result is not None
+        assert all((match.a, match.b) != (row.a, row.b) for match in result.matches)
+
+
+async def test_lock_keeps_the_automatic_match(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        row = screen.match_table.selected
+        assert row is not None and row.match is not None and row.match.source == "auto"
+        await press(pilot, "l")
+        assert (screen.layer_path, "force", row.a, row.b) in fixes_on_disk(session)
+        selected = screen.match_table.selected
+        assert selected is not None and selected.match is not None
+        assert (selected.a, selected.match.source) == (row.a, "forced")
+
+
+async def test_picker_lists_candidates_nearest_first_and_forces_the_choice(
+        session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        row = screen.match_table.selected
+        assert row is not None and row.a is not None
+        await press(pilot, "m")
+        picker = app.screen
+        assert isinstance(picker, PartnerPicker)
+        expected = session.candidates(0, screen.layer_path, "a", row.a)
+        options = picker.query_one(OptionList)
+        shown = [options.get_option_at_index(k).id for k in range(len(expected))]
+        assert shown == [candidate.curve_id for candidate in expected]
+        distances = [candidate.distance for candidate in expected]
+        assert distances == sorted(distances)
+        second = expected[1].curve_id
+        await press(pilot, "down", "enter")
+        assert not isinstance(app.screen, PartnerPicker)
+        assert (screen.layer_path, "force", row.a, second) in fixes_on_disk(session)
+        result = session.cached_layer_correspondence(0, screen.layer_path)
+        assert result is not None
+        assert any((match.a, match.b) == (row.a, second) for match in result.matches)
+
+
+async def test_enter_on_a_row_opens_the_picker_and_escape_cancels(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        await press(pilot, "enter")
+        assert isinstance(app.screen, PartnerPicker)
+        await press(pilot, "escape")
+        assert not isinstance(app.screen, PartnerPicker)
+        assert saved(session)["fixes"] == []
+
+
+async def test_picker_no_partner_unmatches(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        row = screen.match_table.selected
+        assert row is not None and row.b is not None
+        await press(pilot, "m")
+        options = app.screen.query_one(OptionList)
+        options.highlighted = options.get_option_index(UNMATCH_OPTION)
+        await press(pilot, "enter")
+        assert (screen.layer_path, "forbid", row.a, row.b) in fixes_on_disk(session)
+
+
+async def test_clear_keys_remove_fixes(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        await press(pilot, "l", "down", "l")
+        assert len(fixes_on_disk(session)) == 2
+        await press(pilot, "c")
+        assert len(fixes_on_disk(session)) == 1
+        await press(pilot, "C")
+        assert fixes_on_disk(session) == []
+
+
+async def test_next_doubtful_goes_lowest_confidence_first(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        ranked = session.doubtful(include_forced=False)
+        await press(pilot, "n")
+        first = ranked[0]
+        row = screen.match_table.selected
+        assert (screen.pair_index, screen.layer_path) == (first.pair_index, first.layer)
+        assert row is not None and (row.a, row.b) == (first.match.a, first.match.b)
+        await press(pilot, "n")
+        second = ranked[1]
+        row = screen.match_table.selected
+        assert (screen.pair_index, screen.layer_path) == (second.pair_index, second.layer)
+        assert row is not None and (row.a, row.b) == (second.match.a, second.match.b)
+
+
+async def test_unmatched_policy_toggles_and_saves(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        layer = review_screen(app).layer_path
+        await press(pilot, "d")
+        assert saved(session)["layers"][layer]["unmatched"] == "drop"
+        await press(pilot, "d")
+        assert saved(session)["layers"][layer]["unmatched"] == "carry"
+
+
+def key_layer_on_disk(session: Session, frame: int, layer: str) -> dict[str, object]:
+    """The saved per-key settings of a layer, or ``{}``."""
+    for entry in saved(session)["key_layers"]:
+        if (entry["frame"], entry["layer"]) == (frame, layer):
+            return dict(entry)
+    return {}
+
+
+async def test_z_keys_move_the_layer_in_the_edited_key(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        layer = screen.layer_path
+        _, key_j = session.pair_keys(0)
+        frame_j = session.scene.keys[key_j].frame
+        drawn = session.scene.keys[key_j].layer(layer).z
+        await press(pilot, "Z")
+        assert key_layer_on_disk(session, frame_j, layer)["z"] == drawn + 1
+        await press(pilot, "z", "z")
+        assert key_layer_on_disk(session, frame_j, layer)["z"] == drawn - 1
+        await press(pilot, "k", "Z")
+        frame_i = session.scene.keys[session.pair_keys(0)[0]].frame
+        assert key_layer_on_disk(session, frame_i, layer)["z"] == (
+            session.scene.keys[0].layer(layer).z + 1)
+
+
+async def test_arrow_keys_on_the_preview_move_the_pivot(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        layer = screen.layer_path
+        key_j = session.pair_keys(0)[1]
+        frame_j = session.scene.keys[key_j].frame
+        x0, y0 = session.resolved_pivot(key_j, layer)
+        screen.preview.focus()
+        await settle(pilot)
+        step = screen.preview.pivot_step()
+        await press(pilot, "right")
+        x, y = key_layer_on_disk(session, frame_j, layer)["pivot"]  # type: ignore[misc]
+        assert (x, y) == pytest.approx((x0 + step, y0))
+        await press(pilot, "shift+up")
+        x, y = key_layer_on_disk(session, frame_j, layer)["pivot"]  # type: ignore[misc]
+        assert (x, y) == pytest.approx((x0 + step, y0 - 10 * step))
+
+
+async def test_typed_pivot_and_z(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        layer = review_screen(app).layer_path
+        frame_j = session.pair_frames(0)[1]
+        await press(pilot, "o")
+        dialog = app.screen
+        assert isinstance(dialog, ValueDialog)
+        dialog.query_one("#field-x", Input).value = "12.5"
+        dialog.query_one("#field-y", Input).value = ""
+        await press(pilot, "enter")
+        assert "both x and y" in str(dialog.query_one("#dialog-error").render())
+        dialog.query_one("#field-y", Input).value = "-3"
+        dialog.query_one("#field-z", Input).value = "4"
+        await press(pilot, "enter")
+        assert not isinstance(app.screen, ValueDialog)
+        entry = key_layer_on_disk(session, frame_j, layer)
+        assert entry["pivot"] == [12.5, -3.0] and entry["z"] == 4.0
+        assert len(session.history) == 1
+
+
+async def test_easing_dialog_presets_and_typed_curves(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        frame_i, frame_j = session.pair_frames(0)
+        await press(pilot, "t")
+        assert isinstance(app.screen, EasingDialog)
+        await press(pilot, "down", "down", "enter")
+        spans = saved(session)["spans"]
+        assert spans == [{"from_frame": frame_i, "to_frame": frame_j, "easing": "ease-in"}]
+        await press(pilot, "t")
+        dialog = app.screen
+        text = dialog.query_one("#easing-text", Input)
+        text.focus()
+        text.value = "cubic-bezier(1.5, 0, 0.5, 1)"
+        await press(pilot, "enter")
+        assert isinstance(app.screen, EasingDialog)
+        assert "x1 and x2" in str(dialog.query_one("#dialog-error").render())
+        assert saved(session)["spans"][0]["easing"] == "ease-in"
+        text.value = "cubic-bezier(0.2, 0, 0.4, 1.2)"
+        await press(pilot, "enter")
+        assert not isinstance(app.screen, EasingDialog)
+        assert saved(session)["spans"][0]["easing"] == "cubic-bezier(0.2, 0, 0.4, 1.2)"
+
+
+async def test_view_toggles(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        plain = len(screen.preview.picture.strokes)
+        await press(pilot, "g")
+        assert screen.show_guides
+        assert len(screen.preview.picture.strokes) > plain
+        await press(pilot, "f")
+        assert screen.fit_canvas
+        scene = session.scene
+        assert screen.preview.picture.bounds == (0.0, 0.0, scene.width, scene.height)
+        await press(pilot, "k")
+        assert screen.edit_side == "i"
+        assert "as drawn" in str(screen.preview.border_title)
+        await press(pilot, "k", "g", "f")
+        assert (screen.edit_side, screen.show_guides, screen.fit_canvas) == ("j", False, False)
+        assert saved(session)["fixes"] == [] and session.history == ()
+
+
+async def test_stepping_and_playback(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        await press(pilot, "full_stop")
+        assert screen.frame_position == 0
+        await press(pilot, "full_stop", "full_stop")
+        assert screen.frame_position == 2
+        frames = session.cached_span_frames(0)
+        assert frames is not None
+        assert f"frame {frames[2].number}" in str(screen.preview.border_title)
+        await press(pilot, "comma")
+        assert screen.frame_position == 1
+        await press(pilot, "space")
+        assert screen.playing
+        start = screen.frame_position
+        await pilot.pause(3.0 / session.fps)
+        assert screen.frame_position != start
+        await press(pilot, "space")
+        assert not screen.playing
+        await press(pilot, "escape")
+        assert screen.frame_position is None
+        assert screen.preview.border_title == "light table"
+
+
+async def test_undo_and_redo_every_edit(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        layer = review_screen(app).layer_path
+        await press(pilot, "minus", "x")
+        after = saved(session)
+        assert after["fixes"] and after["layers"][layer]["threshold"] is not None
+        await press(pilot, "u")
+        assert saved(session)["fixes"] == []
+        await press(pilot, "ctrl+z")
+        assert layer not in saved(session)["layers"]
+        await press(pilot, "ctrl+r")
+        assert saved(session)["layers"][layer]["threshold"] is not None
+        await press(pilot, "ctrl+y")
+        assert saved(session) == after
+        await press(pilot, "ctrl+y")
+        assert saved(session) == after
+
+
+async def test_help_lists_every_binding(session: Session) -> None:
+    from rich.table import Table
+
+    from dilight_review.tui import keymap
+    from dilight_review.tui.screens.help import HelpScreen
+
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=(120, 50)) as pilot:
+        await settle(pilot)
+        await press(pilot, "question_mark")
+        assert isinstance(app.screen, HelpScreen)
+        ids = set()
+        for static in app.screen.query("Static"):
+            content = static.content
+            if isinstance(content, Table):
+                ids.update(str(cell) for cell in content.columns[-1].cells)
+        for spec in keymap.ALL_KEYS:
+            if not spec.id.startswith("dialog."):
+                assert spec.id in ids
+        await press(pilot, "escape")
+        assert not isinstance(app.screen, HelpScreen)
+
+
+async def test_command_palette_runs_namespaced_commands(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        row = screen.match_table.selected
+        assert row is not None
+        await press(pilot, "ctrl+p")
+        await pilot.press(*"match: unmatch")
+        await settle(pilot)
+        await pilot.pause(0.2)
+        await press(pilot, "enter")
+        await settle(pilot)
+        assert (screen.layer_path, "forbid", row.a, row.b) in fixes_on_disk(session)
+
+
+async def test_command_palette_selects_layers_and_pairs(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        target = session.scene.layers[-1].path
+        screen.select_layer(target)
+        await settle(pilot)
+        assert screen.layer_path == target
+        assert screen.layer_tree.selected_layer == target
+        screen.go_to_pair(1)
+        await settle(pilot)
+        assert screen.pair_index == 1
+
+
+async def test_quit_never_asks(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        await press(pilot, "x")
+        before = saved(session)
+        await pilot.press("q")
+        await pilot.pause()
+    assert app.return_code == 0
+    assert saved(session) == before
+
+
+async def test_fixes_survive_a_restart(session: Session, tmp_path: Path) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        layer = screen.layer_path
+        row = screen.match_table.selected
+        assert row is not None
+        await press(pilot, "x", "q")
+    assert session.project_path is not None
+    reopened = Session.open([session.project_path])
+    result = reopened.layer_correspondence(0, layer)
+    assert all((match.a, match.b) != (row.a, row.b) for match in result.matches)
+    again = make_app([session.project_path], read_user_keymap=False)
+    async with again.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        rows = review_screen(again).match_table.rows_by_key.values()
+        assert any(shown.a == row.a and shown.b is None for shown in rows)
+    assert open_shot([session.project_path]).project.fixes == reopened.project.fixes
+
+
+async def test_a_failing_worker_is_reported_not_fatal(session: Session,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(pair_index: int) -> None:
+        raise RuntimeError("the matcher broke")
+
+    monkeypatch.setattr(session, "correspondence", broken)
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        notices = [(note.message, note.severity) for note in app._notifications]
+        assert any("the matcher broke" in message and severity == "error"
+                   for message, severity in notices)
+        table = review_screen(app).match_table
+        assert "the matcher broke" in str(table.get_row_at(0)[0])
+        await press(pilot, "right_square_bracket")
+        assert app.is_running
+
+
+async def test_edit_that_cannot_be_saved_is_reported(session: Session,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    import dilight_review.session as session_module
+
+    def full_disk(project: object, path: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        monkeypatch.setattr(session_module, "save_project", full_disk)
+        await press(pilot, "x")
+        assert session.project.fixes == ()
+        assert any(note.severity == "error" and "No space" in note.message
+                   for note in app._notifications)

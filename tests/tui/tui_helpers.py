@@ -1,0 +1,79 @@
+"""Helpers for the reviewer's tests: a copied sample shot, waiting for background work,
+reading the saved project."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+from textual.pilot import Pilot
+
+from dilight_review.session import Session
+from dilight_review.tui.app import ReviewApp, make_app
+from dilight_review.tui.screens.review import ReviewScreen
+from dilight_review.workspace import sample_key_files
+
+#: The sample the tests review: a torso with a head, an upper arm and a forearm (sub-layers).
+SAMPLE = "limb-swing"
+
+
+def copy_sample(folder: Path, name: str = SAMPLE) -> list[Path]:
+    """Copy a bundled sample's key files into ``folder/name``; returns them in order."""
+    target = folder / name
+    target.mkdir(parents=True, exist_ok=True)
+    copies = []
+    for path in sample_key_files(name):
+        copy = target / path.name
+        shutil.copy2(path, copy)
+        copies.append(copy)
+    return copies
+
+
+def open_session(folder: Path, name: str = SAMPLE) -> Session:
+    """A session over a copied sample with a fresh project file beside it (no messages, so
+    that nothing with a temporary path shows on screen)."""
+    session = Session.open(copy_sample(folder, name), create_project=True)
+    session.messages.clear()
+    return session
+
+
+def build_app(folder: Path, name: str = SAMPLE) -> ReviewApp:
+    """The reviewer over a copied sample, ignoring the user's keymap file."""
+    return make_app(open_session(folder, name), read_user_keymap=False)
+
+
+async def settle(pilot: Pilot[Any]) -> None:
+    """Wait until no worker runs and every message they posted was handled."""
+    app = pilot.app
+    for _ in range(50):
+        await pilot.pause()
+        running = [worker for worker in app.workers if not worker.is_finished]
+        if not running:
+            await pilot.pause()
+            if not [worker for worker in app.workers if not worker.is_finished]:
+                return
+        await app.workers.wait_for_complete()
+    raise AssertionError("background work did not finish")
+
+
+async def press(pilot: Pilot[Any], *keys: str) -> None:
+    """Press keys, letting the work each one starts finish before the next."""
+    for key in keys:
+        await pilot.press(key)
+        await settle(pilot)
+
+
+def review_screen(app: ReviewApp) -> ReviewScreen:
+    """The review screen (the bottom of the screen stack)."""
+    screen = app.screen_stack[0]
+    assert isinstance(screen, ReviewScreen)
+    return screen
+
+
+def saved(session: Session) -> dict[str, Any]:
+    """The project file as it is on disk."""
+    assert session.project_path is not None
+    document: dict[str, Any] = json.loads(session.project_path.read_text(encoding="utf-8"))
+    return document
