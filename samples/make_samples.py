@@ -82,8 +82,12 @@ def circle_tension(n: int) -> float:
     return (4.0 / 3.0) * math.tan(math.pi / (2 * n)) / (2.0 * math.sin(2 * math.pi / n))
 
 
-def lerp(a, b, t):
-    return (1.0 - t) * np.asarray(a, dtype=float) + t * np.asarray(b, dtype=float)
+def mix_color(a: str, b: str, t: float) -> str:
+    """``#rrggbb`` between ``a`` (t = 0) and ``b`` (t = 1)."""
+    t = min(1.0, max(0.0, t))
+    ca = [int(a[i : i + 2], 16) for i in (1, 3, 5)]
+    cb = [int(b[i : i + 2], 16) for i in (1, 3, 5)]
+    return "#" + "".join(f"{round((1 - t) * x + t * y):02x}" for x, y in zip(ca, cb, strict=True))
 
 
 def jitter(points, amp: float, *seed: object) -> np.ndarray:
@@ -345,7 +349,7 @@ BALL_KEYS = [
          trail=-1, flat=None),  # falling: a quarter of the drop, the spacing opens up
     dict(frame=9, c=(880.0, CONTACT_Y - 57.0), sx=1.32, sy=0.7, phi=0.0, spin=22.0, taper=0.0,
          trail=1, flat=(0.45, 0.4)),  # contact: squash
-    dict(frame=11, c=(1005.0, 720.0), sx=0.8, sy=1.3, phi=28.0, spin=30.0, taper=0.14,
+    dict(frame=11, c=(1000.0, 720.0), sx=0.8, sy=1.3, phi=28.0, spin=30.0, taper=0.14,
          trail=1, flat=None),  # rebound: stretch along the way it goes
     dict(frame=15, c=(1240.0, 420.0), sx=0.97, sy=1.04, phi=36.0, spin=44.0, taper=0.03,
          trail=1, flat=None),  # rising, slowing down
@@ -480,8 +484,11 @@ def ball_layers(key: dict, ki: int) -> list:
                jitter([[cx, CONTACT_Y - 60 - 0.25 * max(height, 0)], [cx, CONTACT_Y + 40]], 2,
                       "sd", ki), guide_style(GUIDE_RED)),
     ]
+    near = (f - 0.5) / 0.75  # 0 high up .. 1 on the floor: the shadow darkens as it sharpens
+    fill = mix_color("#e3d6c0", "#c2ad8a", near)
+    line = mix_color("#d2c3a9", "#a8946f", near)
     sh.art = [Stroke("ball-shadow", ellipse_pts(cx + 6, CONTACT_Y + 2, rx, ry, 8, start=180),
-                     paint_ink("#c8b697", 2, "#ad9a7a"), True, tension=n8)]
+                     paint_ink(fill, 2, line), True, tension=n8)]
 
     # --- ground ------------------------------------------------------------------------
     g = Layer("ground", z=0, guides_on_top=True)

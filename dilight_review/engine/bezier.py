@@ -224,10 +224,15 @@ class CurveBatch:
         if not with_segments.any():
             self._segments = np.zeros((0, 4, 2))
             return
-        self._segments = np.concatenate([
-            segments(points) for points, count in zip(curves, counts, strict=True) if count > 0])
         used = counts[with_segments]
         owner = np.repeat(np.arange(used.shape[0]), used)
+        # every control point in one array; segment k of a curve starts at its row 3k
+        flat = np.concatenate([curves[k] for k in self._curves_with_segments])
+        offsets = np.concatenate(([0], np.cumsum(3 * used + 1)[:-1]))
+        first = np.concatenate(([0], np.cumsum(used)[:-1]))
+        local = np.arange(owner.shape[0]) - first[owner]
+        starts = offsets[owner] + 3 * local
+        self._segments = flat[starts[:, None] + np.arange(4)[None, :]]
         lengths = segment_lengths_many(self._segments)
         totals = np.bincount(owner, weights=lengths, minlength=used.shape[0])
         usable = (totals > 0.0) & np.isfinite(totals)
@@ -251,23 +256,37 @@ class CurveBatch:
         self._interior_keys = (2.0 * owner + self._ends)[interior]
         self._interior_before = np.cumsum(np.concatenate(([0], used - 1)))[:-1]
 
-    def sample(self, count: int) -> FloatArray:
-        """Every curve at ``t = k/(count−1)``, shape ``(N, count, 2)``; as :func:`sample_uniform`."""
-        result = np.repeat(self.first_points[:, None, :], count, axis=1)
-        if self._segments.shape[0] == 0:
+    def sample(self, count: int, members: npt.ArrayLike | None = None) -> FloatArray:
+        """Curves at ``t = k/(count−1)``, as :func:`sample_uniform`.
+
+        Args:
+            count: samples per curve.
+            members: indices of the curves wanted (all when ``None``), shape ``(M,)``.
+
+        Returns:
+            the samples, shape ``(N, count, 2)`` or ``(M, count, 2)``.
+        """
+        wanted = (np.arange(self.size) if members is None
+                  else np.asarray(members, dtype=np.intp).ravel())
+        result = np.repeat(self.first_points[wanted][:, None, :], count, axis=1)
+        if self._segments.shape[0] == 0 or wanted.shape[0] == 0:
             return result
+        # positions of the wanted curves among those with segments
+        rank = np.full(self.size, -1, dtype=np.intp)
+        rank[self._curves_with_segments] = np.arange(self._curves_with_segments.shape[0])
+        place = rank[wanted]
+        has_segments = place >= 0
+        place = place[has_segments]
         t = np.linspace(0.0, 1.0, count)
-        curves = self._curves_with_segments.shape[0]
-        keys = 2.0 * np.arange(curves)[:, None] + t[None, :]  # (C, count)
+        keys = 2.0 * place[:, None] + t[None, :]  # (C, count)
         local_index = np.searchsorted(self._interior_keys, keys, side="right") - (
-            self._interior_before[:, None])
-        segment = self._first_segment[:, None] + local_index
+            self._interior_before[place][:, None])
+        segment = self._first_segment[place][:, None] + local_index
         low, high = self._starts[segment], self._ends[segment]
         width = high - low
         local = np.where(width > 0, (t[None, :] - low) / np.where(width > 0, width, 1.0), 0.0)
         basis = bernstein(np.clip(local, 0.0, 1.0))  # (C, count, 4)
-        result[self._curves_with_segments] = np.einsum("cmk,cmkd->cmd", basis,
-                                                       self._segments[segment])
+        result[has_segments] = np.einsum("cmk,cmkd->cmd", basis, self._segments[segment])
         return result
 
 

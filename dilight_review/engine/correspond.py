@@ -55,7 +55,9 @@ extreme points along :data:`EXTREME_DIRECTIONS` directions).
 from __future__ import annotations
 
 import math
+import threading
 import weakref
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -466,9 +468,20 @@ def _mffd_spacing(domain: tuple[float, float, float, float] | None) -> float:
     return side / 2 ** (MFFD_LEVELS - 1) if side > 0.0 else 0.0
 
 
+def move_curves(curves: Sequence[FloatArray], similarity: Similarity) -> list[FloatArray]:
+    """Control points of many curves moved by one similarity (one array operation)."""
+    if not curves:
+        return []
+    if similarity == IDENTITY:
+        return [np.asarray(points, dtype=np.float64) for points in curves]
+    sizes = np.array([points.shape[0] for points in curves])
+    moved = similarity.apply(np.concatenate(curves))
+    return np.split(moved, np.cumsum(sizes)[:-1])
+
+
 def _carry(curves: Sequence[FloatArray], similarity: Similarity,
            warp: MFFDWarp | None) -> list[FloatArray]:
-    moved = [similarity.apply(points) for points in curves]
+    moved = move_curves(curves, similarity)
     return transform_curves(moved, warp) if warp is not None else moved
 
 
@@ -584,25 +597,34 @@ def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
 
 def _inlier_pairs(warped_a: Sequence[FloatArray], sampler_b: CurveSampler, floor: float,
                   ) -> tuple[list[tuple[int, int]], list[bool]]:
-    """Matched pairs under the automatic threshold, and their orientation."""
+    """Pairs a transform can be fitted on: mutual nearest neighbours under the automatic cut.
+
+    Each curve of ``warped_a`` is compared (Eq. 1) with its :data:`NEIGHBOURS` nearest curves
+    of ``b`` by centroid and back; a pair whose curves are each other's nearest and whose
+    distance is under :func:`automatic_threshold` of all such pairs is kept. No matching is
+    solved: this only has to find pairs that are surely right, not every pair.
+    """
     sampler_a = CurveSampler(warped_a)
-    if max(len(sampler_a), len(sampler_b)) <= DENSE_LIMIT:
-        distance, flipped = distance_matrix(sampler_a, sampler_b)
-        assignment = match_dense(distance)
-        matched = distance[assignment.rows, assignment.columns]
-        orientation = flipped[assignment.rows, assignment.columns]
-    else:
-        rows, columns, distances, back = _knn_candidates(sampler_a, sampler_b)
-        assignment = match_sparse(rows, columns, distances,
-                                  (len(sampler_a), len(sampler_b)))
-        lookup = _edge_lookup(rows, columns, len(sampler_b))
-        where = lookup(assignment.rows, assignment.columns)
-        matched, orientation = distances[where], back[where]
-    cut = automatic_threshold(matched, floor)
-    keep = np.ones(matched.shape[0], dtype=bool) if cut is None else matched <= cut
-    pairs = [(int(r), int(c)) for r, c in zip(assignment.rows[keep], assignment.columns[keep],
-                                              strict=True)]
-    return pairs, [bool(b) for b in orientation[keep]]
+    rows, columns, distances, back = _knn_candidates(sampler_a, sampler_b)
+    if rows.shape[0] == 0:
+        return [], []
+    best_row = np.full(len(sampler_a), np.inf)
+    np.minimum.at(best_row, rows, distances)
+    best_column = np.full(len(sampler_b), np.inf)
+    np.minimum.at(best_column, columns, distances)
+    mutual = (distances <= best_row[rows]) & (distances <= best_column[columns])
+    # ties could pair a curve twice: keep the first edge of each row and of each column
+    chosen = np.flatnonzero(mutual)
+    _, first_row = np.unique(rows[chosen], return_index=True)
+    chosen = chosen[first_row]
+    _, first_column = np.unique(columns[chosen], return_index=True)
+    chosen = chosen[first_column]
+    cut = automatic_threshold(distances[chosen], floor)
+    if cut is not None:
+        chosen = chosen[distances[chosen] <= cut]
+    chosen = chosen[np.argsort(rows[chosen], kind="stable")]
+    pairs = [(int(r), int(c)) for r, c in zip(rows[chosen], columns[chosen], strict=True)]
+    return pairs, [bool(b) for b in back[chosen]]
 
 
 def _edge_lookup(rows: IntArray, columns: IntArray,
@@ -693,9 +715,9 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     content_i = scene.keys[key_i].layer(layer)
     content_j = scene.keys[key_j].layer(layer)
     parent_similarity = parent.full_similarity if parent is not None else IDENTITY
-    art_a = [parent_similarity.apply(curve.points) for curve in content_i.curves]
+    art_a = move_curves([curve.points for curve in content_i.curves], parent_similarity)
     art_b = [curve.points for curve in content_j.curves]
-    guides_a = [parent_similarity.apply(guide.points) for guide in content_i.guides]
+    guides_a = move_curves([guide.points for guide in content_i.guides], parent_similarity)
     guides_b = [guide.points for guide in content_j.guides]
     drawing_bounds = _union_bounds(_bounds(art_b), _bounds(guides_b))
     size = max(_extent(art_a + art_b + guides_a + guides_b), 1e-12)
@@ -706,61 +728,34 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     if len(guides_a) >= MIN_GUIDES and len(guides_b) >= MIN_GUIDES:
         matching = match_guides(guides_a, guides_b)
         similarity = matching.similarity
-        moved_guides = [similarity.apply(points) for points in guides_a]
-        moved_art = [similarity.apply(points) for points in art_a]
+        moved_guides = move_curves(guides_a, similarity)
+        moved_art = move_curves(art_a, similarity)
         domain = _union_bounds(drawing_bounds, _bounds(moved_art))
         guide_source, guide_target = _dense_pair_samples(
             moved_guides, guides_b, list(matching.pairs), matching.reversed.tolist(),
             _mffd_spacing(_union_bounds(domain, _bounds(moved_guides))))
         warp = _fit_warp(guide_source, guide_target, domain)
         guide_matches = _guide_matches(content_i, content_j, matching, floor)
-        prepared = _art_stage(scene, layer, key_i, key_j, content_i, content_j,
-                              parent_similarity, similarity, warp, guide_matches, False, floor)
-        # refinement: M again from the guidelines and the final-art pairs that stand out
-        moved_sampler = CurveSampler(art_a).moved(similarity)
-        previous: list[tuple[int, int]] | None = None
-        for _ in range(ART_REFINE_ROUNDS):
-            pairs, flips = _confident_pairs(prepared)
-            if len(pairs) < MIN_GUIDES or pairs == previous:
-                break
-            previous = pairs
-            art_source, art_target = paired_samples(moved_sampler, prepared.sampler_b, pairs,
-                                                    flips)
-            warp = _fit_warp(np.concatenate((guide_source, art_source)),
-                             np.concatenate((guide_target, art_target)), domain)
-            prepared = _art_stage(scene, layer, key_i, key_j, content_i, content_j,
-                                  parent_similarity, similarity, warp, guide_matches, False,
-                                  floor)
-        return prepared
+        if art_a and art_b:
+            # refinement: M again from the guidelines and the final-art pairs that are sure
+            moved_sampler = CurveSampler(art_a).moved(similarity)
+            sampler_b = CurveSampler(art_b)
+            previous: list[tuple[int, int]] | None = None
+            for _ in range(ART_REFINE_ROUNDS):
+                pairs, flips = _inlier_pairs(_carry(art_a, similarity, warp), sampler_b, floor)
+                if len(pairs) < MIN_GUIDES or pairs == previous:
+                    break
+                previous = pairs
+                art_source, art_target = paired_samples(moved_sampler, sampler_b, pairs, flips)
+                warp = _fit_warp(np.concatenate((guide_source, art_source)),
+                                 np.concatenate((guide_target, art_target)), domain)
+        return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
+                          similarity, warp, guide_matches, False, floor)
     if art_a and art_b:
         from_art = True
         similarity, warp = _art_alignment(art_a, art_b, drawing_bounds)
     return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
                       similarity, warp, guide_matches, from_art, floor)
-
-
-def _confident_pairs(prepared: PreparedLayer) -> tuple[list[tuple[int, int]], list[bool]]:
-    """Pairs of the unthresholded matching that are under the automatic cut and mutual
-    nearest neighbours (each is the other's closest curve): the ones a refit can trust."""
-    rows, columns = prepared.free_rows, prepared.free_columns
-    distances = prepared.free_distances
-    if rows.shape[0] == 0:
-        return [], []
-    keep = np.ones(rows.shape[0], dtype=bool)
-    if prepared.free_cut is not None:
-        keep &= distances <= prepared.free_cut
-    if prepared.distance is not None:
-        keep &= distances <= prepared.distance[rows].min(axis=1)
-        keep &= distances <= prepared.distance[:, columns].min(axis=0)
-    elif prepared.candidates is not None:
-        candidates = prepared.candidates
-        best_row = np.full(len(prepared.ids_a), np.inf)
-        np.minimum.at(best_row, candidates.rows, candidates.distances)
-        best_column = np.full(len(prepared.ids_b), np.inf)
-        np.minimum.at(best_column, candidates.columns, candidates.distances)
-        keep &= (distances <= best_row[rows]) & (distances <= best_column[columns])
-    pairs = [(int(r), int(c)) for r, c in zip(rows[keep], columns[keep], strict=True)]
-    return pairs, [bool(b) for b in prepared.free_reversed[keep]]
 
 
 def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
@@ -941,6 +936,71 @@ def prepared_for(correspondence: LayerCorrespondence) -> PreparedLayer | None:
     return _recall(correspondence)
 
 
+# Cache of prepared layers ---------------------------------------------------------------------
+
+#: Budget of the prepared-layer cache, bytes (distance matrices, candidates and samples).
+PREPARED_CACHE_BYTES = 256 * 1024 * 1024
+
+_CacheKey = tuple[int, str, int, int, tuple[float, float, float, float]]
+_CACHE: OrderedDict[_CacheKey, tuple[weakref.ref[Scene], PreparedLayer, int]] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+def _prepared_size(prepared: PreparedLayer) -> int:
+    """Bytes held by a prepared layer's arrays (an estimate: the big arrays only)."""
+    total = 0
+    for array in (prepared.distance, prepared.reversed):
+        if array is not None:
+            total += array.nbytes
+    if prepared.candidates is not None:
+        candidates = prepared.candidates
+        total += sum(a.nbytes for a in (candidates.rows, candidates.columns,
+                                        candidates.distances, candidates.reversed,
+                                        candidates.centroids_a))
+    for sampler in (prepared.sampler_a, prepared.sampler_b):
+        total += sampler.nbytes()
+    total += sum(points.nbytes for points in prepared.warped_a)
+    return total
+
+
+def prepare_layer_cached(scene: Scene, layer: str, key_i: int, key_j: int,
+                         parent: LayerCorrespondence | None = None) -> PreparedLayer:
+    """:func:`prepare_layer`, remembered for the same scene object, layer, keys and parent
+    similarity, so that asking again with another threshold or other fixes only solves.
+
+    Scenes are immutable: the same object always gives the same result. Entries are dropped
+    least recently used first beyond :data:`PREPARED_CACHE_BYTES`, and never outlive their
+    scene.
+    """
+    parent_similarity = parent.full_similarity if parent is not None else IDENTITY
+    key: _CacheKey = (id(scene), layer, key_i, key_j,
+                      (parent_similarity.scale, parent_similarity.angle, parent_similarity.tx,
+                       parent_similarity.ty))
+    with _CACHE_LOCK:
+        entry = _CACHE.get(key)
+        if entry is not None and entry[0]() is scene:
+            _CACHE.move_to_end(key)
+            return entry[1]
+    prepared = prepare_layer(scene, layer, key_i, key_j, parent)
+    size = _prepared_size(prepared)
+    with _CACHE_LOCK:
+        _CACHE[key] = (weakref.ref(scene), prepared, size)
+        total = sum(item[2] for item in _CACHE.values())
+        while total > PREPARED_CACHE_BYTES and len(_CACHE) > 1:
+            _, (_, _, dropped) = _CACHE.popitem(last=False)
+            total -= dropped
+        stale = [k for k, item in _CACHE.items() if item[0]() is None]
+        for k in stale:
+            del _CACHE[k]
+    return prepared
+
+
+def clear_prepared_cache() -> None:
+    """Forget every prepared layer (the next call computes everything again)."""
+    with _CACHE_LOCK:
+        _CACHE.clear()
+
+
 # Public API ---------------------------------------------------------------------------------
 
 
@@ -972,7 +1032,7 @@ def correspond_layer(scene: Scene, layer: str, key_i: int, key_j: int, project: 
     parent_path = _parent_path(scene, layer)
     if parent is None and parent_path is not None:
         parent = correspond_layer(scene, parent_path, key_i, key_j, project)
-    prepared = prepare_layer(scene, layer, key_i, key_j, parent)
+    prepared = prepare_layer_cached(scene, layer, key_i, key_j, parent)
     if threshold is None:
         threshold = project.layer_settings(layer).threshold
     fixes = project.fixes_for(layer, prepared.frame_i, prepared.frame_j)
@@ -1022,7 +1082,7 @@ def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Project,
         parent_path = _parent_path(scene, path)
         parent = done.get(parent_path) if parent_path is not None else None
         explicit = thresholds.get(path) if thresholds is not None else None
-        prepared = prepare_layer(scene, path, key_i, key_j, parent)
+        prepared = prepare_layer_cached(scene, path, key_i, key_j, parent)
         threshold = explicit if explicit is not None else project.layer_settings(path).threshold
         done[path] = solve_layer(prepared, threshold,
                                  project.fixes_for(path, prepared.frame_i, prepared.frame_j))

@@ -80,6 +80,7 @@ class CurveSampler:
         self._transform: Similarity | None = None
         self._complex_cache: dict[int, ComplexArray] = {}
         self._batch: CurveBatch | None = None
+        self._centroids: FloatArray | None = None
 
     @property
     def curves(self) -> list[FloatArray]:
@@ -99,10 +100,15 @@ class CurveSampler:
         moved._base, moved._transform = base, combined
         moved._complex_cache = {}
         moved._batch = None
+        moved._centroids = None
         return moved
 
     def __len__(self) -> int:
         return int(self.segment_counts.shape[0])
+
+    def nbytes(self) -> int:
+        """Bytes of the cached samples."""
+        return sum(values.nbytes for values in self._complex_cache.values())
 
     def samples(self, count: int) -> FloatArray:
         """Every curve sampled at ``count`` points, shape ``(N, count, 2)``."""

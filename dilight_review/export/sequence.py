@@ -267,7 +267,8 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
     prepare = getattr(frames_provider, "prepare", None)
     if callable(prepare):
         prepare(list(todo))
-    if options.jobs == 1:
+    workers = min(options.jobs, len(todo))  # no idle processes for a short run
+    if workers <= 1:
         for number, frame_or_error in provide_frames(frames_provider, todo, batch_size):
             if isinstance(frame_or_error, str):
                 result.failed.append((number, frame_or_error))
@@ -280,7 +281,7 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
                     result.written.append(number)
             tick()
     else:
-        _export_parallel(frames_provider, todo, batch_size, settings, options.jobs, result, tick)
+        _export_parallel(frames_provider, todo, batch_size, settings, workers, result, tick)
     result.written.sort()
     result.skipped.sort()
     result.failed.sort()

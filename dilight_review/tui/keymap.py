@@ -88,9 +88,9 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
             "Clear every fix of the layer in the span", "Matches"),
     KeySpec("match.next-doubtful", "n", "next_doubtful", "Next doubtful match", "Matches",
             show=True, short="doubtful"),
-    KeySpec("layer.threshold-up", "+,=", "threshold_step(1)", "Threshold up 5 points",
+    KeySpec("layer.threshold-up", "+,=", "threshold_step(1)", "Threshold up a step",
             "Layer settings", show=True, key_display="+", footer_group="threshold"),
-    KeySpec("layer.threshold-down", "-", "threshold_step(-1)", "Threshold down 5 points",
+    KeySpec("layer.threshold-down", "-", "threshold_step(-1)", "Threshold down a step",
             "Layer settings", show=True, footer_group="threshold"),
     KeySpec("layer.threshold-auto", "0,a", "threshold_auto", "Automatic threshold",
             "Layer settings"),
@@ -125,10 +125,10 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
 
 #: Bindings of the preview (active when it has focus): pivot moves.
 PREVIEW_KEYS: tuple[KeySpec, ...] = (
-    KeySpec("pivot.left", "left", "nudge_pivot(-1, 0)", "Pivot left", "Layer settings"),
-    KeySpec("pivot.right", "right", "nudge_pivot(1, 0)", "Pivot right", "Layer settings"),
-    KeySpec("pivot.up", "up", "nudge_pivot(0, -1)", "Pivot up", "Layer settings"),
-    KeySpec("pivot.down", "down", "nudge_pivot(0, 1)", "Pivot down", "Layer settings"),
+    KeySpec("pivot.left", "left", "nudge_pivot(-1, 0)", "Pivot left (preview focused)", "Layer settings"),
+    KeySpec("pivot.right", "right", "nudge_pivot(1, 0)", "Pivot right (preview focused)", "Layer settings"),
+    KeySpec("pivot.up", "up", "nudge_pivot(0, -1)", "Pivot up (preview focused)", "Layer settings"),
+    KeySpec("pivot.down", "down", "nudge_pivot(0, 1)", "Pivot down (preview focused)", "Layer settings"),
     KeySpec("pivot.left-large", "shift+left", "nudge_pivot(-1, 0, True)",
             "Pivot left, large step", "Layer settings"),
     KeySpec("pivot.right-large", "shift+right", "nudge_pivot(1, 0, True)",

@@ -4,6 +4,7 @@ hand), so that what is tested is the command: options, files, messages, exit sta
 from __future__ import annotations
 
 import io
+import subprocess
 import sys
 import types
 from collections.abc import Sequence
@@ -24,6 +25,7 @@ from dilight_review.export.xdts import read_timesheet, timesheet_cells
 from dilight_review.scene.model import Key, Layer, Scene
 
 KEY_FRAMES = (1, 5, 9)
+REPO = Path(__file__).resolve().parents[2]
 
 
 @dataclass
@@ -217,3 +219,36 @@ def test_pair_of_each_frame():
     assert [frames.pair_of(n) for n in (1, 2, 5, 6, 9)] == [None, (0, 1), None, (1, 2), None]
     assert [frames.span_of(n) for n in (1, 2, 5, 6, 9)] == [0, 0, 0, 1, 1]
     assert ShotFrames(Scene(10, 10, 24.0, (), (Key(3),)), None).pair_of(3) is None
+
+
+def test_export_package_imports_no_terminal_ui():
+    code = ("import sys; import dilight_review.export.render, dilight_review.export.png, "
+            "dilight_review.export.svg, dilight_review.export.xdts, "
+            "dilight_review.export.sequence, dilight_review.export.preview, "
+            "dilight_review.export.patterns; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('textual', 'rich')))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True, cwd=REPO).stdout
+    assert out.strip() == "[]"
+
+
+def test_real_engine_on_a_bundled_sample(tmp_path: Path):
+    samples = sorted((REPO / "samples" / "bouncing-ball").glob("*.svg"))
+    if not samples:
+        pytest.skip("the bouncing-ball sample is not bundled")
+    try:
+        import dilight_review.engine.correspond
+        import dilight_review.engine.inbetween
+        import dilight_review.workspace  # noqa: F401
+    except ImportError as missing:
+        pytest.skip(f"the engine or the workspace is not available yet ({missing})")
+    result = subprocess.run(
+        [sys.executable, "-m", "dilight_review.cli", "export", *map(str, samples), "--png",
+         str(tmp_path / "ball.####.png"), "--frames", "1-4", "--scale", "0.25", "--jobs", "2",
+         "--xdts", str(tmp_path / "ball.xdts")],
+        capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert result.returncode == 0, result.stderr
+    names = sorted(path.name for path in tmp_path.glob("ball.*.png"))
+    assert names == ["ball.0001.png", "ball.0002.png", "ball.0003.png", "ball.0004.png"]
+    assert read_timesheet((tmp_path / "ball.xdts").read_text())["timeTables"][0][
+        "duration"] == 4

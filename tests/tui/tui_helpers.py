@@ -17,31 +17,36 @@ from dilight_review.workspace import sample_key_files
 
 #: The sample the tests review: a torso with a head, an upper arm and a forearm (sub-layers).
 SAMPLE = "limb-swing"
+#: A frozen copy of that sample for the snapshots, so that redrawing the bundled sample does
+#: not change what the snapshots show.
+FROZEN_SAMPLE = Path(__file__).resolve().parent / "data" / SAMPLE
 
 
-def copy_sample(folder: Path, name: str = SAMPLE) -> list[Path]:
-    """Copy a bundled sample's key files into ``folder/name``; returns them in order."""
+def copy_sample(folder: Path, name: str = SAMPLE, frozen: bool = False) -> list[Path]:
+    """Copy a bundled sample's key files (or the frozen copy) into ``folder/name``; returns
+    them in order."""
     target = folder / name
     target.mkdir(parents=True, exist_ok=True)
     copies = []
-    for path in sample_key_files(name):
+    sources = sorted(FROZEN_SAMPLE.glob("*.svg")) if frozen else sample_key_files(name)
+    for path in sources:
         copy = target / path.name
         shutil.copy2(path, copy)
         copies.append(copy)
     return copies
 
 
-def open_session(folder: Path, name: str = SAMPLE) -> Session:
+def open_session(folder: Path, name: str = SAMPLE, frozen: bool = False) -> Session:
     """A session over a copied sample with a fresh project file beside it (no messages, so
     that nothing with a temporary path shows on screen)."""
-    session = Session.open(copy_sample(folder, name), create_project=True)
+    session = Session.open(copy_sample(folder, name, frozen), create_project=True)
     session.messages.clear()
     return session
 
 
-def build_app(folder: Path, name: str = SAMPLE) -> ReviewApp:
-    """The reviewer over a copied sample, ignoring the user's keymap file."""
-    return make_app(open_session(folder, name), read_user_keymap=False)
+def build_app(folder: Path, frozen: bool = True) -> ReviewApp:
+    """The reviewer over a copy of the (frozen) sample, ignoring the user's keymap file."""
+    return make_app(open_session(folder, SAMPLE, frozen), read_user_keymap=False)
 
 
 async def settle(pilot: Pilot[Any]) -> None:

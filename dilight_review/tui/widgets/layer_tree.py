@@ -44,7 +44,7 @@ def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
         return label
     label.append(f"  {summary.matched}↔", style="green")
     label.append(f" {summary.unmatched}∅", style="red" if summary.unmatched else "dim")
-    threshold = f"{summary.threshold:.0f}%"
+    threshold = f"{summary.threshold:.3g}%"
     label.append(f"  {threshold} auto" if summary.automatic else f"  {threshold}",
                  style="dim" if summary.automatic else "bold")
     if summary.needs_review:
