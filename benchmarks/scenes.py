@@ -13,7 +13,9 @@ a guideline. Everything is drawn once in the part's model frame; each key poses 
 * hand-drawn noise: each stroke shifts a little as a whole and its control points jitter.
 
 Strokes present in one key only (``extra_fraction`` of the strokes per key) are drawn the
-same way. Stroke order is shuffled and strokes are randomly reversed when asked. Curve ids
+same way. No stroke runs along another one within :data:`MIN_STROKE_SEPARATION` (drawn
+strokes do not lie on top of each other; no matcher could tell such doubles apart).
+Stroke order is shuffled and strokes are randomly reversed when asked. Curve ids
 are random per key: they never tell which strokes correspond (the matcher must not use
 them anyway). The :class:`GroundTruth` says which do.
 """
@@ -35,18 +37,30 @@ FloatArray = npt.NDArray[np.float64]
 CANVAS_WIDTH = 1920.0
 CANVAS_HEIGHT = 1080.0
 
-#: A body part's radius in canvas units (the guides span about twice that).
+#: A body part's radius in canvas units (the guides span about twice that), for up to
+#: :data:`CURVES_AT_BASE_SIZE` strokes; parts with more strokes grow so that the density of
+#: strokes stays that of a drawing (radius ∝ √strokes), and the canvas grows with them.
 PART_RADIUS_RANGE = (110.0, 200.0)
+CURVES_AT_BASE_SIZE = 60
 
 #: Hand-drawn noise, canvas units: a stroke's own shift and its control points' jitter.
 STROKE_SHIFT_SIGMA = 1.2
 POINT_JITTER_SIGMA = 0.6
 
 #: Contour strokes sit this far from their guideline (canvas units, either side).
-CONTOUR_OFFSET_RANGE = (3.0, 30.0)
+CONTOUR_OFFSET_RANGE = (3.0, 45.0)
 
 #: Share of the final-art strokes that are small details rather than contour strokes.
 DETAIL_SHARE = 0.4
+
+#: Strokes of a drawing do not lie on top of each other: a new stroke is drawn again when
+#: at least :data:`MAX_OVERLAP_SHARE` of its length runs within this distance (model
+#: units) of strokes already drawn. Crossing strokes are fine.
+MIN_STROKE_SEPARATION = 6.0
+MAX_OVERLAP_SHARE = 0.5
+
+#: Tries to place a stroke before one is accepted whatever its overlap.
+MAX_PLACEMENT_TRIES = 8
 
 
 @dataclass(frozen=True)
@@ -85,32 +99,41 @@ def catmull_rom(anchors: npt.ArrayLike) -> FloatArray:
     return np.array(result)
 
 
-def _polyline_at(path: FloatArray, fractions: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Points and unit normals at arc-length ``fractions`` along a dense polyline ``(m, 2)``."""
-    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    along = np.concatenate(([0.0], np.cumsum(steps)))
-    where = np.clip(fractions, 0.0, 1.0) * along[-1]
-    x = np.interp(where, along, path[:, 0])
-    y = np.interp(where, along, path[:, 1])
-    tangent = np.gradient(path, axis=0)
-    tx = np.interp(where, along, tangent[:, 0])
-    ty = np.interp(where, along, tangent[:, 1])
-    norm = np.maximum(np.hypot(tx, ty), 1e-12)
-    return np.stack((x, y), axis=-1), np.stack((-ty / norm, tx / norm), axis=-1)
+@dataclass(frozen=True)
+class _Track:
+    """A guideline as a dense polyline with its arc length and unit normals."""
 
+    points: FloatArray  # (m, 2)
+    along: FloatArray  # (m,) arc length from the start
+    normals: FloatArray  # (m, 2)
 
-@dataclass
-class _Part:
-    """A body part in its model frame (centred on the origin)."""
+    @classmethod
+    def of(cls, path: FloatArray) -> _Track:
+        steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        tangent = np.gradient(path, axis=0)
+        tangent /= np.maximum(np.linalg.norm(tangent, axis=1), 1e-12)[:, None]
+        return cls(path, np.concatenate(([0.0], np.cumsum(steps))),
+                   np.stack((-tangent[:, 1], tangent[:, 0]), axis=-1))
 
-    radius: float
-    guides: list[FloatArray]
-    guide_paths: list[FloatArray]
-    strokes: list[FloatArray]
+    @property
+    def length(self) -> float:
+        return float(self.along[-1])
+
+    def at(self, fractions: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Points and unit normals at arc-length ``fractions`` of the length, ``(k, 2)`` each."""
+        where = np.clip(fractions, 0.0, 1.0) * self.along[-1]
+        index = np.clip(np.searchsorted(self.along, where, side="right") - 1, 0,
+                        self.along.shape[0] - 2)
+        width = np.maximum(self.along[index + 1] - self.along[index], 1e-12)
+        u = ((where - self.along[index]) / width)[:, None]
+        points = (1 - u) * self.points[index] + u * self.points[index + 1]
+        normals = (1 - u) * self.normals[index] + u * self.normals[index + 1]
+        normals /= np.maximum(np.linalg.norm(normals, axis=1), 1e-12)[:, None]
+        return points, normals
 
 
 def _guide_shapes(rng: np.random.Generator, radius: float, count: int,
-                  ) -> tuple[list[FloatArray], list[FloatArray]]:
+                  ) -> tuple[list[FloatArray], list[_Track]]:
     """``count`` distinct guidelines (1–3 segments) and a dense polyline of each."""
     guides, paths = [], []
     kinds = ["outline", "spine", "joint", "cross"]
@@ -147,7 +170,7 @@ def _guide_shapes(rng: np.random.Generator, radius: float, count: int,
                 0, 0.05 * length, (segments + 1, 2))
         guide = catmull_rom(anchors)
         guides.append(guide)
-        paths.append(_dense(guide))
+        paths.append(_Track.of(_dense(guide)))
     return guides, paths
 
 
@@ -160,25 +183,29 @@ def _dense(points: FloatArray, per_segment: int = 24) -> FloatArray:
     return np.concatenate((*parts, points[-1:]))
 
 
-def _art_stroke(rng: np.random.Generator, part_radius: float,
-                guide_paths: list[FloatArray]) -> FloatArray:
-    """One final-art stroke near a guideline, in the model frame."""
-    path = guide_paths[int(rng.integers(len(guide_paths)))]
+def _art_stroke(rng: np.random.Generator, base_radius: float, growth: float,
+                guide_paths: list[_Track]) -> FloatArray:
+    """One final-art stroke near a guideline, in the model frame.
+
+    Stroke sizes follow ``base_radius`` (the part's radius before it grew for many strokes);
+    the band around the guidelines that strokes fill widens with ``growth``.
+    """
+    track = guide_paths[int(rng.integers(len(guide_paths)))]
     if rng.random() >= DETAIL_SHARE:
         # contour: follow a stretch of the guideline at an offset, with a little wobble
-        span = rng.uniform(0.2, 0.6)
+        span = min(0.9, rng.uniform(0.4, 1.2) * base_radius / max(track.length, 1e-9))
         start = rng.uniform(0, 1 - span)
         segments = int(rng.integers(2, 6))
         fractions = start + span * np.linspace(0, 1, segments + 1)
-        points, normals = _polyline_at(path, fractions)
-        offset = rng.uniform(*CONTOUR_OFFSET_RANGE) * rng.choice([-1.0, 1.0])
+        points, normals = track.at(fractions)
+        offset = rng.uniform(*CONTOUR_OFFSET_RANGE) * growth * rng.choice([-1.0, 1.0])
         wobble = rng.normal(0, 2.0, segments + 1)
         anchors = points + (offset + wobble)[:, None] * normals
     else:
         # detail: a small tick, hook or loop beside the guideline
-        point, normal = _polyline_at(path, np.array([rng.uniform(0, 1)]))
-        size = rng.uniform(0.06, 0.2) * part_radius
-        centre = point[0] + normal[0] * rng.uniform(-25.0, 25.0)
+        point, normal = track.at(np.array([rng.uniform(0, 1)]))
+        size = rng.uniform(0.06, 0.2) * base_radius
+        centre = point[0] + normal[0] * rng.uniform(-40.0, 40.0) * growth
         segments = int(rng.integers(2, 5))
         start = rng.uniform(0, 2 * math.pi)
         sweep = rng.uniform(0.5, 1.8) * math.pi
@@ -186,6 +213,58 @@ def _art_stroke(rng: np.random.Generator, part_radius: float,
         radii = size * rng.uniform(0.5, 1.0, segments + 1)
         anchors = centre + radii[:, None] * np.stack((np.cos(angles), np.sin(angles)), axis=-1)
     return catmull_rom(anchors)
+
+
+class _Occupancy:
+    """Where strokes were drawn so far: a boolean raster of the model frame, cells half
+    the separation wide, each stroke marking the cells within the separation of it."""
+
+    def __init__(self, half_extent: float, separation: float) -> None:
+        self.cell = separation / 2.0
+        self.half_extent = half_extent
+        self.reach = math.ceil(separation / self.cell)
+        self.size = math.ceil(2.0 * half_extent / self.cell) + 1
+        padded = self.size + 2 * self.reach
+        self.grid = np.zeros((padded, padded), dtype=bool)
+        dx, dy = np.meshgrid(np.arange(-self.reach, self.reach + 1),
+                             np.arange(-self.reach, self.reach + 1))
+        inside = (dx**2 + dy**2) * self.cell**2 <= separation**2
+        self.offset_x, self.offset_y = dx[inside], dy[inside]
+
+    def _cells(self, points: FloatArray) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        index = np.floor((points + self.half_extent) / self.cell).astype(np.intp)
+        index = np.clip(index, 0, self.size - 1) + self.reach
+        return index[:, 0], index[:, 1]
+
+    def overlap(self, samples: FloatArray) -> float:
+        """Share of ``samples`` ``(m, 2)`` within the separation of strokes already drawn."""
+        ix, iy = self._cells(samples)
+        return float(self.grid[iy, ix].mean()) if samples.shape[0] else 0.0
+
+    def add(self, samples: FloatArray) -> None:
+        ix, iy = self._cells(samples)
+        self.grid[iy[:, None] + self.offset_y[None, :], ix[:, None] + self.offset_x[None, :]] = (
+            True)
+
+
+def _trace(points: FloatArray, spacing: float) -> FloatArray:
+    """Points along a piecewise cubic ``(3n+1, 2)`` about ``spacing`` apart at most."""
+    polygon = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+    segments = max((points.shape[0] - 1) // 3, 1)
+    return _dense(points, per_segment=max(2, math.ceil(polygon / spacing / segments)))
+
+
+def _placed_stroke(rng: np.random.Generator, base_radius: float, growth: float,
+                   guide_paths: list[_Track], occupancy: _Occupancy) -> FloatArray:
+    """A final-art stroke that does not run along one already drawn (see
+    :data:`MIN_STROKE_SEPARATION`)."""
+    for _ in range(MAX_PLACEMENT_TRIES):
+        stroke = _art_stroke(rng, base_radius, growth, guide_paths)
+        samples = _trace(stroke, occupancy.cell)
+        if occupancy.overlap(samples) < MAX_OVERLAP_SHARE:
+            break
+    occupancy.add(samples)
+    return stroke
 
 
 @dataclass(frozen=True)
@@ -248,7 +327,10 @@ def generate_scene(layers: int, guides_per_key: int, curves_per_key: int, keys: 
         the scene and its ground truth.
     """
     rng = np.random.default_rng(seed)
-    extras_per_key = int(round(extra_fraction * curves_per_key))
+    growth = math.sqrt(max(1.0, curves_per_key / CURVES_AT_BASE_SIZE))
+    canvas_width = max(CANVAS_WIDTH, 5.0 * PART_RADIUS_RANGE[1] * growth)
+    canvas_height = max(CANVAS_HEIGHT, 5.0 * PART_RADIUS_RANGE[1] * growth)
+    extras_per_key = round(extra_fraction * curves_per_key)
     shared = max(curves_per_key - extras_per_key, 0)
     layer_list: list[Layer] = []
     contents: list[dict[str, LayerKey]] = [{} for _ in range(keys)]
@@ -257,18 +339,19 @@ def generate_scene(layers: int, guides_per_key: int, curves_per_key: int, keys: 
     for layer_index in range(layers):
         path = f"part{layer_index}"
         layer_list.append(Layer(path, path))
-        radius = float(rng.uniform(*PART_RADIUS_RANGE))
+        base_radius = float(rng.uniform(*PART_RADIUS_RANGE))
+        radius = base_radius * growth
         guides, guide_paths = _guide_shapes(rng, radius, guides_per_key)
-        strokes = [_art_stroke(rng, radius, guide_paths) for _ in range(shared)]
-        extras = [[_art_stroke(rng, radius, guide_paths) for _ in range(extras_per_key)]
-                  for _ in range(keys)]
+        occupancy = _Occupancy(1.5 * radius + 80.0 * growth, MIN_STROKE_SEPARATION)
+        strokes = [_placed_stroke(rng, base_radius, growth, guide_paths, occupancy)
+                   for _ in range(shared)]
+        extras = [[_placed_stroke(rng, base_radius, growth, guide_paths, occupancy)
+                   for _ in range(extras_per_key)] for _ in range(keys)]
         angle = float(rng.uniform(0, 2 * math.pi))
         scale = 1.0
-        margin = 2.2 * radius
-        centre = np.array([rng.uniform(margin, CANVAS_WIDTH - margin),
-                           rng.uniform(margin, CANVAS_HEIGHT - margin)]) if (
-            CANVAS_WIDTH > 2 * margin and CANVAS_HEIGHT > 2 * margin) else np.array(
-            [CANVAS_WIDTH / 2, CANVAS_HEIGHT / 2])
+        margin = min(2.2 * radius, canvas_height / 2)
+        centre = np.array([rng.uniform(margin, canvas_width - margin),
+                           rng.uniform(margin, canvas_height - margin)])
         ids_by_key: list[list[str]] = []
         guide_ids_by_key: list[list[str]] = []
         for key_index in range(keys):
@@ -309,6 +392,6 @@ def generate_scene(layers: int, guides_per_key: int, curves_per_key: int, keys: 
             guide_truth[(path, key_index, key_index + 1)] = frozenset(
                 zip(guide_ids_by_key[key_index], guide_ids_by_key[key_index + 1],
                     strict=True))
-    scene = Scene(CANVAS_WIDTH, CANVAS_HEIGHT, layers=tuple(layer_list), keys=tuple(
+    scene = Scene(canvas_width, canvas_height, layers=tuple(layer_list), keys=tuple(
         Key(1 + k * (inbetweens + 1), f"generated key {k}", contents[k]) for k in range(keys)))
     return scene, GroundTruth(truth, guide_truth)

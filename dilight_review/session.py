@@ -115,8 +115,10 @@ class Candidate:
 
 def next_threshold(current: float, up: bool) -> float:
     """One threshold step up or down from ``current`` (percent), on the step grid."""
-    for floor, step in THRESHOLD_STEPS:
+    step = THRESHOLD_STEPS[-1][1]
+    for floor, size in THRESHOLD_STEPS:
         if (current >= floor) if up else (current > floor):
+            step = size
             break
     if up:
         target = (math.floor(current / step + 1e-9) + 1) * step

@@ -68,7 +68,6 @@ from scipy.spatial import cKDTree
 
 from dilight_review.engine.bezier import (
     CurveBatch,
-    segment_lengths,
     segment_lengths_many,
     segments,
 )
@@ -140,10 +139,16 @@ ART_ITERATIONS = 6
 #: With guidelines: how many times M is refitted on the guidelines plus the confident
 #: final-art pairs (stops earlier when those pairs stop changing).
 ART_REFINE_ROUNDS = 2
+REFINE_MODE = 'probe'
+REFINE_CONFIDENCE = 0.3
 
 #: The MFFD's finest level when fitted for correspondence: 2**6 = 64 cells across the
 #: drawing; guideline samples are spaced half a cell of that level apart.
 MFFD_LEVELS = 5
+
+#: A pair feeds the refit only when its distance (plus the floor) is at most this share of
+#: the nearest rival's (for either curve): distinctive pairs, not merely nearest ones.
+INLIER_RATIO = 0.6
 
 #: At most this many samples per guideline pair for the MFFD.
 MAX_MFFD_SAMPLES_PER_CURVE = 400
@@ -379,10 +384,6 @@ def _union_bounds(*boxes: tuple[float, float, float, float] | None,
             max(b[2] for b in present), max(b[3] for b in present))
 
 
-def _curve_length(points: FloatArray) -> float:
-    return float(segment_lengths(points).sum()) if points.shape[0] > 1 else 0.0
-
-
 #: Sample counts for the MFFD are rounded up to a multiple of this, so that pairs share
 #: counts and are sampled together.
 _COUNT_STEP = 8
@@ -409,8 +410,8 @@ def _dense_pair_samples(curves_a: Sequence[FloatArray], curves_b: Sequence[Float
     counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(segments_a, segments_b), 1)
     if spacing > 0.0:
         lengths = np.maximum(
-            segment_lengths_many_curves([curves_a[r] for r in rows]),
-            segment_lengths_many_curves([curves_b[c] for c in columns]))
+            _curve_lengths([curves_a[r] for r in rows]),
+            _curve_lengths([curves_b[c] for c in columns]))
         wanted = np.ceil(lengths / spacing).astype(np.intp) + 1
         wanted = _COUNT_STEP * np.ceil(wanted / _COUNT_STEP).astype(np.intp)
         counts = np.clip(np.maximum(counts, wanted), 1, MAX_MFFD_SAMPLES_PER_CURVE)
@@ -426,7 +427,7 @@ def _dense_pair_samples(curves_a: Sequence[FloatArray], curves_b: Sequence[Float
     return np.concatenate(from_a), np.concatenate(from_b)
 
 
-def segment_lengths_many_curves(curves: Sequence[FloatArray]) -> FloatArray:
+def _curve_lengths(curves: Sequence[FloatArray]) -> FloatArray:
     """Arc length of each curve, ``(N,)`` canvas units (0 for a one-point curve)."""
     if not curves:
         return np.zeros(0)
@@ -435,7 +436,8 @@ def segment_lengths_many_curves(curves: Sequence[FloatArray]) -> FloatArray:
         return np.zeros(len(curves))
     pieces = np.concatenate([segments(c) for c, n in zip(curves, counts, strict=True) if n > 0])
     owner = np.repeat(np.flatnonzero(counts > 0), counts[counts > 0])
-    return np.bincount(owner, weights=segment_lengths_many(pieces), minlength=len(curves))
+    lengths = np.bincount(owner, weights=segment_lengths_many(pieces), minlength=len(curves))
+    return lengths.astype(np.float64)
 
 
 def _fit_warp(source: FloatArray, target: FloatArray,
@@ -613,6 +615,15 @@ def _inlier_pairs(warped_a: Sequence[FloatArray], sampler_b: CurveSampler, floor
     best_column = np.full(len(sampler_b), np.inf)
     np.minimum.at(best_column, columns, distances)
     mutual = (distances <= best_row[rows]) & (distances <= best_column[columns])
+    if INLIER_RATIO < 1.0:
+        # distinctive: the runner-up of either curve is clearly farther (a ratio test)
+        rival = np.where(mutual, np.inf, distances)
+        second_row = np.full(len(sampler_a), np.inf)
+        np.minimum.at(second_row, rows, rival)
+        second_column = np.full(len(sampler_b), np.inf)
+        np.minimum.at(second_column, columns, rival)
+        runner_up = np.minimum(second_row[rows], second_column[columns])
+        mutual &= distances + floor <= INLIER_RATIO * (runner_up + floor)
     # ties could pair a curve twice: keep the first edge of each row and of each column
     chosen = np.flatnonzero(mutual)
     _, first_row = np.unique(rows[chosen], return_index=True)
@@ -742,7 +753,17 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
             sampler_b = CurveSampler(art_b)
             previous: list[tuple[int, int]] | None = None
             for _ in range(ART_REFINE_ROUNDS):
-                pairs, flips = _inlier_pairs(_carry(art_a, similarity, warp), sampler_b, floor)
+                if REFINE_MODE == "probe":
+                    pairs, flips = _inlier_pairs(_carry(art_a, similarity, warp), sampler_b,
+                                                 floor)
+                else:
+                    trial = _art_stage(scene, layer, key_i, key_j, content_i, content_j,
+                                       parent_similarity, similarity, warp, guide_matches,
+                                       False, floor)
+                    solved = solve_layer(trial)
+                    chosen = [m for m in solved.matches if m.confidence >= REFINE_CONFIDENCE]
+                    pairs = [(trial._index_a[m.a], trial._index_b[m.b]) for m in chosen]
+                    flips = [m.reversed for m in chosen]
                 if len(pairs) < MIN_GUIDES or pairs == previous:
                     break
                 previous = pairs

@@ -40,10 +40,12 @@ import numpy as np
 import numpy.typing as npt
 
 from dilight_review.engine.bezier import (
+    bernstein,
     evaluate,
     line_to_cubic,
     parameter_breaks,
     reverse,
+    segment_lengths_many,
     split_segment,
 )
 from dilight_review.engine.types import PointMap
@@ -72,8 +74,10 @@ BEND_EXPONENT = 2.0
 #: Work added when a vertex would fold (its angle passes through zero): far above the total
 #: work of any reasonable correspondence (order 1 in normalised units).
 FOLD_PENALTY = 50.0
-#: Most grid cells solved in one stacked batch (float64 cost and uint8 move per cell).
-BATCH_CELLS = 4_000_000
+#: Most grid cells solved in one stacked batch. The solve keeps about 45 bytes per cell
+#: (bending, stretching, running and total work in float64, move flags), so a batch stays
+#: near 45 MB; one pair larger than this is solved alone.
+BATCH_CELLS = 1_000_000
 #: Pairs are stacked only when their grids differ by at most this factor per side.
 BATCH_SIZE_RATIO = 1.5
 
@@ -155,32 +159,86 @@ def restart_loop(points: FloatArray, t: float) -> FloatArray:
     return np.concatenate((loop[joint:], loop[1:joint + 1]), axis=0)
 
 
-def _sample(points: FloatArray, count: int) -> _Sampled:
-    """Samples at ``k/(count−1)`` plus the segment ends, snapped as the paper says."""
-    breaks = parameter_breaks(points)
-    base = np.linspace(0.0, 1.0, count)
-    params = base.copy()
-    is_end = np.zeros(count, dtype=bool)
-    is_end[0] = is_end[-1] = True
-    inner = breaks[1:-1]
-    extra = inner
-    if inner.size:
-        nearest = np.rint(inner * (count - 1)).astype(np.intp)
-        claims = ((nearest > 0) & (nearest < count - 1)
-                  & (np.abs(base[nearest] - inner) < ENDPOINT_SNAP / (count - 1)))
-        claimed = np.flatnonzero(claims)
-        if claimed.size > 1:  # two ends near one sample: the first replaces it, the next is added
-            repeated = np.concatenate(([False], nearest[claimed][1:] == nearest[claimed][:-1]))
-            claims[claimed[repeated]] = False
-        params[nearest[claims]] = inner[claims]
-        is_end[nearest[claims]] = True
-        extra = inner[~claims]
-    if extra.size:
-        params = np.concatenate((params, extra))
-        is_end = np.concatenate((is_end, np.ones(extra.size, dtype=bool)))
-        order = np.argsort(params, kind="stable")
-        params, is_end = params[order], is_end[order]
-    return _Sampled(points, breaks, params, is_end, evaluate(points, params, breaks))
+def _sample_many(curves: Sequence[FloatArray], counts: Sequence[int]) -> list[_Sampled]:
+    """Samples of many curves at once: ``k/(count−1)`` plus the segment ends, snapped.
+
+    Each curve (at least one segment) is sampled at ``counts[c]`` uniform parameters; each
+    interior segment end replaces the sample nearest to it when closer than
+    ``ENDPOINT_SNAP/(count−1)`` (the first end to claim a sample wins), else it is added. All
+    curves are handled in one pass: their segments stacked, their parameters made globally
+    increasing as ``2c + t`` for curve ``c``. The breaks equal ``parameter_breaks``.
+    """
+    size = len(curves)
+    segment_counts = np.array([segment_count(points) for points in curves], dtype=np.intp)
+    flat = np.concatenate(curves, axis=0)
+    point_offsets = np.concatenate(([0], np.cumsum(3 * segment_counts + 1)[:-1]))
+    owner = np.repeat(np.arange(size), segment_counts)                      # (S,)
+    first_segment = np.concatenate(([0], np.cumsum(segment_counts)[:-1]))
+    local = np.arange(owner.size) - first_segment[owner]
+    control = flat[(point_offsets[owner] + 3 * local)[:, None] + np.arange(4)[None, :]]
+    lengths = segment_lengths_many(control)
+    totals = np.bincount(owner, weights=lengths, minlength=size)
+    usable = (totals > 0.0) & np.isfinite(totals)
+    safe = np.where(usable, totals, 1.0)
+    shares = np.where(usable[owner], 0.999 * lengths / safe[owner]
+                      + 0.001 / segment_counts[owner], 1.0 / segment_counts[owner])
+    padded = np.zeros((size, int(segment_counts.max())))
+    padded[owner, local] = shares
+    ends = np.cumsum(padded, axis=1)[owner, local]
+    ends[first_segment + segment_counts - 1] = 1.0
+    break_offsets = first_segment + np.arange(size)                          # (C,)
+    breaks = np.zeros(owner.size + size)
+    breaks[break_offsets[owner] + local + 1] = ends
+
+    sample_counts = np.asarray(counts, dtype=np.intp)
+    base_offsets = np.concatenate(([0], np.cumsum(sample_counts)[:-1]))
+    base_owner = np.repeat(np.arange(size), sample_counts)
+    k = np.arange(base_owner.size) - base_offsets[base_owner]
+    spacing = (sample_counts - 1).astype(np.float64)
+    params = k / spacing[base_owner]
+    is_end = (k == 0) | (k == sample_counts[base_owner] - 1)
+    interior = local < segment_counts[owner] - 1                             # (S,) not last
+    inner = ends[interior]
+    inner_owner = owner[interior]
+    nearest = np.rint(inner * spacing[inner_owner]).astype(np.intp)
+    claims = ((nearest > 0) & (nearest < sample_counts[inner_owner] - 1)
+              & (np.abs(nearest / spacing[inner_owner] - inner)
+                 < ENDPOINT_SNAP / spacing[inner_owner]))
+    claimed = np.flatnonzero(claims)
+    if claimed.size > 1:  # two ends near one sample: the first replaces it, the next is added
+        repeated = np.concatenate(([False], (nearest[claimed][1:] == nearest[claimed][:-1])
+                                   & (inner_owner[claimed][1:] == inner_owner[claimed][:-1])))
+        claims[claimed[repeated]] = False
+    position = base_offsets[inner_owner[claims]] + nearest[claims]
+    params[position] = inner[claims]
+    is_end[position] = True
+    all_params = np.concatenate((params, inner[~claims]))
+    all_owner = np.concatenate((base_owner, inner_owner[~claims]))
+    all_ends = np.concatenate((is_end, np.ones(int((~claims).sum()), dtype=bool)))
+    order = np.lexsort((all_params, all_owner))
+    all_params, all_owner, all_ends = all_params[order], all_owner[order], all_ends[order]
+
+    interior_keys = 2.0 * inner_owner + inner
+    interior_before = np.concatenate(([0], np.cumsum(segment_counts - 1)[:-1]))
+    segment = np.searchsorted(interior_keys, 2.0 * all_owner + all_params, side="right") \
+        - interior_before[all_owner]
+    segment = np.minimum(np.maximum(segment, 0), segment_counts[all_owner] - 1)
+    low = breaks[break_offsets[all_owner] + segment]
+    high = breaks[break_offsets[all_owner] + segment + 1]
+    u = np.clip((all_params - low) / (high - low), 0.0, 1.0)
+    u[all_params <= low] = 0.0
+    u[all_params >= high] = 1.0
+    xy = np.einsum("mk,mkd->md", bernstein(u), control[first_segment[all_owner] + segment])
+
+    sizes = np.bincount(all_owner, minlength=size)
+    stops = np.cumsum(sizes)
+    result = []
+    for c in range(size):
+        rows = slice(int(stops[c] - sizes[c]), int(stops[c]))
+        curve_breaks = breaks[break_offsets[c]:break_offsets[c] + segment_counts[c] + 1]
+        result.append(_Sampled(np.asarray(curves[c], dtype=np.float64), curve_breaks,
+                               all_params[rows], all_ends[rows], xy[rows]))
+    return result
 
 
 def _turning_angles(xy: FloatArray, closed: bool) -> FloatArray:
@@ -244,25 +302,28 @@ def _solve_batch(grids: Sequence[_GridInput]) -> list[IntArray]:
     along_b = _stretch_work(np.zeros_like(length_b), length_b)           # (P, n)
 
     work = np.empty((count, rows + 1, cols + 1))
-    move = np.empty((count, rows + 1, cols + 1), dtype=np.uint8)
     work[:, 0, 0] = bend[:, 0, 0]
     work[:, 0, 1:] = bend[:, 0, :1] + np.cumsum(along_b + bend[:, 0, 1:], axis=1)
-    move[:, 0, :] = _ALONG_B
-    steps_b = np.zeros((count, cols + 1))
+    # running work of horizontal moves along each row (they do not depend on the row above)
+    steps_b = np.zeros((count, rows + 1, cols + 1))
+    steps_b[:, :, 1:] = along_b[:, None, :] + bend[:, :, 1:]
+    chain = np.cumsum(steps_b, axis=2)
+    horizontal = np.ones((count, rows + 1, cols + 1), dtype=bool)
+    diagonal_move = np.zeros((count, rows + 1, cols + 1), dtype=bool)
     diag = np.full((count, cols + 1), np.inf)
     for i in range(1, rows + 1):
         previous = work[:, i - 1, :]
         vertical = previous + along_a[:, i - 1, None]
         diag[:, 1:] = previous[:, :-1] + diagonal[:, i - 1, :]
         take_diagonal = diag <= vertical
-        entering = np.where(take_diagonal, diag, vertical) + bend[:, i, :]
-        steps_b[:, 1:] = along_b + bend[:, i, 1:]
-        chain = np.cumsum(steps_b, axis=1)
-        offset = entering - chain
+        offset = np.where(take_diagonal, diag, vertical) + bend[:, i, :] - chain[:, i, :]
         best = np.minimum.accumulate(offset, axis=1)
-        work[:, i, :] = chain + best
-        move[:, i, :] = np.where(offset > best, _ALONG_B,
-                                 np.where(take_diagonal, _DIAGONAL, _ALONG_A))
+        work[:, i, :] = chain[:, i, :] + best
+        np.greater(offset, best, out=horizontal[:, i, :])
+        diagonal_move[:, i, :] = take_diagonal
+    move = np.full((count, rows + 1, cols + 1), _ALONG_A, dtype=np.uint8)
+    move[diagonal_move] = _DIAGONAL
+    move[horizontal] = _ALONG_B
 
     at_i, at_j = sizes_a.copy(), sizes_b.copy()
     pair_index = np.arange(count)
@@ -332,16 +393,13 @@ def _kept_nodes(path: IntArray, end_a: npt.NDArray[np.bool_],
     return np.flatnonzero(keep)
 
 
-def _blossom(control: FloatArray, u: FloatArray, v: FloatArray, w: FloatArray) -> FloatArray:
-    """Blossom ``f(u, v, w)`` of cubics ``(K, 4, 2)`` at ``(K,)`` parameters; ``(K, 2)``.
+def _lerp(points: FloatArray, u: FloatArray) -> FloatArray:
+    """One de Casteljau level of ``(K, m, 2)`` points at ``(K,)`` parameters: ``(K, m−1, 2)``.
 
-    Written as ``(1−u)·p + u·q`` so that parameters 0 and 1 return control points exactly.
+    Written as ``(1−u)·p + u·q`` so that parameters 0 and 1 return points exactly.
     """
-    uu, vv, ww = u[:, None, None], v[:, None, None], w[:, None, None]
-    level = (1.0 - uu) * control[:, :-1] + uu * control[:, 1:]
-    level = (1.0 - vv) * level[:, :-1] + vv * level[:, 1:]
-    level = (1.0 - ww) * level[:, :-1] + ww * level[:, 1:]
-    return level[:, 0]
+    uu = u[:, None, None]
+    return (1.0 - uu) * points[:, :-1] + uu * points[:, 1:]
 
 
 def _local_parameter(t: FloatArray, low: FloatArray, high: FloatArray) -> FloatArray:
@@ -350,6 +408,41 @@ def _local_parameter(t: FloatArray, low: FloatArray, high: FloatArray) -> FloatA
     u[t <= low] = 0.0
     u[t >= high] = 1.0
     return u
+
+
+def cut_many(items: Sequence[tuple[FloatArray, FloatArray, FloatArray]]) -> list[FloatArray]:
+    """:func:`cut_between` of many curves at once: ``(points, breaks, params)`` each."""
+    if not items:
+        return []
+    counts = np.array([breaks.size - 1 for _, breaks, _ in items], dtype=np.intp)
+    pieces = np.array([params.size - 1 for _, _, params in items], dtype=np.intp)
+    owner = np.repeat(np.arange(len(items)), pieces)
+    start = np.concatenate([params[:-1] for _, _, params in items])
+    stop = np.concatenate([params[1:] for _, _, params in items])
+    breaks = np.concatenate([breaks for _, breaks, _ in items])
+    break_offsets = np.concatenate(([0], np.cumsum(counts + 1)[:-1]))
+    keys = 2.0 * np.repeat(np.arange(len(items)), counts + 1) + breaks
+    k = np.searchsorted(keys, 2.0 * owner + 0.5 * (start + stop), side="right") - 1 \
+        - break_offsets[owner]
+    k = np.minimum(np.maximum(k, 0), counts[owner] - 1)
+    low = breaks[break_offsets[owner] + k]
+    high = breaks[break_offsets[owner] + k + 1]
+    u0, u1 = _local_parameter(start, low, high), _local_parameter(stop, low, high)
+    points = np.concatenate([points for points, _, _ in items])
+    point_offsets = np.concatenate(([0], np.cumsum(3 * counts + 1)[:-1]))
+    control = points[(point_offsets[owner] + 3 * k)[:, None] + np.arange(4)[None, :]]
+    first_u0, first_u1 = _lerp(control, u0), _lerp(control, u1)
+    second_00, second_01 = _lerp(first_u0, u0), _lerp(first_u0, u1)
+    second_11 = _lerp(first_u1, u1)
+    q0 = _lerp(second_00, u0)[:, 0]
+    inner = np.stack((_lerp(second_00, u1)[:, 0], _lerp(second_01, u1)[:, 0],
+                      _lerp(second_11, u1)[:, 0]), axis=1).reshape(-1, 2)   # (3P, 2)
+    results = []
+    piece_offsets = np.concatenate(([0], np.cumsum(pieces)))
+    for c in range(len(items)):
+        first, last = int(piece_offsets[c]), int(piece_offsets[c + 1])
+        results.append(np.concatenate((q0[first:first + 1], inner[3 * first:3 * last]), axis=0))
+    return results
 
 
 def cut_between(points: FloatArray, breaks: FloatArray, params: FloatArray) -> FloatArray:
@@ -363,25 +456,10 @@ def cut_between(points: FloatArray, breaks: FloatArray, params: FloatArray) -> F
             one-point segment.
 
     Returns:
-        ``(3K+1, 2)``, each piece the exact sub-segment (by blossoming).
+        ``(3K+1, 2)``, each piece the exact sub-segment (by blossoming: the pieces' control
+        points are the polar values ``f(t0, t0, t1)`` and so on).
     """
-    start, stop = params[:-1], params[1:]
-    count = breaks.size - 1
-    k = np.searchsorted(breaks, 0.5 * (start + stop), side="right") - 1
-    k = np.minimum(np.maximum(k, 0), count - 1)
-    low, high = breaks[k], breaks[k + 1]
-    u0, u1 = _local_parameter(start, low, high), _local_parameter(stop, low, high)
-    pieces = start.size
-    index = 3 * k[:, None] + np.arange(4)[None, :]
-    control = np.tile(points[index], (3, 1, 1))
-    inner = _blossom(control, np.concatenate((u0, u0, u1)), np.concatenate((u0, u1, u1)),
-                     np.concatenate((u1, u1, u1)))
-    out = np.empty((3 * pieces + 1, 2))
-    out[0] = _blossom(control[:1], u0[:1], u0[:1], u0[:1])[0]
-    out[1::3] = inner[:pieces]
-    out[2::3] = inner[pieces:2 * pieces]
-    out[3::3] = inner[2 * pieces:]
-    return out
+    return cut_many([(points, breaks, params)])[0]
 
 
 def _loop_samples(points: FloatArray, count: int) -> FloatArray:
@@ -485,7 +563,7 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
         raise ValueError(f"{len(pairs)} pairs but {len(flags)} closed flags and "
                          f"{len(maps)} warps")
     results: list[EqualisedPair | None] = [None] * len(pairs)
-    pending: list[tuple[int, _Sampled, _Sampled, bool, bool]] = []
+    staged: list[tuple[int, FloatArray, FloatArray, int, bool, bool]] = []
     for index, ((a_in, b_in), is_closed) in enumerate(zip(pairs, flags, strict=True)):
         a, b = np.asarray(a_in, dtype=np.float64), np.asarray(b_in, dtype=np.float64)
         if a.ndim != 2 or b.ndim != 2 or a.shape[1] != 2 or b.shape[1] != 2:
@@ -500,24 +578,28 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
                 a.copy() if count_a == longest else point_curve(a[0], longest),
                 b.copy() if count_b == longest else point_curve(b[0], longest), b_reversed)
             continue
-        samples = SAMPLES_PER_SEGMENT * max(count_a, count_b)
-        pending.append((index, _sample(a, samples), _sample(b, samples),
-                        is_closed, b_reversed))
-    if not pending:
+        staged.append((index, a, b, SAMPLES_PER_SEGMENT * max(count_a, count_b), is_closed,
+                       b_reversed))
+    if not staged:
         return [result for result in results if result is not None]
+    sampled = _sample_many([curve for entry in staged for curve in (entry[1], entry[2])],
+                           [entry[3] for entry in staged for _ in range(2)])
+    pending = [(index, sampled[2 * n], sampled[2 * n + 1], is_closed, b_reversed)
+               for n, (index, _, _, _, is_closed, b_reversed) in enumerate(staged)]
 
     warped = _warp_samples([entry[1].xy for entry in pending],
                            [maps[entry[0]] for entry in pending])
     grids = [_grid_input(entry[1], warped_a, entry[2], entry[3])
              for entry, warped_a in zip(pending, warped, strict=True)]
     paths = _solve(grids)
-    for (index, sampled_a, sampled_b, _, b_reversed), path in zip(pending, paths, strict=True):
+    cuts: list[tuple[FloatArray, FloatArray, FloatArray]] = []
+    for (_, sampled_a, sampled_b, _, _), path in zip(pending, paths, strict=True):
         kept = path[_kept_nodes(path, sampled_a.is_end, sampled_b.is_end)]
-        params_a = sampled_a.params[kept[:, 0]]
-        params_b = sampled_b.params[kept[:, 1]]
-        results[index] = EqualisedPair(
-            cut_between(sampled_a.points, sampled_a.breaks, params_a),
-            cut_between(sampled_b.points, sampled_b.breaks, params_b), b_reversed)
+        cuts.append((sampled_a.points, sampled_a.breaks, sampled_a.params[kept[:, 0]]))
+        cuts.append((sampled_b.points, sampled_b.breaks, sampled_b.params[kept[:, 1]]))
+    pieces = cut_many(cuts)
+    for n, (index, _, _, _, b_reversed) in enumerate(pending):
+        results[index] = EqualisedPair(pieces[2 * n], pieces[2 * n + 1], b_reversed)
     return [result for result in results if result is not None]
 
 

@@ -213,16 +213,22 @@ class _Stack:
 
     def __init__(self) -> None:
         self.parts: list[FloatArray] = []
+        self.data: FloatArray = np.zeros((0, 2))
+        self.splits: npt.NDArray[np.intp] = np.zeros(0, dtype=np.intp)
 
     def add(self, points: FloatArray) -> int:
+        """Queue one array; returns its slot."""
         self.parts.append(np.asarray(points, dtype=np.float64))
         return len(self.parts) - 1
 
     def freeze(self) -> None:
-        self.data = np.concatenate(self.parts) if self.parts else np.zeros((0, 2))
-        self.splits = np.cumsum([part.shape[0] for part in self.parts])[:-1]
+        """Stack the queued arrays (call once, after the last ``add``)."""
+        if self.parts:
+            self.data = np.concatenate(self.parts)
+            self.splits = np.cumsum([part.shape[0] for part in self.parts])[:-1]
 
     def split(self, data: FloatArray) -> list[FloatArray]:
+        """Cut a transformed copy of ``data`` back into one array per slot."""
         return list(np.split(data, self.splits)) if self.parts else []
 
 

@@ -7,6 +7,12 @@ The control points are blended linearly; then, at each joint ``q`` between two s
 ``q + (|v|/|d|)·d``. The joints themselves never move, so pieces that share an end point still
 share it after blending.
 
+Inputs that are G1 only within the tolerance (coordinates rounded in a file) keep their own
+small deviation: with ``G`` the correction above, the result is
+``G(blend) + (1−α)·(c¹ − G(c¹)) + α·(c² − G(c²))``. For exactly G1 inputs the extra terms
+vanish and this is the paper's formula; otherwise the blend of a curve with itself is that
+curve, and the result tends to ``c¹`` as α → 0 (no wobble, no jump at the keys).
+
 At ``α = 0`` and ``α = 1`` the result is the input itself, bit for bit: the blend is written
 ``(1−α)·c¹ + α·c²`` and the G1 step is skipped there (the inputs already are what they are).
 
@@ -26,12 +32,23 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
 #: Largest angle (radians) between the two handles' directions at a joint for the joint to
-#: count as G1. Tight on purpose: the correction at a joint that is only nearly G1 moves its
-#: handles by about |handle|·angle, and that should stay far below a pixel near the keys.
+#: count as G1 (about 0.1°: smooth nodes written with a few decimals are well inside it).
 G1_ANGLE_TOLERANCE = 2e-3
 
 #: Handles shorter than this (canvas units) have no direction: such a joint is not G1.
 MIN_HANDLE_LENGTH = 1e-9
+
+
+def _is_g1(points: FloatArray, joints: IntArray, before: IntArray,
+           after: IntArray) -> npt.NDArray[np.bool_]:
+    """Whether each joint's handles both have length and point in opposite directions."""
+    u = points[before] - points[joints]
+    v = points[after] - points[joints]
+    length_u, length_v = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
+    has_length = (length_u > MIN_HANDLE_LENGTH) & (length_v > MIN_HANDLE_LENGTH)
+    safe = np.where(has_length, length_u * length_v, 1.0)
+    cosine = -np.einsum("kd,kd->k", u, v) / safe
+    return has_length & (cosine >= math.cos(G1_ANGLE_TOLERANCE))
 
 
 def g1_joints(points: FloatArray, closed: bool = False) -> IntArray:
@@ -51,48 +68,35 @@ def g1_joints(points: FloatArray, closed: bool = False) -> IntArray:
         after = np.concatenate(([1], after))
     if joints.size == 0:
         return joints
-    u = points[before] - points[joints]
-    v = points[after] - points[joints]
-    length_u, length_v = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
-    has_length = (length_u > MIN_HANDLE_LENGTH) & (length_v > MIN_HANDLE_LENGTH)
-    safe = np.where(has_length, length_u * length_v, 1.0)
-    cosine = -np.einsum("kd,kd->k", u, v) / safe
-    g1 = has_length & (cosine >= math.cos(G1_ANGLE_TOLERANCE))
-    return joints[g1]
+    return joints[_is_g1(points, joints, before, after)]
 
 
-def _handles(points: FloatArray, joints: IntArray, loop_lengths: IntArray | None = None,
-             loop_starts: IntArray | None = None) -> tuple[IntArray, IntArray]:
-    """Indices of the handles before and after each joint."""
-    before, after = joints - 1, joints + 1
-    if loop_starts is not None and loop_lengths is not None:
-        at_start = np.isin(joints, loop_starts)
-        if at_start.any():
-            which = np.searchsorted(loop_starts, joints[at_start])
-            before[at_start] = loop_starts[which] + loop_lengths[which] - 2
-    return before, after
+def _corrected(points: FloatArray, joints: IntArray, before: IntArray,
+               after: IntArray) -> tuple[FloatArray, FloatArray]:
+    """The paper's G1 handles at each joint: ``(new p, new r)``, each ``(J, 2)``.
 
-
-def restore_g1(points: FloatArray, joints: IntArray, before: IntArray, after: IntArray) -> None:
-    """Make ``points`` G1 at ``joints`` in place (the paper's formula; Fig. 9).
-
-    Each handle keeps its length; both turn onto the line through the joint parallel to
-    ``d = r − p``. A joint whose handles coincide (``|d| = 0``) is left alone.
+    Each handle keeps its length and turns onto the line through the joint parallel to
+    ``d = r − p``; a joint whose handles coincide (``|d| = 0``) keeps its handles.
     """
-    if joints.size == 0:
-        return
     q, p, r = points[joints], points[before], points[after]
     d = r - p
     length_d = np.linalg.norm(d, axis=1)
     ok = length_d > MIN_HANDLE_LENGTH
-    if not ok.any():
+    unit = d / np.where(ok, length_d, 1.0)[:, None]
+    length_u = np.linalg.norm(p - q, axis=1)[:, None]
+    length_v = np.linalg.norm(r - q, axis=1)[:, None]
+    new_p = np.where(ok[:, None], q - length_u * unit, p)
+    new_r = np.where(ok[:, None], q + length_v * unit, r)
+    return new_p, new_r
+
+
+def restore_g1(points: FloatArray, joints: IntArray, before: IntArray, after: IntArray) -> None:
+    """Make ``points`` G1 at ``joints`` in place (the paper's formula; Fig. 9)."""
+    if joints.size == 0:
         return
-    q, p, r, d, length_d = q[ok], p[ok], r[ok], d[ok], length_d[ok]
-    unit = d / length_d[:, None]
-    length_u = np.linalg.norm(p - q, axis=1)
-    length_v = np.linalg.norm(r - q, axis=1)
-    points[before[ok]] = q - length_u[:, None] * unit
-    points[after[ok]] = q + length_v[:, None] * unit
+    new_p, new_r = _corrected(points, joints, before, after)
+    points[before] = new_p
+    points[after] = new_r
 
 
 def interp(c1: npt.ArrayLike, c2: npt.ArrayLike, alpha: float, closed: bool = False) -> FloatArray:
@@ -114,17 +118,7 @@ def interp(c1: npt.ArrayLike, c2: npt.ArrayLike, alpha: float, closed: bool = Fa
     second = np.asarray(c2, dtype=np.float64)
     if first.shape != second.shape:
         raise ValueError(f"interp needs curves of one shape, got {first.shape} and {second.shape}")
-    if alpha == 0.0:
-        return first.copy()
-    if alpha == 1.0:
-        return second.copy()
-    blended = (1.0 - alpha) * first + alpha * second
-    joints = np.intersect1d(g1_joints(first, closed), g1_joints(second, closed))
-    before, after = joints - 1, joints + 1
-    if joints.size and joints[0] == 0:
-        before[0] = first.shape[0] - 2
-    pass
-    return blended
+    return BlendBatch([(first, second, closed)]).blended(alpha)
 
 
 class BlendBatch:
@@ -138,31 +132,46 @@ class BlendBatch:
     """
 
     def __init__(self, pairs: Sequence[tuple[FloatArray, FloatArray, bool]]) -> None:
-        firsts, seconds, joints, loop_starts, loop_lengths = [], [], [], [], []
-        self._sizes: list[int] = []
-        offset = 0
+        firsts, seconds, closed_flags = [], [], []
         for c1, c2, closed in pairs:
             first = np.asarray(c1, dtype=np.float64)
             second = np.asarray(c2, dtype=np.float64)
             if first.shape != second.shape:
                 raise ValueError(
                     f"a blend needs curves of one shape, got {first.shape} and {second.shape}")
-            shared = np.intersect1d(g1_joints(first, closed), g1_joints(second, closed))
-            joints.append(shared + offset)
-            if shared.size and shared[0] == 0:
-                loop_starts.append(offset)
-                loop_lengths.append(first.shape[0])
             firsts.append(first)
             seconds.append(second)
-            self._sizes.append(first.shape[0])
-            offset += first.shape[0]
+            closed_flags.append(bool(closed))
+        self._sizes = [first.shape[0] for first in firsts]
         self._first = np.concatenate(firsts) if firsts else np.zeros((0, 2))
         self._second = np.concatenate(seconds) if seconds else np.zeros((0, 2))
-        self._joints = np.concatenate(joints) if joints else np.zeros(0, dtype=np.intp)
-        self._before, self._after = _handles(
-            self._first, self._joints, np.asarray(loop_lengths, dtype=np.intp),
-            np.asarray(loop_starts, dtype=np.intp))
         self._splits = np.cumsum(self._sizes)[:-1] if self._sizes else np.zeros(0, np.intp)
+        sizes = np.asarray(self._sizes, dtype=np.intp)
+        offsets = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.intp)
+        inner = np.maximum((sizes - 1) // 3 - 1, 0)            # interior joints per curve
+        owner = np.repeat(np.arange(sizes.size), inner)
+        rank = np.arange(owner.size) - np.repeat(np.cumsum(inner) - inner, inner)
+        joints = offsets[owner] + 3 * (rank + 1)
+        before, after = joints - 1, joints + 1
+        loops = [c for c, closed in enumerate(closed_flags) if closed and sizes[c] >= 4
+                 and np.array_equal(firsts[c][0], firsts[c][-1])
+                 and np.array_equal(seconds[c][0], seconds[c][-1])]
+        if loops:
+            starts = offsets[loops]
+            joints = np.concatenate((starts, joints))
+            before = np.concatenate((starts + sizes[loops] - 2, before))
+            after = np.concatenate((starts + 1, after))
+        shared = (_is_g1(self._first, joints, before, after)
+                  & _is_g1(self._second, joints, before, after)) if joints.size else \
+            np.zeros(0, dtype=bool)
+        self._joints, self._before, self._after = joints[shared], before[shared], after[shared]
+        # each input's own distance from the corrected form (zero where exactly G1)
+        self._residual_first = self._residual(self._first)
+        self._residual_second = self._residual(self._second)
+
+    def _residual(self, points: FloatArray) -> tuple[FloatArray, FloatArray]:
+        new_p, new_r = _corrected(points, self._joints, self._before, self._after)
+        return points[self._before] - new_p, points[self._after] - new_r
 
     def __len__(self) -> int:
         return len(self._sizes)
@@ -179,7 +188,12 @@ class BlendBatch:
         if alpha == 1.0:
             return self._second.copy()
         out = (1.0 - alpha) * self._first + alpha * self._second
-        restore_g1(out, self._joints, self._before, self._after)
+        if self._joints.size:
+            new_p, new_r = _corrected(out, self._joints, self._before, self._after)
+            (first_p, first_r), (second_p, second_r) = self._residual_first, \
+                self._residual_second
+            out[self._before] = new_p + (1.0 - alpha) * first_p + alpha * second_p
+            out[self._after] = new_r + (1.0 - alpha) * first_r + alpha * second_r
         return out
 
     def split(self, concatenated: FloatArray) -> list[FloatArray]:

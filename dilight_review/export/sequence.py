@@ -6,10 +6,12 @@ into place (``atomic_write_bytes``). So a file under its final name is always co
 rerun skips the frames whose files exist, unless ``overwrite``: an interrupted export
 resumes where it stopped.
 
-With ``jobs > 1`` frames are rendered and written by worker processes (``spawn`` start
-method: no state is inherited, the same on every platform). A frame's bytes depend on that
-frame alone, never on its batch, its worker or the job count: any split of the frames and
-any number of jobs give byte-identical files.
+With ``jobs > 1`` frames are rendered and written by worker processes, started by the
+``forkserver`` method where the platform has it (a clean server process that has imported
+numpy, skia and this package once forks each worker: nothing of the caller's state, threads
+or locks is inherited, and a worker starts in milliseconds), else by ``spawn``. A frame's
+bytes depend on that frame alone, never on its batch, its worker or the job count: any
+split of the frames and any number of jobs give byte-identical files.
 """
 
 from __future__ import annotations
@@ -327,10 +329,24 @@ def provide_frames(provider: FramesProvider, numbers: Sequence[int],
             yield number, frame if frame is not None else "the engine made no frame for it"
 
 
+#: Modules the fork server imports once, so that forked workers start with them loaded.
+FORKSERVER_PRELOAD = ["dilight_review.export.sequence", "skia", "resvg_py", "PIL.Image"]
+
+
+def worker_context() -> multiprocessing.context.BaseContext:
+    """The multiprocessing context of the workers: ``forkserver`` with the export modules
+    preloaded where available, else ``spawn``."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(FORKSERVER_PRELOAD)  # a missing module is skipped
+        return context
+    return multiprocessing.get_context("spawn")
+
+
 def _export_parallel(provider: FramesProvider, todo: Sequence[int], batch_size: int,
                      settings: _Settings, jobs: int, result: ExportResult,
                      tick: Callable[[], None]) -> None:
-    context = multiprocessing.get_context("spawn")
+    context = worker_context()
     pending: dict[Future[int], int] = {}
     limit = IN_FLIGHT_PER_JOB * jobs
 

@@ -22,6 +22,7 @@ import math
 import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 from xml.parsers import expat
 
@@ -474,7 +475,8 @@ def _translation(x: float, y: float) -> Affine:
 def apply_affine(matrix: Affine, points: FloatArray) -> FloatArray:
     """``points`` (shape ``(m, 2)``) mapped by ``matrix``; a new array of the same shape."""
     a, b, c, d, e, f = matrix
-    return points @ np.array([[a, b], [c, d]]) + np.array([e, f])
+    with np.errstate(all="ignore"):  # overflow gives inf or NaN, which callers refuse
+        return points @ np.array([[a, b], [c, d]]) + np.array([e, f])
 
 
 def decode_illustrator_id(text: str) -> str:
@@ -613,6 +615,8 @@ class _Reader:
         self.active: set[int] = set()
         self.canvas = (DEFAULT_CANVAS_SIZE, DEFAULT_CANVAS_SIZE)
         self._declared_cache: dict[int, dict[str, str]] = {}
+        self._next_suffix: dict[str, int] = {}
+        self._changes_cache: dict[int, dict[str, str]] = {}
         self._local_cache: dict[tuple[int, tuple[float, float]], list[_Subpath]] = {}
 
     # ---- errors and values
@@ -673,15 +677,12 @@ class _Reader:
 
     def fraction(self, node: _Node, attribute: str, value: str | None) -> float:
         """An opacity-like number or percentage, clamped to [0, 1]."""
-        if value is None or value.strip().lower() in ("", "inherit", "initial", "unset"):
+        if value is None:
             return 1.0
-        match = _FRACTION_RE.fullmatch(value)
-        if match is None:
+        amount = _fraction(value)
+        if amount is None:
             raise self.error(node, f'{attribute}="{_one_line(value)[:40]}" is not a number')
-        amount = float(match.group(1)) / (100.0 if match.group(2) else 1.0)
-        if math.isnan(amount):
-            raise self.error(node, f"{attribute} is not a number")
-        return min(1.0, max(0.0, amount))
+        return amount
 
     def transform(self, node: _Node, value: str | None, viewport: tuple[float, float]) -> Affine:
         if value is None or not value.strip() or value.strip().lower() == "none":
@@ -814,7 +815,10 @@ class _Reader:
             raise self.error(node, f'{ROLE_ATTRIBUTE}="{role[:40]}" is not one of '
                                    f"{', '.join(ROLES)}")
         declared = self.declared(node)
-        inherited = _inherit(context.inherited, declared)
+        changes = self._changes_cache.get(id(node))
+        if changes is None:
+            changes = self._changes_cache[id(node)] = _inherited_changes(declared)
+        inherited = _inherit(context.inherited, changes)
         display_none = declared.get("display", "").strip().lower() == "none"
         own_visibility = declared.get("visibility", "").strip().lower()
         relative_visibility = (own_visibility if own_visibility in ("visible", "hidden", "collapse")
@@ -1004,10 +1008,11 @@ class _Reader:
             layer.pivot = (float(point[0, 0]), float(point[0, 1]))
 
     def check_points(self, node: _Node, points: FloatArray) -> None:
-        if not np.all(np.isfinite(points)):
-            raise self.error(node, "a coordinate is not a finite number (NaN, infinity, or "
-                                   "beyond the range of a float)")
-        if points.size and float(np.max(np.abs(points))) > MAX_COORDINATE:
+        largest = float(np.max(np.abs(points))) if points.size else 0.0
+        if not largest <= MAX_COORDINATE:  # also true for NaN
+            if not np.all(np.isfinite(points)):
+                raise self.error(node, "a coordinate is not a finite number (NaN, infinity, or "
+                                       "beyond the range of a float)")
             raise self.error(node, f"a coordinate is beyond ±{MAX_COORDINATE:g} canvas units")
 
     def stroke_width(self, node: _Node, context: _Context, ctm: Affine, inherited: _Inherited,
@@ -1064,7 +1069,6 @@ class _Reader:
         element_id = node.attrib.get("id", "").strip()
         base = element_id or f"{node.tag}{node.index}"
         candidate = base
-        number = 2
         while True:
             ids = [candidate] if count == 1 else [f"{candidate}.{k}" for k in range(count)]
             clash = candidate in self.assigned_ids or any(i in self.assigned_ids for i in ids)
@@ -1072,8 +1076,9 @@ class _Reader:
                 clash = True
             if not clash:
                 break
+            number = self._next_suffix.get(base, 2)
+            self._next_suffix[base] = number + 1
             candidate = f"{base}~{number}"
-            number += 1
         self.assigned_ids.add(candidate)
         self.assigned_ids.update(ids)
         return candidate, ids
@@ -1185,7 +1190,24 @@ def _xy(point: Any) -> tuple[float, float]:
     return float(point.x), float(point.y)
 
 
+@lru_cache(maxsize=4096)
+def _fraction(value: str) -> float | None:
+    """``0.5`` or ``50%`` clamped to [0, 1]; 1 for the CSS-wide keywords; ``None`` when
+    unreadable."""
+    if value.strip().lower() in ("", "inherit", "initial", "unset"):
+        return 1.0
+    match = _FRACTION_RE.fullmatch(value)
+    if match is None:
+        return None
+    amount = float(match.group(1)) / (100.0 if match.group(2) else 1.0)
+    if math.isnan(amount):
+        return None
+    return min(1.0, max(0.0, amount))
+
+
+@lru_cache(maxsize=4096)
 def _colour(text: str) -> tuple[str | None, float]:
+    """A colour as ``("#rrggbb", alpha)``; ``(None, 0.0)`` for ``none``; black when unreadable."""
     try:
         colour = svgelements.Color(text)
         if colour.value is None:
@@ -1197,7 +1219,8 @@ def _colour(text: str) -> tuple[str | None, float]:
     return f"#{red:02x}{green:02x}{blue:02x}", alpha / 255.0
 
 
-def _inherit(parent: _Inherited, declared: dict[str, str]) -> _Inherited:
+def _inherited_changes(declared: dict[str, str]) -> dict[str, str]:
+    """The inherited properties an element sets itself, by ``_Inherited`` field."""
     changes = {}
     for name, attribute in _INHERITED_FIELDS.items():
         value = declared.get(name)
@@ -1212,6 +1235,10 @@ def _inherit(parent: _Inherited, declared: dict[str, str]) -> _Inherited:
             changes[attribute] = keyword
         else:
             changes[attribute] = value
+    return changes
+
+
+def _inherit(parent: _Inherited, changes: dict[str, str]) -> _Inherited:
     if not changes:
         return parent
     values = {attribute: getattr(parent, attribute) for attribute in _INHERITED_FIELDS.values()}

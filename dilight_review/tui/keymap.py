@@ -125,10 +125,14 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
 
 #: Bindings of the preview (active when it has focus): pivot moves.
 PREVIEW_KEYS: tuple[KeySpec, ...] = (
-    KeySpec("pivot.left", "left", "nudge_pivot(-1, 0)", "Pivot left (preview focused)", "Layer settings"),
-    KeySpec("pivot.right", "right", "nudge_pivot(1, 0)", "Pivot right (preview focused)", "Layer settings"),
-    KeySpec("pivot.up", "up", "nudge_pivot(0, -1)", "Pivot up (preview focused)", "Layer settings"),
-    KeySpec("pivot.down", "down", "nudge_pivot(0, 1)", "Pivot down (preview focused)", "Layer settings"),
+    KeySpec("pivot.left", "left", "nudge_pivot(-1, 0)", "Pivot left (preview focused)",
+            "Layer settings"),
+    KeySpec("pivot.right", "right", "nudge_pivot(1, 0)", "Pivot right (preview focused)",
+            "Layer settings"),
+    KeySpec("pivot.up", "up", "nudge_pivot(0, -1)", "Pivot up (preview focused)",
+            "Layer settings"),
+    KeySpec("pivot.down", "down", "nudge_pivot(0, 1)", "Pivot down (preview focused)",
+            "Layer settings"),
     KeySpec("pivot.left-large", "shift+left", "nudge_pivot(-1, 0, True)",
             "Pivot left, large step", "Layer settings"),
     KeySpec("pivot.right-large", "shift+right", "nudge_pivot(1, 0, True)",

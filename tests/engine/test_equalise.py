@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -22,7 +24,7 @@ from dilight_review.engine.equalise import (
 def polyline(points: list[tuple[float, float]]) -> np.ndarray:
     """A piecewise cubic made of straight segments through ``points``."""
     parts = [np.asarray(points[0], dtype=float)[None]]
-    for start, end in zip(points[:-1], points[1:], strict=True):
+    for start, end in itertools.pairwise(points):
         parts.append(line_to_cubic(start, end)[1:])
     return np.concatenate(parts)
 
@@ -193,7 +195,7 @@ def test_closed_loops_line_up_whatever_their_starts() -> None:
     square = polyline([(0, 0), (10, 0), (10, 10), (0, 10), (0, 0)])
     # the same square, starting at another corner and running the other way
     other = polyline([(10, 10), (10, 0), (0, 0), (0, 10), (10, 10)]) + 1.0
-    loop_a, loop_b, flipped = align_loops(square, other)
+    _loop_a, loop_b, flipped = align_loops(square, other)
     assert flipped
     assert np.allclose(loop_b[0], [1.0, 1.0])
     a, b = equalise(square, other, closed=True)
@@ -216,5 +218,5 @@ def test_warp_only_steers_the_correspondence() -> None:
     def broken(points: np.ndarray) -> np.ndarray:
         return np.full_like(points, np.nan)
 
-    a, b = equalise(first, second, warp=broken)     # an unusable warp is ignored
+    a, _b = equalise(first, second, warp=broken)     # an unusable warp is ignored
     assert np.all(np.isfinite(a)) and traces(a, first)

@@ -3,6 +3,7 @@ layers, guides, degenerate drawings."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -26,7 +27,7 @@ from dilight_review.scene.project import Project
 
 def polyline(points: list[tuple[float, float]]) -> np.ndarray:
     parts = [np.asarray(points[0], dtype=float)[None]]
-    for start, end in zip(points[:-1], points[1:], strict=True):
+    for start, end in itertools.pairwise(points):
         parts.append(line_to_cubic(start, end)[1:])
     return np.concatenate(parts)
 
@@ -273,13 +274,13 @@ def test_carried_curves_switch_at_half_time_and_follow_the_layer() -> None:
         offset = 100.0 * frame.alpha
         if frame.alpha < 0.5:
             assert set(drawn) == {"shared", "only_i"}
-            assert np.allclose(drawn["only_i"], scene.keys[0].layer("art").curves[1].points
-                               + [offset, 0.0])
+            original = scene.keys[0].layer("art").curves[1].points
+            assert np.allclose(drawn["only_i"], original + np.array([offset, 0.0]))
         else:
             assert set(drawn) == {"shared", "only_j"}
             assert np.allclose(drawn["only_j"], scene.keys[1].layer("art").curves[1].points
                                - [100.0 - offset, 0.0])
-    carried = [d for d in frames[2].drawables if d.source_a == "only_i"][0]
+    carried = next(d for d in frames[2].drawables if d.source_a == "only_i")
     assert carried.source_b is None and carried.color == "#ff0000"
 
 

@@ -74,6 +74,18 @@ def test_g1_kept_where_both_inputs_are_g1(pair: tuple[np.ndarray, np.ndarray],
                 np.linalg.norm(plain[handle] - plain[joint]), rel=1e-9, abs=1e-9)
 
 
+def test_nearly_g1_inputs_keep_their_own_angle() -> None:
+    # joint 3 is G1 only within the tolerance (about 0.1°): blending the curve with itself,
+    # or going toward another curve, must not wobble it
+    nearly = np.array([[0, 0], [0, 0], [0.00390625, 3.0], [0, 1], [0, 0], [0, 0], [0, 0]])
+    assert g1_joints(nearly).tolist() == [3]
+    for alpha in (1e-9, 0.25, 0.5, 0.999):
+        assert np.allclose(interp(nearly, nearly, alpha), nearly, atol=1e-12, rtol=0)
+    other = nearly * 2.0 + 1.0
+    assert np.allclose(interp(nearly, other, 1e-9), nearly, atol=1e-6, rtol=0)
+    assert np.allclose(interp(nearly, other, 1 - 1e-9), other, atol=1e-6, rtol=0)
+
+
 def test_a_corner_in_either_input_is_left_alone() -> None:
     smooth = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0], [5, 0], [6, 0]], dtype=float)
     corner = np.array([[0, 0], [1, 1], [2, 2], [3, 3], [4, 2], [5, 1], [6, 0]], dtype=float)

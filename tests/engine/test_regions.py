@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -27,7 +29,7 @@ from dilight_review.scene.model import Curve, LayerKey, Region
 
 def polyline(points: list[tuple[float, float]]) -> np.ndarray:
     parts = [np.asarray(points[0], dtype=float)[None]]
-    for start, end in zip(points[:-1], points[1:], strict=True):
+    for start, end in itertools.pairwise(points):
         parts.append(line_to_cubic(start, end)[1:])
     return np.concatenate(parts)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -27,20 +29,24 @@ CSS_PRESETS = {
 
 
 def bisection_reference(easing: Easing, x: float) -> float:
-    """y at x by plain float bisection on x(t) (no Newton), an independent check."""
-    x1, y1, x2, y2 = easing.x1, easing.y1, easing.x2, easing.y2
+    """y at x by bisection on x(t) in exact rational arithmetic (no Newton, no rounding)."""
+    x1, y1, x2, y2 = (Fraction(value) for value in (easing.x1, easing.y1, easing.x2,
+                                                     easing.y2))
+    target = Fraction(x)
 
-    def bezier(c1: float, c2: float, t: float) -> float:
+    def bezier(c1: Fraction, c2: Fraction, t: Fraction) -> Fraction:
         return 3 * (1 - t) ** 2 * t * c1 + 3 * (1 - t) * t * t * c2 + t ** 3
 
-    low, high = 0.0, 1.0
-    for _ in range(200):
-        middle = 0.5 * (low + high)
-        if bezier(x1, x2, middle) < x:
+    low, high = Fraction(0), Fraction(1)
+    for _ in range(64):
+        middle = (low + high) / 2
+        if bezier(x1, x2, middle) < target:
             low = middle
         else:
             high = middle
-    return bezier(y1, y2, 0.5 * (low + high))
+        low, high = (Fraction(low.limit_denominator(2 ** 80)),
+                     Fraction(high.limit_denominator(2 ** 80)))
+    return float(bezier(y1, y2, (low + high) / 2))
 
 
 def dense_reference(easing: Easing, x: np.ndarray) -> np.ndarray:
@@ -90,7 +96,10 @@ def test_known_value_of_ease() -> None:
 def test_any_curve_matches_bisection(x1: float, y1: float, x2: float, y2: float,
                                      x: float) -> None:
     easing = Easing(x1, y1, x2, y2)
-    assert abs(easing.at(x) - bisection_reference(easing, x)) < 1e-9
+    # Within 1e-12 of an end where x(t) is flat (x1 = 0 or x2 = 1), one rounding of x moves
+    # t by ~1e-8: no float method does better than ~1e-8 in y there.
+    near_end = min(x, 1.0 - x) < 1e-12
+    assert abs(easing.at(x) - bisection_reference(easing, x)) < (1e-7 if near_end else 1e-9)
 
 
 @given(st.floats(0.0, 1.0), st.floats(-2.0, 3.0), st.floats(0.0, 1.0), st.floats(-2.0, 3.0))

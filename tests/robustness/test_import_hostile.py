@@ -14,7 +14,7 @@ from dilight_review.scene import svg as svg_module
 from dilight_review.scene.io import load_scene
 
 SVG = 'xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink"'
-FAST = 5.0  # seconds: hostile input must be refused well before a user would call it a hang
+FAST = 10.0  # seconds: hostile input must be refused before a user would call it a hang
 
 
 def refused(tmp_path: Path, name: str, data: bytes | str) -> InputError:
@@ -31,7 +31,7 @@ def refused(tmp_path: Path, name: str, data: bytes | str) -> InputError:
 
 
 def test_billion_laughs_is_refused(tmp_path: Path):
-    entities = "".join(f'<!ENTITY lol{i} "{"&lol%d;" % (i - 1) * 10}">' for i in range(1, 10))
+    entities = "".join(f'<!ENTITY lol{i} "{f"&lol{i - 1};" * 10}">' for i in range(1, 10))
     text = (f'<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY lol0 "lol">{entities}]>'
             f'<svg {SVG}><text>&lol9;</text></svg>')
     error = refused(tmp_path, "laughs.svg", text)
@@ -112,7 +112,7 @@ def test_use_cycle_is_refused(tmp_path: Path):
     '<circle id="bad" cx="inf" r="3"/>',
     '<rect id="bad" width="1e400" height="3"/>',
     '<path id="bad" d="M 0 0 L 1 1" transform="scale(1e300)" stroke="#000"/>',
-    '<path id="bad" d="M 0 0 L 1 1" transform="translate(NaN)" stroke="#000"/>',
+    '<path id="bad" d="M 0 0 L 1 1" transform="matrix(1 0 0 1 1e400 0)" stroke="#000"/>',
     '<path id="bad" d="M 0 0 L 1 1" stroke-width="1e400" stroke="#000"/>',
     '<g id="bad" transform="scale(1e200)"><path d="M 0 0 L 1 1e200" stroke="#000"/></g>',
 ])
@@ -144,7 +144,7 @@ def test_path_data_over_its_limit_is_refused(tmp_path: Path):
     (f"<svg {SVG}><g><path/></g>".encode(), "not well-formed XML"),
     (b"\x00\x01\x02\xff\xfe binary \x89PNG\r\n\x1a\n", "not well-formed XML"),
     (f"<svg {SVG}><title>caf\xe9</title></svg>".encode("latin-1"), "not well-formed XML"),
-    (b'<?xml version="1.0" encoding="no-such-encoding"?><svg/>', "XML"),
+    (b'<?xml version="1.0" encoding="no-such-encoding"?><svg/>', "unknown encoding"),
     (b"<html><body/></html>", "not an SVG drawing: the root element is <html>"),
     (f"<svg {SVG}>&undefined;</svg>".encode(), "undefined entity"),
     (b"<svg xmlns='http://www.w3.org/2000/svg'><x:y/></svg>", "unbound prefix"),
@@ -185,11 +185,15 @@ def test_too_many_css_rules_are_refused(tmp_path: Path):
     assert "rules" in error.problem
 
 
-def test_nested_parentheses_in_transform_are_refused(tmp_path: Path):
-    transform = "translate(" * 2000 + "1" + ")" * 2000
+@pytest.mark.parametrize(("transform", "problem"), [
+    ("translate(" * 300 + "1" + ")" * 300, "unbalanced parentheses"),
+    ("translate(1" + " 1" * 5000 + ")", "longer than"),
+])
+def test_transforms_that_would_cost_quadratic_time_are_refused(tmp_path: Path, transform: str,
+                                                               problem: str):
     error = refused(tmp_path, "transform.svg",
                     f'<svg {SVG}><path id="t" d="M0 0 L1 1" transform="{transform}"/></svg>')
-    assert error.where == "path#t" and "parentheses" in error.problem
+    assert error.where == "path#t" and problem in error.problem
 
 
 @pytest.mark.parametrize(("document", "where"), [

@@ -16,7 +16,8 @@ ARGUMENT_COUNTS = {"M": 2, "L": 2, "H": 1, "V": 1, "C": 6, "S": 4, "Q": 4, "T": 
 numbers = st.one_of(
     st.floats(min_value=-1e4, max_value=1e4, allow_nan=False, allow_infinity=False),
     st.integers(min_value=-1000, max_value=1000),
-    st.sampled_from([0, 0.0, 1e-300, -0.0, 5e5]),
+    st.floats(allow_nan=False, allow_infinity=False),
+    st.sampled_from([0, 0.0, 1e-300, -0.0, 5e5, 1e308, -1e308, 5e-324]),
 )
 
 
@@ -30,6 +31,8 @@ def path_data(draw: st.DrawFn) -> str:
         command = letter.lower() if draw(st.booleans()) else letter
         count = ARGUMENT_COUNTS[letter] + draw(st.sampled_from([0, 0, 0, 0, -1, 1]))
         arguments = [repr(float(draw(numbers))) for _ in range(max(0, count))]
+        if draw(st.integers(min_value=0, max_value=20)) == 0:
+            arguments.append(draw(st.sampled_from(["1e400", "-1e999", "nan", "inf", "1e", "."])))
         if letter == "A" and len(arguments) >= 5:
             arguments[3] = draw(st.sampled_from(["0", "1"]))
             arguments[4] = draw(st.sampled_from(["0", "1"]))
@@ -59,12 +62,38 @@ def check_drawing(data: bytes) -> None:
             assert set(region.contour) <= curve_ids
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(path_data(), st.sampled_from(["", 'transform="rotate(33) scale(1e-3 7)"',
                                      'transform="skewX(80)"', 'fill="none"']))
 def test_random_path_data_loads_into_valid_curves_or_is_refused(d: str, attributes: str):
     text = f'{SVG_OPEN}width="100" height="100"><path d="{d}" stroke="#000" {attributes}/></svg>'
     check_drawing(text.encode("utf-8"))
+
+
+@st.composite
+def shape_element(draw: st.DrawFn) -> str:
+    """A basic shape with random (sometimes huge or odd) attribute values and transform."""
+
+    def value() -> str:
+        return draw(st.one_of(numbers.map(lambda number: repr(float(number))),
+                              st.sampled_from(["1e400", "-5", "50%", "3mm", "auto", "", "x"])))
+
+    tag, names = draw(st.sampled_from([
+        ("rect", ("x", "y", "width", "height", "rx", "ry")), ("circle", ("cx", "cy", "r")),
+        ("ellipse", ("cx", "cy", "rx", "ry")), ("line", ("x1", "y1", "x2", "y2")),
+    ]))
+    attributes = " ".join(f'{name}="{value()}"' for name in names)
+    function = draw(st.sampled_from(["rotate", "scale", "skewX", "skewY", "translate",
+                                     "matrix"]))
+    arguments = " ".join(value() for _ in range(6 if function == "matrix" else 2))
+    return f'<{tag} {attributes} transform="{function}({arguments})" stroke="#000"/>'
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(shape_element(), st.sampled_from(['viewBox="0 0 10 10"', 'width="1e-3mm" height="5"',
+                                         'width="50%"', ""]))
+def test_random_shapes_and_transforms_load_or_are_refused(element: str, size: str):
+    check_drawing(f"{SVG_OPEN}{size}>{element}</svg>".encode())
 
 
 @settings(max_examples=300, deadline=None)

@@ -68,8 +68,8 @@ def test_rotated_elliptical_arc_is_close_and_cut_at_90_degrees():
 
     def point(angle: float) -> np.ndarray:
         x, y = rx * math.cos(angle), ry * math.sin(angle)
-        return centre + [x * math.cos(rotation) - y * math.sin(rotation),
-                         x * math.sin(rotation) + y * math.cos(rotation)]
+        return centre + np.array([x * math.cos(rotation) - y * math.sin(rotation),
+                                  x * math.sin(rotation) + y * math.cos(rotation)])
 
     start, end = point(0.0), point(math.radians(200))
     x0, y0, x1, y1 = (float(value) for value in (*start, *end))

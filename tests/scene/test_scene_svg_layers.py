@@ -217,8 +217,7 @@ def test_pivot_by_role_by_numbered_name_first_one_wins_and_hidden_still_counts()
         <circle id="pivot_1_" cx="50" cy="50" r="1"/>
       </g>""")
     assert key.layer_keys["a"].pivot == (3.0, 4.0)
-    x, y = key.layer_keys["b"].pivot
-    assert (x, y) == pytest.approx((0.0, 10.0))
+    assert key.layer_keys["b"].pivot == pytest.approx((0.0, 10.0))
     assert key.layer_keys["b"].curves == ()
 
 
@@ -274,7 +273,8 @@ def test_generated_ids_never_collide_with_ids_in_the_file():
 
 
 def test_ids_are_deterministic():
-    body = '<path d="M0 0 L1 1 M2 2 L3 3" stroke="#000"/><use href="#x"/><path id="x" d="M0 0 L1 1"/>'
+    body = ('<path d="M0 0 L1 1 M2 2 L3 3" stroke="#000"/><use href="#x"/>'
+            '<path id="x" d="M0 0 L1 1"/>')
     first = drawing(body)
     second = drawing(body)
     assert [c.id for c in first.layer_keys["drawing"].curves] == \

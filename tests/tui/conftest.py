@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 from textual.widgets import Input
+from tui_helpers import open_session
 
 from dilight_review.session import Session
-from tui_helpers import open_session
 
 
 @pytest.fixture(autouse=True)

@@ -6,11 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from textual.widgets import Input, RadioButton
+from tui_helpers import press, review_screen, settle
 
 from dilight_review.session import Session
 from dilight_review.tui.app import make_app
 from dilight_review.tui.screens.export import ExportDialog, parse_size
-from tui_helpers import press, review_screen, settle
 
 SIZE = (100, 30)
 
@@ -26,7 +26,7 @@ async def test_export_svg_frames_in_the_background(session: Session, tmp_path: P
         await settle(pilot)
         pattern = dialog.query_one("#export-pattern", Input)
         assert pattern.value.endswith(".svg")
-        frame_i, frame_j = session.pair_frames(0)
+        frame_i = session.pair_frames(0)[0]
         dialog.query_one("#export-frames", Input).value = f"{frame_i}-{frame_i + 3}"
         pattern.value = str(tmp_path / "out" / "arm.####.svg")
         pattern.focus()

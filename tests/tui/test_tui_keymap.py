@@ -8,12 +8,12 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from tui_helpers import press, review_screen, saved, settle
 
 from dilight_review.scene.project import save_project
 from dilight_review.session import Session
 from dilight_review.tui import keymap
 from dilight_review.tui.app import make_app
-from tui_helpers import press, review_screen, saved, settle
 
 SIZE = (100, 30)
 

@@ -6,14 +6,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from textual.widgets import Input, OptionList
+from textual.widgets import Input, OptionList, Static
+from tui_helpers import press, review_screen, saved, settle
 
 from dilight_review.session import Session
 from dilight_review.tui.app import make_app
 from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
 from dilight_review.tui.screens.picker import UNMATCH_OPTION, PartnerPicker
 from dilight_review.workspace import open_shot
-from tui_helpers import press, review_screen, saved, settle
 
 SIZE = (100, 30)
 
@@ -259,11 +259,11 @@ async def test_arrow_keys_on_the_preview_move_the_pivot(session: Session) -> Non
         await settle(pilot)
         step = screen.preview.pivot_step()
         await press(pilot, "right")
-        x, y = key_layer_on_disk(session, frame_j, layer)["pivot"]  # type: ignore[misc]
-        assert (x, y) == pytest.approx((x0 + step, y0))
+        assert key_layer_on_disk(session, frame_j, layer)["pivot"] == pytest.approx(
+            [x0 + step, y0])
         await press(pilot, "shift+up")
-        x, y = key_layer_on_disk(session, frame_j, layer)["pivot"]  # type: ignore[misc]
-        assert (x, y) == pytest.approx((x0 + step, y0 - 10 * step))
+        assert key_layer_on_disk(session, frame_j, layer)["pivot"] == pytest.approx(
+            [x0 + step, y0 - 10 * step])
 
 
 async def test_typed_pivot_and_z(session: Session) -> None:
@@ -391,8 +391,8 @@ async def test_help_lists_every_binding(session: Session) -> None:
         await settle(pilot)
         await press(pilot, "question_mark")
         assert isinstance(app.screen, HelpScreen)
-        ids = set()
-        for static in app.screen.query("Static"):
+        ids: set[str] = set()
+        for static in app.screen.query(Static):
             content = static.content
             if isinstance(content, Table):
                 ids.update(str(cell) for cell in content.columns[-1].cells)

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from textual.pilot import Pilot
-
 from tui_helpers import build_app, press, review_screen, settle
 
 SnapCompare = Callable[..., bool]

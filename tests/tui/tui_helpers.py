@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from textual.app import App
 from textual.pilot import Pilot
 
 from dilight_review.session import Session
@@ -70,7 +71,7 @@ async def press(pilot: Pilot[Any], *keys: str) -> None:
         await settle(pilot)
 
 
-def review_screen(app: ReviewApp) -> ReviewScreen:
+def review_screen(app: App[Any]) -> ReviewScreen:
     """The review screen (the bottom of the screen stack)."""
     screen = app.screen_stack[0]
     assert isinstance(screen, ReviewScreen)

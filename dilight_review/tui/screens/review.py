@@ -26,7 +26,7 @@ from textual.widgets import DataTable, Label, ProgressBar, Static, Tree
 from textual.worker import Worker, WorkerState, get_current_worker
 
 from dilight_review.engine.timing import PRESETS
-from dilight_review.engine.types import LayerCorrespondence, PairCorrespondence
+from dilight_review.engine.types import LayerCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export.sequence import ExportKind, ExportOptions, export_sequence
 from dilight_review.session import DoubtfulMatch, Session, Side
@@ -80,7 +80,8 @@ class ReviewScreen(Screen[None]):
     """Review and fix the matches of one key pair at a time."""
 
     BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.MAIN_KEYS)
-    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (120, "-wide")]  # noqa: RUF012 (Textual's own type)
+    # Textual types this attribute itself (not as a ClassVar that mypy would accept here).
+    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (120, "-wide")]  # noqa: RUF012
 
     pair_index: reactive[int] = reactive(0, init=False)
     layer_path: reactive[str] = reactive("", init=False)
@@ -102,6 +103,7 @@ class ReviewScreen(Screen[None]):
         self._keep_cursor: tuple[str, str] | None = None
         self._exporting = False
         self._review_mark: tuple[float, int, int, str] | None = None
+        self._showing: tuple[int, str] | None = None
 
     # Layout --------------------------------------------------------------------------------
 
@@ -227,6 +229,14 @@ class ReviewScreen(Screen[None]):
         pair = self.session.cached_correspondence(self.pair_index)
         frames = self.session.pair_frames(self.pair_index)
         if pair is None:
+            shown = (self.pair_index, self.layer_path)
+            if self._failure is None and self._showing == shown:
+                # an edit of what is on screen: keep it until the worker has the new result
+                # (no flash of "matching…" for a re-solve that takes milliseconds)
+                self.match_table.border_title = f"matches · {self.layer_path} · updating…"
+                self.request_view()
+                return
+            self._showing = None
             summaries: dict[str, LayerSummary | None] = {
                 layer.path: None for layer in self.session.scene.layers}
             self.layer_tree.show_summaries(summaries)
@@ -236,8 +246,9 @@ class ReviewScreen(Screen[None]):
             self.show_info()
             self.request_view()
             return
+        self._showing = (self.pair_index, self.layer_path)
         self.layer_tree.show_summaries({path: self.summary(result)
-                                  for path, result in pair.layers.items()})
+                                        for path, result in pair.layers.items()})
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
 
@@ -261,9 +272,9 @@ class ReviewScreen(Screen[None]):
             bar.append(f"keys {frame_i} → {frame_j}", style="bold")
             bar.append(f" (pair {self.pair_index + 1}/{self.session.pair_count})")
             key_frame = self.session.scene.keys[self.current_key].frame
-            bar.append(f"  layer {self.layer_path}  editing key {key_frame}", style="dim")
+            bar.append(f"  {self.layer_path} · key {key_frame}", style="dim")
         if self.last_edit:
-            bar.append(f"  saved: {self.last_edit}", style="green")
+            bar.append(f"  ✓ {self.last_edit}", style="green")
         self.query_one("#pair-bar", Static).update(bar)
 
     def show_table(self, result: LayerCorrespondence) -> None:
@@ -571,6 +582,8 @@ class ReviewScreen(Screen[None]):
             return
         if row.match.source == "forced":
             self.notify(f"{row.a} → {row.b} is already fixed")
+            return
+        if self.ready_or_notice() is None:
             return
         self._keep_cursor = ("a", row.a)
         self.apply("lock", self.pair_index, self.layer_path, row.a, row.b)
@@ -910,9 +923,3 @@ class ReviewScreen(Screen[None]):
         event.stop()
         if event.node.data is not None and event.node.data != self.layer_path:
             self.layer_path = event.node.data
-
-    def current_pair(self) -> PairCorrespondence | None:
-        """The current pair's correspondence when it is computed."""
-        if not self.has_pairs:
-            return None
-        return self.session.cached_correspondence(self.pair_index)
