@@ -47,6 +47,10 @@ CURVES_AT_BASE_SIZE = 60
 STROKE_SHIFT_SIGMA = 1.2
 POINT_JITTER_SIGMA = 0.6
 
+#: Largest gradient of a key's warp of the model frame: a bound on how much the drawing
+#: stretches or shears locally (below 1 it never folds; two keys' warps compose).
+MAX_WARP_STRAIN = 0.35
+
 #: Contour strokes sit this far from their guideline (canvas units, either side).
 CONTOUR_OFFSET_RANGE = (3.0, 45.0)
 
@@ -291,6 +295,10 @@ def _pose(rng: np.random.Generator, radius: float, angle: float, scale: float,
     waves = 3
     frequency = rng.normal(0, 1, (waves, 2)) * (1.2 / radius)
     amplitude = rng.normal(0, 1, (waves, 2)) * (warp * radius / math.sqrt(waves))
+    # a drawing bends, it does not fold: bound the warp's gradient (Σ |a|·|ω| per axis)
+    strain = float(np.abs(amplitude).sum(axis=1) @ np.linalg.norm(frequency, axis=1))
+    if strain > MAX_WARP_STRAIN:
+        amplitude *= MAX_WARP_STRAIN / strain
     phase = rng.uniform(0, 2 * math.pi, (waves, 2))
     return _Pose(angle, scale, centre, amplitude, frequency, phase)
 

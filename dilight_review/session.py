@@ -10,8 +10,11 @@ Caching. A layer's correspondence for a key pair depends on the layer's threshol
 of that layer in that span, and (for a sub-layer) its parent's correspondence. Each cached
 result is stored under a fingerprint of exactly those inputs, so an edit invalidates only the
 layers and pairs it touches (and the sub-layers below them), and undoing an edit finds the
-earlier results still cached. Span frames are cached the same way under a fingerprint that
-adds the span's easing, the keys' pivots and z indices and the unmatched-curve policies.
+earlier results still cached. The expensive, threshold-independent part of a layer (A, M,
+the warped art, the distances) comes from the engine's cache of prepared layers, so an edit
+only solves the matching again, in milliseconds. Span frames are cached the same way under a
+fingerprint that adds the span's easing, the keys' pivots and z indices and the
+unmatched-curve policies.
 
 Threads. Computations may run in worker threads while the user keeps editing: a computation
 reads one snapshot of the project and stores its result under that snapshot's fingerprints,
@@ -127,6 +130,35 @@ def next_threshold(current: float, up: bool) -> float:
     return round(min(max(target, THRESHOLD_STEP_MIN), THRESHOLD_MAX), 3)
 
 
+def checked_pivot(pivot: tuple[float, float] | None) -> tuple[float, float] | None:
+    """A pivot rounded to 1/1000 of a canvas unit (``None`` stays ``None``).
+
+    Raises:
+        InputError: when a coordinate is not a finite number.
+    """
+    if pivot is None:
+        return None
+    x, y = float(pivot[0]), float(pivot[1])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InputError("", "pivot", "the pivot needs two finite numbers")
+    return round(x, 3), round(y, 3)
+
+
+def checked_z(z: float | None) -> float | None:
+    """A z index as a float (``None`` stays ``None``).
+
+    Raises:
+        InputError: when it is not a finite number within ±``Z_LIMIT``.
+    """
+    if z is None:
+        return None
+    value = float(z)
+    if not math.isfinite(value) or abs(value) > Z_LIMIT:
+        raise InputError("", "z", f"{value:g} is not a z index between {-Z_LIMIT:g} and "
+                                  f"{Z_LIMIT:g}")
+    return value
+
+
 class _BoundedCache:
     """A dict of fingerprint → value per slot, keeping the most recent ``depth`` values."""
 
@@ -147,9 +179,6 @@ class _BoundedCache:
         entries.move_to_end(fingerprint)
         while len(entries) > self._depth:
             entries.popitem(last=False)
-
-    def clear(self) -> None:
-        self._slots.clear()
 
 
 class Session:
@@ -172,7 +201,6 @@ class Session:
         self._redo: list[Edit] = []
         self._layers = {layer.path: layer for layer in scene.layers}
         self._solve_lock = threading.Lock()
-        self._prepared = _BoundedCache(1)
         self._correspondences = _BoundedCache(CACHE_DEPTH)
         self._warped = _BoundedCache(CACHE_DEPTH)
         self._frames = _BoundedCache(CACHE_DEPTH)
@@ -305,22 +333,10 @@ class Session:
 
     def _prepared_layer(self, pair_index: int, layer: str,
                         parent: LayerCorrespondence | None) -> correspond.PreparedLayer:
-        """The threshold-independent part of a layer's correspondence (cached).
-
-        It depends on the parent only through the parent's full similarity, which is part
-        of the cache key.
-        """
-        key = (pair_index, layer)
-        fingerprint = parent.full_similarity if parent is not None else None
-        with self._lock:
-            cached = self._prepared.get(key, fingerprint)
-        if isinstance(cached, correspond.PreparedLayer):
-            return cached
+        """The threshold-independent part of a layer's correspondence, from the engine's
+        cache of prepared layers (keyed by scene, layer, keys and the parent's similarity)."""
         key_i, key_j = self.pair_keys(pair_index)
-        prepared = correspond.prepare_layer(self.scene, layer, key_i, key_j, parent)
-        with self._lock:
-            self._prepared.put(key, fingerprint, prepared)
-        return prepared
+        return correspond.prepare_layer_cached(self.scene, layer, key_i, key_j, parent)
 
     def correspondence(self, pair_index: int) -> PairCorrespondence:
         """Every layer's correspondence for a key pair (cached layer by layer)."""
@@ -454,10 +470,6 @@ class Session:
         with self._lock:
             cached = self._frames.get(pair_index, fingerprint)
         return cached if isinstance(cached, list) else None
-
-    def all_pairs(self) -> list[PairCorrespondence]:
-        """The correspondence of every pair (what the exporter needs)."""
-        return [self.correspondence(index) for index in range(self.pair_count)]
 
     def frames(self, numbers: Iterable[int]) -> list[Frame]:
         """Frames of the shot by frame number, from the cached spans (the export's frames
@@ -655,11 +667,7 @@ class Session:
         """
         self._require_layer(layer)
         frame = self._require_key(key_index)
-        if pivot is not None:
-            x, y = float(pivot[0]), float(pivot[1])
-            if not (math.isfinite(x) and math.isfinite(y)):
-                raise InputError("", "pivot", "the pivot needs two finite numbers")
-            pivot = (round(x, 3), round(y, 3))
+        pivot = checked_pivot(pivot)
         description = (f"pivot of {layer} in key {frame}: the drawing's" if pivot is None
                        else f"pivot of {layer} in key {frame}: {pivot[0]:g}, {pivot[1]:g}")
         return self.edit(self._project.with_key_layer_settings(frame, layer, pivot=pivot),
@@ -678,11 +686,7 @@ class Session:
         """
         self._require_layer(layer)
         frame = self._require_key(key_index)
-        if z is not None:
-            z = float(z)
-            if not math.isfinite(z) or abs(z) > Z_LIMIT:
-                raise InputError("", "z", f"{z:g} is not a z index between {-Z_LIMIT:g} and "
-                                          f"{Z_LIMIT:g}")
+        z = checked_z(z)
         description = (f"z of {layer} in key {frame}: the drawing's" if z is None
                        else f"z of {layer} in key {frame}: {z:g}")
         return self.edit(self._project.with_key_layer_settings(frame, layer, z=z),
@@ -697,17 +701,8 @@ class Session:
         """
         self._require_layer(layer)
         frame = self._require_key(key_index)
-        if pivot is not None:
-            x, y = float(pivot[0]), float(pivot[1])
-            if not (math.isfinite(x) and math.isfinite(y)):
-                raise InputError("", "pivot", "the pivot needs two finite numbers")
-            pivot = (round(x, 3), round(y, 3))
-        if z is not None:
-            z = float(z)
-            if not math.isfinite(z) or abs(z) > Z_LIMIT:
-                raise InputError("", "z", f"{z:g} is not a z index between {-Z_LIMIT:g} and "
-                                          f"{Z_LIMIT:g}")
-        project = self._project.with_key_layer_settings(frame, layer, pivot=pivot, z=z)
+        project = self._project.with_key_layer_settings(frame, layer, pivot=checked_pivot(pivot),
+                                                        z=checked_z(z))
         return self.edit(project, f"pivot and z of {layer} in key {frame}")
 
     def step_z(self, key_index: int, layer: str, delta: float) -> bool:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import click
 
+from dilight_review.errors import InputError
 from dilight_review.workspace import DEFAULT_SAMPLE, sample_key_files
 
 DATA_FOLDER_NAME = "dilight-review"
@@ -32,18 +33,22 @@ def sample_working_copy(name: str = DEFAULT_SAMPLE,
         The copied key files in name order, and whether the copy was made now.
 
     Raises:
-        InputError: when no bundled sample has that name.
+        InputError: when no bundled sample has that name, or the copy cannot be made.
     """
     bundled = sample_key_files(name)
     folder = data_home(environ) / DATA_FOLDER_NAME / "samples" / name
     made = not folder.is_dir()
-    folder.mkdir(parents=True, exist_ok=True)
     copies = []
-    for path in bundled:
-        target = folder / path.name
-        if not target.exists():
-            shutil.copy2(path, target)
-        copies.append(target)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for path in bundled:
+            target = folder / path.name
+            if not target.exists():
+                shutil.copy2(path, target)
+            copies.append(target)
+    except OSError as error:
+        raise InputError(folder, "", f"cannot make a working copy of the sample: "
+                                     f"{error.strerror or error}") from None
     return copies, made
 
 

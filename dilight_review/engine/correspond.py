@@ -114,7 +114,7 @@ DENSE_LIMIT = 500
 NEIGHBOURS = 8
 
 #: Sparse path: at most this many candidates per curve from the threshold radius.
-MAX_CANDIDATES_PER_CURVE = 48
+MAX_CANDIDATES_PER_CURVE = 16
 
 #: Sparse path: directions along which extreme centroids are taken for ``max_distance``
 #: (32 directions find the farthest pair to within cos(π/32) ≈ 0.5 %).
@@ -138,17 +138,15 @@ ART_ITERATIONS = 6
 
 #: With guidelines: how many times M is refitted on the guidelines plus the confident
 #: final-art pairs (stops earlier when those pairs stop changing).
-ART_REFINE_ROUNDS = 2
-REFINE_MODE = 'probe'
-REFINE_CONFIDENCE = 0.3
+ART_REFINE_ROUNDS = 6
 
 #: The MFFD's finest level when fitted for correspondence: 2**6 = 64 cells across the
 #: drawing; guideline samples are spaced half a cell of that level apart.
 MFFD_LEVELS = 5
 
-#: A pair feeds the refit only when its distance (plus the floor) is at most this share of
-#: the nearest rival's (for either curve): distinctive pairs, not merely nearest ones.
-INLIER_RATIO = 0.6
+#: The refinement probes with at most this many of key i's strokes (evenly spread over the
+#: layer's document order): enough pairs for the MFFD's lattice, a bounded cost.
+MAX_PROBE_CURVES = 1500
 
 #: At most this many samples per guideline pair for the MFFD.
 MAX_MFFD_SAMPLES_PER_CURVE = 400
@@ -202,12 +200,8 @@ class PreparedLayer:
         distance: dense path: Eq. (1) ``(Na, Nb)``; ``None`` on the sparse path.
         reversed: dense path: orientation ``(Na, Nb)``.
         candidates: sparse path: the candidate edges.
-        free_rows: the matching without threshold (for the automatic threshold and the
-            refinement): rows ``(P,)``.
-        free_columns: its columns ``(P,)``.
-        free_distances: its distances ``(P,)``.
-        free_reversed: its orientations ``(P,)``.
-        free_cut: the automatic cut in canvas units, ``None`` when everything is kept.
+        auto_cut: the automatic threshold in canvas units, ``None`` when there was nothing
+            to base it on (everything is kept).
     """
 
     scene: Scene
@@ -234,11 +228,7 @@ class PreparedLayer:
     distance: FloatArray | None = None
     reversed: BoolArray | None = None
     candidates: _Candidates | None = None
-    free_rows: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
-    free_columns: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
-    free_distances: FloatArray = field(default_factory=lambda: np.zeros(0))
-    free_reversed: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    free_cut: float | None = None
+    auto_cut: float | None = None
     _index_a: dict[str, int] = field(default_factory=dict)
     _index_b: dict[str, int] = field(default_factory=dict)
 
@@ -597,43 +587,43 @@ def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
     return similarity, warp
 
 
-def _inlier_pairs(warped_a: Sequence[FloatArray], sampler_b: CurveSampler, floor: float,
-                  ) -> tuple[list[tuple[int, int]], list[bool]]:
-    """Pairs a transform can be fitted on: mutual nearest neighbours under the automatic cut.
+def _mutual_nearest(rows: IntArray, columns: IntArray, distances: FloatArray,
+                    shape: tuple[int, int]) -> IntArray:
+    """Edges ``(E,)`` whose two curves are each other's nearest (one edge per curve).
 
-    Each curve of ``warped_a`` is compared (Eq. 1) with its :data:`NEIGHBOURS` nearest curves
-    of ``b`` by centroid and back; a pair whose curves are each other's nearest and whose
-    distance is under :func:`automatic_threshold` of all such pairs is kept. No matching is
-    solved: this only has to find pairs that are surely right, not every pair.
+    Returns the indices of those edges, by row.
     """
-    sampler_a = CurveSampler(warped_a)
-    rows, columns, distances, back = _knn_candidates(sampler_a, sampler_b)
     if rows.shape[0] == 0:
-        return [], []
-    best_row = np.full(len(sampler_a), np.inf)
+        return np.zeros(0, dtype=np.intp)
+    best_row = np.full(shape[0], np.inf)
     np.minimum.at(best_row, rows, distances)
-    best_column = np.full(len(sampler_b), np.inf)
+    best_column = np.full(shape[1], np.inf)
     np.minimum.at(best_column, columns, distances)
-    mutual = (distances <= best_row[rows]) & (distances <= best_column[columns])
-    if INLIER_RATIO < 1.0:
-        # distinctive: the runner-up of either curve is clearly farther (a ratio test)
-        rival = np.where(mutual, np.inf, distances)
-        second_row = np.full(len(sampler_a), np.inf)
-        np.minimum.at(second_row, rows, rival)
-        second_column = np.full(len(sampler_b), np.inf)
-        np.minimum.at(second_column, columns, rival)
-        runner_up = np.minimum(second_row[rows], second_column[columns])
-        mutual &= distances + floor <= INLIER_RATIO * (runner_up + floor)
+    chosen = np.flatnonzero((distances <= best_row[rows]) & (distances <= best_column[columns]))
     # ties could pair a curve twice: keep the first edge of each row and of each column
-    chosen = np.flatnonzero(mutual)
     _, first_row = np.unique(rows[chosen], return_index=True)
     chosen = chosen[first_row]
     _, first_column = np.unique(columns[chosen], return_index=True)
     chosen = chosen[first_column]
+    return chosen[np.argsort(rows[chosen], kind="stable")]
+
+
+def _inlier_pairs(warped_a: Sequence[FloatArray], sampler_b: CurveSampler, floor: float,
+                  both_ways: bool = True) -> tuple[list[tuple[int, int]], list[bool]]:
+    """Pairs a transform can be fitted on: mutual nearest neighbours under the automatic cut.
+
+    Each curve of ``warped_a`` is compared (Eq. 1) with its :data:`NEIGHBOURS` nearest curves
+    of ``b`` by centroid (and, when ``both_ways``, each curve of ``b`` with its nearest of
+    ``a``); a pair whose curves are each other's nearest among those and whose distance is
+    under :func:`automatic_threshold` of all such pairs is kept. No matching is solved: this
+    only has to find pairs that are surely right, not every pair.
+    """
+    sampler_a = CurveSampler(warped_a)
+    rows, columns, distances, back = _knn_candidates(sampler_a, sampler_b, both_ways)
+    chosen = _mutual_nearest(rows, columns, distances, (len(sampler_a), len(sampler_b)))
     cut = automatic_threshold(distances[chosen], floor)
     if cut is not None:
         chosen = chosen[distances[chosen] <= cut]
-    chosen = chosen[np.argsort(rows[chosen], kind="stable")]
     pairs = [(int(r), int(c)) for r, c in zip(rows[chosen], columns[chosen], strict=True)]
     return pairs, [bool(b) for b in back[chosen]]
 
@@ -652,21 +642,23 @@ def _edge_lookup(rows: IntArray, columns: IntArray,
     return find
 
 
-def _knn_candidates(sampler_a: CurveSampler, sampler_b: CurveSampler,
+def _knn_candidates(sampler_a: CurveSampler, sampler_b: CurveSampler, both_ways: bool = True,
                     ) -> tuple[IntArray, IntArray, FloatArray, BoolArray]:
-    """Sparse edges: each curve's :data:`NEIGHBOURS` nearest by centroid, both ways."""
+    """Sparse edges: each curve's :data:`NEIGHBOURS` nearest by centroid (from ``a`` to
+    ``b``, and from ``b`` to ``a`` too when ``both_ways``), with Eq. (1) for each."""
     centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
     count_a, count_b = len(sampler_a), len(sampler_b)
     rows_list, columns_list = [], []
     if count_a and count_b:
         k = min(NEIGHBOURS, count_b)
-        _, near_b = cKDTree(centroids_b).query(centroids_a, k=k)
+        _, near_b = sampler_b.tree().query(centroids_a, k=k)
         rows_list.append(np.repeat(np.arange(count_a), k))
         columns_list.append(np.asarray(near_b).reshape(-1))
-        k = min(NEIGHBOURS, count_a)
-        _, near_a = cKDTree(centroids_a).query(centroids_b, k=k)
-        rows_list.append(np.asarray(near_a).reshape(-1))
-        columns_list.append(np.repeat(np.arange(count_b), k))
+        if both_ways:
+            k = min(NEIGHBOURS, count_a)
+            _, near_a = sampler_a.tree().query(centroids_b, k=k)
+            rows_list.append(np.asarray(near_a).reshape(-1))
+            columns_list.append(np.repeat(np.arange(count_b), k))
     if not rows_list:
         empty = np.zeros(0, dtype=np.intp)
         return empty, empty, np.zeros(0), np.zeros(0, dtype=bool)
@@ -748,22 +740,16 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
         warp = _fit_warp(guide_source, guide_target, domain)
         guide_matches = _guide_matches(content_i, content_j, matching, floor)
         if art_a and art_b:
-            # refinement: M again from the guidelines and the final-art pairs that are sure
-            moved_sampler = CurveSampler(art_a).moved(similarity)
+            # refinement: M again from the guidelines and the final-art pairs that are sure;
+            # on a big layer a spread subset of key i's strokes probes key j's
+            probe = _probe_subset(len(art_a))
+            probe_a = [art_a[k] for k in probe]
+            moved_sampler = CurveSampler(probe_a).moved(similarity)
             sampler_b = CurveSampler(art_b)
             previous: list[tuple[int, int]] | None = None
             for _ in range(ART_REFINE_ROUNDS):
-                if REFINE_MODE == "probe":
-                    pairs, flips = _inlier_pairs(_carry(art_a, similarity, warp), sampler_b,
-                                                 floor)
-                else:
-                    trial = _art_stage(scene, layer, key_i, key_j, content_i, content_j,
-                                       parent_similarity, similarity, warp, guide_matches,
-                                       False, floor)
-                    solved = solve_layer(trial)
-                    chosen = [m for m in solved.matches if m.confidence >= REFINE_CONFIDENCE]
-                    pairs = [(trial._index_a[m.a], trial._index_b[m.b]) for m in chosen]
-                    flips = [m.reversed for m in chosen]
+                pairs, flips = _inlier_pairs(_carry(probe_a, similarity, warp), sampler_b,
+                                             floor, both_ways=len(probe) == len(art_a))
                 if len(pairs) < MIN_GUIDES or pairs == previous:
                     break
                 previous = pairs
@@ -777,6 +763,13 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
         similarity, warp = _art_alignment(art_a, art_b, drawing_bounds)
     return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
                       similarity, warp, guide_matches, from_art, floor)
+
+
+def _probe_subset(count: int) -> IntArray:
+    """Indices of at most :data:`MAX_PROBE_CURVES` curves spread evenly over ``count``."""
+    if count <= MAX_PROBE_CURVES:
+        return np.arange(count, dtype=np.intp)
+    return np.unique(np.linspace(0, count - 1, MAX_PROBE_CURVES).round().astype(np.intp))
 
 
 def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
@@ -825,22 +818,19 @@ def _art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Laye
         distance, flipped = distance_matrix(sampler_a, sampler_b)
         prepared.distance, prepared.reversed = distance, flipped
         prepared.max_distance = float(distance.max())
-        assignment = match_dense(distance)
-        matched = distance[assignment.rows, assignment.columns]
-        orientation = flipped[assignment.rows, assignment.columns]
+        nearest_b = np.argmin(distance, axis=1)
+        rows = np.arange(count_a)
+        mutual = np.argmin(distance, axis=0)[nearest_b] == rows
+        best = distance[rows[mutual], nearest_b[mutual]]
     else:
         rows, columns, distances, back = _knn_candidates(sampler_a, sampler_b)
         centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
         prepared.candidates = _Candidates(rows, columns, distances, back, 0.0,
-                                          cKDTree(centroids_b), centroids_a)
+                                          sampler_b.tree(), centroids_a)
         prepared.max_distance = _farthest_centroids(centroids_a, centroids_b)
-        assignment = match_sparse(rows, columns, distances, (count_a, count_b))
-        where = _edge_lookup(rows, columns, count_b)(assignment.rows, assignment.columns)
-        matched, orientation = distances[where], back[where]
-    cut = automatic_threshold(matched, floor)
-    prepared.free_rows, prepared.free_columns = assignment.rows, assignment.columns
-    prepared.free_distances, prepared.free_reversed = matched, orientation
-    prepared.free_cut = cut
+        best = distances[_mutual_nearest(rows, columns, distances, (count_a, count_b))]
+    cut = automatic_threshold(best, floor)
+    prepared.auto_cut = cut
     if cut is None or prepared.max_distance <= 0.0:
         prepared.auto_threshold = 100.0
     else:

@@ -27,6 +27,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial import cKDTree
 
 from dilight_review.engine.bezier import CurveBatch
 from dilight_review.engine.types import Similarity
@@ -81,6 +82,7 @@ class CurveSampler:
         self._complex_cache: dict[int, ComplexArray] = {}
         self._batch: CurveBatch | None = None
         self._centroids: FloatArray | None = None
+        self._tree: cKDTree | None = None
 
     @property
     def curves(self) -> list[FloatArray]:
@@ -89,6 +91,12 @@ class CurveSampler:
             assert self._base is not None and self._transform is not None
             self._curves = [self._transform.apply(points) for points in self._base.curves]
         return self._curves
+
+    def tree(self) -> cKDTree:
+        """A k-d tree on :meth:`centroids` (cached)."""
+        if self._tree is None:
+            self._tree = cKDTree(self.centroids())
+        return self._tree
 
     def moved(self, transform: Similarity) -> CurveSampler:
         """The sampler of these curves carried by a similarity (shares the base samples)."""
@@ -101,6 +109,7 @@ class CurveSampler:
         moved._complex_cache = {}
         moved._batch = None
         moved._centroids = None
+        moved._tree = None
         return moved
 
     def __len__(self) -> int:

@@ -216,21 +216,24 @@ def unpremultiply(pixels: npt.NDArray[Any]) -> npt.NDArray[Any]:
     """Turn premultiplied RGBA into straight RGBA in place, rounding to nearest.
 
     Args:
-        pixels: ``(H, W, 4)`` ``uint8`` or ``uint16``, premultiplied.
+        pixels: ``(H, W, 4)`` ``uint8`` or ``uint16``, premultiplied, C-contiguous.
 
     Returns:
         The same array, straight alpha. Fully transparent and fully opaque pixels are left
         as they are (``(0, 0, 0, 0)`` stays, opaque colour needs no division).
     """
     top = np.iinfo(pixels.dtype).max
-    alpha = pixels[..., 3]
-    partial = (alpha > 0) & (alpha < top)
-    if partial.any():
-        values = pixels[partial].astype(np.uint64)
-        a = values[:, 3:4]
-        color = (values[:, :3] * top + a // 2) // a
+    flat = pixels.reshape(-1, 4)
+    # 1 <= alpha <= top-1, as one unsigned comparison (alpha 0 wraps round to top).
+    index = np.flatnonzero((flat[:, 3] - 1).astype(pixels.dtype) < top - 1)
+    if index.size:
+        # widened so that c·top + a/2 fits: uint32 for 8 bits, uint64 for 16
+        values: npt.NDArray[Any] = flat[index].astype(
+            np.uint32 if pixels.dtype == np.uint8 else np.uint64)
+        alpha = values[:, 3:4]
+        color = (values[:, :3] * top + alpha // 2) // alpha
         np.minimum(color, top, out=color)
-        pixels[partial, :3] = color.astype(pixels.dtype)
+        flat[index, :3] = color
     return pixels
 
 

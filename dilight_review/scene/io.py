@@ -154,8 +154,8 @@ def load_scene(paths: Sequence[Path], frames: Sequence[int] | None = None,
         for number, frame in enumerate(frames):
             if isinstance(frame, bool) or not isinstance(frame, int) or abs(frame) > MAX_FRAME:
                 raise InputError("", f"frames[{number}]", f"{frame!r} is not a frame number")
-    if fps is not None and not (isinstance(fps, (int, float)) and math.isfinite(fps)
-                                and 0 < fps <= MAX_FPS):
+    if fps is not None and (isinstance(fps, bool) or not (
+            isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= MAX_FPS)):
         raise InputError("", "fps", f"{fps!r} is not a frame rate (0 < fps ≤ {MAX_FPS:g})")
 
     sources = [

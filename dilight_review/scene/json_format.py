@@ -5,19 +5,24 @@ tools can write scenes without SVG and a scene read from SVG can be stored and r
 unchanged: floats are written with ``repr`` precision, so SVG → JSON → scene gives arrays equal
 to SVG → scene, bit for bit.
 
-Every document read is checked against ``dilight_review/schemas/scene.schema.json`` first, then
-for what a schema cannot say (``3n+1`` control points, layer parents, contour ids, unique frames).
-Each problem is an :class:`~dilight_review.errors.InputError` naming the field path
+Every document read is checked against ``dilight_review/schemas/scene.schema.json``, then for
+what a schema cannot say (``3n+1`` control points, layer parents, contour ids, unique frames).
+Curve point arrays, nearly all of a scene's numbers, are checked against the schema's rule for
+them (``[[x, y], …]``, numbers within ±1e9) by vectorised code first and reach the schema
+validator as one placeholder point each: the same rule, a hundred times faster. Each problem is
+an :class:`~dilight_review.errors.InputError` naming the field path
 (``keys[0].layers[2].curves[5].points``).
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from dilight_review.errors import InputError
 from dilight_review.scene.model import DEFAULT_FPS, Curve, Key, Layer, LayerKey, Region, Scene
@@ -26,6 +31,11 @@ from dilight_review.scene.validation import validate_document
 SCENE_FORMAT = "dilight-scene"
 SCENE_VERSION = 1
 SCENE_SCHEMA = "scene.schema.json"
+COORDINATE_LIMIT = 1e9
+"""Largest absolute coordinate in a scene file (the schema's bound)."""
+
+_POINT_PLACEHOLDER: list[list[float]] = [[0.0, 0.0]]
+_NUMBER_TYPES = (int, float)
 
 
 # --------------------------------------------------------------------------------------------
@@ -176,12 +186,73 @@ def _check_header(document: Any, source: object) -> None:
                                             f"reads version {SCENE_VERSION}")
 
 
-def _curves(items: Iterable[dict[str, Any]], where: str, source: object) -> tuple[Curve, ...]:
+def _points_array(value: Any, where: str, source: object) -> npt.NDArray[np.float64]:
+    """A curve's ``points`` checked as the schema says and converted: shape ``(m, 2)``."""
+    if type(value) is not list or not value:
+        raise InputError(source, where, "expected a non-empty array of [x, y] points")
+    for index, pair in enumerate(value):
+        if (type(pair) is not list or len(pair) != 2 or type(pair[0]) not in _NUMBER_TYPES
+                or type(pair[1]) not in _NUMBER_TYPES):
+            raise InputError(source, f"{where}[{index}]",
+                             f"{json.dumps(pair)[:40]} is not a point [x, y] of two numbers")
+    try:
+        array = np.array(value, dtype=np.float64)
+    except OverflowError:  # an integer beyond the float range
+        array = np.array([[float(x) if abs(x) < 1e308 else math.inf for x in pair]
+                          for pair in value], dtype=np.float64)
+    outside = ~(np.abs(array) <= COORDINATE_LIMIT)
+    if outside.any():
+        row, column = (int(index) for index in np.argwhere(outside)[0])
+        raise InputError(source, f"{where}[{row}][{column}]",
+                         f"{str(value[row][column])[:40]} is beyond ±{COORDINATE_LIMIT:g}")
+    return array
+
+
+def _skeleton(document: dict[str, Any],
+              source: object) -> tuple[dict[str, Any], dict[int, npt.NDArray[np.float64]]]:
+    """A shallow copy of ``document`` whose curve point arrays are checked, converted (by the
+    id of the copied curve object) and replaced by a placeholder; malformed parts are left for
+    the schema to report."""
+    arrays: dict[int, npt.NDArray[np.float64]] = {}
+    keys = document.get("keys")
+    if type(keys) is not list:
+        return document, arrays
+    copied_keys: list[Any] = []
+    for key_number, key in enumerate(keys):
+        if type(key) is not dict or type(key.get("layers")) is not list:
+            copied_keys.append(key)
+            continue
+        copied_layers: list[Any] = []
+        for layer_number, layer in enumerate(key["layers"]):
+            if type(layer) is not dict:
+                copied_layers.append(layer)
+                continue
+            layer = dict(layer)
+            for kind in ("guides", "curves"):
+                items = layer.get(kind)
+                if type(items) is not list:
+                    continue
+                copied_items: list[Any] = []
+                for number, item in enumerate(items):
+                    if type(item) is dict and "points" in item:
+                        where = f"keys[{key_number}].layers[{layer_number}].{kind}[{number}].points"
+                        array = _points_array(item["points"], where, source)
+                        item = {**item, "points": _POINT_PLACEHOLDER}
+                        arrays[id(item)] = array
+                    copied_items.append(item)
+                layer[kind] = copied_items
+            copied_layers.append(layer)
+        copied_keys.append({**key, "layers": copied_layers})
+    return {**document, "keys": copied_keys}, arrays
+
+
+def _curves(items: Iterable[dict[str, Any]], where: str, source: object,
+            arrays: dict[int, npt.NDArray[np.float64]]) -> tuple[Curve, ...]:
     curves = []
     seen: set[str] = set()
     for number, item in enumerate(items):
         field = f"{where}[{number}]"
-        points = np.array(item["points"], dtype=np.float64)
+        points = arrays[id(item)]
         if (points.shape[0] - 1) % 3 != 0:
             raise InputError(source, f"{field}.points",
                              f"a curve needs 3n+1 control points, got {points.shape[0]}")
@@ -247,6 +318,7 @@ def scene_from_document(document: Any, source: object = "") -> Scene:
         InputError: naming the first field at fault.
     """
     _check_header(document, source)
+    document, arrays = _skeleton(document, source)
     validate_document(document, SCENE_SCHEMA, source)
     layers = _layers(document["layers"], source)
     known = {layer.path for layer in layers}
@@ -267,8 +339,8 @@ def scene_from_document(document: Any, source: object = "") -> Scene:
             if path in layer_keys:
                 raise InputError(source, f"{where}.path", f"the layer {path!r} appears twice in "
                                                           "this key")
-            guides = _curves(item.get("guides", []), f"{where}.guides", source)
-            curves = _curves(item.get("curves", []), f"{where}.curves", source)
+            guides = _curves(item.get("guides", []), f"{where}.guides", source, arrays)
+            curves = _curves(item.get("curves", []), f"{where}.curves", source, arrays)
             regions = _regions(item.get("regions", []), {curve.id for curve in curves},
                                f"{where}.regions", source)
             pivot = item.get("pivot")

@@ -108,6 +108,7 @@ _PIVOT_NAME_RE = re.compile(r"pivot(?:[-_ ]?\d+)?")
 _SELECTOR_RE = re.compile(r"(\*|[A-Za-z_][\w-]*)?((?:[.#][\w-]+)*)")
 _SELECTOR_PART_RE = re.compile(r"([.#])([\w-]+)")
 _BRACE_RE = re.compile(r"[{}]")
+_CSS_GAP_RE = re.compile(r"[\s;}]*")
 
 
 @dataclass(frozen=True)
@@ -369,8 +370,8 @@ def _parse_stylesheet(text: str, limit: int = MAX_CSS_RULES) -> list[_Rule]:
     position = 0
     length = len(text)
     while position < length:
-        while position < length and (text[position].isspace() or text[position] in ";}"):
-            position += 1
+        gap = _CSS_GAP_RE.match(text, position)
+        position = gap.end() if gap else position
         if position >= length:
             break
         brace = text.find("{", position)
@@ -544,7 +545,7 @@ class _LayerState:
     curves: list[Curve] = field(default_factory=list)
     regions: list[Region] = field(default_factory=list)
     pivot: tuple[float, float] | None = None
-    children: _Siblings | None = None
+    children: _Siblings = field(default_factory=lambda: _Siblings())
 
 
 @dataclass
@@ -617,6 +618,8 @@ class _Reader:
         self._declared_cache: dict[int, dict[str, str]] = {}
         self._next_suffix: dict[str, int] = {}
         self._changes_cache: dict[int, dict[str, str]] = {}
+        self._measures: dict[int, tuple[int, int]] = {}
+        self._measuring: set[int] = set()
         self._local_cache: dict[tuple[int, tuple[float, float]], list[_Subpath]] = {}
 
     # ---- errors and values
@@ -752,6 +755,7 @@ class _Reader:
             layer=None, in_guides=False, suppressed=False, relative_visibility="visible",
             display_none_above=False, depth=0, via_use=False, root_viewport_ctm=viewport_ctm,
         )
+        self.measure(root)
         self.visit(root, context)
         layers = tuple(Layer(state.path, state.name, state.parent, state.hidden)
                        for state in self.layers)
@@ -913,29 +917,68 @@ class _Reader:
                                     0.0, 0.0, width, height)
         return _affine_compose(local, mapping), (viewbox[2], viewbox[3])
 
-    def use(self, node: _Node, context: _Context) -> None:
+    def use_target(self, node: _Node, active: set[int]) -> _Node | None:
+        """The element a ``<use>`` draws (``None`` for none), refusing reference cycles."""
         reference = (node.attrib.get("href") or node.attrib.get(_XLINK_HREF) or "").strip()
         if not reference.startswith("#"):
-            return  # other files are never read
+            return None  # other files are never read
         target = self.document.by_id.get(reference[1:])
-        if target is None:
-            return
-        if id(target) in self.active:
+        if target is not None and id(target) in active:
             raise self.error(node, f"the <use> refers to {target.name()}, which contains it "
                                    "(a reference cycle)")
-        self.visit(target, context, (node.attrib.get("width"), node.attrib.get("height")),
-                   referenced=True)
+        return target
+
+    def use(self, node: _Node, context: _Context) -> None:
+        target = self.use_target(node, self.active)
+        if target is not None:
+            self.visit(target, context, (node.attrib.get("width"), node.attrib.get("height")),
+                       referenced=True)
+
+    def measure(self, node: _Node, referenced: bool = False) -> tuple[int, int]:
+        """How many elements drawing ``node`` visits and how deep it nests, ``<use>``
+        expanded, computed once per element: a "use bomb" or a cycle is refused before any
+        drawing work is done."""
+        known = self._measures.get(id(node))
+        if known is not None:
+            return known
+        tag = node.tag
+        if not node.is_svg or not (tag in _CONTAINER_TAGS or tag in _SHAPE_TAGS or tag == "use"
+                                   or (tag == "symbol" and referenced)):
+            return 0, 0
+        if len(self._measuring) >= MAX_NESTING_DEPTH:
+            raise self.error(node, f"elements nest deeper than {MAX_NESTING_DEPTH} levels once "
+                                   "<use> references are expanded")
+        self._measuring.add(id(node))
+        count, height = 1, 1
+        if tag == "use":
+            target = self.use_target(node, self._measuring)
+            parts = [self.measure(target, referenced=True)] if target is not None else []
+        elif tag in _SHAPE_TAGS:
+            parts = []
+        else:
+            parts = [self.measure(child) for child in _drawn_children(node)]
+        for child_count, child_height in parts:
+            count += child_count
+            height = max(height, child_height + 1)
+        self._measuring.discard(id(node))
+        if count > MAX_DRAWN_ELEMENTS:
+            raise self.error(node, f"the drawing has more than {MAX_DRAWN_ELEMENTS:,} elements "
+                                   "once <use> references are expanded")
+        if height > MAX_NESTING_DEPTH:
+            raise self.error(node, f"elements nest deeper than {MAX_NESTING_DEPTH} levels once "
+                                   "<use> references are expanded")
+        self._measures[id(node)] = (count, height)
+        return count, height
 
     def new_layer(self, node: _Node, parent: _LayerState | None, hidden: bool) -> _LayerState:
-        siblings = parent.children if parent is not None and parent.children else self.top_level
+        siblings = parent.children if parent is not None else self.top_level
         names = _names(node)
         name = names[0] if names else f"layer {siblings.count + 1}"
         z_value = node.attrib.get(Z_ATTRIBUTE)
         z = float(siblings.count) if z_value is None else self.number(node, Z_ATTRIBUTE, z_value)
         unique = siblings.claim(name)
         path = unique if parent is None else f"{parent.path}{LAYER_PATH_SEPARATOR}{unique}"
-        state = _LayerState(path, unique, parent.path if parent else None, hidden, z,
-                            children=_Siblings())
+        state = _LayerState(path, unique, parent.path if parent else None, hidden, z)
         self.layers.append(state)
         return state
 
@@ -945,7 +988,7 @@ class _Reader:
         if self.implicit_layer is None:
             z = float(self.top_level.count)
             name = self.top_level.claim(IMPLICIT_LAYER_NAME)
-            self.implicit_layer = _LayerState(name, name, None, False, z, children=_Siblings())
+            self.implicit_layer = _LayerState(name, name, None, False, z)
             self.layers.append(self.implicit_layer)
         return self.implicit_layer
 
@@ -1168,25 +1211,51 @@ class _Reader:
             raise self.error(node, f"cannot read the path data: {error or type(error).__name__}"
                              ) from None
         for segment in path:
-            end = _xy(segment.end)
-            if isinstance(segment, svgelements.Move):
-                builder.move(end)
-            elif isinstance(segment, svgelements.Close):
-                builder.start_at(_xy(segment.start))
-                builder.close()
-            else:
-                builder.start_at(_xy(segment.start))
-                if isinstance(segment, svgelements.Line):
-                    builder.line(end)
-                elif isinstance(segment, svgelements.QuadraticBezier):
-                    builder.quadratic(_xy(segment.control), end)
-                elif isinstance(segment, svgelements.CubicBezier):
-                    builder.cubic(_xy(segment.control1), _xy(segment.control2), end)
-                elif isinstance(segment, svgelements.Arc):
-                    _arc(builder, segment, end)
+            try:
+                self.path_segment(segment, builder)
+            except (TypeError, ValueError, AttributeError):
+                break  # an incomplete last command: what comes before it is drawn
+
+    @staticmethod
+    def path_segment(segment: Any, builder: _SubpathBuilder) -> None:
+        """Add one svgelements path segment to ``builder``.
+
+        Raises:
+            ValueError: when the segment lacks a coordinate (an incomplete command); nothing is
+                added then.
+        """
+        end = _xy(segment.end)
+        if isinstance(segment, svgelements.Move):
+            builder.move(end)
+        elif isinstance(segment, svgelements.Close):
+            builder.start_at(_xy(segment.start))
+            builder.close()
+        else:
+            start = _xy(segment.start)
+            if isinstance(segment, svgelements.QuadraticBezier):
+                control = _xy(segment.control)
+                builder.start_at(start)
+                builder.quadratic(control, end)
+            elif isinstance(segment, svgelements.CubicBezier):
+                control1, control2 = _xy(segment.control1), _xy(segment.control2)
+                builder.start_at(start)
+                builder.cubic(control1, control2, end)
+            elif isinstance(segment, svgelements.Arc):
+                builder.start_at(start)
+                _arc(builder, segment, end)
+            elif isinstance(segment, svgelements.Line):
+                builder.start_at(start)
+                builder.line(end)
 
 
 def _xy(point: Any) -> tuple[float, float]:
+    """``(x, y)`` of an svgelements point.
+
+    Raises:
+        ValueError: when the point lacks a coordinate.
+    """
+    if point is None or point.x is None or point.y is None:
+        raise ValueError("incomplete point")
     return float(point.x), float(point.y)
 
 
@@ -1371,13 +1440,14 @@ def _arc(builder: _SubpathBuilder, arc: Any, end: tuple[float, float]) -> None:
         return
     rx, ry = float(arc.rx), float(arc.ry)
     sweep = float(arc.sweep)
-    if not (rx > 0 and ry > 0 and sweep != 0 and math.isfinite(sweep)):
+    centre_x, centre_y = _xy(arc.center)
+    rotation = float(arc.get_rotation())
+    start_t = float(arc.get_start_t())
+    if not (rx > 0 and ry > 0 and sweep != 0
+            and all(math.isfinite(value) for value in (rx, ry, sweep, rotation, start_t))):
         builder.line(end)
         return
-    centre_x, centre_y = float(arc.center.x), float(arc.center.y)
-    rotation = float(arc.get_rotation())
     cos_r, sin_r = math.cos(rotation), math.sin(rotation)
-    start_t = float(arc.get_start_t())
     pieces = max(1, math.ceil(abs(sweep) / (2.0 * math.pi / _CIRCLE_ARC_PIECES_PER_TURN) - 1e-9))
     step = sweep / pieces
     handle = 4.0 / 3.0 * math.tan(step / 4.0)

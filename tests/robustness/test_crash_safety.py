@@ -76,6 +76,42 @@ while True:
     print(n, flush=True)
 '''
 
+#: Runs ``dilight`` on a slow disk: every binary write goes out in two halves 10 ms apart, so
+#: that kills land in the middle of writing a file (a writer that wrote in place would leave
+#: half a file under the final name).
+SLOW_DISK = '''
+import builtins, os, runpy, sys, time
+
+class SlowFile:
+    def __init__(self, handle):
+        self._handle = handle
+    def write(self, data):
+        half = len(data) // 2
+        written = self._handle.write(data[:half])
+        self._handle.flush()
+        time.sleep(0.01)
+        return written + self._handle.write(data[half:])
+    def __getattr__(self, name):
+        return getattr(self._handle, name)
+    def __enter__(self):
+        self._handle.__enter__()
+        return self
+    def __exit__(self, *details):
+        return self._handle.__exit__(*details)
+
+def slowed(opener):
+    def opened(*args, **kwargs):
+        handle = opener(*args, **kwargs)
+        mode = args[1] if len(args) > 1 else kwargs.get("mode", "r")
+        return SlowFile(handle) if "b" in mode and ("w" in mode or "a" in mode) else handle
+    return opened
+
+builtins.open = slowed(builtins.open)
+os.fdopen = slowed(os.fdopen)
+sys.argv = ["dilight", *sys.argv[1:]]
+runpy.run_module("dilight_review.cli", run_name="__main__", alter_sys=True)
+'''
+
 
 def _version(n: int):
     namespace: dict[str, object] = {}
@@ -174,9 +210,10 @@ def test_project_file_survives_kills_at_random_moments(tmp_path: Path):
 # Export -------------------------------------------------------------------------------------
 
 
-def export_args(kind: str, pattern: str) -> list[str]:
+def export_args(kind: str, pattern: str, disk: str = "plain") -> list[str]:
     keys = [str(path) for path in sorted(SAMPLE.glob("*.svg"))]
-    args = ["-m", "dilight_review.cli", "export", *keys, f"--{kind}", pattern]
+    command = ["-m", "dilight_review.cli"] if disk == "plain" else ["-c", SLOW_DISK]
+    args = [*command, "export", *keys, f"--{kind}", pattern]
     return [*args, "--width", "320"] if kind == "png" else args
 
 
@@ -201,32 +238,44 @@ def clean_export(kind: str, folder: Path) -> dict[str, bytes]:
     return {path.name: path.read_bytes() for path in (folder / "out").iterdir()}
 
 
+@pytest.mark.parametrize("disk", ["plain", "slow"])
 @pytest.mark.parametrize("kind", ["png", "svg"])
-def test_killed_export_leaves_whole_frames_and_a_rerun_completes_it(tmp_path: Path, kind: str):
+def test_killed_export_leaves_whole_frames_and_a_rerun_completes_it(tmp_path: Path, kind: str,
+                                                                   disk: str):
     reference = clean_export(kind, tmp_path / "clean")
     assert len(reference) == 19
-    rng = random.Random(f"{SEED}-{kind}")
+    rng = random.Random(f"{SEED}-{kind}-{disk}")
     work = tmp_path / "killed"
     work.mkdir()
     out = work / "out"
     glob = f"f.*.{kind}"
     seen_partial = False
-    for round_number in range(6):
-        process = start(export_args(kind, f"out/f.####.{kind}"), work)
-        time.sleep(rng.uniform(0.4, 3.0))
+    kills = 0
+    while kills < 5:
+        done = len(list(out.glob(glob))) if out.exists() else 0
+        if done >= len(reference) - 1:
+            break
+        # kill once a few more frames are out, a moment after the last one appeared
+        target = rng.randint(done + 1, min(done + 4, len(reference) - 1))
+        process = start(export_args(kind, f"out/f.####.{kind}", disk), work)
+        deadline = time.monotonic() + 120
+        while process.poll() is None and time.monotonic() < deadline:
+            if out.exists() and len(list(out.glob(glob))) >= target:
+                break
+            time.sleep(0.002)
+        time.sleep(rng.uniform(0.0, 0.03))
         _, err = kill(process)
         if process.returncode == 0:
-            continue  # it finished before the kill: nothing to look at this round
+            break  # it finished before the kill
         assert process.returncode == -signal.SIGKILL, err
-        if not out.exists():
-            continue
+        kills += 1
         finals = {path.name for path in out.glob(glob)}
         seen_partial = seen_partial or 0 < len(finals) < len(reference)
         for name in finals:
-            assert name in reference, f"round {round_number}: unexpected file {name}"
+            assert name in reference, f"kill {kills}: unexpected file {name}"
             check_whole(out / name, kind)
         assert_temporary(leftovers(out, finals), glob, out)
-    assert seen_partial, "no kill landed in the middle of the export"
+    assert seen_partial and kills >= 3, "the kills did not land in the middle of the export"
 
     rerun = subprocess.run([sys.executable, *export_args(kind, f"out/f.####.{kind}")],
                            cwd=work, env=child_env(), capture_output=True, text=True,

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
 from dilight_review.engine.correspond import correspond_pair
@@ -375,9 +375,10 @@ def test_a_key_moved_far_or_shrunk_to_a_point_gives_finite_frames(data: st.DataO
     shift = data.draw(st.sampled_from([0.0, 5e5, -1e6]))
 
     def moved(curve: Curve) -> Curve:
-        points = curve.points * factor + shift
-        assert np.max(np.abs(points)) <= MAX_COORDINATE
-        return curve.with_points(points)
+        return curve.with_points(curve.points * factor + shift)
+
+    assume(all(np.max(np.abs(curve.points)) * factor + abs(shift) <= MAX_COORDINATE
+               for curve in (*base.guides, *base.curves)))
 
     other = LayerKey(tuple(moved(c) for c in base.guides), tuple(moved(c) for c in base.curves),
                      base.regions, base.pivot, base.z, False)
@@ -391,6 +392,46 @@ def test_a_key_moved_far_or_shrunk_to_a_point_gives_finite_frames(data: st.DataO
     check_frames(frames)
     assert_is_key(frames[0], scene, 0, 0.0)
     assert_is_key(frames[-1], scene, 1, 1.0)
+
+
+# Non-finite numbers in a project file -------------------------------------------------------
+
+NAN_FIELDS = {
+    "threshold": lambda d: d.update(layers={"ball": {"threshold": float("nan")}}),
+    "pivot": lambda d: d.update(key_layers=[{"frame": 1, "layer": "ball",
+                                             "pivot": [float("nan"), 3.0]}]),
+    "z": lambda d: d.update(key_layers=[{"frame": 5, "layer": "ball", "z": float("nan")}]),
+    "fps": lambda d: d.update(fps=float("nan")),
+}
+
+
+@pytest.mark.parametrize("field", sorted(NAN_FIELDS))
+def test_a_project_with_a_nan_setting_is_refused_naming_the_file(tmp_path: Path, field: str):
+    """``NaN`` is not JSON, but Python's reader takes it: a project file holding one must be
+    refused (as ``Infinity`` is) rather than reach the engine and the exported files."""
+    import json
+
+    from dilight_review.scene.project import project_for_keys, project_to_dict
+    from dilight_review.workspace import open_shot
+
+    keys = []
+    for sample in sorted((REPO / "samples" / "bouncing-ball").glob("*.svg"))[:2]:
+        (tmp_path / sample.name).write_bytes(sample.read_bytes())
+        keys.append(tmp_path / sample.name)
+    path = tmp_path / "shot.dilight.json"
+    document = project_to_dict(project_for_keys(keys, path))
+    NAN_FIELDS[field](document)
+    path.write_text(json.dumps(document), encoding="utf-8")
+    assert "NaN" in path.read_text(encoding="utf-8")
+    try:
+        shot = open_shot([path])
+    except InputError as error:
+        assert error.one_line().startswith(str(path)), error.one_line()
+        return
+    frames = scene_frames(shot.scene, shot.project,
+                          [correspond_pair(shot.scene, 0, 1, shot.project)])
+    check_frames(frames)
+    pytest.fail(f"a project with {field} NaN was opened: {shot.project}")
 
 
 # Importer tests -----------------------------------------------------------------------------

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -109,6 +111,7 @@ def test_json_and_svg_keys_mix(tmp_path: Path):
     ({"paths": ["a.svg"], "frames": ["1"]}, r"frames\[0\]: '1' is not a frame number"),
     ({"paths": ["a.svg"], "fps": 0}, "fps: 0 is not a frame rate"),
     ({"paths": ["a.svg"], "fps": float("nan")}, "fps: nan is not a frame rate"),
+    ({"paths": ["a.svg"], "fps": True}, "fps: True is not a frame rate"),
 ])
 def test_bad_arguments(arguments, match):
     with pytest.raises(InputError, match=match):
@@ -126,3 +129,13 @@ def test_missing_file_unknown_suffix_and_directory(tmp_path: Path):
     folder.mkdir()
     with pytest.raises(InputError, match="cannot read the file"):
         load_scene([folder])
+
+
+def test_scene_reading_does_not_import_the_terminal_interface():
+    code = ("import sys, dilight_review.scene.io, dilight_review.scene.svg, "
+            "dilight_review.scene.json_format; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('textual', 'rich')))")
+    root = Path(__file__).resolve().parents[2]
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=root, env={"PYTHONPATH": str(root)}, check=True)
+    assert result.stdout.strip() == "[]"

@@ -23,6 +23,7 @@ from dilight_review.scene.json_format import (
     scene_to_document,
 )
 from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Region, Scene
+from dilight_review.scene.validation import validate_document
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "format.md"
 
@@ -141,7 +142,17 @@ def broken(change) -> dict:
     (lambda d: d.pop("canvas"), "(document)", "'canvas' is a required property"),
     (lambda d: d["keys"][0].pop("frame"), "keys[0]", "'frame' is a required property"),
     (lambda d: d["keys"][0]["layers"][0]["curves"][0].update(points="0 0 1 1"),
-     "keys[0].layers[0].curves[0].points", "is not of type 'array'"),
+     "keys[0].layers[0].curves[0].points", "expected a non-empty array of [x, y] points"),
+    (lambda d: d["keys"][0]["layers"][0]["curves"][0]["points"][1].__setitem__(0, True),
+     "keys[0].layers[0].curves[0].points[1]", "is not a point [x, y] of two numbers"),
+    (lambda d: d["keys"][0]["layers"][0]["curves"][0]["points"][2].append(5),
+     "keys[0].layers[0].curves[0].points[2]", "is not a point [x, y] of two numbers"),
+    (lambda d: d["keys"][0]["layers"][0]["curves"][0]["points"][3].__setitem__(0, 10**400),
+     "keys[0].layers[0].curves[0].points[3][0]", "is beyond ±1e+09"),
+    (lambda d: d["keys"][0]["layers"][0]["curves"][0]["points"][3].__setitem__(1, -2e9),
+     "keys[0].layers[0].curves[0].points[3][1]", "is beyond ±1e+09"),
+    (lambda d: d["keys"][0]["layers"][0]["curves"][0].pop("id"),
+     "keys[0].layers[0].curves[0]", "'id' is a required property"),
     (lambda d: d["keys"][0]["layers"][0]["curves"][0].update(stroke="red"),
      "keys[0].layers[0].curves[0].stroke", "is not valid"),
     (lambda d: d["keys"][1].update(frame="2"), "keys[1].frame", "is not of type 'integer'"),
@@ -183,6 +194,20 @@ def test_invalid_documents_name_the_field(change, where, problem):
 def test_text_that_is_not_a_scene_is_refused(text, problem):
     with pytest.raises(InputError, match=re.escape(problem)):
         loads_scene(text, "bad.json")
+
+
+@pytest.mark.parametrize("points", [
+    "0 0 1 1", [], [[0, True]], [[0, "1"]], [[0, 0, 0]], [[0, 2e9]], [[0, None]],
+])
+def test_the_schema_itself_refuses_what_the_fast_point_check_refuses(points):
+    document = minimal()
+    document["keys"][0]["layers"][0]["curves"][0]["points"] = points
+    with pytest.raises(InputError) as caught:
+        validate_document(document, "scene.schema.json", "bad.json")
+    assert caught.value.where.startswith("keys[0].layers[0].curves[0].points")
+    with pytest.raises(InputError) as fast:
+        scene_from_document(document, "bad.json")
+    assert fast.value.where.startswith("keys[0].layers[0].curves[0].points")
 
 
 def test_huge_number_is_refused_by_range():

@@ -4,7 +4,8 @@ Each terminal cell holds a 2 × 4 grid of braille dots (U+2800–U+28FF), so a c
 wide and four tall; with cells about twice as tall as they are wide the dots come out roughly
 square, and a drawing keeps its proportions. Curves are sampled densely enough that
 consecutive samples are less than a dot apart and the samples are set as dots: no line
-drawing is needed and everything is vectorised with numpy.
+drawing is needed, and every curve of a picture is sampled and plotted in a few numpy
+operations.
 
 A cell shows one colour. Every dot carries an ink, a small integer whose order is its
 priority: where inks share a cell, the highest one colours it (the selected match above the
@@ -35,6 +36,10 @@ FloatArray = npt.NDArray[np.float64]
 BRAILLE_BASE = 0x2800
 #: Bit of each dot in a braille pattern, indexed by (row 0–3, column 0–1) within the cell.
 DOT_BITS = np.array([[0x01, 0x08], [0x02, 0x10], [0x04, 0x20], [0x40, 0x80]], dtype=np.uint8)
+#: The character of each dot pattern 0–255; the empty pattern is a plain space (terminals
+#: draw U+2800 as a blank anyway, and a space copies and pastes cleanly).
+BRAILLE_CHARACTERS = np.array([" "] + [chr(BRAILLE_BASE + bits) for bits in range(1, 256)],
+                              dtype="<U1")
 #: Braille dots per cell, across and down.
 DOTS_X, DOTS_Y = 2, 4
 #: Spacing of curve samples in dots: below one, so that samples of a stroke touch.
@@ -120,8 +125,10 @@ def sample_curves(curves: Sequence[FloatArray], spacing: float = SAMPLE_SPACING_
     Args:
         curves: control points in dot coordinates, each of shape ``(3n+1, 2)``.
         spacing: the largest gap between consecutive samples along a segment, in dots
-            (the control polygon's length bounds the arc length, so it is never exceeded).
-        limit: a segment's samples are capped as if it were at most this long (dots).
+            (never exceeded: a cubic's speed is at most three times its longest control
+            leg).
+        limit: a segment's samples are capped as if its speed were at most this (dots per
+            unit of parameter), so that a segment far outside the view stays cheap.
 
     Returns:
         Sample points of shape ``(m, 2)``.
@@ -140,10 +147,12 @@ def sample_curves(curves: Sequence[FloatArray], spacing: float = SAMPLE_SPACING_
     if not segment_sets:
         return np.concatenate(single_points)
     segments = np.concatenate(segment_sets)                        # (S, 4, 2)
-    polygon = np.linalg.norm(np.diff(segments, axis=1), axis=2).sum(axis=1)
+    # |B'(t)| <= 3 · (longest control leg): with that many steps per unit of t no two
+    # consecutive samples are farther apart than ``spacing``
+    speed = 3.0 * np.linalg.norm(np.diff(segments, axis=1), axis=2).max(axis=1)
     if limit is not None:
-        polygon = np.minimum(polygon, limit)
-    counts = np.clip(np.ceil(polygon / spacing).astype(np.int64) + 1, 2,
+        speed = np.minimum(speed, limit)
+    counts = np.clip(np.ceil(speed / spacing).astype(np.int64) + 1, 2,
                      MAX_SAMPLES_PER_SEGMENT)
     owner = np.repeat(np.arange(segments.shape[0]), counts)
     starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
@@ -208,12 +217,9 @@ class BrailleRaster:
                 (self.rows, self.columns), dtype=np.uint8)
         grid = self.dots.reshape(self.rows, DOTS_Y, self.columns, DOTS_X)
         grid = grid.transpose(0, 2, 1, 3)                              # rows, cols, 4, 2
-        bits = np.where(grid > 0, DOT_BITS[None, None, :, :], 0).astype(np.uint16)
-        codes = bits.sum(axis=(2, 3)) + BRAILLE_BASE
+        patterns = np.where(grid > 0, DOT_BITS[None, None, :, :], 0).sum(axis=(2, 3))
         inks = grid.max(axis=(2, 3)).astype(np.uint8)
-        characters = np.vectorize(chr, otypes=["<U1"])(codes)
-        characters = np.where(codes == BRAILLE_BASE, " ", characters)
-        return characters, inks
+        return BRAILLE_CHARACTERS[patterns], inks
 
     def lines(self) -> list[list[tuple[str, Ink]]]:
         """Each row as runs of ``(text, ink)`` with one ink per run."""
