@@ -102,8 +102,8 @@ def _open_project(project_path: Path) -> Shot:
         if not path.is_file():
             raise InputError(project_path, f"keys[{index}].path",
                              f"the key file {project.keys[index].path} is missing")
-    frames = [key.frame for key in project.keys]
-    scene = load_scene(files, frames=frames if all(f is not None for f in frames) else None,
+    frames = [key.frame for key in project.keys if key.frame is not None]
+    scene = load_scene(files, frames=frames if len(frames) == len(files) else None,
                        fps=project.fps)
     report = check_project(project, project_path, scene)
     return Shot(scene, project, project_path, report.messages(project_path))

@@ -26,6 +26,7 @@ MAX_FRAME = 1_000_000_000
 """Largest absolute frame number accepted."""
 MAX_FPS = 1000.0
 SUFFIXES = (".svg", ".json")
+"""File name suffixes ``load_scene`` reads (any case)."""
 
 _DIGITS = re.compile(r"\d+")
 
@@ -108,7 +109,7 @@ def _read_source(path: Path, position: int, frame: int | None) -> _Source:
             keys = (replace(keys[0], frame=frame),)
         return _Source(path, keys, scene.layers, scene.width, scene.height, scene.fps)
     raise InputError(path, "", f"unsupported file type {path.suffix or '(none)'!r}: key frames "
-                               "are .svg or .json files")
+                               f"are {' or '.join(SUFFIXES)} files")
 
 
 def _merged_layers(sources: Sequence[_Source]) -> tuple[Layer, ...]:

@@ -11,6 +11,7 @@ leaves a broken file under a final name.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import random
 import shutil
@@ -136,10 +137,8 @@ def start(args: list[str], cwd: Path) -> subprocess.Popen[str]:
 
 def kill(process: subprocess.Popen[str]) -> tuple[str, str]:
     """SIGKILL the process and everything it started; return what it had printed."""
-    try:
+    with contextlib.suppress(ProcessLookupError):
         os.killpg(process.pid, signal.SIGKILL)
-    except ProcessLookupError:
-        pass
     out, err = process.communicate(timeout=60)
     return out, err
 
