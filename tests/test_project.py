@@ -75,7 +75,7 @@ def test_a_bad_field_is_named_in_one_line(tmp_path: Path, mutate, field: str) ->
 def test_unreadable_project_files_are_refused(tmp_path: Path, content: bytes) -> None:
     path = tmp_path / "broken.dilight.json"
     path.write_bytes(content)
-    with pytest.raises(InputError, match="broken.dilight.json"):
+    with pytest.raises(InputError, match=r"broken\.dilight\.json"):
         read_project(path)
 
 

@@ -22,7 +22,7 @@ def _validator(schema_name: str) -> jsonschema.protocols.Validator:
 
 
 def field_path(path: Any) -> str:
-    """``layers[2].threshold`` from a jsonschema error path ``deque(['layers', 2, 'threshold'])``."""
+    """``layers[2].threshold`` from a jsonschema error path such as ``[layers, 2, threshold]``."""
     text = ""
     for part in path:
         text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
