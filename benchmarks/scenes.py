@@ -12,7 +12,8 @@ a guideline. Everything is drawn once in the part's model frame; each key poses 
   sign) from one key to the next, a scale change of up to ±25 % and a translation;
 * hand-drawn noise: each stroke shifts a little as a whole and its control points jitter.
 
-Strokes present in one key only (``extra_fraction`` of the strokes per key) are drawn the
+When the band along the guidelines is full, a stroke becomes a loose detail elsewhere on
+the part (texture, hatching). Strokes present in one key only (``extra_fraction`` of the strokes per key) are drawn the
 same way. No stroke runs along another one within :data:`MIN_STROKE_SEPARATION` (drawn
 strokes do not lie on top of each other; no matcher could tell such doubles apart).
 Stroke order is shuffled and strokes are randomly reversed when asked. Curve ids
@@ -258,12 +259,28 @@ def _trace(points: FloatArray, spacing: float) -> FloatArray:
     return _dense(points, per_segment=max(2, math.ceil(polygon / spacing / segments)))
 
 
-def _placed_stroke(rng: np.random.Generator, base_radius: float, growth: float,
+def _loose_detail(rng: np.random.Generator, base_radius: float, radius: float) -> FloatArray:
+    """A small detail stroke anywhere on the part (hatching, texture), in the model frame."""
+    where = rng.uniform(0, 1) ** 0.5 * radius * 1.2
+    angle = rng.uniform(0, 2 * math.pi)
+    centre = where * np.array([math.cos(angle), math.sin(angle)])
+    size = rng.uniform(0.06, 0.2) * base_radius
+    segments = int(rng.integers(2, 5))
+    start = rng.uniform(0, 2 * math.pi)
+    angles = start + rng.uniform(0.5, 1.8) * math.pi * np.linspace(0, 1, segments + 1)
+    radii = size * rng.uniform(0.5, 1.0, segments + 1)
+    return catmull_rom(centre + radii[:, None] * np.stack((np.cos(angles), np.sin(angles)),
+                                                          axis=-1))
+
+
+def _placed_stroke(rng: np.random.Generator, base_radius: float, radius: float, growth: float,
                    guide_paths: list[_Track], occupancy: _Occupancy) -> FloatArray:
     """A final-art stroke that does not run along one already drawn (see
-    :data:`MIN_STROKE_SEPARATION`)."""
-    for _ in range(MAX_PLACEMENT_TRIES):
-        stroke = _art_stroke(rng, base_radius, growth, guide_paths)
+    :data:`MIN_STROKE_SEPARATION`): near a guideline when there is room, else a loose
+    detail anywhere on the part."""
+    for attempt in range(2 * MAX_PLACEMENT_TRIES):
+        stroke = (_art_stroke(rng, base_radius, growth, guide_paths)
+                  if attempt < MAX_PLACEMENT_TRIES else _loose_detail(rng, base_radius, radius))
         samples = _trace(stroke, occupancy.cell)
         if occupancy.overlap(samples) < MAX_OVERLAP_SHARE:
             break
@@ -350,10 +367,10 @@ def generate_scene(layers: int, guides_per_key: int, curves_per_key: int, keys: 
         base_radius = float(rng.uniform(*PART_RADIUS_RANGE))
         radius = base_radius * growth
         guides, guide_paths = _guide_shapes(rng, radius, guides_per_key)
-        occupancy = _Occupancy(1.5 * radius + 80.0 * growth, MIN_STROKE_SEPARATION)
-        strokes = [_placed_stroke(rng, base_radius, growth, guide_paths, occupancy)
+        occupancy = _Occupancy(1.6 * radius + 80.0 * growth, MIN_STROKE_SEPARATION)
+        strokes = [_placed_stroke(rng, base_radius, radius, growth, guide_paths, occupancy)
                    for _ in range(shared)]
-        extras = [[_placed_stroke(rng, base_radius, growth, guide_paths, occupancy)
+        extras = [[_placed_stroke(rng, base_radius, radius, growth, guide_paths, occupancy)
                    for _ in range(extras_per_key)] for _ in range(keys)]
         angle = float(rng.uniform(0, 2 * math.pi))
         scale = 1.0

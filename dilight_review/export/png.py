@@ -83,7 +83,7 @@ def encode_png(pixels: npt.NDArray[Any], *,
     filtered = np.empty((height, rows.shape[1] + 1), dtype=np.uint8)
     filtered[:, 0] = _FILTER_NONE
     filtered[:, 1:] = rows
-    compressed = zlib.compress(memoryview(filtered), compress_level)  # no extra copy
+    compressed = zlib.compress(filtered.data, compress_level)  # the buffer, no extra copy
 
     header = struct.pack(">IIBBBBB", width, height, depth, _COLOR_TYPES[channels], 0, 0, 0)
     parts = [

@@ -178,9 +178,9 @@ def test_project_file_survives_kills_at_random_moments(tmp_path: Path):
             expected_bytes[n] = project_to_dict(_version(n))
         return expected_bytes[n]
 
-    on_disk, kills, mid_save = 1, 0, 0
+    on_disk, kills = 1, 0
     started = time.monotonic()
-    while kills < 40 and time.monotonic() - started < 25:
+    while kills < 40 and time.monotonic() - started < 35:
         process = start(["-c", SAVER, str(path), str(on_disk)], tmp_path)
         wait_ready(process)
         time.sleep(rng.uniform(0.0, 0.12))
@@ -195,7 +195,6 @@ def test_project_file_survives_kills_at_random_moments(tmp_path: Path):
         assert n in (last_saved, last_saved + 1), (
             f"kill {kills}: the file holds version {n}; version {last_saved} was saved")
         assert document == expected(n), f"kill {kills}: version {n} is not whole"
-        mid_save += n == last_saved + 1
         on_disk = n
         names = leftovers(tmp_path, {path.name})
         assert_temporary(names, f"*{PROJECT_SUFFIX}", tmp_path)
