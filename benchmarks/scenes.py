@@ -12,10 +12,11 @@ a guideline. Everything is drawn once in the part's model frame; each key poses 
   sign) from one key to the next, a scale change of up to ±25 % and a translation;
 * hand-drawn noise: each stroke shifts a little as a whole and its control points jitter.
 
-When the band along the guidelines is full, a stroke becomes a loose detail elsewhere on
-the part (texture, hatching). Strokes present in one key only (``extra_fraction`` of the strokes per key) are drawn the
+Strokes present in one key only (``extra_fraction`` of the strokes per key) are drawn the
 same way. No stroke runs along another one within :data:`MIN_STROKE_SEPARATION` (drawn
-strokes do not lie on top of each other; no matcher could tell such doubles apart).
+strokes do not lie on top of each other; no matcher could tell such doubles apart); when
+the band along the guidelines is full, a stroke becomes a loose detail elsewhere on the part
+(texture, hatching). A key's warp never folds the drawing (:data:`MAX_WARP_STRAIN`).
 Stroke order is shuffled and strokes are randomly reversed when asked. Curve ids
 are random per key: they never tell which strokes correspond (the matcher must not use
 them anyway). The :class:`GroundTruth` says which do.

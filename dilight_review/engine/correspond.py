@@ -148,13 +148,6 @@ MFFD_LEVELS = 5
 #: layer's document order): enough pairs for the MFFD's lattice, a bounded cost.
 MAX_PROBE_CURVES = 1500
 
-#: With final-art pairs among the MFFD's data: the finest cell is at least this many times
-#: the typical distance between neighbouring pairs (finer cells would hold no pair).
-ART_LATTICE_FACTOR = 2.0
-
-#: With final-art pairs among the MFFD's data: at most this many levels (128 cells).
-MAX_ART_MFFD_LEVELS = 8
-
 #: At most this many samples per guideline pair for the MFFD.
 MAX_MFFD_SAMPLES_PER_CURVE = 400
 
@@ -438,26 +431,17 @@ def _curve_lengths(curves: Sequence[FloatArray]) -> FloatArray:
 
 
 def _fit_warp(source: FloatArray, target: FloatArray,
-              bounds: tuple[float, float, float, float] | None,
-              curve_pairs: int = 0) -> MFFDWarp | None:
+              bounds: tuple[float, float, float, float] | None) -> MFFDWarp | None:
     """M carrying ``source`` points ``(P, 2)`` (after A) onto ``target`` points ``(P, 2)``.
 
-    The lattice covers the points and ``bounds`` (the drawings) plus the MFFD's margin.
-    Guidelines alone allow :data:`MFFD_LEVELS` levels (see :func:`_mffd_spacing`). When
-    ``curve_pairs`` final-art pairs are among the data they spread over the drawing and
-    support finer levels, down to :data:`ART_LATTICE_FACTOR` times the typical distance
-    between neighbouring pairs, ``√(area / pairs)``, and at most :data:`MAX_ART_MFFD_LEVELS`.
+    The lattice covers the points and ``bounds`` (the drawings) plus the MFFD's margin; its
+    finest level has :data:`MFFD_LEVELS` − 1 halvings (see :func:`_mffd_spacing`).
     """
     if source.shape[0] == 0:
         return None
     domain = _union_bounds(bounds, _point_bounds(source), _point_bounds(target))
-    spacing = _mffd_spacing(domain)
-    levels = MFFD_LEVELS
-    if curve_pairs > 0 and domain is not None:
-        area = max((domain[2] - domain[0]) * (domain[3] - domain[1]), 1e-12)
-        spacing = min(spacing, ART_LATTICE_FACTOR * math.sqrt(area / curve_pairs))
-        levels = MAX_ART_MFFD_LEVELS
-    return fit_mffd(source, target, bounds=domain, min_spacing=spacing, max_levels=levels)
+    return fit_mffd(source, target, bounds=domain, min_spacing=_mffd_spacing(domain),
+                    max_levels=MFFD_LEVELS)
 
 
 def _point_bounds(points: FloatArray) -> tuple[float, float, float, float] | None:
@@ -771,8 +755,7 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
                 previous = pairs
                 art_source, art_target = paired_samples(moved_sampler, sampler_b, pairs, flips)
                 warp = _fit_warp(np.concatenate((guide_source, art_source)),
-                                 np.concatenate((guide_target, art_target)), domain,
-                                 len(pairs))
+                                 np.concatenate((guide_target, art_target)), domain)
         return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
                           similarity, warp, guide_matches, False, floor)
     if art_a and art_b:

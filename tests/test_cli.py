@@ -1,0 +1,124 @@
+"""The `dilight` command as a user runs it: info, init, convert, match and lighttable on the
+bundled samples, and one-line errors with exit status 2 on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from dilight_review.cli import cli
+from dilight_review.scene.io import load_scene
+from dilight_review.scene.project import Fix, read_project, save_project
+
+SAMPLES = Path(__file__).resolve().parents[1] / "samples"
+ARM = sorted((SAMPLES / "limb-swing").glob("arm.*.svg"))
+
+
+def run(*arguments: str) -> tuple[int, str, str]:
+    result = CliRunner().invoke(cli, list(arguments), catch_exceptions=False)
+    return result.exit_code, result.stdout, result.stderr
+
+
+def test_info_json_reports_the_layer_tree_counts_and_pivots() -> None:
+    code, out, _ = run("info", "--format", "json", *map(str, ARM))
+    assert code == 0
+    summary = json.loads(out)
+    assert [key["frame"] for key in summary["keys"]] == [1, 13, 25]
+    layers = {layer["path"]: layer for layer in summary["keys"][0]["layers"]}
+    assert layers["upper_arm/forearm"]["parent"] == "upper_arm"
+    assert layers["upper_arm/forearm"]["name"] == "forearm"
+    assert layers["upper_arm"]["guides"] > 0 and layers["upper_arm"]["curves"] > 0
+    assert all(layer["pivot"] is not None for layer in layers.values())
+
+
+def test_init_then_match_json_has_the_pipeline_shape(tmp_path: Path) -> None:
+    project = tmp_path / "arm.dilight.json"
+    code, _, _ = run("init", *map(str, ARM), "-o", str(project))
+    assert code == 0
+    assert [key.frame for key in read_project(project).keys] == [1, 13, 25]
+    code, out, _ = run("match", str(project), "--format", "json")
+    assert code == 0
+    document = json.loads(out)
+    assert document["version"] == 1
+    assert [(p["from_frame"], p["to_frame"]) for p in document["pairs"]] == [(1, 13), (13, 25)]
+    layer = next(entry for entry in document["pairs"][0]["layers"]
+                 if entry["layer"] == "upper_arm/forearm")
+    assert set(layer) >= {"layer", "threshold", "similarity", "guides", "matches",
+                          "unmatched_a", "unmatched_b", "regions"}
+    assert set(layer["similarity"]) == {"scale", "angle_deg", "tx", "ty"}
+    assert {"a", "b", "distance", "confidence", "reversed", "source"} <= set(layer["matches"][0])
+
+
+def test_a_forced_fix_in_the_project_shows_as_fixed(tmp_path: Path) -> None:
+    project_path = tmp_path / "arm.dilight.json"
+    run("init", *map(str, ARM), "-o", str(project_path))
+    code, out, _ = run("match", str(project_path), "--layer", "forearm", "--format", "json")
+    layer = json.loads(out)["pairs"][0]["layers"][0]
+    first, second = layer["matches"][0], layer["matches"][1]
+    project = read_project(project_path).with_fix(
+        Fix("upper_arm/forearm", 1, 13, "force", first["a"], second["b"]))
+    save_project(project, project_path)
+    code, out, _ = run("match", str(project_path), "--layer", "forearm", "--format", "json")
+    matches = json.loads(out)["pairs"][0]["layers"][0]["matches"]
+    forced = [m for m in matches if m["source"] == "forced"]
+    assert [(m["a"], m["b"]) for m in forced] == [(first["a"], second["b"])]
+    assert (first["a"], first["b"]) not in {(m["a"], m["b"]) for m in matches}
+
+
+def test_match_table_is_readable_and_names_the_layers() -> None:
+    code, out, _ = run("match", *map(str, ARM[:2]))
+    assert code == 0
+    assert "keys 1 -> 13" in out and "layer upper_arm/forearm" in out and "->" in out
+
+
+def test_convert_gives_back_the_same_scene(tmp_path: Path) -> None:
+    output = tmp_path / "arm.json"
+    code, _, _ = run("convert", *map(str, ARM), "-o", str(output))
+    assert code == 0
+    assert load_scene([output]) == load_scene(ARM)
+
+
+def test_lighttable_writes_key_i_warped_over_key_j(tmp_path: Path) -> None:
+    output = tmp_path / "warped.svg"
+    code, _, _ = run("lighttable", str(ARM[0]), str(ARM[1]), "-o", str(output))
+    assert code == 0
+    root = ElementTree.parse(output).getroot()
+    paths = root.iter("{http://www.w3.org/2000/svg}path")
+    sources = [(p.get("data-dilight-from"), p.get("data-dilight-to")) for p in paths]
+    key_i_ids = {curve.id for curve in load_scene([ARM[0]]).keys[0].layer("upper_arm").curves}
+    assert key_i_ids <= {source_a for source_a, _ in sources}
+    assert any(source_b for _, source_b in sources)
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        (b"", "empty"),
+        (b"<svg xmlns='http://www.w3.org/2000/svg'><path id='p' d='M 0 0 L 1e400 1'/></svg>",
+         "p"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00junk", "XML"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_status_2(tmp_path: Path, content: bytes,
+                                                  fragment: str) -> None:
+    bad = tmp_path / "bad.0001.svg"
+    bad.write_bytes(content)
+    completed = subprocess.run([sys.executable, "-m", "dilight_review.cli", "info", str(bad)],
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 2
+    assert "Traceback" not in completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(bad) in lines[0]
+    assert fragment in lines[0].removeprefix(f"dilight: {bad}")
+
+
+def test_a_missing_layer_name_lists_the_layers() -> None:
+    code, _, err = run("match", *map(str, ARM[:2]), "--layer", "tail")
+    assert code == 2
+    assert "tail" in err and "upper_arm/forearm" in err
