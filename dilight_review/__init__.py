@@ -7,3 +7,17 @@ frames come out as PNG sequences or SVG frames.
 """
 
 __version__ = "0.1.0"
+
+from typing import Any
+
+__all__ = ["correspond", "export_shot", "inbetween", "load"]
+
+
+def __getattr__(name: str) -> Any:
+    """The public API (``load``, ``correspond``, ``inbetween``, ``export_shot``), imported on first
+    use so that ``import dilight_review`` stays cheap."""
+    if name in __all__:
+        from dilight_review import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'dilight_review' has no attribute {name!r}")

@@ -12,6 +12,8 @@ from dilight_review.errors import InputError
 
 #: Exit status for bad input (a file, an element or a field the user can fix).
 EXIT_BAD_INPUT = 2
+#: Exit status when the system refused something (a disk full, a permission denied).
+EXIT_FAILED = 1
 
 
 class DilightGroup(click.Group):
@@ -26,6 +28,10 @@ class DilightGroup(click.Group):
         except MemoryError:
             click.echo("dilight: out of memory while reading the input", err=True)
             ctx.exit(EXIT_BAD_INPUT)
+        except OSError as error:
+            where = f"{error.filename}: " if error.filename else ""
+            click.echo(f"dilight: {where}{error.strerror or error}", err=True)
+            ctx.exit(EXIT_FAILED)
 
 
 @click.group(cls=DilightGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -5,21 +5,58 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import stat
 import tempfile
 from pathlib import Path
+
+from dilight_review.errors import InputError
+
+
+def _process_umask() -> int:
+    """The process's umask, read without changing it where the system allows."""
+    with contextlib.suppress(OSError, ValueError), open("/proc/self/status",
+                                                         encoding="ascii") as status:
+        for line in status:
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _mode_for(path: Path) -> int:
+    """Permission bits for a new version of ``path``: the old file's when there is one (not
+    through a symlink), else what ``open`` would give a new file under the umask."""
+    with contextlib.suppress(OSError):
+        existing = os.lstat(path)
+        if stat.S_ISREG(existing.st_mode):
+            return stat.S_IMODE(existing.st_mode)
+    return 0o666 & ~_process_umask()
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder, fsync, rename.
 
     Readers see either the old file or the new one, never a mix. A symlink at ``path`` is
-    replaced by a regular file rather than followed.
+    replaced by a regular file rather than followed. The file gets the permissions of the
+    file it replaces, or those the umask gives a new file.
+
+    Raises:
+        InputError: naming ``path`` when its folder does not exist or cannot be written.
     """
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
-    descriptor, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        descriptor, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                                                 dir=folder)
+    except (FileNotFoundError, NotADirectoryError):
+        raise InputError(path, "", f"cannot write here: the folder {folder} does not "
+                                   "exist") from None
+    except OSError as error:
+        raise InputError(path, "", f"cannot write here: {error.strerror or error}") from None
     try:
         with os.fdopen(descriptor, "wb") as handle:
+            os.fchmod(handle.fileno(), _mode_for(path))
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())

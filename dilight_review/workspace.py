@@ -6,7 +6,7 @@ so that they all read the same files the same way.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -44,6 +44,25 @@ class Shot:
     project: Project
     project_path: Path | None
     messages: list[str] = field(default_factory=list)
+
+    def input_paths(self) -> set[Path]:
+        """Every file the shot was read from (key files and project), resolved."""
+        paths = {Path(key.source).resolve() for key in self.scene.keys if key.source}
+        if self.project_path is not None:
+            paths.add(Path(self.project_path).resolve())
+        return paths
+
+    def refuse_overwrite(self, outputs: Iterable[Path], option: str = "") -> None:
+        """Refuse outputs that would replace a file the shot was read from.
+
+        Raises:
+            InputError: naming the output and the option that gave it.
+        """
+        inputs = self.input_paths()
+        for output in outputs:
+            if Path(output).resolve() in inputs:
+                raise InputError(output, option, "this is an input of the shot; input files "
+                                                 "are never written")
 
 
 def is_project_path(path: Path) -> bool:
@@ -94,6 +113,9 @@ def open_shot(paths: Sequence[Path], *, create_project: bool = False) -> Shot:
 def _open_project(project_path: Path) -> Shot:
     if not project_path.is_file():
         raise InputError(project_path, "", "no such file")
+    if project_path.is_symlink():
+        # saves go to the file the link names, so the link and the key paths stay valid
+        project_path = project_path.resolve()
     project = read_project(project_path)
     if not project.keys:
         raise InputError(project_path, "keys", "the project lists no key files")

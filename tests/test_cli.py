@@ -65,6 +65,7 @@ def test_a_forced_fix_in_the_project_shows_as_fixed(tmp_path: Path) -> None:
         Fix("upper_arm/forearm", 1, 13, "force", first["a"], second["b"]))
     save_project(project, project_path)
     code, out, _ = run("match", str(project_path), "--layer", "forearm", "--format", "json")
+    assert code == 0
     matches = json.loads(out)["pairs"][0]["layers"][0]["matches"]
     forced = [m for m in matches if m["source"] == "forced"]
     assert [(m["a"], m["b"]) for m in forced] == [(first["a"], second["b"])]

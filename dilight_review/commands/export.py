@@ -4,16 +4,21 @@ OpenToonz timesheet, a contact sheet and an animated preview if asked."""
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
 
 import click
 
-from dilight_review.engine.types import Frame, PairCorrespondence
+from dilight_review.api import ShotFrames
+from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
-from dilight_review.export.patterns import format_frames, parse_frames, parse_pattern
+from dilight_review.export.patterns import (
+    format_frames,
+    parse_frames,
+    parse_pattern,
+    resolve_output,
+)
 from dilight_review.export.preview import PREVIEW_WIDTH, write_contact_sheet, write_preview_gif
 from dilight_review.export.render import output_size, parse_color, renderer_notice
 from dilight_review.export.sequence import (
@@ -26,83 +31,10 @@ from dilight_review.export.sequence import (
 )
 from dilight_review.export.xdts import timesheet_text
 from dilight_review.fsutil import atomic_write_text
-from dilight_review.scene.model import Scene
+from dilight_review.workspace import open_shot
 
 #: Exit status when some frames could not be written.
 EXIT_SOME_FAILED = 1
-
-
-class ShotFrames:
-    """The frames provider of a shot.
-
-    Inbetweens of one span share the span's plan (segment equalisation of every matched
-    pair, the timing curve), which the engine builds once per ``scene_frames`` call; so the
-    frames of a span that the export will ask for (announced by ``prepare``) are computed
-    in one call when the first of them is asked for, and handed out as they are asked. Each
-    key pair's correspondence is computed the first time an inbetween of its span needs it;
-    key frames need none.
-    """
-
-    def __init__(self, scene: Scene, project: Any) -> None:
-        self.scene = scene
-        self.project = project
-        self.keys = [key.frame for key in scene.keys]
-        self.pairs: dict[tuple[int, int], PairCorrespondence] = {}
-        self.wanted: set[int] = set()
-        self.ready: dict[int, Frame] = {}
-        self.failed_spans: set[int | None] = set()
-
-    def span_of(self, frame: int) -> int | None:
-        """Index ``i`` of the span ``(i, i+1)`` holding ``frame`` (a key ending a span is in
-        that span, the first key in the first); ``None`` for a one-key scene."""
-        if len(self.keys) < 2:
-            return None
-        for index in range(1, len(self.keys)):
-            if frame <= self.keys[index]:
-                return index - 1
-        return len(self.keys) - 2
-
-    def pair_of(self, frame: int) -> tuple[int, int] | None:
-        """The key pair whose correspondence ``frame`` needs: its span's for an inbetween,
-        ``None`` for a key frame (and in a one-key scene)."""
-        span = self.span_of(frame)
-        if span is None or frame in self.keys:
-            return None
-        return (span, span + 1)
-
-    def prepare(self, frames: Sequence[int]) -> None:
-        """Announce the frames that will be asked for (in any batches)."""
-        self.wanted = set(frames)
-
-    def __call__(self, numbers: Sequence[int]) -> list[Frame]:
-        from dilight_review.engine.correspond import correspond_pair
-        from dilight_review.engine.inbetween import scene_frames
-
-        missing = [number for number in numbers if number not in self.ready]
-        spans = sorted({self.span_of(number) for number in missing},
-                       key=lambda span: -1 if span is None else span)
-        for span in spans:
-            asked = [number for number in missing if self.span_of(number) == span]
-            group = set(asked)
-            if span not in self.failed_spans:
-                group.update(number for number in self.wanted
-                             if self.span_of(number) == span and number not in self.ready)
-            for number in sorted(group):
-                pair = self.pair_of(number)
-                if pair is not None and pair not in self.pairs:
-                    self.pairs[pair] = correspond_pair(self.scene, pair[0], pair[1],
-                                                       self.project)
-            try:
-                made = scene_frames(self.scene, self.project, list(self.pairs.values()),
-                                    frames=sorted(group))
-            except Exception:
-                if group == set(asked):
-                    raise
-                self.failed_spans.add(span)
-                made = scene_frames(self.scene, self.project, list(self.pairs.values()),
-                                    frames=sorted(asked))
-            self.ready.update((frame.number, frame) for frame in made)
-        return [self.ready.pop(number) for number in numbers if number in self.ready]
 
 
 @contextmanager
@@ -123,16 +55,6 @@ def _progress_bar(label: str) -> Iterator[Progress | None]:
             bar.update(task, completed=done, total=total)
 
         yield update
-
-
-def _check_outputs(result_paths: Sequence[Path], scene: Scene, project_path: Path | None,
-                   pattern: str) -> None:
-    protected = {Path(key.source).resolve() for key in scene.keys if key.source}
-    if project_path is not None:
-        protected.add(project_path.resolve())
-    for path in result_paths:
-        if path.resolve() in protected:
-            raise InputError(pattern, "", f"the output {path} would overwrite an input file")
 
 
 def _summary(result: ExportResult, kind: str) -> str:
@@ -207,8 +129,6 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     parse_pattern(pattern)
     fill = parse_color(background) if background is not None else None
 
-    from dilight_review.workspace import open_shot
-
     shot = open_shot(inputs)
     for message in shot.messages:
         click.echo(f"dilight: {message}", err=True)
@@ -224,12 +144,14 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     options = ExportOptions(kind=kind, pattern=pattern, frames=frames, width=width,
                             scale=scale, background=fill, guides=guides, depth=int(depth),
                             jobs=jobs, renderer=renderer, overwrite=overwrite)
-    from dilight_review.export.patterns import resolve_output
-
     wanted = frames if frames is not None else tuple(range(scene.first_frame,
                                                            scene.last_frame + 1))
-    _check_outputs([resolve_output(pattern, frame, Path.cwd()) for frame in wanted], scene,
-                   shot.project_path, pattern)
+    shot.refuse_overwrite([resolve_output(pattern, frame, Path.cwd()) for frame in wanted],
+                          f"--{kind}")
+    for option, extra in (("--xdts", xdts_path), ("--contact-sheet", contact_path),
+                          ("--preview", preview_path)):
+        if extra is not None:
+            shot.refuse_overwrite([extra], option)
     provider = ShotFrames(scene, shot.project)
     with _progress_bar(f"export {kind}") as progress:
         result = export_sequence(scene, provider, options, progress)

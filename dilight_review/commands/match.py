@@ -203,8 +203,7 @@ def lighttable_command(inputs: tuple[Path, ...], output: Path, pair_number: int 
     if pair_number > len(scene.pairs):
         raise InputError(inputs[0], "--pair", f"there are only {len(scene.pairs)} key pairs")
     key_i, key_j = scene.pairs[pair_number - 1]
-    if output.resolve() in {Path(key.source).resolve() for key in scene.keys}:
-        raise InputError(output, "", "the output would overwrite a key file")
+    shot.refuse_overwrite([output], "-o")
     pair = correspond_pair(scene, key_i, key_j, shot.project)
     frame = light_table_frame(scene, dict(pair.layers), key_i, key_j)
     atomic_write_text(output, frame_to_svg(frame, scene, guides=True))

@@ -110,10 +110,8 @@ def init_command(inputs: tuple[Path, ...], output: Path, force: bool) -> None:
               help="the JSON scene file to write")
 def convert_command(inputs: tuple[Path, ...], output: Path) -> None:
     """Convert key files (SVG or JSON) or a project into one JSON scene file."""
-    resolved_inputs = {Path(path).resolve() for path in inputs}
-    if output.resolve() in resolved_inputs:
-        raise InputError(output, "", "the output would overwrite an input file")
     shot = open_shot(inputs)
+    shot.refuse_overwrite([output], "-o")
     write_scene_json(shot.scene, output)
     click.echo(f"wrote {output}: {len(shot.scene.keys)} key frames, "
                f"{len(shot.scene.layers)} layers")

@@ -79,6 +79,12 @@ STAGE_INTERPOLATION = "interpolation"
 STAGE_PREPARATION = "preparation"
 
 
+
+def _unit(value: float) -> float:
+    """``value`` clamped to [0, 1]: an easing that overshoots moves drawings past their keys
+    but never makes an opacity out of range."""
+    return min(1.0, max(0.0, value))
+
 @contextmanager
 def _stage(timings: Timings | None, name: str) -> Iterator[None]:
     """Add the seconds spent in the block to ``timings[name]`` (when timing is asked for)."""
@@ -595,7 +601,7 @@ def _item_drawable(path: str, item: _Item, geometry: list[FloatArray], alpha: fl
         return Drawable(
             layer=path, kind="fill", paths=tuple(geometry),
             color=blend_colour(first.fill, last.fill, alpha),
-            opacity=blend_value(first.opacity, last.opacity, alpha), closed=True,
+            opacity=_unit(blend_value(first.opacity, last.opacity, alpha)), closed=True,
             fill_rule=last.fill_rule if second_half else first.fill_rule,
             source_a=region_a.id if region_a is not None else None,
             source_b=region_b.id if region_b is not None else None, z=z)
@@ -610,8 +616,9 @@ def _item_drawable(path: str, item: _Item, geometry: list[FloatArray], alpha: fl
                           alpha)
     return Drawable(
         layer=path, kind="stroke", paths=(geometry[0],), color=colour,
-        opacity=blend_value(opacity_a, opacity_b, alpha),
-        stroke_width=blend_value(first_curve.stroke_width, last_curve.stroke_width, alpha),
+        opacity=_unit(blend_value(opacity_a, opacity_b, alpha)),
+        stroke_width=max(0.0, blend_value(first_curve.stroke_width, last_curve.stroke_width,
+                                          alpha)),
         closed=last_curve.closed if second_half else first_curve.closed,
         source_a=curve_a.id if curve_a is not None else None,
         source_b=curve_b.id if curve_b is not None else None, z=z,

@@ -15,11 +15,15 @@ minimises ``Σ |A(x_k) − y_k|²`` over all similarities without reflection.
    search). For the :data:`REFINED_TRIALS` best trials, the similarity fitted on those
    pairs is applied and the matching solved again (:data:`REFINE_ROUNDS` times), so that a
    rotation between two trial angles is not judged by its up to 22.5° error;
-3. the best trial wins: the most pairs first (without a threshold every trial pairs
-   ``min(N_i, N_j)`` guides, but a mask may make some impossible), then the smallest total
-   distance of its pairs. Totals are comparable across trials: they are all measured in key
-   j's normalised frame and, at equal cardinality, sum the same number of terms;
-4. A is fitted on the original samples of the matched pairs (Eq. 2), the samples ``p_j``
+3. a second family of starting points does not rely on the normalisation (which one
+   guideline drawn in one key only can throw far off): for pairs of long guidelines, the
+   similarity carrying one onto the other (:func:`_pair_hypotheses`); its best few are
+   refined the same way;
+4. the best refined candidate wins: the most pairs first (without a threshold every
+   candidate pairs ``min(N_i, N_j)`` guides), then the smallest total distance of its
+   pairs. Totals are comparable across candidates: they are all measured in key j's
+   frame and, at equal cardinality, sum the same number of terms;
+5. A is fitted on the original samples of the matched pairs (Eq. 2), the samples ``p_j``
    reversed where the pair runs the other way.
 """
 
@@ -31,8 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy.optimize import linear_sum_assignment
 
-from dilight_review.engine.bezier import segment_lengths
+from dilight_review.engine.bezier import CurveBatch, segment_lengths
 from dilight_review.engine.distance import (
     SAMPLES_PER_SEGMENT,
     CurveSampler,
@@ -56,6 +61,11 @@ REFINE_ROUNDS = 2
 #: The true rotation is within half a step of some trial; refining the best three keeps
 #: the search robust to a symmetric drawing whose wrong trial scores well unrefined.
 REFINED_TRIALS = 3
+
+#: Single-pair hypotheses: the longest curves of each side that propose one (every pair of
+#: them, both directions: 2·8·8 = 128 hypotheses), and the samples per curve that score them.
+HYPOTHESIS_CURVES = 8
+HYPOTHESIS_SAMPLES = 16
 
 #: Largest number of curves per side used to score the trial rotations (the longest ones).
 #: Guidelines are few; when the final art stands in for them, its longest strokes carry the
@@ -159,7 +169,8 @@ class GuideMatching:
         distances: Eq. (1) distance of each pair after ``similarity``, canvas units, ``(P,)``.
         reversed: true where ``b``'s guideline runs the other way, ``(P,)``.
         similarity: ``A``, fitted on the pairs' samples, key i's space to key j's.
-        rotation_trial: the trial angle that won, in degrees.
+        rotation_trial: the trial angle that won, in degrees (NaN when a single-pair
+            hypothesis won).
         distance_matrix: Eq. (1) between every guideline of ``a`` after ``A`` and every one
             of ``b``, ``(Na, Nb)`` (for confidences); only the searched curves when the
             final matching was limited to them.
@@ -216,6 +227,53 @@ def _fit_and_solve(base_a: CurveSampler, sampler_b: CurveSampler, transform: Sim
     return transform, pairs, flipped, total
 
 
+def _pair_hypotheses(sampler_a: CurveSampler, sampler_b: CurveSampler) -> list[Similarity]:
+    """Similarities that carry one curve of ``a`` exactly onto one of ``b``, best first.
+
+    For the :data:`HYPOTHESIS_CURVES` longest curves of each side, every pair and both
+    directions gives the similarity fitted on that pair's samples alone; each is scored by
+    the total of an unthresholded matching of those curves under it (mean sample distance
+    at :data:`HYPOTHESIS_SAMPLES` samples, the better direction). The
+    :data:`REFINED_TRIALS` best are returned. Unlike the normalised rotation search this
+    does not depend on the barycentres and bounding boxes, which a guideline present in
+    one key only can throw far off.
+    """
+    def longest(sampler: CurveSampler) -> IntArray:
+        lengths = np.array([segment_lengths(c).sum() if c.shape[0] > 1 else 0.0
+                            for c in sampler.curves])
+        return np.argsort(-lengths, kind="stable")[:HYPOTHESIS_CURVES]
+
+    pick_a, pick_b = longest(sampler_a), longest(sampler_b)
+    za = _complex(CurveBatch([sampler_a.curves[k] for k in pick_a]).sample(HYPOTHESIS_SAMPLES))
+    zb = _complex(CurveBatch([sampler_b.curves[k] for k in pick_b]).sample(HYPOTHESIS_SAMPLES))
+    sources = np.repeat(za, 2 * zb.shape[0], axis=0)  # (H, n)
+    targets = np.tile(np.concatenate((zb, zb[:, ::-1])), (za.shape[0], 1))
+    centred_x = sources - sources.mean(axis=1, keepdims=True)
+    centred_y = targets - targets.mean(axis=1, keepdims=True)
+    spread = (np.abs(centred_x) ** 2).sum(axis=1)
+    usable = spread > DEGENERATE_SPREAD * np.maximum(1.0, np.abs(sources.mean(axis=1)) ** 2)
+    if not usable.any():
+        return []
+    factor = (np.conj(centred_x) * centred_y).sum(axis=1)[usable] / spread[usable]
+    factor = np.where(np.abs(factor) < MIN_SCALE, MIN_SCALE, factor)
+    shift = targets.mean(axis=1)[usable] - factor * sources.mean(axis=1)[usable]
+    moved = factor[:, None, None] * za[None, :, :] + shift[:, None, None]  # (H, Na, n)
+    forward = np.abs(moved[:, :, None, :] - zb[None, None, :, :]).mean(axis=3)
+    backward = np.abs(moved[:, :, None, :] - zb[None, None, :, ::-1]).mean(axis=3)
+    costs = np.minimum(forward, backward)  # (H, Na, Nb)
+    scores = []
+    for cost in costs:  # every edge exists: a full assignment has the largest cardinality
+        rows, columns = linear_sum_assignment(cost)
+        scores.append(float(cost[rows, columns].sum()))
+    best = np.argsort(scores, kind="stable")[:REFINED_TRIALS]
+    return [Similarity(float(abs(factor[k])), math.atan2(factor[k].imag, factor[k].real),
+                       float(shift[k].real), float(shift[k].imag)) for k in best]
+
+
+def _complex(points: FloatArray) -> npt.NDArray[np.complex128]:
+    return points[..., 0] + 1j * points[..., 1]
+
+
 def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray], *,
                  rotation_step_deg: float = DEFAULT_ROTATION_STEP_DEG,
                  search_limit: int = MAX_SEARCH_CURVES,
@@ -257,15 +315,18 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
         pairs, _, _, total = _solve(search_a.moved(start), search_b)
         coarse.append(((-len(pairs), total), trial))
     coarse.sort()
+    # the best trial rotations, and the best single-pair hypotheses, refined and compared
+    candidates = [(starts[trial], trial * rotation_step_deg)
+                  for _, trial in coarse[:REFINED_TRIALS]]
+    candidates += [(start, math.nan) for start in _pair_hypotheses(search_a, search_b)]
     best_key: tuple[int, float] | None = None
     best_transform = IDENTITY
     best_angle = 0.0
-    for _, trial in coarse[:REFINED_TRIALS]:
-        transform, pairs, _, total = _fit_and_solve(search_a, search_b, starts[trial],
-                                                    REFINE_ROUNDS)
+    for start, angle in candidates:
+        transform, pairs, _, total = _fit_and_solve(search_a, search_b, start, REFINE_ROUNDS)
         key = (-len(pairs), total)
         if best_key is None or key < best_key:
-            best_key, best_transform, best_angle = key, transform, trial * rotation_step_deg
+            best_key, best_transform, best_angle = key, transform, angle
     if match_all:
         chosen_a = np.arange(len(guides_a), dtype=np.intp)
         chosen_b = np.arange(len(guides_b), dtype=np.intp)

@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from dilight_review.errors import InputError
 from dilight_review.scene.model import DEFAULT_FPS, Curve, Key, Layer, LayerKey, Region, Scene
-from dilight_review.scene.validation import validate_document
+from dilight_review.scene.validation import parse_json, validate_document
 
 SCENE_FORMAT = "dilight-scene"
 SCENE_VERSION = 1
@@ -143,33 +143,13 @@ def dumps_scene(scene: Scene) -> str:
 # Reading
 
 
-def _refuse_constant(name: str) -> float:
-    raise ValueError(f"{name} is not a number JSON allows")
-
-
 def loads_scene(data: bytes | str, source: object = "") -> Scene:
     """Read a scene from JSON text or UTF-8 bytes.
 
     Raises:
         InputError: when the text is not JSON, not a version-1 scene, or not a valid one.
     """
-    if isinstance(data, bytes):
-        try:
-            data = data.decode("utf-8-sig")
-        except UnicodeDecodeError as error:
-            raise InputError(source, "", f"the file is not UTF-8 text (byte {error.start})"
-                             ) from None
-    if not data.strip():
-        raise InputError(source, "", "the file is empty")
-    try:
-        document = json.loads(data, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as error:
-        raise InputError(source, f"line {error.lineno}, column {error.colno}",
-                         f"not valid JSON: {error.msg}") from None
-    except ValueError as error:
-        raise InputError(source, "", f"not valid JSON: {error}") from None
-    except RecursionError:
-        raise InputError(source, "", "not valid JSON: nested too deeply") from None
+    document = parse_json(data, source)
     return scene_from_document(document, source)
 
 

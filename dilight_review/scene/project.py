@@ -20,6 +20,7 @@ from typing import Any, Literal
 from dilight_review.errors import InputError
 from dilight_review.fsutil import atomic_write_text, sha256_of
 from dilight_review.scene.model import Scene
+from dilight_review.scene.validation import parse_json, validate_document
 
 PROJECT_FORMAT = "dilight-project"
 PROJECT_VERSION = 1
@@ -252,8 +253,6 @@ def project_from_dict(document: Any, source: object = "") -> Project:
         InputError: naming the field path and the problem when the document is not a valid
             project of a version this program reads.
     """
-    from dilight_review.scene.validation import validate_document
-
     validate_document(document, "project.schema.json", source)
     keys = tuple(
         KeyFile(entry["path"], entry.get("sha256", ""), entry.get("frame"))
@@ -303,16 +302,7 @@ def read_project(path: Path) -> Project:
         raw = path.read_bytes()
     except OSError as error:
         raise InputError(path, "", error.strerror or str(error)) from None
-    try:
-        document = json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InputError(path, "", "the file is not UTF-8 text") from None
-    except json.JSONDecodeError as error:
-        raise InputError(path, f"line {error.lineno} column {error.colno}",
-                         f"not valid JSON ({error.msg})") from None
-    except RecursionError:
-        raise InputError(path, "", "the JSON is nested too deeply") from None
-    return project_from_dict(document, path)
+    return project_from_dict(parse_json(raw, path), path)
 
 
 def save_project(project: Project, path: Path) -> None:

@@ -21,6 +21,35 @@ def _validator(schema_name: str) -> jsonschema.protocols.Validator:
     return validator_class(schema)
 
 
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number JSON allows")
+
+
+def parse_json(data: bytes | str, source: object = "") -> Any:
+    """Parse JSON text or UTF-8 bytes strictly (no NaN or Infinity, which JSON does not have).
+
+    Raises:
+        InputError: naming ``source`` when the data is not UTF-8, empty, or not valid JSON.
+    """
+    if isinstance(data, bytes):
+        try:
+            data = data.decode("utf-8-sig")
+        except UnicodeDecodeError as error:
+            raise InputError(source, "", f"the file is not UTF-8 text (byte {error.start})"
+                             ) from None
+    if not data.strip():
+        raise InputError(source, "", "the file is empty")
+    try:
+        return json.loads(data, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as error:
+        raise InputError(source, f"line {error.lineno}, column {error.colno}",
+                         f"not valid JSON: {error.msg}") from None
+    except ValueError as error:
+        raise InputError(source, "", f"not valid JSON: {error}") from None
+    except RecursionError:
+        raise InputError(source, "", "not valid JSON: nested too deeply") from None
+
+
 def field_path(path: Any) -> str:
     """``layers[2].threshold`` from a jsonschema error path such as ``[layers, 2, threshold]``."""
     text = ""

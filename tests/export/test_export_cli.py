@@ -6,7 +6,6 @@ from __future__ import annotations
 import io
 import subprocess
 import sys
-import types
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,7 +16,10 @@ from click.testing import CliRunner, Result
 from export_helpers import line_art_frame
 from PIL import Image
 
-from dilight_review.commands.export import ShotFrames, export_command
+from dilight_review import api
+from dilight_review.api import ShotFrames
+from dilight_review.commands import export as export_module
+from dilight_review.commands.export import export_command
 from dilight_review.engine.types import Frame, PairCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export import render
@@ -57,19 +59,13 @@ def shot(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Engine]
                   tuple(keys))
     engine = Engine()
 
-    workspace = types.ModuleType("dilight_review.workspace")
-    workspace.__dict__["open_shot"] = lambda paths: FakeShot(
-        scene, messages=["the key walk.0005.svg changed since the project saw it"])
-
-    correspond = types.ModuleType("dilight_review.engine.correspond")
+    monkeypatch.setattr(export_module, "open_shot", lambda paths: FakeShot(
+        scene, messages=["the key walk.0005.svg changed since the project saw it"]))
 
     def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Any) -> PairCorrespondence:
         engine.pairs_computed.append((key_i, key_j))
         return PairCorrespondence(key_i, key_j)
 
-    correspond.__dict__["correspond_pair"] = correspond_pair
-
-    inbetween = types.ModuleType("dilight_review.engine.inbetween")
 
     def scene_frames(scene: Scene, project: Any, pairs: Sequence[PairCorrespondence],
                      frames: list[int] | None = None) -> list[Frame]:
@@ -86,10 +82,8 @@ def shot(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Engine]
                                key_index=KEY_FRAMES.index(n) if n in KEY_FRAMES else None)
                 for n in frames]
 
-    inbetween.__dict__["scene_frames"] = scene_frames
-    monkeypatch.setitem(sys.modules, "dilight_review.workspace", workspace)
-    monkeypatch.setitem(sys.modules, "dilight_review.engine.correspond", correspond)
-    monkeypatch.setitem(sys.modules, "dilight_review.engine.inbetween", inbetween)
+    monkeypatch.setattr(api, "correspond_pair", correspond_pair)
+    monkeypatch.setattr(api, "scene_frames", scene_frames)
     monkeypatch.chdir(tmp_path)
     return tmp_path, engine
 

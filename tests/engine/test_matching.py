@@ -1,0 +1,156 @@
+"""Maximum-cardinality, minimum-distance bipartite matching, dense and sparse, against an
+exhaustive search; fixes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dilight_review.engine.matching import Assignment, match_dense, match_sparse
+
+
+def exhaustive(distance: np.ndarray, allowed: np.ndarray) -> tuple[int, float]:
+    """The best (cardinality, total distance) over every matching."""
+    rows, columns = distance.shape
+    best = (0, 0.0)
+
+    def search(row: int, used: frozenset[int], count: int, total: float) -> None:
+        nonlocal best
+        if row == rows:
+            if count > best[0] or (count == best[0] and total < best[1] - 1e-12):
+                best = (count, total)
+            return
+        search(row + 1, used, count, total)
+        for column in range(columns):
+            if allowed[row, column] and column not in used:
+                search(row + 1, used | {column}, count + 1, total + distance[row, column])
+
+    search(0, frozenset(), 0, 0.0)
+    return best
+
+
+def summary(assignment: Assignment, distance: np.ndarray) -> tuple[int, float]:
+    return len(assignment), float(distance[assignment.rows, assignment.columns].sum())
+
+
+def is_matching(assignment: Assignment) -> bool:
+    return (len(set(assignment.rows.tolist())) == len(assignment)
+            and len(set(assignment.columns.tolist())) == len(assignment))
+
+
+problems = st.tuples(st.integers(0, 5), st.integers(0, 5), st.integers(0, 2**32 - 1))
+
+
+def problem(shape_seed: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    rows, columns, seed = shape_seed
+    rng = np.random.default_rng(seed)
+    distance = rng.random((rows, columns)) * 10.0
+    if seed % 3 == 0:
+        distance = np.round(distance)  # ties and zero distances
+    allowed = rng.random((rows, columns)) < 0.6
+    return distance, allowed
+
+
+@settings(max_examples=200, deadline=None)
+@given(problems)
+def test_dense_matching_is_the_best_of_largest_cardinality(shape_seed) -> None:
+    distance, allowed = problem(shape_seed)
+    result = match_dense(distance, allowed)
+    assert is_matching(result)
+    assert np.all(allowed[result.rows, result.columns])
+    count, total = summary(result, distance)
+    best_count, best_total = exhaustive(distance, allowed)
+    assert count == best_count
+    assert total == pytest.approx(best_total, abs=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(problems)
+def test_sparse_matching_is_the_best_of_largest_cardinality(shape_seed) -> None:
+    distance, allowed = problem(shape_seed)
+    rows, columns = np.nonzero(allowed)
+    result = match_sparse(rows, columns, distance[rows, columns], distance.shape)
+    assert is_matching(result)
+    assert np.all(allowed[result.rows, result.columns])
+    count, total = summary(result, distance)
+    best_count, best_total = exhaustive(distance, allowed)
+    assert count == best_count
+    assert total == pytest.approx(best_total, abs=1e-9)
+
+
+def test_cardinality_comes_before_distance() -> None:
+    # the two cheap pairs share a column; taking both expensive ones pairs everybody
+    distance = np.array([[1.0, 100.0], [2.0, np.inf]])
+    result = match_dense(distance)
+    assert result.pairs() == [(0, 1), (1, 0)]
+    rows, columns = np.array([0, 0, 1]), np.array([0, 1, 0])
+    sparse = match_sparse(rows, columns, distance[rows, columns], (2, 2))
+    assert sparse.pairs() == [(0, 1), (1, 0)]
+
+
+def test_zero_distances_are_edges_in_the_sparse_solver() -> None:
+    result = match_sparse([0, 1], [1, 0], [0.0, 0.0], (2, 2))
+    assert result.pairs() == [(0, 1), (1, 0)]
+
+
+def test_a_repeated_sparse_edge_keeps_its_smallest_distance() -> None:
+    result = match_sparse([0, 0, 1, 1], [0, 0, 0, 1], [9.0, 1.0, 3.0, 3.0], (2, 2))
+    assert result.pairs() == [(0, 0), (1, 1)]
+
+
+def test_forced_pairs_stay_forbidden_never_come_and_the_rest_is_solved_again() -> None:
+    distance = np.array([[0.0, 5.0, 9.0], [5.0, 0.0, 9.0], [9.0, 9.0, 0.0]])
+    free = match_dense(distance)
+    assert free.pairs() == [(0, 0), (1, 1), (2, 2)]
+    # forced (0, 1) takes row 0 and column 1; with (2, 2) forbidden, pairing everybody left
+    # needs (1, 2) and (2, 0), dearer than (1, 0) alone: cardinality first
+    fixed = match_dense(distance, forced=[(0, 1)], forbidden=[(2, 2)])
+    assert fixed.pairs() == [(0, 1), (1, 2), (2, 0)]
+    assert fixed.forced.tolist() == [True, False, False]
+    rows, columns = np.nonzero(np.ones((3, 3), dtype=bool))
+    sparse = match_sparse(rows, columns, distance[rows, columns], (3, 3), forced=[(0, 1)],
+                          forbidden=[(2, 2)])
+    assert sparse.pairs() == [(0, 1), (1, 2), (2, 0)]
+
+
+def test_a_forced_pair_beyond_the_threshold_is_still_kept() -> None:
+    distance = np.array([[1.0, 50.0], [50.0, 1.0]])
+    allowed = distance < 10.0
+    result = match_dense(distance, allowed, forced=[(0, 1)])
+    assert result.pairs() == [(0, 1)]  # (1, 0) at 50 is beyond the threshold
+
+
+def test_conflicting_and_out_of_range_forced_pairs_are_ignored() -> None:
+    distance = np.ones((2, 2))
+    result = match_dense(distance, forced=[(0, 0), (0, 1), (1, 0), (5, 5), (-1, 0)])
+    assert result.pairs() == [(0, 0), (1, 1)]
+    assert result.forced.tolist() == [True, False]
+
+
+def test_a_pair_both_forced_and_forbidden_is_not_made() -> None:
+    result = match_dense(np.zeros((1, 1)), forced=[(0, 0)], forbidden=[(0, 0)])
+    assert len(result) == 0
+
+
+def test_unequal_sides_and_empty_problems() -> None:
+    distance = np.array([[3.0, 1.0, 2.0]])
+    assert match_dense(distance).pairs() == [(0, 1)]
+    assert match_dense(distance.T).pairs() == [(1, 0)]
+    assert len(match_dense(np.zeros((0, 4)))) == 0
+    assert len(match_dense(np.zeros((3, 0)))) == 0
+    assert len(match_dense(np.ones((2, 2)), np.zeros((2, 2), dtype=bool))) == 0
+    assert len(match_sparse([], [], [], (3, 3))) == 0
+
+
+def test_a_large_sparse_problem_matches_its_planted_pairs() -> None:
+    rng = np.random.default_rng(3)
+    count = 4000
+    order = rng.permutation(count)
+    rows = np.concatenate([np.arange(count)] * 3)
+    columns = np.concatenate([order, rng.integers(0, count, count), rng.integers(0, count, count)])
+    distances = np.concatenate([rng.random(count), 5 + rng.random(count), 5 + rng.random(count)])
+    result = match_sparse(rows, columns, distances, (count, count))
+    assert len(result) == count
+    assert np.array_equal(result.columns, order)
