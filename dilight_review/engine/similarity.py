@@ -37,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linear_sum_assignment
 
-from dilight_review.engine.bezier import CurveBatch, segment_lengths
+from dilight_review.engine.bezier import segment_lengths
 from dilight_review.engine.distance import (
     SAMPLES_PER_SEGMENT,
     CurveSampler,
@@ -66,6 +66,9 @@ REFINED_TRIALS = 3
 #: them, both directions: 2·8·8 = 128 hypotheses), and the samples per curve that score them.
 HYPOTHESIS_CURVES = 8
 HYPOTHESIS_SAMPLES = 16
+
+#: Single-pair hypotheses are scored on the matching of this many longest curves per side.
+SCORING_CURVES = 16
 
 #: Largest number of curves per side used to score the trial rotations (the longest ones).
 #: Guidelines are few; when the final art stands in for them, its longest strokes carry the
@@ -125,10 +128,6 @@ def _points_bounds(curves: Sequence[FloatArray]) -> tuple[FloatArray, float]:
     points = np.concatenate([np.asarray(c).reshape(-1, 2) for c in curves])
     size = float((points.max(axis=0) - points.min(axis=0)).max())
     return points.mean(axis=0), size
-
-
-def _rotation(angle: float) -> Similarity:
-    return Similarity(1.0, angle, 0.0, 0.0)
 
 
 def paired_samples(curves_a: Sequence[FloatArray] | CurveSampler,
@@ -227,51 +226,102 @@ def _fit_and_solve(base_a: CurveSampler, sampler_b: CurveSampler, transform: Sim
     return transform, pairs, flipped, total
 
 
+def _longest_first(sampler: CurveSampler, limit: int) -> IntArray:
+    """Indices of at most ``limit`` longest curves of a sampler, longest first."""
+    lengths = np.array([segment_lengths(c).sum() if c.shape[0] > 1 else 0.0
+                        for c in sampler.curves])
+    return np.argsort(-lengths, kind="stable")[:limit].astype(np.intp)
+
+
+def _fixed_count_distances(moved: npt.NDArray[np.complex128],
+                           zb: npt.NDArray[np.complex128]) -> FloatArray:
+    """Eq. (1) at one common sample count for several placements of ``a`` at once.
+
+    Args:
+        moved: samples of ``a``'s curves under each placement, ``(H, Na, n)`` complex.
+        zb: samples of ``b``'s curves, ``(Nb, n)`` complex.
+
+    Returns:
+        distances ``(H, Na, Nb)``.
+    """
+    backwards = zb[:, ::-1]
+    shift = (moved.mean(axis=2)[:, :, None] - zb.mean(axis=1)[None, None, :])[..., None]
+    forward = moved[:, :, None, :] - zb[None, None, :, :]
+    backward = moved[:, :, None, :] - backwards[None, None, :, :]
+    back = np.abs(forward - shift).sum(axis=3) > np.abs(backward - shift).sum(axis=3)
+    return np.abs(np.where(back[..., None], backward, forward)).mean(axis=3)
+
+
+def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex128],
+                     factors: npt.NDArray[np.complex128], shifts: npt.NDArray[np.complex128],
+                     keep: int) -> IntArray:
+    """The ``keep`` placements ``z ↦ factor·z + shift`` of ``a`` whose unthresholded
+    matching with ``b`` (Eq. 1 at a common count) has the smallest total, best first."""
+    scores = np.empty(factors.shape[0])
+    step = max(1, _PLACEMENT_CHUNK // max(za.size * zb.shape[0], 1))
+    for start in range(0, factors.shape[0], step):
+        stop = min(start + step, factors.shape[0])
+        moved = factors[start:stop, None, None] * za[None] + shifts[start:stop, None, None]
+        for offset, cost in enumerate(_fixed_count_distances(moved, zb)):
+            # every edge exists: a full assignment has the largest cardinality
+            rows, columns = linear_sum_assignment(cost)
+            scores[start + offset] = cost[rows, columns].sum()
+    return np.argsort(scores, kind="stable")[:keep].astype(np.intp)
+
+
+#: Largest ``placements × Na × Nb × n`` scored at once (complex numbers): 2 Mi = 32 MiB.
+_PLACEMENT_CHUNK = 1 << 21
+
+
+def _rotation_starts(sampler_a: CurveSampler, sampler_b: CurveSampler,
+                     normalise_a: Similarity, normalise_b: Similarity,
+                     step_deg: float) -> list[tuple[Similarity, float]]:
+    """The paper's search: the :data:`REFINED_TRIALS` best trial rotations ``k·step`` of the
+    normalised guides, as similarities in key j's frame with their angle in degrees."""
+    trials = max(1, math.ceil(360.0 / step_deg - 1e-9))
+    angles = np.radians(step_deg * np.arange(trials))
+    starts = [normalise_b.inverse().compose(Similarity(1.0, float(angle)).compose(normalise_a))
+              for angle in angles]
+    factors = np.array([st.scale * complex(math.cos(st.angle), math.sin(st.angle))
+                        for st in starts])
+    shifts = np.array([complex(st.tx, st.ty) for st in starts])
+    za = sampler_a.complex_samples(HYPOTHESIS_SAMPLES)
+    zb = sampler_b.complex_samples(HYPOTHESIS_SAMPLES)
+    best = _best_placements(za, zb, factors, shifts, REFINED_TRIALS)
+    return [(starts[k], float(step_deg * k)) for k in best]
+
+
 def _pair_hypotheses(sampler_a: CurveSampler, sampler_b: CurveSampler) -> list[Similarity]:
     """Similarities that carry one curve of ``a`` exactly onto one of ``b``, best first.
 
     For the :data:`HYPOTHESIS_CURVES` longest curves of each side, every pair and both
     directions gives the similarity fitted on that pair's samples alone; each is scored by
-    the total of an unthresholded matching of those curves under it (mean sample distance
-    at :data:`HYPOTHESIS_SAMPLES` samples, the better direction). The
+    the total of an unthresholded matching under it of the :data:`SCORING_CURVES` longest
+    curves of each side (Eq. 1 at :data:`HYPOTHESIS_SAMPLES` samples). The
     :data:`REFINED_TRIALS` best are returned. Unlike the normalised rotation search this
     does not depend on the barycentres and bounding boxes, which a guideline present in
     one key only can throw far off.
     """
-    def longest(sampler: CurveSampler) -> IntArray:
-        lengths = np.array([segment_lengths(c).sum() if c.shape[0] > 1 else 0.0
-                            for c in sampler.curves])
-        return np.argsort(-lengths, kind="stable")[:HYPOTHESIS_CURVES]
-
-    pick_a, pick_b = longest(sampler_a), longest(sampler_b)
-    za = _complex(CurveBatch([sampler_a.curves[k] for k in pick_a]).sample(HYPOTHESIS_SAMPLES))
-    zb = _complex(CurveBatch([sampler_b.curves[k] for k in pick_b]).sample(HYPOTHESIS_SAMPLES))
-    sources = np.repeat(za, 2 * zb.shape[0], axis=0)  # (H, n)
-    targets = np.tile(np.concatenate((zb, zb[:, ::-1])), (za.shape[0], 1))
+    za = sampler_a.complex_samples(HYPOTHESIS_SAMPLES)[_longest_first(sampler_a,
+                                                                      SCORING_CURVES)]
+    zb = sampler_b.complex_samples(HYPOTHESIS_SAMPLES)[_longest_first(sampler_b,
+                                                                      SCORING_CURVES)]
+    proposers_a, proposers_b = za[:HYPOTHESIS_CURVES], zb[:HYPOTHESIS_CURVES]
+    sources = np.repeat(proposers_a, 2 * proposers_b.shape[0], axis=0)  # (H, n)
+    targets = np.tile(np.concatenate((proposers_b, proposers_b[:, ::-1])),
+                      (proposers_a.shape[0], 1))
     centred_x = sources - sources.mean(axis=1, keepdims=True)
     centred_y = targets - targets.mean(axis=1, keepdims=True)
     spread = (np.abs(centred_x) ** 2).sum(axis=1)
     usable = spread > DEGENERATE_SPREAD * np.maximum(1.0, np.abs(sources.mean(axis=1)) ** 2)
     if not usable.any():
         return []
-    factor = (np.conj(centred_x) * centred_y).sum(axis=1)[usable] / spread[usable]
-    factor = np.where(np.abs(factor) < MIN_SCALE, MIN_SCALE, factor)
-    shift = targets.mean(axis=1)[usable] - factor * sources.mean(axis=1)[usable]
-    moved = factor[:, None, None] * za[None, :, :] + shift[:, None, None]  # (H, Na, n)
-    forward = np.abs(moved[:, :, None, :] - zb[None, None, :, :]).mean(axis=3)
-    backward = np.abs(moved[:, :, None, :] - zb[None, None, :, ::-1]).mean(axis=3)
-    costs = np.minimum(forward, backward)  # (H, Na, Nb)
-    scores = []
-    for cost in costs:  # every edge exists: a full assignment has the largest cardinality
-        rows, columns = linear_sum_assignment(cost)
-        scores.append(float(cost[rows, columns].sum()))
-    best = np.argsort(scores, kind="stable")[:REFINED_TRIALS]
-    return [Similarity(float(abs(factor[k])), math.atan2(factor[k].imag, factor[k].real),
-                       float(shift[k].real), float(shift[k].imag)) for k in best]
-
-
-def _complex(points: FloatArray) -> npt.NDArray[np.complex128]:
-    return points[..., 0] + 1j * points[..., 1]
+    factors = (np.conj(centred_x) * centred_y).sum(axis=1)[usable] / spread[usable]
+    factors = np.where(np.abs(factors) < MIN_SCALE, MIN_SCALE, factors)
+    shifts = targets.mean(axis=1)[usable] - factors * sources.mean(axis=1)[usable]
+    best = _best_placements(za, zb, factors, shifts, REFINED_TRIALS)
+    return [Similarity(float(abs(factors[k])), math.atan2(factors[k].imag, factors[k].real),
+                       float(shifts[k].real), float(shifts[k].imag)) for k in best]
 
 
 def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray], *,
@@ -306,24 +356,16 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
     chosen_b = _longest(guides_b, search_limit)
     search_a = CurveSampler([guides_a[k] for k in chosen_a])
     search_b = CurveSampler([guides_b[k] for k in chosen_b])
-    trials = max(1, math.ceil(360.0 / rotation_step_deg - 1e-9))
-    starts = [normalise_b.inverse().compose(
-        _rotation(math.radians(k * rotation_step_deg)).compose(normalise_a))
-        for k in range(trials)]
-    coarse = []
-    for trial, start in enumerate(starts):
-        pairs, _, _, total = _solve(search_a.moved(start), search_b)
-        coarse.append(((-len(pairs), total), trial))
-    coarse.sort()
-    # the best trial rotations, and the best single-pair hypotheses, refined and compared
-    candidates = [(starts[trial], trial * rotation_step_deg)
-                  for _, trial in coarse[:REFINED_TRIALS]]
+    # the paper's rotation trials and the single-pair hypotheses: the best few of each are
+    # refitted once and compared on the exact Eq. (1) total
+    candidates = _rotation_starts(search_a, search_b, normalise_a, normalise_b,
+                                  rotation_step_deg)
     candidates += [(start, math.nan) for start in _pair_hypotheses(search_a, search_b)]
     best_key: tuple[int, float] | None = None
     best_transform = IDENTITY
     best_angle = 0.0
     for start, angle in candidates:
-        transform, pairs, _, total = _fit_and_solve(search_a, search_b, start, REFINE_ROUNDS)
+        transform, pairs, _, total = _fit_and_solve(search_a, search_b, start, 1)
         key = (-len(pairs), total)
         if best_key is None or key < best_key:
             best_key, best_transform, best_angle = key, transform, angle

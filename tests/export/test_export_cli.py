@@ -25,17 +25,11 @@ from dilight_review.errors import InputError
 from dilight_review.export import render
 from dilight_review.export.xdts import read_timesheet, timesheet_cells
 from dilight_review.scene.model import Key, Layer, Scene
+from dilight_review.scene.project import Project
+from dilight_review.workspace import Shot
 
 KEY_FRAMES = (1, 5, 9)
 REPO = Path(__file__).resolve().parents[2]
-
-
-@dataclass
-class FakeShot:
-    scene: Scene
-    project: Any = None
-    project_path: Path | None = None
-    messages: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -59,8 +53,9 @@ def shot(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Engine]
                   tuple(keys))
     engine = Engine()
 
-    monkeypatch.setattr(export_module, "open_shot", lambda paths: FakeShot(
-        scene, messages=["the key walk.0005.svg changed since the project saw it"]))
+    monkeypatch.setattr(export_module, "open_shot", lambda paths: Shot(
+        scene, Project(), None,
+        messages=["the key walk.0005.svg changed since the project saw it"]))
 
     def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Any) -> PairCorrespondence:
         engine.pairs_computed.append((key_i, key_j))
@@ -197,7 +192,7 @@ def test_usage_errors_exit_2(shot: tuple[Path, Engine], args: list[str], problem
     (["--png", "a.##.%d.png"], "more than one"),
     (["--png", "a.####.png", "--background", "mauve-ish"], "not a colour"),
     (["--png", "a.####.png", "--width", "0"], "positive"),
-    (["--svg", "walk.####.svg", "--overwrite"], "would overwrite an input file"),
+    (["--svg", "walk.####.svg", "--overwrite"], "input files are never written"),
 ])
 def test_bad_input_is_one_input_error(shot: tuple[Path, Engine], args: list[str],
                                       problem: str):
