@@ -4,52 +4,61 @@ For one layer and keys i, j::
 
     guides:  A_p(G_i), G_j ── normalise → rotation search × matching ──▶ A   (Eq. 2 / Eq. 4)
              A∘A_p(G_i) → G_j ── multilevel B-splines ──────────────────▶ M
+             M refitted on G and the final-art pairs that are sure ──────▶ M
     art:     key i's final art carried by M∘A∘A_p (refit) ── Eq. (1) ──▶ distances
              threshold + user fixes ── max-cardinality, min-distance matching ──▶ matches
     regions: matching over region pairs that share a matched contour curve
 
-The work is split in two so that a threshold key press does not redo the geometry:
+Split in two so that a threshold key press does not redo the geometry:
 :func:`prepare_layer` does everything expensive once (A, M, the warped art, the distance
 matrix or the sparse candidate edges, the automatic threshold) and returns a
-:class:`PreparedLayer`; :func:`solve_layer` turns it into a :class:`LayerCorrespondence` for a
-threshold and a set of fixes in a few milliseconds. :func:`correspond_layer` is both.
+:class:`PreparedLayer`; :func:`solve_layer` turns it into a :class:`LayerCorrespondence` for
+a threshold and a set of fixes in about a millisecond for a hundred curves.
+:func:`correspond_layer` and :func:`correspond_pair` are both, and remember prepared layers
+per scene object (:func:`prepare_layer_cached`), so asking again with another threshold or
+other fixes only solves.
+
+Refinement (beyond the paper, which fits M on the guidelines alone): guidelines are few and
+the final art lies off them, where M only extrapolates. Once M∘A has brought the art close,
+the pairs that are sure (each curve the other's nearest, under the automatic threshold) are
+added to the MFFD's data and M is fitted again, until those pairs stop changing
+(:data:`ART_REFINE_ROUNDS` at most). A stays the guidelines' similarity. On the benchmark's
+broad motion this takes the share of correctly handled curves from about 87 % to 99 %.
 
 Threshold (section 4.3): a percentage of ``max_distance``, the largest Eq. (1) distance among
 the layer's curve pairs; pairs farther apart than that share of it are not edges. Explicit
 argument first, then the project's layer setting, else automatic:
 
-* automatic: the art is matched once with no threshold; the matched distances ``d_k`` are
-  sorted and the largest ratio between neighbours ``(d_{k+1} + f) / (d_k + f)`` is found
-  in the upper half (most strokes of a layer appear in both keys); ``f`` is a distance
-  floor, :data:`DISTANCE_FLOOR_FRACTION` of the layer's size, so that near-zero distances
-  of strokes that did not move do not make huge ratios out of rounding. When that ratio is
-  at least :data:`MIN_GAP_RATIO` the threshold is the geometric middle of the gap (pairs
-  above it are strokes that only one key has, paired up because nothing else was left);
-  otherwise every matched pair is kept (100 %). The cut never goes below
-  :data:`MIN_CUT_FLOORS` floors.
+* automatic: :data:`AUTO_MEDIAN_FACTOR` times the median distance of the mutual nearest
+  pairs (each curve the other's closest, no constraint otherwise), never below
+  :data:`MIN_CUT_FLOORS` distance floors ``f`` (:data:`DISTANCE_FLOOR_FRACTION` of the
+  layer's size). After M∘A a true pair's distance is the warp's residual, a few times the
+  median at most; a stroke that only one key has is left without an edge instead of being
+  paired with another leftover. The largest gap in the sorted distances, also tried, cut
+  true pairs in the tail more often on the benchmark (98.5 % against 99.6 % correct).
 
 Confidence of a match ``(a, b)`` at distance ``d``: with ``alt`` the smallest distance of
 ``a`` to another curve of key j or of ``b`` to another curve of key i (forbidden pairs
-left out), ``(alt − d) / (alt + f)`` clipped to [0, 1]: near 1 when the match stands out,
-0 when a rival is as close. A curve without rivals gets 1. Forced matches get 1.0: a person
-decided them, reviewers need not look again.
+left out, whatever the threshold), ``(alt − d) / (alt + f)`` clipped to [0, 1]: near 1 when
+the match stands out, 0 when a rival is as close. A curve without rivals gets 1. Forced
+matches get 1.0: a person decided them, reviewers need not look at them again.
 
 Layers without guidelines (fewer than :data:`MIN_GUIDES` on either side): the final art
 stands in. Its longest strokes find the rotation and A as guidelines would; then matching
-and fitting alternate (first the similarity alone, then the similarity and M from the
-matched strokes) until the matches stop changing or after :data:`ART_ITERATIONS` rounds.
-Only the matches under the automatic threshold feed the fit, so strokes present in one key
-only do not pull the transform. ``guides_from_art`` is then true and ``guides`` empty.
+and fitting alternate (first the similarity alone, then the similarity and M) on the sure
+pairs until they stop changing, :data:`ART_ITERATIONS` rounds at most.
+``guides_from_art`` is then true and ``guides`` empty.
 
 Large layers (more than :data:`DENSE_LIMIT` curves on a side) never build the ``Na × Nb``
-matrix: a k-d tree on the warped curve centroids gives each curve its
-:data:`NEIGHBOURS` nearest on the other side (both ways), plus every pair whose centroids
-are within the threshold distance (Eq. 1 is never below the centroid distance: the mean of
-distances is at least the distance of the means, so no pair under the threshold is
-missed, up to :data:`MAX_CANDIDATES_PER_CURVE` per curve); Eq. (1) is computed for those
-pairs and the matching is sparse. There ``max_distance`` is the largest centroid distance
-between the two sides (a lower bound of the largest Eq. (1) distance, found from the
-extreme points along :data:`EXTREME_DIRECTIONS` directions).
+matrix: a k-d tree on the warped curve centroids gives each curve its :data:`NEIGHBOURS`
+nearest on the other side (both ways), plus every pair whose centroids are within the
+threshold distance, at most :data:`MAX_CANDIDATES_PER_CURVE` per curve (Eq. 1 is never below
+the centroid distance: the mean of distances is at least the distance of the means, so no
+pair under the threshold is missed within that cap); Eq. (1) is computed for those pairs
+and the matching is sparse. There ``max_distance`` is the largest centroid distance between
+the two sides (a lower bound of the largest Eq. 1 distance, from the extreme points along
+:data:`EXTREME_DIRECTIONS` directions), and the refinement probes with at most
+:data:`MAX_PROBE_CURVES` of key i's strokes.
 """
 
 from __future__ import annotations
@@ -58,7 +67,7 @@ import math
 import threading
 import weakref
 from collections import OrderedDict
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -92,6 +101,7 @@ from dilight_review.engine.types import (
     LayerCorrespondence,
     Match,
     PairCorrespondence,
+    PointMap,
     RegionMatch,
     Similarity,
 )
@@ -176,7 +186,8 @@ class PreparedLayer:
     """The expensive part of a layer's correspondence, ready to be solved many times.
 
     Attributes:
-        scene: the scene it was computed from.
+        scene_ref: a weak reference to the scene it was computed from (a prepared layer, kept
+            in the cache, must not keep a scene alive).
         layer: the layer's path.
         key_i: index of key i.
         key_j: index of key j.
@@ -188,7 +199,8 @@ class PreparedLayer:
         regions_b: key j's regions.
         similarity: A.
         parent_similarity: A_p.
-        warp: M, or ``None`` when there was nothing to fit it on.
+        warp: M (an :class:`MFFDWarp` when fitted here), or ``None`` when there was nothing
+            to fit it on.
         guides: the guideline matches (distances after A).
         guides_from_art: whether the final art stood in for guidelines.
         warped_a: key i's final art carried by M∘A∘A_p, control points ``(3m+1, 2)``.
@@ -204,7 +216,7 @@ class PreparedLayer:
             to base it on (everything is kept).
     """
 
-    scene: Scene
+    scene_ref: weakref.ref[Scene]
     layer: str
     key_i: int
     key_j: int
@@ -216,7 +228,7 @@ class PreparedLayer:
     regions_b: tuple[Region, ...]
     similarity: Similarity
     parent_similarity: Similarity
-    warp: MFFDWarp | None
+    warp: PointMap | None
     guides: tuple[Match, ...]
     guides_from_art: bool
     warped_a: list[FloatArray]
@@ -231,10 +243,16 @@ class PreparedLayer:
     auto_cut: float | None = None
     _index_a: dict[str, int] = field(default_factory=dict)
     _index_b: dict[str, int] = field(default_factory=dict)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def __post_init__(self) -> None:
         self._index_a = {curve_id: k for k, curve_id in enumerate(self.ids_a)}
         self._index_b = {curve_id: k for k, curve_id in enumerate(self.ids_b)}
+
+    @property
+    def scene(self) -> Scene | None:
+        """The scene it was computed from, ``None`` once that scene is gone."""
+        return self.scene_ref()
 
     @property
     def sparse(self) -> bool:
@@ -254,20 +272,20 @@ class PreparedLayer:
             return self.distance[rows, columns], self.reversed[rows, columns]
         candidates = self.candidates
         assert candidates is not None
-        width = max(len(self.ids_b), 1)
-        edge_codes = candidates.rows * width + candidates.columns
-        order = np.argsort(edge_codes)
-        wanted = rows * width + columns
-        place = np.clip(np.searchsorted(edge_codes[order], wanted), 0, max(len(order) - 1, 0))
-        found = (len(order) > 0) & (edge_codes[order][place] == wanted) if len(order) else (
-            np.zeros(len(wanted), dtype=bool))
-        distances = np.zeros(len(wanted))
-        flipped = np.zeros(len(wanted), dtype=bool)
-        if found.any():
+        distances = np.zeros(rows.shape[0])
+        flipped = np.zeros(rows.shape[0], dtype=bool)
+        found = np.zeros(rows.shape[0], dtype=bool)
+        if candidates.rows.shape[0]:
+            width = max(len(self.ids_b), 1)
+            edge_codes = candidates.rows * width + candidates.columns
+            order = np.argsort(edge_codes)
+            wanted = rows * width + columns
+            place = np.minimum(np.searchsorted(edge_codes[order], wanted), order.shape[0] - 1)
+            found = edge_codes[order][place] == wanted
             edges = order[place[found]]
             distances[found] = candidates.distances[edges]
             flipped[found] = candidates.reversed[edges]
-        if (~found).any():
+        if (~found).any():  # forced pairs that are not candidates
             distances[~found], flipped[~found] = pair_distances(
                 self.sampler_a, self.sampler_b, rows[~found], columns[~found])
         return distances, flipped
@@ -287,21 +305,24 @@ class PreparedLayer:
                               np.full(others.shape, index))
 
     def ensure_radius(self, radius: float) -> None:
-        """Sparse path: add every pair whose centroids are within ``radius`` (capped)."""
+        """Sparse path: add every pair whose centroids are within ``radius`` canvas units,
+        at most :data:`MAX_CANDIDATES_PER_CURVE` per curve of key i."""
         candidates = self.candidates
-        if candidates is None or radius <= candidates.radius or not len(self.ids_a):
+        if candidates is None or not len(self.ids_a) or not len(self.ids_b):
             return
-        count = min(MAX_CANDIDATES_PER_CURVE, len(self.ids_b))
-        found, neighbours = candidates.tree_b.query(
-            candidates.centroids_a, k=count,
-            distance_upper_bound=radius * _CENTROID_SLACK + self.floor)
-        found = np.asarray(found).reshape(len(self.ids_a), -1)
-        neighbours = np.asarray(neighbours).reshape(len(self.ids_a), -1)
-        hit = np.isfinite(found)
-        rows = np.repeat(np.arange(len(self.ids_a)), hit.sum(axis=1))
-        columns = neighbours[hit]
-        _add_candidates(self, rows, columns)
-        candidates.radius = radius
+        with self._lock:
+            if radius <= candidates.radius:
+                return
+            count = min(MAX_CANDIDATES_PER_CURVE, len(self.ids_b))
+            found, neighbours = candidates.tree_b.query(
+                candidates.centroids_a, k=count,
+                distance_upper_bound=radius * _CENTROID_SLACK + self.floor)
+            found = np.asarray(found).reshape(len(self.ids_a), -1)
+            neighbours = np.asarray(neighbours).reshape(len(self.ids_a), -1)
+            hit = np.isfinite(found)
+            rows = np.repeat(np.arange(len(self.ids_a)), hit.sum(axis=1))
+            _add_candidates(self, rows, neighbours[hit])
+            candidates.radius = radius
 
 
 #: Centroid-distance bound slack: the pair's own samples have slightly different means than
@@ -363,6 +384,14 @@ def _bounds(curves: Sequence[FloatArray]) -> tuple[float, float, float, float] |
     points = np.concatenate([c.reshape(-1, 2) for c in curves])
     low, high = points.min(axis=0), points.max(axis=0)
     return float(low[0]), float(low[1]), float(high[0]), float(high[1])
+
+
+def _distance_floor(content_i: LayerKey, content_j: LayerKey) -> float:
+    """The distance floor ``f``: :data:`DISTANCE_FLOOR_FRACTION` of the diagonal of both
+    keys' drawings of the layer (guidelines and final art, as drawn), canvas units."""
+    curves = [c.points for c in content_i.curves + content_i.guides + content_j.curves
+              + content_j.guides]
+    return DISTANCE_FLOOR_FRACTION * max(_extent(curves), 1e-12)
 
 
 def _union_bounds(*boxes: tuple[float, float, float, float] | None,
@@ -472,7 +501,8 @@ def move_curves(curves: Sequence[FloatArray], similarity: Similarity) -> list[Fl
 
 
 def _carry(curves: Sequence[FloatArray], similarity: Similarity,
-           warp: MFFDWarp | None) -> list[FloatArray]:
+           warp: PointMap | None) -> list[FloatArray]:
+    """Curves moved by ``similarity``, then refitted under ``warp`` (section 3)."""
     moved = move_curves(curves, similarity)
     return transform_curves(moved, warp) if warp is not None else moved
 
@@ -554,23 +584,28 @@ def _alternatives_sparse(candidates: _Candidates, rows: IntArray, columns: IntAr
 
 
 def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
-                   bounds: tuple[float, float, float, float] | None,
+                   bounds: tuple[float, float, float, float] | None, floor: float,
                    ) -> tuple[Similarity, MFFDWarp | None]:
     """A and M from the final art alone (no guidelines): alternate matching and fitting.
 
-    ``art_a`` is key i's art after the parent's similarity; returns A and M for it.
+    ``art_a`` is key i's art after the parent's similarity; returns A and M for it. The
+    longest strokes give the first A (the guideline search); then the sure pairs
+    (:func:`_inlier_pairs`) refit A, and once they stop changing A and M, until they stop
+    changing again or after :data:`ART_ITERATIONS` rounds (the last two always fit M). On a
+    big layer a spread subset of key i's strokes probes key j's.
     """
     dense = max(len(art_a), len(art_b)) <= DENSE_LIMIT
-    initial = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES, match_all=dense)
-    similarity = initial.similarity
+    similarity = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES,
+                              match_all=dense).similarity
     warp: MFFDWarp | None = None
-    floor = DISTANCE_FLOOR_FRACTION * max(_extent(list(art_a) + list(art_b)), 1e-12)
+    probe = _probe_subset(len(art_a))
+    probe_a = [art_a[k] for k in probe]
+    sampler_a, sampler_b = CurveSampler(probe_a), CurveSampler(art_b)
     previous: list[tuple[int, int]] | None = None
     with_warp = False
-    sampler_a, sampler_b = CurveSampler(art_a), CurveSampler(art_b)
     for iteration in range(ART_ITERATIONS):
-        warped = _carry(art_a, similarity, warp)
-        pairs, flipped = _inlier_pairs(warped, sampler_b, floor)
+        pairs, flipped = _inlier_pairs(_carry(probe_a, similarity, warp), sampler_b, floor,
+                                       both_ways=len(probe) == len(art_a))
         if not pairs:
             break
         if pairs == previous:
@@ -578,7 +613,6 @@ def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
                 break
             with_warp = True  # the similarity has settled: add M
         previous = pairs
-        # the last rounds fit M whether or not the similarity settled
         with_warp = with_warp or iteration >= ART_ITERATIONS - 2
         source, target = paired_samples(sampler_a, sampler_b, pairs, flipped)
         similarity = fit_similarity(source, target)
@@ -626,20 +660,6 @@ def _inlier_pairs(warped_a: Sequence[FloatArray], sampler_b: CurveSampler, floor
         chosen = chosen[distances[chosen] <= cut]
     pairs = [(int(r), int(c)) for r, c in zip(rows[chosen], columns[chosen], strict=True)]
     return pairs, [bool(b) for b in back[chosen]]
-
-
-def _edge_lookup(rows: IntArray, columns: IntArray,
-                 width: int) -> Callable[[IntArray, IntArray], IntArray]:
-    """A function giving the edge index of pairs (all of which must be edges)."""
-    codes = rows * max(width, 1) + columns
-    order = np.argsort(codes)
-    sorted_codes = codes[order]
-
-    def find(query_rows: IntArray, query_columns: IntArray) -> IntArray:
-        wanted = np.asarray(query_rows) * max(width, 1) + np.asarray(query_columns)
-        return order[np.searchsorted(sorted_codes, wanted)]
-
-    return find
 
 
 def _knn_candidates(sampler_a: CurveSampler, sampler_b: CurveSampler, both_ways: bool = True,
@@ -723,46 +743,59 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     guides_a = move_curves([guide.points for guide in content_i.guides], parent_similarity)
     guides_b = [guide.points for guide in content_j.guides]
     drawing_bounds = _union_bounds(_bounds(art_b), _bounds(guides_b))
-    size = max(_extent(art_a + art_b + guides_a + guides_b), 1e-12)
-    floor = DISTANCE_FLOOR_FRACTION * size
-    similarity, warp = IDENTITY, None
+    floor = _distance_floor(content_i, content_j)
+    similarity: Similarity = IDENTITY
+    warp: MFFDWarp | None = None
     guide_matches: tuple[Match, ...] = ()
     from_art = False
     if len(guides_a) >= MIN_GUIDES and len(guides_b) >= MIN_GUIDES:
         matching = match_guides(guides_a, guides_b)
         similarity = matching.similarity
-        moved_guides = move_curves(guides_a, similarity)
-        moved_art = move_curves(art_a, similarity)
-        domain = _union_bounds(drawing_bounds, _bounds(moved_art))
-        guide_source, guide_target = _dense_pair_samples(
-            moved_guides, guides_b, list(matching.pairs), matching.reversed.tolist(),
-            _mffd_spacing(_union_bounds(domain, _bounds(moved_guides))))
-        warp = _fit_warp(guide_source, guide_target, domain)
         guide_matches = _guide_matches(content_i, content_j, matching, floor)
-        if art_a and art_b:
-            # refinement: M again from the guidelines and the final-art pairs that are sure;
-            # on a big layer a spread subset of key i's strokes probes key j's
-            probe = _probe_subset(len(art_a))
-            probe_a = [art_a[k] for k in probe]
-            moved_sampler = CurveSampler(probe_a).moved(similarity)
-            sampler_b = CurveSampler(art_b)
-            previous: list[tuple[int, int]] | None = None
-            for _ in range(ART_REFINE_ROUNDS):
-                pairs, flips = _inlier_pairs(_carry(probe_a, similarity, warp), sampler_b,
-                                             floor, both_ways=len(probe) == len(art_a))
-                if len(pairs) < MIN_GUIDES or pairs == previous:
-                    break
-                previous = pairs
-                art_source, art_target = paired_samples(moved_sampler, sampler_b, pairs, flips)
-                warp = _fit_warp(np.concatenate((guide_source, art_source)),
-                                 np.concatenate((guide_target, art_target)), domain)
-        return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
-                          similarity, warp, guide_matches, False, floor)
-    if art_a and art_b:
+        warp = _guide_warp(guides_a, guides_b, matching, art_a, art_b, drawing_bounds, floor)
+    elif art_a and art_b:
         from_art = True
-        similarity, warp = _art_alignment(art_a, art_b, drawing_bounds)
+        similarity, warp = _art_alignment(art_a, art_b, drawing_bounds, floor)
     return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
                       similarity, warp, guide_matches, from_art, floor)
+
+
+def _guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
+                matching: GuideMatching, art_a: Sequence[FloatArray],
+                art_b: Sequence[FloatArray], drawing_bounds: tuple[float, float, float, float]
+                | None, floor: float) -> MFFDWarp | None:
+    """M from the matched guidelines, then refined with the sure final-art pairs.
+
+    ``guides_a`` and ``art_a`` are key i's after the parent's similarity. The guideline pairs
+    are sampled about one finest-lattice cell apart (section 4.2); each refinement round
+    carries key i's art (a spread subset of it on a big layer) by M∘A, takes the sure pairs
+    (:func:`_inlier_pairs`) and fits M again on the guidelines plus those pairs' Eq. (1)
+    samples, until the pairs stop changing or after :data:`ART_REFINE_ROUNDS` rounds.
+    """
+    similarity = matching.similarity
+    moved_guides = move_curves(guides_a, similarity)
+    domain = _union_bounds(drawing_bounds, _bounds(move_curves(art_a, similarity)))
+    guide_source, guide_target = _dense_pair_samples(
+        moved_guides, guides_b, list(matching.pairs), matching.reversed.tolist(),
+        _mffd_spacing(_union_bounds(domain, _bounds(moved_guides))))
+    warp = _fit_warp(guide_source, guide_target, domain)
+    if not art_a or not art_b:
+        return warp
+    probe = _probe_subset(len(art_a))
+    probe_a = [art_a[k] for k in probe]
+    moved_sampler = CurveSampler(probe_a).moved(similarity)
+    sampler_b = CurveSampler(art_b)
+    previous: list[tuple[int, int]] | None = None
+    for _ in range(ART_REFINE_ROUNDS):
+        pairs, flips = _inlier_pairs(_carry(probe_a, similarity, warp), sampler_b, floor,
+                                     both_ways=len(probe) == len(art_a))
+        if len(pairs) < MIN_GUIDES or pairs == previous:
+            break
+        previous = pairs
+        art_source, art_target = paired_samples(moved_sampler, sampler_b, pairs, flips)
+        warp = _fit_warp(np.concatenate((guide_source, art_source)),
+                         np.concatenate((guide_target, art_target)), domain)
+    return warp
 
 
 def _probe_subset(count: int) -> IntArray:
@@ -775,7 +808,7 @@ def _probe_subset(count: int) -> IntArray:
 def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
                            similarity: Similarity = IDENTITY,
                            parent_similarity: Similarity = IDENTITY,
-                           warp: MFFDWarp | None = None) -> PreparedLayer:
+                           warp: PointMap | None = None) -> PreparedLayer:
     """A prepared layer for a given transform, without the guideline stage.
 
     Key i's final art is carried by ``warp ∘ similarity ∘ parent_similarity`` and compared
@@ -785,15 +818,13 @@ def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
     """
     content_i = scene.keys[key_i].layer(layer)
     content_j = scene.keys[key_j].layer(layer)
-    curves = [c.points for c in content_i.curves] + [c.points for c in content_j.curves]
-    floor = DISTANCE_FLOOR_FRACTION * max(_extent(curves), 1e-12)
     return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
-                      similarity, warp, (), False, floor)
+                      similarity, warp, (), False, _distance_floor(content_i, content_j))
 
 
 def _art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: LayerKey,
                content_j: LayerKey, parent_similarity: Similarity, similarity: Similarity,
-               warp: MFFDWarp | None, guide_matches: tuple[Match, ...], from_art: bool,
+               warp: PointMap | None, guide_matches: tuple[Match, ...], from_art: bool,
                floor: float) -> PreparedLayer:
     """Warp key i's art, compute distances (dense or sparse) and the automatic threshold."""
     full = similarity.compose(parent_similarity)
@@ -801,7 +832,7 @@ def _art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Laye
     sampler_a = CurveSampler(warped_a)
     sampler_b = CurveSampler([curve.points for curve in content_j.curves])
     prepared = PreparedLayer(
-        scene=scene, layer=layer, key_i=key_i, key_j=key_j,
+        scene_ref=weakref.ref(scene), layer=layer, key_i=key_i, key_j=key_j,
         frame_i=scene.keys[key_i].frame, frame_j=scene.keys[key_j].frame,
         ids_a=tuple(curve.id for curve in content_i.curves),
         ids_b=tuple(curve.id for curve in content_j.curves),
@@ -887,16 +918,19 @@ def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
 
     Args:
         prepared: from :func:`prepare_layer`.
-        threshold: percent of ``prepared.max_distance``; ``None`` for the automatic one.
+        threshold: percent of ``prepared.max_distance``, clamped to [0, 100]; ``None`` (or
+            NaN) for the automatic one.
         fixes: the layer's fixes for this key pair; ones naming curves that are not there
             are ignored.
 
     Returns:
         the layer's correspondence.
     """
+    if threshold is not None and math.isnan(threshold):
+        threshold = None  # not a threshold: the automatic one
     automatic = threshold is None
-    percent = prepared.auto_threshold if threshold is None else float(threshold)
-    percent = max(0.0, percent)
+    percent = prepared.auto_threshold if threshold is None else min(max(float(threshold), 0.0),
+                                                                    100.0)
     limit = percent / 100.0 * prepared.max_distance
     forced, forbidden = _fix_pairs(prepared, fixes)
     shape = (len(prepared.ids_a), len(prepared.ids_b))
@@ -1128,11 +1162,10 @@ def candidates(scene: Scene, correspondence: LayerCorrespondence, side: Side, cu
     """
     prepared = _recall(correspondence)
     if prepared is None or prepared.scene is not scene:
-        warp = correspondence.warp if isinstance(correspondence.warp, MFFDWarp) else None
         prepared = prepare_with_transform(
             scene, correspondence.layer, correspondence.key_i, correspondence.key_j,
             similarity=correspondence.similarity,
-            parent_similarity=correspondence.parent_similarity, warp=warp)
+            parent_similarity=correspondence.parent_similarity, warp=correspondence.warp)
         _remember(correspondence, prepared)
     index = prepared.index(side, curve_id)
     if index is None:

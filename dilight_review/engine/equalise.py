@@ -103,14 +103,38 @@ class EqualisedPair:
 
 
 @dataclass
-class _Sampled:
-    """One curve's samples: parameters ``(K,)``, end-point flags ``(K,)``, points ``(K, 2)``."""
+class _SampleSet:
+    """Samples of many curves, stacked curve after curve (see :func:`_sample_many`).
 
-    points: FloatArray
+    Attributes:
+        control: every segment of every curve, ``(S, 4, 2)``, curve after curve.
+        first_segment: index in ``control`` of each curve's first segment, ``(C,)``.
+        breaks: every curve's parameter breaks, ``(S + C,)``; curve ``c``'s ``n_c + 1``
+            breaks start at ``break_offsets[c]``.
+        break_offsets: ``(C,)``.
+        params: sample parameters ``(K,)``, curve after curve, increasing within a curve.
+        is_end: whether a sample is a segment end of its curve, ``(K,)``.
+        xy: sample points ``(K, 2)``.
+        starts: index of each curve's first sample, ``(C,)``.
+        sizes: samples per curve, ``(C,)``.
+    """
+
+    control: FloatArray
+    first_segment: IntArray
     breaks: FloatArray
+    break_offsets: IntArray
     params: FloatArray
     is_end: npt.NDArray[np.bool_]
     xy: FloatArray
+    starts: IntArray
+    sizes: IntArray
+
+
+def _ranges(starts: IntArray, sizes: IntArray) -> IntArray:
+    """``starts[k] + 0 … sizes[k] − 1`` for every ``k``, concatenated: ``(Σ sizes,)``."""
+    owner = np.repeat(np.arange(sizes.shape[0]), sizes)
+    first = np.cumsum(sizes) - sizes
+    return starts[owner] + np.arange(owner.shape[0]) - first[owner]
 
 
 def segment_count(points: FloatArray) -> int:
@@ -159,7 +183,7 @@ def restart_loop(points: FloatArray, t: float) -> FloatArray:
     return np.concatenate((loop[joint:], loop[1:joint + 1]), axis=0)
 
 
-def _sample_many(curves: Sequence[FloatArray], counts: Sequence[int]) -> list[_Sampled]:
+def _sample_many(curves: Sequence[FloatArray], counts: Sequence[int]) -> _SampleSet:
     """Samples of many curves at once: ``k/(count−1)`` plus the segment ends, snapped.
 
     Each curve (at least one segment) is sampled at ``counts[c]`` uniform parameters; each
@@ -231,31 +255,37 @@ def _sample_many(curves: Sequence[FloatArray], counts: Sequence[int]) -> list[_S
     xy = np.einsum("mk,mkd->md", bernstein(u), control[first_segment[all_owner] + segment])
 
     sizes = np.bincount(all_owner, minlength=size)
-    stops = np.cumsum(sizes)
-    result = []
-    for c in range(size):
-        rows = slice(int(stops[c] - sizes[c]), int(stops[c]))
-        curve_breaks = breaks[break_offsets[c]:break_offsets[c] + segment_counts[c] + 1]
-        result.append(_Sampled(np.asarray(curves[c], dtype=np.float64), curve_breaks,
-                               all_params[rows], all_ends[rows], xy[rows]))
-    return result
+    return _SampleSet(control, first_segment, breaks, break_offsets, all_params, all_ends, xy,
+                      np.cumsum(sizes) - sizes, sizes)
 
 
-def _turning_angles(xy: FloatArray, closed: bool) -> FloatArray:
-    """Signed turning angle at each sample, shape ``(K,)``; 0 at the ends of an open curve."""
-    steps = np.diff(xy, axis=0)
+def _turning_angles(samples: _SampleSet, xy: FloatArray, steps: FloatArray,
+                    closed_curves: IntArray) -> FloatArray:
+    """Signed turning angle at every sample of every curve, ``(K,)``: 0 at the ends of an
+    open curve; at both ends of the curves ``closed_curves`` the angle round the start.
+
+    ``xy`` are the samples (``(K, 2)``, possibly warped) and ``steps`` their differences
+    ``(K − 1, 2)``; steps between the last sample of a curve and the first of the next are
+    never used.
+    """
     angles = np.zeros(xy.shape[0])
-    if steps.shape[0] < 1:
+    if steps.shape[0] < 2:
         return angles
     incoming, outgoing = steps[:-1], steps[1:]
     cross = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
     dot = np.einsum("kd,kd->k", incoming, outgoing)
-    angles[1:-1] = np.arctan2(cross, dot)
-    if closed:
-        last, first = steps[-1], steps[0]
+    interior = np.ones(xy.shape[0], dtype=bool)
+    interior[samples.starts] = False
+    interior[samples.starts + samples.sizes - 1] = False
+    rows = np.flatnonzero(interior)
+    angles[rows] = np.arctan2(cross[rows - 1], dot[rows - 1])
+    for curve in closed_curves.tolist():
+        start = int(samples.starts[curve])
+        stop = start + int(samples.sizes[curve])
+        last, first = steps[stop - 2], steps[start]
         wrap = math.atan2(float(last[0] * first[1] - last[1] * first[0]),
                           float(last @ first))
-        angles[0] = angles[-1] = wrap
+        angles[start] = angles[stop - 1] = wrap
     return angles
 
 
@@ -268,30 +298,48 @@ def _stretch_work(before: FloatArray, after: FloatArray) -> FloatArray:
 
 
 @dataclass
-class _GridInput:
-    """One pair's grid: sample-segment lengths and turning angles, normalised."""
+class _Grids:
+    """Every pair's grid, flat: sample-segment lengths normalised by the longer curve and
+    turning angles, of curve ``2p`` (``a``, warped) and ``2p + 1`` (``b``) for pair ``p``.
 
-    length_a: FloatArray  # (m,)
-    length_b: FloatArray  # (n,)
-    turn_a: FloatArray    # (m+1,)
-    turn_b: FloatArray    # (n+1,)
+    Attributes:
+        lengths: ``(K − 1,)``: entry ``r`` is the normalised length from sample ``r`` to
+            ``r + 1`` (meaningful within a curve).
+        turns: ``(K,)`` turning angles.
+        starts: first sample of each curve, ``(C,)``.
+        sizes_a: ``m``: sample segments of each pair's ``a``, ``(P,)``.
+        sizes_b: ``n``: the same for ``b``, ``(P,)``.
+    """
+
+    lengths: FloatArray
+    turns: FloatArray
+    starts: IntArray
+    sizes_a: IntArray
+    sizes_b: IntArray
 
 
-def _solve_batch(grids: Sequence[_GridInput]) -> list[IntArray]:
-    """Least-work monotone paths for stacked grids; each path is ``(L, 2)`` of ``(i, j)``."""
-    count = len(grids)
-    sizes_a = np.array([grid.length_a.size for grid in grids], dtype=np.intp)
-    sizes_b = np.array([grid.length_b.size for grid in grids], dtype=np.intp)
+def _solve_batch(grids: _Grids, batch: IntArray) -> tuple[IntArray, IntArray, IntArray]:
+    """Least-work monotone paths for the stacked grids of pairs ``batch`` ``(B,)``.
+
+    Returns the paths flat: pair index, ``i`` and ``j`` of every node, ``(L,)`` each, pair
+    after pair (in ``batch`` order), each path from ``(0, 0)`` to ``(m, n)``.
+    """
+    count = batch.shape[0]
+    sizes_a, sizes_b = grids.sizes_a[batch], grids.sizes_b[batch]
     rows, cols = int(sizes_a.max()), int(sizes_b.max())
+    starts_a, starts_b = grids.starts[2 * batch], grids.starts[2 * batch + 1]
     length_a = np.zeros((count, rows))
     length_b = np.zeros((count, cols))
     turn_a = np.zeros((count, rows + 1))
     turn_b = np.zeros((count, cols + 1))
-    for p, grid in enumerate(grids):
-        length_a[p, :grid.length_a.size] = grid.length_a
-        length_b[p, :grid.length_b.size] = grid.length_b
-        turn_a[p, :grid.turn_a.size] = grid.turn_a
-        turn_b[p, :grid.turn_b.size] = grid.turn_b
+    length_a[np.arange(rows)[None, :] < sizes_a[:, None]] = grids.lengths[
+        _ranges(starts_a, sizes_a)]
+    length_b[np.arange(cols)[None, :] < sizes_b[:, None]] = grids.lengths[
+        _ranges(starts_b, sizes_b)]
+    turn_a[np.arange(rows + 1)[None, :] <= sizes_a[:, None]] = grids.turns[
+        _ranges(starts_a, sizes_a + 1)]
+    turn_b[np.arange(cols + 1)[None, :] <= sizes_b[:, None]] = grids.turns[
+        _ranges(starts_b, sizes_b + 1)]
     # Padding past a pair's own (m, n) is harmless: cells only feed cells of higher index.
     change = np.abs(turn_b[:, None, :] - turn_a[:, :, None])          # (P, m+1, n+1)
     folds = change > math.pi
@@ -337,57 +385,69 @@ def _solve_batch(grids: Sequence[_GridInput]) -> list[IntArray]:
         at_j = at_j - (active & (step != _ALONG_A))
         trail_i.append(at_i.copy())
         trail_j.append(at_j.copy())
-    stacked_i, stacked_j = np.stack(trail_i), np.stack(trail_j)   # (steps, P)
-    paths = []
-    for p in range(count):
-        column_i, column_j = stacked_i[:, p], stacked_j[:, p]
-        length = int(np.argmax((column_i == 0) & (column_j == 0))) + 1
-        paths.append(np.stack((column_i[:length][::-1], column_j[:length][::-1]), axis=1))
-    return paths
+    stacked_i, stacked_j = np.stack(trail_i), np.stack(trail_j)   # (steps, B)
+    # each path ends (in the trail) at its first (0, 0); read the trail back from there
+    lengths = np.argmax((stacked_i == 0) & (stacked_j == 0), axis=0) + 1
+    owner = np.repeat(pair_index, lengths)
+    local = np.arange(owner.shape[0]) - (np.cumsum(lengths) - lengths)[owner]
+    steps_back = lengths[owner] - 1 - local
+    return batch[owner], stacked_i[steps_back, owner], stacked_j[steps_back, owner]
 
 
-def _solve(grids: Sequence[_GridInput]) -> list[IntArray]:
-    """Solve many grids, stacking those of similar size into batches."""
-    order = sorted(range(len(grids)),
-                   key=lambda k: (grids[k].length_a.size, grids[k].length_b.size))
-    results: list[IntArray | None] = [None] * len(grids)
+def _solve(grids: _Grids) -> tuple[IntArray, IntArray, IntArray]:
+    """Solve every pair's grid, stacking those of similar size into batches.
+
+    Returns the paths flat (pair index, ``i``, ``j`` of every node, ``(L,)`` each), pair
+    after pair in pair order.
+    """
+    sizes_a, sizes_b = grids.sizes_a.tolist(), grids.sizes_b.tolist()
+    order = sorted(range(len(sizes_a)), key=lambda k: (sizes_a[k], sizes_b[k]))
+    found: list[tuple[IntArray, IntArray, IntArray]] = []
     start = 0
     while start < len(order):
-        first = grids[order[start]]
+        first_a, first_b = sizes_a[order[start]], sizes_b[order[start]]
         end = start + 1
-        rows, cols = first.length_a.size + 1, first.length_b.size + 1
+        rows, cols = first_a + 1, first_b + 1
         while end < len(order):
-            grid = grids[order[end]]
-            new_rows = max(rows, grid.length_a.size + 1)
-            new_cols = max(cols, grid.length_b.size + 1)
-            if (new_rows > BATCH_SIZE_RATIO * (first.length_a.size + 1) + 8
-                    or new_cols > BATCH_SIZE_RATIO * (first.length_b.size + 1) + 8
+            new_rows = max(rows, sizes_a[order[end]] + 1)
+            new_cols = max(cols, sizes_b[order[end]] + 1)
+            if (new_rows > BATCH_SIZE_RATIO * (first_a + 1) + 8
+                    or new_cols > BATCH_SIZE_RATIO * (first_b + 1) + 8
                     or (end - start + 1) * new_rows * new_cols > BATCH_CELLS):
                 break
             rows, cols, end = new_rows, new_cols, end + 1
-        for k, path in zip(order[start:end], _solve_batch([grids[k] for k in order[start:end]]),
-                           strict=True):
-            results[k] = path
+        found.append(_solve_batch(grids, np.array(order[start:end], dtype=np.intp)))
         start = end
-    return [path for path in results if path is not None]
+    owner = np.concatenate([part[0] for part in found])
+    by_pair = np.argsort(owner, kind="stable")
+    return (owner[by_pair], np.concatenate([part[1] for part in found])[by_pair],
+            np.concatenate([part[2] for part in found])[by_pair])
 
 
-def _kept_nodes(path: IntArray, end_a: npt.NDArray[np.bool_],
-                end_b: npt.NDArray[np.bool_]) -> IntArray:
-    """Indices into ``path`` of the pairs kept for cutting, in path order.
+def _kept_nodes(samples: _SampleSet, owner: IntArray, path_i: IntArray,
+                path_j: IntArray) -> IntArray:
+    """Indices into the flat paths of the pairs kept for cutting, in path order.
 
     Pairs of two end points are kept. An end point matched only to ordinary samples of the
     other curve keeps one pair: the middle one of its run (its run is contiguous because the
     path is monotone).
     """
-    on_a, on_b = end_a[path[:, 0]], end_b[path[:, 1]]
+    starts = samples.starts
+    on_a = samples.is_end[starts[2 * owner] + path_i]
+    on_b = samples.is_end[starts[2 * owner + 1] + path_j]
     both = on_a & on_b
     keep = both.copy()
     both_count = np.concatenate(([0], np.cumsum(both)))
-    for column, ends in ((0, end_a), (1, end_b)):
-        vertices = np.flatnonzero(ends)
-        first = np.searchsorted(path[:, column], vertices, side="left")
-        last = np.searchsorted(path[:, column], vertices, side="right")
+    span = int(samples.sizes.max()) + 1
+    curve_of_sample = np.repeat(np.arange(samples.sizes.shape[0]), samples.sizes)
+    for side, column in ((0, path_i), (1, path_j)):
+        # every end sample of the side's curves, as (pair, index along its curve) keys
+        vertices = np.flatnonzero(samples.is_end & (curve_of_sample % 2 == side))
+        curves = curve_of_sample[vertices]
+        wanted = (curves // 2) * span + (vertices - starts[curves])
+        keys = owner * span + column  # increasing: pair by pair, monotone within a pair
+        first = np.searchsorted(keys, wanted, side="left")
+        last = np.searchsorted(keys, wanted, side="right")
         lonely = (both_count[last] - both_count[first]) == 0
         keep[(first[lonely] + last[lonely] - 1) // 2] = True
     return np.flatnonzero(keep)
@@ -508,35 +568,102 @@ def align_loops(a: FloatArray, b: FloatArray,
     return loop_a, restart_loop(loop_b, shift_f / count), False
 
 
-def _grid_input(sampled_a: _Sampled, warped_a: FloatArray, sampled_b: _Sampled,
-                closed: bool) -> _GridInput:
-    steps_a = np.linalg.norm(np.diff(warped_a, axis=0), axis=1)
-    steps_b = np.linalg.norm(np.diff(sampled_b.xy, axis=0), axis=1)
-    scale = max(float(steps_a.sum()), float(steps_b.sum()))
-    if not math.isfinite(scale) or scale <= 0.0:
-        scale = 1.0
-    return _GridInput(steps_a / scale, steps_b / scale,
-                      _turning_angles(warped_a, closed), _turning_angles(sampled_b.xy, closed))
-
-
-def _warp_samples(samples: Sequence[FloatArray],
-                  maps: Sequence[PointMap | None]) -> list[FloatArray]:
-    """Each sample array moved by its map (one call per distinct map); an unusable result
-    (wrong shape, not finite) leaves that map's samples as they were."""
-    out = list(samples)
+def _warped_samples(samples: _SampleSet, maps: Sequence[PointMap | None]) -> FloatArray:
+    """All samples ``(K, 2)`` with each pair's ``a`` (curve ``2p``) moved by its map ``maps[p]``
+    (one call per distinct map); an unusable result (wrong shape, not finite) leaves that
+    map's samples as they were."""
+    out = samples.xy
     groups: dict[int, tuple[PointMap, list[int]]] = {}
     for index, point_map in enumerate(maps):
         if point_map is not None:
             groups.setdefault(id(point_map), (point_map, []))[1].append(index)
+    if groups:
+        out = samples.xy.copy()
     for point_map, members in groups.values():
-        stacked = np.concatenate([samples[k] for k in members], axis=0)
+        curves = 2 * np.asarray(members, dtype=np.intp)
+        rows = _ranges(samples.starts[curves], samples.sizes[curves])
+        stacked = samples.xy[rows]
         moved = np.asarray(point_map(stacked), dtype=np.float64)
         if moved.shape != stacked.shape or not bool(np.all(np.isfinite(moved))):
             continue
-        parts = np.split(moved, np.cumsum([samples[k].shape[0] for k in members])[:-1])
-        for k, part in zip(members, parts, strict=True):
-            out[k] = part
+        out[rows] = moved
     return out
+
+
+def _grids(samples: _SampleSet, maps: Sequence[PointMap | None],
+           closed: Sequence[bool]) -> _Grids:
+    """Every pair's grid input: ``a``'s samples warped, lengths normalised by the longer
+    curve of the pair, turning angles (wrapping round the start for closed pairs)."""
+    xy = _warped_samples(samples, maps)
+    steps = np.diff(xy, axis=0)
+    lengths = np.linalg.norm(steps, axis=1)
+    starts, sizes = samples.starts.tolist(), samples.sizes.tolist()
+    totals = [float(lengths[first:first + size - 1].sum())
+              for first, size in zip(starts, sizes, strict=True)]
+    scales = np.ones(len(totals) // 2)
+    for pair in range(scales.shape[0]):
+        scale = max(totals[2 * pair], totals[2 * pair + 1])
+        if math.isfinite(scale) and scale > 0.0:
+            scales[pair] = scale
+    # a step's pair: the pair of the curve of the sample it starts from
+    curve_of_step = np.repeat(np.arange(samples.sizes.shape[0]), samples.sizes)[:-1]
+    normalised = lengths / scales[curve_of_step // 2]
+    closed_pairs = np.flatnonzero(np.asarray(closed, dtype=bool))
+    closed_curves = np.sort(np.concatenate((2 * closed_pairs, 2 * closed_pairs + 1)))
+    return _Grids(normalised, _turning_angles(samples, xy, steps, closed_curves),
+                  samples.starts, samples.sizes[0::2] - 1, samples.sizes[1::2] - 1)
+
+
+def _cut_kept(samples: _SampleSet, owner: IntArray, path_i: IntArray, path_j: IntArray,
+              kept: IntArray) -> list[FloatArray]:
+    """Each curve cut at the parameters of its pair's kept path nodes (as :func:`cut_many`):
+    curve ``2p`` at ``a``'s parameters of pair ``p``'s nodes, curve ``2p + 1`` at ``b``'s.
+
+    Returns one ``(3K+1, 2)`` array per curve, in curve order (views into one array).
+    """
+    starts = samples.starts
+    pair_of = owner[kept]
+    pairs = samples.sizes.shape[0] // 2
+    counts = np.bincount(pair_of, minlength=pairs)  # kept nodes per pair (>= 2)
+    before = np.cumsum(counts) - counts
+    local = np.arange(kept.shape[0]) - before[pair_of]
+    # parameters curve after curve: pair p's a-nodes, then its b-nodes
+    params = np.empty(2 * kept.shape[0])
+    params[2 * before[pair_of] + local] = samples.params[starts[2 * pair_of] + path_i[kept]]
+    params[2 * before[pair_of] + counts[pair_of] + local] = samples.params[
+        starts[2 * pair_of + 1] + path_j[kept]]
+    nodes = np.repeat(counts, 2)  # per curve
+    curve_count = nodes.shape[0]
+    last_node = np.cumsum(nodes) - 1
+    is_start = np.ones(params.shape[0], dtype=bool)
+    is_start[last_node] = False
+    first_node = np.flatnonzero(is_start)
+    pieces = nodes - 1
+    owner_piece = np.repeat(np.arange(curve_count), pieces)
+    start, stop = params[first_node], params[first_node + 1]
+    counts_seg = np.diff(samples.break_offsets, append=samples.breaks.shape[0]) - 1
+    keys = 2.0 * np.repeat(np.arange(curve_count), counts_seg + 1) + samples.breaks
+    k = np.searchsorted(keys, 2.0 * owner_piece + 0.5 * (start + stop), side="right") - 1 \
+        - samples.break_offsets[owner_piece]
+    k = np.minimum(np.maximum(k, 0), counts_seg[owner_piece] - 1)
+    low = samples.breaks[samples.break_offsets[owner_piece] + k]
+    high = samples.breaks[samples.break_offsets[owner_piece] + k + 1]
+    u0, u1 = _local_parameter(start, low, high), _local_parameter(stop, low, high)
+    control = samples.control[samples.first_segment[owner_piece] + k]
+    first_u0, first_u1 = _lerp(control, u0), _lerp(control, u1)
+    second_00, second_01 = _lerp(first_u0, u0), _lerp(first_u0, u1)
+    second_11 = _lerp(first_u1, u1)
+    q0 = _lerp(second_00, u0)[:, 0]
+    inner = np.stack((_lerp(second_00, u1)[:, 0], _lerp(second_01, u1)[:, 0],
+                      _lerp(second_11, u1)[:, 0]), axis=1).reshape(-1, 2)   # (3P, 2)
+    # curve c's result: its first piece's start, then the three inner points of each piece
+    first_piece = np.cumsum(pieces) - pieces
+    offsets = 3 * first_piece + np.arange(curve_count)
+    result = np.empty((3 * owner_piece.shape[0] + curve_count, 2))
+    result[offsets] = q0[first_piece]
+    result[np.arange(inner.shape[0]) + np.repeat(owner_piece, 3) + 1] = inner
+    ends = (offsets + 3 * pieces + 1).tolist()
+    return [result[first:last] for first, last in zip(offsets.tolist(), ends, strict=True)]
 
 
 def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
@@ -582,23 +709,14 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
                        b_reversed))
     if not staged:
         return [result for result in results if result is not None]
-    sampled = _sample_many([curve for entry in staged for curve in (entry[1], entry[2])],
+    samples = _sample_many([curve for entry in staged for curve in (entry[1], entry[2])],
                            [entry[3] for entry in staged for _ in range(2)])
-    pending = [(index, sampled[2 * n], sampled[2 * n + 1], is_closed, b_reversed)
-               for n, (index, _, _, _, is_closed, b_reversed) in enumerate(staged)]
-
-    warped = _warp_samples([entry[1].xy for entry in pending],
-                           [maps[entry[0]] for entry in pending])
-    grids = [_grid_input(entry[1], warped_a, entry[2], entry[3])
-             for entry, warped_a in zip(pending, warped, strict=True)]
-    paths = _solve(grids)
-    cuts: list[tuple[FloatArray, FloatArray, FloatArray]] = []
-    for (_, sampled_a, sampled_b, _, _), path in zip(pending, paths, strict=True):
-        kept = path[_kept_nodes(path, sampled_a.is_end, sampled_b.is_end)]
-        cuts.append((sampled_a.points, sampled_a.breaks, sampled_a.params[kept[:, 0]]))
-        cuts.append((sampled_b.points, sampled_b.breaks, sampled_b.params[kept[:, 1]]))
-    pieces = cut_many(cuts)
-    for n, (index, _, _, _, b_reversed) in enumerate(pending):
+    grids = _grids(samples, [maps[entry[0]] for entry in staged],
+                   [entry[4] for entry in staged])
+    owner, path_i, path_j = _solve(grids)
+    kept = _kept_nodes(samples, owner, path_i, path_j)
+    pieces = _cut_kept(samples, owner, path_i, path_j, kept)
+    for n, (index, _, _, _, _, b_reversed) in enumerate(staged):
         results[index] = EqualisedPair(pieces[2 * n], pieces[2 * n + 1], b_reversed)
     return [result for result in results if result is not None]
 

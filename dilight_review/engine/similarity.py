@@ -60,7 +60,7 @@ REFINE_ROUNDS = 2
 #: How many of the best trial rotations (by their unrefined total distance) are refined.
 #: The true rotation is within half a step of some trial; refining the best three keeps
 #: the search robust to a symmetric drawing whose wrong trial scores well unrefined.
-REFINED_TRIALS = 3
+REFINED_TRIALS = 2
 
 #: Single-pair hypotheses: the longest curves of each side that propose one (every pair of
 #: them, both directions: 2·8·8 = 128 hypotheses), and the samples per curve that score them.

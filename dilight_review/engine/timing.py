@@ -35,7 +35,8 @@ PRESETS: dict[str, tuple[float, float, float, float]] = {
 #: error in ``y`` stays below 1e-9 for control values up to ~1e3.
 PARAMETER_TOLERANCE = 1e-13
 
-#: Residual ``|x(t) − x|`` below which a Newton iterate is accepted outright.
+#: Residual ``|x(t) − x|`` below which a Newton iterate is accepted (when, besides, the
+#: residual over the slope puts ``t`` within :data:`PARAMETER_TOLERANCE`).
 RESIDUAL_TOLERANCE = 1e-15
 
 #: Iteration cap; bisection alone halves the bracket each time, so 60 steps reach 1e-18.
@@ -90,17 +91,26 @@ class Easing:
         and falls back to bisection when the Newton step leaves it or the slope vanishes.
         """
         target = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
+        # above x = 1/2 the residual is taken as (1 − target) − (1 − x(t)), both sides exact
+        # to relative precision: near a flat top (x2 = 1) 1 − x is far below one ulp of 1
+        upper = target > 0.5
+        complement = 1.0 - target
         low = np.zeros_like(target)
         high = np.ones_like(target)
         t = target.copy()
         for _ in range(MAX_ITERATIONS):
-            residual = _coordinate(self.x1, self.x2, t) - target
-            done = (np.abs(residual) <= RESIDUAL_TOLERANCE) | (high - low <= PARAMETER_TOLERANCE)
+            residual = np.where(upper, complement - _complement(self.x1, self.x2, t),
+                                _coordinate(self.x1, self.x2, t) - target)
+            slope = _slope(self.x1, self.x2, t)
+            # a small residual only pins t down where x(t) is not flat: near an end with
+            # x1 = 0 or x2 = 1 the residual is tiny over a wide range of t
+            close = ((np.abs(residual) <= RESIDUAL_TOLERANCE)
+                     & (np.abs(residual) <= PARAMETER_TOLERANCE * np.abs(slope)))
+            done = close | (high - low <= PARAMETER_TOLERANCE)
             if bool(np.all(done)):
                 break
             low = np.where(residual < 0.0, t, low)
             high = np.where(residual > 0.0, t, high)
-            slope = _slope(self.x1, self.x2, t)
             with np.errstate(divide="ignore", invalid="ignore"):
                 newton = t - residual / slope
             inside = (slope > 0.0) & (newton > low) & (newton < high)
@@ -129,6 +139,12 @@ def _coordinate(c1: float, c2: float, t: FloatArray) -> FloatArray:
     """One coordinate of the Bézier (0, c1, c2, 1) at ``t``."""
     s = 1.0 - t
     return 3.0 * s * s * t * c1 + 3.0 * s * t * t * c2 + t * t * t
+
+
+def _complement(c1: float, c2: float, t: FloatArray) -> FloatArray:
+    """``1 − _coordinate(c1, c2, t)`` computed without cancellation near ``t = 1``."""
+    s = 1.0 - t
+    return 3.0 * s * s * t * (1.0 - c1) + 3.0 * s * t * t * (1.0 - c2) + s * s * s
 
 
 def _slope(c1: float, c2: float, t: FloatArray) -> FloatArray:
