@@ -22,8 +22,10 @@ Refinement (beyond the paper, which fits M on the guidelines alone): guidelines 
 the final art lies off them, where M only extrapolates. Once M∘A has brought the art close,
 the pairs that are sure (each curve the other's nearest, under the automatic threshold) are
 added to the MFFD's data and M is fitted again, until those pairs stop changing
-(:data:`ART_REFINE_ROUNDS` at most). A stays the guidelines' similarity. On the benchmark's
-broad motion this takes the share of correctly handled curves from about 87 % to 99 %.
+(:data:`ART_REFINE_ROUNDS` at most). A stays the guidelines' similarity. On the benchmark
+this adds little for layers of 60 strokes (99.0 → 99.2 % of curves handled right, broad
+motion) and a great deal for big ones (80 → 97 % on a 2,000-stroke layer, where the strokes
+are close together and the guidelines far apart).
 
 Threshold (section 4.3): a percentage of ``max_distance``, the largest Eq. (1) distance among
 the layer's curve pairs; pairs farther apart than that share of it are not edges. Explicit
@@ -34,8 +36,10 @@ argument first, then the project's layer setting, else automatic:
   :data:`MIN_CUT_FLOORS` distance floors ``f`` (:data:`DISTANCE_FLOOR_FRACTION` of the
   layer's size). After M∘A a true pair's distance is the warp's residual, a few times the
   median at most; a stroke that only one key has is left without an edge instead of being
-  paired with another leftover. The largest gap in the sorted distances, also tried, cut
-  true pairs in the tail more often on the benchmark (98.5 % against 99.6 % correct).
+  paired with another leftover. The largest gap in the sorted distances (cut at the
+  geometric middle of the largest ratio between neighbours, when at least 2.5) was tried
+  first: stray pairs' distances spread without a clear gap, and the benchmark's broad
+  motion came out at 90.6 % of curves right against 99.2 % with the median rule.
 
 Confidence of a match ``(a, b)`` at distance ``d``: with ``alt`` the smallest distance of
 ``a`` to another curve of key j or of ``b`` to another curve of key i (forbidden pairs
@@ -68,7 +72,7 @@ import threading
 import weakref
 from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -116,9 +120,10 @@ BoolArray = npt.NDArray[np.bool_]
 #: similarity but cannot tell a rotation of a symmetric stroke from its mirror).
 MIN_GUIDES = 2
 
-#: Above this many curves on either side the sparse path is taken (a dense 500 × 500
-#: matrix with 25 samples per pair is about 100 MB of temporaries, its matching 20 ms).
-DENSE_LIMIT = 500
+#: Above this many curves on either side the sparse path is taken. Both give the same
+#: matches under a threshold; measured here the sparse one is as fast at 100 curves per
+#: side, twice as fast at 200 (25 against 55 ms) and fifteen times at 800.
+DENSE_LIMIT = 200
 
 #: Sparse path: nearest candidates per curve, found both ways.
 NEIGHBOURS = 8
@@ -131,16 +136,19 @@ MAX_CANDIDATES_PER_CURVE = 16
 EXTREME_DIRECTIONS = 32
 
 #: The distance floor ``f`` of the automatic threshold and the confidence, as a fraction of
-#: the layer's size (the diagonal of its drawings' bounding box).
+#: the layer's size (the diagonal of its drawings' bounding box): 1 unit on a 400-unit
+#: drawing, about the hand-drawn noise between two tracings of a stroke.
 DISTANCE_FLOOR_FRACTION = 0.0025
 
-#: Automatic threshold: the cut is this many times the median matched distance. After
-#: M∘A the true pairs' distances are the warp's residual: their largest is typically 2.5–4
-#: times their median, while strokes that only one key has, paired up by the unthresholded
-#: matching for want of anything else, are 5 or more times it.
+#: Automatic threshold: the cut is this many times the median distance of the mutual
+#: nearest pairs. After M∘A the true pairs' distances are the warp's residual: their
+#: largest is typically 2.5–4 times their median, while a stroke that only one key has is
+#: 5 or more times it from anything it could be paired with (4, 4.5 and 5 scored alike on
+#: the benchmark; 3.5 cut true pairs).
 AUTO_MEDIAN_FACTOR = 4.5
 
-#: The automatic threshold is never below this many distance floors.
+#: The automatic threshold is never below this many distance floors (keys that barely
+#: differ have a median near zero; their cut must still allow for tracing noise).
 MIN_CUT_FLOORS = 4.0
 
 #: Alternations of matching and fitting when the final art stands in for guidelines.
@@ -150,8 +158,10 @@ ART_ITERATIONS = 6
 #: final-art pairs (stops earlier when those pairs stop changing).
 ART_REFINE_ROUNDS = 6
 
-#: The MFFD's finest level when fitted for correspondence: 2**6 = 64 cells across the
-#: drawing; guideline samples are spaced half a cell of that level apart.
+#: Levels of the MFFD fitted for correspondence: the finest has 2**4 = 16 cells across the
+#: longer side of the drawing (with its margin), and guideline samples are one such cell
+#: apart (section 4.2). Finer lattices only fit the noise of hand-drawn guidelines; with 7
+#: levels the benchmark lost a few tenths of a percent.
 MFFD_LEVELS = 5
 
 #: The refinement probes with at most this many of key i's strokes (evenly spread over the
@@ -164,12 +174,13 @@ MAX_MFFD_SAMPLES_PER_CURVE = 400
 Side = Literal["a", "b"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Candidates:
-    """Sparse candidate edges: Eq. (1) for chosen pairs only.
+    """Sparse candidate edges: Eq. (1) for chosen pairs only (a value: adding edges makes a
+    new one, so that a reader on another thread always sees matching arrays).
 
     ``radius``: every pair whose centroids are within it is present (so is every pair
-    under a threshold not above it).
+    under a threshold not above it), up to :data:`MAX_CANDIDATES_PER_CURVE` per curve.
     """
 
     rows: IntArray
@@ -311,6 +322,8 @@ class PreparedLayer:
         if candidates is None or not len(self.ids_a) or not len(self.ids_b):
             return
         with self._lock:
+            candidates = self.candidates
+            assert candidates is not None
             if radius <= candidates.radius:
                 return
             count = min(MAX_CANDIDATES_PER_CURVE, len(self.ids_b))
@@ -321,8 +334,8 @@ class PreparedLayer:
             neighbours = np.asarray(neighbours).reshape(len(self.ids_a), -1)
             hit = np.isfinite(found)
             rows = np.repeat(np.arange(len(self.ids_a)), hit.sum(axis=1))
-            _add_candidates(self, rows, neighbours[hit])
-            candidates.radius = radius
+            self.candidates = replace(_with_edges(self, candidates, rows, neighbours[hit]),
+                                      radius=radius)
 
 
 #: Centroid-distance bound slack: the pair's own samples have slightly different means than
@@ -330,23 +343,24 @@ class PreparedLayer:
 _CENTROID_SLACK = 1.05
 
 
-def _add_candidates(prepared: PreparedLayer, rows: IntArray, columns: IntArray) -> None:
-    """Add sparse edges (new pairs only) with their Eq. (1) distances."""
-    candidates = prepared.candidates
-    assert candidates is not None
+def _with_edges(prepared: PreparedLayer, candidates: _Candidates, rows: IntArray,
+                columns: IntArray) -> _Candidates:
+    """``candidates`` with the pairs ``(rows[k], columns[k])`` added (new ones only), with
+    their Eq. (1) distances."""
     width = max(len(prepared.ids_b), 1)
     known = candidates.rows * width + candidates.columns
     codes = np.unique(np.asarray(rows, dtype=np.intp) * width + np.asarray(columns, np.intp))
     codes = codes[~np.isin(codes, known)]
     if codes.shape[0] == 0:
-        return
+        return candidates
     new_rows, new_columns = codes // width, codes % width
     distances, flipped = pair_distances(prepared.sampler_a, prepared.sampler_b,
                                         new_rows, new_columns)
-    candidates.rows = np.concatenate((candidates.rows, new_rows))
-    candidates.columns = np.concatenate((candidates.columns, new_columns))
-    candidates.distances = np.concatenate((candidates.distances, distances))
-    candidates.reversed = np.concatenate((candidates.reversed, flipped))
+    return replace(candidates,
+                   rows=np.concatenate((candidates.rows, new_rows)),
+                   columns=np.concatenate((candidates.columns, new_columns)),
+                   distances=np.concatenate((candidates.distances, distances)),
+                   reversed=np.concatenate((candidates.reversed, flipped)))
 
 
 # Registry: the prepared layer behind each correspondence, so that candidates() reads one row
@@ -583,9 +597,27 @@ def _alternatives_sparse(candidates: _Candidates, rows: IntArray, columns: IntAr
 # Preparing ----------------------------------------------------------------------------------
 
 
+@dataclass
+class _Alignment:
+    """A and M for a layer, and what computing them left that the art stage can reuse.
+
+    Attributes:
+        similarity: A.
+        warp: M, or ``None``.
+        carried: a sampler over all of key i's final art carried by exactly this M∘A∘A_p
+            (the last refinement probe, when it covered the whole layer), else ``None``.
+        sampler_b: a sampler over key j's final art, when one was made.
+    """
+
+    similarity: Similarity
+    warp: MFFDWarp | None
+    carried: CurveSampler | None = None
+    sampler_b: CurveSampler | None = None
+
+
 def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
                    bounds: tuple[float, float, float, float] | None, floor: float,
-                   ) -> tuple[Similarity, MFFDWarp | None]:
+                   ) -> _Alignment:
     """A and M from the final art alone (no guidelines): alternate matching and fitting.
 
     ``art_a`` is key i's art after the parent's similarity; returns A and M for it. The
@@ -599,18 +631,19 @@ def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
                               match_all=dense).similarity
     warp: MFFDWarp | None = None
     probe = _probe_subset(len(art_a))
+    whole = len(probe) == len(art_a)
     probe_a = [art_a[k] for k in probe]
     sampler_a, sampler_b = CurveSampler(probe_a), CurveSampler(art_b)
     previous: list[tuple[int, int]] | None = None
     with_warp = False
     for iteration in range(ART_ITERATIONS):
-        pairs, flipped = _inlier_pairs(_carry(probe_a, similarity, warp), sampler_b, floor,
-                                       both_ways=len(probe) == len(art_a))
+        carried = CurveSampler(_carry(probe_a, similarity, warp))
+        pairs, flipped = _inlier_pairs(carried, sampler_b, floor, both_ways=whole)
         if not pairs:
             break
         if pairs == previous:
-            if with_warp:
-                break
+            if with_warp:  # settled under this very A and M
+                return _Alignment(similarity, warp, carried if whole else None, sampler_b)
             with_warp = True  # the similarity has settled: add M
         previous = pairs
         with_warp = with_warp or iteration >= ART_ITERATIONS - 2
@@ -618,7 +651,7 @@ def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
         similarity = fit_similarity(source, target)
         if with_warp:
             warp = _fit_warp(similarity.apply(source), target, bounds)
-    return similarity, warp
+    return _Alignment(similarity, warp, None, sampler_b)
 
 
 def _mutual_nearest(rows: IntArray, columns: IntArray, distances: FloatArray,
@@ -642,17 +675,17 @@ def _mutual_nearest(rows: IntArray, columns: IntArray, distances: FloatArray,
     return chosen[np.argsort(rows[chosen], kind="stable")]
 
 
-def _inlier_pairs(warped_a: Sequence[FloatArray], sampler_b: CurveSampler, floor: float,
+def _inlier_pairs(sampler_a: CurveSampler, sampler_b: CurveSampler, floor: float,
                   both_ways: bool = True) -> tuple[list[tuple[int, int]], list[bool]]:
     """Pairs a transform can be fitted on: mutual nearest neighbours under the automatic cut.
 
-    Each curve of ``warped_a`` is compared (Eq. 1) with its :data:`NEIGHBOURS` nearest curves
-    of ``b`` by centroid (and, when ``both_ways``, each curve of ``b`` with its nearest of
-    ``a``); a pair whose curves are each other's nearest among those and whose distance is
-    under :func:`automatic_threshold` of all such pairs is kept. No matching is solved: this
+    Each curve of ``sampler_a`` (key i's, carried into key j's space) is compared (Eq. 1)
+    with its :data:`NEIGHBOURS` nearest curves of ``b`` by centroid (and, when ``both_ways``,
+    each curve of ``b`` with its nearest of ``a``); a pair whose curves are each other's
+    nearest among those and whose distance is under :func:`automatic_threshold` of all such
+    pairs is kept. No matching is solved: this
     only has to find pairs that are surely right, not every pair.
     """
-    sampler_a = CurveSampler(warped_a)
     rows, columns, distances, back = _knn_candidates(sampler_a, sampler_b, both_ways)
     chosen = _mutual_nearest(rows, columns, distances, (len(sampler_a), len(sampler_b)))
     cut = automatic_threshold(distances[chosen], floor)
@@ -744,26 +777,26 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     guides_b = [guide.points for guide in content_j.guides]
     drawing_bounds = _union_bounds(_bounds(art_b), _bounds(guides_b))
     floor = _distance_floor(content_i, content_j)
-    similarity: Similarity = IDENTITY
-    warp: MFFDWarp | None = None
+    alignment = _Alignment(IDENTITY, None)
     guide_matches: tuple[Match, ...] = ()
     from_art = False
     if len(guides_a) >= MIN_GUIDES and len(guides_b) >= MIN_GUIDES:
         matching = match_guides(guides_a, guides_b)
-        similarity = matching.similarity
         guide_matches = _guide_matches(content_i, content_j, matching, floor)
-        warp = _guide_warp(guides_a, guides_b, matching, art_a, art_b, drawing_bounds, floor)
+        alignment = _guide_warp(guides_a, guides_b, matching, art_a, art_b, drawing_bounds,
+                                floor)
     elif art_a and art_b:
         from_art = True
-        similarity, warp = _art_alignment(art_a, art_b, drawing_bounds, floor)
+        alignment = _art_alignment(art_a, art_b, drawing_bounds, floor)
     return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
-                      similarity, warp, guide_matches, from_art, floor)
+                      alignment.similarity, alignment.warp, guide_matches, from_art, floor,
+                      alignment.carried, alignment.sampler_b)
 
 
 def _guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
                 matching: GuideMatching, art_a: Sequence[FloatArray],
                 art_b: Sequence[FloatArray], drawing_bounds: tuple[float, float, float, float]
-                | None, floor: float) -> MFFDWarp | None:
+                | None, floor: float) -> _Alignment:
     """M from the matched guidelines, then refined with the sure final-art pairs.
 
     ``guides_a`` and ``art_a`` are key i's after the parent's similarity. The guideline pairs
@@ -780,22 +813,24 @@ def _guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
         _mffd_spacing(_union_bounds(domain, _bounds(moved_guides))))
     warp = _fit_warp(guide_source, guide_target, domain)
     if not art_a or not art_b:
-        return warp
+        return _Alignment(similarity, warp)
     probe = _probe_subset(len(art_a))
+    whole = len(probe) == len(art_a)
     probe_a = [art_a[k] for k in probe]
     moved_sampler = CurveSampler(probe_a).moved(similarity)
     sampler_b = CurveSampler(art_b)
     previous: list[tuple[int, int]] | None = None
     for _ in range(ART_REFINE_ROUNDS):
-        pairs, flips = _inlier_pairs(_carry(probe_a, similarity, warp), sampler_b, floor,
-                                     both_ways=len(probe) == len(art_a))
+        carried = CurveSampler(_carry(probe_a, similarity, warp))
+        pairs, flips = _inlier_pairs(carried, sampler_b, floor, both_ways=whole)
         if len(pairs) < MIN_GUIDES or pairs == previous:
-            break
+            # settled (or nothing to fit): the last probe was under the final M
+            return _Alignment(similarity, warp, carried if whole else None, sampler_b)
         previous = pairs
         art_source, art_target = paired_samples(moved_sampler, sampler_b, pairs, flips)
         warp = _fit_warp(np.concatenate((guide_source, art_source)),
                          np.concatenate((guide_target, art_target)), domain)
-    return warp
+    return _Alignment(similarity, warp, None, sampler_b)
 
 
 def _probe_subset(count: int) -> IntArray:
@@ -825,12 +860,21 @@ def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
 def _art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: LayerKey,
                content_j: LayerKey, parent_similarity: Similarity, similarity: Similarity,
                warp: PointMap | None, guide_matches: tuple[Match, ...], from_art: bool,
-               floor: float) -> PreparedLayer:
-    """Warp key i's art, compute distances (dense or sparse) and the automatic threshold."""
-    full = similarity.compose(parent_similarity)
-    warped_a = _carry([curve.points for curve in content_i.curves], full, warp)
-    sampler_a = CurveSampler(warped_a)
-    sampler_b = CurveSampler([curve.points for curve in content_j.curves])
+               floor: float, carried: CurveSampler | None = None,
+               sampler_b: CurveSampler | None = None) -> PreparedLayer:
+    """Warp key i's art, compute distances (dense or sparse) and the automatic threshold.
+
+    ``carried``, when given, already holds key i's art carried by ``warp ∘ similarity ∘
+    parent_similarity``; ``sampler_b``, when given, key j's art.
+    """
+    if carried is None:
+        full = similarity.compose(parent_similarity)
+        carried = CurveSampler(_carry([curve.points for curve in content_i.curves], full,
+                                      warp))
+    sampler_a = carried
+    warped_a = sampler_a.curves
+    if sampler_b is None:
+        sampler_b = CurveSampler([curve.points for curve in content_j.curves])
     prepared = PreparedLayer(
         scene_ref=weakref.ref(scene), layer=layer, key_i=key_i, key_j=key_j,
         frame_i=scene.keys[key_i].frame, frame_j=scene.keys[key_j].frame,
@@ -941,10 +985,10 @@ def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
         assignment = match_dense(distance, allowed, forced, forbidden)
         rivals = _alternatives_dense(distance, assignment.rows, assignment.columns, forbidden)
     else:
-        candidates = prepared.candidates
-        assert candidates is not None
         if percent < 100.0:
             prepared.ensure_radius(limit)
+        candidates = prepared.candidates  # one snapshot for the whole solve
+        assert candidates is not None
         keep = (np.ones(candidates.distances.shape, dtype=bool) if percent >= 100.0
                 else candidates.distances <= limit)
         assignment = match_sparse(candidates.rows[keep], candidates.columns[keep],

@@ -45,6 +45,10 @@ SAMPLES_PER_SEGMENT = 5
 #: 2 Mi elements is 32 MiB, small enough to stay cache-friendly and bounded on big layers.
 CHUNK_ELEMENTS = 1 << 21
 
+#: Centroids are sample means over at most this many samples per curve (enough for a
+#: k-d tree's candidates; Eq. (1) itself always uses its own count).
+MAX_CENTROID_SAMPLES = 64
+
 #: Up to this many pairs a distance matrix is built with one block per sample count
 #: (some pairs computed more than once, fewer array operations); above, pairs are grouped
 #: exactly by their count.
@@ -141,14 +145,20 @@ class CurveSampler:
         return cached
 
     def centroids(self) -> FloatArray:
-        """Mean of each curve's own Eq. (1) samples (``n = 5·n_c``), shape ``(N, 2)``."""
-        result = np.zeros((len(self.curves), 2))
-        for segments in np.unique(self.segment_counts):
-            members = np.flatnonzero(self.segment_counts == segments)
-            count = sample_count(int(segments), int(segments))
-            values = self.complex_samples(count)[members].mean(axis=1)
-            result[members, 0], result[members, 1] = values.real, values.imag
-        return result
+        """Each curve's sample mean, shape ``(N, 2)`` (cached): the mean of ``m`` uniform
+        samples, ``m`` the largest Eq. (1) count among the curves (at most
+        :data:`MAX_CENTROID_SAMPLES`), one pass for all of them."""
+        if self._centroids is None:
+            if self._base is not None and self._transform is not None:
+                self._centroids = self._transform.apply(self._base.centroids())
+            elif len(self) == 0:
+                self._centroids = np.zeros((0, 2))
+            else:
+                count = min(sample_count(int(self.segment_counts.max()), 0),
+                            MAX_CENTROID_SAMPLES)
+                values = self.complex_samples(count).mean(axis=1)
+                self._centroids = np.stack((values.real, values.imag), axis=-1)
+        return self._centroids
 
 
 def _block(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:

@@ -289,6 +289,41 @@ def _turning_angles(samples: _SampleSet, xy: FloatArray, steps: FloatArray,
     return angles
 
 
+def _bend_work(turn_a: FloatArray, turn_b: FloatArray) -> FloatArray:
+    """Bending work where vertex ``i`` of ``a`` meets vertex ``j`` of ``b``: turning angles
+    ``(P, m+1)`` and ``(P, n+1)`` give ``(P, m+1, n+1)`` (the change taken the short way
+    round, plus :data:`FOLD_PENALTY` where that way passes through a fold)."""
+    change = turn_b[:, None, :] - turn_a[:, :, None]
+    np.abs(change, out=change)
+    folds = change > math.pi
+    np.subtract(2.0 * math.pi, change, out=change, where=folds)
+    bend = np.square(change, out=change) if BEND_EXPONENT == 2.0 else change ** BEND_EXPONENT
+    if BEND_WEIGHT != 1.0:
+        bend *= BEND_WEIGHT
+    np.add(bend, FOLD_PENALTY, out=bend, where=folds)
+    return bend
+
+
+def _diagonal_stretch_work(length_a: FloatArray, length_b: FloatArray) -> FloatArray:
+    """:func:`_stretch_work` of every sample segment of ``a`` ``(P, m)`` going to every one
+    of ``b`` ``(P, n)``: ``(P, m, n)``, in fewer passes for the default constants."""
+    a, b = length_a[:, :, None], length_b[:, None, :]
+    if STRETCH_BLEND != 0.5 or STRETCH_EXPONENT != 2.0:
+        return _stretch_work(a, b)
+    # with c_s = 1/2 the denominator is (a + b)/2; scaling by 2 is exact, so
+    # |a − b|² / ((a + b)/2) is computed as 2·|a − b|² / (a + b). Where the denominator is
+    # under _TINY, |a − b|² underflows to 0 as _stretch_work's result does.
+    total = a + b
+    work = a - b
+    np.square(work, out=work)
+    if STRETCH_WEIGHT != 1.0:
+        work *= STRETCH_WEIGHT
+    np.maximum(total, 2.0 * _TINY, out=total)
+    np.divide(work, total, out=work)
+    work *= 2.0
+    return work
+
+
 def _stretch_work(before: FloatArray, after: FloatArray) -> FloatArray:
     """Stretching work of segments going from length ``before`` to ``after`` (broadcast)."""
     shorter, longer = np.minimum(before, after), np.maximum(before, after)
@@ -341,11 +376,8 @@ def _solve_batch(grids: _Grids, batch: IntArray) -> tuple[IntArray, IntArray, In
     turn_b[np.arange(cols + 1)[None, :] <= sizes_b[:, None]] = grids.turns[
         _ranges(starts_b, sizes_b + 1)]
     # Padding past a pair's own (m, n) is harmless: cells only feed cells of higher index.
-    change = np.abs(turn_b[:, None, :] - turn_a[:, :, None])          # (P, m+1, n+1)
-    folds = change > math.pi
-    change = np.where(folds, 2.0 * math.pi - change, change)
-    bend = BEND_WEIGHT * change ** BEND_EXPONENT + FOLD_PENALTY * folds
-    diagonal = _stretch_work(length_a[:, :, None], length_b[:, None, :])  # (P, m, n)
+    bend = _bend_work(turn_a, turn_b)                                     # (P, m+1, n+1)
+    diagonal = _diagonal_stretch_work(length_a, length_b)                 # (P, m, n)
     along_a = _stretch_work(length_a, np.zeros_like(length_a))           # (P, m)
     along_b = _stretch_work(np.zeros_like(length_b), length_b)           # (P, n)
 
@@ -354,37 +386,38 @@ def _solve_batch(grids: _Grids, batch: IntArray) -> tuple[IntArray, IntArray, In
     work[:, 0, 1:] = bend[:, 0, :1] + np.cumsum(along_b + bend[:, 0, 1:], axis=1)
     # running work of horizontal moves along each row (they do not depend on the row above)
     steps_b = np.zeros((count, rows + 1, cols + 1))
-    steps_b[:, :, 1:] = along_b[:, None, :] + bend[:, :, 1:]
+    np.add(along_b[:, None, :], bend[:, :, 1:], out=steps_b[:, :, 1:])
     chain = np.cumsum(steps_b, axis=2)
+    # the move into each cell: along b when `horizontal`, else diagonal when `diagonal_move`,
+    # else along a
     horizontal = np.ones((count, rows + 1, cols + 1), dtype=bool)
     diagonal_move = np.zeros((count, rows + 1, cols + 1), dtype=bool)
     diag = np.full((count, cols + 1), np.inf)
     for i in range(1, rows + 1):
         previous = work[:, i - 1, :]
         vertical = previous + along_a[:, i - 1, None]
-        diag[:, 1:] = previous[:, :-1] + diagonal[:, i - 1, :]
-        take_diagonal = diag <= vertical
-        offset = np.where(take_diagonal, diag, vertical) + bend[:, i, :] - chain[:, i, :]
+        np.add(previous[:, :-1], diagonal[:, i - 1, :], out=diag[:, 1:])
+        take_diagonal = np.less_equal(diag, vertical, out=diagonal_move[:, i, :])
+        offset = np.where(take_diagonal, diag, vertical)
+        offset += bend[:, i, :]
+        offset -= chain[:, i, :]
         best = np.minimum.accumulate(offset, axis=1)
-        work[:, i, :] = chain[:, i, :] + best
+        np.add(chain[:, i, :], best, out=work[:, i, :])
         np.greater(offset, best, out=horizontal[:, i, :])
-        diagonal_move[:, i, :] = take_diagonal
-    move = np.full((count, rows + 1, cols + 1), _ALONG_A, dtype=np.uint8)
-    move[diagonal_move] = _DIAGONAL
-    move[horizontal] = _ALONG_B
 
     at_i, at_j = sizes_a.copy(), sizes_b.copy()
     pair_index = np.arange(count)
-    trail_i, trail_j = [at_i.copy()], [at_j.copy()]
+    trail_i, trail_j = [at_i], [at_j]
     while True:
         active = (at_i > 0) | (at_j > 0)
         if not bool(active.any()):
             break
-        step = move[pair_index, at_i, at_j]
-        at_i = at_i - (active & (step != _ALONG_B))
-        at_j = at_j - (active & (step != _ALONG_A))
-        trail_i.append(at_i.copy())
-        trail_j.append(at_j.copy())
+        along_b_here = horizontal[pair_index, at_i, at_j]
+        diagonal_here = diagonal_move[pair_index, at_i, at_j]
+        at_i = at_i - (active & ~along_b_here)
+        at_j = at_j - (active & (along_b_here | diagonal_here))
+        trail_i.append(at_i)
+        trail_j.append(at_j)
     stacked_i, stacked_j = np.stack(trail_i), np.stack(trail_j)   # (steps, B)
     # each path ends (in the trail) at its first (0, 0); read the trail back from there
     lengths = np.argmax((stacked_i == 0) & (stacked_j == 0), axis=0) + 1
@@ -597,14 +630,15 @@ def _grids(samples: _SampleSet, maps: Sequence[PointMap | None],
     xy = _warped_samples(samples, maps)
     steps = np.diff(xy, axis=0)
     lengths = np.linalg.norm(steps, axis=1)
-    starts, sizes = samples.starts.tolist(), samples.sizes.tolist()
-    totals = [float(lengths[first:first + size - 1].sum())
-              for first, size in zip(starts, sizes, strict=True)]
-    scales = np.ones(len(totals) // 2)
-    for pair in range(scales.shape[0]):
-        scale = max(totals[2 * pair], totals[2 * pair + 1])
-        if math.isfinite(scale) and scale > 0.0:
-            scales[pair] = scale
+    # each curve's length, summed exactly as a slice of its own would be: curves with the
+    # same sample count at once, as the rows of one array
+    totals = np.zeros(samples.sizes.shape[0])
+    for size in np.unique(samples.sizes).tolist():
+        curves = np.flatnonzero(samples.sizes == size)
+        rows = samples.starts[curves][:, None] + np.arange(size - 1)[None, :]
+        totals[curves] = lengths[rows].sum(axis=1)
+    scales = np.maximum(totals[0::2], totals[1::2])
+    scales[~(np.isfinite(scales) & (scales > 0.0))] = 1.0
     # a step's pair: the pair of the curve of the sample it starts from
     curve_of_step = np.repeat(np.arange(samples.sizes.shape[0]), samples.sizes)[:-1]
     normalised = lengths / scales[curve_of_step // 2]

@@ -31,6 +31,8 @@ rounding: see ``placement``.)
 
 from __future__ import annotations
 
+import gc
+import math
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -80,10 +82,41 @@ STAGE_PREPARATION = "preparation"
 
 
 
+def _placed(similarity: Similarity, points: FloatArray) -> FloatArray:
+    """``similarity`` applied to points ``(N, 2)`` as one complex multiply-add (the same
+    transform as ``Similarity.apply``, to rounding, in two array operations)."""
+    if similarity == IDENTITY:
+        return np.array(points, dtype=np.float64)
+    factor = similarity.scale * complex(math.cos(similarity.angle), math.sin(similarity.angle))
+    values = np.ascontiguousarray(points, dtype=np.float64).view(np.complex128)
+    moved = values * factor + complex(similarity.tx, similarity.ty)
+    return moved.view(np.float64).reshape(-1, 2)
+
+
 def _unit(value: float) -> float:
     """``value`` clamped to [0, 1]: an easing that overshoots moves drawings past their keys
     but never makes an opacity out of range."""
     return min(1.0, max(0.0, value))
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector while frames are built.
+
+    A frame is thousands of small acyclic objects (drawables and their tuples); with the
+    collector running, its young-generation passes over everything allocated so far cost
+    about as much as building the drawables. Nothing built here forms reference cycles, so
+    pausing frees no less memory. The collector is restored as it was found (a call made
+    while it is already paused leaves it paused).
+    """
+    was_enabled = gc.isenabled()
+    if was_enabled:
+        gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
 
 @contextmanager
 def _stage(timings: Timings | None, name: str) -> Iterator[None]:
@@ -212,6 +245,87 @@ class _Item:
     curve_b: Curve | None = None
     region_a: Region | None = None
     region_b: Region | None = None
+    rows: tuple[tuple[int, int], ...] = ()
+    style: _Style | None = None
+
+
+@dataclass
+class _Style:
+    """What an item's drawable is at any α, worked out once per span.
+
+    ``fields_a`` and ``fields_b`` are the drawable's fields that do not change with α in the
+    first and the second half of the span; colour, opacity and width blend from ``*_start``
+    (α = 0) to ``*_end`` (α = 1); ``colour`` is set when both ends have the same colour.
+    ``width_start`` is ``None`` for a fill (no width).
+    """
+
+    fields_a: dict[str, object]
+    fields_b: dict[str, object]
+    colour_start: str
+    colour_end: str
+    colour: str | None
+    opacity_start: float
+    opacity_end: float
+    width_start: float | None
+    width_end: float
+
+
+def _item_style(path: str, item: _Item) -> _Style:
+    """The :class:`_Style` of an item: colours, opacities and widths of its two ends.
+
+    A side that is missing takes the other's values; a stroke without colour on one side
+    fades from or to opacity 0 there.
+    """
+    if item.kind == "fill":
+        region_a, region_b = item.region_a, item.region_b
+        first = region_a if region_a is not None else region_b
+        last = region_b if region_b is not None else region_a
+        assert first is not None and last is not None
+        common: dict[str, object] = {
+            "layer": path, "kind": "fill", "paths": (), "color": "", "opacity": 0.0,
+            "stroke_width": 0.0, "closed": True, "fill_rule": first.fill_rule,
+            "source_a": region_a.id if region_a is not None else None,
+            "source_b": region_b.id if region_b is not None else None, "z": 0.0,
+            "guide": False}
+        second = dict(common, fill_rule=last.fill_rule)
+        return _Style(common, second, first.fill, last.fill,
+                      first.fill if first.fill == last.fill else None,
+                      first.opacity, last.opacity, None, 0.0)
+    curve_a, curve_b = item.curve_a, item.curve_b
+    first_curve = curve_a if curve_a is not None else curve_b
+    last_curve = curve_b if curve_b is not None else curve_a
+    assert first_curve is not None and last_curve is not None
+    colour_a, colour_b = first_curve.stroke, last_curve.stroke
+    start = colour_a or colour_b or "#000000"
+    end = colour_b or colour_a or "#000000"
+    common = {
+        "layer": path, "kind": "stroke", "paths": (), "color": "", "opacity": 0.0,
+        "stroke_width": 0.0, "closed": first_curve.closed, "fill_rule": "nonzero",
+        "source_a": curve_a.id if curve_a is not None else None,
+        "source_b": curve_b.id if curve_b is not None else None, "z": 0.0,
+        "guide": item.kind == "guide"}
+    second = dict(common, closed=last_curve.closed)
+    return _Style(common, second, start, end, start if start == end else None,
+                  first_curve.opacity if colour_a is not None else 0.0,
+                  last_curve.opacity if colour_b is not None else 0.0,
+                  first_curve.stroke_width, last_curve.stroke_width)
+
+
+#: Drawables are built by filling their ``__dict__`` (a frozen dataclass's ``__init__`` sets
+#: each field through ``object.__setattr__``, several times slower); only while Drawable has
+#: no ``__post_init__`` and no slots, else through its constructor.
+_FAST_DRAWABLES = (not hasattr(Drawable, "__post_init__")
+                   and not hasattr(Drawable, "__slots__"))
+_new_object = object.__new__
+
+
+def _drawable(fields: dict[str, object]) -> Drawable:
+    """A Drawable with these fields (every field given)."""
+    if not _FAST_DRAWABLES:
+        return Drawable(**fields)  # type: ignore[arg-type]
+    drawable: Drawable = _new_object(Drawable)
+    drawable.__dict__.update(fields)
+    return drawable
 
 
 class _Stack:
@@ -220,7 +334,6 @@ class _Stack:
     def __init__(self) -> None:
         self.parts: list[FloatArray] = []
         self.data: FloatArray = np.zeros((0, 2))
-        self.splits: npt.NDArray[np.intp] = np.zeros(0, dtype=np.intp)
 
     def add(self, points: FloatArray) -> int:
         """Queue one array; returns its slot."""
@@ -231,11 +344,11 @@ class _Stack:
         """Stack the queued arrays (call once, after the last ``add``)."""
         if self.parts:
             self.data = np.concatenate(self.parts)
-            self.splits = np.cumsum([part.shape[0] for part in self.parts])[:-1]
 
-    def split(self, data: FloatArray) -> list[FloatArray]:
-        """Cut a transformed copy of ``data`` back into one array per slot."""
-        return list(np.split(data, self.splits)) if self.parts else []
+    def rows(self) -> list[tuple[int, int]]:
+        """``(start, stop)`` rows of each slot in :attr:`data`."""
+        stops = np.cumsum([part.shape[0] for part in self.parts]).tolist()
+        return list(zip([0, *stops][:len(stops)], stops, strict=True))
 
 
 @dataclass
@@ -483,6 +596,12 @@ class SpanPlan:
                                    content.regions_a, content.regions_b)
             plan.carried_a.freeze()
             plan.carried_b.freeze()
+            blend_rows = plan.blend.rows()
+            carried_rows = {"carry_a": plan.carried_a.rows(), "carry_b": plan.carried_b.rows()}
+            for item in plan.items:
+                rows = blend_rows if item.source == "blend" else carried_rows[item.source]
+                item.rows = tuple(rows[slot] for slot in item.slots)
+                item.style = _item_style(plan.path, item)
             rank = {"fill": 0, "stroke": 1, "guide": 2}
             plan.order_a = sorted((item for item in plan.items if item.order_a is not None),
                                   key=lambda item: (rank[item.kind], item.order_a or 0))
@@ -568,61 +687,47 @@ class SpanPlan:
 
     def _layer_drawables(self, plan: _LayerPlan, alpha: float, z: float) -> list[Drawable]:
         placement = plan.motion.at(alpha)
-        blended: list[FloatArray] = []
-        if plan.blend is not None and len(plan.blend):
-            blended = plan.blend.split(placement.apply(plan.blend.blended(alpha)))
         second_half = alpha >= SWITCH_ALPHA
-        carried: list[FloatArray] = []
+        blended: FloatArray | None = None
+        if plan.blend is not None and len(plan.blend):
+            blended = _placed(placement, plan.blend.blended(alpha))
         stack = plan.carried_b if second_half else plan.carried_a
-        if stack.parts:
-            carried = stack.split(placement.apply(stack.data))
+        carried = _placed(placement, stack.data) if stack.parts else None
+        carried_source = "carry_b" if second_half else "carry_a"
+        # blend_value inlined: exact at α = 0 and 1, (1 − α)·a + α·b between
+        at_end = alpha in (0.0, 1.0)
+        rest = 1.0 - alpha
         drawables = []
         for item in (plan.order_b if second_half else plan.order_a):
             if item.source == "blend":
-                geometry = [blended[slot] for slot in item.slots]
-            elif item.source == ("carry_b" if second_half else "carry_a"):
-                geometry = [carried[slot] for slot in item.slots]
+                data = blended
+            elif item.source == carried_source:
+                data = carried
             else:
                 continue
-            if geometry:
-                drawables.append(_item_drawable(plan.path, item, geometry, alpha, z))
+            if not item.rows or data is None:
+                continue
+            style = item.style
+            assert style is not None
+            fields = (style.fields_b if second_half else style.fields_a).copy()
+            if item.kind == "fill":
+                fields["paths"] = tuple(data[start:stop] for start, stop in item.rows)
+            else:
+                start, stop = item.rows[0]
+                fields["paths"] = (data[start:stop],)
+                assert style.width_start is not None
+                width = (blend_value(style.width_start, style.width_end, alpha) if at_end
+                         else rest * style.width_start + alpha * style.width_end)
+                fields["stroke_width"] = width if width > 0.0 else 0.0
+            fields["color"] = style.colour if style.colour is not None else (
+                blend_colour(style.colour_start, style.colour_end, alpha))
+            opacity = (blend_value(style.opacity_start, style.opacity_end, alpha) if at_end
+                       else rest * style.opacity_start + alpha * style.opacity_end)
+            opacity = opacity if opacity > 0.0 else 0.0  # _unit: NaN and below 0 give 0
+            fields["opacity"] = opacity if opacity < 1.0 else 1.0
+            fields["z"] = z
+            drawables.append(_drawable(fields))
         return drawables
-
-
-def _item_drawable(path: str, item: _Item, geometry: list[FloatArray], alpha: float,
-                   z: float) -> Drawable:
-    """The drawable of one item at ``alpha`` (styles blended where both keys have one)."""
-    second_half = alpha >= SWITCH_ALPHA
-    if item.kind == "fill":
-        region_a, region_b = item.region_a, item.region_b
-        first = region_a if region_a is not None else region_b
-        last = region_b if region_b is not None else region_a
-        assert first is not None and last is not None
-        return Drawable(
-            layer=path, kind="fill", paths=tuple(geometry),
-            color=blend_colour(first.fill, last.fill, alpha),
-            opacity=_unit(blend_value(first.opacity, last.opacity, alpha)), closed=True,
-            fill_rule=last.fill_rule if second_half else first.fill_rule,
-            source_a=region_a.id if region_a is not None else None,
-            source_b=region_b.id if region_b is not None else None, z=z)
-    curve_a, curve_b = item.curve_a, item.curve_b
-    first_curve = curve_a if curve_a is not None else curve_b
-    last_curve = curve_b if curve_b is not None else curve_a
-    assert first_curve is not None and last_curve is not None
-    colour_a, colour_b = first_curve.stroke, last_curve.stroke
-    opacity_a = first_curve.opacity if colour_a is not None else 0.0
-    opacity_b = last_curve.opacity if colour_b is not None else 0.0
-    colour = blend_colour(colour_a or colour_b or "#000000", colour_b or colour_a or "#000000",
-                          alpha)
-    return Drawable(
-        layer=path, kind="stroke", paths=(geometry[0],), color=colour,
-        opacity=_unit(blend_value(opacity_a, opacity_b, alpha)),
-        stroke_width=max(0.0, blend_value(first_curve.stroke_width, last_curve.stroke_width,
-                                          alpha)),
-        closed=last_curve.closed if second_half else first_curve.closed,
-        source_a=curve_a.id if curve_a is not None else None,
-        source_b=curve_b.id if curve_b is not None else None, z=z,
-        guide=item.kind == "guide")
 
 
 def plan_span(scene: Scene, project: Project, pair: PairCorrespondence,
@@ -655,15 +760,16 @@ def span_frames(scene: Scene, project: Project, pair: PairCorrespondence,
     frames = (scene.keys[pair.key_i].frame, scene.keys[pair.key_j].frame)
     span = (pair.key_i, pair.key_j)
     result = []
-    if include_keys:
-        result.append(_key_frame(scene, project, pair.key_i, span, 0.0))
-    if frames[1] - frames[0] > 1:
-        plan = plan_span(scene, project, pair, timings)
-        numbers, alphas = plan.alphas()
-        for number, alpha in zip(numbers[1:-1], alphas[1:-1], strict=True):
-            result.append(plan.frame(float(alpha), number))
-    if include_keys:
-        result.append(_key_frame(scene, project, pair.key_j, span, 1.0))
+    with _collector_paused():
+        if include_keys:
+            result.append(_key_frame(scene, project, pair.key_i, span, 0.0))
+        if frames[1] - frames[0] > 1:
+            plan = plan_span(scene, project, pair, timings)
+            numbers, alphas = plan.alphas()
+            for number, alpha in zip(numbers[1:-1], alphas[1:-1], strict=True):
+                result.append(plan.frame(float(alpha), number))
+        if include_keys:
+            result.append(_key_frame(scene, project, pair.key_j, span, 1.0))
     return result
 
 
@@ -700,21 +806,22 @@ def scene_frames(scene: Scene, project: Project, pairs: Sequence[PairCorresponde
         return [key_frame(scene, project, 0)]
     by_keys = {(pair.key_i, pair.key_j): pair for pair in pairs}
     result: list[Frame] = []
-    if wanted is None or first in wanted:
-        result.append(_key_frame(scene, project, 0, (0, 1), 0.0))
-    for key_i, key_j in scene.pairs:
-        start, stop = scene.keys[key_i].frame, scene.keys[key_j].frame
-        inside = [number for number in range(start + 1, stop)
-                  if wanted is None or number in wanted]
-        if inside:
-            pair = by_keys.get((key_i, key_j))
-            if pair is None:
-                raise ValueError(f"no correspondence for keys {key_i} and {key_j} "
-                                 f"(frames {start} and {stop})")
-            plan = plan_span(scene, project, pair, timings)
-            numbers, alphas = plan.alphas()
-            alpha_of = dict(zip(numbers, alphas.tolist(), strict=True))
-            result.extend(plan.frame(alpha_of[number], number) for number in inside)
-        if wanted is None or stop in wanted:
-            result.append(_key_frame(scene, project, key_j, (key_i, key_j), 1.0))
+    with _collector_paused():
+        if wanted is None or first in wanted:
+            result.append(_key_frame(scene, project, 0, (0, 1), 0.0))
+        for key_i, key_j in scene.pairs:
+            start, stop = scene.keys[key_i].frame, scene.keys[key_j].frame
+            inside = [number for number in range(start + 1, stop)
+                      if wanted is None or number in wanted]
+            if inside:
+                pair = by_keys.get((key_i, key_j))
+                if pair is None:
+                    raise ValueError(f"no correspondence for keys {key_i} and {key_j} "
+                                     f"(frames {start} and {stop})")
+                plan = plan_span(scene, project, pair, timings)
+                numbers, alphas = plan.alphas()
+                alpha_of = dict(zip(numbers, alphas.tolist(), strict=True))
+                result.extend(plan.frame(alpha_of[number], number) for number in inside)
+            if wanted is None or stop in wanted:
+                result.append(_key_frame(scene, project, key_j, (key_i, key_j), 1.0))
     return result

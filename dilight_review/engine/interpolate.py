@@ -196,6 +196,11 @@ class BlendBatch:
             out[self._after] = new_r + (1.0 - alpha) * first_r + alpha * second_r
         return out
 
+    def rows(self) -> list[tuple[int, int]]:
+        """``(start, stop)`` rows of each pair in the concatenated arrays."""
+        stops = np.cumsum(self._sizes).tolist()
+        return list(zip([0, *stops][:len(stops)], stops, strict=True))
+
     def split(self, concatenated: FloatArray) -> list[FloatArray]:
         """Cut a concatenated ``(Σ(3n+1), 2)`` array back into one array per pair."""
         if not self._sizes:

@@ -26,8 +26,11 @@ changes and a bound on the derivatives (from control-point differences) cannot c
 (the others keep the determinant the earlier levels passed); when it is not above
 :data:`MIN_JACOBIAN` somewhere, the level's own control points are damped (halved, up to
 :data:`MAX_DAMPING_STEPS` times). A level that folds even then is dropped and the
-refinement stops there. Outside the lattice the warp is continued by its value on the
-lattice's boundary (coordinates are clamped), which keeps it continuous and does not fold.
+refinement stops there. The check is on a grid, so a fold narrower than its spacing could
+slip through; the derivative bound, where it clears a cell, holds everywhere in it.
+Outside the lattice the warp is continued by its value on the lattice's boundary
+(coordinates are clamped): continuous, and far from the drawing (the lattice covers the
+drawings plus :data:`MARGIN_FRACTION` of their size on each side).
 """
 
 from __future__ import annotations
@@ -258,25 +261,41 @@ def _cells_proven_safe(control: FloatArray, spacing: float) -> npt.NDArray[np.bo
     return (low > MIN_JACOBIAN) & (g_xx < 1.0) & (g_yy < 1.0)
 
 
-def _approximate(points: FloatArray, values: FloatArray, origin: tuple[float, float],
-                 spacing: float, cells: tuple[int, int]) -> FloatArray:
-    """One BA level: control points ``(my+3, mx+3, 2)`` approximating ``values`` ``(N, 2)``."""
+def _level_weights(points: FloatArray, origin: tuple[float, float], spacing: float,
+                   cells: tuple[int, int]) -> tuple[IntArray, FloatArray]:
+    """Where points fall on one level's lattice: flat control indices ``(N, 16)`` and the
+    tensor-product weights ``B_k(s)B_l(t)`` ``(N, 16)`` (row-major 4 × 4 stencil)."""
     mx, my = cells
     probe = MFFDWarp(origin, spacing, np.zeros((my + 3, mx + 3, 2)))
     flat, s, t = probe._gather(points)
-    w = (_basis(t)[:, :, None] * _basis(s)[:, None, :]).reshape(-1, 16)
-    w2 = w * w
+    return flat, (_basis(t)[:, :, None] * _basis(s)[:, None, :]).reshape(-1, 16)
+
+
+def _approximate(flat: IntArray, weights: FloatArray, values: FloatArray,
+                 cells: tuple[int, int]) -> FloatArray:
+    """One BA level: control points ``(my+3, mx+3, 2)`` approximating ``values`` ``(N, 2)``
+    at points with lattice indices ``flat`` and weights ``weights`` (both ``(N, 16)``)."""
+    mx, my = cells
+    w2 = weights * weights
     total = w2.sum(axis=1)  # > 0: the 16 weights are non-negative and sum to 1
     size = (my + 3) * (mx + 3)
-    denominator = np.bincount(flat.ravel(), weights=w2.ravel(), minlength=size)
+    indices = flat.ravel()
+    denominator = np.bincount(indices, weights=w2.ravel(), minlength=size)
     control = np.zeros((size, 2))
     touched = denominator > 0.0
+    w3 = w2 * weights
     for axis in range(2):
-        numerator = np.bincount(flat.ravel(),
-                                weights=(w2 * w * (values[:, axis] / total)[:, None]).ravel(),
-                                minlength=size)
+        numerator = np.bincount(indices, weights=(w3 * (values[:, axis] / total)[:, None]
+                                                  ).ravel(), minlength=size)
         control[touched, axis] = numerator[touched] / denominator[touched]
     return control.reshape(my + 3, mx + 3, 2)
+
+
+def _at_points(control: FloatArray, flat: IntArray, weights: FloatArray) -> FloatArray:
+    """A lattice's values ``(N, 2)`` at points given by their indices and weights."""
+    values = control.reshape(-1, 2)
+    return np.stack(((weights * values[:, 0][flat]).sum(axis=1),
+                     (weights * values[:, 1][flat]).sum(axis=1)), axis=-1)
 
 
 def _median_spacing(points: FloatArray) -> float:
@@ -345,13 +364,15 @@ def fit_mffd(source: npt.ArrayLike, target: npt.ArrayLike, *,
             break
         cells = (cells0[0] * 2**level, cells0[1] * 2**level)
         base = control if level == 0 else refine(control)
-        step = _approximate(src, residual, origin, spacing, cells)
+        flat, weights = _level_weights(src, origin, spacing, cells)
+        step = _approximate(flat, weights, residual, cells)
         # earlier levels passed the check everywhere; only cells this level moves can fold,
         # and of those only the ones the derivative bound cannot clear need the grid
         touched = _cells_touched(step)
         accepted = None
         for damping in range(MAX_DAMPING_STEPS + 1):
-            candidate = MFFDWarp(origin, spacing, base + step * 0.5**damping)
+            factor = 0.5**damping
+            candidate = MFFDWarp(origin, spacing, base + step * factor)
             doubtful = touched & ~_cells_proven_safe(candidate.control, spacing)
             if not doubtful.any() or candidate.is_one_to_one(cells=doubtful):
                 accepted = candidate
@@ -360,6 +381,7 @@ def fit_mffd(source: npt.ArrayLike, target: npt.ArrayLike, *,
             break
         control, warp = accepted.control, accepted
         levels = level + 1
-        residual = dst - warp(src)
+        # refinement is exact: the new lattice adds just the (damped) step at the points
+        residual = residual - factor * _at_points(step, flat, weights)
         largest = float(np.sqrt((residual**2).sum(axis=1)).max())
     return MFFDWarp(warp.origin, warp.spacing, warp.control, levels, largest)

@@ -82,15 +82,22 @@ def intermediate_similarity(similarity: Similarity, pivot_i: Point, pivot_j: Poi
     inverse_scale = 1.0 / similarity.scale
     scale = (1.0 - alpha) * inverse_scale + alpha
     angle = (1.0 - alpha) * -similarity.angle
-    q_i = np.asarray(pivot_i, dtype=np.float64)
-    o_j = np.asarray(pivot_j, dtype=np.float64)
-    carried = similarity.apply(q_i)
-    blend_pivot = (1.0 - alpha) * carried + alpha * o_j
-    frame_pivot = (1.0 - alpha) * q_i + alpha * o_j
-    linear = Similarity(scale, angle, 0.0, 0.0)
-    moved = linear.apply(blend_pivot)
-    return Similarity(scale, angle, float(frame_pivot[0] - moved[0]),
-                      float(frame_pivot[1] - moved[1]))
+    # plain float arithmetic, term for term what Similarity.apply does on arrays
+    qx, qy = float(pivot_i[0]), float(pivot_i[1])
+    ox, oy = float(pivot_j[0]), float(pivot_j[1])
+    c = similarity.scale * math.cos(similarity.angle)
+    s = similarity.scale * math.sin(similarity.angle)
+    carried_x = c * qx - s * qy + similarity.tx
+    carried_y = s * qx + c * qy + similarity.ty
+    blend_x = (1.0 - alpha) * carried_x + alpha * ox
+    blend_y = (1.0 - alpha) * carried_y + alpha * oy
+    frame_x = (1.0 - alpha) * qx + alpha * ox
+    frame_y = (1.0 - alpha) * qy + alpha * oy
+    c = scale * math.cos(angle)
+    s = scale * math.sin(angle)
+    moved_x = c * blend_x - s * blend_y + 0.0
+    moved_y = s * blend_x + c * blend_y + 0.0
+    return Similarity(scale, angle, frame_x - moved_x, frame_y - moved_y)
 
 
 @dataclass(frozen=True)

@@ -11,10 +11,12 @@ minimises ``Σ |A(x_k) − y_k|²`` over all similarities without reflection.
    origin, and key i's are scaled by ``max(w_j, h_j) / max(w_i, h_i)`` (control-point
    bounding boxes);
 2. for each trial rotation ``k·step`` (45° by default) of key i's normalised guides, Eq. (1)
-   distances to key j's and a maximum-cardinality, minimum-distance matching (the paper's
-   search). For the :data:`REFINED_TRIALS` best trials, the similarity fitted on those
-   pairs is applied and the matching solved again (:data:`REFINE_ROUNDS` times), so that a
-   rotation between two trial angles is not judged by its up to 22.5° error;
+   distances to key j's (at a common count of :data:`HYPOTHESIS_SAMPLES` samples, all
+   trials in one array operation) and an unthresholded assignment (the paper's search).
+   For the :data:`REFINED_TRIALS` best trials, the similarity fitted on those pairs is
+   applied and the maximum-cardinality, minimum-distance matching solved again with exact
+   Eq. (1), so that a rotation between two trial angles is not judged by its up to 22.5°
+   error;
 3. a second family of starting points does not rely on the normalisation (which one
    guideline drawn in one key only can throw far off): for pairs of long guidelines, the
    similarity carrying one onto the other (:func:`_pair_hypotheses`); its best few are
@@ -24,7 +26,8 @@ minimises ``Σ |A(x_k) − y_k|²`` over all similarities without reflection.
    pairs. Totals are comparable across candidates: they are all measured in key j's
    frame and, at equal cardinality, sum the same number of terms;
 5. A is fitted on the original samples of the matched pairs (Eq. 2), the samples ``p_j``
-   reversed where the pair runs the other way.
+   reversed where the pair runs the other way, and the matching solved again under it
+   (:data:`REFINE_ROUNDS` times at most, until it stops changing).
 """
 
 from __future__ import annotations
@@ -53,22 +56,24 @@ BoolArray = npt.NDArray[np.bool_]
 #: The paper's rotation step (section 4.1): 45°, 8 trials.
 DEFAULT_ROTATION_STEP_DEG = 45.0
 
-#: Match → fit → match again rounds per trial rotation. Two rounds take a trial from up to
-#: 22.5° off to the fitted rotation; more seldom change a matching.
+#: Match → fit → match again rounds for the winning candidate (each candidate gets one
+#: round before they are compared). Two rounds take a trial from up to 22.5° off to the
+#: fitted rotation; more seldom change a matching.
 REFINE_ROUNDS = 2
 
-#: How many of the best trial rotations (by their unrefined total distance) are refined.
-#: The true rotation is within half a step of some trial; refining the best three keeps
-#: the search robust to a symmetric drawing whose wrong trial scores well unrefined.
+#: How many of the best trial rotations (by their unrefined total distance), and of the
+#: best single-pair hypotheses, are refined and compared. The true rotation is within half
+#: a step of some trial; keeping two guards against a symmetric drawing whose wrong trial
+#: scores well unrefined (three scored the same on the benchmark).
 REFINED_TRIALS = 2
 
 #: Single-pair hypotheses: the longest curves of each side that propose one (every pair of
-#: them, both directions: 2·8·8 = 128 hypotheses), and the samples per curve that score them.
-HYPOTHESIS_CURVES = 8
+#: them, both directions: 2·6·6 = 72 hypotheses), and the samples per curve that score them.
+HYPOTHESIS_CURVES = 6
 HYPOTHESIS_SAMPLES = 16
 
 #: Single-pair hypotheses are scored on the matching of this many longest curves per side.
-SCORING_CURVES = 16
+SCORING_CURVES = 12
 
 #: Largest number of curves per side used to score the trial rotations (the longest ones).
 #: Guidelines are few; when the final art stands in for them, its longest strokes carry the

@@ -87,35 +87,17 @@ class Easing:
     def parameter_at(self, x: npt.ArrayLike) -> FloatArray:
         """The Bézier parameter ``t`` with ``x(t) = x``, same shape as ``x`` (clipped to [0, 1]).
 
-        Safeguarded Newton iteration: each step keeps a bracket ``[lo, hi]`` around the root
-        and falls back to bisection when the Newton step leaves it or the slope vanishes.
+        Safeguarded Newton iteration (:func:`_solve_parameter`). For ``x > 0.5`` the mirrored
+        curve is solved (``1 − x(1 − s)`` for ``1 − x``, both exact in floating point), so
+        that near ``x = 1``, where floats are coarse, ``t`` is as well resolved as near 0.
         """
         target = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
-        # above x = 1/2 the residual is taken as (1 − target) − (1 − x(t)), both sides exact
-        # to relative precision: near a flat top (x2 = 1) 1 − x is far below one ulp of 1
         upper = target > 0.5
-        complement = 1.0 - target
-        low = np.zeros_like(target)
-        high = np.ones_like(target)
-        t = target.copy()
-        for _ in range(MAX_ITERATIONS):
-            residual = np.where(upper, complement - _complement(self.x1, self.x2, t),
-                                _coordinate(self.x1, self.x2, t) - target)
-            slope = _slope(self.x1, self.x2, t)
-            # a small residual only pins t down where x(t) is not flat: near an end with
-            # x1 = 0 or x2 = 1 the residual is tiny over a wide range of t
-            close = ((np.abs(residual) <= RESIDUAL_TOLERANCE)
-                     & (np.abs(residual) <= PARAMETER_TOLERANCE * np.abs(slope)))
-            done = close | (high - low <= PARAMETER_TOLERANCE)
-            if bool(np.all(done)):
-                break
-            low = np.where(residual < 0.0, t, low)
-            high = np.where(residual > 0.0, t, high)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                newton = t - residual / slope
-            inside = (slope > 0.0) & (newton > low) & (newton < high)
-            step = np.where(inside, newton, 0.5 * (low + high))
-            t = np.where(done, t, step)
+        t = _solve_parameter(self.x1, self.x2, np.where(upper, 0.0, target))
+        if bool(upper.any()):
+            mirrored = _solve_parameter(1.0 - self.x2, 1.0 - self.x1,
+                                        np.where(upper, 1.0 - target, 0.0))
+            t = np.where(upper, 1.0 - mirrored, t)
         return t
 
     def __call__(self, x: npt.ArrayLike) -> FloatArray:
@@ -133,6 +115,35 @@ class Easing:
     def at(self, x: float) -> float:
         """``y`` at one ``x``."""
         return float(self(np.array([x]))[0])
+
+
+def _solve_parameter(c1: float, c2: float, target: FloatArray) -> FloatArray:
+    """``t`` in [0, 1] with ``_coordinate(c1, c2, t) = target`` (``c1``, ``c2`` in [0, 1]).
+
+    Safeguarded Newton iteration: each step keeps a bracket ``[lo, hi]`` around the root
+    and falls back to bisection when the Newton step leaves it or the slope vanishes.
+    """
+    low = np.zeros_like(target)
+    high = np.ones_like(target)
+    t = target.copy()
+    for _ in range(MAX_ITERATIONS):
+        residual = _coordinate(c1, c2, t) - target
+        slope = _slope(c1, c2, t)
+        # a small residual only pins t down where x(t) is not flat: near an end with
+        # c1 = 0 the residual is tiny over a wide range of t
+        close = ((np.abs(residual) <= RESIDUAL_TOLERANCE)
+                 & (np.abs(residual) <= PARAMETER_TOLERANCE * np.abs(slope)))
+        done = close | (high - low <= PARAMETER_TOLERANCE)
+        if bool(np.all(done)):
+            break
+        low = np.where(residual < 0.0, t, low)
+        high = np.where(residual > 0.0, t, high)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = t - residual / slope
+        inside = (slope > 0.0) & (newton > low) & (newton < high)
+        step = np.where(inside, newton, 0.5 * (low + high))
+        t = np.where(done, t, step)
+    return t
 
 
 def _coordinate(c1: float, c2: float, t: FloatArray) -> FloatArray:
