@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from typing import Any
 
 import click
@@ -42,24 +41,16 @@ def cli() -> None:
 
 
 def _register() -> None:
+    from dilight_review.commands.export import export_command
+    from dilight_review.commands.match import lighttable_command, match_command
+    from dilight_review.commands.review import review_command
     from dilight_review.commands.scene import convert_command, info_command, init_command
 
-    cli.add_command(info_command, "info")
-    cli.add_command(init_command, "init")
-    cli.add_command(convert_command, "convert")
-    for module_name, command_name, attribute in (
-        ("dilight_review.commands.match", "match", "match_command"),
-        ("dilight_review.commands.match", "lighttable", "lighttable_command"),
-        ("dilight_review.commands.export", "export", "export_command"),
-        ("dilight_review.commands.review", "review", "review_command"),
-    ):
-        try:
-            module = __import__(module_name, fromlist=[attribute])
-        except ModuleNotFoundError as error:
-            if error.name and error.name.startswith("dilight_review"):
-                continue
-            raise
-        cli.add_command(getattr(module, attribute), command_name)
+    for name, command in (("info", info_command), ("init", init_command),
+                          ("convert", convert_command), ("match", match_command),
+                          ("lighttable", lighttable_command), ("export", export_command),
+                          ("review", review_command)):
+        cli.add_command(command, name)
 
 
 _register()
@@ -72,4 +63,3 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
-    sys.exit(0)
