@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import inspect
 import itertools
 import json
 import math
@@ -61,10 +60,9 @@ from dilight_review.scene.model import Key, Layer, LayerKey, Scene
 from dilight_review.scene.project import Project
 from dilight_review.session import Session
 
-#: Stages reported for Table 1, in order (names of the ``timings`` keys).
-STAGES = ("guides", "warp", "art", "equalisation", "interpolation")
-#: The correspondence as one stage (when the engine reports no split of its own).
-STAGE_CORRESPONDENCE = "correspondence"
+#: Stages reported for Table 1, in order (names of the engines' ``timings`` keys).
+STAGES = (correspond.STAGE_GUIDES, correspond.STAGE_WARP, correspond.STAGE_ART,
+          "equalisation", "interpolation")
 
 #: The goals the figures are read against.
 GOAL_TABLE_RATIO = 0.25
@@ -154,38 +152,19 @@ def _median(values: Sequence[float]) -> float:
     return float(statistics.median(values)) if values else math.nan
 
 
-def _supports_timings() -> bool:
-    """Whether ``correspond_pair`` reports its own stages (a ``timings`` argument)."""
-    return "timings" in inspect.signature(correspond.correspond_pair).parameters
-
-
 def correspond_all(scene: Scene, project: Project,
                    timings: dict[str, float] | None = None) -> list[PairCorrespondence]:
     """Every consecutive key pair corresponded; stages added to ``timings`` when given."""
-    split = timings is not None and _supports_timings()
-    start = time.perf_counter()
-    if split:
-        pairs = [correspond.correspond_pair(scene, key_i, key_j, project,
-                                            timings=timings)  # type: ignore[call-arg]
-                 for key_i, key_j in scene.pairs]
-    else:
-        pairs = [correspond.correspond_pair(scene, key_i, key_j, project)
-                 for key_i, key_j in scene.pairs]
-    if timings is not None and not split:
-        timings[STAGE_CORRESPONDENCE] = (timings.get(STAGE_CORRESPONDENCE, 0.0)
-                                         + time.perf_counter() - start)
-    return pairs
+    return [correspond.correspond_pair(scene, key_i, key_j, project, timings=timings)
+            for key_i, key_j in scene.pairs]
 
 
 def _stage_split(raw: dict[str, float]) -> dict[str, float]:
     """Engine timings (seconds) as the reported stages (ms): the span set-up other than
-    equalisation ("preparation") counts as interpolation."""
-    stages = {name: 1e3 * raw.get(name, 0.0) for name in ("guides", "warp", "art")}
-    if STAGE_CORRESPONDENCE in raw:
-        stages = {STAGE_CORRESPONDENCE: 1e3 * raw[STAGE_CORRESPONDENCE]}
-    stages["equalisation"] = 1e3 * raw.get("equalisation", 0.0)
-    stages["interpolation"] = 1e3 * (raw.get("interpolation", 0.0)
-                                     + raw.get("preparation", 0.0))
+    equalisation ("preparation": motions, blend batches, carried curves) counts as
+    interpolation."""
+    stages = {name: 1e3 * raw.get(name, 0.0) for name in STAGES}
+    stages["interpolation"] += 1e3 * raw.get("preparation", 0.0)
     return stages
 
 
@@ -209,8 +188,10 @@ def run_table(repeat: int) -> list[dict[str, Any]]:
         project = Project()
         totals: list[float] = []
         splits: list[dict[str, float]] = []
-        pairs: list[PairCorrespondence] = []
+        recall = precision = math.nan
+        frame_count = 0
         for attempt in range(repeat + 1):
+            # each run starts from the same state: nothing prepared, no earlier results alive
             correspond.clear_prepared_cache()
             gc.collect()
             raw: dict[str, float] = {}
@@ -218,17 +199,19 @@ def run_table(repeat: int) -> list[dict[str, Any]]:
             pairs = correspond_all(scene, project, raw)
             frames = scene_frames(scene, project, pairs, timings=raw)
             elapsed = time.perf_counter() - start
+            frame_count = len(frames)
+            recall, precision = _accuracy(pairs, truth)
+            del pairs, frames
             if attempt == 0:
                 continue  # warm-up
             totals.append(1e3 * elapsed)
             splits.append(_stage_split(raw))
-        recall, precision = _accuracy(pairs, truth)
         ours = _median(totals)
         stages = {name: _median([split[name] for split in splits]) for name in splits[0]}
         rows.append({
             "name": row.name, "layers": row.layers, "guides": row.guides,
             "curves": row.curves, "keys": row.keys, "inbetweens": row.inbetweens,
-            "frames": len(frames), "ours_ms": ours, "paper_ms": row.paper_ms,
+            "frames": frame_count, "ours_ms": ours, "paper_ms": row.paper_ms,
             "ratio": ours / row.paper_ms, "stages": stages,
             "runs_ms": totals, "recall": recall, "precision": precision,
         })

@@ -41,8 +41,7 @@ def segments(points: FloatArray) -> FloatArray:
 
 def segment_lengths(points: FloatArray) -> FloatArray:
     """Approximate arc length of each segment, shape ``(n,)``, canvas units."""
-    polylines = np.einsum("mk,nkd->nmd", _LENGTH_BASIS, segments(points))
-    return np.linalg.norm(np.diff(polylines, axis=1), axis=2).sum(axis=1)
+    return segment_lengths_many(segments(points))
 
 
 def parameter_breaks(points: FloatArray) -> FloatArray:
@@ -162,8 +161,7 @@ def parameter_breaks_batch(points: FloatArray) -> FloatArray:
     count = (points.shape[1] - 1) // 3
     index = 3 * np.arange(count)[:, None] + np.arange(4)[None, :]
     control = points[:, index]  # (K, n, 4, 2)
-    polylines = np.einsum("mk,bnkd->bnmd", _LENGTH_BASIS, control)
-    lengths = np.linalg.norm(np.diff(polylines, axis=2), axis=3).sum(axis=2)  # (K, n)
+    lengths = segment_lengths_many(control.reshape(-1, 4, 2)).reshape(points.shape[0], count)
     totals = lengths.sum(axis=1, keepdims=True)
     usable = (totals > 0.0) & np.isfinite(totals)
     safe_totals = np.where(usable, totals, 1.0)
@@ -221,6 +219,8 @@ class CurveBatch:
                              else np.zeros((0, 2)))
         with_segments = counts > 0
         self._curves_with_segments = np.flatnonzero(with_segments)
+        #: arc length of each curve, ``(N,)`` (0 for a one-point curve).
+        self.lengths = np.zeros(self.size)
         if not with_segments.any():
             self._segments = np.zeros((0, 4, 2))
             return
@@ -235,6 +235,7 @@ class CurveBatch:
         self._segments = flat[starts[:, None] + np.arange(4)[None, :]]
         lengths = segment_lengths_many(self._segments)
         totals = np.bincount(owner, weights=lengths, minlength=used.shape[0])
+        self.lengths[self._curves_with_segments] = totals
         usable = (totals > 0.0) & np.isfinite(totals)
         safe = np.where(usable, totals, 1.0)
         shares = np.where(usable[owner], 0.999 * lengths / safe[owner] + 0.001 / used[owner],
@@ -255,6 +256,9 @@ class CurveBatch:
         interior[last] = False
         self._interior_keys = (2.0 * owner + self._ends)[interior]
         self._interior_before = np.cumsum(np.concatenate(([0], used - 1)))[:-1]
+        # position of each curve among those with segments (-1: a one-point curve)
+        self._rank = np.full(self.size, -1, dtype=np.intp)
+        self._rank[self._curves_with_segments] = np.arange(self._curves_with_segments.shape[0])
 
     def sample(self, count: int, members: npt.ArrayLike | None = None) -> FloatArray:
         """Curves at ``t = k/(count−1)``, as :func:`sample_uniform`.
@@ -266,31 +270,67 @@ class CurveBatch:
         Returns:
             the samples, shape ``(N, count, 2)`` or ``(M, count, 2)``.
         """
-        wanted = (np.arange(self.size) if members is None
-                  else np.asarray(members, dtype=np.intp).ravel())
-        result = np.repeat(self.first_points[wanted][:, None, :], count, axis=1)
-        if self._segments.shape[0] == 0 or wanted.shape[0] == 0:
-            return result
-        # positions of the wanted curves among those with segments
-        rank = np.full(self.size, -1, dtype=np.intp)
-        rank[self._curves_with_segments] = np.arange(self._curves_with_segments.shape[0])
-        place = rank[wanted]
-        has_segments = place >= 0
-        place = place[has_segments]
-        t = np.linspace(0.0, 1.0, count)
+        t = _uniform_parameters(count)
+        if members is None and self._segments.shape[0] and (
+                self._curves_with_segments.shape[0] == self.size):
+            # every curve has segments: no one-point curve to fill in
+            place = self._rank
+            has_segments: npt.NDArray[np.bool_] | None = None
+            result = None
+        else:
+            wanted = (np.arange(self.size) if members is None
+                      else np.asarray(members, dtype=np.intp).ravel())
+            result = np.repeat(self.first_points[wanted][:, None, :], count, axis=1)
+            if self._segments.shape[0] == 0 or wanted.shape[0] == 0:
+                return result
+            # positions of the wanted curves among those with segments
+            place = self._rank[wanted]
+            has_segments = place >= 0
+            place = place[has_segments]
         keys = 2.0 * place[:, None] + t[None, :]  # (C, count)
         local_index = np.searchsorted(self._interior_keys, keys, side="right") - (
             self._interior_before[place][:, None])
         segment = self._first_segment[place][:, None] + local_index
         low, high = self._starts[segment], self._ends[segment]
         width = high - low
-        local = np.where(width > 0, (t[None, :] - low) / np.where(width > 0, width, 1.0), 0.0)
+        positive = width > 0
+        if bool(positive.all()):
+            local = (t[None, :] - low) / width
+        else:
+            local = np.where(positive, (t[None, :] - low) / np.where(positive, width, 1.0), 0.0)
         basis = bernstein(np.clip(local, 0.0, 1.0))  # (C, count, 4)
-        result[has_segments] = np.einsum("cmk,cmkd->cmd", basis, self._segments[segment])
+        points = np.einsum("cmk,cmkd->cmd", basis, self._segments[segment])
+        if result is None:
+            return points
+        result[has_segments] = points
         return result
 
 
+_UNIFORM: dict[int, FloatArray] = {}
+
+
+def _uniform_parameters(count: int) -> FloatArray:
+    """``linspace(0, 1, count)``, made once per count (read-only)."""
+    found = _UNIFORM.get(count)
+    if found is None:
+        found = np.linspace(0.0, 1.0, count)
+        found.setflags(write=False)
+        if len(_UNIFORM) < 4096:
+            _UNIFORM[count] = found
+    return found
+
+
 def segment_lengths_many(segment_array: FloatArray) -> FloatArray:
-    """Approximate arc length of segments ``(S, 4, 2)``; returns ``(S,)`` canvas units."""
-    polylines = np.einsum("mk,nkd->nmd", _LENGTH_BASIS, segment_array)
-    return np.linalg.norm(np.diff(polylines, axis=1), axis=2).sum(axis=1)
+    """Approximate arc length of segments ``(S, 4, 2)``; returns ``(S,)`` canvas units.
+
+    Each segment is the length of its polyline through ``LENGTH_SAMPLES_PER_SEGMENT + 1``
+    points; all segments' points come from one matrix product.
+    """
+    count = segment_array.shape[0]
+    if count == 0:
+        return np.zeros(0)
+    controls = np.ascontiguousarray(np.swapaxes(segment_array, 0, 1)).reshape(4, -1)
+    points = (_LENGTH_BASIS @ controls).reshape(_LENGTH_BASIS.shape[0], count, 2)
+    steps = points[1:] - points[:-1]
+    steps *= steps
+    return np.sqrt(steps[..., 0] + steps[..., 1]).sum(axis=0)

@@ -69,9 +69,11 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 import weakref
 from collections import OrderedDict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -81,8 +83,6 @@ from scipy.spatial import cKDTree
 
 from dilight_review.engine.bezier import (
     CurveBatch,
-    segment_lengths_many,
-    segments,
 )
 from dilight_review.engine.distance import (
     SAMPLES_PER_SEGMENT,
@@ -172,6 +172,31 @@ MAX_PROBE_CURVES = 1500
 MAX_MFFD_SAMPLES_PER_CURVE = 400
 
 Side = Literal["a", "b"]
+
+#: Stage names of the optional ``timings`` of :func:`prepare_layer`, :func:`solve_layer` and
+#: :func:`correspond_pair`: guideline matching (A; for a layer without guidelines, the
+#: search over its longest strokes), the warp (M, with its refinement rounds; for a layer
+#: without guidelines, the alternation of matching and fitting) and the final-art stage
+#: (carrying the art, its distances and the matching).
+STAGE_GUIDES = "guides"
+STAGE_WARP = "warp"
+STAGE_ART = "art"
+
+Timings = dict[str, float]
+
+
+@contextmanager
+def _timed(timings: Timings | None, stage: str) -> Iterator[None]:
+    """Add the seconds spent in the block to ``timings[stage]`` (when timings are asked)."""
+    if timings is None:
+        yield
+        return
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[stage] = timings.get(stage, 0.0) + time.perf_counter() - start
+
 
 
 @dataclass(frozen=True)
@@ -438,13 +463,14 @@ def _dense_pair_samples(curves_a: Sequence[FloatArray], curves_b: Sequence[Float
     rows = np.array([r for r, _ in pairs], dtype=np.intp)
     columns = np.array([c for _, c in pairs], dtype=np.intp)
     back = np.asarray(flipped, dtype=bool)
-    segments_a = np.array([(curves_a[r].shape[0] - 1) // 3 for r in rows])
-    segments_b = np.array([(curves_b[c].shape[0] - 1) // 3 for c in columns])
-    counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(segments_a, segments_b), 1)
+    # one batch per side, the pairs' curves in pair order (sampling a curve does not depend
+    # on the other curves of its batch)
+    batch_a = CurveBatch([curves_a[r] for r in rows])
+    batch_b = CurveBatch([curves_b[c] for c in columns])
+    counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(batch_a.segment_counts,
+                                                         batch_b.segment_counts), 1)
     if spacing > 0.0:
-        lengths = np.maximum(
-            _curve_lengths([curves_a[r] for r in rows]),
-            _curve_lengths([curves_b[c] for c in columns]))
+        lengths = np.maximum(batch_a.lengths, batch_b.lengths)
         wanted = np.ceil(lengths / spacing).astype(np.intp) + 1
         wanted = _COUNT_STEP * np.ceil(wanted / _COUNT_STEP).astype(np.intp)
         counts = np.clip(np.maximum(counts, wanted), 1, MAX_MFFD_SAMPLES_PER_CURVE)
@@ -452,25 +478,12 @@ def _dense_pair_samples(curves_a: Sequence[FloatArray], curves_b: Sequence[Float
     from_b: list[FloatArray] = []
     for count in np.unique(counts):
         chosen = np.flatnonzero(counts == count)
-        samples_a = CurveBatch([curves_a[r] for r in rows[chosen]]).sample(int(count))
-        samples_b = CurveBatch([curves_b[c] for c in columns[chosen]]).sample(int(count))
+        samples_a = batch_a.sample(int(count), chosen)
+        samples_b = batch_b.sample(int(count), chosen)
         samples_b = np.where(back[chosen, None, None], samples_b[:, ::-1], samples_b)
         from_a.append(samples_a.reshape(-1, 2))
         from_b.append(samples_b.reshape(-1, 2))
     return np.concatenate(from_a), np.concatenate(from_b)
-
-
-def _curve_lengths(curves: Sequence[FloatArray]) -> FloatArray:
-    """Arc length of each curve, ``(N,)`` canvas units (0 for a one-point curve)."""
-    if not curves:
-        return np.zeros(0)
-    counts = np.array([(c.shape[0] - 1) // 3 for c in curves], dtype=np.intp)
-    if not counts.any():
-        return np.zeros(len(curves))
-    pieces = np.concatenate([segments(c) for c, n in zip(curves, counts, strict=True) if n > 0])
-    owner = np.repeat(np.flatnonzero(counts > 0), counts[counts > 0])
-    lengths = np.bincount(owner, weights=segment_lengths_many(pieces), minlength=len(curves))
-    return lengths.astype(np.float64)
 
 
 def _fit_warp(source: FloatArray, target: FloatArray,
@@ -617,7 +630,7 @@ class _Alignment:
 
 def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
                    bounds: tuple[float, float, float, float] | None, floor: float,
-                   ) -> _Alignment:
+                   timings: Timings | None = None) -> _Alignment:
     """A and M from the final art alone (no guidelines): alternate matching and fitting.
 
     ``art_a`` is key i's art after the parent's similarity; returns A and M for it. The
@@ -627,8 +640,17 @@ def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
     big layer a spread subset of key i's strokes probes key j's.
     """
     dense = max(len(art_a), len(art_b)) <= DENSE_LIMIT
-    similarity = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES,
-                              match_all=dense).similarity
+    with _timed(timings, STAGE_GUIDES):
+        similarity = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES,
+                                  match_all=dense).similarity
+    with _timed(timings, STAGE_WARP):
+        return _art_iterations(art_a, art_b, bounds, floor, similarity)
+
+
+def _art_iterations(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
+                    bounds: tuple[float, float, float, float] | None, floor: float,
+                    similarity: Similarity) -> _Alignment:
+    """:func:`_art_alignment` from the first A on: the alternation of matching and fitting."""
     warp: MFFDWarp | None = None
     probe = _probe_subset(len(art_a))
     whole = len(probe) == len(art_a)
@@ -754,7 +776,8 @@ def _guide_matches(content_i: LayerKey, content_j: LayerKey, matching: GuideMatc
 
 
 def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
-                  parent: LayerCorrespondence | None = None) -> PreparedLayer:
+                  parent: LayerCorrespondence | None = None,
+                  timings: Timings | None = None) -> PreparedLayer:
     """Everything about a layer's correspondence that does not depend on threshold or fixes.
 
     Args:
@@ -764,6 +787,8 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
         key_j: index of key j.
         parent: the parent layer's correspondence for a sub-layer (its full similarity is
             A_p, Eq. 4); ``None`` for a top-level layer.
+        timings: optional dict adding up seconds per stage (:data:`STAGE_GUIDES`,
+            :data:`STAGE_WARP`, :data:`STAGE_ART`).
 
     Returns:
         the prepared layer, to pass to :func:`solve_layer`.
@@ -781,16 +806,20 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     guide_matches: tuple[Match, ...] = ()
     from_art = False
     if len(guides_a) >= MIN_GUIDES and len(guides_b) >= MIN_GUIDES:
-        matching = match_guides(guides_a, guides_b)
-        guide_matches = _guide_matches(content_i, content_j, matching, floor)
-        alignment = _guide_warp(guides_a, guides_b, matching, art_a, art_b, drawing_bounds,
-                                floor)
+        with _timed(timings, STAGE_GUIDES):
+            matching = match_guides(guides_a, guides_b)
+            guide_matches = _guide_matches(content_i, content_j, matching, floor)
+        with _timed(timings, STAGE_WARP):
+            alignment = _guide_warp(guides_a, guides_b, matching, art_a, art_b,
+                                    drawing_bounds, floor)
     elif art_a and art_b:
         from_art = True
-        alignment = _art_alignment(art_a, art_b, drawing_bounds, floor)
-    return _art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
-                      alignment.similarity, alignment.warp, guide_matches, from_art, floor,
-                      alignment.carried, alignment.sampler_b)
+        alignment = _art_alignment(art_a, art_b, drawing_bounds, floor, timings)
+    with _timed(timings, STAGE_ART):
+        return _art_stage(scene, layer, key_i, key_j, content_i, content_j,
+                          parent_similarity, alignment.similarity, alignment.warp,
+                          guide_matches, from_art, floor, alignment.carried,
+                          alignment.sampler_b)
 
 
 def _guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
@@ -957,7 +986,8 @@ def _region_matches(prepared: PreparedLayer, matches: Sequence[Match]) -> tuple[
 
 
 def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
-                fixes: Iterable[Fix] = ()) -> LayerCorrespondence:
+                fixes: Iterable[Fix] = (), timings: Timings | None = None,
+                ) -> LayerCorrespondence:
     """The matching of a prepared layer for a threshold and fixes (cheap).
 
     Args:
@@ -966,10 +996,19 @@ def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
             NaN) for the automatic one.
         fixes: the layer's fixes for this key pair; ones naming curves that are not there
             are ignored.
+        timings: optional dict adding up seconds per stage (the matching is
+            :data:`STAGE_ART`).
 
     Returns:
         the layer's correspondence.
     """
+    with _timed(timings, STAGE_ART):
+        return _solve_prepared(prepared, threshold, fixes)
+
+
+def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
+                    fixes: Iterable[Fix]) -> LayerCorrespondence:
+    """:func:`solve_layer` without the timing."""
     if threshold is not None and math.isnan(threshold):
         threshold = None  # not a threshold: the automatic one
     automatic = threshold is None
@@ -1053,9 +1092,11 @@ def _prepared_size(prepared: PreparedLayer) -> int:
 
 
 def prepare_layer_cached(scene: Scene, layer: str, key_i: int, key_j: int,
-                         parent: LayerCorrespondence | None = None) -> PreparedLayer:
+                         parent: LayerCorrespondence | None = None,
+                         timings: Timings | None = None) -> PreparedLayer:
     """:func:`prepare_layer`, remembered for the same scene object, layer, keys and parent
-    similarity, so that asking again with another threshold or other fixes only solves.
+    similarity, so that asking again with another threshold or other fixes only solves
+    (``timings``, as :func:`prepare_layer`'s, only add up when it is computed).
 
     Scenes are immutable: the same object always gives the same result. Entries are dropped
     least recently used first beyond :data:`PREPARED_CACHE_BYTES`, and never outlive their
@@ -1070,7 +1111,7 @@ def prepare_layer_cached(scene: Scene, layer: str, key_i: int, key_j: int,
         if entry is not None and entry[0]() is scene:
             _CACHE.move_to_end(key)
             return entry[1]
-    prepared = prepare_layer(scene, layer, key_i, key_j, parent)
+    prepared = prepare_layer(scene, layer, key_i, key_j, parent, timings)
     size = _prepared_size(prepared)
     with _CACHE_LOCK:
         _CACHE[key] = (weakref.ref(scene), prepared, size)
@@ -1150,7 +1191,8 @@ def _ordered_layers(scene: Scene, key_i: int, key_j: int,
 
 def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Project,
                     layers: Iterable[str] | None = None,
-                    thresholds: Mapping[str, float] | None = None) -> PairCorrespondence:
+                    thresholds: Mapping[str, float] | None = None, *,
+                    timings: Timings | None = None) -> PairCorrespondence:
     """Every layer's correspondence for one key pair, parents before children.
 
     Args:
@@ -1161,6 +1203,9 @@ def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Project,
         layers: only these layer paths (their parents are computed too, but not returned);
             every layer present in either key when ``None``.
         thresholds: per-layer thresholds in percent, overriding the project's.
+        timings: optional dict adding up seconds per stage (:data:`STAGE_GUIDES`,
+            :data:`STAGE_WARP`, :data:`STAGE_ART`); layers already prepared (cached) cost
+            only their matching.
 
     Returns:
         the correspondences of the asked layers, by path.
@@ -1171,10 +1216,11 @@ def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Project,
         parent_path = _parent_path(scene, path)
         parent = done.get(parent_path) if parent_path is not None else None
         explicit = thresholds.get(path) if thresholds is not None else None
-        prepared = prepare_layer_cached(scene, path, key_i, key_j, parent)
+        prepared = prepare_layer_cached(scene, path, key_i, key_j, parent, timings)
         threshold = explicit if explicit is not None else project.layer_settings(path).threshold
         done[path] = solve_layer(prepared, threshold,
-                                 project.fixes_for(path, prepared.frame_i, prepared.frame_j))
+                                 project.fixes_for(path, prepared.frame_i, prepared.frame_j),
+                                 timings)
     return PairCorrespondence(key_i, key_j, {path: done[path] for path in wanted})
 
 

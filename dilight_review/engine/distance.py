@@ -23,7 +23,7 @@ point, a zero-length curve likewise; nothing divides by a length, so no NaN can 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -156,7 +156,7 @@ class CurveSampler:
             else:
                 count = min(sample_count(int(self.segment_counts.max()), 0),
                             MAX_CENTROID_SAMPLES)
-                values = self.complex_samples(count).mean(axis=1)
+                values = self.complex_samples(count).sum(axis=1) / count
                 self._centroids = np.stack((values.real, values.imag), axis=-1)
         return self._centroids
 
@@ -172,7 +172,8 @@ def _block(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
     flipped = np.empty((rows, columns), dtype=bool)
     if rows == 0 or columns == 0:
         return distance, flipped
-    mean_a, mean_b = za.mean(axis=1), zb.mean(axis=1)
+    # means as sum / n: what ndarray.mean computes, without its per-call overhead
+    mean_a, mean_b = za.sum(axis=1) / count, zb.sum(axis=1) / count
     zb_back = zb[:, ::-1]
     step = max(1, CHUNK_ELEMENTS // max(columns * count, 1))
     for start in range(0, rows, step):
@@ -184,7 +185,8 @@ def _block(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
         dfw = np.abs(forward - shift).sum(axis=2)
         dbw = np.abs(backward - shift).sum(axis=2)
         back = dfw > dbw
-        distance[start:stop] = np.abs(np.where(back[..., None], backward, forward)).mean(axis=2)
+        distance[start:stop] = np.abs(np.where(back[..., None], backward, forward)).sum(
+            axis=2) / count
         flipped[start:stop] = back
     return distance, flipped
 
@@ -201,13 +203,58 @@ def _pairs(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
     for start in range(0, pairs, step):
         stop = min(pairs, start + step)
         a, b = za[start:stop], zb[start:stop]
-        shift = (a.mean(axis=1) - b.mean(axis=1))[:, None]
+        shift = (a.sum(axis=1) / count - b.sum(axis=1) / count)[:, None]
         forward = a - b
         backward = a - b[:, ::-1]
         back = np.abs(forward - shift).sum(axis=1) > np.abs(backward - shift).sum(axis=1)
-        distance[start:stop] = np.where(back, np.abs(backward).mean(axis=1),
-                                        np.abs(forward).mean(axis=1))
+        distance[start:stop] = np.where(back, np.abs(backward).sum(axis=1) / count,
+                                        np.abs(forward).sum(axis=1) / count)
         flipped[start:stop] = back
+    return distance, flipped
+
+
+def _matrix(samples_a: Callable[[int], ComplexArray], seg_a: IntArray,
+            samples_b: Callable[[int], ComplexArray], seg_b: IntArray,
+            ) -> tuple[FloatArray, BoolArray]:
+    """Eq. (1) between every row of ``a`` and every row of ``b``, given each side's samples
+    at a count (``samples_a(n)`` is ``(Na, n)``) and segment counts (at least 1)."""
+    count_a, count_b = seg_a.shape[0], seg_b.shape[0]
+    distance = np.zeros((count_a, count_b))
+    flipped = np.zeros((count_a, count_b), dtype=bool)
+    if count_a * count_b <= SMALL_MATRIX:
+        # few pairs: one block per count, largest first; each later (smaller) count rewrites
+        # exactly the pairs whose larger segment count it is, fewer array calls in all
+        for largest in np.union1d(seg_a, seg_b)[::-1]:
+            count = sample_count(int(largest), int(largest))
+            rows = np.flatnonzero(seg_a <= largest)
+            columns = np.flatnonzero(seg_b <= largest)
+            if len(rows) == 0 or len(columns) == 0:
+                continue
+            block, back = _block(samples_a(count)[rows], samples_b(count)[columns])
+            if len(rows) == count_a and len(columns) == count_b:
+                distance, flipped = block, back
+            else:
+                distance[np.ix_(rows, columns)] = block
+                flipped[np.ix_(rows, columns)] = back
+        return distance, flipped
+    for largest in np.union1d(seg_a, seg_b):
+        count = sample_count(int(largest), int(largest))
+        za = samples_a(count)
+        zb = samples_b(count)
+        # rows with exactly `largest` segments against columns with at most that many ...
+        rows = np.flatnonzero(seg_a == largest)
+        columns = np.flatnonzero(seg_b <= largest)
+        if len(rows) and len(columns):
+            block, back = _block(za[rows], zb[columns])
+            distance[np.ix_(rows, columns)] = block
+            flipped[np.ix_(rows, columns)] = back
+        # ... and rows with fewer against columns with exactly that many
+        rows = np.flatnonzero(seg_a < largest)
+        columns = np.flatnonzero(seg_b == largest)
+        if len(rows) and len(columns):
+            block, back = _block(za[rows], zb[columns])
+            distance[np.ix_(rows, columns)] = block
+            flipped[np.ix_(rows, columns)] = back
     return distance, flipped
 
 
@@ -227,48 +274,35 @@ def distance_matrix(curves_a: Sequence[FloatArray] | CurveSampler,
     sampler_a = curves_a if isinstance(curves_a, CurveSampler) else CurveSampler(curves_a)
     sampler_b = curves_b if isinstance(curves_b, CurveSampler) else CurveSampler(curves_b)
     count_a, count_b = len(sampler_a), len(sampler_b)
-    distance = np.zeros((count_a, count_b))
-    flipped = np.zeros((count_a, count_b), dtype=bool)
     if count_a == 0 or count_b == 0:
-        return distance, flipped
-    seg_a = np.maximum(sampler_a.segment_counts, 1)
-    seg_b = np.maximum(sampler_b.segment_counts, 1)
-    if count_a * count_b <= SMALL_MATRIX:
-        # few pairs: one block per count, largest first; each later (smaller) count rewrites
-        # exactly the pairs whose larger segment count it is, fewer array calls in all
-        for largest in np.union1d(seg_a, seg_b)[::-1]:
-            count = sample_count(int(largest), int(largest))
-            rows = np.flatnonzero(seg_a <= largest)
-            columns = np.flatnonzero(seg_b <= largest)
-            if len(rows) == 0 or len(columns) == 0:
-                continue
-            block, back = _block(sampler_a.complex_samples(count)[rows],
-                                 sampler_b.complex_samples(count)[columns])
-            if len(rows) == count_a and len(columns) == count_b:
-                distance, flipped = block, back
-            else:
-                distance[np.ix_(rows, columns)] = block
-                flipped[np.ix_(rows, columns)] = back
-        return distance, flipped
-    for largest in np.union1d(seg_a, seg_b):
-        count = sample_count(int(largest), int(largest))
-        za = sampler_a.complex_samples(count)
-        zb = sampler_b.complex_samples(count)
-        # rows with exactly `largest` segments against columns with at most that many ...
-        rows = np.flatnonzero(seg_a == largest)
-        columns = np.flatnonzero(seg_b <= largest)
-        if len(rows) and len(columns):
-            block, back = _block(za[rows], zb[columns])
-            distance[np.ix_(rows, columns)] = block
-            flipped[np.ix_(rows, columns)] = back
-        # ... and rows with fewer against columns with exactly that many
-        rows = np.flatnonzero(seg_a < largest)
-        columns = np.flatnonzero(seg_b == largest)
-        if len(rows) and len(columns):
-            block, back = _block(za[rows], zb[columns])
-            distance[np.ix_(rows, columns)] = block
-            flipped[np.ix_(rows, columns)] = back
-    return distance, flipped
+        return np.zeros((count_a, count_b)), np.zeros((count_a, count_b), dtype=bool)
+    return _matrix(sampler_a.complex_samples, np.maximum(sampler_a.segment_counts, 1),
+                   sampler_b.complex_samples, np.maximum(sampler_b.segment_counts, 1))
+
+
+def moved_distance_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity],
+                            sampler_b: CurveSampler) -> tuple[FloatArray, BoolArray]:
+    """:func:`distance_matrix` of ``sampler_a.moved(move)`` against ``sampler_b`` for several
+    similarities at once (the moved samples stacked; every value as the single call gives).
+
+    Returns:
+        distances and reversed flags, ``(H, Na, Nb)`` each for ``H`` moves.
+    """
+    count_a, count_b, count_h = len(sampler_a), len(sampler_b), len(moves)
+    if count_a == 0 or count_b == 0 or count_h == 0:
+        return (np.zeros((count_h, count_a, count_b)),
+                np.zeros((count_h, count_a, count_b), dtype=bool))
+    movers = [sampler_a.moved(move) for move in moves]
+
+    def stacked(count: int) -> ComplexArray:
+        return np.concatenate([mover.complex_samples(count) for mover in movers])
+
+    distance, flipped = _matrix(stacked, np.tile(np.maximum(sampler_a.segment_counts, 1),
+                                                 count_h),
+                                sampler_b.complex_samples,
+                                np.maximum(sampler_b.segment_counts, 1))
+    return (distance.reshape(count_h, count_a, count_b),
+            flipped.reshape(count_h, count_a, count_b))
 
 
 def pair_distances(curves_a: Sequence[FloatArray] | CurveSampler,

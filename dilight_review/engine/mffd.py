@@ -91,21 +91,29 @@ def _locate(values: FloatArray, origin: float, spacing: float, cells: int,
     return index, position - index
 
 
-def _refine_axis(control: FloatArray, axis: int) -> FloatArray:
-    """B-spline refinement along one axis: ``m + 3`` control points become ``2m + 3``."""
-    phi = np.moveaxis(control, axis, 0)
+def _refine_rows(phi: FloatArray) -> FloatArray:
+    """B-spline refinement along the first axis: ``m + 3`` control points become ``2m + 3``."""
     cells = phi.shape[0] - 3
     fine = np.empty((2 * cells + 3, *phi.shape[1:]))
     # fine index 2I (I = 0..m) sits on coarse node I (array index I + 1)
     fine[1::2] = (phi[:-2] + 6.0 * phi[1:-1] + phi[2:]) / 8.0
     # fine index 2I + 1 (I = -1..m) lies between coarse nodes I and I + 1
     fine[0::2] = (phi[:-1] + phi[1:]) / 2.0
-    return np.moveaxis(fine, 0, axis)
+    return fine
+
+
+def _refine_columns(phi: FloatArray) -> FloatArray:
+    """:func:`_refine_rows` along the second axis."""
+    cells = phi.shape[1] - 3
+    fine = np.empty((phi.shape[0], 2 * cells + 3, *phi.shape[2:]))
+    fine[:, 1::2] = (phi[:, :-2] + 6.0 * phi[:, 1:-1] + phi[:, 2:]) / 8.0
+    fine[:, 0::2] = (phi[:, :-1] + phi[:, 1:]) / 2.0
+    return fine
 
 
 def refine(control: FloatArray) -> FloatArray:
     """The same spline on a lattice twice as fine: ``(my+3, mx+3, 2)`` → ``(2my+3, 2mx+3, 2)``."""
-    return _refine_axis(_refine_axis(control, 0), 1)
+    return _refine_columns(_refine_rows(control))
 
 
 _OFFSETS = np.arange(4)
@@ -225,20 +233,20 @@ def _cells_touched(step: FloatArray) -> npt.NDArray[np.bool_]:
     """Cells ``(my, mx)`` whose value depends on a non-zero control point of ``step``."""
     nonzero = np.any(step != 0.0, axis=2)
     my, mx = step.shape[0] - 3, step.shape[1] - 3
-    touched = np.zeros((my, mx), dtype=bool)
-    for row in range(4):
-        for column in range(4):
-            touched |= nonzero[row:row + my, column:column + mx]
-    return touched
+    rows = nonzero[:my] | nonzero[1:my + 1] | nonzero[2:my + 2] | nonzero[3:my + 3]
+    return rows[:, :mx] | rows[:, 1:mx + 1] | rows[:, 2:mx + 2] | rows[:, 3:mx + 3]
 
 
 def _window_max(values: FloatArray, rows: int, columns: int, height: int,
                 width: int) -> FloatArray:
-    """Max of ``values`` over each ``height × width`` window: ``(rows, columns)``."""
-    result = np.zeros((rows, columns))
-    for row in range(height):
-        for column in range(width):
-            np.maximum(result, values[row:row + rows, column:column + columns], out=result)
+    """Max of ``values`` over each ``height × width`` window: ``(rows, columns, ...)``
+    (separably: over the window's rows, then its columns; any trailing axes ride along)."""
+    tall = values[:rows].copy()
+    for row in range(1, height):
+        np.maximum(tall, values[row:row + rows], out=tall)
+    result = tall[:, :columns].copy()
+    for column in range(1, width):
+        np.maximum(result, tall[:, column:column + columns], out=result)
     return result
 
 
@@ -253,10 +261,10 @@ def _cells_proven_safe(control: FloatArray, spacing: float) -> npt.NDArray[np.bo
     my, mx = control.shape[0] - 3, control.shape[1] - 3
     along_x = np.abs(np.diff(control, axis=1)) / spacing  # (my+3, mx+2, 2)
     along_y = np.abs(np.diff(control, axis=0)) / spacing  # (my+2, mx+3, 2)
-    g_xx = _window_max(along_x[..., 0], my, mx, 4, 3)  # ∂f_x/∂x
-    g_yx = _window_max(along_x[..., 1], my, mx, 4, 3)  # ∂f_y/∂x
-    g_xy = _window_max(along_y[..., 0], my, mx, 3, 4)  # ∂f_x/∂y
-    g_yy = _window_max(along_y[..., 1], my, mx, 3, 4)  # ∂f_y/∂y
+    bound_x = _window_max(along_x, my, mx, 4, 3)  # ∂f_x/∂x, ∂f_y/∂x
+    bound_y = _window_max(along_y, my, mx, 3, 4)  # ∂f_x/∂y, ∂f_y/∂y
+    g_xx, g_yx = bound_x[..., 0], bound_x[..., 1]
+    g_xy, g_yy = bound_y[..., 0], bound_y[..., 1]
     low = np.clip(1.0 - g_xx, 0.0, None) * np.clip(1.0 - g_yy, 0.0, None) - g_xy * g_yx
     return (low > MIN_JACOBIAN) & (g_xx < 1.0) & (g_yy < 1.0)
 
@@ -266,8 +274,10 @@ def _level_weights(points: FloatArray, origin: tuple[float, float], spacing: flo
     """Where points fall on one level's lattice: flat control indices ``(N, 16)`` and the
     tensor-product weights ``B_k(s)B_l(t)`` ``(N, 16)`` (row-major 4 × 4 stencil)."""
     mx, my = cells
-    probe = MFFDWarp(origin, spacing, np.zeros((my + 3, mx + 3, 2)))
-    flat, s, t = probe._gather(points)
+    i, s = _locate(points[:, 0], origin[0], spacing, mx)
+    j, t = _locate(points[:, 1], origin[1], spacing, my)
+    stencil = (_OFFSETS[:, None] * (mx + 3) + _OFFSETS[None, :]).ravel()
+    flat = (j * (mx + 3) + i)[:, None] + stencil[None, :]
     return flat, (_basis(t)[:, :, None] * _basis(s)[:, None, :]).reshape(-1, 16)
 
 

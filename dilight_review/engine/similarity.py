@@ -44,7 +44,7 @@ from dilight_review.engine.bezier import segment_lengths
 from dilight_review.engine.distance import (
     SAMPLES_PER_SEGMENT,
     CurveSampler,
-    distance_matrix,
+    moved_distance_matrices,
 )
 from dilight_review.engine.matching import match_dense
 from dilight_review.engine.types import IDENTITY, Similarity
@@ -201,28 +201,62 @@ def _longest(curves: Sequence[FloatArray], limit: int) -> IntArray:
     return np.sort(np.argsort(-lengths, kind="stable")[:limit]).astype(np.intp)
 
 
-def _solve(sampler_a: CurveSampler, sampler_b: CurveSampler,
-           ) -> tuple[list[tuple[int, int]], FloatArray, BoolArray, float]:
-    """Unthresholded matching: pairs, their distances and orientation, total distance."""
-    distance, flipped = distance_matrix(sampler_a, sampler_b)
-    assignment = match_dense(distance)
-    chosen = distance[assignment.rows, assignment.columns]
-    return (assignment.pairs(), chosen, flipped[assignment.rows, assignment.columns],
-            float(chosen.sum()))
+_Solution = tuple[list[tuple[int, int]], FloatArray, BoolArray, float, FloatArray, BoolArray]
 
 
-def _fit_and_solve(base_a: CurveSampler, sampler_b: CurveSampler, transform: Similarity,
-                   rounds: int) -> tuple[Similarity, list[tuple[int, int]], BoolArray, float]:
+class _Solver:
+    """Unthresholded matchings of ``base_a`` moved by similarities against ``sampler_b``.
+
+    The same similarity always gives the same matching and the same pairs always refit to the
+    same similarity, so both are remembered; the matchings of several similarities are
+    computed with one batched distance computation.
+    """
+
+    def __init__(self, base_a: CurveSampler, sampler_b: CurveSampler) -> None:
+        self.base_a, self.sampler_b = base_a, sampler_b
+        self._solutions: dict[Similarity, _Solution] = {}
+        self._fits: dict[tuple[tuple[tuple[int, int], ...], bytes], Similarity] = {}
+
+    def solve_many(self, transforms: Sequence[Similarity]) -> list[_Solution]:
+        """For each similarity: pairs, their distances, orientation and total distance, and
+        the whole distance and orientation matrices."""
+        missing = list(dict.fromkeys(t for t in transforms if t not in self._solutions))
+        if missing:
+            distances, flips = moved_distance_matrices(self.base_a, missing, self.sampler_b)
+            for transform, distance, flipped in zip(missing, distances, flips, strict=True):
+                assignment = match_dense(distance)
+                chosen = distance[assignment.rows, assignment.columns]
+                self._solutions[transform] = (
+                    assignment.pairs(), chosen, flipped[assignment.rows, assignment.columns],
+                    float(chosen.sum()), distance, flipped)
+        return [self._solutions[transform] for transform in transforms]
+
+    def solve(self, transform: Similarity) -> _Solution:
+        """:meth:`solve_many` of one similarity."""
+        return self.solve_many([transform])[0]
+
+    def refit(self, pairs: list[tuple[int, int]], flipped: BoolArray) -> Similarity:
+        """A fitted on the Eq. (1) samples of ``pairs``."""
+        key = (tuple(pairs), np.asarray(flipped, dtype=bool).tobytes())
+        found = self._fits.get(key)
+        if found is None:
+            source, target = paired_samples(self.base_a, self.sampler_b, pairs,
+                                            flipped.tolist())
+            found = self._fits[key] = fit_similarity(source, target)
+        return found
+
+
+def _fit_and_solve(solver: _Solver, transform: Similarity, rounds: int,
+                   ) -> tuple[Similarity, list[tuple[int, int]], BoolArray, float]:
     """From ``transform``: match, refit A on the pairs, ``rounds`` times; then match again.
 
     Returns the last fitted similarity, the pairs and orientation found under it, and their
     total distance.
     """
-    pairs, _, flipped, total = _solve(base_a.moved(transform), sampler_b)
+    pairs, _, flipped, total, _, _ = solver.solve(transform)
     for _ in range(rounds):
-        source, target = paired_samples(base_a, sampler_b, pairs, flipped.tolist())
-        refitted = fit_similarity(source, target)
-        new_pairs, _, new_flipped, new_total = _solve(base_a.moved(refitted), sampler_b)
+        refitted = solver.refit(pairs, flipped)
+        new_pairs, _, new_flipped, new_total, _, _ = solver.solve(refitted)
         transform = refitted
         unchanged = new_pairs == pairs and bool(np.array_equal(new_flipped, flipped))
         pairs, flipped, total = new_pairs, new_flipped, new_total
@@ -250,11 +284,13 @@ def _fixed_count_distances(moved: npt.NDArray[np.complex128],
         distances ``(H, Na, Nb)``.
     """
     backwards = zb[:, ::-1]
-    shift = (moved.mean(axis=2)[:, :, None] - zb.mean(axis=1)[None, None, :])[..., None]
+    count = zb.shape[1]
+    shift = (moved.sum(axis=2)[:, :, None] / count
+             - zb.sum(axis=1)[None, None, :] / count)[..., None]
     forward = moved[:, :, None, :] - zb[None, None, :, :]
     backward = moved[:, :, None, :] - backwards[None, None, :, :]
     back = np.abs(forward - shift).sum(axis=3) > np.abs(backward - shift).sum(axis=3)
-    return np.abs(np.where(back[..., None], backward, forward)).mean(axis=3)
+    return np.abs(np.where(back[..., None], backward, forward)).sum(axis=3) / count
 
 
 def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex128],
@@ -262,15 +298,31 @@ def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex1
                      keep: int) -> IntArray:
     """The ``keep`` placements ``z ↦ factor·z + shift`` of ``a`` whose unthresholded
     matching with ``b`` (Eq. 1 at a common count) has the smallest total, best first."""
-    scores = np.empty(factors.shape[0])
+    count = factors.shape[0]
+    if count == 0:
+        return np.zeros(0, dtype=np.intp)
+    costs: list[FloatArray] = []
     step = max(1, _PLACEMENT_CHUNK // max(za.size * zb.shape[0], 1))
-    for start in range(0, factors.shape[0], step):
-        stop = min(start + step, factors.shape[0])
+    for start in range(0, count, step):
+        stop = min(start + step, count)
         moved = factors[start:stop, None, None] * za[None] + shifts[start:stop, None, None]
-        for offset, cost in enumerate(_fixed_count_distances(moved, zb)):
-            # every edge exists: a full assignment has the largest cardinality
-            rows, columns = linear_sum_assignment(cost)
-            scores[start + offset] = cost[rows, columns].sum()
+        costs.extend(_fixed_count_distances(moved, zb))
+    # every edge exists: a full assignment has the largest cardinality, so it pairs every
+    # curve of the smaller side and costs at least the sum of that side's smallest entries.
+    # Assignments are solved in the order of that bound until the next bound exceeds the
+    # keep-th best total found: the others cannot rank among the best (no tie either).
+    # (a relative slack covers the bound's rounding, summed in another order than a total)
+    smaller_side = 2 if za.shape[0] <= zb.shape[0] else 1
+    bounds = np.stack(costs).min(axis=smaller_side).sum(axis=1) * (1.0 - 1e-9)
+    scores = np.full(count, np.inf)
+    found: list[float] = []
+    for index in np.argsort(bounds, kind="stable").tolist():
+        if len(found) >= keep and bounds[index] > sorted(found)[keep - 1]:
+            break
+        cost = costs[index]
+        rows, columns = linear_sum_assignment(cost)
+        scores[index] = cost[rows, columns].sum()
+        found.append(float(scores[index]))
     return np.argsort(scores, kind="stable")[:keep].astype(np.intp)
 
 
@@ -369,20 +421,25 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
     best_key: tuple[int, float] | None = None
     best_transform = IDENTITY
     best_angle = 0.0
-    for start, angle in candidates:
-        transform, pairs, _, total = _fit_and_solve(search_a, search_b, start, 1)
+    solver = _Solver(search_a, search_b)
+    # every candidate matched, refitted once and matched again (_fit_and_solve with one
+    # round), each step for all candidates at once
+    first = solver.solve_many([start for start, _ in candidates])
+    refitted = [solver.refit(pairs, flipped) for pairs, _, flipped, _, _, _ in first]
+    second = solver.solve_many(refitted)
+    for (_, angle), transform, (pairs, _, _, total, _, _) in zip(candidates, refitted, second,
+                                                                 strict=True):
         key = (-len(pairs), total)
         if best_key is None or key < best_key:
             best_key, best_transform, best_angle = key, transform, angle
-    if match_all:
+    if match_all and (len(chosen_a) < len(guides_a) or len(chosen_b) < len(guides_b)):
         chosen_a = np.arange(len(guides_a), dtype=np.intp)
         chosen_b = np.arange(len(guides_b), dtype=np.intp)
-        sampler_a, sampler_b = CurveSampler(guides_a), CurveSampler(guides_b)
-    else:
-        sampler_a, sampler_b = search_a, search_b
-    similarity, pairs, _, _ = _fit_and_solve(sampler_a, sampler_b, best_transform,
-                                             REFINE_ROUNDS)
-    distance, orientation = distance_matrix(sampler_a.moved(similarity), sampler_b)
+        solver = _Solver(CurveSampler(guides_a), CurveSampler(guides_b))
+    # (otherwise the searched curves are all the curves, in order: the search's matchings
+    # are the final ones)
+    similarity, pairs, _, _ = _fit_and_solve(solver, best_transform, REFINE_ROUNDS)
+    distance, orientation = solver.solve(similarity)[4:]
     rows = np.array([r for r, _ in pairs], dtype=np.intp)
     columns = np.array([c for _, c in pairs], dtype=np.intp)
     original = tuple((int(chosen_a[r]), int(chosen_b[c])) for r, c in pairs)
