@@ -28,25 +28,43 @@ CSS_PRESETS = {
 }
 
 
-def bisection_reference(easing: Easing, x: float) -> float:
-    """y at x by bisection on x(t) in exact rational arithmetic (no Newton, no rounding)."""
-    x1, y1, x2, y2 = (Fraction(value) for value in (easing.x1, easing.y1, easing.x2,
-                                                     easing.y2))
-    target = Fraction(x)
+def _bezier(c1: Fraction, c2: Fraction, t: Fraction) -> Fraction:
+    return 3 * (1 - t) ** 2 * t * c1 + 3 * (1 - t) * t * t * c2 + t ** 3
 
-    def bezier(c1: Fraction, c2: Fraction, t: Fraction) -> Fraction:
-        return 3 * (1 - t) ** 2 * t * c1 + 3 * (1 - t) * t * t * c2 + t ** 3
 
+def _parameter_by_bisection(easing: Easing, target: Fraction) -> Fraction:
+    """The t with x(t) = target by bisection in exact rational arithmetic."""
+    x1, x2 = Fraction(easing.x1), Fraction(easing.x2)
     low, high = Fraction(0), Fraction(1)
     for _ in range(64):
         middle = (low + high) / 2
-        if bezier(x1, x2, middle) < target:
+        if _bezier(x1, x2, middle) < target:
             low = middle
         else:
             high = middle
         low, high = (Fraction(low.limit_denominator(2 ** 80)),
                      Fraction(high.limit_denominator(2 ** 80)))
-    return float(bezier(y1, y2, (low + high) / 2))
+    return (low + high) / 2
+
+
+def bisection_reference(easing: Easing, x: float) -> float:
+    """y at x by bisection on x(t) in exact rational arithmetic (no Newton, no rounding)."""
+    t = _parameter_by_bisection(easing, Fraction(x))
+    return float(_bezier(Fraction(easing.y1), Fraction(easing.y2), t))
+
+
+def y_band(easing: Easing, x: float, ulps: int = 4) -> tuple[float, float]:
+    """The exact range of y over the t whose x(t) lies within ``ulps`` units in the last place
+    of ``x``: what a float method can be held to where x(t) is flat (a flat end, or an
+    inflection with zero slope), where one rounding of x moves t by far more than 1e-9."""
+    spacing = Fraction(np.spacing(max(x, 1e-300)))
+    low_x = max(Fraction(0), Fraction(x) - ulps * spacing)
+    high_x = min(Fraction(1), Fraction(x) + ulps * spacing)
+    y1, y2 = Fraction(easing.y1), Fraction(easing.y2)
+    ends = [_parameter_by_bisection(easing, low_x), _parameter_by_bisection(easing, high_x)]
+    ts = [ends[0] + (ends[1] - ends[0]) * k / 8 for k in range(9)]
+    values = [float(_bezier(y1, y2, t)) for t in ts]
+    return min(values), max(values)
 
 
 def dense_reference(easing: Easing, x: np.ndarray) -> np.ndarray:
@@ -96,10 +114,8 @@ def test_known_value_of_ease() -> None:
 def test_any_curve_matches_bisection(x1: float, y1: float, x2: float, y2: float,
                                      x: float) -> None:
     easing = Easing(x1, y1, x2, y2)
-    # Within 1e-12 of an end where x(t) is flat (x1 = 0 or x2 = 1), one rounding of x moves
-    # t by ~1e-8: no float method does better than ~1e-8 in y there.
-    near_end = min(x, 1.0 - x) < 1e-12
-    assert abs(easing.at(x) - bisection_reference(easing, x)) < (1e-7 if near_end else 1e-9)
+    low, high = y_band(easing, x)
+    assert low - 1e-9 <= easing.at(x) <= high + 1e-9
 
 
 @given(st.floats(0.0, 1.0), st.floats(-2.0, 3.0), st.floats(0.0, 1.0), st.floats(-2.0, 3.0))
