@@ -69,11 +69,9 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 import weakref
 from collections import OrderedDict
-from collections.abc import Iterable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -100,6 +98,7 @@ from dilight_review.engine.similarity import (
     match_guides,
     paired_samples,
 )
+from dilight_review.engine.timings import Timings, timed
 from dilight_review.engine.types import (
     IDENTITY,
     LayerCorrespondence,
@@ -182,20 +181,6 @@ STAGE_GUIDES = "guides"
 STAGE_WARP = "warp"
 STAGE_ART = "art"
 
-Timings = dict[str, float]
-
-
-@contextmanager
-def _timed(timings: Timings | None, stage: str) -> Iterator[None]:
-    """Add the seconds spent in the block to ``timings[stage]`` (when timings are asked)."""
-    if timings is None:
-        yield
-        return
-    start = time.perf_counter()
-    try:
-        yield
-    finally:
-        timings[stage] = timings.get(stage, 0.0) + time.perf_counter() - start
 
 
 
@@ -640,10 +625,10 @@ def _art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
     big layer a spread subset of key i's strokes probes key j's.
     """
     dense = max(len(art_a), len(art_b)) <= DENSE_LIMIT
-    with _timed(timings, STAGE_GUIDES):
+    with timed(timings, STAGE_GUIDES):
         similarity = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES,
                                   match_all=dense).similarity
-    with _timed(timings, STAGE_WARP):
+    with timed(timings, STAGE_WARP):
         return _art_iterations(art_a, art_b, bounds, floor, similarity)
 
 
@@ -806,16 +791,16 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     guide_matches: tuple[Match, ...] = ()
     from_art = False
     if len(guides_a) >= MIN_GUIDES and len(guides_b) >= MIN_GUIDES:
-        with _timed(timings, STAGE_GUIDES):
+        with timed(timings, STAGE_GUIDES):
             matching = match_guides(guides_a, guides_b)
             guide_matches = _guide_matches(content_i, content_j, matching, floor)
-        with _timed(timings, STAGE_WARP):
+        with timed(timings, STAGE_WARP):
             alignment = _guide_warp(guides_a, guides_b, matching, art_a, art_b,
                                     drawing_bounds, floor)
     elif art_a and art_b:
         from_art = True
         alignment = _art_alignment(art_a, art_b, drawing_bounds, floor, timings)
-    with _timed(timings, STAGE_ART):
+    with timed(timings, STAGE_ART):
         return _art_stage(scene, layer, key_i, key_j, content_i, content_j,
                           parent_similarity, alignment.similarity, alignment.warp,
                           guide_matches, from_art, floor, alignment.carried,
@@ -1002,7 +987,7 @@ def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
     Returns:
         the layer's correspondence.
     """
-    with _timed(timings, STAGE_ART):
+    with timed(timings, STAGE_ART):
         return _solve_prepared(prepared, threshold, fixes)
 
 

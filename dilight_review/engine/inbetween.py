@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import gc
 import math
-import time
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -55,6 +54,7 @@ from dilight_review.engine.regions import (
 )
 from dilight_review.engine.settings import resolved_z, span_pivots, span_z
 from dilight_review.engine.timing import parse_easing, span_alphas
+from dilight_review.engine.timings import Timings, timed
 from dilight_review.engine.types import (
     IDENTITY,
     Drawable,
@@ -68,7 +68,6 @@ from dilight_review.scene.model import Curve, LayerKey, Region, Scene
 from dilight_review.scene.project import Project
 
 FloatArray = npt.NDArray[np.float64]
-Timings = dict[str, float]
 Side = Literal["a", "b"]
 ItemKind = Literal["fill", "stroke", "guide"]
 
@@ -116,19 +115,6 @@ def _collector_paused() -> Iterator[None]:
     finally:
         if was_enabled:
             gc.enable()
-
-
-@contextmanager
-def _stage(timings: Timings | None, name: str) -> Iterator[None]:
-    """Add the seconds spent in the block to ``timings[name]`` (when timing is asked for)."""
-    if timings is None:
-        yield
-        return
-    start = time.perf_counter()
-    try:
-        yield
-    finally:
-        timings[name] = timings.get(name, 0.0) + time.perf_counter() - start
 
 
 # Key frames ---------------------------------------------------------------------------------
@@ -476,7 +462,7 @@ class SpanPlan:
                 parent_motion = self._plan_layer(layer.parent).motion
             except KeyError:
                 parent_motion = None
-        with _stage(self.timings, STAGE_PREPARATION):
+        with timed(self.timings, STAGE_PREPARATION):
             correspondence = self._correspondence(path)
             check_similarity(correspondence.similarity, f"layer {path}")
             check_similarity(correspondence.parent_similarity, f"layer {path} (parent)")
@@ -504,7 +490,7 @@ class SpanPlan:
                       layer_i: LayerKey, layer_j: LayerKey, carry: Similarity) -> None:
         """Queue a layer's matched curves and guidelines for equalisation."""
         path = plan.path
-        with _stage(self.timings, STAGE_PREPARATION):
+        with timed(self.timings, STAGE_PREPARATION):
             content = _Content(plan, correspondence, layer_i, layer_j, carry)
             content.curve_pairs = _matched_pairs(correspondence.matches, layer_i.curves,
                                                  layer_j.curves, path, "curve", self.frames)
@@ -526,10 +512,10 @@ class SpanPlan:
         closed = [flag for content in self._contents for flag in content.closed]
         warps = [content.correspondence.warp for content in self._contents
                  for _ in content.requests]
-        with _stage(self.timings, STAGE_EQUALISATION):
+        with timed(self.timings, STAGE_EQUALISATION):
             equalised = equalise_many(requests, closed, warps=warps) if requests else []
         results = iter(equalised)
-        with _stage(self.timings, STAGE_PREPARATION):
+        with timed(self.timings, STAGE_PREPARATION):
             for content in self._contents:
                 self._blend_curves(content, [next(results) for _ in content.requests])
 
@@ -568,7 +554,7 @@ class SpanPlan:
         closed = [flag for pending in pendings for flag in pending.closed]
         warps = [content.correspondence.warp for content in self._contents
                  if content.pending is not None for _ in content.pending.requests]
-        with _stage(self.timings, STAGE_EQUALISATION):
+        with timed(self.timings, STAGE_EQUALISATION):
             equalised = equalise_many(requests, closed, warps=warps) if requests else []
             results = iter(equalised)
             for content in self._contents:
@@ -579,7 +565,7 @@ class SpanPlan:
     def _finish(self, content: _Content) -> None:
         """A layer's region items, blend batch, carried material and paint orders."""
         plan = content.plan
-        with _stage(self.timings, STAGE_PREPARATION):
+        with timed(self.timings, STAGE_PREPARATION):
             for (index_i, index_j), region_blend in zip(content.region_pairs,
                                                         content.region_blends, strict=True):
                 slots = []
@@ -671,7 +657,7 @@ class SpanPlan:
 
         Use :func:`span_frames` for the span's frames: it gives the keys their own drawing.
         """
-        with _stage(self.timings, STAGE_INTERPOLATION):
+        with timed(self.timings, STAGE_INTERPOLATION):
             painted = []
             for plan in self.paint_layers:
                 if not plan.visible(alpha):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, TypeVar
 
 from textual.app import ComposeResult
 from textual.binding import BindingType
@@ -43,15 +43,46 @@ class Field:
     placeholder: str = ""
 
 
-class ValueDialog(ModalScreen[bool]):
-    """Labelled inputs, an error line, Apply and Cancel; dismisses with ``True`` once the
-    submit callback accepted the values, ``False`` on cancel."""
+ResultT = TypeVar("ResultT")
+
+
+class FormDialog(ModalScreen[ResultT]):
+    """A form with Apply and Cancel buttons: Enter in an input or Apply calls ``apply``;
+    Cancel or the close key dismisses with ``cancelled``."""
 
     BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.DIALOG_KEYS)
 
+    def __init__(self, cancelled: ResultT, classes: str | None = None) -> None:
+        super().__init__(classes=classes)
+        self.cancelled = cancelled
+
+    def apply(self) -> None:
+        """Check the form and dismiss with its result (subclasses)."""
+        raise NotImplementedError
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        self.apply()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        event.stop()
+        if event.button.id == "apply":
+            self.apply()
+        else:
+            self.dismiss(self.cancelled)
+
+    def action_close(self) -> None:
+        """Close without changes."""
+        self.dismiss(self.cancelled)
+
+
+class ValueDialog(FormDialog[bool]):
+    """Labelled inputs, an error line, Apply and Cancel; dismisses with ``True`` once the
+    submit callback accepted the values, ``False`` on cancel."""
+
     def __init__(self, title: str, fields: Sequence[Field], submit: SubmitValues,
                  hint: str = "") -> None:
-        super().__init__(classes="dialog-screen")
+        super().__init__(False, classes="dialog-screen")
         self.dialog_title = title
         self.fields = tuple(fields)
         self.submit = submit
@@ -84,21 +115,6 @@ class ValueDialog(ModalScreen[bool]):
             self.dismiss(True)
         else:
             self.query_one("#dialog-error", Static).update(error)
-
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        event.stop()
-        self.apply()
-
-    def on_button_pressed(self, event: Button.Pressed) -> None:
-        event.stop()
-        if event.button.id == "apply":
-            self.apply()
-        else:
-            self.dismiss(False)
-
-    def action_close(self) -> None:
-        """Close without changes."""
-        self.dismiss(False)
 
 
 class EasingDialog(ModalScreen[bool]):

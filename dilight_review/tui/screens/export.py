@@ -8,18 +8,15 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import ClassVar
 
 from textual.app import ComposeResult
-from textual.binding import BindingType
 from textual.containers import Horizontal, Vertical
-from textual.screen import ModalScreen
 from textual.widgets import Button, Checkbox, Input, Label, RadioButton, RadioSet, Static
 
 from dilight_review.errors import InputError
 from dilight_review.export.patterns import parse_frames, parse_pattern
 from dilight_review.export.sequence import ExportKind, ExportOptions
-from dilight_review.tui import keymap
+from dilight_review.tui.screens.dialogs import FormDialog
 
 #: Default folder of exported frames, relative to the project file.
 RENDER_FOLDER = "renders"
@@ -62,14 +59,12 @@ def parse_size(text: str) -> tuple[int | None, float | None]:
                                  "scale (50%)")
 
 
-class ExportDialog(ModalScreen[ExportOptions | None]):
+class ExportDialog(FormDialog[ExportOptions | None]):
     """Gathers export options; dismisses with them, or ``None`` on cancel."""
-
-    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.DIALOG_KEYS)
 
     def __init__(self, shot: str, base_dir: Path, first_frame: int, last_frame: int,
                  canvas: tuple[float, float], kind: ExportKind = "png") -> None:
-        super().__init__(classes="dialog-screen")
+        super().__init__(None, classes="dialog-screen")
         self.shot = shot
         self.base_dir = base_dir
         self.first_frame = first_frame
@@ -140,18 +135,3 @@ class ExportDialog(ModalScreen[ExportOptions | None]):
             self.query_one("#dialog-error", Static).update(error.one_line())
             return
         self.dismiss(options)
-
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        event.stop()
-        self.apply()
-
-    def on_button_pressed(self, event: Button.Pressed) -> None:
-        event.stop()
-        if event.button.id == "apply":
-            self.apply()
-        else:
-            self.dismiss(None)
-
-    def action_close(self) -> None:
-        """Close without exporting."""
-        self.dismiss(None)
