@@ -40,13 +40,16 @@ GENERATED_FILLS = 40
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
 
 
-def _hex(channels: np.ndarray) -> str:
+def hex_colour(channels: np.ndarray) -> str:
+    """``#rrggbb`` from three 0–255 channel values."""
     r, g, b = (int(value) for value in channels)
     return f"#{r:02x}{g:02x}{b:02x}"
 
 
-def _blob(rng: np.random.Generator, cx: float, cy: float, radius: float) -> np.ndarray:
-    sides = 6
+def random_blob(rng: np.random.Generator, cx: float, cy: float, radius: float,
+                sides: int = 5) -> np.ndarray:
+    """A closed bulging polygon of ``sides`` cubic segments around ``(cx, cy)``, shape
+    ``(3·sides + 1, 2)`` in canvas units: a stand-in for a drawn fill."""
     angles = np.sort(rng.uniform(0, 2 * math.pi, sides))
     radii = radius * rng.uniform(0.7, 1.0, sides)
     corners = np.stack([cx + radii * np.cos(angles), cy + radii * np.sin(angles)], axis=1)
@@ -59,6 +62,13 @@ def _blob(rng: np.random.Generator, cx: float, cy: float, radius: float) -> np.n
     return np.array(points)
 
 
+def mean_abs_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per-channel mean absolute difference of two ``(H, W, 4)`` images in 0–255 units,
+    shape ``(4,)``."""
+    scale = 255.0 / np.iinfo(a.dtype).max
+    return np.abs(a.astype(np.float64) - b.astype(np.float64)).mean(axis=(0, 1)) * scale
+
+
 def generated_frame(number: int, strokes: int = GENERATED_STROKES,
                     fills: int = GENERATED_FILLS) -> Frame:
     """A 1920×1080 frame of ``strokes`` bent strokes (1–4 segments, 1.5–6 units wide) over
@@ -66,9 +76,9 @@ def generated_frame(number: int, strokes: int = GENERATED_STROKES,
     rng = np.random.default_rng(number)
     drawables = []
     for index in range(fills):
-        paths = (_blob(rng, rng.uniform(150, WIDTH - 150), rng.uniform(150, HEIGHT - 150),
-                       rng.uniform(40, 160)),)
-        color = _hex(rng.integers(0, 256, 3))
+        paths = (random_blob(rng, rng.uniform(150, WIDTH - 150),
+                             rng.uniform(150, HEIGHT - 150), rng.uniform(40, 160), sides=6),)
+        color = hex_colour(rng.integers(0, 256, 3))
         drawables.append(Drawable(f"layer{index % 4}", "fill", paths, color,
                                   fill_rule="evenodd" if index % 2 else "nonzero",
                                   z=float(index % 4)))
@@ -85,7 +95,7 @@ def generated_frame(number: int, strokes: int = GENERATED_STROKES,
             points += [(x + (x2 - x) / 3 + nx, y + (y2 - y) / 3 + ny),
                        (x + 2 * (x2 - x) / 3 + nx, y + 2 * (y2 - y) / 3 + ny), (x2, y2)]
             x, y = x2, y2
-        color = _hex(rng.integers(0, 160, 3))
+        color = hex_colour(rng.integers(0, 160, 3))
         drawables.append(Drawable(f"layer{index % 4}", "stroke", (np.array(points),), color,
                                   opacity=0.6 if index % 9 == 0 else 1.0,
                                   stroke_width=float(rng.uniform(1.5, 6.0)),
@@ -225,6 +235,10 @@ def main(argv: Sequence[str] | None = None) -> None:
             lambda: export_sequence(scene, provider, ExportOptions(
                 "png", "shot.####.png", frames=numbers, width=WIDTH, base_dir=folder,
                 overwrite=True, renderer="resvg")), 1)))
+        agreement = np.max([mean_abs_error(skia_pixels, render_frame(
+            frame, scene_size, WIDTH, round(WIDTH * scene_size[1] / scene_size[0]),
+            renderer="resvg")) for frame, skia_pixels in zip(frames, rendered, strict=True)],
+            axis=0)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
@@ -238,6 +252,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     for name, seconds in rows:
         print(f"{name:<40} {seconds:8.2f} {count / seconds:9.2f} {1000 * seconds / count:9.1f} "
               f"{seconds / bare:7.2f}×")
+    channels = ", ".join(f"{name} {value:.2f}" for name, value in zip("RGBA", agreement,
+                                                                        strict=True))
+    print(f"skia against resvg, mean absolute error per channel (0–255), worst frame: "
+          f"{channels}")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.export import hex_colour, random_blob
 from dilight_review.engine.types import Drawable, Frame
 from dilight_review.scene.model import Key, Layer, Scene
 
@@ -40,25 +41,6 @@ def rectangle(x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
     return polygon((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
 
-def _hex(channels: np.ndarray) -> str:
-    r, g, b = (int(value) for value in channels)
-    return f"#{r:02x}{g:02x}{b:02x}"
-
-
-def _blob(rng: np.random.Generator, cx: float, cy: float, radius: float,
-          sides: int = 5) -> np.ndarray:
-    angles = np.sort(rng.uniform(0, 2 * math.pi, sides))
-    radii = radius * rng.uniform(0.7, 1.0, sides)
-    corners = np.stack([cx + radii * np.cos(angles), cy + radii * np.sin(angles)], axis=1)
-    points = [corners[0]]
-    for k in range(sides):
-        p, q = corners[k], corners[(k + 1) % sides]
-        d = q - p
-        bulge = np.array([d[1], -d[0]]) * 0.2
-        points.extend([p + d / 3 + bulge, p + 2 * d / 3 + bulge, q])
-    return np.array(points)
-
-
 def line_art_frame(seed: int = 0, *, width: float = SCENE_WIDTH, height: float = SCENE_HEIGHT,
                    strokes: int = 60, fills: int = 8, number: int = 1, layers: int = 3,
                    key_index: int | None = None, guides: int = 0) -> Frame:
@@ -69,10 +51,10 @@ def line_art_frame(seed: int = 0, *, width: float = SCENE_WIDTH, height: float =
         cx, cy = rng.uniform(0.15 * width, 0.85 * width), rng.uniform(0.15 * height,
                                                                       0.85 * height)
         radius = rng.uniform(0.04, 0.12) * width
-        paths: tuple[np.ndarray, ...] = (_blob(rng, cx, cy, radius),)
+        paths: tuple[np.ndarray, ...] = (random_blob(rng, cx, cy, radius),)
         if index % 3 == 0:
-            paths += (_blob(rng, cx, cy, radius * 0.3),)
-        color = _hex(rng.integers(0, 256, 3))
+            paths += (random_blob(rng, cx, cy, radius * 0.3),)
+        color = hex_colour(rng.integers(0, 256, 3))
         drawables.append(Drawable(
             f"layer{index % layers}", "fill", paths, color,
             opacity=0.7 if index % 4 == 3 else 1.0,
@@ -92,7 +74,7 @@ def line_art_frame(seed: int = 0, *, width: float = SCENE_WIDTH, height: float =
                        (x + 2 * (x2 - x) / 3 + nx, y + 2 * (y2 - y) / 3 + ny), (x2, y2)]
             x, y = x2, y2
         is_guide = index >= strokes
-        color = "#4fa3ff" if is_guide else _hex(rng.integers(0, 160, 3))
+        color = "#4fa3ff" if is_guide else hex_colour(rng.integers(0, 160, 3))
         drawables.append(Drawable(
             f"layer{index % layers}", "stroke", (np.array(points),), color,
             opacity=0.6 if index % 9 == 0 else 1.0,
@@ -119,12 +101,6 @@ def line_art_provider(seed: int = 0, **kwargs: Any) -> Callable[[Sequence[int]],
     def provide(numbers: Sequence[int]) -> list[Frame]:
         return [line_art_frame(seed + n, number=n, **kwargs) for n in numbers]
     return provide
-
-
-def mean_abs_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per-channel mean absolute difference in 0–255 units, shape ``(4,)``."""
-    scale = 255.0 / np.iinfo(a.dtype).max
-    return np.abs(a.astype(np.float64) - b.astype(np.float64)).mean(axis=(0, 1)) * scale
 
 
 def read_png(data: bytes) -> tuple[np.ndarray, dict[str, Any]]:
