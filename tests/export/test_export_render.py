@@ -10,10 +10,10 @@ from export_helpers import (
     SCENE_WIDTH,
     line,
     line_art_frame,
-    mean_abs_error,
     rectangle,
 )
 
+from benchmarks.export import mean_abs_error
 from dilight_review.engine.types import Drawable, Frame
 from dilight_review.errors import InputError
 from dilight_review.export import render

@@ -10,9 +10,10 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import resvg_py
-from export_helpers import line, line_art_frame, make_scene, mean_abs_error, rectangle
+from export_helpers import line, line_art_frame, make_scene, rectangle
 from PIL import Image
 
+from benchmarks.export import mean_abs_error
 from dilight_review.engine.types import Drawable, Frame
 from dilight_review.export.png import encode_png
 from dilight_review.export.render import render_frame
