@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from dilight_review.engine import _curve_kernels
+
 FloatArray = npt.NDArray[np.float64]
 
 #: Samples per segment used to estimate its arc length (a cubic is smooth enough that 16
@@ -201,11 +203,11 @@ def sample_uniform_batch(points: FloatArray, count: int) -> FloatArray:
 
 
 class CurveBatch:
-    """Many curves of any segment counts flattened for vectorised uniform sampling.
+    """Many curves of any segment counts flattened for fast uniform sampling.
 
     Holds every segment of every curve, shape ``(S, 4, 2)``, and each curve's arc-length
     breaks (as :func:`parameter_breaks`), so that :meth:`sample` evaluates all curves at
-    ``count`` parameters in one pass.
+    ``count`` parameters in one compiled pass.
 
     Args:
         curves: control points of each curve, arrays of shape ``(3n+1, 2)``.
@@ -214,51 +216,33 @@ class CurveBatch:
     def __init__(self, curves: list[FloatArray]) -> None:
         self.size = len(curves)
         counts = np.array([(points.shape[0] - 1) // 3 for points in curves], dtype=np.intp)
+        #: segment count of each curve, ``(N,)``.
         self.segment_counts = counts
+        #: first control point of each curve, ``(N, 2)``.
         self.first_points = (np.stack([points[0] for points in curves]) if curves
                              else np.zeros((0, 2)))
-        with_segments = counts > 0
-        self._curves_with_segments = np.flatnonzero(with_segments)
-        #: arc length of each curve, ``(N,)`` (0 for a one-point curve).
-        self.lengths = np.zeros(self.size)
-        if not with_segments.any():
+        self._first_segment = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.intp)
+        if self.size and counts.any():
+            flat = np.concatenate(curves).astype(np.float64, copy=False)
+            offsets = np.concatenate(([0], np.cumsum(3 * counts + 1)[:-1])).astype(np.intp)
+            self._segments = _curve_kernels.gather_segments(flat, offsets, counts)
+            lengths = _curve_kernels.segment_lengths(self._segments)
+        else:
             self._segments = np.zeros((0, 4, 2))
-            return
-        used = counts[with_segments]
-        owner = np.repeat(np.arange(used.shape[0]), used)
-        # every control point in one array; segment k of a curve starts at its row 3k
-        flat = np.concatenate([curves[k] for k in self._curves_with_segments])
-        offsets = np.concatenate(([0], np.cumsum(3 * used + 1)[:-1]))
-        first = np.concatenate(([0], np.cumsum(used)[:-1]))
-        local = np.arange(owner.shape[0]) - first[owner]
-        starts = offsets[owner] + 3 * local
-        self._segments = flat[starts[:, None] + np.arange(4)[None, :]]
-        lengths = segment_lengths_many(self._segments)
-        totals = np.bincount(owner, weights=lengths, minlength=used.shape[0])
-        self.lengths[self._curves_with_segments] = totals
-        usable = (totals > 0.0) & np.isfinite(totals)
-        safe = np.where(usable, totals, 1.0)
-        shares = np.where(usable[owner], 0.999 * lengths / safe[owner] + 0.001 / used[owner],
-                          1.0 / used[owner])
-        self._first_segment = np.concatenate(([0], np.cumsum(used)[:-1]))
-        position = np.arange(owner.shape[0]) - self._first_segment[owner]
-        # per-curve running sums, in the same order as parameter_breaks adds them
-        padded = np.zeros((used.shape[0], int(used.max())))
-        padded[owner, position] = shares
-        self._ends = np.cumsum(padded, axis=1)[owner, position]
-        self._starts = np.concatenate(([0.0], self._ends[:-1]))
-        self._starts[self._first_segment] = 0.0
-        last = self._first_segment + used - 1
-        self._ends[last] = 1.0
-        self._owner = owner
-        # interior breaks made globally increasing: curve k's breaks live in [2k, 2k + 1]
-        interior = np.ones(self._segments.shape[0], dtype=bool)
-        interior[last] = False
-        self._interior_keys = (2.0 * owner + self._ends)[interior]
-        self._interior_before = np.cumsum(np.concatenate(([0], used - 1)))[:-1]
-        # position of each curve among those with segments (-1: a one-point curve)
-        self._rank = np.full(self.size, -1, dtype=np.intp)
-        self._rank[self._curves_with_segments] = np.arange(self._curves_with_segments.shape[0])
+            lengths = np.zeros(0)
+        self._ends = _curve_kernels.parameter_ends(lengths, self._first_segment, counts)
+        #: arc length of each curve, ``(N,)`` (0 for a one-point curve).
+        self.lengths = _curve_kernels.curve_totals(lengths, self._first_segment, counts)
+
+    def sample_complex(self, count: int, members: npt.ArrayLike | None = None,
+                       ) -> npt.NDArray[np.complex128]:
+        """:meth:`sample` as complex numbers ``x + iy``, shape ``(N, count)`` or
+        ``(M, count)``."""
+        wanted = (np.arange(self.size, dtype=np.intp) if members is None
+                  else np.asarray(members, dtype=np.intp).ravel())
+        return _curve_kernels.sample_curves(self._segments, self._ends, self._first_segment,
+                                            self.segment_counts, self.first_points, wanted,
+                                            count)
 
     def sample(self, count: int, members: npt.ArrayLike | None = None) -> FloatArray:
         """Curves at ``t = k/(count−1)``, as :func:`sample_uniform`.
@@ -270,54 +254,8 @@ class CurveBatch:
         Returns:
             the samples, shape ``(N, count, 2)`` or ``(M, count, 2)``.
         """
-        t = _uniform_parameters(count)
-        if members is None and self._segments.shape[0] and (
-                self._curves_with_segments.shape[0] == self.size):
-            # every curve has segments: no one-point curve to fill in
-            place = self._rank
-            has_segments: npt.NDArray[np.bool_] | None = None
-            result = None
-        else:
-            wanted = (np.arange(self.size) if members is None
-                      else np.asarray(members, dtype=np.intp).ravel())
-            result = np.repeat(self.first_points[wanted][:, None, :], count, axis=1)
-            if self._segments.shape[0] == 0 or wanted.shape[0] == 0:
-                return result
-            # positions of the wanted curves among those with segments
-            place = self._rank[wanted]
-            has_segments = place >= 0
-            place = place[has_segments]
-        keys = 2.0 * place[:, None] + t[None, :]  # (C, count)
-        local_index = np.searchsorted(self._interior_keys, keys, side="right") - (
-            self._interior_before[place][:, None])
-        segment = self._first_segment[place][:, None] + local_index
-        low, high = self._starts[segment], self._ends[segment]
-        width = high - low
-        positive = width > 0
-        if bool(positive.all()):
-            local = (t[None, :] - low) / width
-        else:
-            local = np.where(positive, (t[None, :] - low) / np.where(positive, width, 1.0), 0.0)
-        basis = bernstein(np.clip(local, 0.0, 1.0))  # (C, count, 4)
-        points = np.einsum("cmk,cmkd->cmd", basis, self._segments[segment])
-        if result is None:
-            return points
-        result[has_segments] = points
-        return result
-
-
-_UNIFORM: dict[int, FloatArray] = {}
-
-
-def _uniform_parameters(count: int) -> FloatArray:
-    """``linspace(0, 1, count)``, made once per count (read-only)."""
-    found = _UNIFORM.get(count)
-    if found is None:
-        found = np.linspace(0.0, 1.0, count)
-        found.setflags(write=False)
-        if len(_UNIFORM) < 4096:
-            _UNIFORM[count] = found
-    return found
+        values = self.sample_complex(count, members)
+        return np.stack((values.real, values.imag), axis=-1)
 
 
 def segment_lengths_many(segment_array: FloatArray) -> FloatArray:

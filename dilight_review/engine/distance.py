@@ -13,8 +13,8 @@ Distances are in canvas units (the mean distance between corresponding samples).
 orientation is returned with the distance: interpolation needs it.
 
 Pairs are grouped by their ``n``: each curve is sampled once per distinct ``n`` it takes part
-in (:class:`CurveSampler` caches those), and every group is one batched array operation,
-chunked so that no temporary exceeds :data:`CHUNK_ELEMENTS` complex numbers.
+in (:class:`CurveSampler` caches those), and every group is one call of a compiled loop
+(``_curve_kernels``) that makes no temporary array.
 
 Degenerate curves are fine: a one-point curve (no segment) is sampled as ``n`` copies of its
 point, a zero-length curve likewise; nothing divides by a length, so no NaN can appear.
@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
+from dilight_review.engine import _curve_kernels
 from dilight_review.engine.bezier import CurveBatch
 from dilight_review.engine.types import Similarity
 
@@ -40,10 +41,6 @@ ComplexArray = npt.NDArray[np.complex128]
 #: Samples per cubic segment in Eq. (1): "5 points usually describe the shape of a cubic
 #: segment fairly well" (section 3).
 SAMPLES_PER_SEGMENT = 5
-
-#: Largest temporary of a batched distance computation, in complex numbers (16 bytes each):
-#: 2 Mi elements is 32 MiB, small enough to stay cache-friendly and bounded on big layers.
-CHUNK_ELEMENTS = 1 << 21
 
 #: Centroids are sample means over at most this many samples per curve (enough for a
 #: k-d tree's candidates; Eq. (1) itself always uses its own count).
@@ -139,8 +136,7 @@ class CurveSampler:
             else:
                 if self._batch is None:
                     self._batch = CurveBatch(self.curves)
-                points = self._batch.sample(count)
-                cached = points[..., 0] + 1j * points[..., 1]
+                cached = self._batch.sample_complex(count)
             self._complex_cache[count] = cached
         return cached
 
@@ -166,29 +162,7 @@ def _block(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
 
     Returns distances ``(R, C)`` and reversed flags ``(R, C)``.
     """
-    rows, count = za.shape
-    columns = zb.shape[0]
-    distance = np.empty((rows, columns))
-    flipped = np.empty((rows, columns), dtype=bool)
-    if rows == 0 or columns == 0:
-        return distance, flipped
-    # means as sum / n: what ndarray.mean computes, without its per-call overhead
-    mean_a, mean_b = za.sum(axis=1) / count, zb.sum(axis=1) / count
-    zb_back = zb[:, ::-1]
-    step = max(1, CHUNK_ELEMENTS // max(columns * count, 1))
-    for start in range(0, rows, step):
-        stop = min(rows, start + step)
-        a = za[start:stop, None, :]
-        shift = (mean_a[start:stop, None] - mean_b[None, :])[..., None]
-        forward = a - zb[None, :, :]
-        backward = a - zb_back[None, :, :]
-        dfw = np.abs(forward - shift).sum(axis=2)
-        dbw = np.abs(backward - shift).sum(axis=2)
-        back = dfw > dbw
-        distance[start:stop] = np.abs(np.where(back[..., None], backward, forward)).sum(
-            axis=2) / count
-        flipped[start:stop] = back
-    return distance, flipped
+    return _curve_kernels.distance_block(np.ascontiguousarray(za), np.ascontiguousarray(zb))
 
 
 def _pairs(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
@@ -196,21 +170,7 @@ def _pairs(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
 
     Returns distances ``(P,)`` and reversed flags ``(P,)``.
     """
-    pairs, count = za.shape
-    distance = np.empty(pairs)
-    flipped = np.empty(pairs, dtype=bool)
-    step = max(1, CHUNK_ELEMENTS // max(count, 1))
-    for start in range(0, pairs, step):
-        stop = min(pairs, start + step)
-        a, b = za[start:stop], zb[start:stop]
-        shift = (a.sum(axis=1) / count - b.sum(axis=1) / count)[:, None]
-        forward = a - b
-        backward = a - b[:, ::-1]
-        back = np.abs(forward - shift).sum(axis=1) > np.abs(backward - shift).sum(axis=1)
-        distance[start:stop] = np.where(back, np.abs(backward).sum(axis=1) / count,
-                                        np.abs(forward).sum(axis=1) / count)
-        flipped[start:stop] = back
-    return distance, flipped
+    return _curve_kernels.distance_pairs(np.ascontiguousarray(za), np.ascontiguousarray(zb))
 
 
 def _matrix(samples_a: Callable[[int], ComplexArray], seg_a: IntArray,

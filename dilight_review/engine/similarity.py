@@ -40,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linear_sum_assignment
 
+from dilight_review.engine import _curve_kernels
 from dilight_review.engine.bezier import segment_lengths
 from dilight_review.engine.distance import (
     SAMPLES_PER_SEGMENT,
@@ -272,27 +273,6 @@ def _longest_first(sampler: CurveSampler, limit: int) -> IntArray:
     return np.argsort(-lengths, kind="stable")[:limit].astype(np.intp)
 
 
-def _fixed_count_distances(moved: npt.NDArray[np.complex128],
-                           zb: npt.NDArray[np.complex128]) -> FloatArray:
-    """Eq. (1) at one common sample count for several placements of ``a`` at once.
-
-    Args:
-        moved: samples of ``a``'s curves under each placement, ``(H, Na, n)`` complex.
-        zb: samples of ``b``'s curves, ``(Nb, n)`` complex.
-
-    Returns:
-        distances ``(H, Na, Nb)``.
-    """
-    backwards = zb[:, ::-1]
-    count = zb.shape[1]
-    shift = (moved.sum(axis=2)[:, :, None] / count
-             - zb.sum(axis=1)[None, None, :] / count)[..., None]
-    forward = moved[:, :, None, :] - zb[None, None, :, :]
-    backward = moved[:, :, None, :] - backwards[None, None, :, :]
-    back = np.abs(forward - shift).sum(axis=3) > np.abs(backward - shift).sum(axis=3)
-    return np.abs(np.where(back[..., None], backward, forward)).sum(axis=3) / count
-
-
 def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex128],
                      factors: npt.NDArray[np.complex128], shifts: npt.NDArray[np.complex128],
                      keep: int) -> IntArray:
@@ -301,19 +281,17 @@ def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex1
     count = factors.shape[0]
     if count == 0:
         return np.zeros(0, dtype=np.intp)
-    costs: list[FloatArray] = []
-    step = max(1, _PLACEMENT_CHUNK // max(za.size * zb.shape[0], 1))
-    for start in range(0, count, step):
-        stop = min(start + step, count)
-        moved = factors[start:stop, None, None] * za[None] + shifts[start:stop, None, None]
-        costs.extend(_fixed_count_distances(moved, zb))
+    costs = _curve_kernels.placement_distances(np.ascontiguousarray(za),
+                                               np.ascontiguousarray(zb),
+                                               np.ascontiguousarray(factors, dtype=np.complex128),
+                                               np.ascontiguousarray(shifts, dtype=np.complex128))
     # every edge exists: a full assignment has the largest cardinality, so it pairs every
     # curve of the smaller side and costs at least the sum of that side's smallest entries.
     # Assignments are solved in the order of that bound until the next bound exceeds the
     # keep-th best total found: the others cannot rank among the best (no tie either).
     # (a relative slack covers the bound's rounding, summed in another order than a total)
     smaller_side = 2 if za.shape[0] <= zb.shape[0] else 1
-    bounds = np.stack(costs).min(axis=smaller_side).sum(axis=1) * (1.0 - 1e-9)
+    bounds = costs.min(axis=smaller_side).sum(axis=1) * (1.0 - 1e-9)
     scores = np.full(count, np.inf)
     found: list[float] = []
     for index in np.argsort(bounds, kind="stable").tolist():
@@ -324,10 +302,6 @@ def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex1
         scores[index] = cost[rows, columns].sum()
         found.append(float(scores[index]))
     return np.argsort(scores, kind="stable")[:keep].astype(np.intp)
-
-
-#: Largest ``placements × Na × Nb × n`` scored at once (complex numbers): 2 Mi = 32 MiB.
-_PLACEMENT_CHUNK = 1 << 21
 
 
 def _rotation_starts(sampler_a: CurveSampler, sampler_b: CurveSampler,

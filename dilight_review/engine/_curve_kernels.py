@@ -1,0 +1,225 @@
+"""Compiled loops behind curve sampling and the distance of Eq. (1).
+
+Every kernel here is a plain loop over small arrays, compiled once per machine by numba
+(the compiled code is cached beside this file, or in numba's user cache when that is not
+writable). They exist because the engine works on many small curve sets, where a numpy
+expression per step costs more in call overhead than the arithmetic itself. Each kernel
+computes exactly what the numpy code it replaced computed; sums may round differently in
+the last bit.
+
+Curves are passed flattened: ``segments`` ``(S, 4, 2)`` holds every cubic segment of every
+curve, curve ``k`` owning rows ``first_segment[k] : first_segment[k] + segment_counts[k]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Chords per segment when estimating arc length (as ``bezier.LENGTH_SAMPLES_PER_SEGMENT``).
+LENGTH_CHORDS = 16
+
+
+@njit(cache=True, nogil=True)
+def gather_segments(flat: np.ndarray, offsets: np.ndarray,
+                    segment_counts: np.ndarray) -> np.ndarray:
+    """Every cubic segment of every curve, ``(S, 4, 2)``: curve ``k``'s control points are
+    rows ``offsets[k] : offsets[k] + 3·segment_counts[k] + 1`` of ``flat`` ``(P, 2)``."""
+    total = 0
+    for k in range(segment_counts.shape[0]):
+        total += segment_counts[k]
+    segments = np.empty((total, 4, 2))
+    s = 0
+    for k in range(segment_counts.shape[0]):
+        for j in range(segment_counts[k]):
+            start = offsets[k] + 3 * j
+            for p in range(4):
+                segments[s, p, 0] = flat[start + p, 0]
+                segments[s, p, 1] = flat[start + p, 1]
+            s += 1
+    return segments
+
+
+@njit(cache=True, nogil=True)
+def curve_totals(lengths: np.ndarray, first_segment: np.ndarray,
+                 segment_counts: np.ndarray) -> np.ndarray:
+    """Each curve's arc length, the sum of its segments' ``lengths``, ``(N,)``."""
+    totals = np.zeros(first_segment.shape[0])
+    for k in range(first_segment.shape[0]):
+        for s in range(first_segment[k], first_segment[k] + segment_counts[k]):
+            totals[k] += lengths[s]
+    return totals
+
+
+@njit(cache=True, nogil=True)
+def segment_lengths(segments: np.ndarray) -> np.ndarray:
+    """Polyline length through ``LENGTH_CHORDS + 1`` points of each segment ``(S, 4, 2)``;
+    returns ``(S,)`` canvas units."""
+    count = segments.shape[0]
+    lengths = np.zeros(count)
+    for s in range(count):
+        x0, y0 = segments[s, 0, 0], segments[s, 0, 1]
+        x1, y1 = segments[s, 1, 0], segments[s, 1, 1]
+        x2, y2 = segments[s, 2, 0], segments[s, 2, 1]
+        x3, y3 = segments[s, 3, 0], segments[s, 3, 1]
+        total = 0.0
+        previous_x, previous_y = x0, y0
+        for k in range(1, LENGTH_CHORDS + 1):
+            u = k / LENGTH_CHORDS
+            v = 1.0 - u
+            b0, b1, b2, b3 = v * v * v, 3.0 * v * v * u, 3.0 * v * u * u, u * u * u
+            x = b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3
+            y = b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3
+            total += math.sqrt((x - previous_x) ** 2 + (y - previous_y) ** 2)
+            previous_x, previous_y = x, y
+        lengths[s] = total
+    return lengths
+
+
+@njit(cache=True, nogil=True)
+def parameter_ends(lengths: np.ndarray, first_segment: np.ndarray,
+                   segment_counts: np.ndarray) -> np.ndarray:
+    """Global parameter at the end of every segment, ``(S,)``, each curve's running sum of
+    its shares (``0.999·length/total + 0.001/n``, equal shares for a curve of zero or
+    non-finite length), its last segment ending at exactly 1."""
+    ends = np.zeros(lengths.shape[0])
+    for k in range(first_segment.shape[0]):
+        used = segment_counts[k]
+        if used == 0:
+            continue
+        first = first_segment[k]
+        total = 0.0
+        for s in range(first, first + used):
+            total += lengths[s]
+        usable = total > 0.0 and math.isfinite(total)
+        running = 0.0
+        for s in range(first, first + used):
+            if usable:
+                running += 0.999 * lengths[s] / total + 0.001 / used
+            else:
+                running += 1.0 / used
+            ends[s] = running
+        ends[first + used - 1] = 1.0
+    return ends
+
+
+@njit(cache=True, nogil=True)
+def sample_curves(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarray,
+                  segment_counts: np.ndarray, first_points: np.ndarray, members: np.ndarray,
+                  count: int) -> np.ndarray:
+    """Curves ``members`` ``(M,)`` at ``t = k/(count−1)`` as ``x + iy``, ``(M, count)``.
+
+    A one-point curve (no segment) is ``count`` copies of its point ``first_points[k]``.
+    """
+    out = np.empty((members.shape[0], count), dtype=np.complex128)
+    step = 1.0 / (count - 1) if count > 1 else 0.0
+    for row in range(members.shape[0]):
+        k = members[row]
+        used = segment_counts[k]
+        if used == 0:
+            point = complex(first_points[k, 0], first_points[k, 1])
+            for m in range(count):
+                out[row, m] = point
+            continue
+        first = first_segment[k]
+        last = first + used - 1
+        s = first
+        for m in range(count):
+            t = m * step if m < count - 1 or count == 1 else 1.0
+            while s < last and ends[s] <= t:
+                s += 1
+            low = ends[s - 1] if s > first else 0.0
+            width = ends[s] - low
+            local = (t - low) / width if width > 0.0 else 0.0
+            local = min(max(local, 0.0), 1.0)
+            v = 1.0 - local
+            b0, b1, b2, b3 = v * v * v, 3.0 * v * v * local, 3.0 * v * local * local, (
+                local * local * local)
+            x = (b0 * segments[s, 0, 0] + b1 * segments[s, 1, 0] + b2 * segments[s, 2, 0]
+                 + b3 * segments[s, 3, 0])
+            y = (b0 * segments[s, 0, 1] + b1 * segments[s, 1, 1] + b2 * segments[s, 2, 1]
+                 + b3 * segments[s, 3, 1])
+            out[row, m] = complex(x, y)
+    return out
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pair_distance(za: np.ndarray, a: int, zb: np.ndarray, b: int, mean_a: complex,
+                   mean_b: complex) -> tuple[float, bool]:
+    """Eq. (1) between row ``a`` of ``za`` and row ``b`` of ``zb`` (``n`` samples each)."""
+    count = za.shape[1]
+    shift = mean_a - mean_b
+    forward_shape = 0.0
+    backward_shape = 0.0
+    for m in range(count):
+        forward_shape += abs(za[a, m] - zb[b, m] - shift)
+        backward_shape += abs(za[a, m] - zb[b, count - 1 - m] - shift)
+    back = forward_shape > backward_shape
+    total = 0.0
+    if back:
+        for m in range(count):
+            total += abs(za[a, m] - zb[b, count - 1 - m])
+    else:
+        for m in range(count):
+            total += abs(za[a, m] - zb[b, m])
+    return total / count, back
+
+
+@njit(cache=True, nogil=True)
+def _means(z: np.ndarray) -> np.ndarray:
+    means = np.empty(z.shape[0], dtype=np.complex128)
+    for r in range(z.shape[0]):
+        total = 0.0 + 0.0j
+        for m in range(z.shape[1]):
+            total += z[r, m]
+        means[r] = total / z.shape[1]
+    return means
+
+
+@njit(cache=True, nogil=True)
+def distance_block(za: np.ndarray, zb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (1) for every pair of ``za`` ``(R, n)`` and ``zb`` ``(C, n)``: distances and
+    reversed flags, ``(R, C)`` each."""
+    rows, columns = za.shape[0], zb.shape[0]
+    distance = np.empty((rows, columns))
+    flipped = np.empty((rows, columns), dtype=np.bool_)
+    mean_a, mean_b = _means(za), _means(zb)
+    for r in range(rows):
+        for c in range(columns):
+            distance[r, c], flipped[r, c] = _pair_distance(za, r, zb, c, mean_a[r], mean_b[c])
+    return distance, flipped
+
+
+@njit(cache=True, nogil=True)
+def distance_pairs(za: np.ndarray, zb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (1) for aligned rows, ``za[k]`` against ``zb[k]`` (both ``(P, n)``): ``(P,)``
+    distances and reversed flags."""
+    pairs = za.shape[0]
+    distance = np.empty(pairs)
+    flipped = np.empty(pairs, dtype=np.bool_)
+    mean_a, mean_b = _means(za), _means(zb)
+    for p in range(pairs):
+        distance[p], flipped[p] = _pair_distance(za, p, zb, p, mean_a[p], mean_b[p])
+    return distance, flipped
+
+
+@njit(cache=True, nogil=True)
+def placement_distances(za: np.ndarray, zb: np.ndarray, factors: np.ndarray,
+                        shifts: np.ndarray) -> np.ndarray:
+    """Eq. (1) of ``za`` ``(Na, n)`` under each placement ``z ↦ factors[h]·z + shifts[h]``
+    against ``zb`` ``(Nb, n)``: distances ``(H, Na, Nb)``."""
+    placements, rows, columns = factors.shape[0], za.shape[0], zb.shape[0]
+    distance = np.empty((placements, rows, columns))
+    moved = np.empty_like(za)
+    mean_b = _means(zb)
+    for h in range(placements):
+        for r in range(rows):
+            for m in range(za.shape[1]):
+                moved[r, m] = factors[h] * za[r, m] + shifts[h]
+        mean_a = _means(moved)
+        for r in range(rows):
+            for c in range(columns):
+                distance[h, r, c] = _pair_distance(moved, r, zb, c, mean_a[r], mean_b[c])[0]
+    return distance
