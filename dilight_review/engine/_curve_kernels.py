@@ -106,6 +106,39 @@ def parameter_ends(lengths: np.ndarray, first_segment: np.ndarray,
 
 
 @njit(cache=True, nogil=True)
+def _sample_curve(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarray,
+                  segment_counts: np.ndarray, first_points: np.ndarray, k: int, count: int,
+                  out: np.ndarray) -> None:
+    """Curve ``k`` at ``t = m/(count−1)`` as ``x + iy`` into ``out[:count]``."""
+    used = segment_counts[k]
+    if used == 0:
+        point = complex(first_points[k, 0], first_points[k, 1])
+        for m in range(count):
+            out[m] = point
+        return
+    step = 1.0 / (count - 1) if count > 1 else 0.0
+    first = first_segment[k]
+    last = first + used - 1
+    s = first
+    for m in range(count):
+        t = m * step if m < count - 1 or count == 1 else 1.0
+        while s < last and ends[s] <= t:
+            s += 1
+        low = ends[s - 1] if s > first else 0.0
+        width = ends[s] - low
+        local = (t - low) / width if width > 0.0 else 0.0
+        local = min(max(local, 0.0), 1.0)
+        v = 1.0 - local
+        b0, b1, b2, b3 = v * v * v, 3.0 * v * v * local, 3.0 * v * local * local, (
+            local * local * local)
+        x = (b0 * segments[s, 0, 0] + b1 * segments[s, 1, 0] + b2 * segments[s, 2, 0]
+             + b3 * segments[s, 3, 0])
+        y = (b0 * segments[s, 0, 1] + b1 * segments[s, 1, 1] + b2 * segments[s, 2, 1]
+             + b3 * segments[s, 3, 1])
+        out[m] = complex(x, y)
+
+
+@njit(cache=True, nogil=True)
 def sample_curves(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarray,
                   segment_counts: np.ndarray, first_points: np.ndarray, members: np.ndarray,
                   count: int) -> np.ndarray:
@@ -114,57 +147,22 @@ def sample_curves(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndar
     A one-point curve (no segment) is ``count`` copies of its point ``first_points[k]``.
     """
     out = np.empty((members.shape[0], count), dtype=np.complex128)
-    step = 1.0 / (count - 1) if count > 1 else 0.0
     for row in range(members.shape[0]):
-        k = members[row]
-        used = segment_counts[k]
-        if used == 0:
-            point = complex(first_points[k, 0], first_points[k, 1])
-            for m in range(count):
-                out[row, m] = point
-            continue
-        first = first_segment[k]
-        last = first + used - 1
-        s = first
-        for m in range(count):
-            t = m * step if m < count - 1 or count == 1 else 1.0
-            while s < last and ends[s] <= t:
-                s += 1
-            low = ends[s - 1] if s > first else 0.0
-            width = ends[s] - low
-            local = (t - low) / width if width > 0.0 else 0.0
-            local = min(max(local, 0.0), 1.0)
-            v = 1.0 - local
-            b0, b1, b2, b3 = v * v * v, 3.0 * v * v * local, 3.0 * v * local * local, (
-                local * local * local)
-            x = (b0 * segments[s, 0, 0] + b1 * segments[s, 1, 0] + b2 * segments[s, 2, 0]
-                 + b3 * segments[s, 3, 0])
-            y = (b0 * segments[s, 0, 1] + b1 * segments[s, 1, 1] + b2 * segments[s, 2, 1]
-                 + b3 * segments[s, 3, 1])
-            out[row, m] = complex(x, y)
+        _sample_curve(segments, ends, first_segment, segment_counts, first_points,
+                      members[row], count, out[row])
     return out
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _modulus(z: complex) -> float:
+    return math.sqrt(z.real * z.real + z.imag * z.imag)
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _pair_distance(za: np.ndarray, a: int, zb: np.ndarray, b: int, mean_a: complex,
                    mean_b: complex) -> tuple[float, bool]:
     """Eq. (1) between row ``a`` of ``za`` and row ``b`` of ``zb`` (``n`` samples each)."""
-    count = za.shape[1]
-    shift = mean_a - mean_b
-    forward_shape = 0.0
-    backward_shape = 0.0
-    for m in range(count):
-        forward_shape += abs(za[a, m] - zb[b, m] - shift)
-        backward_shape += abs(za[a, m] - zb[b, count - 1 - m] - shift)
-    back = forward_shape > backward_shape
-    total = 0.0
-    if back:
-        for m in range(count):
-            total += abs(za[a, m] - zb[b, count - 1 - m])
-    else:
-        for m in range(count):
-            total += abs(za[a, m] - zb[b, m])
-    return total / count, back
+    return _pair_distance_rows(za[a], zb[b], za.shape[1], mean_a, mean_b)
 
 
 @njit(cache=True, nogil=True)
@@ -223,3 +221,99 @@ def placement_distances(za: np.ndarray, zb: np.ndarray, factors: np.ndarray,
             for c in range(columns):
                 distance[h, r, c] = _pair_distance(moved, r, zb, c, mean_a[r], mean_b[c])[0]
     return distance
+
+
+@njit(cache=True, nogil=True)
+def _level_table(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarray,
+                 segment_counts: np.ndarray, first_points: np.ndarray, levels: np.ndarray,
+                 samples_per_segment: int) -> np.ndarray:
+    """Every curve sampled at ``samples_per_segment · level`` points for each of the sorted
+    ``levels`` ``(L,)`` at or above its own segment count: ``(N, L, samples_per_segment ·
+    levels[-1])``, the unused tail of each row left unset."""
+    curves = segment_counts.shape[0]
+    width = samples_per_segment * levels[-1]
+    table = np.empty((curves, levels.shape[0], width), dtype=np.complex128)
+    for k in range(curves):
+        own = max(segment_counts[k], 1)
+        for level in range(levels.shape[0]):
+            if levels[level] >= own:
+                _sample_curve(segments, ends, first_segment, segment_counts, first_points, k,
+                              samples_per_segment * levels[level], table[k, level])
+    return table
+
+
+@njit(cache=True, nogil=True)
+def distance_matrix_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
+                          first_segment_a: np.ndarray, segment_counts_a: np.ndarray,
+                          first_points_a: np.ndarray, factors: np.ndarray, shifts: np.ndarray,
+                          segments_b: np.ndarray, ends_b: np.ndarray,
+                          first_segment_b: np.ndarray, segment_counts_b: np.ndarray,
+                          first_points_b: np.ndarray, samples_per_segment: int,
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (1) between every curve of ``a`` placed by ``z ↦ factors[h]·z + shifts[h]`` and
+    every curve of ``b``, each pair at its own count ``samples_per_segment·max(n_a, n_b)``.
+
+    Returns distances and reversed flags, ``(H, Na, Nb)`` each.
+    """
+    count_a, count_b = segment_counts_a.shape[0], segment_counts_b.shape[0]
+    placements = factors.shape[0]
+    own_a = np.maximum(segment_counts_a, 1)
+    own_b = np.maximum(segment_counts_b, 1)
+    levels = np.unique(np.concatenate((own_a, own_b)))
+    level_of = np.zeros(levels[-1] + 1, dtype=np.int64)
+    for level in range(levels.shape[0]):
+        level_of[levels[level]] = level
+    table_a = _level_table(segments_a, ends_a, first_segment_a, segment_counts_a,
+                           first_points_a, levels, samples_per_segment)
+    table_b = _level_table(segments_b, ends_b, first_segment_b, segment_counts_b,
+                           first_points_b, levels, samples_per_segment)
+    means_b = np.zeros((count_b, levels.shape[0]), dtype=np.complex128)
+    for k in range(count_b):
+        for level in range(levels.shape[0]):
+            if levels[level] >= own_b[k]:
+                count = samples_per_segment * levels[level]
+                total = 0.0 + 0.0j
+                for m in range(count):
+                    total += table_b[k, level, m]
+                means_b[k, level] = total / count
+    distance = np.empty((placements, count_a, count_b))
+    flipped = np.empty((placements, count_a, count_b), dtype=np.bool_)
+    moved = np.empty((levels.shape[0], table_a.shape[2]), dtype=np.complex128)
+    means_a = np.zeros(levels.shape[0], dtype=np.complex128)
+    for h in range(placements):
+        for r in range(count_a):
+            for level in range(levels.shape[0]):
+                if levels[level] >= own_a[r]:
+                    count = samples_per_segment * levels[level]
+                    total = 0.0 + 0.0j
+                    for m in range(count):
+                        moved[level, m] = factors[h] * table_a[r, level, m] + shifts[h]
+                        total += moved[level, m]
+                    means_a[level] = total / count
+            for c in range(count_b):
+                level = level_of[max(own_a[r], own_b[c])]
+                distance[h, r, c], flipped[h, r, c] = _pair_distance_rows(
+                    moved[level], table_b[c, level], samples_per_segment * levels[level],
+                    means_a[level], means_b[c, level])
+    return distance, flipped
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pair_distance_rows(za: np.ndarray, zb: np.ndarray, count: int, mean_a: complex,
+                        mean_b: complex) -> tuple[float, bool]:
+    """Eq. (1) between samples ``za[:count]`` and ``zb[:count]``."""
+    shift = mean_a - mean_b
+    forward_shape = 0.0
+    backward_shape = 0.0
+    for m in range(count):
+        forward_shape += _modulus(za[m] - zb[m] - shift)
+        backward_shape += _modulus(za[m] - zb[count - 1 - m] - shift)
+    back = forward_shape > backward_shape
+    total = 0.0
+    if back:
+        for m in range(count):
+            total += _modulus(za[m] - zb[count - 1 - m])
+    else:
+        for m in range(count):
+            total += _modulus(za[m] - zb[m])
+    return total / count, back

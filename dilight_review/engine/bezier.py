@@ -234,15 +234,21 @@ class CurveBatch:
         #: arc length of each curve, ``(N,)`` (0 for a one-point curve).
         self.lengths = _curve_kernels.curve_totals(lengths, self._first_segment, counts)
 
+    def flattened(self) -> tuple[FloatArray, FloatArray, npt.NDArray[np.intp],
+                                 npt.NDArray[np.intp], FloatArray]:
+        """The batch as the compiled kernels take it: segments ``(S, 4, 2)``, the global
+        parameter at each segment's end ``(S,)``, each curve's first segment ``(N,)`` and
+        segment count ``(N,)``, and each curve's first point ``(N, 2)``."""
+        return (self._segments, self._ends, self._first_segment, self.segment_counts,
+                self.first_points)
+
     def sample_complex(self, count: int, members: npt.ArrayLike | None = None,
                        ) -> npt.NDArray[np.complex128]:
         """:meth:`sample` as complex numbers ``x + iy``, shape ``(N, count)`` or
         ``(M, count)``."""
         wanted = (np.arange(self.size, dtype=np.intp) if members is None
                   else np.asarray(members, dtype=np.intp).ravel())
-        return _curve_kernels.sample_curves(self._segments, self._ends, self._first_segment,
-                                            self.segment_counts, self.first_points, wanted,
-                                            count)
+        return _curve_kernels.sample_curves(*self.flattened(), wanted, count)
 
     def sample(self, count: int, members: npt.ArrayLike | None = None) -> FloatArray:
         """Curves at ``t = k/(count−1)``, as :func:`sample_uniform`.

@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from dilight_review.engine import _curve_kernels
 from dilight_review.engine.bezier import CurveBatch
-from dilight_review.engine.types import Similarity
+from dilight_review.engine.types import IDENTITY, Similarity
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -41,6 +41,10 @@ ComplexArray = npt.NDArray[np.complex128]
 #: Samples per cubic segment in Eq. (1): "5 points usually describe the shape of a cubic
 #: segment fairly well" (section 3).
 SAMPLES_PER_SEGMENT = 5
+
+#: Largest number of samples (complex numbers) that one compiled distance-matrix pass takes
+#: of both sides at every count they need (32 MiB); larger problems are grouped by count.
+MIXED_TABLE_ELEMENTS = 1 << 21
 
 #: Centroids are sample means over at most this many samples per curve (enough for a
 #: k-d tree's candidates; Eq. (1) itself always uses its own count).
@@ -140,6 +144,26 @@ class CurveSampler:
             self._complex_cache[count] = cached
         return cached
 
+    def placed_batch(self) -> tuple[CurveBatch, complex, complex]:
+        """The batch these samples come from and the placement ``z ↦ factor·z + shift`` that
+        carries its samples onto these (the identity for a sampler of its own curves)."""
+        if self._base is not None and self._transform is not None:
+            batch, _, _ = self._base.placed_batch()
+            move = self._transform
+            factor = move.scale * complex(math.cos(move.angle), math.sin(move.angle))
+            return batch, factor, complex(move.tx, move.ty)
+        if self._batch is None:
+            self._batch = CurveBatch(self.curves)
+        return self._batch, 1.0 + 0.0j, 0.0j
+
+    def lengths(self) -> FloatArray:
+        """Arc length of each curve, shape ``(N,)``, canvas units (0 for a one-point curve)."""
+        if self._base is not None and self._transform is not None:
+            return self._transform.scale * self._base.lengths()
+        if self._batch is None:
+            self._batch = CurveBatch(self.curves)
+        return self._batch.lengths
+
     def centroids(self) -> FloatArray:
         """Each curve's sample mean, shape ``(N, 2)`` (cached): the mean of ``m`` uniform
         samples, ``m`` the largest Eq. (1) count among the curves (at most
@@ -236,8 +260,34 @@ def distance_matrix(curves_a: Sequence[FloatArray] | CurveSampler,
     count_a, count_b = len(sampler_a), len(sampler_b)
     if count_a == 0 or count_b == 0:
         return np.zeros((count_a, count_b)), np.zeros((count_a, count_b), dtype=bool)
+    mixed = _mixed_matrices(sampler_a, [IDENTITY], sampler_b)
+    if mixed is not None:
+        return mixed[0][0], mixed[1][0]
     return _matrix(sampler_a.complex_samples, np.maximum(sampler_a.segment_counts, 1),
                    sampler_b.complex_samples, np.maximum(sampler_b.segment_counts, 1))
+
+
+def _mixed_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity],
+                    sampler_b: CurveSampler) -> tuple[FloatArray, BoolArray] | None:
+    """:func:`moved_distance_matrices` in one compiled pass, sampling each curve at every
+    count it takes part in; ``None`` when those samples would exceed
+    :data:`MIXED_TABLE_ELEMENTS` (the caller then groups pairs by count)."""
+    levels = np.union1d(np.maximum(sampler_a.segment_counts, 1),
+                        np.maximum(sampler_b.segment_counts, 1))
+    table = (len(sampler_a) + len(sampler_b)) * levels.shape[0] * int(levels[-1])
+    if SAMPLES_PER_SEGMENT * table > MIXED_TABLE_ELEMENTS:
+        return None
+    batch_a, _, _ = sampler_a.placed_batch()
+    batch_b, factor_b, shift_b = sampler_b.placed_batch()
+    if factor_b != 1.0 or shift_b != 0.0:
+        return None
+    factors = np.empty(len(moves), dtype=np.complex128)
+    shifts = np.empty(len(moves), dtype=np.complex128)
+    for index, move in enumerate(moves):
+        placed = sampler_a if move is IDENTITY else sampler_a.moved(move)
+        _, factors[index], shifts[index] = placed.placed_batch()
+    return _curve_kernels.distance_matrix_mixed(*batch_a.flattened(), factors, shifts,
+                                                *batch_b.flattened(), SAMPLES_PER_SEGMENT)
 
 
 def moved_distance_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity],
@@ -252,6 +302,9 @@ def moved_distance_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity]
     if count_a == 0 or count_b == 0 or count_h == 0:
         return (np.zeros((count_h, count_a, count_b)),
                 np.zeros((count_h, count_a, count_b), dtype=bool))
+    mixed = _mixed_matrices(sampler_a, moves, sampler_b)
+    if mixed is not None:
+        return mixed
     movers = [sampler_a.moved(move) for move in moves]
 
     def stacked(count: int) -> ComplexArray:

@@ -116,6 +116,13 @@ def match_dense(distance: npt.ArrayLike, allowed: npt.ArrayLike | None = None,
     costs = np.asarray(distance, dtype=np.float64)
     if costs.ndim != 2:
         raise ValueError(f"a distance matrix must be 2-D, got shape {costs.shape}")
+    if allowed is None and not forced and not forbidden and costs.size and bool(
+            np.isfinite(costs).all()):
+        # every edge exists: the largest matchings pair every curve of the smaller side, and
+        # the rectangular assignment is the cheapest of them
+        rows, columns = linear_sum_assignment(costs)
+        return Assignment(rows.astype(np.intp), columns.astype(np.intp),
+                          np.zeros(rows.shape[0], dtype=bool))
     edges = np.isfinite(costs)
     if allowed is not None:
         edges &= np.asarray(allowed, dtype=bool)

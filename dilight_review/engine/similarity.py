@@ -268,9 +268,7 @@ def _fit_and_solve(solver: _Solver, transform: Similarity, rounds: int,
 
 def _longest_first(sampler: CurveSampler, limit: int) -> IntArray:
     """Indices of at most ``limit`` longest curves of a sampler, longest first."""
-    lengths = np.array([segment_lengths(c).sum() if c.shape[0] > 1 else 0.0
-                        for c in sampler.curves])
-    return np.argsort(-lengths, kind="stable")[:limit].astype(np.intp)
+    return np.argsort(-sampler.lengths(), kind="stable")[:limit].astype(np.intp)
 
 
 def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex128],
