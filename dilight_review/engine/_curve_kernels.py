@@ -317,3 +317,43 @@ def _pair_distance_rows(za: np.ndarray, zb: np.ndarray, count: int, mean_a: comp
         for m in range(count):
             total += _modulus(za[m] - zb[m])
     return total / count, back
+
+
+@njit(cache=True, nogil=True)
+def distance_pairs_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
+                         first_segment_a: np.ndarray, segment_counts_a: np.ndarray,
+                         first_points_a: np.ndarray, factor_a: complex, shift_a: complex,
+                         segments_b: np.ndarray, ends_b: np.ndarray,
+                         first_segment_b: np.ndarray, segment_counts_b: np.ndarray,
+                         first_points_b: np.ndarray, rows: np.ndarray, columns: np.ndarray,
+                         samples_per_segment: int) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (1) for the pairs ``(a[rows[p]], b[columns[p]])`` ``(P,)``, ``a`` placed by
+    ``z ↦ factor_a·z + shift_a``, each pair at its own count: distances and reversed flags,
+    ``(P,)`` each."""
+    pairs = rows.shape[0]
+    distance = np.empty(pairs)
+    flipped = np.empty(pairs, dtype=np.bool_)
+    if pairs == 0:
+        return distance, flipped
+    largest = 1
+    for p in range(pairs):
+        largest = max(largest, segment_counts_a[rows[p]], segment_counts_b[columns[p]])
+    width = samples_per_segment * largest
+    za = np.empty(width, dtype=np.complex128)
+    zb = np.empty(width, dtype=np.complex128)
+    for p in range(pairs):
+        r, c = rows[p], columns[p]
+        count = samples_per_segment * max(segment_counts_a[r], segment_counts_b[c], 1)
+        _sample_curve(segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a,
+                      r, count, za)
+        _sample_curve(segments_b, ends_b, first_segment_b, segment_counts_b, first_points_b,
+                      c, count, zb)
+        mean_a = 0.0 + 0.0j
+        mean_b = 0.0 + 0.0j
+        for m in range(count):
+            za[m] = factor_a * za[m] + shift_a
+            mean_a += za[m]
+            mean_b += zb[m]
+        distance[p], flipped[p] = _pair_distance_rows(za, zb, count, mean_a / count,
+                                                      mean_b / count)
+    return distance, flipped

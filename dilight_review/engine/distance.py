@@ -341,6 +341,13 @@ def pair_distances(curves_a: Sequence[FloatArray] | CurveSampler,
     flipped = np.zeros(row_index.shape[0], dtype=bool)
     if row_index.shape[0] == 0:
         return distance, flipped
+    batch_a, factor_a, shift_a = sampler_a.placed_batch()
+    batch_b, factor_b, shift_b = sampler_b.placed_batch()
+    if factor_b == 1.0 and shift_b == 0.0:
+        # one compiled pass that samples each pair's curves at its count
+        return _curve_kernels.distance_pairs_mixed(
+            *batch_a.flattened(), factor_a, shift_a, *batch_b.flattened(), row_index,
+            column_index, SAMPLES_PER_SEGMENT)
     largest = np.maximum(np.maximum(sampler_a.segment_counts[row_index],
                                     sampler_b.segment_counts[column_index]), 1)
     for value in np.unique(largest):
