@@ -357,3 +357,39 @@ def distance_pairs_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
         distance[p], flipped[p] = _pair_distance_rows(za, zb, count, mean_a / count,
                                                       mean_b / count)
     return distance, flipped
+
+
+@njit(cache=True, nogil=True)
+def paired_samples(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.ndarray,
+                   segment_counts_a: np.ndarray, first_points_a: np.ndarray, factor_a: complex,
+                   shift_a: complex, segments_b: np.ndarray, ends_b: np.ndarray,
+                   first_segment_b: np.ndarray, segment_counts_b: np.ndarray,
+                   first_points_b: np.ndarray, factor_b: complex, shift_b: complex,
+                   rows: np.ndarray, columns: np.ndarray, counts: np.ndarray,
+                   flipped: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of pairs ``(a[rows[p]], b[columns[p]])``, ``counts[p]`` per side, each
+    side placed by its ``z ↦ factor·z + shift`` and ``b``'s reversed where ``flipped[p]``,
+    stacked in pair order: ``(Σ counts, 2)`` points of ``a`` and the same of ``b``."""
+    total = 0
+    largest = 1
+    for p in range(rows.shape[0]):
+        total += counts[p]
+        largest = max(largest, counts[p])
+    from_a = np.empty((total, 2))
+    from_b = np.empty((total, 2))
+    za = np.empty(largest, dtype=np.complex128)
+    zb = np.empty(largest, dtype=np.complex128)
+    at = 0
+    for p in range(rows.shape[0]):
+        count = counts[p]
+        _sample_curve(segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a,
+                      rows[p], count, za)
+        _sample_curve(segments_b, ends_b, first_segment_b, segment_counts_b, first_points_b,
+                      columns[p], count, zb)
+        for m in range(count):
+            moved = factor_a * za[m] + shift_a
+            partner = factor_b * (zb[count - 1 - m] if flipped[p] else zb[m]) + shift_b
+            from_a[at + m, 0], from_a[at + m, 1] = moved.real, moved.imag
+            from_b[at + m, 0], from_b[at + m, 1] = partner.real, partner.imag
+        at += count
+    return from_a, from_b

@@ -79,6 +79,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
+from dilight_review.engine import _curve_kernels
 from dilight_review.engine.bezier import (
     CurveBatch,
 )
@@ -448,27 +449,20 @@ def _dense_pair_samples(curves_a: Sequence[FloatArray], curves_b: Sequence[Float
     rows = np.array([r for r, _ in pairs], dtype=np.intp)
     columns = np.array([c for _, c in pairs], dtype=np.intp)
     back = np.asarray(flipped, dtype=bool)
-    # one batch per side, the pairs' curves in pair order (sampling a curve does not depend
-    # on the other curves of its batch)
-    batch_a = CurveBatch([curves_a[r] for r in rows])
-    batch_b = CurveBatch([curves_b[c] for c in columns])
-    counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(batch_a.segment_counts,
-                                                         batch_b.segment_counts), 1)
+    batch_a, batch_b = CurveBatch(list(curves_a)), CurveBatch(list(curves_b))
+    counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(batch_a.segment_counts[rows],
+                                                         batch_b.segment_counts[columns]), 1)
     if spacing > 0.0:
-        lengths = np.maximum(batch_a.lengths, batch_b.lengths)
+        lengths = np.maximum(batch_a.lengths[rows], batch_b.lengths[columns])
         wanted = np.ceil(lengths / spacing).astype(np.intp) + 1
         wanted = _COUNT_STEP * np.ceil(wanted / _COUNT_STEP).astype(np.intp)
         counts = np.clip(np.maximum(counts, wanted), 1, MAX_MFFD_SAMPLES_PER_CURVE)
-    from_a: list[FloatArray] = []
-    from_b: list[FloatArray] = []
-    for count in np.unique(counts):
-        chosen = np.flatnonzero(counts == count)
-        samples_a = batch_a.sample(int(count), chosen)
-        samples_b = batch_b.sample(int(count), chosen)
-        samples_b = np.where(back[chosen, None, None], samples_b[:, ::-1], samples_b)
-        from_a.append(samples_a.reshape(-1, 2))
-        from_b.append(samples_b.reshape(-1, 2))
-    return np.concatenate(from_a), np.concatenate(from_b)
+    # grouped by count, pairs in order within a group
+    order = np.argsort(counts, kind="stable")
+    return _curve_kernels.paired_samples(*batch_a.flattened(), 1.0 + 0.0j, 0.0j,
+                                         *batch_b.flattened(), 1.0 + 0.0j, 0.0j, rows[order],
+                                         columns[order], counts[order].astype(np.intp),
+                                         back[order])
 
 
 def _fit_warp(source: FloatArray, target: FloatArray,

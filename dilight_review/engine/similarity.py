@@ -154,15 +154,13 @@ def paired_samples(curves_a: Sequence[FloatArray] | CurveSampler,
     back = np.asarray(flipped, dtype=bool)
     counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(sampler_a.segment_counts[rows],
                                                          sampler_b.segment_counts[columns]), 1)
-    from_a: list[npt.NDArray[np.complex128]] = []
-    from_b: list[npt.NDArray[np.complex128]] = []
-    for count in np.unique(counts):
-        chosen = np.flatnonzero(counts == count)
-        samples_b = sampler_b.complex_samples(int(count))[columns[chosen]]
-        from_a.append(sampler_a.complex_samples(int(count))[rows[chosen]].ravel())
-        from_b.append(np.where(back[chosen, None], samples_b[:, ::-1], samples_b).ravel())
-    za, zb = np.concatenate(from_a), np.concatenate(from_b)
-    return np.stack((za.real, za.imag), axis=-1), np.stack((zb.real, zb.imag), axis=-1)
+    # grouped by count, pairs in order within a group
+    order = np.argsort(counts, kind="stable")
+    batch_a, factor_a, shift_a = sampler_a.placed_batch()
+    batch_b, factor_b, shift_b = sampler_b.placed_batch()
+    return _curve_kernels.paired_samples(*batch_a.flattened(), factor_a, shift_a,
+                                         *batch_b.flattened(), factor_b, shift_b, rows[order],
+                                         columns[order], counts[order], back[order])
 
 
 @dataclass(frozen=True)
