@@ -393,3 +393,62 @@ def paired_samples(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: 
             from_b[at + m, 0], from_b[at + m, 1] = partner.real, partner.imag
         at += count
     return from_a, from_b
+
+
+@njit(cache=True, nogil=True)
+def _nearest(points: np.ndarray, others: np.ndarray, k: int) -> np.ndarray:
+    """For each of ``points`` ``(N, 2)``, the indices of its ``k`` nearest ``others``
+    ``(M, 2)``, nearest first, ties to the lower index: ``(N, k)``."""
+    nearest = np.empty((points.shape[0], k), dtype=np.int64)
+    best = np.empty(k)
+    for row in range(points.shape[0]):
+        found = 0
+        for other in range(others.shape[0]):
+            dx = points[row, 0] - others[other, 0]
+            dy = points[row, 1] - others[other, 1]
+            gap = dx * dx + dy * dy
+            if found == k and gap >= best[k - 1]:
+                continue
+            slot = found if found < k else k - 1
+            while slot > 0 and best[slot - 1] > gap:
+                best[slot] = best[slot - 1]
+                nearest[row, slot] = nearest[row, slot - 1]
+                slot -= 1
+            best[slot] = gap
+            nearest[row, slot] = other
+            found = min(found + 1, k)
+    return nearest
+
+
+@njit(cache=True, nogil=True)
+def nearest_pairs(centroids_a: np.ndarray, centroids_b: np.ndarray, k_ab: int,
+                  k_ba: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each curve's nearest by centroid: the ``k_ab`` nearest of ``b`` for each centroid of
+    ``a`` ``(Na, 2)`` and, when ``k_ba > 0``, the ``k_ba`` nearest of ``a`` for each of ``b``
+    ``(Nb, 2)``; the union, sorted by row then column: rows and columns ``(E,)``."""
+    count_a, count_b = centroids_a.shape[0], centroids_b.shape[0]
+    chosen = np.zeros((count_a, count_b), dtype=np.bool_)
+    if k_ab > 0:
+        near_b = _nearest(centroids_a, centroids_b, k_ab)
+        for r in range(count_a):
+            for j in range(k_ab):
+                chosen[r, near_b[r, j]] = True
+    if k_ba > 0:
+        near_a = _nearest(centroids_b, centroids_a, k_ba)
+        for c in range(count_b):
+            for j in range(k_ba):
+                chosen[near_a[c, j], c] = True
+    edges = 0
+    for r in range(count_a):
+        for c in range(count_b):
+            if chosen[r, c]:
+                edges += 1
+    rows = np.empty(edges, dtype=np.int64)
+    columns = np.empty(edges, dtype=np.int64)
+    at = 0
+    for r in range(count_a):
+        for c in range(count_b):
+            if chosen[r, c]:
+                rows[at], columns[at] = r, c
+                at += 1
+    return rows, columns

@@ -131,6 +131,10 @@ NEIGHBOURS = 8
 #: Sparse path: at most this many candidates per curve from the threshold radius.
 MAX_CANDIDATES_PER_CURVE = 16
 
+#: Up to this many curve pairs the nearest curves by centroid are found by comparing every
+#: pair (faster than building k-d trees for small layers); above, by k-d trees.
+BRUTE_FORCE_PAIRS = 250 * 250
+
 #: Sparse path: directions along which extreme centroids are taken for ``max_distance``
 #: (32 directions find the farthest pair to within cos(π/32) ≈ 0.5 %).
 EXTREME_DIRECTIONS = 32
@@ -702,6 +706,12 @@ def _knn_candidates(sampler_a: CurveSampler, sampler_b: CurveSampler, both_ways:
     ``b``, and from ``b`` to ``a`` too when ``both_ways``), with Eq. (1) for each."""
     centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
     count_a, count_b = len(sampler_a), len(sampler_b)
+    if count_a and count_b and count_a * count_b <= BRUTE_FORCE_PAIRS:
+        rows, columns = _curve_kernels.nearest_pairs(
+            centroids_a, centroids_b, min(NEIGHBOURS, count_b),
+            min(NEIGHBOURS, count_a) if both_ways else 0)
+        distances, flipped = pair_distances(sampler_a, sampler_b, rows, columns)
+        return rows.astype(np.intp), columns.astype(np.intp), distances, flipped
     rows_list, columns_list = [], []
     if count_a and count_b:
         k = min(NEIGHBOURS, count_b)
