@@ -3,17 +3,21 @@ degenerate curves."""
 
 from __future__ import annotations
 
+from unittest.mock import patch
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dilight_review.engine import bezier
+from dilight_review.engine import bezier, correspond
+from dilight_review.engine import distance as distance_module
 from dilight_review.engine.distance import (
     CurveSampler,
     curve_distance,
     distance_matrix,
     distance_matrix_fixed,
+    moved_distance_matrices,
     pair_distances,
     sample_count,
 )
@@ -152,3 +156,47 @@ def test_empty_sides_give_empty_matrices() -> None:
     assert distance_matrix([curve], [])[0].shape == (1, 0)
     values, backs = pair_distances([curve], [curve], [], [])
     assert values.shape == (0,) and backs.shape == (0,)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(curves(max_segments=6), min_size=1, max_size=6),
+       st.lists(curves(max_segments=6), min_size=1, max_size=6),
+       st.floats(0.2, 5.0), st.floats(-3.2, 3.2))
+def test_one_pass_and_grouped_distances_agree(left: list[np.ndarray], right: list[np.ndarray],
+                                              scale: float, angle: float) -> None:
+    """The compiled pass over every count and the grouping by count (taken when the samples
+    would not fit :data:`MIXED_TABLE_ELEMENTS`) give the same distances and orientations."""
+    moves = [Similarity(), Similarity(scale, angle, 40.0, -7.0)]
+    sampler_a = CurveSampler(left).moved(Similarity(1.3, 0.4, 2.0, 5.0))
+    sampler_b = CurveSampler(right)
+    one_pass = moved_distance_matrices(sampler_a, moves, sampler_b)
+    with patch.object(distance_module, "MIXED_TABLE_ELEMENTS", 0):
+        grouped = moved_distance_matrices(sampler_a, moves, sampler_b)
+    np.testing.assert_allclose(one_pass[0], grouped[0], rtol=1e-9, atol=1e-9)
+    for h in range(2):
+        for i in range(len(left)):
+            for j in range(len(right)):
+                if one_pass[1][h, i, j] != grouped[1][h, i, j]:
+                    # only a tie between the two orientations may flip
+                    reverse = distance_matrix([sampler_a.moved(moves[h]).curves[i]],
+                                              [right[j][::-1].copy()])[0][0, 0]
+                    assert reverse == pytest.approx(one_pass[0][h, i, j], rel=1e-6, abs=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 30), st.integers(1, 30), st.booleans())
+def test_nearest_curves_found_pair_by_pair_are_the_k_d_tree_s(seed: int, count_a: int,
+                                                             count_b: int, both_ways: bool,
+                                                             ) -> None:
+    """Small layers compare every pair of centroids; the candidates are those of the k-d
+    trees that large layers use."""
+    rng = np.random.default_rng(seed)
+    left = CurveSampler([rng.normal(size=(3 * int(rng.integers(0, 4)) + 1, 2)) * 60
+                         for _ in range(count_a)])
+    right = CurveSampler([rng.normal(size=(3 * int(rng.integers(0, 4)) + 1, 2)) * 60
+                          for _ in range(count_b)])
+    brute = correspond._knn_candidates(left, right, both_ways)
+    with patch.object(correspond, "BRUTE_FORCE_PAIRS", 0):
+        trees = correspond._knn_candidates(left, right, both_ways)
+    for found, expected in zip(brute, trees, strict=True):
+        np.testing.assert_array_equal(found, expected)
