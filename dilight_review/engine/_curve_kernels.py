@@ -23,34 +23,38 @@ LENGTH_CHORDS = 16
 
 
 @njit(cache=True, nogil=True)
-def gather_segments(flat: np.ndarray, offsets: np.ndarray,
-                    segment_counts: np.ndarray) -> np.ndarray:
-    """Every cubic segment of every curve, ``(S, 4, 2)``: curve ``k``'s control points are
-    rows ``offsets[k] : offsets[k] + 3·segment_counts[k] + 1`` of ``flat`` ``(P, 2)``."""
+def flatten_curves(flat: np.ndarray, segment_counts: np.ndarray,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Curves stacked as ``flat`` ``(P, 2)`` (curve ``k`` is the next
+    ``3·segment_counts[k] + 1`` rows) as the sampling kernels take them.
+
+    Returns every segment ``(S, 4, 2)``, the global parameter at each segment's end
+    (:func:`parameter_ends`, ``(S,)``), each curve's first segment ``(N,)``, first point
+    ``(N, 2)`` and arc length ``(N,)``.
+    """
+    curves = segment_counts.shape[0]
+    first_segment = np.zeros(curves, dtype=np.intp)
+    first_points = np.empty((curves, 2))
     total = 0
-    for k in range(segment_counts.shape[0]):
+    for k in range(curves):
+        first_segment[k] = total
         total += segment_counts[k]
     segments = np.empty((total, 4, 2))
-    s = 0
-    for k in range(segment_counts.shape[0]):
+    row = 0
+    for k in range(curves):
+        first_points[k, 0], first_points[k, 1] = flat[row, 0], flat[row, 1]
         for j in range(segment_counts[k]):
-            start = offsets[k] + 3 * j
             for p in range(4):
-                segments[s, p, 0] = flat[start + p, 0]
-                segments[s, p, 1] = flat[start + p, 1]
-            s += 1
-    return segments
-
-
-@njit(cache=True, nogil=True)
-def curve_totals(lengths: np.ndarray, first_segment: np.ndarray,
-                 segment_counts: np.ndarray) -> np.ndarray:
-    """Each curve's arc length, the sum of its segments' ``lengths``, ``(N,)``."""
-    totals = np.zeros(first_segment.shape[0])
-    for k in range(first_segment.shape[0]):
+                segments[first_segment[k] + j, p, 0] = flat[row + 3 * j + p, 0]
+                segments[first_segment[k] + j, p, 1] = flat[row + 3 * j + p, 1]
+        row += 3 * segment_counts[k] + 1
+    lengths = segment_lengths(segments)
+    totals = np.zeros(curves)
+    for k in range(curves):
         for s in range(first_segment[k], first_segment[k] + segment_counts[k]):
             totals[k] += lengths[s]
-    return totals
+    return (segments, parameter_ends(lengths, first_segment, segment_counts), first_segment,
+            first_points, totals)
 
 
 @njit(cache=True, nogil=True)

@@ -211,28 +211,25 @@ class CurveBatch:
 
     Args:
         curves: control points of each curve, arrays of shape ``(3n+1, 2)``.
+
+    Attributes:
+        segment_counts: segment count of each curve, ``(N,)``.
+        first_points: first control point of each curve, ``(N, 2)``.
+        lengths: arc length of each curve, ``(N,)`` canvas units (0 for a one-point curve).
     """
 
     def __init__(self, curves: list[FloatArray]) -> None:
         self.size = len(curves)
         counts = np.array([(points.shape[0] - 1) // 3 for points in curves], dtype=np.intp)
-        #: segment count of each curve, ``(N,)``.
         self.segment_counts = counts
-        #: first control point of each curve, ``(N, 2)``.
-        self.first_points = (np.stack([points[0] for points in curves]) if curves
-                             else np.zeros((0, 2)))
-        self._first_segment = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.intp)
-        if self.size and counts.any():
+        if self.size:
             flat = np.concatenate(curves).astype(np.float64, copy=False)
-            offsets = np.concatenate(([0], np.cumsum(3 * counts + 1)[:-1])).astype(np.intp)
-            self._segments = _curve_kernels.gather_segments(flat, offsets, counts)
-            lengths = _curve_kernels.segment_lengths(self._segments)
+            (self._segments, self._ends, self._first_segment, self.first_points,
+             self.lengths) = _curve_kernels.flatten_curves(flat, counts)
         else:
-            self._segments = np.zeros((0, 4, 2))
-            lengths = np.zeros(0)
-        self._ends = _curve_kernels.parameter_ends(lengths, self._first_segment, counts)
-        #: arc length of each curve, ``(N,)`` (0 for a one-point curve).
-        self.lengths = _curve_kernels.curve_totals(lengths, self._first_segment, counts)
+            self._segments, self._ends = np.zeros((0, 4, 2)), np.zeros(0)
+            self._first_segment = np.zeros(0, dtype=np.intp)
+            self.first_points, self.lengths = np.zeros((0, 2)), np.zeros(0)
 
     def flattened(self) -> tuple[FloatArray, FloatArray, npt.NDArray[np.intp],
                                  npt.NDArray[np.intp], FloatArray]:
