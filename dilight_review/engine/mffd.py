@@ -31,6 +31,9 @@ slip through; the derivative bound, where it clears a cell, holds everywhere in 
 Outside the lattice the warp is continued by its value on the lattice's boundary
 (coordinates are clamped): continuous, and far from the drawing (the lattice covers the
 drawings plus :data:`MARGIN_FRACTION` of their size on each side).
+
+The levels, the check and the evaluation run as compiled loops
+(:mod:`dilight_review.engine._mffd_kernels`): a fit or an evaluation is one call.
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
+
+from dilight_review.engine import _mffd_kernels as kernels
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -65,58 +70,17 @@ CHECK_POINTS_PER_CELL = 3
 #: How many times a folding level is halved before it is dropped.
 MAX_DAMPING_STEPS = 6
 
-
-def _basis(u: FloatArray) -> FloatArray:
-    """Uniform cubic B-spline basis at local parameters ``u`` ``(N,)``; returns ``(N, 4)``."""
-    v = 1.0 - u
-    u2, u3 = u * u, u * u * u
-    return np.stack((v * v * v / 6.0, (3.0 * u3 - 6.0 * u2 + 4.0) / 6.0,
-                     (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) / 6.0, u3 / 6.0), axis=-1)
-
-
-def _basis_derivative(u: FloatArray) -> FloatArray:
-    """Derivatives of :func:`_basis` with respect to ``u``; returns ``(N, 4)``."""
-    v = 1.0 - u
-    u2 = u * u
-    return np.stack((-v * v / 2.0, (9.0 * u2 - 12.0 * u) / 6.0,
-                     (-9.0 * u2 + 6.0 * u + 3.0) / 6.0, u2 / 2.0), axis=-1)
-
-
-def _locate(values: FloatArray, origin: float, spacing: float, cells: int,
-            ) -> tuple[IntArray, FloatArray]:
-    """Cell index ``(N,)`` in ``[0, cells)`` and local parameter ``(N,)`` in ``[0, 1]``,
-    coordinates clamped to the lattice."""
-    position = np.clip((values - origin) / spacing, 0.0, float(cells))
-    index = np.minimum(np.floor(position).astype(np.intp), cells - 1)
-    return index, position - index
-
-
-def _refine_rows(phi: FloatArray) -> FloatArray:
-    """B-spline refinement along the first axis: ``m + 3`` control points become ``2m + 3``."""
-    cells = phi.shape[0] - 3
-    fine = np.empty((2 * cells + 3, *phi.shape[1:]))
-    # fine index 2I (I = 0..m) sits on coarse node I (array index I + 1)
-    fine[1::2] = (phi[:-2] + 6.0 * phi[1:-1] + phi[2:]) / 8.0
-    # fine index 2I + 1 (I = -1..m) lies between coarse nodes I and I + 1
-    fine[0::2] = (phi[:-1] + phi[1:]) / 2.0
-    return fine
-
-
-def _refine_columns(phi: FloatArray) -> FloatArray:
-    """:func:`_refine_rows` along the second axis."""
-    cells = phi.shape[1] - 3
-    fine = np.empty((phi.shape[0], 2 * cells + 3, *phi.shape[2:]))
-    fine[:, 1::2] = (phi[:, :-2] + 6.0 * phi[:, 1:-1] + phi[:, 2:]) / 8.0
-    fine[:, 0::2] = (phi[:, :-1] + phi[:, 1:]) / 2.0
-    return fine
+#: Local parameters of the one-to-one check grid in a cell, edges included.
+_CHECK_LOCAL = np.linspace(0.0, 1.0, CHECK_POINTS_PER_CELL + 1)
 
 
 def refine(control: FloatArray) -> FloatArray:
-    """The same spline on a lattice twice as fine: ``(my+3, mx+3, 2)`` → ``(2my+3, 2mx+3, 2)``."""
-    return _refine_columns(_refine_rows(control))
+    """The same spline on a lattice twice as fine: ``(my+3, mx+3, 2)`` → ``(2my+3, 2mx+3, 2)``.
 
-
-_OFFSETS = np.arange(4)
+    Per axis, ``m + 3`` control points become ``2m + 3``: a fine node on a coarse one takes
+    ``(φ[I−1] + 6φ[I] + φ[I+1]) / 8``, one between two coarse nodes their mean.
+    """
+    return kernels.refine(np.ascontiguousarray(control, dtype=np.float64))
 
 
 class MFFDWarp:
@@ -138,10 +102,6 @@ class MFFDWarp:
         self.control = np.ascontiguousarray(control, dtype=np.float64)
         self.levels = int(levels)
         self.residual = float(residual)
-        self._flat_x = np.ascontiguousarray(self.control[..., 0]).ravel()
-        self._flat_y = np.ascontiguousarray(self.control[..., 1]).ravel()
-        width = self.control.shape[1]
-        self._stencil = (_OFFSETS[:, None] * width + _OFFSETS[None, :]).ravel()
 
     def __reduce__(self) -> tuple[type[MFFDWarp], tuple[object, ...]]:
         return (MFFDWarp, (self.origin, self.spacing, self.control, self.levels, self.residual))
@@ -158,44 +118,26 @@ class MFFDWarp:
         x0, y0 = self.origin
         return x0, y0, x0 + mx * self.spacing, y0 + my * self.spacing
 
-    def _gather(self, points: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
-        """Flat control indices ``(N, 16)`` (row-major 4×4 stencil) and local ``s``, ``t``."""
-        mx, my = self.cells
-        i, s = _locate(points[:, 0], self.origin[0], self.spacing, mx)
-        j, t = _locate(points[:, 1], self.origin[1], self.spacing, my)
-        return (j * (mx + 3) + i)[:, None] + self._stencil[None, :], s, t
-
     def displacement(self, points: npt.ArrayLike) -> FloatArray:
         """``f(p)`` for points ``(N, 2)``; returns ``(N, 2)`` canvas units."""
-        array = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        if array.shape[0] == 0:
-            return np.zeros((0, 2))
-        flat, s, t = self._gather(array)
-        weights = (_basis(t)[:, :, None] * _basis(s)[:, None, :]).reshape(-1, 16)
-        return np.stack(((weights * self._flat_x[flat]).sum(axis=1),
-                         (weights * self._flat_y[flat]).sum(axis=1)), axis=-1)
+        array = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        return kernels.displace(array, self.origin[0], self.origin[1],
+                                self.spacing, self.control, False)
 
     def __call__(self, points: npt.ArrayLike) -> FloatArray:
         """``W(p) = p + f(p)`` for points ``(N, 2)``; returns ``(N, 2)``."""
-        array = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        return array + self.displacement(array)
+        array = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        return kernels.displace(array, self.origin[0], self.origin[1],
+                                self.spacing, self.control, True)
 
     def jacobian_determinant(self, points: npt.ArrayLike) -> FloatArray:
-        """``det(I + ∇f)`` at points ``(N, 2)``; returns ``(N,)`` (1 for the identity)."""
-        array = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        flat, s, t = self._gather(array)
-        x0, y0, x1, y1 = self.bounds
-        # outside the lattice the clamped coordinate does not move: that derivative is 0
-        inside_x = ((array[:, 0] >= x0) & (array[:, 0] <= x1)) / self.spacing
-        inside_y = ((array[:, 1] >= y0) & (array[:, 1] <= y1)) / self.spacing
-        along_x = (_basis(t)[:, :, None] * _basis_derivative(s)[:, None, :]).reshape(-1, 16)
-        along_y = (_basis_derivative(t)[:, :, None] * _basis(s)[:, None, :]).reshape(-1, 16)
-        values_x, values_y = self._flat_x[flat], self._flat_y[flat]
-        dfx_dx = (along_x * values_x).sum(axis=1) * inside_x
-        dfy_dx = (along_x * values_y).sum(axis=1) * inside_x
-        dfx_dy = (along_y * values_x).sum(axis=1) * inside_y
-        dfy_dy = (along_y * values_y).sum(axis=1) * inside_y
-        return (1.0 + dfx_dx) * (1.0 + dfy_dy) - dfx_dy * dfy_dx
+        """``det(I + ∇f)`` at points ``(N, 2)``; returns ``(N,)`` (1 for the identity).
+
+        Outside the lattice the clamped coordinate does not move: that derivative is 0.
+        """
+        array = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        return kernels.jacobian_determinants(
+            array, self.origin[0], self.origin[1], self.spacing, self.control)
 
     def check_grid(self, per_cell: int = CHECK_POINTS_PER_CELL,
                    cells: npt.ArrayLike | None = None) -> FloatArray:
@@ -229,91 +171,17 @@ class MFFDWarp:
                 f"levels={self.levels}, residual={self.residual:.3g})")
 
 
-def _cells_touched(step: FloatArray) -> npt.NDArray[np.bool_]:
-    """Cells ``(my, mx)`` whose value depends on a non-zero control point of ``step``."""
-    nonzero = np.any(step != 0.0, axis=2)
-    my, mx = step.shape[0] - 3, step.shape[1] - 3
-    rows = nonzero[:my] | nonzero[1:my + 1] | nonzero[2:my + 2] | nonzero[3:my + 3]
-    return rows[:, :mx] | rows[:, 1:mx + 1] | rows[:, 2:mx + 2] | rows[:, 3:mx + 3]
-
-
-def _window_max(values: FloatArray, rows: int, columns: int, height: int,
-                width: int) -> FloatArray:
-    """Max of ``values`` over each ``height × width`` window: ``(rows, columns, ...)``
-    (separably: over the window's rows, then its columns; any trailing axes ride along)."""
-    tall = values[:rows].copy()
-    for row in range(1, height):
-        np.maximum(tall, values[row:row + rows], out=tall)
-    result = tall[:, :columns].copy()
-    for column in range(1, width):
-        np.maximum(result, tall[:, column:column + columns], out=result)
-    return result
-
-
-def _cells_proven_safe(control: FloatArray, spacing: float) -> npt.NDArray[np.bool_]:
-    """Cells ``(my, mx)`` where the Jacobian determinant is provably above the minimum.
-
-    In a cell, ``∂f/∂x = (1/h) Σ_l B_l(t) Σ_k Q_k(s) (φ[l, k+1] − φ[l, k])`` with quadratic
-    B-splines ``Q`` (non-negative, summing to 1), so each derivative is bounded by the
-    largest control-point difference of its 4 × 3 window over ``h``; with bounds ``g`` on the
-    four entries, ``det(I + ∇f) ≥ (1 − g_xx)(1 − g_yy) − g_xy g_yx``.
-    """
-    my, mx = control.shape[0] - 3, control.shape[1] - 3
-    along_x = np.abs(np.diff(control, axis=1)) / spacing  # (my+3, mx+2, 2)
-    along_y = np.abs(np.diff(control, axis=0)) / spacing  # (my+2, mx+3, 2)
-    bound_x = _window_max(along_x, my, mx, 4, 3)  # ∂f_x/∂x, ∂f_y/∂x
-    bound_y = _window_max(along_y, my, mx, 3, 4)  # ∂f_x/∂y, ∂f_y/∂y
-    g_xx, g_yx = bound_x[..., 0], bound_x[..., 1]
-    g_xy, g_yy = bound_y[..., 0], bound_y[..., 1]
-    low = np.clip(1.0 - g_xx, 0.0, None) * np.clip(1.0 - g_yy, 0.0, None) - g_xy * g_yx
-    return (low > MIN_JACOBIAN) & (g_xx < 1.0) & (g_yy < 1.0)
-
-
-def _level_weights(points: FloatArray, origin: tuple[float, float], spacing: float,
-                   cells: tuple[int, int]) -> tuple[IntArray, FloatArray]:
-    """Where points fall on one level's lattice: flat control indices ``(N, 16)`` and the
-    tensor-product weights ``B_k(s)B_l(t)`` ``(N, 16)`` (row-major 4 × 4 stencil)."""
-    mx, my = cells
-    i, s = _locate(points[:, 0], origin[0], spacing, mx)
-    j, t = _locate(points[:, 1], origin[1], spacing, my)
-    stencil = (_OFFSETS[:, None] * (mx + 3) + _OFFSETS[None, :]).ravel()
-    flat = (j * (mx + 3) + i)[:, None] + stencil[None, :]
-    return flat, (_basis(t)[:, :, None] * _basis(s)[:, None, :]).reshape(-1, 16)
-
-
-def _approximate(flat: IntArray, weights: FloatArray, values: FloatArray,
-                 cells: tuple[int, int]) -> FloatArray:
-    """One BA level: control points ``(my+3, mx+3, 2)`` approximating ``values`` ``(N, 2)``
-    at points with lattice indices ``flat`` and weights ``weights`` (both ``(N, 16)``)."""
-    mx, my = cells
-    w2 = weights * weights
-    total = w2.sum(axis=1)  # > 0: the 16 weights are non-negative and sum to 1
-    size = (my + 3) * (mx + 3)
-    indices = flat.ravel()
-    denominator = np.bincount(indices, weights=w2.ravel(), minlength=size)
-    control = np.zeros((size, 2))
-    touched = denominator > 0.0
-    w3 = w2 * weights
-    for axis in range(2):
-        numerator = np.bincount(indices, weights=(w3 * (values[:, axis] / total)[:, None]
-                                                  ).ravel(), minlength=size)
-        control[touched, axis] = numerator[touched] / denominator[touched]
-    return control.reshape(my + 3, mx + 3, 2)
-
-
-def _at_points(control: FloatArray, flat: IntArray, weights: FloatArray) -> FloatArray:
-    """A lattice's values ``(N, 2)`` at points given by their indices and weights."""
-    values = control.reshape(-1, 2)
-    return np.stack(((weights * values[:, 0][flat]).sum(axis=1),
-                     (weights * values[:, 1][flat]).sum(axis=1)), axis=-1)
-
-
 def _median_spacing(points: FloatArray) -> float:
     """Median distance from each point to its nearest other point (0 for < 2 points)."""
     if points.shape[0] < 2:
         return 0.0
     distances, _ = cKDTree(points).query(points, k=2)
     return float(np.median(distances[:, 1]))
+
+
+def _larger(first: float, second: float) -> float:
+    """``max`` of two floats, NaN if either is (as ``np.max``)."""
+    return first if first != first or first >= second else second
 
 
 def fit_mffd(source: npt.ArrayLike, target: npt.ArrayLike, *,
@@ -340,58 +208,27 @@ def fit_mffd(source: npt.ArrayLike, target: npt.ArrayLike, *,
     dst = np.asarray(target, dtype=np.float64).reshape(-1, 2)
     if src.shape != dst.shape:
         raise ValueError(f"source and target differ in shape: {src.shape} vs {dst.shape}")
-    corners = [src, dst]
-    if bounds is not None:
-        corners.append(np.array([[bounds[0], bounds[1]], [bounds[2], bounds[3]]]))
-    everything = np.concatenate(corners)
-    if everything.shape[0] == 0:
+    if src.shape[0] == 0 and bounds is None:
         return MFFDWarp((0.0, 0.0), 1.0, np.zeros((4, 4, 2)))
-    low, high = everything.min(axis=0), everything.max(axis=0)
-    extent = float((high - low).max())
+    corners = np.zeros((0, 2)) if bounds is None else np.array(
+        [[bounds[0], bounds[1]], [bounds[2], bounds[3]]], dtype=np.float64)
+    src = np.ascontiguousarray(src)
+    low_x, low_y, high_x, high_y = kernels.bounding_box(src, np.ascontiguousarray(dst), corners)
+    extent = _larger(high_x - low_x, high_y - low_y)
     if not extent > 0.0:
         extent = 1.0
-    low = low - MARGIN_FRACTION * extent
-    high = high + MARGIN_FRACTION * extent
-    side = float((high - low).max())
-    cells0 = (max(1, math.ceil((high[0] - low[0]) / side - 1e-9)),
-              max(1, math.ceil((high[1] - low[1]) / side - 1e-9)))
-    origin = (float(low[0]), float(low[1]))
+    low_x, low_y = low_x - MARGIN_FRACTION * extent, low_y - MARGIN_FRACTION * extent
+    high_x, high_y = high_x + MARGIN_FRACTION * extent, high_y + MARGIN_FRACTION * extent
+    side = _larger(high_x - low_x, high_y - low_y)
+    cells0 = (max(1, math.ceil((high_x - low_x) / side - 1e-9)),
+              max(1, math.ceil((high_y - low_y) / side - 1e-9)))
+    origin = (low_x, low_y)
     if tolerance is None:
         tolerance = RELATIVE_TOLERANCE * side
     if min_spacing is None:
         min_spacing = _median_spacing(src)
-    values = dst - src
-    control = np.zeros((cells0[1] + 3, cells0[0] + 3, 2))
-    warp = MFFDWarp(origin, side, control)
-    residual = values.copy()
-    levels = 0
-    largest = float(np.sqrt((residual**2).sum(axis=1)).max()) if len(src) else 0.0
-    for level in range(max_levels):
-        if largest <= tolerance:
-            break
-        spacing = side / 2**level
-        if level > 0 and spacing < min_spacing:
-            break
-        cells = (cells0[0] * 2**level, cells0[1] * 2**level)
-        base = control if level == 0 else refine(control)
-        flat, weights = _level_weights(src, origin, spacing, cells)
-        step = _approximate(flat, weights, residual, cells)
-        # earlier levels passed the check everywhere; only cells this level moves can fold,
-        # and of those only the ones the derivative bound cannot clear need the grid
-        touched = _cells_touched(step)
-        accepted = None
-        for damping in range(MAX_DAMPING_STEPS + 1):
-            factor = 0.5**damping
-            candidate = MFFDWarp(origin, spacing, base + step * factor)
-            doubtful = touched & ~_cells_proven_safe(candidate.control, spacing)
-            if not doubtful.any() or candidate.is_one_to_one(cells=doubtful):
-                accepted = candidate
-                break
-        if accepted is None:
-            break
-        control, warp = accepted.control, accepted
-        levels = level + 1
-        # refinement is exact: the new lattice adds just the (damped) step at the points
-        residual = residual - factor * _at_points(step, flat, weights)
-        largest = float(np.sqrt((residual**2).sum(axis=1)).max())
-    return MFFDWarp(warp.origin, warp.spacing, warp.control, levels, largest)
+    control, spacing, levels, largest, _ = kernels.fit_levels(
+        src, np.ascontiguousarray(dst - src), origin[0], origin[1], side,
+        cells0[0], cells0[1], int(max_levels), float(tolerance), float(min_spacing),
+        _CHECK_LOCAL, MIN_JACOBIAN, MAX_DAMPING_STEPS)
+    return MFFDWarp(origin, spacing, control, levels, largest)

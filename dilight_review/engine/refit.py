@@ -16,7 +16,9 @@ split when that ratio exceeds :data:`EPSILON` ``= 1``. With canvas units being p
 well below what a stroke's own width shows.
 
 All segments of all curves are fitted together: each round evaluates ``T`` once on every
-piece still open, so a warp is called :data:`MAX_DEPTH` + 1 times at most per batch.
+piece still open, so a map is called :data:`MAX_DEPTH` + 1 times at most per batch. An
+:class:`MFFDWarp` is not called: the whole refit, the warp's evaluation included, runs as one
+compiled loop (same samples, fit, error and splits, piece by piece).
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import numpy.typing as npt
 
+from dilight_review.engine import _mffd_kernels as kernels
 from dilight_review.engine.bezier import bernstein
+from dilight_review.engine.mffd import MFFDWarp
 from dilight_review.engine.types import Similarity
 
 FloatArray = npt.NDArray[np.float64]
@@ -48,7 +52,7 @@ MAX_DEPTH = 6
 _FIT_T = np.linspace(0.0, 1.0, FIT_INTERVALS + 1)
 _FIT_BASIS = bernstein(_FIT_T)  # (10, 4)
 #: Least-squares solve for the inner control points: ``[P1, P2] = _SOLVE @ residual``.
-_SOLVE = np.linalg.pinv(_FIT_BASIS[:, 1:3])  # (2, 10)
+_SOLVE = np.ascontiguousarray(np.linalg.pinv(_FIT_BASIS[:, 1:3]))  # (2, 10)
 
 
 def _split_half(pieces: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -104,6 +108,10 @@ def transform_curves(curves: Sequence[FloatArray], mapping: PointMap | Similarit
     with_segments = [k for k, count in enumerate(counts) if count > 0]
     if not with_segments:
         return [points for points in result if points is not None]
+    if isinstance(mapping, MFFDWarp):
+        _refit_through_warp(arrays, counts, with_segments, mapping, tolerance * EPSILON,
+                            max_depth, result)
+        return [points if points is not None else np.zeros((1, 2)) for points in result]
     index = 3 * np.arange(int(counts.max()))
     open_pieces = np.concatenate([
         arrays[k][index[:counts[k], None] + np.arange(4)[None, :]] for k in with_segments])
@@ -145,6 +153,23 @@ def transform_curves(curves: Sequence[FloatArray], mapping: PointMap | Similarit
         chunk = pieces[first:stop]
         result[int(owners[first])] = np.concatenate((chunk[:1, 0], chunk[:, 1:].reshape(-1, 2)))
     return [points if points is not None else np.zeros((1, 2)) for points in result]
+
+
+def _refit_through_warp(arrays: Sequence[FloatArray], counts: IntArray,
+                        with_segments: Sequence[int], warp: MFFDWarp, limit: float,
+                        max_depth: int, result: list[FloatArray | None]) -> None:
+    """Refit the curves ``arrays[k]`` (``k`` in ``with_segments``, ``counts[k]`` segments
+    each) under ``warp`` into ``result[k]``; ``limit`` is the largest sample distance a piece
+    may keep, canvas units."""
+    chosen = [arrays[k] for k in with_segments]
+    sizes = np.array([points.shape[0] for points in chosen], dtype=np.int64)
+    first = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.int64)
+    refitted, offsets = kernels.refit_through_warp(
+        np.ascontiguousarray(np.concatenate(chosen)), first,
+        counts[with_segments].astype(np.int64), _FIT_BASIS, _SOLVE, float(limit),
+        int(max_depth), warp.origin[0], warp.origin[1], warp.spacing, warp.control)
+    for row, k in enumerate(with_segments):
+        result[k] = refitted[offsets[row]:offsets[row + 1]].copy()
 
 
 def transform_curve(points: FloatArray, mapping: PointMap | Similarity, *,
