@@ -29,26 +29,22 @@ def _locate(value, origin, spacing, cells):
 
 
 @njit(cache=True)
-def _basis(u, out):
-    """Uniform cubic B-spline basis at ``u`` into ``out`` ``(4,)``."""
+def _basis(u):
+    """Uniform cubic B-spline basis at ``u``: a 4-tuple."""
     v = 1.0 - u
     u2 = u * u
     u3 = u * u * u
-    out[0] = v * v * v / 6.0
-    out[1] = (3.0 * u3 - 6.0 * u2 + 4.0) / 6.0
-    out[2] = (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) / 6.0
-    out[3] = u3 / 6.0
+    return (v * v * v / 6.0, (3.0 * u3 - 6.0 * u2 + 4.0) / 6.0,
+            (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) / 6.0, u3 / 6.0)
 
 
 @njit(cache=True)
-def _basis_derivative(u, out):
-    """Derivative of :func:`_basis` with respect to ``u`` into ``out`` ``(4,)``."""
+def _basis_derivative(u):
+    """Derivative of :func:`_basis` with respect to ``u``: a 4-tuple."""
     v = 1.0 - u
     u2 = u * u
-    out[0] = -v * v / 2.0
-    out[1] = (9.0 * u2 - 12.0 * u) / 6.0
-    out[2] = (-9.0 * u2 + 6.0 * u + 3.0) / 6.0
-    out[3] = u2 / 2.0
+    return (-v * v / 2.0, (9.0 * u2 - 12.0 * u) / 6.0, (-9.0 * u2 + 6.0 * u + 3.0) / 6.0,
+            u2 / 2.0)
 
 
 @njit(cache=True)
@@ -60,12 +56,50 @@ def _max_or_nan(largest, value):
 
 
 @njit(cache=True)
+def _stencil_sum(a, b, lattice, j, i, axis):
+    """``Σ_{l,k} (a_l b_k) φ[j+l, i+k, axis]`` over the 4 × 4 stencil at cell ``(i, j)``.
+
+    The 16 terms (row-major, ``n = 4l + k``) are added as numpy adds 16 contiguous values:
+    term ``n`` with term ``n + 8``, then a balanced tree (the additions stay independent).
+    """
+    r0 = a[0] * b[0] * lattice[j, i, axis] + a[2] * b[0] * lattice[j + 2, i, axis]
+    r1 = a[0] * b[1] * lattice[j, i + 1, axis] + a[2] * b[1] * lattice[j + 2, i + 1, axis]
+    r2 = a[0] * b[2] * lattice[j, i + 2, axis] + a[2] * b[2] * lattice[j + 2, i + 2, axis]
+    r3 = a[0] * b[3] * lattice[j, i + 3, axis] + a[2] * b[3] * lattice[j + 2, i + 3, axis]
+    r4 = a[1] * b[0] * lattice[j + 1, i, axis] + a[3] * b[0] * lattice[j + 3, i, axis]
+    r5 = a[1] * b[1] * lattice[j + 1, i + 1, axis] + a[3] * b[1] * lattice[j + 3, i + 1, axis]
+    r6 = a[1] * b[2] * lattice[j + 1, i + 2, axis] + a[3] * b[2] * lattice[j + 3, i + 2, axis]
+    r7 = a[1] * b[3] * lattice[j + 1, i + 3, axis] + a[3] * b[3] * lattice[j + 3, i + 3, axis]
+    return ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+
+
+@njit(cache=True)
+def _square_sum(a, b):
+    """``Σ_{l,k} (a_l b_k)²``, added in the order of :func:`_stencil_sum`."""
+    upper, lower = a[0] * b[0], a[2] * b[0]
+    r0 = upper * upper + lower * lower
+    upper, lower = a[0] * b[1], a[2] * b[1]
+    r1 = upper * upper + lower * lower
+    upper, lower = a[0] * b[2], a[2] * b[2]
+    r2 = upper * upper + lower * lower
+    upper, lower = a[0] * b[3], a[2] * b[3]
+    r3 = upper * upper + lower * lower
+    upper, lower = a[1] * b[0], a[3] * b[0]
+    r4 = upper * upper + lower * lower
+    upper, lower = a[1] * b[1], a[3] * b[1]
+    r5 = upper * upper + lower * lower
+    upper, lower = a[1] * b[2], a[3] * b[2]
+    r6 = upper * upper + lower * lower
+    upper, lower = a[1] * b[3], a[3] * b[3]
+    r7 = upper * upper + lower * lower
+    return ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+
+
+@njit(cache=True)
 def _displace_into(points, origin_x, origin_y, spacing, control, add_points, result):
     """``f(p)`` (or ``p + f(p)`` when ``add_points``) for points ``(N, 2)`` into ``result``."""
     mx = control.shape[1] - 3
     my = control.shape[0] - 3
-    along_s = np.empty(4)
-    along_t = np.empty(4)
     for p in range(points.shape[0]):
         i, s = _locate(points[p, 0], origin_x, spacing, mx)
         j, t = _locate(points[p, 1], origin_y, spacing, my)
@@ -73,15 +107,10 @@ def _displace_into(points, origin_x, origin_y, spacing, control, add_points, res
             result[p, 0] = math.nan
             result[p, 1] = math.nan
             continue
-        _basis(s, along_s)
-        _basis(t, along_t)
-        fx = 0.0
-        fy = 0.0
-        for row in range(4):
-            for column in range(4):
-                weight = along_t[row] * along_s[column]
-                fx += weight * control[j + row, i + column, 0]
-                fy += weight * control[j + row, i + column, 1]
+        along_s = _basis(s)
+        along_t = _basis(t)
+        fx = _stencil_sum(along_t, along_s, control, j, i, 0)
+        fy = _stencil_sum(along_t, along_s, control, j, i, 1)
         if add_points:
             result[p, 0] = points[p, 0] + fx
             result[p, 1] = points[p, 1] + fy
@@ -99,33 +128,22 @@ def displace(points, origin_x, origin_y, spacing, control, add_points):
 
 
 @njit(cache=True)
-def _determinant_at(x, y, origin_x, origin_y, spacing, control, scratch):
-    """``det(I + ∇f)`` at one point; ``scratch`` is ``(4, 4)`` work space."""
+def _determinant_at(x, y, origin_x, origin_y, spacing, control):
+    """``det(I + ∇f)`` at one point."""
     mx = control.shape[1] - 3
     my = control.shape[0] - 3
     i, s = _locate(x, origin_x, spacing, mx)
     j, t = _locate(y, origin_y, spacing, my)
     if i < 0 or j < 0:
         return math.nan
-    along_s, along_t, slope_s, slope_t = scratch[0], scratch[1], scratch[2], scratch[3]
-    _basis(s, along_s)
-    _basis(t, along_t)
-    _basis_derivative(s, slope_s)
-    _basis_derivative(t, slope_t)
-    dfx_dx = 0.0
-    dfy_dx = 0.0
-    dfx_dy = 0.0
-    dfy_dy = 0.0
-    for row in range(4):
-        for column in range(4):
-            weight_x = along_t[row] * slope_s[column]
-            weight_y = slope_t[row] * along_s[column]
-            value_x = control[j + row, i + column, 0]
-            value_y = control[j + row, i + column, 1]
-            dfx_dx += weight_x * value_x
-            dfy_dx += weight_x * value_y
-            dfx_dy += weight_y * value_x
-            dfy_dy += weight_y * value_y
+    along_s = _basis(s)
+    along_t = _basis(t)
+    slope_s = _basis_derivative(s)
+    slope_t = _basis_derivative(t)
+    dfx_dx = _stencil_sum(along_t, slope_s, control, j, i, 0)
+    dfy_dx = _stencil_sum(along_t, slope_s, control, j, i, 1)
+    dfx_dy = _stencil_sum(slope_t, along_s, control, j, i, 0)
+    dfy_dy = _stencil_sum(slope_t, along_s, control, j, i, 1)
     # outside the lattice the clamped coordinate does not move: that derivative is 0
     x1 = origin_x + mx * spacing
     y1 = origin_y + my * spacing
@@ -142,10 +160,9 @@ def _determinant_at(x, y, origin_x, origin_y, spacing, control, scratch):
 def jacobian_determinants(points, origin_x, origin_y, spacing, control):
     """``det(I + ∇f)`` at points ``(N, 2)``: ``(N,)``."""
     result = np.empty(points.shape[0])
-    scratch = np.empty((4, 4))
     for p in range(points.shape[0]):
         result[p] = _determinant_at(points[p, 0], points[p, 1], origin_x, origin_y, spacing,
-                                    control, scratch)
+                                    control)
     return result
 
 
@@ -183,45 +200,41 @@ def refine(control):
 
 
 @njit(cache=True)
-def _approximate(src, residual, origin_x, origin_y, spacing, mx, my, corner, weights):
+def _approximate(src, residual, origin_x, origin_y, spacing, mx, my, corner, bases):
     """One BA level: control points ``(my+3, mx+3, 2)`` approximating ``residual`` ``(N, 2)``.
 
     Fills ``corner`` ``(N, 2)`` (row ``j``, column ``i`` of each point's stencil) and
-    ``weights`` ``(N, 4, 4)`` (``B_l(t) B_k(s)``) for later use.
+    ``bases`` ``(N, 2, 4)`` (``B_k(s)`` and ``B_l(t)`` of each point) for later use.
     """
-    denominator = np.zeros((my + 3, mx + 3))
-    numerator = np.zeros((my + 3, mx + 3, 2))
-    along_s = np.empty(4)
-    along_t = np.empty(4)
+    # per control point: Σ w², Σ w³ z_x / Σw², Σ w³ z_y / Σw² over the points touching it
+    sums = np.zeros((my + 3, mx + 3, 3))
     for p in range(src.shape[0]):
         i, s = _locate(src[p, 0], origin_x, spacing, mx)
         j, t = _locate(src[p, 1], origin_y, spacing, my)
         corner[p, 0] = j
         corner[p, 1] = i
-        _basis(s, along_s)
-        _basis(t, along_t)
-        total = 0.0  # > 0: the 16 weights are non-negative and sum to 1
-        for row in range(4):
-            for column in range(4):
-                weight = along_t[row] * along_s[column]
-                weights[p, row, column] = weight
-                total += weight * weight
+        along_s = _basis(s)
+        along_t = _basis(t)
+        for k in range(4):
+            bases[p, 0, k] = along_s[k]
+            bases[p, 1, k] = along_t[k]
+        total = _square_sum(along_t, along_s)  # > 0: the weights are ≥ 0 and sum to 1
         share_x = residual[p, 0] / total
         share_y = residual[p, 1] / total
         for row in range(4):
             for column in range(4):
-                weight = weights[p, row, column]
+                weight = along_t[row] * along_s[column]
                 w2 = weight * weight
                 w3 = w2 * weight
-                denominator[j + row, i + column] += w2
-                numerator[j + row, i + column, 0] += w3 * share_x
-                numerator[j + row, i + column, 1] += w3 * share_y
+                sums[j + row, i + column, 0] += w2
+                sums[j + row, i + column, 1] += w3 * share_x
+                sums[j + row, i + column, 2] += w3 * share_y
     step = np.zeros((my + 3, mx + 3, 2))
     for row in range(my + 3):
         for column in range(mx + 3):
-            if denominator[row, column] > 0.0:
-                step[row, column, 0] = numerator[row, column, 0] / denominator[row, column]
-                step[row, column, 1] = numerator[row, column, 1] / denominator[row, column]
+            if sums[row, column, 0] > 0.0:
+                step[row, column, 0] = sums[row, column, 1] / sums[row, column, 0]
+                step[row, column, 1] = sums[row, column, 2] / sums[row, column, 0]
     return step
 
 
@@ -276,7 +289,7 @@ def _cell_proven_safe(control, spacing, row, column, min_jacobian):
 
 @njit(cache=True)
 def _one_to_one_where_changed(control, touched, origin_x, origin_y, spacing, local,
-                              min_jacobian, scratch):
+                              min_jacobian):
     """Whether ``det(I + ∇f)`` exceeds ``min_jacobian`` on the check grid (local parameters
     ``local`` per cell and axis) of every touched cell the derivative bound cannot clear."""
     for row in range(touched.shape[0]):
@@ -289,8 +302,7 @@ def _one_to_one_where_changed(control, touched, origin_x, origin_y, spacing, loc
                 y = origin_y + (row + v) * spacing
                 for u in local:
                     x = origin_x + (column + u) * spacing
-                    determinant = _determinant_at(x, y, origin_x, origin_y, spacing, control,
-                                                  scratch)
+                    determinant = _determinant_at(x, y, origin_x, origin_y, spacing, control)
                     if not determinant > min_jacobian:
                         return False
     return True
@@ -349,8 +361,7 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
     levels = 0
     largest = _largest_norm(residual)
     corner = np.empty((count, 2), dtype=np.int64)
-    weights = np.empty((count, 4, 4))
-    scratch = np.empty((4, 4))
+    bases = np.empty((count, 2, 4))
     for level in range(max_levels):
         if largest <= tolerance:
             break
@@ -360,8 +371,7 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
         mx = cells_x * 2**level
         my = cells_y * 2**level
         base = control if level == 0 else refine(control)
-        step = _approximate(src, residual, origin_x, origin_y, spacing, mx, my, corner,
-                            weights)
+        step = _approximate(src, residual, origin_x, origin_y, spacing, mx, my, corner, bases)
         # earlier levels passed the check everywhere; only cells this level moves can fold
         touched = _cells_touched(step)
         candidate = np.empty_like(base)
@@ -375,7 +385,7 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
                         candidate[row, column, axis] = (base[row, column, axis]
                                                         + step[row, column, axis] * factor)
             if _one_to_one_where_changed(candidate, touched, origin_x, origin_y, spacing,
-                                         local, min_jacobian, scratch):
+                                         local, min_jacobian):
                 accepted = True
                 damping[level] = attempt
                 break
@@ -389,13 +399,10 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
         for p in range(count):
             j = corner[p, 0]
             i = corner[p, 1]
-            fx = 0.0
-            fy = 0.0
-            for row in range(4):
-                for column in range(4):
-                    weight = weights[p, row, column]
-                    fx += weight * step[j + row, i + column, 0]
-                    fy += weight * step[j + row, i + column, 1]
+            along_s = (bases[p, 0, 0], bases[p, 0, 1], bases[p, 0, 2], bases[p, 0, 3])
+            along_t = (bases[p, 1, 0], bases[p, 1, 1], bases[p, 1, 2], bases[p, 1, 3])
+            fx = _stencil_sum(along_t, along_s, step, j, i, 0)
+            fy = _stencil_sum(along_t, along_s, step, j, i, 1)
             residual[p, 0] = residual[p, 0] - factor * fx
             residual[p, 1] = residual[p, 1] - factor * fy
         largest = _largest_norm(residual)
@@ -442,14 +449,14 @@ def _map_piece(piece, fit_basis, solve, origin_x, origin_y, spacing, control, sa
 
 
 @njit(cache=True)
-def refit_through_warp(points, first, segments, fit_basis, solve, limit, max_depth,
-                       origin_x, origin_y, spacing, control):
+def refit_through_warp(points, sizes, fit_basis, solve, limit, max_depth, origin_x, origin_y,
+                       spacing, control):
     """``refit.transform_curves`` under a warp, curve by curve, piece by piece (depth first,
     left half before right, so pieces come out in order along each curve).
 
     Args:
-        points: all curves' control points ``(P, 2)``; curve ``c`` starts at row
-            ``first[c]`` and has ``segments[c]`` ≥ 1 cubic segments.
+        points: all curves' control points ``(P, 2)``, one after the other; curve ``c`` has
+            ``sizes[c]`` ≥ 4 rows and ``(sizes[c] − 1) // 3`` cubic segments.
         fit_basis: Bernstein basis at the fit samples ``(S, 4)``; solve: ``(2, S)``
             least-squares solve for the inner control points.
         limit: largest sample distance a piece may keep; max_depth: most halvings.
@@ -458,11 +465,12 @@ def refit_through_warp(points, first, segments, fit_basis, solve, limit, max_dep
         ``(result, offsets)``: refitted control points of all curves ``(Q, 2)``, curve ``c``
         in rows ``offsets[c]:offsets[c + 1]``.
     """
+    curves = sizes.shape[0]
     capacity = 16
-    for c in range(segments.shape[0]):
-        capacity += 3 * segments[c] + 1
+    for c in range(curves):
+        capacity += sizes[c]
     result = np.empty((capacity, 2))
-    offsets = np.empty(segments.shape[0] + 1, dtype=np.int64)
+    offsets = np.empty(curves + 1, dtype=np.int64)
     used = 0
     stack = np.empty((max_depth + 2, 4, 2))
     stack_depth = np.empty(max_depth + 2, dtype=np.int64)
@@ -470,15 +478,20 @@ def refit_through_warp(points, first, segments, fit_basis, solve, limit, max_dep
     mapped = np.empty((fit_basis.shape[0], 2))
     piece = np.empty((4, 2))
     fitted = np.empty((4, 2))
-    for c in range(segments.shape[0]):
+    first = 0
+    for c in range(curves):
         offsets[c] = used
-        for segment in range(segments[c]):
-            stack[0] = points[first[c] + 3 * segment:first[c] + 3 * segment + 4]
+        for segment in range(first, first + sizes[c] - 3, 3):
+            for row in range(4):
+                stack[0, row, 0] = points[segment + row, 0]
+                stack[0, row, 1] = points[segment + row, 1]
             stack_depth[0] = 0
             top = 1
             while top > 0:
                 top -= 1
-                piece[:] = stack[top]
+                for row in range(4):
+                    piece[row, 0] = stack[top, row, 0]
+                    piece[row, 1] = stack[top, row, 1]
                 depth = stack_depth[top]
                 error = _map_piece(piece, fit_basis, solve, origin_x, origin_y, spacing,
                                    control, samples, mapped, fitted)
@@ -486,13 +499,14 @@ def refit_through_warp(points, first, segments, fit_basis, solve, limit, max_dep
                     if used + 4 > capacity:
                         capacity *= 2
                         grown = np.empty((capacity, 2))
-                        grown[:used] = result[:used]
+                        for row in range(used):
+                            grown[row, 0] = result[row, 0]
+                            grown[row, 1] = result[row, 1]
                         result = grown
-                    if used == offsets[c]:
-                        result[used] = fitted[0]
+                    for row in range(0 if used == offsets[c] else 1, 4):
+                        result[used, 0] = fitted[row, 0]
+                        result[used, 1] = fitted[row, 1]
                         used += 1
-                    result[used:used + 3] = fitted[1:]
-                    used += 3
                     continue
                 # de Casteljau at u = 0.5; right half below left so that left is refitted first
                 for axis in range(2):
@@ -513,5 +527,6 @@ def refit_through_warp(points, first, segments, fit_basis, solve, limit, max_dep
                 stack_depth[top] = depth + 1
                 stack_depth[top + 1] = depth + 1
                 top += 2
-    offsets[segments.shape[0]] = used
-    return result[:used].copy(), offsets
+        first += sizes[c]
+    offsets[curves] = used
+    return result[:used], offsets

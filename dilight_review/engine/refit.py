@@ -98,20 +98,21 @@ def transform_curves(curves: Sequence[FloatArray], mapping: PointMap | Similarit
         return [mapping.apply(points) for points in arrays]
     if not arrays:
         return []
-    counts = np.array([(points.shape[0] - 1) // 3 for points in arrays], dtype=np.intp)
+    segment_counts = [(points.shape[0] - 1) // 3 for points in arrays]
     result: list[FloatArray | None] = [None] * len(arrays)
-    singles = [k for k, count in enumerate(counts) if count == 0]
+    singles = [k for k, count in enumerate(segment_counts) if count == 0]
     if singles:
         moved = np.asarray(mapping(np.concatenate([arrays[k] for k in singles])))
         for row, k in enumerate(singles):
             result[k] = moved[row:row + 1].copy()
-    with_segments = [k for k, count in enumerate(counts) if count > 0]
+    with_segments = [k for k, count in enumerate(segment_counts) if count > 0]
     if not with_segments:
         return [points for points in result if points is not None]
     if isinstance(mapping, MFFDWarp):
-        _refit_through_warp(arrays, counts, with_segments, mapping, tolerance * EPSILON,
-                            max_depth, result)
+        _refit_through_warp(arrays, with_segments, mapping, tolerance * EPSILON, max_depth,
+                            result)
         return [points if points is not None else np.zeros((1, 2)) for points in result]
+    counts = np.array(segment_counts, dtype=np.intp)
     index = 3 * np.arange(int(counts.max()))
     open_pieces = np.concatenate([
         arrays[k][index[:counts[k], None] + np.arange(4)[None, :]] for k in with_segments])
@@ -155,21 +156,20 @@ def transform_curves(curves: Sequence[FloatArray], mapping: PointMap | Similarit
     return [points if points is not None else np.zeros((1, 2)) for points in result]
 
 
-def _refit_through_warp(arrays: Sequence[FloatArray], counts: IntArray,
-                        with_segments: Sequence[int], warp: MFFDWarp, limit: float,
-                        max_depth: int, result: list[FloatArray | None]) -> None:
-    """Refit the curves ``arrays[k]`` (``k`` in ``with_segments``, ``counts[k]`` segments
-    each) under ``warp`` into ``result[k]``; ``limit`` is the largest sample distance a piece
-    may keep, canvas units."""
+def _refit_through_warp(arrays: Sequence[FloatArray], with_segments: Sequence[int],
+                        warp: MFFDWarp, limit: float, max_depth: int,
+                        result: list[FloatArray | None]) -> None:
+    """Refit the curves ``arrays[k]`` (``k`` in ``with_segments``: those with segments)
+    under ``warp`` into ``result[k]``; ``limit`` is the largest sample distance a piece may
+    keep, canvas units."""
     chosen = [arrays[k] for k in with_segments]
     sizes = np.array([points.shape[0] for points in chosen], dtype=np.int64)
-    first = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.int64)
     refitted, offsets = kernels.refit_through_warp(
-        np.ascontiguousarray(np.concatenate(chosen)), first,
-        counts[with_segments].astype(np.int64), _FIT_BASIS, _SOLVE, float(limit),
+        np.concatenate(chosen), sizes, _FIT_BASIS, _SOLVE, float(limit),
         int(max_depth), warp.origin[0], warp.origin[1], warp.spacing, warp.control)
+    ends = offsets.tolist()
     for row, k in enumerate(with_segments):
-        result[k] = refitted[offsets[row]:offsets[row + 1]].copy()
+        result[k] = refitted[ends[row]:ends[row + 1]]
 
 
 def transform_curve(points: FloatArray, mapping: PointMap | Similarity, *,
