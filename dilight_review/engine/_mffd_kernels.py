@@ -168,32 +168,33 @@ def jacobian_determinants(points, origin_x, origin_y, spacing, control):
 
 @njit(cache=True)
 def refine(control):
-    """B-spline refinement of a lattice ``(my+3, mx+3, 2)`` to ``(2my+3, 2mx+3, 2)``."""
+    """B-spline refinement of a lattice ``(my+3, mx+3, D)`` to ``(2my+3, 2mx+3, D)``."""
     rows = control.shape[0]
     columns = control.shape[1]
-    tall = np.empty((2 * (rows - 3) + 3, columns, 2))
+    depth = control.shape[2]
+    tall = np.empty((2 * (rows - 3) + 3, columns, depth))
     for coarse in range(rows - 2):
         for column in range(columns):
-            for axis in range(2):
+            for axis in range(depth):
                 # fine index 2I (I = 0..m) sits on coarse node I (array index I + 1)
                 tall[2 * coarse + 1, column, axis] = (
                     control[coarse, column, axis] + 6.0 * control[coarse + 1, column, axis]
                     + control[coarse + 2, column, axis]) / 8.0
     for coarse in range(rows - 1):
         for column in range(columns):
-            for axis in range(2):
+            for axis in range(depth):
                 # fine index 2I + 1 (I = -1..m) lies between coarse nodes I and I + 1
                 tall[2 * coarse, column, axis] = (
                     control[coarse, column, axis] + control[coarse + 1, column, axis]) / 2.0
-    fine = np.empty((tall.shape[0], 2 * (columns - 3) + 3, 2))
+    fine = np.empty((tall.shape[0], 2 * (columns - 3) + 3, depth))
     for row in range(tall.shape[0]):
         for coarse in range(columns - 2):
-            for axis in range(2):
+            for axis in range(depth):
                 fine[row, 2 * coarse + 1, axis] = (
                     tall[row, coarse, axis] + 6.0 * tall[row, coarse + 1, axis]
                     + tall[row, coarse + 2, axis]) / 8.0
         for coarse in range(columns - 1):
-            for axis in range(2):
+            for axis in range(depth):
                 fine[row, 2 * coarse, axis] = (
                     tall[row, coarse, axis] + tall[row, coarse + 1, axis]) / 2.0
     return fine
@@ -343,7 +344,8 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
     """The multilevel fit of ``mffd.fit_mffd`` after the domain is chosen.
 
     Args:
-        src: points ``(N, 2)``; values: the displacements ``(N, 2)`` to fit there.
+        src: points ``(N, 2)``, finite and on the lattice; values: the displacements
+            ``(N, 2)`` to fit there.
         origin_x, origin_y, side: the level-0 lattice's corner and cell size.
         cells_x, cells_y: level-0 cells along x and y.
         local: the check grid's local parameters per cell and axis ``(K,)``.

@@ -78,9 +78,13 @@ def refine(control: FloatArray) -> FloatArray:
     """The same spline on a lattice twice as fine: ``(my+3, mx+3, 2)`` → ``(2my+3, 2mx+3, 2)``.
 
     Per axis, ``m + 3`` control points become ``2m + 3``: a fine node on a coarse one takes
-    ``(φ[I−1] + 6φ[I] + φ[I+1]) / 8``, one between two coarse nodes their mean.
+    ``(φ[I−1] + 6φ[I] + φ[I+1]) / 8``, one between two coarse nodes their mean. Any
+    trailing axes (not only the last one of 2) ride along.
     """
-    return kernels.refine(np.ascontiguousarray(control, dtype=np.float64))
+    array = np.asarray(control, dtype=np.float64)
+    lattice = np.ascontiguousarray(array.reshape(array.shape[0], array.shape[1], -1))
+    fine = kernels.refine(lattice)
+    return fine.reshape(fine.shape[0], fine.shape[1], *array.shape[2:])
 
 
 class MFFDWarp:
@@ -119,7 +123,8 @@ class MFFDWarp:
         return x0, y0, x0 + mx * self.spacing, y0 + my * self.spacing
 
     def displacement(self, points: npt.ArrayLike) -> FloatArray:
-        """``f(p)`` for points ``(N, 2)``; returns ``(N, 2)`` canvas units."""
+        """``f(p)`` for points ``(N, 2)``; returns ``(N, 2)`` canvas units (NaN where a
+        coordinate is NaN)."""
         array = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
         return kernels.displace(array, self.origin[0], self.origin[1],
                                 self.spacing, self.control, False)

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dilight_review.engine.mffd import MFFDWarp, fit_mffd
+from dilight_review.engine.mffd import MFFDWarp, fit_mffd, refine
 from dilight_review.engine.refit import transform_curves
 
 
@@ -72,6 +72,14 @@ def test_the_jacobian_determinant_matches_finite_differences() -> None:
     beyond_a_corner = np.array([[x0 - 5.0, y1 + 5.0]])
     # both coordinates clamped: the warp is locally a shift
     assert warp.jacobian_determinant(beyond_a_corner)[0] == 1.0
+
+
+def test_refinement_carries_any_trailing_axes() -> None:
+    control = np.random.default_rng(6).normal(size=(5, 7, 2))
+    fine = refine(control)
+    for axis in range(2):
+        np.testing.assert_array_equal(refine(control[..., axis]), fine[..., axis])
+    assert refine(np.zeros((4, 6, 3, 2))).shape == (5, 9, 3, 2)
 
 
 def test_one_level_is_the_ba_approximation() -> None:
