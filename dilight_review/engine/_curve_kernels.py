@@ -456,3 +456,32 @@ def nearest_pairs(centroids_a: np.ndarray, centroids_b: np.ndarray, k_ab: int,
                 rows[at], columns[at] = r, c
                 at += 1
     return rows, columns
+
+
+@njit(cache=True, nogil=True)
+def mutual_nearest(rows: np.ndarray, columns: np.ndarray, distances: np.ndarray,
+                   count_a: int, count_b: int) -> np.ndarray:
+    """Edges ``(rows[e], columns[e])`` ``(E,)`` whose two curves are each other's nearest,
+    one per curve: on a tie the earliest such edge of a row, then of those the one of the
+    lowest row in a column, is kept. Returns the kept edges' indices, by row."""
+    best_row = np.full(count_a, np.inf)
+    best_column = np.full(count_b, np.inf)
+    for e in range(rows.shape[0]):
+        best_row[rows[e]] = min(best_row[rows[e]], distances[e])
+        best_column[columns[e]] = min(best_column[columns[e]], distances[e])
+    first_of_row = np.full(count_a, -1, dtype=np.int64)
+    for e in range(rows.shape[0]):
+        r, c = rows[e], columns[e]
+        if first_of_row[r] < 0 and distances[e] <= best_row[r] and (
+                distances[e] <= best_column[c]):
+            first_of_row[r] = e
+    column_taken = np.zeros(count_b, dtype=np.bool_)
+    kept = np.empty(count_a, dtype=np.int64)
+    found = 0
+    for r in range(count_a):
+        e = first_of_row[r]
+        if e >= 0 and not column_taken[columns[e]]:
+            column_taken[columns[e]] = True
+            kept[found] = e
+            found += 1
+    return kept[:found]

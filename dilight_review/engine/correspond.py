@@ -667,17 +667,8 @@ def _mutual_nearest(rows: IntArray, columns: IntArray, distances: FloatArray,
     """
     if rows.shape[0] == 0:
         return np.zeros(0, dtype=np.intp)
-    best_row = np.full(shape[0], np.inf)
-    np.minimum.at(best_row, rows, distances)
-    best_column = np.full(shape[1], np.inf)
-    np.minimum.at(best_column, columns, distances)
-    chosen = np.flatnonzero((distances <= best_row[rows]) & (distances <= best_column[columns]))
-    # ties could pair a curve twice: keep the first edge of each row and of each column
-    _, first_row = np.unique(rows[chosen], return_index=True)
-    chosen = chosen[first_row]
-    _, first_column = np.unique(columns[chosen], return_index=True)
-    chosen = chosen[first_column]
-    return chosen[np.argsort(rows[chosen], kind="stable")]
+    return _curve_kernels.mutual_nearest(rows, columns, distances, shape[0],
+                                         shape[1]).astype(np.intp)
 
 
 def _inlier_pairs(sampler_a: CurveSampler, sampler_b: CurveSampler, floor: float,
