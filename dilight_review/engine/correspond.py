@@ -642,7 +642,9 @@ def _art_iterations(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
     previous: list[tuple[int, int]] | None = None
     with_warp = False
     for iteration in range(ART_ITERATIONS):
-        carried = CurveSampler(_carry(probe_a, similarity, warp))
+        # under A alone the samples are key i's, moved (sampling commutes with similarities)
+        carried = (sampler_a.moved(similarity) if warp is None
+                   else CurveSampler(_carry(probe_a, similarity, warp)))
         pairs, flipped = _inlier_pairs(carried, sampler_b, floor, both_ways=whole)
         if not pairs:
             break
@@ -878,8 +880,9 @@ def _art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Laye
     """
     if carried is None:
         full = similarity.compose(parent_similarity)
-        carried = CurveSampler(_carry([curve.points for curve in content_i.curves], full,
-                                      warp))
+        art = [curve.points for curve in content_i.curves]
+        carried = (CurveSampler(art).moved(full) if warp is None
+                   else CurveSampler(_carry(art, full, warp)))
     sampler_a = carried
     warped_a = sampler_a.curves
     if sampler_b is None:
