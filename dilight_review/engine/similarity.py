@@ -38,11 +38,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linear_sum_assignment
 
-from dilight_review.engine import _curve_kernels
+from dilight_review.engine import _curve_kernels, _match_kernels
 from dilight_review.engine.bezier import segment_lengths
 from dilight_review.engine.distance import (
+    MIXED_TABLE_ELEMENTS,
     SAMPLES_PER_SEGMENT,
     CurveSampler,
     moved_distance_matrices,
@@ -221,14 +221,45 @@ class _Solver:
         the whole distance and orientation matrices."""
         missing = list(dict.fromkeys(t for t in transforms if t not in self._solutions))
         if missing:
-            distances, flips = moved_distance_matrices(self.base_a, missing, self.sampler_b)
-            for transform, distance, flipped in zip(missing, distances, flips, strict=True):
-                assignment = match_dense(distance)
-                chosen = distance[assignment.rows, assignment.columns]
-                self._solutions[transform] = (
-                    assignment.pairs(), chosen, flipped[assignment.rows, assignment.columns],
-                    float(chosen.sum()), distance, flipped)
+            batch_a, _, _ = self.base_a.placed_batch()
+            batch_b, factor_b, shift_b = self.sampler_b.placed_batch()
+            movers = [self.base_a.moved(transform) for transform in missing]
+            if factor_b != 1.0 or shift_b != 0.0 or not self._small():
+                self._solve_grouped(missing)
+            else:
+                placements = [mover.placed_batch()[1:] for mover in movers]
+                factors = np.array([factor for factor, _ in placements], dtype=np.complex128)
+                shifts = np.array([shift for _, shift in placements], dtype=np.complex128)
+                distances, flips, rows, columns, totals = _match_kernels.solve_placements(
+                    *batch_a.flattened(), factors, shifts, *batch_b.flattened(),
+                    SAMPLES_PER_SEGMENT)
+                for h, transform in enumerate(missing):
+                    if not math.isfinite(totals[h]):
+                        self._solve_grouped([transform])
+                        continue
+                    chosen = distances[h][rows[h], columns[h]]
+                    pairs = list(zip(rows[h].tolist(), columns[h].tolist(), strict=True))
+                    self._solutions[transform] = (
+                        pairs, chosen, flips[h][rows[h], columns[h]], float(totals[h]),
+                        distances[h], flips[h])
         return [self._solutions[transform] for transform in transforms]
+
+    def _small(self) -> bool:
+        """Whether both sides' samples at every count fit one compiled pass."""
+        levels = np.union1d(np.maximum(self.base_a.segment_counts, 1),
+                            np.maximum(self.sampler_b.segment_counts, 1))
+        table = (len(self.base_a) + len(self.sampler_b)) * levels.shape[0] * int(levels[-1])
+        return SAMPLES_PER_SEGMENT * table <= MIXED_TABLE_ELEMENTS
+
+    def _solve_grouped(self, transforms: Sequence[Similarity]) -> None:
+        """:meth:`solve_many` through the distance module and :func:`match_dense`."""
+        distances, flips = moved_distance_matrices(self.base_a, transforms, self.sampler_b)
+        for transform, distance, flipped in zip(transforms, distances, flips, strict=True):
+            assignment = match_dense(distance)
+            chosen = distance[assignment.rows, assignment.columns]
+            self._solutions[transform] = (
+                assignment.pairs(), chosen, flipped[assignment.rows, assignment.columns],
+                float(chosen.sum()), distance, flipped)
 
     def solve(self, transform: Similarity) -> _Solution:
         """:meth:`solve_many` of one similarity."""
@@ -239,9 +270,20 @@ class _Solver:
         key = (tuple(pairs), np.asarray(flipped, dtype=bool).tobytes())
         found = self._fits.get(key)
         if found is None:
-            source, target = paired_samples(self.base_a, self.sampler_b, pairs,
-                                            flipped.tolist())
-            found = self._fits[key] = fit_similarity(source, target)
+            batch_a, factor_a, shift_a = self.base_a.placed_batch()
+            batch_b, factor_b, shift_b = self.sampler_b.placed_batch()
+            if factor_b != 1.0 or shift_b != 0.0:
+                source, target = paired_samples(self.base_a, self.sampler_b, pairs,
+                                                flipped.tolist())
+                found = fit_similarity(source, target)
+            else:
+                rows = np.array([r for r, _ in pairs], dtype=np.intp)
+                columns = np.array([c for _, c in pairs], dtype=np.intp)
+                scale, angle, tx, ty = _match_kernels.fit_pairs(
+                    *batch_a.flattened(), factor_a, shift_a, *batch_b.flattened(), rows,
+                    columns, np.asarray(flipped, dtype=bool), SAMPLES_PER_SEGMENT)
+                found = Similarity(float(scale), float(angle), float(tx), float(ty))
+            self._fits[key] = found
         return found
 
 
@@ -273,31 +315,14 @@ def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex1
                      factors: npt.NDArray[np.complex128], shifts: npt.NDArray[np.complex128],
                      keep: int) -> IntArray:
     """The ``keep`` placements ``z ↦ factor·z + shift`` of ``a`` whose unthresholded
-    matching with ``b`` (Eq. 1 at a common count) has the smallest total, best first."""
-    count = factors.shape[0]
-    if count == 0:
+    matching with ``b`` (Eq. 1 at a common count) has the smallest total, best first
+    (:func:`_match_kernels.best_placements`)."""
+    if factors.shape[0] == 0 or za.shape[0] == 0 or zb.shape[0] == 0:
         return np.zeros(0, dtype=np.intp)
-    costs = _curve_kernels.placement_distances(np.ascontiguousarray(za),
-                                               np.ascontiguousarray(zb),
-                                               np.ascontiguousarray(factors, dtype=np.complex128),
-                                               np.ascontiguousarray(shifts, dtype=np.complex128))
-    # every edge exists: a full assignment has the largest cardinality, so it pairs every
-    # curve of the smaller side and costs at least the sum of that side's smallest entries.
-    # Assignments are solved in the order of that bound until the next bound exceeds the
-    # keep-th best total found: the others cannot rank among the best (no tie either).
-    # (a relative slack covers the bound's rounding, summed in another order than a total)
-    smaller_side = 2 if za.shape[0] <= zb.shape[0] else 1
-    bounds = costs.min(axis=smaller_side).sum(axis=1) * (1.0 - 1e-9)
-    scores = np.full(count, np.inf)
-    found: list[float] = []
-    for index in np.argsort(bounds, kind="stable").tolist():
-        if len(found) >= keep and bounds[index] > sorted(found)[keep - 1]:
-            break
-        cost = costs[index]
-        rows, columns = linear_sum_assignment(cost)
-        scores[index] = cost[rows, columns].sum()
-        found.append(float(scores[index]))
-    return np.argsort(scores, kind="stable")[:keep].astype(np.intp)
+    return _match_kernels.best_placements(
+        np.ascontiguousarray(za), np.ascontiguousarray(zb),
+        np.ascontiguousarray(factors, dtype=np.complex128),
+        np.ascontiguousarray(shifts, dtype=np.complex128), keep).astype(np.intp)
 
 
 def _rotation_starts(sampler_a: CurveSampler, sampler_b: CurveSampler,

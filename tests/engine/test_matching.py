@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import linear_sum_assignment
 
+from dilight_review.engine import _match_kernels
 from dilight_review.engine.matching import Assignment, match_dense, match_sparse
 
 
@@ -154,3 +156,18 @@ def test_a_large_sparse_problem_matches_its_planted_pairs() -> None:
     result = match_sparse(rows, columns, distances, (count, count))
     assert len(result) == count
     assert np.array_equal(result.columns, order)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(1, 9), st.integers(1, 9), st.integers(0, 2**32 - 1), st.booleans())
+def test_the_compiled_assignment_is_scipy_s(rows: int, columns: int, seed: int,
+                                            integral: bool) -> None:
+    """Same assignment as ``linear_sum_assignment``, ties included (integral costs tie
+    often), for wide and tall matrices."""
+    rng = np.random.default_rng(seed)
+    cost = (rng.integers(0, 4, size=(rows, columns)).astype(float) if integral
+            else rng.random((rows, columns)) * 100.0)
+    expected_rows, expected_columns = linear_sum_assignment(cost)
+    found_rows, found_columns = _match_kernels.assignment(cost)
+    np.testing.assert_array_equal(found_rows, expected_rows)
+    np.testing.assert_array_equal(found_columns, expected_columns)

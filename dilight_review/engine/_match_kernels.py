@@ -1,0 +1,245 @@
+"""Compiled loops behind guideline matching: the assignment problem, the scoring of trial
+placements, and the match → fit rounds of section 4.1.
+
+The assignment is the shortest augmenting path method for rectangular problems (D. F.
+Crouse, "On implementing 2D rectangular assignment algorithms", IEEE TAES 52(4), 2016),
+with the tie rules that make it return the same assignment as
+``scipy.optimize.linear_sum_assignment``: columns are scanned from the last, and among
+equally short paths one that ends at a free column is taken. Here it runs inside the
+compiled loops that call it many times on matrices of a few dozen entries, where a call
+out to scipy would cost more than the solve.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from dilight_review.engine._curve_kernels import (
+    _sample_curve,
+    distance_matrix_mixed,
+    placement_distances,
+)
+
+#: Below this, a squared spread is treated as zero (as ``similarity.DEGENERATE_SPREAD``).
+DEGENERATE_SPREAD = 1e-24
+
+#: Smallest scale a fit returns (as ``similarity.MIN_SCALE``).
+MIN_SCALE = 1e-9
+
+
+@njit(cache=True, nogil=True)
+def _assign_wide(cost: np.ndarray) -> np.ndarray:
+    """The column of each row for ``cost`` ``(R, C)`` with ``R ≤ C``, finite: ``(R,)``."""
+    rows, columns = cost.shape
+    shifted = cost - cost.min()
+    row_potential = np.zeros(rows)
+    column_potential = np.zeros(columns)
+    path_costs = np.empty(columns)
+    path = np.full(columns, -1, dtype=np.int64)
+    column_of_row = np.full(rows, -1, dtype=np.int64)
+    row_of_column = np.full(columns, -1, dtype=np.int64)
+    row_seen = np.zeros(rows, dtype=np.bool_)
+    column_seen = np.zeros(columns, dtype=np.bool_)
+    remaining = np.empty(columns, dtype=np.int64)
+    for current in range(rows):
+        for k in range(columns):
+            remaining[k] = columns - k - 1
+        left = columns
+        row_seen[:] = False
+        column_seen[:] = False
+        path_costs[:] = np.inf
+        shortest = 0.0
+        row = current
+        sink = -1
+        while sink == -1:
+            best_slot = -1
+            lowest = np.inf
+            row_seen[row] = True
+            for slot in range(left):
+                column = remaining[slot]
+                reduced = (shortest + shifted[row, column] - row_potential[row]
+                           - column_potential[column])
+                if reduced < path_costs[column]:
+                    path[column] = row
+                    path_costs[column] = reduced
+                if path_costs[column] < lowest or (path_costs[column] == lowest
+                                                   and row_of_column[column] == -1):
+                    lowest = path_costs[column]
+                    best_slot = slot
+            shortest = lowest
+            column = remaining[best_slot]
+            if row_of_column[column] == -1:
+                sink = column
+            else:
+                row = row_of_column[column]
+            column_seen[column] = True
+            left -= 1
+            remaining[best_slot] = remaining[left]
+        row_potential[current] += shortest
+        for other in range(rows):
+            if row_seen[other] and other != current:
+                row_potential[other] += shortest - path_costs[column_of_row[other]]
+        for column in range(columns):
+            if column_seen[column]:
+                column_potential[column] -= shortest - path_costs[column]
+        column = sink
+        while True:
+            row = path[column]
+            row_of_column[column] = row
+            column, column_of_row[row] = column_of_row[row], column
+            if row == current:
+                break
+    return column_of_row
+
+
+@njit(cache=True, nogil=True)
+def assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-cost assignment of the smaller side of a finite ``cost`` ``(R, C)``: rows
+    (increasing) and their columns, ``min(R, C)`` each, as ``linear_sum_assignment``."""
+    rows, columns = cost.shape
+    if rows == 0 or columns == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if rows <= columns:
+        return np.arange(rows), _assign_wide(cost)
+    row_of_column = _assign_wide(cost.T.copy())
+    order = np.argsort(row_of_column, kind="mergesort")
+    return row_of_column[order], order.astype(np.int64)
+
+
+@njit(cache=True, nogil=True)
+def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts: np.ndarray,
+                    keep: int) -> np.ndarray:
+    """The ``keep`` placements ``z ↦ factors[h]·z + shifts[h]`` of ``za`` ``(Na, n)`` whose
+    minimum-cost assignment against ``zb`` ``(Nb, n)`` (Eq. 1 at a common count) costs
+    least, best first: indices ``(≤ keep,)``.
+
+    A full assignment pairs every curve of the smaller side, so it costs at least the sum
+    of that side's smallest entries: assignments are solved in the order of that bound and
+    the search stops once the next bound exceeds the ``keep``-th best total found.
+    """
+    count = factors.shape[0]
+    costs = placement_distances(za, zb, factors, shifts)
+    rows_smaller = za.shape[0] <= zb.shape[0]
+    bounds = np.empty(count)
+    for h in range(count):
+        total = 0.0
+        if rows_smaller:
+            for r in range(za.shape[0]):
+                total += costs[h, r].min()
+        else:
+            for c in range(zb.shape[0]):
+                total += costs[h, :, c].min()
+        bounds[h] = total * (1.0 - 1e-9)
+    scores = np.full(count, np.inf)
+    found = np.empty(count)
+    for solved, index in enumerate(np.argsort(bounds, kind="mergesort")):
+        if solved >= keep and bounds[index] > np.sort(found[:solved])[keep - 1]:
+            break
+        rows, columns = assignment(costs[index])
+        total = 0.0
+        for k in range(rows.shape[0]):
+            total += costs[index, rows[k], columns[k]]
+        scores[index] = total
+        found[solved] = total
+    return np.argsort(scores, kind="mergesort")[:keep]
+
+
+@njit(cache=True, nogil=True)
+def solve_placements(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.ndarray,
+                     segment_counts_a: np.ndarray, first_points_a: np.ndarray,
+                     factors: np.ndarray, shifts: np.ndarray, segments_b: np.ndarray,
+                     ends_b: np.ndarray, first_segment_b: np.ndarray,
+                     segment_counts_b: np.ndarray, first_points_b: np.ndarray,
+                     samples_per_segment: int,
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For each placement ``z ↦ factors[h]·z + shifts[h]`` of ``a``: Eq. (1) against every
+    curve of ``b`` and the minimum-cost assignment of the smaller side.
+
+    Returns distances and reversed flags ``(H, Na, Nb)``, the assigned rows and columns
+    ``(H, min(Na, Nb))`` (by row) and each assignment's total ``(H,)``. Non-finite
+    distances cannot be assigned: the totals are then NaN and the caller solves those
+    placements itself.
+    """
+    distance, flipped = distance_matrix_mixed(
+        segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a, factors,
+        shifts, segments_b, ends_b, first_segment_b, segment_counts_b, first_points_b,
+        samples_per_segment)
+    placements, count_a, count_b = distance.shape
+    size = min(count_a, count_b)
+    rows = np.zeros((placements, size), dtype=np.int64)
+    columns = np.zeros((placements, size), dtype=np.int64)
+    totals = np.zeros(placements)
+    for h in range(placements):
+        if not np.isfinite(distance[h]).all():
+            totals[h] = np.nan
+            continue
+        chosen_rows, chosen_columns = assignment(distance[h])
+        total = 0.0
+        for k in range(size):
+            rows[h, k], columns[h, k] = chosen_rows[k], chosen_columns[k]
+            total += distance[h, chosen_rows[k], chosen_columns[k]]
+        totals[h] = total
+    return distance, flipped, rows, columns, totals
+
+
+@njit(cache=True, nogil=True)
+def fit_pairs(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.ndarray,
+              segment_counts_a: np.ndarray, first_points_a: np.ndarray, factor_a: complex,
+              shift_a: complex, segments_b: np.ndarray, ends_b: np.ndarray,
+              first_segment_b: np.ndarray, segment_counts_b: np.ndarray,
+              first_points_b: np.ndarray, rows: np.ndarray, columns: np.ndarray,
+              flipped: np.ndarray, samples_per_segment: int) -> np.ndarray:
+    """The least-squares similarity (Umeyama, in complex form) carrying the Eq. (1) samples
+    of ``a[rows[p]]`` (placed by ``z ↦ factor_a·z + shift_a``) onto those of
+    ``b[columns[p]]`` (reversed where ``flipped[p]``), ``P`` pairs.
+
+    Returns ``(scale, angle, tx, ty)``, ``(4,)``: the identity with no pair, a translation
+    when the source samples all coincide.
+    """
+    total = 0
+    largest = 1
+    for p in range(rows.shape[0]):
+        count = samples_per_segment * max(segment_counts_a[rows[p]],
+                                          segment_counts_b[columns[p]], 1)
+        total += count
+        largest = max(largest, count)
+    result = np.array([1.0, 0.0, 0.0, 0.0])
+    if total == 0:
+        return result
+    source = np.empty(total, dtype=np.complex128)
+    target = np.empty(total, dtype=np.complex128)
+    za = np.empty(largest, dtype=np.complex128)
+    zb = np.empty(largest, dtype=np.complex128)
+    at = 0
+    for p in range(rows.shape[0]):
+        count = samples_per_segment * max(segment_counts_a[rows[p]],
+                                          segment_counts_b[columns[p]], 1)
+        _sample_curve(segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a,
+                      rows[p], count, za)
+        _sample_curve(segments_b, ends_b, first_segment_b, segment_counts_b, first_points_b,
+                      columns[p], count, zb)
+        for m in range(count):
+            source[at + m] = factor_a * za[m] + shift_a
+            target[at + m] = zb[count - 1 - m] if flipped[p] else zb[m]
+        at += count
+    mean_x = source.sum() / total
+    mean_y = target.sum() / total
+    spread = 0.0
+    product = 0.0 + 0.0j
+    for k in range(total):
+        centred_x = source[k] - mean_x
+        spread += centred_x.real * centred_x.real + centred_x.imag * centred_x.imag
+        product += np.conj(centred_x) * (target[k] - mean_y)
+    if spread <= DEGENERATE_SPREAD * max(1.0, abs(mean_x) ** 2) * total:
+        factor = 1.0 + 0.0j
+    else:
+        factor = product / spread
+        if abs(factor) < MIN_SCALE:
+            factor = MIN_SCALE + 0.0j
+    shift = mean_y - factor * mean_x
+    result[0], result[1] = abs(factor), math.atan2(factor.imag, factor.real)
+    result[2], result[3] = shift.real, shift.imag
+    return result
