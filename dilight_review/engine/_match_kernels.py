@@ -18,6 +18,8 @@ import numpy as np
 from numba import njit
 
 from dilight_review.engine._curve_kernels import (
+    _means,
+    _pair_distance_rows,
     _sample_curve,
     distance_matrix_mixed,
     placement_distances,
@@ -110,6 +112,31 @@ def assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, nogil=True)
+def _smallest_row_distances(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
+    """For each row of ``za`` ``(R, n)``, its smallest Eq. (1) distance to a row of ``zb``
+    ``(C, n)``: ``(R,)``. A distance is at least the gap between the two sample means
+    (the mean of the gaps is at least the gap of the means), so rows of ``zb`` are tried
+    nearest mean first and the search stops at the first whose mean is farther than the
+    best distance found."""
+    count = za.shape[1]
+    means_a = _means(za)
+    means_b = _means(zb)
+    smallest = np.empty(za.shape[0])
+    gaps = np.empty(zb.shape[0])
+    for r in range(za.shape[0]):
+        for c in range(zb.shape[0]):
+            gaps[c] = abs(means_a[r] - means_b[c])
+        best = np.inf
+        for c in np.argsort(gaps):
+            if gaps[c] >= best:
+                break
+            distance = _pair_distance_rows(za[r], zb[c], count, means_a[r], means_b[c])[0]
+            best = min(best, distance)
+        smallest[r] = best
+    return smallest
+
+
+@njit(cache=True, nogil=True)
 def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts: np.ndarray,
                     keep: int) -> np.ndarray:
     """The ``keep`` placements ``z ↦ factors[h]·z + shifts[h]`` of ``za`` ``(Na, n)`` whose
@@ -117,33 +144,64 @@ def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts:
     least, best first: indices ``(≤ keep,)``.
 
     A full assignment pairs every curve of the smaller side, so it costs at least the sum
-    of that side's smallest entries: assignments are solved in the order of that bound and
-    the search stops once the next bound exceeds the ``keep``-th best total found.
+    of that side's smallest distances, and a distance is at least the gap between the two
+    curves' sample means. Each placement starts with the bound from the gaps; the one with
+    the lowest bound is taken in turn, its bound tightened to the distances, and then to
+    its assignment's exact total, until ``keep`` totals are known and every other bound
+    exceeds the ``keep``-th best: those placements cannot rank among the best.
     """
-    count = factors.shape[0]
-    costs = placement_distances(za, zb, factors, shifts)
-    rows_smaller = za.shape[0] <= zb.shape[0]
+    count, rows_a, rows_b = factors.shape[0], za.shape[0], zb.shape[0]
+    means_a, means_b = _means(za), _means(zb)
+    slack = 1.0 - 1e-9
     bounds = np.empty(count)
+    stage = np.zeros(count, dtype=np.int64)  # 0: gap bound, 1: distance bound, 2: exact
     for h in range(count):
         total = 0.0
-        if rows_smaller:
-            for r in range(za.shape[0]):
-                total += costs[h, r].min()
+        if rows_a <= rows_b:
+            for r in range(rows_a):
+                placed = factors[h] * means_a[r] + shifts[h]
+                smallest = np.inf
+                for c in range(rows_b):
+                    smallest = min(smallest, abs(placed - means_b[c]))
+                total += smallest
         else:
-            for c in range(zb.shape[0]):
-                total += costs[h, :, c].min()
-        bounds[h] = total * (1.0 - 1e-9)
+            for c in range(rows_b):
+                smallest = np.inf
+                for r in range(rows_a):
+                    smallest = min(smallest, abs(factors[h] * means_a[r] + shifts[h]
+                                                 - means_b[c]))
+                total += smallest
+        bounds[h] = total * slack * slack
     scores = np.full(count, np.inf)
-    found = np.empty(count)
-    for solved, index in enumerate(np.argsort(bounds, kind="mergesort")):
-        if solved >= keep and bounds[index] > np.sort(found[:solved])[keep - 1]:
+    best_totals = np.full(keep, np.inf)
+    moved = np.empty_like(za)
+    while True:
+        index = -1
+        for h in range(count):
+            if stage[h] < 2 and (index < 0 or bounds[h] < bounds[index]):
+                index = h
+        if index < 0 or bounds[index] > best_totals[keep - 1]:
             break
-        rows, columns = assignment(costs[index])
+        for r in range(rows_a):
+            for m in range(za.shape[1]):
+                moved[r, m] = factors[index] * za[r, m] + shifts[index]
+        if stage[index] == 0:
+            smallest = (_smallest_row_distances(moved, zb) if rows_a <= rows_b
+                        else _smallest_row_distances(zb, moved))
+            bounds[index] = max(bounds[index], smallest.sum() * slack)
+            stage[index] = 1
+            continue
+        costs = placement_distances(za, zb, factors[index:index + 1],
+                                    shifts[index:index + 1])[0]
+        rows, columns = assignment(costs)
         total = 0.0
         for k in range(rows.shape[0]):
-            total += costs[index, rows[k], columns[k]]
+            total += costs[rows[k], columns[k]]
         scores[index] = total
-        found[solved] = total
+        stage[index] = 2
+        if total < best_totals[keep - 1]:
+            best_totals[keep - 1] = total
+            best_totals.sort()
     return np.argsort(scores, kind="mergesort")[:keep]
 
 
