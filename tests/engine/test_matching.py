@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
-from dilight_review.engine import _match_kernels
+from dilight_review.engine import _curve_kernels, _match_kernels
 from dilight_review.engine.matching import Assignment, match_dense, match_sparse
 
 
@@ -171,3 +171,25 @@ def test_the_compiled_assignment_is_scipy_s(rows: int, columns: int, seed: int,
     found_rows, found_columns = _match_kernels.assignment(cost)
     np.testing.assert_array_equal(found_rows, expected_rows)
     np.testing.assert_array_equal(found_columns, expected_columns)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(1, 7), st.integers(1, 7), st.integers(1, 30), st.integers(1, 3),
+       st.integers(0, 2**32 - 1))
+def test_the_best_placements_are_those_of_every_assignment_solved(rows: int, columns: int,
+                                                                  placements: int, keep: int,
+                                                                  seed: int) -> None:
+    """Ranking on bounds skips assignments, never a placement that belongs among the best."""
+    rng = np.random.default_rng(seed)
+    za = (rng.normal(size=(rows, 16)) + 1j * rng.normal(size=(rows, 16))) * 30.0
+    zb = (rng.normal(size=(columns, 16)) + 1j * rng.normal(size=(columns, 16))) * 30.0
+    factors = rng.normal(size=placements) + 1j * rng.normal(size=placements)
+    shifts = (rng.normal(size=placements) + 1j * rng.normal(size=placements)) * 20.0
+    costs = _curve_kernels.placement_distances(za, zb, factors, shifts)
+    totals = []
+    for cost in costs:
+        chosen_rows, chosen_columns = linear_sum_assignment(cost)
+        totals.append(cost[chosen_rows, chosen_columns].sum())
+    expected = np.argsort(totals, kind="stable")[:keep]
+    found = _match_kernels.best_placements(za, zb, factors, shifts, keep)
+    np.testing.assert_array_equal(found, expected)
