@@ -157,12 +157,12 @@ def sample_curves(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndar
     return out
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _modulus(z: complex) -> float:
     return math.sqrt(z.real * z.real + z.imag * z.imag)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _pair_distance(za: np.ndarray, a: int, zb: np.ndarray, b: int, mean_a: complex,
                    mean_b: complex) -> tuple[float, bool]:
     """Eq. (1) between row ``a`` of ``za`` and row ``b`` of ``zb`` (``n`` samples each)."""
@@ -263,8 +263,13 @@ def distance_matrix_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
     placements = factors.shape[0]
     own_a = np.maximum(segment_counts_a, 1)
     own_b = np.maximum(segment_counts_b, 1)
-    levels = np.unique(np.concatenate((own_a, own_b)))
-    level_of = np.zeros(levels[-1] + 1, dtype=np.int64)
+    present = np.zeros(max(own_a.max(), own_b.max()) + 1, dtype=np.bool_)
+    for k in range(count_a):
+        present[own_a[k]] = True
+    for k in range(count_b):
+        present[own_b[k]] = True
+    levels = np.flatnonzero(present)
+    level_of = np.zeros(present.shape[0], dtype=np.int64)
     for level in range(levels.shape[0]):
         level_of[levels[level]] = level
     table_a = _level_table(segments_a, ends_a, first_segment_a, segment_counts_a,
@@ -302,7 +307,7 @@ def distance_matrix_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
     return distance, flipped
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _pair_distance_rows(za: np.ndarray, zb: np.ndarray, count: int, mean_a: complex,
                         mean_b: complex) -> tuple[float, bool]:
     """Eq. (1) between samples ``za[:count]`` and ``zb[:count]``."""

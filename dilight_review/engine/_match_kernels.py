@@ -33,6 +33,20 @@ MIN_SCALE = 1e-9
 
 
 @njit(cache=True, nogil=True)
+def _stable_order(values: np.ndarray) -> np.ndarray:
+    """Indices that sort ``values`` ``(N,)`` (a few dozen at most), equal values in index
+    order."""
+    order = np.empty(values.shape[0], dtype=np.int64)
+    for k in range(values.shape[0]):
+        slot = k
+        while slot > 0 and values[order[slot - 1]] > values[k]:
+            order[slot] = order[slot - 1]
+            slot -= 1
+        order[slot] = k
+    return order
+
+
+@njit(cache=True, nogil=True)
 def _assign_wide(cost: np.ndarray) -> np.ndarray:
     """The column of each row for ``cost`` ``(R, C)`` with ``R ≤ C``, finite: ``(R,)``."""
     rows, columns = cost.shape
@@ -107,8 +121,17 @@ def assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if rows <= columns:
         return np.arange(rows), _assign_wide(cost)
     row_of_column = _assign_wide(cost.T.copy())
-    order = np.argsort(row_of_column, kind="mergesort")
-    return row_of_column[order], order.astype(np.int64)
+    column_of_row = np.full(rows, -1, dtype=np.int64)
+    for column in range(columns):
+        column_of_row[row_of_column[column]] = column
+    assigned_rows = np.empty(columns, dtype=np.int64)
+    assigned_columns = np.empty(columns, dtype=np.int64)
+    at = 0
+    for row in range(rows):
+        if column_of_row[row] >= 0:
+            assigned_rows[at], assigned_columns[at] = row, column_of_row[row]
+            at += 1
+    return assigned_rows, assigned_columns
 
 
 @njit(cache=True, nogil=True)
@@ -127,7 +150,7 @@ def _smallest_row_distances(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
         for c in range(zb.shape[0]):
             gaps[c] = abs(means_a[r] - means_b[c])
         best = np.inf
-        for c in np.argsort(gaps):
+        for c in _stable_order(gaps):
             if gaps[c] >= best:
                 break
             distance = _pair_distance_rows(za[r], zb[c], count, means_a[r], means_b[c])[0]
@@ -199,10 +222,13 @@ def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts:
             total += costs[rows[k], columns[k]]
         scores[index] = total
         stage[index] = 2
-        if total < best_totals[keep - 1]:
-            best_totals[keep - 1] = total
-            best_totals.sort()
-    return np.argsort(scores, kind="mergesort")[:keep]
+        slot = keep - 1
+        if total < best_totals[slot]:
+            while slot > 0 and best_totals[slot - 1] > total:
+                best_totals[slot] = best_totals[slot - 1]
+                slot -= 1
+            best_totals[slot] = total
+    return _stable_order(scores)[:keep]
 
 
 @njit(cache=True, nogil=True)
@@ -231,7 +257,11 @@ def solve_placements(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a
     columns = np.zeros((placements, size), dtype=np.int64)
     totals = np.zeros(placements)
     for h in range(placements):
-        if not np.isfinite(distance[h]).all():
+        finite = True
+        for r in range(count_a):
+            for c in range(count_b):
+                finite = finite and math.isfinite(distance[h, r, c])
+        if not finite:
             totals[h] = np.nan
             continue
         chosen_rows, chosen_columns = assignment(distance[h])
