@@ -209,9 +209,9 @@ def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts:
             for m in range(za.shape[1]):
                 moved[r, m] = factors[index] * za[r, m] + shifts[index]
         if stage[index] == 0:
-            smallest = (_smallest_row_distances(moved, zb) if rows_a <= rows_b
-                        else _smallest_row_distances(zb, moved))
-            bounds[index] = max(bounds[index], smallest.sum() * slack)
+            minima = (_smallest_row_distances(moved, zb) if rows_a <= rows_b
+                      else _smallest_row_distances(zb, moved))
+            bounds[index] = max(bounds[index], minima.sum() * slack)
             stage[index] = 1
             continue
         costs = placement_distances(za, zb, factors[index:index + 1],
