@@ -19,9 +19,9 @@ same number of cubic segments and segment ``k`` of one becomes segment ``k`` of 
    kept; each curve is cut at the kept parameters (exact sub-segments by blossoming), so the
    two results trace their inputs exactly and have equal segment counts.
 
-The grid is solved for many pairs at once: pairs of similar size are stacked and the rows are
-swept together, the horizontal moves of a row resolved by a running minimum (no inner Python
-loop), and the traceback steps every pair of a batch at once.
+All pairs of a call are sampled together; their grids, paths and cuts are then worked out
+pair after pair in compiled loops (``_equalise_kernels``), each row's horizontal moves
+resolved by a running minimum.
 
 Closed curves: when both curves of a pair are closed, each is made an explicit loop (a
 straight closing segment is appended where the last point is not the first) and the second
@@ -32,13 +32,13 @@ curves from the common start, with turning angles wrapping round the start.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from dilight_review.engine._equalise_kernels import cut_curves, solve_pairs
 from dilight_review.engine.bezier import (
     bernstein,
     evaluate,
@@ -74,15 +74,9 @@ BEND_EXPONENT = 2.0
 #: Work added when a vertex would fold (its angle passes through zero): far above the total
 #: work of any reasonable correspondence (order 1 in normalised units).
 FOLD_PENALTY = 50.0
-#: Most grid cells solved in one stacked batch. The solve keeps about 45 bytes per cell
-#: (bending, stretching, running and total work in float64, move flags), so a batch stays
-#: near 45 MB; one pair larger than this is solved alone.
-BATCH_CELLS = 1_000_000
-#: Pairs are stacked only when their grids differ by at most this factor per side.
-BATCH_SIZE_RATIO = 1.5
-
-_DIAGONAL, _ALONG_A, _ALONG_B = 0, 1, 2
 _TINY = 1e-300
+_WORK_CONSTANTS = np.array([STRETCH_WEIGHT, STRETCH_EXPONENT, STRETCH_BLEND, BEND_WEIGHT,
+                            BEND_EXPONENT, FOLD_PENALTY, _TINY])
 
 
 @dataclass(frozen=True)
@@ -259,233 +253,6 @@ def _sample_many(curves: Sequence[FloatArray], counts: Sequence[int]) -> _Sample
                       np.cumsum(sizes) - sizes, sizes)
 
 
-def _turning_angles(samples: _SampleSet, xy: FloatArray, steps: FloatArray,
-                    closed_curves: IntArray) -> FloatArray:
-    """Signed turning angle at every sample of every curve, ``(K,)``: 0 at the ends of an
-    open curve; at both ends of the curves ``closed_curves`` the angle round the start.
-
-    ``xy`` are the samples (``(K, 2)``, possibly warped) and ``steps`` their differences
-    ``(K − 1, 2)``; steps between the last sample of a curve and the first of the next are
-    never used.
-    """
-    angles = np.zeros(xy.shape[0])
-    if steps.shape[0] < 2:
-        return angles
-    incoming, outgoing = steps[:-1], steps[1:]
-    cross = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
-    dot = np.einsum("kd,kd->k", incoming, outgoing)
-    interior = np.ones(xy.shape[0], dtype=bool)
-    interior[samples.starts] = False
-    interior[samples.starts + samples.sizes - 1] = False
-    rows = np.flatnonzero(interior)
-    angles[rows] = np.arctan2(cross[rows - 1], dot[rows - 1])
-    for curve in closed_curves.tolist():
-        start = int(samples.starts[curve])
-        stop = start + int(samples.sizes[curve])
-        last, first = steps[stop - 2], steps[start]
-        wrap = math.atan2(float(last[0] * first[1] - last[1] * first[0]),
-                          float(last @ first))
-        angles[start] = angles[stop - 1] = wrap
-    return angles
-
-
-def _bend_work(turn_a: FloatArray, turn_b: FloatArray) -> FloatArray:
-    """Bending work where vertex ``i`` of ``a`` meets vertex ``j`` of ``b``: turning angles
-    ``(P, m+1)`` and ``(P, n+1)`` give ``(P, m+1, n+1)`` (the change taken the short way
-    round, plus :data:`FOLD_PENALTY` where that way passes through a fold)."""
-    change = turn_b[:, None, :] - turn_a[:, :, None]
-    np.abs(change, out=change)
-    folds = change > math.pi
-    np.subtract(2.0 * math.pi, change, out=change, where=folds)
-    bend = np.square(change, out=change) if BEND_EXPONENT == 2.0 else change ** BEND_EXPONENT
-    if BEND_WEIGHT != 1.0:
-        bend *= BEND_WEIGHT
-    np.add(bend, FOLD_PENALTY, out=bend, where=folds)
-    return bend
-
-
-def _diagonal_stretch_work(length_a: FloatArray, length_b: FloatArray) -> FloatArray:
-    """:func:`_stretch_work` of every sample segment of ``a`` ``(P, m)`` going to every one
-    of ``b`` ``(P, n)``: ``(P, m, n)``, in fewer passes for the default constants."""
-    a, b = length_a[:, :, None], length_b[:, None, :]
-    if STRETCH_BLEND != 0.5 or STRETCH_EXPONENT != 2.0:
-        return _stretch_work(a, b)
-    # with c_s = 1/2 the denominator is (a + b)/2; scaling by 2 is exact, so
-    # |a − b|² / ((a + b)/2) is computed as 2·|a − b|² / (a + b). Where the denominator is
-    # under _TINY, |a − b|² underflows to 0 as _stretch_work's result does.
-    total = a + b
-    work = a - b
-    np.square(work, out=work)
-    if STRETCH_WEIGHT != 1.0:
-        work *= STRETCH_WEIGHT
-    np.maximum(total, 2.0 * _TINY, out=total)
-    np.divide(work, total, out=work)
-    work *= 2.0
-    return work
-
-
-def _stretch_work(before: FloatArray, after: FloatArray) -> FloatArray:
-    """Stretching work of segments going from length ``before`` to ``after`` (broadcast)."""
-    shorter, longer = np.minimum(before, after), np.maximum(before, after)
-    denominator = (1.0 - STRETCH_BLEND) * shorter + STRETCH_BLEND * longer
-    work = STRETCH_WEIGHT * np.abs(after - before) ** STRETCH_EXPONENT
-    return np.where(denominator > _TINY, work / np.maximum(denominator, _TINY), 0.0)
-
-
-@dataclass
-class _Grids:
-    """Every pair's grid, flat: sample-segment lengths normalised by the longer curve and
-    turning angles, of curve ``2p`` (``a``, warped) and ``2p + 1`` (``b``) for pair ``p``.
-
-    Attributes:
-        lengths: ``(K − 1,)``: entry ``r`` is the normalised length from sample ``r`` to
-            ``r + 1`` (meaningful within a curve).
-        turns: ``(K,)`` turning angles.
-        starts: first sample of each curve, ``(C,)``.
-        sizes_a: ``m``: sample segments of each pair's ``a``, ``(P,)``.
-        sizes_b: ``n``: the same for ``b``, ``(P,)``.
-    """
-
-    lengths: FloatArray
-    turns: FloatArray
-    starts: IntArray
-    sizes_a: IntArray
-    sizes_b: IntArray
-
-
-def _solve_batch(grids: _Grids, batch: IntArray) -> tuple[IntArray, IntArray, IntArray]:
-    """Least-work monotone paths for the stacked grids of pairs ``batch`` ``(B,)``.
-
-    Returns the paths flat: pair index, ``i`` and ``j`` of every node, ``(L,)`` each, pair
-    after pair (in ``batch`` order), each path from ``(0, 0)`` to ``(m, n)``.
-    """
-    count = batch.shape[0]
-    sizes_a, sizes_b = grids.sizes_a[batch], grids.sizes_b[batch]
-    rows, cols = int(sizes_a.max()), int(sizes_b.max())
-    starts_a, starts_b = grids.starts[2 * batch], grids.starts[2 * batch + 1]
-    length_a = np.zeros((count, rows))
-    length_b = np.zeros((count, cols))
-    turn_a = np.zeros((count, rows + 1))
-    turn_b = np.zeros((count, cols + 1))
-    length_a[np.arange(rows)[None, :] < sizes_a[:, None]] = grids.lengths[
-        _ranges(starts_a, sizes_a)]
-    length_b[np.arange(cols)[None, :] < sizes_b[:, None]] = grids.lengths[
-        _ranges(starts_b, sizes_b)]
-    turn_a[np.arange(rows + 1)[None, :] <= sizes_a[:, None]] = grids.turns[
-        _ranges(starts_a, sizes_a + 1)]
-    turn_b[np.arange(cols + 1)[None, :] <= sizes_b[:, None]] = grids.turns[
-        _ranges(starts_b, sizes_b + 1)]
-    # Padding past a pair's own (m, n) is harmless: cells only feed cells of higher index.
-    bend = _bend_work(turn_a, turn_b)                                     # (P, m+1, n+1)
-    diagonal = _diagonal_stretch_work(length_a, length_b)                 # (P, m, n)
-    along_a = _stretch_work(length_a, np.zeros_like(length_a))           # (P, m)
-    along_b = _stretch_work(np.zeros_like(length_b), length_b)           # (P, n)
-
-    work = np.empty((count, rows + 1, cols + 1))
-    work[:, 0, 0] = bend[:, 0, 0]
-    work[:, 0, 1:] = bend[:, 0, :1] + np.cumsum(along_b + bend[:, 0, 1:], axis=1)
-    # running work of horizontal moves along each row (they do not depend on the row above)
-    steps_b = np.zeros((count, rows + 1, cols + 1))
-    np.add(along_b[:, None, :], bend[:, :, 1:], out=steps_b[:, :, 1:])
-    chain = np.cumsum(steps_b, axis=2)
-    # the move into each cell: along b when `horizontal`, else diagonal when `diagonal_move`,
-    # else along a
-    horizontal = np.ones((count, rows + 1, cols + 1), dtype=bool)
-    diagonal_move = np.zeros((count, rows + 1, cols + 1), dtype=bool)
-    diag = np.full((count, cols + 1), np.inf)
-    for i in range(1, rows + 1):
-        previous = work[:, i - 1, :]
-        vertical = previous + along_a[:, i - 1, None]
-        np.add(previous[:, :-1], diagonal[:, i - 1, :], out=diag[:, 1:])
-        take_diagonal = np.less_equal(diag, vertical, out=diagonal_move[:, i, :])
-        offset = np.where(take_diagonal, diag, vertical)
-        offset += bend[:, i, :]
-        offset -= chain[:, i, :]
-        best = np.minimum.accumulate(offset, axis=1)
-        np.add(chain[:, i, :], best, out=work[:, i, :])
-        np.greater(offset, best, out=horizontal[:, i, :])
-
-    at_i, at_j = sizes_a.copy(), sizes_b.copy()
-    pair_index = np.arange(count)
-    trail_i, trail_j = [at_i], [at_j]
-    while True:
-        active = (at_i > 0) | (at_j > 0)
-        if not bool(active.any()):
-            break
-        along_b_here = horizontal[pair_index, at_i, at_j]
-        diagonal_here = diagonal_move[pair_index, at_i, at_j]
-        at_i = at_i - (active & ~along_b_here)
-        at_j = at_j - (active & (along_b_here | diagonal_here))
-        trail_i.append(at_i)
-        trail_j.append(at_j)
-    stacked_i, stacked_j = np.stack(trail_i), np.stack(trail_j)   # (steps, B)
-    # each path ends (in the trail) at its first (0, 0); read the trail back from there
-    lengths = np.argmax((stacked_i == 0) & (stacked_j == 0), axis=0) + 1
-    owner = np.repeat(pair_index, lengths)
-    local = np.arange(owner.shape[0]) - (np.cumsum(lengths) - lengths)[owner]
-    steps_back = lengths[owner] - 1 - local
-    return batch[owner], stacked_i[steps_back, owner], stacked_j[steps_back, owner]
-
-
-def _solve(grids: _Grids) -> tuple[IntArray, IntArray, IntArray]:
-    """Solve every pair's grid, stacking those of similar size into batches.
-
-    Returns the paths flat (pair index, ``i``, ``j`` of every node, ``(L,)`` each), pair
-    after pair in pair order.
-    """
-    sizes_a, sizes_b = grids.sizes_a.tolist(), grids.sizes_b.tolist()
-    order = sorted(range(len(sizes_a)), key=lambda k: (sizes_a[k], sizes_b[k]))
-    found: list[tuple[IntArray, IntArray, IntArray]] = []
-    start = 0
-    while start < len(order):
-        first_a, first_b = sizes_a[order[start]], sizes_b[order[start]]
-        end = start + 1
-        rows, cols = first_a + 1, first_b + 1
-        while end < len(order):
-            new_rows = max(rows, sizes_a[order[end]] + 1)
-            new_cols = max(cols, sizes_b[order[end]] + 1)
-            if (new_rows > BATCH_SIZE_RATIO * (first_a + 1) + 8
-                    or new_cols > BATCH_SIZE_RATIO * (first_b + 1) + 8
-                    or (end - start + 1) * new_rows * new_cols > BATCH_CELLS):
-                break
-            rows, cols, end = new_rows, new_cols, end + 1
-        found.append(_solve_batch(grids, np.array(order[start:end], dtype=np.intp)))
-        start = end
-    owner = np.concatenate([part[0] for part in found])
-    by_pair = np.argsort(owner, kind="stable")
-    return (owner[by_pair], np.concatenate([part[1] for part in found])[by_pair],
-            np.concatenate([part[2] for part in found])[by_pair])
-
-
-def _kept_nodes(samples: _SampleSet, owner: IntArray, path_i: IntArray,
-                path_j: IntArray) -> IntArray:
-    """Indices into the flat paths of the pairs kept for cutting, in path order.
-
-    Pairs of two end points are kept. An end point matched only to ordinary samples of the
-    other curve keeps one pair: the middle one of its run (its run is contiguous because the
-    path is monotone).
-    """
-    starts = samples.starts
-    on_a = samples.is_end[starts[2 * owner] + path_i]
-    on_b = samples.is_end[starts[2 * owner + 1] + path_j]
-    both = on_a & on_b
-    keep = both.copy()
-    both_count = np.concatenate(([0], np.cumsum(both)))
-    span = int(samples.sizes.max()) + 1
-    curve_of_sample = np.repeat(np.arange(samples.sizes.shape[0]), samples.sizes)
-    for side, column in ((0, path_i), (1, path_j)):
-        # every end sample of the side's curves, as (pair, index along its curve) keys
-        vertices = np.flatnonzero(samples.is_end & (curve_of_sample % 2 == side))
-        curves = curve_of_sample[vertices]
-        wanted = (curves // 2) * span + (vertices - starts[curves])
-        keys = owner * span + column  # increasing: pair by pair, monotone within a pair
-        first = np.searchsorted(keys, wanted, side="left")
-        last = np.searchsorted(keys, wanted, side="right")
-        lonely = (both_count[last] - both_count[first]) == 0
-        keep[(first[lonely] + last[lonely] - 1) // 2] = True
-    return np.flatnonzero(keep)
-
-
 def _lerp(points: FloatArray, u: FloatArray) -> FloatArray:
     """One de Casteljau level of ``(K, m, 2)`` points at ``(K,)`` parameters: ``(K, m−1, 2)``.
 
@@ -623,83 +390,6 @@ def _warped_samples(samples: _SampleSet, maps: Sequence[PointMap | None]) -> Flo
     return out
 
 
-def _grids(samples: _SampleSet, maps: Sequence[PointMap | None],
-           closed: Sequence[bool]) -> _Grids:
-    """Every pair's grid input: ``a``'s samples warped, lengths normalised by the longer
-    curve of the pair, turning angles (wrapping round the start for closed pairs)."""
-    xy = _warped_samples(samples, maps)
-    steps = np.diff(xy, axis=0)
-    lengths = np.linalg.norm(steps, axis=1)
-    # each curve's length, summed exactly as a slice of its own would be: curves with the
-    # same sample count at once, as the rows of one array
-    totals = np.zeros(samples.sizes.shape[0])
-    for size in np.unique(samples.sizes).tolist():
-        curves = np.flatnonzero(samples.sizes == size)
-        rows = samples.starts[curves][:, None] + np.arange(size - 1)[None, :]
-        totals[curves] = lengths[rows].sum(axis=1)
-    scales = np.maximum(totals[0::2], totals[1::2])
-    scales[~(np.isfinite(scales) & (scales > 0.0))] = 1.0
-    # a step's pair: the pair of the curve of the sample it starts from
-    curve_of_step = np.repeat(np.arange(samples.sizes.shape[0]), samples.sizes)[:-1]
-    normalised = lengths / scales[curve_of_step // 2]
-    closed_pairs = np.flatnonzero(np.asarray(closed, dtype=bool))
-    closed_curves = np.sort(np.concatenate((2 * closed_pairs, 2 * closed_pairs + 1)))
-    return _Grids(normalised, _turning_angles(samples, xy, steps, closed_curves),
-                  samples.starts, samples.sizes[0::2] - 1, samples.sizes[1::2] - 1)
-
-
-def _cut_kept(samples: _SampleSet, owner: IntArray, path_i: IntArray, path_j: IntArray,
-              kept: IntArray) -> list[FloatArray]:
-    """Each curve cut at the parameters of its pair's kept path nodes (as :func:`cut_many`):
-    curve ``2p`` at ``a``'s parameters of pair ``p``'s nodes, curve ``2p + 1`` at ``b``'s.
-
-    Returns one ``(3K+1, 2)`` array per curve, in curve order (views into one array).
-    """
-    starts = samples.starts
-    pair_of = owner[kept]
-    pairs = samples.sizes.shape[0] // 2
-    counts = np.bincount(pair_of, minlength=pairs)  # kept nodes per pair (>= 2)
-    before = np.cumsum(counts) - counts
-    local = np.arange(kept.shape[0]) - before[pair_of]
-    # parameters curve after curve: pair p's a-nodes, then its b-nodes
-    params = np.empty(2 * kept.shape[0])
-    params[2 * before[pair_of] + local] = samples.params[starts[2 * pair_of] + path_i[kept]]
-    params[2 * before[pair_of] + counts[pair_of] + local] = samples.params[
-        starts[2 * pair_of + 1] + path_j[kept]]
-    nodes = np.repeat(counts, 2)  # per curve
-    curve_count = nodes.shape[0]
-    last_node = np.cumsum(nodes) - 1
-    is_start = np.ones(params.shape[0], dtype=bool)
-    is_start[last_node] = False
-    first_node = np.flatnonzero(is_start)
-    pieces = nodes - 1
-    owner_piece = np.repeat(np.arange(curve_count), pieces)
-    start, stop = params[first_node], params[first_node + 1]
-    counts_seg = np.diff(samples.break_offsets, append=samples.breaks.shape[0]) - 1
-    keys = 2.0 * np.repeat(np.arange(curve_count), counts_seg + 1) + samples.breaks
-    k = np.searchsorted(keys, 2.0 * owner_piece + 0.5 * (start + stop), side="right") - 1 \
-        - samples.break_offsets[owner_piece]
-    k = np.minimum(np.maximum(k, 0), counts_seg[owner_piece] - 1)
-    low = samples.breaks[samples.break_offsets[owner_piece] + k]
-    high = samples.breaks[samples.break_offsets[owner_piece] + k + 1]
-    u0, u1 = _local_parameter(start, low, high), _local_parameter(stop, low, high)
-    control = samples.control[samples.first_segment[owner_piece] + k]
-    first_u0, first_u1 = _lerp(control, u0), _lerp(control, u1)
-    second_00, second_01 = _lerp(first_u0, u0), _lerp(first_u0, u1)
-    second_11 = _lerp(first_u1, u1)
-    q0 = _lerp(second_00, u0)[:, 0]
-    inner = np.stack((_lerp(second_00, u1)[:, 0], _lerp(second_01, u1)[:, 0],
-                      _lerp(second_11, u1)[:, 0]), axis=1).reshape(-1, 2)   # (3P, 2)
-    # curve c's result: its first piece's start, then the three inner points of each piece
-    first_piece = np.cumsum(pieces) - pieces
-    offsets = 3 * first_piece + np.arange(curve_count)
-    result = np.empty((3 * owner_piece.shape[0] + curve_count, 2))
-    result[offsets] = q0[first_piece]
-    result[np.arange(inner.shape[0]) + np.repeat(owner_piece, 3) + 1] = inner
-    ends = (offsets + 3 * pieces + 1).tolist()
-    return [result[first:last] for first, last in zip(offsets.tolist(), ends, strict=True)]
-
-
 def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
                   closed: Sequence[bool] | None = None,
                   warp: PointMap | None = None,
@@ -745,13 +435,18 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
         return [result for result in results if result is not None]
     samples = _sample_many([curve for entry in staged for curve in (entry[1], entry[2])],
                            [entry[3] for entry in staged for _ in range(2)])
-    grids = _grids(samples, [maps[entry[0]] for entry in staged],
-                   [entry[4] for entry in staged])
-    owner, path_i, path_j = _solve(grids)
-    kept = _kept_nodes(samples, owner, path_i, path_j)
-    pieces = _cut_kept(samples, owner, path_i, path_j, kept)
+    xy = _warped_samples(samples, [maps[entry[0]] for entry in staged])
+    cut_params, node_counts = solve_pairs(
+        np.ascontiguousarray(xy), samples.starts, samples.sizes,
+        np.array([entry[4] for entry in staged], dtype=np.bool_), samples.is_end,
+        samples.params, _WORK_CONSTANTS)
+    segment_counts = np.diff(samples.first_segment, append=samples.control.shape[0])
+    points, offsets = cut_curves(samples.control, samples.first_segment, segment_counts,
+                                 samples.breaks, samples.break_offsets, cut_params, node_counts)
+    bounds = offsets.tolist()
     for n, (index, _, _, _, _, b_reversed) in enumerate(staged):
-        results[index] = EqualisedPair(pieces[2 * n], pieces[2 * n + 1], b_reversed)
+        results[index] = EqualisedPair(points[bounds[2 * n]:bounds[2 * n + 1]],
+                                       points[bounds[2 * n + 1]:bounds[2 * n + 2]], b_reversed)
     return [result for result in results if result is not None]
 
 

@@ -1,0 +1,439 @@
+"""Compiled loops of segment equalisation (see ``equalise``): the grids, the least-work paths,
+the kept nodes and the cuts of many stacked pairs in one call.
+
+Each kernel repeats the arithmetic of the array formulation term for term (same operations
+in the same order: sequential running sums, numpy's pairwise sum for curve lengths), so the
+paths found are those of the array code and the cut points agree to rounding.
+
+Layout shared by the kernels: curves are stacked ``2p`` (pair ``p``'s ``a``) and ``2p + 1``
+(its ``b``); curve ``c`` has ``sizes[c]`` samples from row ``starts[c]`` of the flat sample
+arrays, ``segment_counts[c]`` segments from row ``first_segment[c]`` of ``control`` and
+``segment_counts[c] + 1`` parameter breaks from ``break_offsets[c]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_PAIRWISE_BLOCK = 128
+
+
+@njit(cache=True)
+def _block_sum(values, start, count):  # type: ignore[no-untyped-def]
+    """numpy's sum of at most ``_PAIRWISE_BLOCK`` contiguous values (eight running sums)."""
+    if count < 8:
+        total = 0.0
+        for k in range(count):
+            total += values[start + k]
+        return total
+    r0 = values[start]
+    r1 = values[start + 1]
+    r2 = values[start + 2]
+    r3 = values[start + 3]
+    r4 = values[start + 4]
+    r5 = values[start + 5]
+    r6 = values[start + 6]
+    r7 = values[start + 7]
+    k = 8
+    blocked = count - count % 8
+    while k < blocked:
+        r0 += values[start + k]
+        r1 += values[start + k + 1]
+        r2 += values[start + k + 2]
+        r3 += values[start + k + 3]
+        r4 += values[start + k + 4]
+        r5 += values[start + k + 5]
+        r6 += values[start + k + 6]
+        r7 += values[start + k + 7]
+        k += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while k < count:
+        total += values[start + k]
+        k += 1
+    return total
+
+
+@njit(cache=True)
+def _pairwise_sum(values, start, count):  # type: ignore[no-untyped-def]
+    """``values[start:start+count].sum()`` as numpy adds a contiguous row: blocks of
+    ``_PAIRWISE_BLOCK`` summed by :func:`_block_sum`, longer runs halved (at a multiple of
+    8) and the halves added. The halving runs on an explicit stack (compiled code that
+    calls itself does not load reliably from numba's cache)."""
+    if count <= _PAIRWISE_BLOCK:
+        return _block_sum(values, start, count)
+    depth = 64
+    frame_start = np.empty(depth, dtype=np.intp)
+    frame_count = np.empty(depth, dtype=np.intp)
+    frame_stage = np.zeros(depth, dtype=np.intp)
+    partial = np.empty(depth)
+    frames = 1
+    results = 0
+    frame_start[0] = start
+    frame_count[0] = count
+    while frames > 0:
+        top = frames - 1
+        first, size = frame_start[top], frame_count[top]
+        if size <= _PAIRWISE_BLOCK:
+            partial[results] = _block_sum(values, first, size)
+            results += 1
+            frames -= 1
+            continue
+        half = size // 2
+        half -= half % 8
+        if frame_stage[top] == 0:
+            frame_stage[top] = 1
+            frame_start[frames], frame_count[frames], frame_stage[frames] = first, half, 0
+            frames += 1
+        elif frame_stage[top] == 1:
+            frame_stage[top] = 2
+            frame_start[frames] = first + half
+            frame_count[frames] = size - half
+            frame_stage[frames] = 0
+            frames += 1
+        else:
+            partial[results - 2] = partial[results - 2] + partial[results - 1]
+            results -= 1
+            frames -= 1
+    return partial[0]
+
+
+@njit(cache=True)
+def _nan_min(first, second):  # type: ignore[no-untyped-def]
+    """``np.minimum`` of two floats (NaN wins)."""
+    if first != first or second != second:
+        return first + second
+    return first if first <= second else second
+
+
+@njit(cache=True)
+def _nan_max(first, second):  # type: ignore[no-untyped-def]
+    """``np.maximum`` of two floats (NaN wins)."""
+    if first != first or second != second:
+        return first + second
+    return first if first >= second else second
+
+
+@njit(cache=True)
+def _stretch(before, after, weight, exponent, blend, tiny):  # type: ignore[no-untyped-def]
+    """Stretching work of a segment going from length ``before`` to ``after``."""
+    shorter = _nan_min(before, after)
+    longer = _nan_max(before, after)
+    denominator = (1.0 - blend) * shorter + blend * longer
+    change = abs(after - before)
+    power = change * change if exponent == 2.0 else change ** exponent
+    work = weight * power
+    if denominator > tiny:
+        return work / _nan_max(denominator, tiny)
+    return 0.0
+
+
+@njit(cache=True)
+def _diagonal_stretch(a, b, weight, exponent, blend, tiny):  # type: ignore[no-untyped-def]
+    """Stretching work of a sample segment of ``a`` going to one of ``b``."""
+    if blend != 0.5 or exponent != 2.0:
+        return _stretch(a, b, weight, exponent, blend, tiny)
+    total = a + b
+    work = a - b
+    work = work * work
+    if weight != 1.0:
+        work = work * weight
+    total = _nan_max(total, 2.0 * tiny)
+    return (work / total) * 2.0
+
+
+@njit(cache=True)
+def _bend(turn_a, turn_b, weight, exponent, fold_penalty):  # type: ignore[no-untyped-def]
+    """Bending work where a vertex of turning angle ``turn_a`` meets one of ``turn_b``."""
+    change = abs(turn_b - turn_a)
+    folds = change > math.pi
+    if folds:
+        change = 2.0 * math.pi - change
+    work = change * change if exponent == 2.0 else change ** exponent
+    if weight != 1.0:
+        work = work * weight
+    if folds:
+        work = work + fold_penalty
+    return work
+
+
+@njit(cache=True)
+def _pair_grid(xy, start, size, total_a, total_b, closed, lengths, turns):  # type: ignore[no-untyped-def]
+    """One curve's normalised sample-segment lengths and turning angles, written into
+    ``lengths[:size−1]`` and ``turns[:size]``; the scale is the longer of the pair."""
+    scale = _nan_max(total_a, total_b)
+    if not (math.isfinite(scale) and scale > 0.0):
+        scale = 1.0
+    for k in range(size - 1):
+        dx = xy[start + k + 1, 0] - xy[start + k, 0]
+        dy = xy[start + k + 1, 1] - xy[start + k, 1]
+        lengths[k] = math.sqrt(dx * dx + dy * dy) / scale
+    turns[0] = 0.0
+    turns[size - 1] = 0.0
+    for k in range(1, size - 1):
+        in_x = xy[start + k, 0] - xy[start + k - 1, 0]
+        in_y = xy[start + k, 1] - xy[start + k - 1, 1]
+        out_x = xy[start + k + 1, 0] - xy[start + k, 0]
+        out_y = xy[start + k + 1, 1] - xy[start + k, 1]
+        turns[k] = math.atan2(in_x * out_y - in_y * out_x, in_x * out_x + in_y * out_y)
+    if closed:
+        last = start + size - 2
+        last_x = xy[last + 1, 0] - xy[last, 0]
+        last_y = xy[last + 1, 1] - xy[last, 1]
+        first_x = xy[start + 1, 0] - xy[start, 0]
+        first_y = xy[start + 1, 1] - xy[start, 1]
+        wrap = math.atan2(last_x * first_y - last_y * first_x,
+                          last_x * first_x + last_y * first_y)
+        turns[0] = wrap
+        turns[size - 1] = wrap
+
+
+@njit(cache=True)
+def _curve_length(xy, start, size, scratch):  # type: ignore[no-untyped-def]
+    """Sum of a curve's sample-segment lengths, summed as numpy sums one row."""
+    for k in range(size - 1):
+        dx = xy[start + k + 1, 0] - xy[start + k, 0]
+        dy = xy[start + k + 1, 1] - xy[start + k, 1]
+        scratch[k] = math.sqrt(dx * dx + dy * dy)
+    return _pairwise_sum(scratch, 0, size - 1)
+
+
+@njit(cache=True)
+def _least_work_path(length_a, length_b, turn_a, turn_b, m, n, horizontal, diagonal_move,
+                     previous, current, path_i, path_j, constants):  # type: ignore[no-untyped-def]
+    """Least-work monotone path from ``(0, 0)`` to ``(m, n)``; writes its nodes into
+    ``path_i`` and ``path_j`` and returns their count.
+
+    ``horizontal`` and ``diagonal_move`` (at least ``(m+1)(n+1)``) receive the move into
+    each cell; ``previous`` and ``current`` (at least ``n+1``) hold two rows of work.
+    """
+    stretch_weight, stretch_exponent, stretch_blend, bend_weight, bend_exponent, \
+        fold_penalty, tiny = (constants[0], constants[1], constants[2], constants[3],
+                              constants[4], constants[5], constants[6])
+    width = n + 1
+    corner = _bend(turn_a[0], turn_b[0], bend_weight, bend_exponent, fold_penalty)
+    previous[0] = corner
+    horizontal[0] = 1
+    diagonal_move[0] = 0
+    chain = 0.0
+    for j in range(1, width):
+        along_b = _stretch(0.0, length_b[j - 1], stretch_weight, stretch_exponent,
+                           stretch_blend, tiny)
+        chain = chain + (along_b + _bend(turn_a[0], turn_b[j], bend_weight, bend_exponent,
+                                         fold_penalty))
+        previous[j] = corner + chain
+        horizontal[j] = 1
+        diagonal_move[j] = 0
+    for i in range(1, m + 1):
+        along_a = _stretch(length_a[i - 1], 0.0, stretch_weight, stretch_exponent,
+                           stretch_blend, tiny)
+        chain = 0.0
+        best = 0.0
+        row = i * width
+        for j in range(width):
+            bend = _bend(turn_a[i], turn_b[j], bend_weight, bend_exponent, fold_penalty)
+            if j > 0:
+                along_b = _stretch(0.0, length_b[j - 1], stretch_weight, stretch_exponent,
+                                   stretch_blend, tiny)
+                chain = chain + (along_b + bend)
+                diagonal = previous[j - 1] + _diagonal_stretch(
+                    length_a[i - 1], length_b[j - 1], stretch_weight, stretch_exponent,
+                    stretch_blend, tiny)
+            else:
+                diagonal = np.inf
+            vertical = previous[j] + along_a
+            take_diagonal = diagonal <= vertical
+            offset = (diagonal if take_diagonal else vertical) + bend
+            offset = offset - chain
+            best = offset if j == 0 else _nan_min(best, offset)
+            current[j] = chain + best
+            diagonal_move[row + j] = 1 if take_diagonal else 0
+            horizontal[row + j] = 1 if offset > best else 0
+        for j in range(width):
+            previous[j] = current[j]
+    at_i, at_j = m, n
+    steps = 0
+    path_i[0] = at_i
+    path_j[0] = at_j
+    while at_i > 0 or at_j > 0:
+        cell = at_i * width + at_j
+        along_b_here = horizontal[cell] != 0
+        if not along_b_here:
+            at_i -= 1
+        if along_b_here or diagonal_move[cell] != 0:
+            at_j -= 1
+        steps += 1
+        path_i[steps] = at_i
+        path_j[steps] = at_j
+    count = steps + 1
+    for k in range(count // 2):
+        other = count - 1 - k
+        path_i[k], path_i[other] = path_i[other], path_i[k]
+        path_j[k], path_j[other] = path_j[other], path_j[k]
+    return count
+
+
+@njit(cache=True)
+def _mark_lonely_ends(is_end, start, size, path, count, both, keep):  # type: ignore[no-untyped-def]
+    """For each end sample of one curve met only by ordinary samples of the other, keep the
+    middle node of its run along the path (``path`` holds the curve's sample indices)."""
+    first = 0
+    for vertex in range(size):
+        while first < count and path[first] < vertex:
+            first += 1
+        last = first
+        while last < count and path[last] == vertex:
+            last += 1
+        if not is_end[start + vertex] or last == first:
+            continue
+        lonely = True
+        for k in range(first, last):
+            if both[k]:
+                lonely = False
+                break
+        if lonely:
+            keep[(first + last - 1) // 2] = True
+
+
+@njit(cache=True)
+def solve_pairs(xy, starts, sizes, closed, is_end, params, constants):  # type: ignore[no-untyped-def]
+    """Least-work correspondence of every stacked pair, as cut parameters.
+
+    Args:
+        xy: samples ``(K, 2)``, each pair's ``a`` already warped.
+        starts, sizes: first sample and sample count of each curve, ``(C,)``.
+        closed: per pair, whether the turning angles wrap round the start, ``(P,)``.
+        is_end: whether a sample is a segment end of its curve, ``(K,)``.
+        params: sample parameters ``(K,)``.
+        constants: the work's constants ``(k_s, e_s, c_s, k_b, e_b, fold penalty, tiny)``.
+
+    Returns:
+        ``(cut_params, node_counts)``: the parameters of the kept nodes curve after curve
+        (curve ``c``'s ``node_counts[c]`` values in path order), and ``node_counts`` ``(C,)``.
+    """
+    pairs = closed.shape[0]
+    largest_cells = 1
+    largest_side = 1
+    total_nodes = 0
+    for p in range(pairs):
+        m = sizes[2 * p] - 1
+        n = sizes[2 * p + 1] - 1
+        largest_cells = max(largest_cells, (m + 1) * (n + 1))
+        largest_side = max(largest_side, m + 1, n + 1)
+        total_nodes += m + n + 1
+    horizontal = np.empty(largest_cells, dtype=np.uint8)
+    diagonal_move = np.empty(largest_cells, dtype=np.uint8)
+    previous = np.empty(largest_side)
+    current = np.empty(largest_side)
+    length_a = np.empty(largest_side)
+    length_b = np.empty(largest_side)
+    turn_a = np.empty(largest_side)
+    turn_b = np.empty(largest_side)
+    path_i = np.empty(largest_side * 2, dtype=np.intp)
+    path_j = np.empty(largest_side * 2, dtype=np.intp)
+    both = np.empty(largest_side * 2, dtype=np.bool_)
+    keep = np.empty(largest_side * 2, dtype=np.bool_)
+    cut_params = np.empty(2 * total_nodes)
+    node_counts = np.zeros(2 * pairs, dtype=np.intp)
+    written = 0
+    for p in range(pairs):
+        start_a, start_b = starts[2 * p], starts[2 * p + 1]
+        size_a, size_b = sizes[2 * p], sizes[2 * p + 1]
+        total_a = _curve_length(xy, start_a, size_a, length_a)
+        total_b = _curve_length(xy, start_b, size_b, length_b)
+        _pair_grid(xy, start_a, size_a, total_a, total_b, closed[p], length_a, turn_a)
+        _pair_grid(xy, start_b, size_b, total_a, total_b, closed[p], length_b, turn_b)
+        count = _least_work_path(length_a, length_b, turn_a, turn_b, size_a - 1, size_b - 1,
+                                 horizontal, diagonal_move, previous, current, path_i,
+                                 path_j, constants)
+        for k in range(count):
+            both[k] = is_end[start_a + path_i[k]] and is_end[start_b + path_j[k]]
+            keep[k] = both[k]
+        _mark_lonely_ends(is_end, start_a, size_a, path_i, count, both, keep)
+        _mark_lonely_ends(is_end, start_b, size_b, path_j, count, both, keep)
+        kept = 0
+        for k in range(count):
+            if keep[k]:
+                cut_params[written + kept] = params[start_a + path_i[k]]
+                kept += 1
+        for k in range(count):
+            if keep[k]:
+                cut_params[written + kept] = params[start_b + path_j[k]]
+                kept += 1
+        node_counts[2 * p] = kept // 2
+        node_counts[2 * p + 1] = kept // 2
+        written += kept
+    return cut_params[:written], node_counts
+
+
+@njit(cache=True)
+def _lerp(first, second, u):  # type: ignore[no-untyped-def]
+    return (1.0 - u) * first + u * second
+
+
+@njit(cache=True)
+def _local(t, low, high):  # type: ignore[no-untyped-def]
+    """Local parameter of ``t`` in ``[low, high]``, exactly 0 and 1 at the ends."""
+    if t >= high:
+        return 1.0
+    if t <= low:
+        return 0.0
+    return (t - low) / (high - low)
+
+
+@njit(cache=True)
+def cut_curves(control, first_segment, segment_counts, breaks, break_offsets, cut_params,
+               node_counts):  # type: ignore[no-untyped-def]
+    """Every curve cut at its parameters (blossoming: exact sub-segments).
+
+    Args:
+        control: every segment ``(S, 4, 2)``.
+        first_segment, segment_counts, break_offsets: per curve, ``(C,)``.
+        breaks: every curve's parameter breaks ``(S + C,)``.
+        cut_params: non-decreasing parameters curve after curve, from 0 to 1 holding every
+            break of the curve; ``node_counts[c]`` of them for curve ``c``.
+
+    Returns:
+        ``(points, offsets)``: the cut curves stacked ``(R, 2)``; curve ``c`` is rows
+        ``offsets[c]`` to ``offsets[c + 1]``.
+    """
+    curves = node_counts.shape[0]
+    offsets = np.zeros(curves + 1, dtype=np.intp)
+    for c in range(curves):
+        offsets[c + 1] = offsets[c] + 3 * (node_counts[c] - 1) + 1
+    points = np.empty((offsets[curves], 2))
+    first_node = 0
+    for c in range(curves):
+        row = offsets[c]
+        base = break_offsets[c]
+        count = segment_counts[c]
+        curve_key = 2.0 * c
+        for piece in range(node_counts[c] - 1):
+            start = cut_params[first_node + piece]
+            stop = cut_params[first_node + piece + 1]
+            key = curve_key + 0.5 * (start + stop)
+            below = 0
+            for b in range(count + 1):
+                if curve_key + breaks[base + b] <= key:
+                    below += 1
+            k = min(max(below - 1, 0), count - 1)
+            low, high = breaks[base + k], breaks[base + k + 1]
+            u0, u1 = _local(start, low, high), _local(stop, low, high)
+            segment = first_segment[c] + k
+            for d in range(2):
+                p0, p1 = control[segment, 0, d], control[segment, 1, d]
+                p2, p3 = control[segment, 2, d], control[segment, 3, d]
+                a0, a1, a2 = _lerp(p0, p1, u0), _lerp(p1, p2, u0), _lerp(p2, p3, u0)
+                b0, b1, b2 = _lerp(p0, p1, u1), _lerp(p1, p2, u1), _lerp(p2, p3, u1)
+                s00_0, s00_1 = _lerp(a0, a1, u0), _lerp(a1, a2, u0)
+                s01_0 = _lerp(a0, a1, u1)
+                s11_0 = _lerp(b0, b1, u1)
+                if piece == 0:
+                    points[row, d] = _lerp(s00_0, s00_1, u0)
+                points[row + 3 * piece + 1, d] = _lerp(s00_0, s00_1, u1)
+                points[row + 3 * piece + 2, d] = _lerp(s01_0, _lerp(a1, a2, u1), u1)
+                points[row + 3 * piece + 3, d] = _lerp(s11_0, _lerp(b1, b2, u1), u1)
+        first_node += node_counts[c]
+    return points, offsets
