@@ -41,9 +41,15 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from dilight_review.engine._frame_kernels import placed_points
 from dilight_review.engine.equalise import EqualisedPair, equalise_many
 from dilight_review.engine.interpolate import BlendBatch
-from dilight_review.engine.placement import LayerMotion, check_similarity, layer_motion
+from dilight_review.engine.placement import (
+    LayerMotion,
+    check_similarity,
+    layer_motion,
+    placement_rows,
+)
 from dilight_review.engine.regions import (
     AnchorPair,
     PendingRegions,
@@ -68,6 +74,7 @@ from dilight_review.scene.model import Curve, LayerKey, Region, Scene
 from dilight_review.scene.project import Project
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
 Side = Literal["a", "b"]
 ItemKind = Literal["fill", "stroke", "guide"]
 
@@ -146,20 +153,21 @@ def _hidden_in_key(scene: Scene, key_index: int, path: str) -> bool:
 
 def _stroke_from_curve(path: str, curve: Curve, points: FloatArray, z: float, side: Side,
                        guide: bool) -> Drawable:
-    return Drawable(
-        layer=path, kind="stroke", paths=(points,), color=curve.stroke or "#000000",
-        opacity=float(curve.opacity), stroke_width=float(curve.stroke_width),
-        closed=curve.closed, source_a=curve.id if side == "a" else None,
-        source_b=curve.id if side == "b" else None, z=z, guide=guide)
+    return _drawable({
+        "layer": path, "kind": "stroke", "paths": (points,), "color": curve.stroke or "#000000",
+        "opacity": float(curve.opacity), "stroke_width": float(curve.stroke_width),
+        "closed": curve.closed, "fill_rule": "nonzero",
+        "source_a": curve.id if side == "a" else None,
+        "source_b": curve.id if side == "b" else None, "z": z, "guide": guide})
 
 
 def _fill_from_region(path: str, region: Region, loops: Sequence[FloatArray], z: float,
                       side: Side) -> Drawable:
-    return Drawable(
-        layer=path, kind="fill", paths=tuple(loops), color=region.fill,
-        opacity=float(region.opacity), closed=True, fill_rule=region.fill_rule,
-        source_a=region.id if side == "a" else None,
-        source_b=region.id if side == "b" else None, z=z)
+    return _drawable({
+        "layer": path, "kind": "fill", "paths": tuple(loops), "color": region.fill,
+        "opacity": float(region.opacity), "stroke_width": 0.0, "closed": True,
+        "fill_rule": region.fill_rule, "source_a": region.id if side == "a" else None,
+        "source_b": region.id if side == "b" else None, "z": z, "guide": False})
 
 
 def _key_layer_drawables(path: str, layer_key: LayerKey, z: float, side: Side) -> list[Drawable]:
@@ -333,8 +341,22 @@ class _Stack:
 
     def rows(self) -> list[tuple[int, int]]:
         """``(start, stop)`` rows of each slot in :attr:`data`."""
-        stops = np.cumsum([part.shape[0] for part in self.parts]).tolist()
-        return list(zip([0, *stops][:len(stops)], stops, strict=True))
+        return _rows([part.shape[0] for part in self.parts])
+
+
+def _rows(sizes: Sequence[int], offset: int = 0) -> list[tuple[int, int]]:
+    """``(start, stop)`` of consecutive blocks of these sizes, the first at ``offset``."""
+    rows = []
+    for size in sizes:
+        rows.append((offset, offset + size))
+        offset += size
+    return rows
+
+
+#: What a frame needs of one item to draw it: the half's constant fields, whether it is a
+#: fill, where its geometry is (0: the blend, 1: the half's carried stack) and its rows
+#: there (span-wide), and its index among the span's items (for width, opacity, colour).
+_Entry = tuple[dict[str, object], bool, int, tuple[tuple[int, int], ...], int]
 
 
 @dataclass
@@ -350,11 +372,13 @@ class _LayerPlan:
     hidden_j: bool
     present: bool
     items: list[_Item] = field(default_factory=list)
-    blend: BlendBatch | None = None
+    blend_pairs: list[tuple[FloatArray, FloatArray, bool]] = field(default_factory=list)
     carried_a: _Stack = field(default_factory=_Stack)
     carried_b: _Stack = field(default_factory=_Stack)
     order_a: list[_Item] = field(default_factory=list)
     order_b: list[_Item] = field(default_factory=list)
+    entries_a: list[_Entry] = field(default_factory=list)
+    entries_b: list[_Entry] = field(default_factory=list)
 
     def visible(self, alpha: float) -> bool:
         return self.present and not (self.hidden_j if alpha >= SWITCH_ALPHA else self.hidden_i)
@@ -437,6 +461,7 @@ class SpanPlan:
         for content in self._contents:
             self._finish(content)
         self.paint_layers = sorted(self.layers.values(), key=lambda plan: plan.order)
+        self._assemble()
 
     # Planning -------------------------------------------------------------------------------
 
@@ -496,14 +521,23 @@ class SpanPlan:
                                                  layer_j.curves, path, "curve", self.frames)
             content.guide_pairs = _matched_pairs(correspondence.guides, layer_i.guides,
                                                  layer_j.guides, path, "guideline", self.frames)
+            firsts: list[FloatArray] = []
             for group, curves_i, curves_j in (
                     (content.curve_pairs, layer_i.curves, layer_j.curves),
                     (content.guide_pairs, layer_i.guides, layer_j.guides)):
                 for index_i, index_j, match in group:
                     a, b = curves_i[index_i], curves_j[index_j]
-                    b_points = b.points[::-1] if match.reversed else b.points
-                    content.requests.append((carry.apply(a.points), b_points))
+                    firsts.append(a.points)
+                    content.requests.append((a.points, b.points[::-1] if match.reversed
+                                             else b.points))
                     content.closed.append(a.closed and b.closed)
+            if firsts:  # key i's curves carried into key j's space in one transform
+                carried = carry.apply(np.concatenate(firsts))
+                stops = np.cumsum([points.shape[0] for points in firsts]).tolist()
+                content.requests = [
+                    (carried[stop - points.shape[0]:stop], b_points)
+                    for stop, points, (_, b_points) in zip(stops, firsts, content.requests,
+                                                           strict=True)]
             self._contents.append(content)
 
     def _equalise_curves(self) -> None:
@@ -563,7 +597,8 @@ class SpanPlan:
                         [next(results) for _ in content.pending.requests])
 
     def _finish(self, content: _Content) -> None:
-        """A layer's region items, blend batch, carried material and paint orders."""
+        """A layer's region items, blend pairs, carried material and paint orders (item rows
+        are the layer's own until :meth:`_assemble` stacks the span)."""
         plan = content.plan
         with timed(self.timings, STAGE_PREPARATION):
             for (index_i, index_j), region_blend in zip(content.region_pairs,
@@ -575,14 +610,14 @@ class SpanPlan:
                 plan.items.append(_Item("fill", "blend", tuple(slots), index_i, index_j,
                                         region_a=region_blend.region_a,
                                         region_b=region_blend.region_b))
-            plan.blend = BlendBatch(content.blend_pairs)
+            plan.blend_pairs = content.blend_pairs
             if self.project.layer_settings(plan.path).unmatched == "carry":
                 self._plan_carried(plan, content.layer_i, content.layer_j, content.carry,
                                    content.curve_pairs, content.guide_pairs,
                                    content.regions_a, content.regions_b)
             plan.carried_a.freeze()
             plan.carried_b.freeze()
-            blend_rows = plan.blend.rows()
+            blend_rows = _rows([first.shape[0] for first, _, _ in plan.blend_pairs])
             carried_rows = {"carry_a": plan.carried_a.rows(), "carry_b": plan.carried_b.rows()}
             for item in plan.items:
                 rows = blend_rows if item.source == "blend" else carried_rows[item.source]
@@ -646,6 +681,52 @@ class SpanPlan:
                         curve_a=curve if side == "a" else None,
                         curve_b=curve if side == "b" else None))
 
+    def _assemble(self) -> None:
+        """Stack the span: every layer's blend pairs in one batch and its carried material in
+        one array per side, each point tagged with its layer; items' rows made span-wide and
+        each half's drawing entries listed in paint order."""
+        with timed(self.timings, STAGE_PREPARATION):
+            pairs: list[tuple[FloatArray, FloatArray, bool]] = []
+            blend_groups: list[IntArray] = []
+            stacks: dict[str, list[FloatArray]] = {"carry_a": [], "carry_b": []}
+            stack_groups: dict[str, list[IntArray]] = {"carry_a": [], "carry_b": []}
+            offsets = {"blend": 0, "carry_a": 0, "carry_b": 0}
+            items: list[_Item] = []
+            for column, plan in enumerate(self.paint_layers):
+                sizes = {"blend": sum(first.shape[0] for first, _, _ in plan.blend_pairs),
+                         "carry_a": int(plan.carried_a.data.shape[0]),
+                         "carry_b": int(plan.carried_b.data.shape[0])}
+                for item in plan.items:
+                    shift = offsets[item.source]
+                    item.rows = tuple((start + shift, stop + shift) for start, stop in item.rows)
+                pairs.extend(plan.blend_pairs)
+                blend_groups.append(np.full(sizes["blend"], column, dtype=np.intp))
+                for source, stack in (("carry_a", plan.carried_a), ("carry_b", plan.carried_b)):
+                    if stack.parts:
+                        stacks[source].append(stack.data)
+                        stack_groups[source].append(
+                            np.full(sizes[source], column, dtype=np.intp))
+                for source, size in sizes.items():
+                    offsets[source] += size
+                for half, order, carried_source in ((plan.entries_a, plan.order_a, "carry_a"),
+                                                    (plan.entries_b, plan.order_b, "carry_b")):
+                    for item in order:
+                        if item.rows and item.source in ("blend", carried_source):
+                            style = item.style
+                            assert style is not None
+                            fields = style.fields_a if half is plan.entries_a else style.fields_b
+                            half.append((fields, item.kind == "fill",
+                                         0 if item.source == "blend" else 1, item.rows,
+                                         len(items)))
+                            items.append(item)
+            self._items = items
+            self._blend = BlendBatch(pairs)
+            self._blend_groups = _joined(blend_groups)
+            self._carried = {source: np.concatenate(parts) if parts else np.zeros((0, 2))
+                             for source, parts in stacks.items()}
+            self._carried_groups = {source: _joined(parts)
+                                    for source, parts in stack_groups.items()}
+
     # Frames ---------------------------------------------------------------------------------
 
     def alphas(self) -> tuple[list[int], FloatArray]:
@@ -657,63 +738,114 @@ class SpanPlan:
 
         Use :func:`span_frames` for the span's frames: it gives the keys their own drawing.
         """
-        with timed(self.timings, STAGE_INTERPOLATION):
-            painted = []
-            for plan in self.paint_layers:
-                if not plan.visible(alpha):
-                    continue
-                z = blend_value(plan.z_i, plan.z_j, alpha)
-                painted.append((z, plan.order, plan.path, self._layer_drawables(plan, alpha, z)))
-            painted.sort(key=lambda entry: (entry[0], entry[1]))
-            return Frame(
-                number=number, span=(self.key_i, self.key_j), alpha=float(alpha),
-                key_index=None,
-                drawables=tuple(d for *_, drawables in painted for d in drawables),
-                layer_order=tuple((path, z) for z, _, path, _ in painted))
+        return self._frames([float(alpha)], [number])[0]
 
-    def _layer_drawables(self, plan: _LayerPlan, alpha: float, z: float) -> list[Drawable]:
-        placement = plan.motion.at(alpha)
-        second_half = alpha >= SWITCH_ALPHA
-        blended: FloatArray | None = None
-        if plan.blend is not None and len(plan.blend):
-            blended = _placed(placement, plan.blend.blended(alpha))
-        stack = plan.carried_b if second_half else plan.carried_a
-        carried = _placed(placement, stack.data) if stack.parts else None
-        carried_source = "carry_b" if second_half else "carry_a"
-        # blend_value inlined: exact at α = 0 and 1, (1 − α)·a + α·b between
-        at_end = alpha in (0.0, 1.0)
-        rest = 1.0 - alpha
-        drawables = []
-        for item in (plan.order_b if second_half else plan.order_a):
-            if item.source == "blend":
-                data = blended
-            elif item.source == carried_source:
-                data = carried
-            else:
-                continue
-            if not item.rows or data is None:
-                continue
-            style = item.style
-            assert style is not None
-            fields = (style.fields_b if second_half else style.fields_a).copy()
-            if item.kind == "fill":
-                fields["paths"] = tuple(data[start:stop] for start, stop in item.rows)
-            else:
-                start, stop = item.rows[0]
-                fields["paths"] = (data[start:stop],)
-                assert style.width_start is not None
-                width = (blend_value(style.width_start, style.width_end, alpha) if at_end
-                         else rest * style.width_start + alpha * style.width_end)
-                fields["stroke_width"] = width if width > 0.0 else 0.0
-            fields["color"] = style.colour if style.colour is not None else (
-                blend_colour(style.colour_start, style.colour_end, alpha))
-            opacity = (blend_value(style.opacity_start, style.opacity_end, alpha) if at_end
-                       else rest * style.opacity_start + alpha * style.opacity_end)
-            opacity = opacity if opacity > 0.0 else 0.0  # _unit: NaN and below 0 give 0
-            fields["opacity"] = opacity if opacity < 1.0 else 1.0
-            fields["z"] = z
-            drawables.append(_drawable(fields))
-        return drawables
+    def _frames(self, alphas: Sequence[float], numbers: Sequence[int]) -> list[Frame]:
+        """:meth:`frame` at each of ``alphas``, numbered ``numbers``: the geometry of all of
+        them in three compiled calls, then the drawables."""
+        with timed(self.timings, STAGE_INTERPOLATION):
+            alpha_array = np.asarray(alphas, dtype=np.float64)
+            layers = self.paint_layers
+            placement = placement_rows([plan.motion for plan in layers], alpha_array)
+            blended = self._blend.blended_many(alpha_array, self._blend_groups, placement)
+            carried = {source: placed_points(points, self._carried_groups[source], placement)
+                       for source, points in self._carried.items()}
+            widths, opacities, colours = self._item_values(alpha_array)
+            new_object = object.__new__
+            fast = _FAST_DRAWABLES
+            frames = []
+            for f, (alpha, number) in enumerate(zip(alphas, numbers, strict=True)):
+                second_half = alpha >= SWITCH_ALPHA
+                sources = (blended[f], carried["carry_b" if second_half else "carry_a"][f])
+                frame_widths, frame_opacities, frame_colours = widths[f], opacities[f], \
+                    colours[f]
+                painted = []
+                for plan in layers:
+                    if not plan.visible(alpha):
+                        continue
+                    z = blend_value(plan.z_i, plan.z_j, alpha)
+                    drawables = []
+                    for fields_template, is_fill, source, rows, index in (
+                            plan.entries_b if second_half else plan.entries_a):
+                        data = sources[source]
+                        fields = fields_template.copy()
+                        if is_fill:
+                            fields["paths"] = tuple([data[start:stop] for start, stop in rows])
+                        else:
+                            start, stop = rows[0]
+                            fields["paths"] = (data[start:stop],)
+                            fields["stroke_width"] = frame_widths[index]
+                        fields["color"] = frame_colours[index]
+                        fields["opacity"] = frame_opacities[index]
+                        fields["z"] = z
+                        if fast:
+                            drawable: Drawable = new_object(Drawable)
+                            drawable.__dict__.update(fields)
+                        else:
+                            drawable = Drawable(**fields)  # type: ignore[arg-type]
+                        drawables.append(drawable)
+                    painted.append((z, plan.order, plan.path, drawables))
+                painted.sort(key=lambda entry: (entry[0], entry[1]))
+                frames.append(Frame(
+                    number=number, span=(self.key_i, self.key_j), alpha=float(alpha),
+                    key_index=None,
+                    drawables=tuple(d for *_, drawables in painted for d in drawables),
+                    layer_order=tuple((path, z) for z, _, path, _ in painted)))
+            return frames
+
+    def _item_values(self, alphas: FloatArray) -> tuple[list[list[float]], list[list[float]],
+                                                         list[list[str]]]:
+        """Width, opacity and colour of every drawn item at every α, ``[frame][item]``.
+
+        Between the keys ``(1 − α)·start + α·end`` (widths and opacities clamped as
+        ``_unit`` does); at α = 0 and 1 exactly the end's values.
+        """
+        styles = []
+        for item in self._items:
+            assert item.style is not None
+            styles.append(item.style)
+        width_start = np.array([0.0 if style.width_start is None else style.width_start
+                                for style in styles], dtype=np.float64)
+        width_end = np.array([style.width_end for style in styles], dtype=np.float64)
+        opacity_start = np.array([style.opacity_start for style in styles], dtype=np.float64)
+        opacity_end = np.array([style.opacity_end for style in styles], dtype=np.float64)
+        alpha, rest = alphas[:, None], 1.0 - alphas[:, None]
+        width = rest * width_start + alpha * width_end
+        width = np.where(width > 0.0, width, 0.0)
+        opacity = rest * opacity_start + alpha * opacity_end
+        opacity = np.where(opacity > 0.0, opacity, 0.0)
+        opacity = np.where(opacity < 1.0, opacity, 1.0)
+        widths, opacities = width.tolist(), opacity.tolist()
+        colours = []
+        for f, value in enumerate(alphas.tolist()):
+            if value in (0.0, 1.0):
+                widths[f] = [0.0 if style.width_start is None
+                             else _end_value(style.width_start, style.width_end, value)
+                             for style in styles]
+                opacities[f] = [_unit(_end_value(style.opacity_start, style.opacity_end, value))
+                                for style in styles]
+            mixed: dict[tuple[str, str], str] = {}
+            row = []
+            for style in styles:
+                if style.colour is not None:
+                    row.append(style.colour)
+                    continue
+                ends = (style.colour_start, style.colour_end)
+                if ends not in mixed:
+                    mixed[ends] = blend_colour(*ends, value)
+                row.append(mixed[ends])
+            colours.append(row)
+        return widths, opacities, colours
+
+
+def _end_value(start: float, end: float, alpha: float) -> float:
+    """A width or opacity at a key (α = 0 or 1), non-negative."""
+    value = blend_value(start, end, alpha)
+    return value if value > 0.0 else 0.0
+
+
+def _joined(parts: Sequence[IntArray]) -> IntArray:
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.intp)
 
 
 def plan_span(scene: Scene, project: Project, pair: PairCorrespondence,
@@ -752,8 +884,7 @@ def span_frames(scene: Scene, project: Project, pair: PairCorrespondence,
         if frames[1] - frames[0] > 1:
             plan = plan_span(scene, project, pair, timings)
             numbers, alphas = plan.alphas()
-            for number, alpha in zip(numbers[1:-1], alphas[1:-1], strict=True):
-                result.append(plan.frame(float(alpha), number))
+            result.extend(plan._frames(alphas[1:-1].tolist(), numbers[1:-1]))
         if include_keys:
             result.append(_key_frame(scene, project, pair.key_j, span, 1.0))
     return result
@@ -807,7 +938,7 @@ def scene_frames(scene: Scene, project: Project, pairs: Sequence[PairCorresponde
                 plan = plan_span(scene, project, pair, timings)
                 numbers, alphas = plan.alphas()
                 alpha_of = dict(zip(numbers, alphas.tolist(), strict=True))
-                result.extend(plan.frame(alpha_of[number], number) for number in inside)
+                result.extend(plan._frames([alpha_of[number] for number in inside], inside))
             if wanted is None or stop in wanted:
                 result.append(_key_frame(scene, project, key_j, (key_i, key_j), 1.0))
     return result

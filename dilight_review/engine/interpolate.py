@@ -28,6 +28,8 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from dilight_review.engine._frame_kernels import blended_points
+
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 
@@ -180,6 +182,24 @@ class BlendBatch:
     def point_count(self) -> int:
         """Control points over all pairs."""
         return int(self._first.shape[0])
+
+    def blended_many(self, alphas: FloatArray, groups: IntArray,
+                     placement: FloatArray) -> FloatArray:
+        """All pairs blended at each of ``alphas`` ``(F,)`` and placed: ``(F, Σ(3n+1), 2)``.
+
+        Frame ``f`` is :meth:`blended` at ``alphas[f]`` (to rounding; exactly at α = 0 and 1)
+        with point ``k`` then moved by the similarity in row ``groups[k]`` of
+        ``placement[f]`` (``(F, G, 5)``: ``s·cos θ``, ``s·sin θ``, ``tx``, ``ty``, and 1.0
+        for the identity, which leaves points as they are).
+        """
+        (first_p, first_r), (second_p, second_r) = self._residual_first, self._residual_second
+        return blended_points(
+            self._first, self._second, self._joints, self._before, self._after,
+            np.ascontiguousarray(np.concatenate((first_p, first_r), axis=1)),
+            np.ascontiguousarray(np.concatenate((second_p, second_r), axis=1)),
+            MIN_HANDLE_LENGTH, np.ascontiguousarray(alphas, dtype=np.float64),
+            np.ascontiguousarray(groups, dtype=np.intp),
+            np.ascontiguousarray(placement, dtype=np.float64))
 
     def blended(self, alpha: float) -> FloatArray:
         """All pairs blended at ``alpha``, concatenated: ``(Σ(3n+1), 2)``."""

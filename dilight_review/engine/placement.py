@@ -42,11 +42,13 @@ correspondence is consistent and keeps the keys exact even when it is not.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from dilight_review.engine._frame_kernels import placements
 from dilight_review.engine.interpolate import interp
 from dilight_review.engine.types import IDENTITY, Similarity
 
@@ -132,6 +134,32 @@ class LayerMotion:
         if self.parent is None:
             return own
         return self.parent.at(alpha).compose(own)
+
+
+def placement_rows(motions: Sequence[LayerMotion], alphas: npt.ArrayLike) -> FloatArray:
+    """Every motion's placement (``LayerMotion.at``) at every α, as rows of numbers.
+
+    Args:
+        motions: ``L`` layer motions.
+        alphas: ``(F,)``.
+
+    Returns:
+        ``(F, L, 5)``: per frame and motion ``s·cos θ``, ``s·sin θ``, ``tx``, ``ty`` of the
+        placement, and 1.0 where it is the identity (else 0.0).
+    """
+    levels: list[tuple[float, ...]] = []
+    offsets = [0]
+    for motion in motions:
+        level: LayerMotion | None = motion
+        while level is not None:
+            own = level.relative
+            levels.append((own.scale, own.angle, own.tx, own.ty, *level.pivot_i,
+                           *level.pivot_j))
+            level = level.parent
+        offsets.append(len(levels))
+    table = np.array(levels, dtype=np.float64).reshape(-1, 8)
+    return placements(table, np.array(offsets, dtype=np.intp),
+                      np.ascontiguousarray(alphas, dtype=np.float64))
 
 
 def layer_motion(full_similarity: Similarity, pivot_i: Point, pivot_j: Point,
