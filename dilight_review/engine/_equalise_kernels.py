@@ -202,12 +202,14 @@ def _curve_length(xy, start, size, scratch):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def _least_work_path(length_a, length_b, turn_a, turn_b, m, n, horizontal, diagonal_move,
-                     previous, current, path_i, path_j, constants):  # type: ignore[no-untyped-def]
+                     previous, current, along_b, path_i, path_j,
+                     constants):  # type: ignore[no-untyped-def]
     """Least-work monotone path from ``(0, 0)`` to ``(m, n)``; writes its nodes into
     ``path_i`` and ``path_j`` and returns their count.
 
     ``horizontal`` and ``diagonal_move`` (at least ``(m+1)(n+1)``) receive the move into
-    each cell; ``previous`` and ``current`` (at least ``n+1``) hold two rows of work.
+    each cell; ``previous`` and ``current`` (at least ``n+1``) hold two rows of work and
+    ``along_b`` (at least ``n``) the work of collapsing each sample segment of ``b``.
     """
     stretch_weight, stretch_exponent, stretch_blend, bend_weight, bend_exponent, \
         fold_penalty, tiny = (constants[0], constants[1], constants[2], constants[3],
@@ -217,12 +219,13 @@ def _least_work_path(length_a, length_b, turn_a, turn_b, m, n, horizontal, diago
     previous[0] = corner
     horizontal[0] = 1
     diagonal_move[0] = 0
+    for j in range(n):
+        along_b[j] = _stretch(0.0, length_b[j], stretch_weight, stretch_exponent,
+                              stretch_blend, tiny)
     chain = 0.0
     for j in range(1, width):
-        along_b = _stretch(0.0, length_b[j - 1], stretch_weight, stretch_exponent,
-                           stretch_blend, tiny)
-        chain = chain + (along_b + _bend(turn_a[0], turn_b[j], bend_weight, bend_exponent,
-                                         fold_penalty))
+        chain = chain + (along_b[j - 1] + _bend(turn_a[0], turn_b[j], bend_weight,
+                                                bend_exponent, fold_penalty))
         previous[j] = corner + chain
         horizontal[j] = 1
         diagonal_move[j] = 0
@@ -235,9 +238,7 @@ def _least_work_path(length_a, length_b, turn_a, turn_b, m, n, horizontal, diago
         for j in range(width):
             bend = _bend(turn_a[i], turn_b[j], bend_weight, bend_exponent, fold_penalty)
             if j > 0:
-                along_b = _stretch(0.0, length_b[j - 1], stretch_weight, stretch_exponent,
-                                   stretch_blend, tiny)
-                chain = chain + (along_b + bend)
+                chain = chain + (along_b[j - 1] + bend)
                 diagonal = previous[j - 1] + _diagonal_stretch(
                     length_a[i - 1], length_b[j - 1], stretch_weight, stretch_exponent,
                     stretch_blend, tiny)
@@ -327,6 +328,7 @@ def solve_pairs(xy, starts, sizes, closed, is_end, params, constants):  # type: 
     diagonal_move = np.empty(largest_cells, dtype=np.uint8)
     previous = np.empty(largest_side)
     current = np.empty(largest_side)
+    along_b = np.empty(largest_side)
     length_a = np.empty(largest_side)
     length_b = np.empty(largest_side)
     turn_a = np.empty(largest_side)
@@ -346,8 +348,8 @@ def solve_pairs(xy, starts, sizes, closed, is_end, params, constants):  # type: 
         _pair_grid(xy, start_a, size_a, total_a, total_b, closed[p], length_a, turn_a)
         _pair_grid(xy, start_b, size_b, total_a, total_b, closed[p], length_b, turn_b)
         count = _least_work_path(length_a, length_b, turn_a, turn_b, size_a - 1, size_b - 1,
-                                 horizontal, diagonal_move, previous, current, path_i,
-                                 path_j, constants)
+                                 horizontal, diagonal_move, previous, current, along_b,
+                                 path_i, path_j, constants)
         for k in range(count):
             both[k] = is_end[start_a + path_i[k]] and is_end[start_b + path_j[k]]
             keep[k] = both[k]
@@ -437,3 +439,150 @@ def cut_curves(control, first_segment, segment_counts, breaks, break_offsets, cu
                 points[row + 3 * piece + 3, d] = _lerp(s11_0, _lerp(b1, b2, u1), u1)
         first_node += node_counts[c]
     return points, offsets
+
+
+@njit(cache=True)
+def sample_layout(lengths, segment_counts, sample_counts, snap):  # type: ignore[no-untyped-def]
+    """Parameter breaks and sample parameters of many stacked curves.
+
+    Each curve ``c`` (``segment_counts[c] ≥ 1`` segments of arc lengths ``lengths``, curve
+    after curve) gets breaks proportional to arc length (``parameter_breaks``) and
+    ``sample_counts[c]`` uniform samples ``k/(count−1)``; each interior segment end replaces
+    the sample nearest to it when closer than ``snap/(count−1)`` (the first end to claim a
+    sample wins), else it is added in parameter order.
+
+    Returns:
+        ``(breaks, params, is_end, segment, u, sizes)``: breaks ``(S + C,)`` curve after
+        curve; per sample its parameter, whether it is a segment end, its segment (index
+        into the stacked segments) and local parameter; samples per curve ``(C,)``.
+    """
+    curves = segment_counts.shape[0]
+    segments = lengths.shape[0]
+    breaks = np.zeros(segments + curves)
+    capacity = 0
+    for c in range(curves):
+        capacity += sample_counts[c] + segment_counts[c] - 1
+    params = np.empty(capacity)
+    is_end = np.empty(capacity, dtype=np.bool_)
+    segment_of = np.empty(capacity, dtype=np.intp)
+    local_u = np.empty(capacity)
+    sizes = np.zeros(curves, dtype=np.intp)
+    base_params = np.empty(0)
+    base_ends = np.empty(0, dtype=np.bool_)
+    extra = np.empty(0)
+    written = 0
+    first_segment = 0
+    for c in range(curves):
+        count = segment_counts[c]
+        offset = first_segment + c
+        total = 0.0
+        for s in range(count):
+            total += lengths[first_segment + s]
+        usable = total > 0.0 and math.isfinite(total)
+        safe = total if usable else 1.0
+        running = 0.0
+        for s in range(count):
+            if usable:
+                share = 0.999 * lengths[first_segment + s] / safe + 0.001 / count
+            else:
+                share = 1.0 / count
+            running = running + share if s > 0 else share
+            breaks[offset + s + 1] = running
+        breaks[offset + count] = 1.0
+
+        samples = sample_counts[c]
+        spacing = float(samples - 1)
+        if base_params.shape[0] < samples:
+            base_params = np.empty(samples)
+            base_ends = np.empty(samples, dtype=np.bool_)
+        if extra.shape[0] < count:
+            extra = np.empty(count)
+        for k in range(samples):
+            base_params[k] = k / spacing
+            base_ends[k] = k == 0 or k == samples - 1
+        extras = 0
+        previous_claim = -1
+        for s in range(count - 1):
+            inner = breaks[offset + s + 1]
+            nearest = int(np.rint(inner * spacing))
+            claims = (nearest > 0 and nearest < samples - 1
+                      and abs(nearest / spacing - inner) < snap / spacing)
+            if claims:
+                repeated = nearest == previous_claim
+                previous_claim = nearest
+                if not repeated:
+                    base_params[nearest] = inner
+                    base_ends[nearest] = True
+                    continue
+            extra[extras] = inner
+            extras += 1
+
+        curve_key = 2.0 * c
+        k = 0
+        e = 0
+        start = written
+        while k < samples or e < extras:
+            if e >= extras or (k < samples and base_params[k] <= extra[e]):
+                param, end = base_params[k], base_ends[k]
+                k += 1
+            else:
+                param, end = extra[e], True
+                e += 1
+            key = curve_key + param
+            below = 0
+            for s in range(count - 1):
+                if curve_key + breaks[offset + s + 1] <= key:
+                    below += 1
+            seg = min(max(below, 0), count - 1)
+            low, high = breaks[offset + seg], breaks[offset + seg + 1]
+            u = (param - low) / (high - low)
+            u = min(max(u, 0.0), 1.0) if u == u else u
+            if param <= low:
+                u = 0.0
+            if param >= high:
+                u = 1.0
+            params[written] = param
+            is_end[written] = end
+            segment_of[written] = first_segment + seg
+            local_u[written] = u
+            written += 1
+        sizes[c] = written - start
+        first_segment += count
+    return (breaks, params[:written], is_end[:written], segment_of[:written],
+            local_u[:written], sizes)
+
+
+@njit(cache=True)
+def stacked_segments(points, segment_counts):  # type: ignore[no-untyped-def]
+    """Every segment ``(S, 4, 2)`` of curves stacked in ``points`` (``3n + 1`` rows each)."""
+    control = np.empty((segment_counts.sum(), 4, 2))
+    segment = 0
+    row = 0
+    for c in range(segment_counts.shape[0]):
+        for _ in range(segment_counts[c]):
+            for k in range(4):
+                control[segment, k, 0] = points[row + k, 0]
+                control[segment, k, 1] = points[row + k, 1]
+            segment += 1
+            row += 3
+        row += 1
+    return control
+
+
+@njit(cache=True)
+def sample_points(control, segment, u):  # type: ignore[no-untyped-def]
+    """Points ``(K, 2)`` of segments ``control[segment]`` at local parameters ``u``, the
+    Bernstein basis and its sum written as ``bernstein`` and a four-term sum compute them."""
+    out = np.empty((u.shape[0], 2))
+    for m in range(u.shape[0]):
+        t = u[m]
+        v = 1.0 - t
+        b0 = v * v * v
+        b1 = 3.0 * v * v * t
+        b2 = 3.0 * v * t * t
+        b3 = t * t * t
+        s = segment[m]
+        for d in range(2):
+            out[m, d] = (b0 * control[s, 0, d] + b1 * control[s, 1, d]
+                         + b2 * control[s, 2, d] + b3 * control[s, 3, d])
+    return out

@@ -38,9 +38,14 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine._equalise_kernels import cut_curves, solve_pairs
+from dilight_review.engine._equalise_kernels import (
+    cut_curves,
+    sample_layout,
+    sample_points,
+    solve_pairs,
+    stacked_segments,
+)
 from dilight_review.engine.bezier import (
-    bernstein,
     evaluate,
     line_to_cubic,
     parameter_breaks,
@@ -177,80 +182,26 @@ def restart_loop(points: FloatArray, t: float) -> FloatArray:
     return np.concatenate((loop[joint:], loop[1:joint + 1]), axis=0)
 
 
-def _sample_many(curves: Sequence[FloatArray], counts: Sequence[int]) -> _SampleSet:
+def _sample_many(curves: Sequence[FloatArray], counts: Sequence[int],
+                 segment_counts: Sequence[int]) -> _SampleSet:
     """Samples of many curves at once: ``k/(count−1)`` plus the segment ends, snapped.
 
-    Each curve (at least one segment) is sampled at ``counts[c]`` uniform parameters; each
-    interior segment end replaces the sample nearest to it when closer than
+    Each curve (``segment_counts[c] ≥ 1`` segments) is sampled at ``counts[c]`` uniform
+    parameters; each interior segment end replaces the sample nearest to it when closer than
     ``ENDPOINT_SNAP/(count−1)`` (the first end to claim a sample wins), else it is added. All
-    curves are handled in one pass: their segments stacked, their parameters made globally
-    increasing as ``2c + t`` for curve ``c``. The breaks equal ``parameter_breaks``.
+    curves are handled in one pass (:func:`sample_layout`); the breaks equal
+    ``parameter_breaks``.
     """
     size = len(curves)
-    segment_counts = np.array([segment_count(points) for points in curves], dtype=np.intp)
-    flat = np.concatenate(curves, axis=0)
-    point_offsets = np.concatenate(([0], np.cumsum(3 * segment_counts + 1)[:-1]))
-    owner = np.repeat(np.arange(size), segment_counts)                      # (S,)
-    first_segment = np.concatenate(([0], np.cumsum(segment_counts)[:-1]))
-    local = np.arange(owner.size) - first_segment[owner]
-    control = flat[(point_offsets[owner] + 3 * local)[:, None] + np.arange(4)[None, :]]
-    lengths = segment_lengths_many(control)
-    totals = np.bincount(owner, weights=lengths, minlength=size)
-    usable = (totals > 0.0) & np.isfinite(totals)
-    safe = np.where(usable, totals, 1.0)
-    shares = np.where(usable[owner], 0.999 * lengths / safe[owner]
-                      + 0.001 / segment_counts[owner], 1.0 / segment_counts[owner])
-    padded = np.zeros((size, int(segment_counts.max())))
-    padded[owner, local] = shares
-    ends = np.cumsum(padded, axis=1)[owner, local]
-    ends[first_segment + segment_counts - 1] = 1.0
-    break_offsets = first_segment + np.arange(size)                          # (C,)
-    breaks = np.zeros(owner.size + size)
-    breaks[break_offsets[owner] + local + 1] = ends
-
-    sample_counts = np.asarray(counts, dtype=np.intp)
-    base_offsets = np.concatenate(([0], np.cumsum(sample_counts)[:-1]))
-    base_owner = np.repeat(np.arange(size), sample_counts)
-    k = np.arange(base_owner.size) - base_offsets[base_owner]
-    spacing = (sample_counts - 1).astype(np.float64)
-    params = k / spacing[base_owner]
-    is_end = (k == 0) | (k == sample_counts[base_owner] - 1)
-    interior = local < segment_counts[owner] - 1                             # (S,) not last
-    inner = ends[interior]
-    inner_owner = owner[interior]
-    nearest = np.rint(inner * spacing[inner_owner]).astype(np.intp)
-    claims = ((nearest > 0) & (nearest < sample_counts[inner_owner] - 1)
-              & (np.abs(nearest / spacing[inner_owner] - inner)
-                 < ENDPOINT_SNAP / spacing[inner_owner]))
-    claimed = np.flatnonzero(claims)
-    if claimed.size > 1:  # two ends near one sample: the first replaces it, the next is added
-        repeated = np.concatenate(([False], (nearest[claimed][1:] == nearest[claimed][:-1])
-                                   & (inner_owner[claimed][1:] == inner_owner[claimed][:-1])))
-        claims[claimed[repeated]] = False
-    position = base_offsets[inner_owner[claims]] + nearest[claims]
-    params[position] = inner[claims]
-    is_end[position] = True
-    all_params = np.concatenate((params, inner[~claims]))
-    all_owner = np.concatenate((base_owner, inner_owner[~claims]))
-    all_ends = np.concatenate((is_end, np.ones(int((~claims).sum()), dtype=bool)))
-    order = np.lexsort((all_params, all_owner))
-    all_params, all_owner, all_ends = all_params[order], all_owner[order], all_ends[order]
-
-    interior_keys = 2.0 * inner_owner + inner
-    interior_before = np.concatenate(([0], np.cumsum(segment_counts - 1)[:-1]))
-    segment = np.searchsorted(interior_keys, 2.0 * all_owner + all_params, side="right") \
-        - interior_before[all_owner]
-    segment = np.minimum(np.maximum(segment, 0), segment_counts[all_owner] - 1)
-    low = breaks[break_offsets[all_owner] + segment]
-    high = breaks[break_offsets[all_owner] + segment + 1]
-    u = np.clip((all_params - low) / (high - low), 0.0, 1.0)
-    u[all_params <= low] = 0.0
-    u[all_params >= high] = 1.0
-    xy = np.einsum("mk,mkd->md", bernstein(u), control[first_segment[all_owner] + segment])
-
-    sizes = np.bincount(all_owner, minlength=size)
-    return _SampleSet(control, first_segment, breaks, break_offsets, all_params, all_ends, xy,
-                      np.cumsum(sizes) - sizes, sizes)
+    per_curve = np.asarray(segment_counts, dtype=np.intp)
+    first_segment = np.cumsum(per_curve) - per_curve
+    control = stacked_segments(np.concatenate(curves, axis=0), per_curve)
+    breaks, params, is_end, segment, u, sizes = sample_layout(
+        segment_lengths_many(control), per_curve, np.asarray(counts, dtype=np.intp),
+        ENDPOINT_SNAP)
+    xy = sample_points(control, segment, u)
+    return _SampleSet(control, first_segment, breaks, first_segment + np.arange(size), params,
+                      is_end, xy, np.cumsum(sizes) - sizes, sizes)
 
 
 def _lerp(points: FloatArray, u: FloatArray) -> FloatArray:
@@ -414,7 +365,7 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
         raise ValueError(f"{len(pairs)} pairs but {len(flags)} closed flags and "
                          f"{len(maps)} warps")
     results: list[EqualisedPair | None] = [None] * len(pairs)
-    staged: list[tuple[int, FloatArray, FloatArray, int, bool, bool]] = []
+    staged: list[tuple[int, FloatArray, FloatArray, int, bool, bool, tuple[int, int]]] = []
     for index, ((a_in, b_in), is_closed) in enumerate(zip(pairs, flags, strict=True)):
         a, b = np.asarray(a_in, dtype=np.float64), np.asarray(b_in, dtype=np.float64)
         if a.ndim != 2 or b.ndim != 2 or a.shape[1] != 2 or b.shape[1] != 2:
@@ -430,11 +381,12 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
                 b.copy() if count_b == longest else point_curve(b[0], longest), b_reversed)
             continue
         staged.append((index, a, b, SAMPLES_PER_SEGMENT * max(count_a, count_b), is_closed,
-                       b_reversed))
+                       b_reversed, (count_a, count_b)))
     if not staged:
         return [result for result in results if result is not None]
     samples = _sample_many([curve for entry in staged for curve in (entry[1], entry[2])],
-                           [entry[3] for entry in staged for _ in range(2)])
+                           [entry[3] for entry in staged for _ in range(2)],
+                           [count for entry in staged for count in entry[6]])
     xy = _warped_samples(samples, [maps[entry[0]] for entry in staged])
     cut_params, node_counts = solve_pairs(
         np.ascontiguousarray(xy), samples.starts, samples.sizes,
@@ -444,7 +396,7 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
     points, offsets = cut_curves(samples.control, samples.first_segment, segment_counts,
                                  samples.breaks, samples.break_offsets, cut_params, node_counts)
     bounds = offsets.tolist()
-    for n, (index, _, _, _, _, b_reversed) in enumerate(staged):
+    for n, (index, _, _, _, _, b_reversed, _) in enumerate(staged):
         results[index] = EqualisedPair(points[bounds[2 * n]:bounds[2 * n + 1]],
                                        points[bounds[2 * n + 1]:bounds[2 * n + 2]], b_reversed)
     return [result for result in results if result is not None]

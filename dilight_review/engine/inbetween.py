@@ -311,14 +311,15 @@ def _item_style(path: str, item: _Item) -> _Style:
 _FAST_DRAWABLES = (not hasattr(Drawable, "__post_init__")
                    and not hasattr(Drawable, "__slots__"))
 _new_object = object.__new__
+_set_attribute = object.__setattr__
 
 
 def _drawable(fields: dict[str, object]) -> Drawable:
-    """A Drawable with these fields (every field given)."""
+    """A Drawable with these fields (every field given; ``fields`` becomes its ``__dict__``)."""
     if not _FAST_DRAWABLES:
         return Drawable(**fields)  # type: ignore[arg-type]
     drawable: Drawable = _new_object(Drawable)
-    drawable.__dict__.update(fields)
+    _set_attribute(drawable, "__dict__", fields)
     return drawable
 
 
@@ -751,8 +752,7 @@ class SpanPlan:
             carried = {source: placed_points(points, self._carried_groups[source], placement)
                        for source, points in self._carried.items()}
             widths, opacities, colours = self._item_values(alpha_array)
-            new_object = object.__new__
-            fast = _FAST_DRAWABLES
+            new_object, set_attribute, fast = _new_object, _set_attribute, _FAST_DRAWABLES
             frames = []
             for f, (alpha, number) in enumerate(zip(alphas, numbers, strict=True)):
                 second_half = alpha >= SWITCH_ALPHA
@@ -765,6 +765,7 @@ class SpanPlan:
                         continue
                     z = blend_value(plan.z_i, plan.z_j, alpha)
                     drawables = []
+                    append = drawables.append
                     for fields_template, is_fill, source, rows, index in (
                             plan.entries_b if second_half else plan.entries_a):
                         data = sources[source]
@@ -780,10 +781,10 @@ class SpanPlan:
                         fields["z"] = z
                         if fast:
                             drawable: Drawable = new_object(Drawable)
-                            drawable.__dict__.update(fields)
+                            set_attribute(drawable, "__dict__", fields)
                         else:
                             drawable = Drawable(**fields)  # type: ignore[arg-type]
-                        drawables.append(drawable)
+                        append(drawable)
                     painted.append((z, plan.order, plan.path, drawables))
                 painted.sort(key=lambda entry: (entry[0], entry[1]))
                 frames.append(Frame(
@@ -816,6 +817,8 @@ class SpanPlan:
         opacity = np.where(opacity > 0.0, opacity, 0.0)
         opacity = np.where(opacity < 1.0, opacity, 1.0)
         widths, opacities = width.tolist(), opacity.tolist()
+        fixed = [style.colour or "" for style in styles]
+        varying = [k for k, style in enumerate(styles) if style.colour is None]
         colours = []
         for f, value in enumerate(alphas.tolist()):
             if value in (0.0, 1.0):
@@ -824,16 +827,16 @@ class SpanPlan:
                              for style in styles]
                 opacities[f] = [_unit(_end_value(style.opacity_start, style.opacity_end, value))
                                 for style in styles]
+            if not varying:
+                colours.append(fixed)
+                continue
+            row = list(fixed)
             mixed: dict[tuple[str, str], str] = {}
-            row = []
-            for style in styles:
-                if style.colour is not None:
-                    row.append(style.colour)
-                    continue
-                ends = (style.colour_start, style.colour_end)
+            for k in varying:
+                ends = (styles[k].colour_start, styles[k].colour_end)
                 if ends not in mixed:
                     mixed[ends] = blend_colour(*ends, value)
-                row.append(mixed[ends])
+                row[k] = mixed[ends]
             colours.append(row)
         return widths, opacities, colours
 
