@@ -32,6 +32,7 @@ rounding: see ``placement``.)
 from __future__ import annotations
 
 import gc
+import itertools
 import math
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -335,10 +336,13 @@ class _Stack:
         self.parts.append(np.asarray(points, dtype=np.float64))
         return len(self.parts) - 1
 
-    def freeze(self) -> None:
-        """Stack the queued arrays (call once, after the last ``add``)."""
+    def freeze(self, transform: Similarity | None = None) -> None:
+        """Stack the queued arrays, moved by ``transform`` when given (call once, after the
+        last ``add``)."""
         if self.parts:
             self.data = np.concatenate(self.parts)
+            if transform is not None:
+                self.data = transform.apply(self.data)
 
     def rows(self) -> list[tuple[int, int]]:
         """``(start, stop)`` rows of each slot in :attr:`data`."""
@@ -613,10 +617,10 @@ class SpanPlan:
                                         region_b=region_blend.region_b))
             plan.blend_pairs = content.blend_pairs
             if self.project.layer_settings(plan.path).unmatched == "carry":
-                self._plan_carried(plan, content.layer_i, content.layer_j, content.carry,
+                self._plan_carried(plan, content.layer_i, content.layer_j,
                                    content.curve_pairs, content.guide_pairs,
                                    content.regions_a, content.regions_b)
-            plan.carried_a.freeze()
+            plan.carried_a.freeze(content.carry)  # key i's material into key j's space
             plan.carried_b.freeze()
             blend_rows = _rows([first.shape[0] for first, _, _ in plan.blend_pairs])
             carried_rows = {"carry_a": plan.carried_a.rows(), "carry_b": plan.carried_b.rows()}
@@ -644,27 +648,24 @@ class SpanPlan:
         return pairs, {x for x, _ in pairs}, {y for _, y in pairs}
 
     def _plan_carried(self, plan: _LayerPlan, layer_i: LayerKey, layer_j: LayerKey,
-                      carry: Similarity, curve_pairs: list[tuple[int, int, Match]],
+                      curve_pairs: list[tuple[int, int, Match]],
                       guide_pairs: list[tuple[int, int, Match]], regions_a: set[int],
                       regions_b: set[int]) -> None:
-        """Unmatched material: key i's carried into key j's space, key j's as drawn."""
+        """Unmatched material queued on each side's stack as drawn (key i's stack is carried
+        into key j's space when it is frozen)."""
         for side, layer_key, stack, taken_curves, taken_guides, taken_regions in (
                 ("a", layer_i, plan.carried_a, {x for x, _, _ in curve_pairs},
                  {x for x, _, _ in guide_pairs}, regions_a),
                 ("b", layer_j, plan.carried_b, {y for _, y, _ in curve_pairs},
                  {y for _, y, _ in guide_pairs}, regions_b)):
             source: Literal["carry_a", "carry_b"] = "carry_a" if side == "a" else "carry_b"
-
-            def moved(points: FloatArray, side: str = side) -> FloatArray:
-                return carry.apply(points) if side == "a" else points
-
             for k, region in enumerate(layer_key.regions):
                 if k in taken_regions:
                     continue
                 loops = region_loops(layer_key, region)
                 if not loops:
                     continue
-                slots = tuple(stack.add(moved(loop)) for loop in loops)
+                slots = tuple(stack.add(loop) for loop in loops)
                 plan.items.append(_Item(
                     "fill", source, slots, k if side == "a" else None,
                     k if side == "b" else None,
@@ -677,7 +678,7 @@ class SpanPlan:
                         continue
                     plan.items.append(_Item(
                         "stroke" if kind == "stroke" else "guide", source,
-                        (stack.add(moved(curve.points)),),
+                        (stack.add(curve.points),),
                         k if side == "a" else None, k if side == "b" else None,
                         curve_a=curve if side == "a" else None,
                         curve_b=curve if side == "b" else None))
@@ -790,7 +791,8 @@ class SpanPlan:
                 frames.append(Frame(
                     number=number, span=(self.key_i, self.key_j), alpha=float(alpha),
                     key_index=None,
-                    drawables=tuple(d for *_, drawables in painted for d in drawables),
+                    drawables=tuple(itertools.chain.from_iterable(
+                        entry[3] for entry in painted)),
                     layer_order=tuple((path, z) for z, _, path, _ in painted)))
             return frames
 
