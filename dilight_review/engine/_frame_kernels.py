@@ -166,3 +166,96 @@ def blended_points(first, second, joints, before, after, residual_first, residua
                 row[r, 1] = new_ry + rest * residual_first[n, 3] + alpha * residual_second[n, 3]
         _place_row(row, groups, placement[f])
     return out
+
+
+@njit(cache=True)
+def _g1_at(points, q, p, r, min_handle_length, cos_tolerance):  # type: ignore[no-untyped-def]
+    """Whether the handles ``p`` and ``r`` beside joint ``q`` have length and point in
+    opposite directions within the tolerance (``interpolate._is_g1``)."""
+    ux, uy = points[p, 0] - points[q, 0], points[p, 1] - points[q, 1]
+    vx, vy = points[r, 0] - points[q, 0], points[r, 1] - points[q, 1]
+    length_u = math.sqrt(ux * ux + uy * uy)
+    length_v = math.sqrt(vx * vx + vy * vy)
+    if not (length_u > min_handle_length and length_v > min_handle_length):
+        return False
+    cosine = -(ux * vx + uy * vy) / (length_u * length_v)
+    return cosine >= cos_tolerance
+
+
+@njit(cache=True)
+def _residual_at(points, q, p, r, min_handle_length, out, row):  # type: ignore[no-untyped-def]
+    """``points`` minus its G1-corrected handles at one joint (``interpolate._corrected``),
+    written as ``(p_x, p_y, r_x, r_y)`` into ``out[row]``."""
+    dx, dy = points[r, 0] - points[p, 0], points[r, 1] - points[p, 1]
+    length_d = math.sqrt(dx * dx + dy * dy)
+    if not length_d > min_handle_length:
+        out[row, 0] = points[p, 0] - points[p, 0]
+        out[row, 1] = points[p, 1] - points[p, 1]
+        out[row, 2] = points[r, 0] - points[r, 0]
+        out[row, 3] = points[r, 1] - points[r, 1]
+        return
+    unit_x, unit_y = dx / length_d, dy / length_d
+    ux, uy = points[p, 0] - points[q, 0], points[p, 1] - points[q, 1]
+    vx, vy = points[r, 0] - points[q, 0], points[r, 1] - points[q, 1]
+    length_u = math.sqrt(ux * ux + uy * uy)
+    length_v = math.sqrt(vx * vx + vy * vy)
+    out[row, 0] = points[p, 0] - (points[q, 0] - length_u * unit_x)
+    out[row, 1] = points[p, 1] - (points[q, 1] - length_u * unit_y)
+    out[row, 2] = points[r, 0] - (points[q, 0] + length_v * unit_x)
+    out[row, 3] = points[r, 1] - (points[q, 1] + length_v * unit_y)
+
+
+@njit(cache=True)
+def shared_g1_joints(first, second, sizes, closed, min_handle_length,
+                     cos_tolerance):  # type: ignore[no-untyped-def]
+    """The joints where both stacked inputs are G1, and each input's residual there.
+
+    Args:
+        first, second: the stacked curves ``(N, 2)``, curve ``c`` of ``sizes[c]`` points.
+        closed: per curve, whether it is a loop (its start then counts as a joint when both
+            inputs end where they start).
+
+    Returns:
+        ``(joints, before, after, residual_first, residual_second)``: loop starts first,
+        then interior joints in curve order, ``(J,)`` each; residuals ``(J, 4)``.
+    """
+    curves = sizes.shape[0]
+    capacity = 0
+    for c in range(curves):
+        capacity += max((sizes[c] - 1) // 3 - 1, 0) + 1
+    joints = np.empty(capacity, dtype=np.intp)
+    before = np.empty(capacity, dtype=np.intp)
+    after = np.empty(capacity, dtype=np.intp)
+    count = 0
+    offset = 0
+    for c in range(curves):
+        last = offset + sizes[c] - 1
+        if (closed[c] and sizes[c] >= 4
+                and first[offset, 0] == first[last, 0] and first[offset, 1] == first[last, 1]
+                and second[offset, 0] == second[last, 0]
+                and second[offset, 1] == second[last, 1]):
+            joints[count], before[count], after[count] = offset, last - 1, offset + 1
+            count += 1
+        offset += sizes[c]
+    offset = 0
+    for c in range(curves):
+        for k in range(1, (sizes[c] - 1) // 3):
+            q = offset + 3 * k
+            joints[count], before[count], after[count] = q, q - 1, q + 1
+            count += 1
+        offset += sizes[c]
+    kept = 0
+    for n in range(count):
+        q, p, r = joints[n], before[n], after[n]
+        if (_g1_at(first, q, p, r, min_handle_length, cos_tolerance)
+                and _g1_at(second, q, p, r, min_handle_length, cos_tolerance)):
+            joints[kept], before[kept], after[kept] = q, p, r
+            kept += 1
+    residual_first = np.empty((kept, 4))
+    residual_second = np.empty((kept, 4))
+    for n in range(kept):
+        _residual_at(first, joints[n], before[n], after[n], min_handle_length,
+                     residual_first, n)
+        _residual_at(second, joints[n], before[n], after[n], min_handle_length,
+                     residual_second, n)
+    return joints[:kept], before[:kept], after[:kept], residual_first, residual_second

@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine._frame_kernels import blended_points
+from dilight_review.engine._frame_kernels import blended_points, shared_g1_joints
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -148,32 +148,16 @@ class BlendBatch:
         self._first = np.concatenate(firsts) if firsts else np.zeros((0, 2))
         self._second = np.concatenate(seconds) if seconds else np.zeros((0, 2))
         self._splits = np.cumsum(self._sizes)[:-1] if self._sizes else np.zeros(0, np.intp)
-        sizes = np.asarray(self._sizes, dtype=np.intp)
-        offsets = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.intp)
-        inner = np.maximum((sizes - 1) // 3 - 1, 0)            # interior joints per curve
-        owner = np.repeat(np.arange(sizes.size), inner)
-        rank = np.arange(owner.size) - np.repeat(np.cumsum(inner) - inner, inner)
-        joints = offsets[owner] + 3 * (rank + 1)
-        before, after = joints - 1, joints + 1
-        loops = [c for c, closed in enumerate(closed_flags) if closed and sizes[c] >= 4
-                 and np.array_equal(firsts[c][0], firsts[c][-1])
-                 and np.array_equal(seconds[c][0], seconds[c][-1])]
-        if loops:
-            starts = offsets[loops]
-            joints = np.concatenate((starts, joints))
-            before = np.concatenate((starts + sizes[loops] - 2, before))
-            after = np.concatenate((starts + 1, after))
-        shared = (_is_g1(self._first, joints, before, after)
-                  & _is_g1(self._second, joints, before, after)) if joints.size else \
-            np.zeros(0, dtype=bool)
-        self._joints, self._before, self._after = joints[shared], before[shared], after[shared]
-        # each input's own distance from the corrected form (zero where exactly G1)
-        self._residual_first = self._residual(self._first)
-        self._residual_second = self._residual(self._second)
-
-    def _residual(self, points: FloatArray) -> tuple[FloatArray, FloatArray]:
-        new_p, new_r = _corrected(points, self._joints, self._before, self._after)
-        return points[self._before] - new_p, points[self._after] - new_r
+        # the joints where both inputs are G1 (loop starts first), and each input's own
+        # distance from the corrected form there (zero where exactly G1), (J, 4) each
+        joints, before, after, residual_first, residual_second = shared_g1_joints(
+            self._first, self._second, np.asarray(self._sizes, dtype=np.intp),
+            np.asarray(closed_flags, dtype=np.bool_), MIN_HANDLE_LENGTH,
+            math.cos(G1_ANGLE_TOLERANCE))
+        self._joints, self._before, self._after = joints, before, after
+        self._residuals = (residual_first, residual_second)
+        self._residual_first = (residual_first[:, :2], residual_first[:, 2:])
+        self._residual_second = (residual_second[:, :2], residual_second[:, 2:])
 
     def __len__(self) -> int:
         return len(self._sizes)
@@ -192,12 +176,9 @@ class BlendBatch:
         ``placement[f]`` (``(F, G, 5)``: ``s·cos θ``, ``s·sin θ``, ``tx``, ``ty``, and 1.0
         for the identity, which leaves points as they are).
         """
-        (first_p, first_r), (second_p, second_r) = self._residual_first, self._residual_second
         return blended_points(
             self._first, self._second, self._joints, self._before, self._after,
-            np.ascontiguousarray(np.concatenate((first_p, first_r), axis=1)),
-            np.ascontiguousarray(np.concatenate((second_p, second_r), axis=1)),
-            MIN_HANDLE_LENGTH, np.ascontiguousarray(alphas, dtype=np.float64),
+            *self._residuals, MIN_HANDLE_LENGTH, np.ascontiguousarray(alphas, dtype=np.float64),
             np.ascontiguousarray(groups, dtype=np.intp),
             np.ascontiguousarray(placement, dtype=np.float64))
 
