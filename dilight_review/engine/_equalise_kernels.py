@@ -22,7 +22,7 @@ _PAIRWISE_BLOCK = 128
 
 
 @njit(cache=True)
-def _block_sum(values, start, count):  # type: ignore[no-untyped-def]
+def _block_sum(values, start, count):
     """numpy's sum of at most ``_PAIRWISE_BLOCK`` contiguous values (eight running sums)."""
     if count < 8:
         total = 0.0
@@ -57,7 +57,7 @@ def _block_sum(values, start, count):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _pairwise_sum(values, start, count):  # type: ignore[no-untyped-def]
+def _pairwise_sum(values, start, count):
     """``values[start:start+count].sum()`` as numpy adds a contiguous row: blocks of
     ``_PAIRWISE_BLOCK`` summed by :func:`_block_sum`, longer runs halved (at a multiple of
     8) and the halves added. The halving runs on an explicit stack (compiled code that
@@ -101,7 +101,7 @@ def _pairwise_sum(values, start, count):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _nan_min(first, second):  # type: ignore[no-untyped-def]
+def _nan_min(first, second):
     """``np.minimum`` of two floats (NaN wins)."""
     if first != first or second != second:
         return first + second
@@ -109,7 +109,7 @@ def _nan_min(first, second):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _nan_max(first, second):  # type: ignore[no-untyped-def]
+def _nan_max(first, second):
     """``np.maximum`` of two floats (NaN wins)."""
     if first != first or second != second:
         return first + second
@@ -117,7 +117,7 @@ def _nan_max(first, second):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _stretch(before, after, weight, exponent, blend, tiny):  # type: ignore[no-untyped-def]
+def _stretch(before, after, weight, exponent, blend, tiny):
     """Stretching work of a segment going from length ``before`` to ``after``."""
     shorter = _nan_min(before, after)
     longer = _nan_max(before, after)
@@ -131,7 +131,7 @@ def _stretch(before, after, weight, exponent, blend, tiny):  # type: ignore[no-u
 
 
 @njit(cache=True)
-def _diagonal_stretch(a, b, weight, exponent, blend, tiny):  # type: ignore[no-untyped-def]
+def _diagonal_stretch(a, b, weight, exponent, blend, tiny):
     """Stretching work of a sample segment of ``a`` going to one of ``b``."""
     if blend != 0.5 or exponent != 2.0:
         return _stretch(a, b, weight, exponent, blend, tiny)
@@ -145,7 +145,7 @@ def _diagonal_stretch(a, b, weight, exponent, blend, tiny):  # type: ignore[no-u
 
 
 @njit(cache=True)
-def _bend(turn_a, turn_b, weight, exponent, fold_penalty):  # type: ignore[no-untyped-def]
+def _bend(turn_a, turn_b, weight, exponent, fold_penalty):
     """Bending work where a vertex of turning angle ``turn_a`` meets one of ``turn_b``."""
     change = abs(turn_b - turn_a)
     folds = change > math.pi
@@ -160,7 +160,7 @@ def _bend(turn_a, turn_b, weight, exponent, fold_penalty):  # type: ignore[no-un
 
 
 @njit(cache=True)
-def _pair_grid(xy, start, size, total_a, total_b, closed, lengths, turns):  # type: ignore[no-untyped-def]
+def _pair_grid(xy, start, size, total_a, total_b, closed, lengths, turns):
     """One curve's normalised sample-segment lengths and turning angles, written into
     ``lengths[:size−1]`` and ``turns[:size]``; the scale is the longer of the pair."""
     scale = _nan_max(total_a, total_b)
@@ -191,7 +191,7 @@ def _pair_grid(xy, start, size, total_a, total_b, closed, lengths, turns):  # ty
 
 
 @njit(cache=True)
-def _curve_length(xy, start, size, scratch):  # type: ignore[no-untyped-def]
+def _curve_length(xy, start, size, scratch):
     """Sum of a curve's sample-segment lengths, summed as numpy sums one row."""
     for k in range(size - 1):
         dx = xy[start + k + 1, 0] - xy[start + k, 0]
@@ -203,7 +203,7 @@ def _curve_length(xy, start, size, scratch):  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def _least_work_path(length_a, length_b, turn_a, turn_b, m, n, horizontal, diagonal_move,
                      previous, current, along_b, path_i, path_j,
-                     constants):  # type: ignore[no-untyped-def]
+                     constants):
     """Least-work monotone path from ``(0, 0)`` to ``(m, n)``; writes its nodes into
     ``path_i`` and ``path_j`` and returns their count.
 
@@ -277,7 +277,7 @@ def _least_work_path(length_a, length_b, turn_a, turn_b, m, n, horizontal, diago
 
 
 @njit(cache=True)
-def _mark_lonely_ends(is_end, start, size, path, count, both, keep):  # type: ignore[no-untyped-def]
+def _mark_lonely_ends(is_end, start, size, path, count, both, keep):
     """For each end sample of one curve met only by ordinary samples of the other, keep the
     middle node of its run along the path (``path`` holds the curve's sample indices)."""
     first = 0
@@ -299,7 +299,7 @@ def _mark_lonely_ends(is_end, start, size, path, count, both, keep):  # type: ig
 
 
 @njit(cache=True)
-def solve_pairs(xy, starts, sizes, closed, is_end, params, constants):  # type: ignore[no-untyped-def]
+def solve_pairs(xy, starts, sizes, closed, is_end, params, constants):
     """Least-work correspondence of every stacked pair, as cut parameters.
 
     Args:
@@ -371,12 +371,12 @@ def solve_pairs(xy, starts, sizes, closed, is_end, params, constants):  # type: 
 
 
 @njit(cache=True)
-def _lerp(first, second, u):  # type: ignore[no-untyped-def]
+def _lerp(first, second, u):
     return (1.0 - u) * first + u * second
 
 
 @njit(cache=True)
-def _local(t, low, high):  # type: ignore[no-untyped-def]
+def _local(t, low, high):
     """Local parameter of ``t`` in ``[low, high]``, exactly 0 and 1 at the ends."""
     if t >= high:
         return 1.0
@@ -387,7 +387,7 @@ def _local(t, low, high):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def cut_curves(control, first_segment, segment_counts, breaks, break_offsets, cut_params,
-               node_counts):  # type: ignore[no-untyped-def]
+               node_counts):
     """Every curve cut at its parameters (blossoming: exact sub-segments).
 
     Args:
@@ -442,7 +442,7 @@ def cut_curves(control, first_segment, segment_counts, breaks, break_offsets, cu
 
 
 @njit(cache=True)
-def sample_layout(lengths, segment_counts, sample_counts, snap):  # type: ignore[no-untyped-def]
+def sample_layout(lengths, segment_counts, sample_counts, snap):
     """Parameter breaks and sample parameters of many stacked curves.
 
     Each curve ``c`` (``segment_counts[c] ≥ 1`` segments of arc lengths ``lengths``, curve
@@ -553,7 +553,7 @@ def sample_layout(lengths, segment_counts, sample_counts, snap):  # type: ignore
 
 
 @njit(cache=True)
-def stacked_segments(points, segment_counts):  # type: ignore[no-untyped-def]
+def stacked_segments(points, segment_counts):
     """Every segment ``(S, 4, 2)`` of curves stacked in ``points`` (``3n + 1`` rows each)."""
     control = np.empty((segment_counts.sum(), 4, 2))
     segment = 0
@@ -570,7 +570,7 @@ def stacked_segments(points, segment_counts):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def sample_points(control, segment, u):  # type: ignore[no-untyped-def]
+def sample_points(control, segment, u):
     """Points ``(K, 2)`` of segments ``control[segment]`` at local parameters ``u``, the
     Bernstein basis and its sum written as ``bernstein`` and a four-term sum compute them."""
     out = np.empty((u.shape[0], 2))

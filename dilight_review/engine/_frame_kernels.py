@@ -20,7 +20,7 @@ PLACEMENT_COLUMNS = 5
 
 
 @njit(cache=True)
-def _intermediate(scale, angle, tx, ty, qx, qy, ox, oy, alpha):  # type: ignore[no-untyped-def]
+def _intermediate(scale, angle, tx, ty, qx, qy, ox, oy, alpha):
     """``intermediate_similarity`` as ``(scale, angle, tx, ty)``."""
     if alpha == 1.0:
         return 1.0, 0.0, 0.0, 0.0
@@ -43,7 +43,7 @@ def _intermediate(scale, angle, tx, ty, qx, qy, ox, oy, alpha):  # type: ignore[
 
 
 @njit(cache=True)
-def placements(levels, level_offsets, alphas):  # type: ignore[no-untyped-def]
+def placements(levels, level_offsets, alphas):
     """Every layer's placement at every α.
 
     Args:
@@ -87,7 +87,7 @@ def placements(levels, level_offsets, alphas):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _place_row(row, groups, placement):  # type: ignore[no-untyped-def]
+def _place_row(row, groups, placement):
     """Move each point of ``row`` ``(N, 2)`` in place by its group's placement row."""
     for k in range(row.shape[0]):
         group = groups[k]
@@ -100,7 +100,7 @@ def _place_row(row, groups, placement):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def placed_points(points, groups, placement):  # type: ignore[no-untyped-def]
+def placed_points(points, groups, placement):
     """``points`` ``(N, 2)`` at every frame: ``(F, N, 2)``, point ``k`` moved by row
     ``groups[k]`` of that frame's placements ``placement`` ``(F, G, PLACEMENT_COLUMNS)``."""
     frames = placement.shape[0]
@@ -113,7 +113,7 @@ def placed_points(points, groups, placement):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def blended_points(first, second, joints, before, after, residual_first, residual_second,
-                   min_handle_length, alphas, groups, placement):  # type: ignore[no-untyped-def]
+                   min_handle_length, alphas, groups, placement):
     """``BlendBatch.blended`` at every α, each frame then placed as :func:`placed_points`.
 
     Args:
@@ -169,7 +169,7 @@ def blended_points(first, second, joints, before, after, residual_first, residua
 
 
 @njit(cache=True)
-def _g1_at(points, q, p, r, min_handle_length, cos_tolerance):  # type: ignore[no-untyped-def]
+def _g1_at(points, q, p, r, min_handle_length, cos_tolerance):
     """Whether the handles ``p`` and ``r`` beside joint ``q`` have length and point in
     opposite directions within the tolerance (``interpolate._is_g1``)."""
     ux, uy = points[p, 0] - points[q, 0], points[p, 1] - points[q, 1]
@@ -183,7 +183,7 @@ def _g1_at(points, q, p, r, min_handle_length, cos_tolerance):  # type: ignore[n
 
 
 @njit(cache=True)
-def _residual_at(points, q, p, r, min_handle_length, out, row):  # type: ignore[no-untyped-def]
+def _residual_at(points, q, p, r, min_handle_length, out, row):
     """``points`` minus its G1-corrected handles at one joint (``interpolate._corrected``),
     written as ``(p_x, p_y, r_x, r_y)`` into ``out[row]``."""
     dx, dy = points[r, 0] - points[p, 0], points[r, 1] - points[p, 1]
@@ -207,7 +207,7 @@ def _residual_at(points, q, p, r, min_handle_length, out, row):  # type: ignore[
 
 @njit(cache=True)
 def shared_g1_joints(first, second, sizes, closed, min_handle_length,
-                     cos_tolerance):  # type: ignore[no-untyped-def]
+                     cos_tolerance):
     """The joints where both stacked inputs are G1, and each input's residual there.
 
     Args:

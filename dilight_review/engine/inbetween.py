@@ -561,7 +561,10 @@ class SpanPlan:
     def _blend_curves(self, content: _Content, equalised: list[EqualisedPair]) -> None:
         """Items and anchors of a layer's equalised curves; its regions queued."""
         plan, layer_i, layer_j = content.plan, content.layer_i, content.layer_j
+        content.region_pairs, content.regions_a, content.regions_b = self._region_pairs(
+            content.correspondence, layer_i, layer_j)
         anchors: dict[tuple[str, str], AnchorPair] = {}
+        with_anchors = bool(content.region_pairs)  # only matched regions are built on them
         results = iter(zip(equalised, content.closed, strict=True))
         kinds: tuple[tuple[ItemKind, list[tuple[int, int, Match]], tuple[Curve, ...],
                            tuple[Curve, ...]], ...] = (
@@ -572,15 +575,14 @@ class SpanPlan:
                 result, is_closed = next(results)
                 a, b = curves_i[index_i], curves_j[index_j]
                 if kind == "stroke":
-                    anchors[(a.id, b.id)] = AnchorPair(
-                        result.a, result.b, match.reversed != result.b_reversed)
+                    if with_anchors:
+                        anchors[(a.id, b.id)] = AnchorPair(
+                            result.a, result.b, match.reversed != result.b_reversed)
                     if a.stroke is None and b.stroke is None:
                         continue
                 content.blend_pairs.append((result.a, result.b, is_closed))
                 plan.items.append(_Item(kind, "blend", (len(content.blend_pairs) - 1,),
                                         index_i, index_j, curve_a=a, curve_b=b))
-        content.region_pairs, content.regions_a, content.regions_b = self._region_pairs(
-            content.correspondence, layer_i, layer_j)
         content.pending = PendingRegions(
             [(layer_i.regions[x], layer_j.regions[y]) for x, y in content.region_pairs],
             layer_i, layer_j, content.carry, anchors)
@@ -765,7 +767,7 @@ class SpanPlan:
                     if not plan.visible(alpha):
                         continue
                     z = blend_value(plan.z_i, plan.z_j, alpha)
-                    drawables = []
+                    drawables: list[Drawable] = []
                     append = drawables.append
                     for fields_template, is_fill, source, rows, index in (
                             plan.entries_b if second_half else plan.entries_a):
