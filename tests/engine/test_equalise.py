@@ -220,3 +220,99 @@ def test_warp_only_steers_the_correspondence() -> None:
 
     a, _b = equalise(first, second, warp=broken)     # an unusable warp is ignored
     assert np.all(np.isfinite(a)) and traces(a, first)
+
+
+def _stretch(before: float, after: float) -> float:
+    """Stretching work as the module notes write it."""
+    from dilight_review.engine import equalise as module
+
+    blend = module.STRETCH_BLEND
+    denominator = (1 - blend) * min(before, after) + blend * max(before, after)
+    if denominator <= 1e-300:
+        return 0.0
+    return module.STRETCH_WEIGHT * abs(after - before) ** module.STRETCH_EXPONENT / denominator
+
+
+def _bend(turn_a: float, turn_b: float) -> float:
+    """Bending work as the module notes write it."""
+    from dilight_review.engine import equalise as module
+
+    change = abs(turn_b - turn_a)
+    folds = change > np.pi
+    change = 2 * np.pi - change if folds else change
+    return (module.BEND_WEIGHT * change ** module.BEND_EXPONENT
+            + (module.FOLD_PENALTY if folds else 0.0))
+
+
+def _least_work(length_a: np.ndarray, length_b: np.ndarray, turn_a: np.ndarray,
+                turn_b: np.ndarray) -> float:
+    """The least work from ``(0, 0)`` to ``(m, n)`` by the plain cell-by-cell recurrence."""
+    m, n = length_a.shape[0], length_b.shape[0]
+    work = np.full((m + 1, n + 1), np.inf)
+    for i in range(m + 1):
+        for j in range(n + 1):
+            best = 0.0 if i == 0 and j == 0 else np.inf
+            if i > 0 and j > 0:
+                best = min(best, work[i - 1, j - 1] + _stretch(length_a[i - 1], length_b[j - 1]))
+            if i > 0:
+                best = min(best, work[i - 1, j] + _stretch(length_a[i - 1], 0.0))
+            if j > 0:
+                best = min(best, work[i, j - 1] + _stretch(0.0, length_b[j - 1]))
+            work[i, j] = best + _bend(turn_a[i], turn_b[j])
+    return float(work[m, n])
+
+
+@given(st.integers(1, 12), st.integers(1, 12), st.integers(0, 10_000))
+@settings(max_examples=60, deadline=None)
+def test_the_compiled_path_has_the_least_work(m: int, n: int, seed: int) -> None:
+    """The kernel's running-minimum sweep finds a path of least work (checked against the
+    plain recurrence), made of unit moves from (0, 0) to (m, n)."""
+    from dilight_review.engine import equalise as module
+    from dilight_review.engine._equalise_kernels import _least_work_path
+
+    rng = np.random.default_rng(seed)
+    length_a, length_b = rng.random(m) / m, rng.random(n) / n
+    length_a[rng.random(m) < 0.2] = 0.0
+    turn_a, turn_b = rng.uniform(-3.1, 3.1, m + 1), rng.uniform(-3.1, 3.1, n + 1)
+    side = max(m, n) + 1
+    path_i, path_j = np.empty(2 * side, np.intp), np.empty(2 * side, np.intp)
+    count = _least_work_path(length_a, length_b, turn_a, turn_b, m, n,
+                             np.empty((m + 1) * (n + 1), np.uint8),
+                             np.empty((m + 1) * (n + 1), np.uint8), np.empty(side),
+                             np.empty(side), np.empty(side), path_i, path_j,
+                             module._WORK_CONSTANTS)
+    nodes = list(zip(path_i[:count].tolist(), path_j[:count].tolist(), strict=True))
+    assert nodes[0] == (0, 0) and nodes[-1] == (m, n)
+    total = _bend(turn_a[0], turn_b[0])
+    for (i0, j0), (i1, j1) in itertools.pairwise(nodes):
+        assert (i1 - i0, j1 - j0) in ((1, 1), (1, 0), (0, 1))
+        before = length_a[i0] if i1 > i0 else 0.0
+        after = length_b[j0] if j1 > j0 else 0.0
+        total += _stretch(before, after) + _bend(turn_a[i1], turn_b[j1])
+    least = _least_work(length_a, length_b, turn_a, turn_b)
+    assert total == pytest.approx(least, rel=1e-12, abs=1e-12)
+
+
+@given(st.lists(st.floats(0.0, 1e3), min_size=0, max_size=700))
+@settings(max_examples=60, deadline=None)
+def test_curve_lengths_are_summed_as_numpy_sums(values: list[float]) -> None:
+    from dilight_review.engine._equalise_kernels import _pairwise_sum
+
+    array = np.array(values, dtype=float)
+    assert _pairwise_sum(array, 0, array.shape[0]) == array[None, :].sum(axis=1)[0]
+
+
+@given(st.lists(cubic_curves(), min_size=1, max_size=4))
+@settings(max_examples=60, deadline=None)
+def test_stacked_breaks_are_each_curves_breaks(curves: list[np.ndarray]) -> None:
+    from dilight_review.engine import equalise as module
+
+    counts = [module.segment_count(curve) for curve in curves]
+    samples = module._sample_many(curves, [5 * count for count in counts], counts)
+    for c, curve in enumerate(curves):
+        start = samples.break_offsets[c]
+        assert np.array_equal(samples.breaks[start:start + counts[c] + 1],
+                              parameter_breaks(curve))
+        rows = slice(samples.starts[c], samples.starts[c] + samples.sizes[c])
+        np.testing.assert_allclose(samples.xy[rows], evaluate(curve, samples.params[rows]),
+                                   rtol=0, atol=1e-9)

@@ -147,3 +147,28 @@ def test_batch_equals_one_by_one(pairs: list[tuple[np.ndarray, np.ndarray]],
     assert len(batch) == len(pairs)
     for result, (first, second) in zip(batch.at(alpha), pairs, strict=True):
         assert np.allclose(result, interp(first, second, alpha), atol=1e-9, rtol=0)
+
+
+@given(st.lists(curve_pairs(), min_size=1, max_size=4), st.lists(alphas, min_size=1, max_size=6),
+       st.lists(st.booleans(), min_size=4, max_size=4))
+@settings(max_examples=60, deadline=None)
+def test_frames_at_once_equal_one_by_one(pairs: list[tuple[np.ndarray, np.ndarray]],
+                                         values: list[float], closed: list[bool]) -> None:
+    """blended_many: each frame is blended() at its α (exact at 0 and 1), then placed."""
+    batch = BlendBatch([(first, second, flag) for (first, second), flag
+                        in zip(pairs, closed, strict=False)])
+    values = [0.0, 1.0, *values]
+    count = batch.point_count
+    groups = np.zeros(count, dtype=np.intp)
+    identity = np.tile([1.0, 0.0, 0.0, 0.0, 1.0], (len(values), 1, 1))
+    together = batch.blended_many(np.array(values), groups, identity)
+    for frame, alpha in zip(together, values, strict=True):
+        one = batch.blended(alpha)
+        if alpha in (0.0, 1.0):
+            assert np.array_equal(frame, one)
+        else:
+            np.testing.assert_allclose(frame, one, rtol=0, atol=1e-9)
+    turn = np.tile([0.0, 2.0, 5.0, -3.0, 0.0], (len(values), 1, 1))  # scale 2, 90°
+    moved = batch.blended_many(np.array(values), groups, turn)
+    expected = np.stack((-2.0 * together[..., 1] + 5.0, 2.0 * together[..., 0] - 3.0), axis=-1)
+    np.testing.assert_allclose(moved, expected, rtol=0, atol=1e-9)

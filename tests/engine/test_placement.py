@@ -16,6 +16,7 @@ from dilight_review.engine.placement import (
     layer_motion,
     place,
     place_blend,
+    placement_rows,
 )
 from dilight_review.engine.settings import (
     default_pivot,
@@ -203,3 +204,26 @@ def test_span_pivots_follow_the_similarity_when_missing() -> None:
     assert o_j == (1.0, 1.0) and np.allclose(carry.apply(np.array(o_i)), o_j)
     project = project.with_key_layer_settings(1, "arm", pivot=(2.0, 2.0))
     assert span_pivots(scene, project, 0, 1, "arm", carry) == ((2.0, 2.0), (1.0, 1.0))
+
+
+@given(st.lists(st.tuples(similarities, points_2d, points_2d), min_size=1, max_size=3),
+       st.lists(st.floats(-0.5, 1.5, allow_nan=False), min_size=1, max_size=5))
+@settings(max_examples=100, deadline=None)
+def test_placement_rows_are_the_motions_at_each_alpha(
+        chain: list[tuple[Similarity, tuple[float, float], tuple[float, float]]],
+        values: list[float]) -> None:
+    """placement_rows gives LayerMotion.at for every motion of a hierarchy, bit for bit."""
+    motions = []
+    parent = None
+    for similarity, pivot_i, pivot_j in chain:
+        parent = layer_motion(similarity, pivot_i, pivot_j, parent)
+        motions.append(parent)
+    values = [0.0, 1.0, *values]
+    rows = placement_rows(motions, np.array(values))
+    assert rows.shape == (len(values), len(motions), 5)
+    for f, alpha in enumerate(values):
+        for m, motion in enumerate(motions):
+            at = motion.at(alpha)
+            assert rows[f, m].tolist() == [at.scale * math.cos(at.angle),
+                                           at.scale * math.sin(at.angle), at.tx, at.ty,
+                                           1.0 if at == IDENTITY else 0.0]
