@@ -230,30 +230,33 @@ def _least_work_path(length_a, length_b, turn_a, turn_b, m, n, horizontal, diago
         horizontal[j] = 1
         diagonal_move[j] = 0
     for i in range(1, m + 1):
-        along_a = _stretch(length_a[i - 1], 0.0, stretch_weight, stretch_exponent,
-                           stretch_blend, tiny)
-        chain = 0.0
-        best = 0.0
+        length = length_a[i - 1]
+        turn = turn_a[i]
+        along_a = _stretch(length, 0.0, stretch_weight, stretch_exponent, stretch_blend, tiny)
         row = i * width
-        for j in range(width):
-            bend = _bend(turn_a[i], turn_b[j], bend_weight, bend_exponent, fold_penalty)
-            if j > 0:
-                chain = chain + (along_b[j - 1] + bend)
-                diagonal = previous[j - 1] + _diagonal_stretch(
-                    length_a[i - 1], length_b[j - 1], stretch_weight, stretch_exponent,
-                    stretch_blend, tiny)
-            else:
-                diagonal = np.inf
+        chain = 0.0
+        # column 0: only the move along a reaches it
+        bend = _bend(turn, turn_b[0], bend_weight, bend_exponent, fold_penalty)
+        vertical = previous[0] + along_a
+        take_diagonal = np.inf <= vertical
+        offset = ((np.inf if take_diagonal else vertical) + bend) - chain
+        best = offset
+        current[0] = chain + best
+        diagonal_move[row] = 1 if take_diagonal else 0
+        horizontal[row] = 0
+        for j in range(1, width):
+            bend = _bend(turn, turn_b[j], bend_weight, bend_exponent, fold_penalty)
+            chain = chain + (along_b[j - 1] + bend)
+            diagonal = previous[j - 1] + _diagonal_stretch(
+                length, length_b[j - 1], stretch_weight, stretch_exponent, stretch_blend, tiny)
             vertical = previous[j] + along_a
             take_diagonal = diagonal <= vertical
-            offset = (diagonal if take_diagonal else vertical) + bend
-            offset = offset - chain
-            best = offset if j == 0 else _nan_min(best, offset)
+            offset = ((diagonal if take_diagonal else vertical) + bend) - chain
+            best = _nan_min(best, offset)
             current[j] = chain + best
             diagonal_move[row + j] = 1 if take_diagonal else 0
             horizontal[row + j] = 1 if offset > best else 0
-        for j in range(width):
-            previous[j] = current[j]
+        previous, current = current, previous
     at_i, at_j = m, n
     steps = 0
     path_i[0] = at_i
