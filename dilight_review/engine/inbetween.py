@@ -358,10 +358,20 @@ def _rows(sizes: Sequence[int], offset: int = 0) -> list[tuple[int, int]]:
     return rows
 
 
-#: What a frame needs of one item to draw it: the half's constant fields, whether it is a
-#: fill, where its geometry is (0: the blend, 1: the half's carried stack) and its rows
-#: there (span-wide), and its index among the span's items (for width, opacity, colour).
-_Entry = tuple[dict[str, object], bool, int, tuple[tuple[int, int], ...], int]
+@dataclass
+class _Drawing:
+    """What a frame needs to draw one layer in one half of the span, in paint order.
+
+    ``fills`` hold ``(fields, source, rows)`` and ``strokes`` (strokes, then guidelines)
+    ``(fields, source, start, stop)``: the half's constant fields, where the geometry is
+    (0: the blend, 1: the half's carried stack) and its span-wide rows. Their widths,
+    opacities and colours are the span's items ``first`` onwards, fills first.
+    """
+
+    fills: list[tuple[dict[str, object], int, tuple[tuple[int, int], ...]]] = field(
+        default_factory=list)
+    strokes: list[tuple[dict[str, object], int, int, int]] = field(default_factory=list)
+    first: int = 0
 
 
 @dataclass
@@ -382,8 +392,8 @@ class _LayerPlan:
     carried_b: _Stack = field(default_factory=_Stack)
     order_a: list[_Item] = field(default_factory=list)
     order_b: list[_Item] = field(default_factory=list)
-    entries_a: list[_Entry] = field(default_factory=list)
-    entries_b: list[_Entry] = field(default_factory=list)
+    drawing_a: _Drawing = field(default_factory=_Drawing)
+    drawing_b: _Drawing = field(default_factory=_Drawing)
 
     def visible(self, alpha: float) -> bool:
         return self.present and not (self.hidden_j if alpha >= SWITCH_ALPHA else self.hidden_i)
@@ -712,17 +722,22 @@ class SpanPlan:
                             np.full(sizes[source], column, dtype=np.intp))
                 for source, size in sizes.items():
                     offsets[source] += size
-                for half, order, carried_source in ((plan.entries_a, plan.order_a, "carry_a"),
-                                                    (plan.entries_b, plan.order_b, "carry_b")):
-                    for item in order:
-                        if item.rows and item.source in ("blend", carried_source):
-                            style = item.style
-                            assert style is not None
-                            fields = style.fields_a if half is plan.entries_a else style.fields_b
-                            half.append((fields, item.kind == "fill",
-                                         0 if item.source == "blend" else 1, item.rows,
-                                         len(items)))
-                            items.append(item)
+                for drawing, order, carried_source, second_half in (
+                        (plan.drawing_a, plan.order_a, "carry_a", False),
+                        (plan.drawing_b, plan.order_b, "carry_b", True)):
+                    drawing.first = len(items)
+                    for item in order:  # fills come first in paint order
+                        if not item.rows or item.source not in ("blend", carried_source):
+                            continue
+                        style = item.style
+                        assert style is not None
+                        fields = style.fields_b if second_half else style.fields_a
+                        geometry = 0 if item.source == "blend" else 1
+                        if item.kind == "fill":
+                            drawing.fills.append((fields, geometry, item.rows))
+                        else:
+                            drawing.strokes.append((fields, geometry, *item.rows[0]))
+                        items.append(item)
             self._items = items
             self._blend = BlendBatch(pairs)
             self._blend_groups = _joined(blend_groups)
@@ -769,21 +784,37 @@ class SpanPlan:
                     z = blend_value(plan.z_i, plan.z_j, alpha)
                     drawables: list[Drawable] = []
                     append = drawables.append
-                    for fields_template, is_fill, source, rows, index in (
-                            plan.entries_b if second_half else plan.entries_a):
+                    drawing = plan.drawing_b if second_half else plan.drawing_a
+                    first = drawing.first
+                    middle = first + len(drawing.fills)
+                    last = middle + len(drawing.strokes)
+                    for (fields_template, source, rows), colour, opacity in zip(
+                            drawing.fills, frame_colours[first:middle],
+                            frame_opacities[first:middle], strict=True):
                         data = sources[source]
                         fields = fields_template.copy()
-                        if is_fill:
-                            fields["paths"] = tuple([data[start:stop] for start, stop in rows])
-                        else:
-                            start, stop = rows[0]
-                            fields["paths"] = (data[start:stop],)
-                            fields["stroke_width"] = frame_widths[index]
-                        fields["color"] = frame_colours[index]
-                        fields["opacity"] = frame_opacities[index]
+                        fields["paths"] = tuple([data[start:stop] for start, stop in rows])
+                        fields["color"] = colour
+                        fields["opacity"] = opacity
                         fields["z"] = z
                         if fast:
                             drawable: Drawable = new_object(Drawable)
+                            set_attribute(drawable, "__dict__", fields)
+                        else:
+                            drawable = Drawable(**fields)  # type: ignore[arg-type]
+                        append(drawable)
+                    for (fields_template, source, start, stop), width, colour, opacity in zip(
+                            drawing.strokes, frame_widths[middle:last],
+                            frame_colours[middle:last], frame_opacities[middle:last],
+                            strict=True):
+                        fields = fields_template.copy()
+                        fields["paths"] = (sources[source][start:stop],)
+                        fields["stroke_width"] = width
+                        fields["color"] = colour
+                        fields["opacity"] = opacity
+                        fields["z"] = z
+                        if fast:
+                            drawable = new_object(Drawable)
                             set_attribute(drawable, "__dict__", fields)
                         else:
                             drawable = Drawable(**fields)  # type: ignore[arg-type]
