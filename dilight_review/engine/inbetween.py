@@ -3,9 +3,10 @@
 For each span (a pair of consecutive keys and their :class:`PairCorrespondence`) a plan is
 made once: per layer, its motion (similarity, pivots, parent), every matched curve and
 guideline equalised (``equalise``), every matched region cut into equal loop pairs
-(``regions``), the unmatched material carried into key j's space. A frame at α then costs a
-blend of the stacked control points (``interpolate.BlendBatch``), one similarity per layer
-(``placement``) and the drawables' styles.
+(``regions``), the unmatched material carried into key j's space; then all layers' curves
+are stacked into one blend batch for the span. The frames of a span are built together: a
+blend of the stacked control points at every α (``interpolate.BlendBatch``), one similarity
+per layer and α (``placement``), then the drawables' styles.
 
 What a frame holds, per layer:
 
@@ -760,8 +761,8 @@ class SpanPlan:
         return self._frames([float(alpha)], [number])[0]
 
     def _frames(self, alphas: Sequence[float], numbers: Sequence[int]) -> list[Frame]:
-        """:meth:`frame` at each of ``alphas``, numbered ``numbers``: the geometry of all of
-        them in three compiled calls, then the drawables."""
+        """:meth:`frame` at each of ``alphas``, numbered ``numbers``: the placements, blends
+        and carried material of all of them in one compiled call each, then the drawables."""
         with timed(self.timings, STAGE_INTERPOLATION):
             alpha_array = np.asarray(alphas, dtype=np.float64)
             layers = self.paint_layers
