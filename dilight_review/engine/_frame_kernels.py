@@ -106,8 +106,11 @@ def placed_points(points, groups, placement):
     frames = placement.shape[0]
     out = np.empty((frames, points.shape[0], 2))
     for f in range(frames):
-        out[f] = points
-        _place_row(out[f], groups, placement[f])
+        row = out[f]
+        for k in range(points.shape[0]):
+            row[k, 0] = points[k, 0]
+            row[k, 1] = points[k, 1]
+        _place_row(row, groups, placement[f])
     return out
 
 
@@ -134,10 +137,11 @@ def blended_points(first, second, joints, before, after, residual_first, residua
     for f in range(frames):
         alpha = alphas[f]
         row = out[f]
-        if alpha == 0.0:
-            row[:] = first
-        elif alpha == 1.0:
-            row[:] = second
+        if alpha == 0.0 or alpha == 1.0:
+            source = first if alpha == 0.0 else second
+            for k in range(count):
+                row[k, 0] = source[k, 0]
+                row[k, 1] = source[k, 1]
         else:
             rest = 1.0 - alpha
             for k in range(count):
