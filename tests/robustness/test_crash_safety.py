@@ -139,7 +139,11 @@ def kill(process: subprocess.Popen[str]) -> tuple[str, str]:
     """SIGKILL the process and everything it started; return what it had printed."""
     with contextlib.suppress(ProcessLookupError):
         os.killpg(process.pid, signal.SIGKILL)
-    out, err = process.communicate(timeout=60)
+    # read through the text streams: lines a readline() has already buffered count too
+    # (communicate() would read past them, from the pipes themselves)
+    out = process.stdout.read() if process.stdout is not None else ""
+    err = process.stderr.read() if process.stderr is not None else ""
+    process.wait(timeout=60)
     return out, err
 
 
