@@ -48,7 +48,8 @@ def _stable_order(values: np.ndarray) -> np.ndarray:
 
 @njit(cache=True, nogil=True)
 def _assign_wide(cost: np.ndarray) -> np.ndarray:
-    """The column of each row for ``cost`` ``(R, C)`` with ``R ≤ C``, finite: ``(R,)``."""
+    """The column of each row for ``cost`` ``(R, C)`` with ``R ≤ C``: ``(R,)``; all −1 when
+    infinite costs leave no complete assignment."""
     rows, columns = cost.shape
     shifted = cost - cost.min()
     row_potential = np.zeros(rows)
@@ -86,6 +87,9 @@ def _assign_wide(cost: np.ndarray) -> np.ndarray:
                     lowest = path_costs[column]
                     best_slot = slot
             shortest = lowest
+            if shortest == np.inf:  # no edge left to reach a free column: infeasible
+                column_of_row[:] = -1
+                return column_of_row
             column = remaining[best_slot]
             if row_of_column[column] == -1:
                 sink = column
@@ -331,3 +335,54 @@ def fit_pairs(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.nd
     result[0], result[1] = abs(factor), math.atan2(factor.imag, factor.real)
     result[2], result[3] = shift.real, shift.imag
     return result
+
+
+@njit(cache=True, nogil=True)
+def match_allowed(costs: np.ndarray, allowed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Maximum-cardinality, minimum-cost matching over the edges ``allowed`` ``(R, C)`` of
+    finite ``costs`` ``(R, C)``: rows (increasing) and their columns.
+
+    Rows and columns without an edge are set aside. Each remaining row of the smaller side
+    gets a dummy partner of its own costing more than any matching of real edges could
+    (``(2·rows + 1)`` times the largest edge), so that the assignment leaves a row to its
+    dummy only when no larger matching exists (the module ``matching`` explains the
+    bound).
+    """
+    rows, columns = costs.shape
+    live_row = np.zeros(rows, dtype=np.bool_)
+    live_column = np.zeros(columns, dtype=np.bool_)
+    largest = 0.0
+    for r in range(rows):
+        for c in range(columns):
+            if allowed[r, c]:
+                live_row[r] = True
+                live_column[c] = True
+                largest = max(largest, costs[r, c])
+    live_rows = np.flatnonzero(live_row)
+    live_columns = np.flatnonzero(live_column)
+    if live_rows.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    transposed = live_rows.shape[0] > live_columns.shape[0]
+    small = live_columns if transposed else live_rows
+    large = live_rows if transposed else live_columns
+    count, width = small.shape[0], large.shape[0]
+    dummy = (2.0 * count + 1.0) * (largest if largest > 0.0 else 1.0)
+    extended = np.full((count, width + count), np.inf)
+    for k in range(count):
+        for j in range(width):
+            r, c = (large[j], small[k]) if transposed else (small[k], large[j])
+            if allowed[r, c]:
+                extended[k, j] = costs[r, c]
+        extended[k, width + k] = dummy
+    partner = _assign_wide(extended)
+    found_rows = np.empty(count, dtype=np.int64)
+    found_columns = np.empty(count, dtype=np.int64)
+    found = 0
+    for k in range(count):
+        if partner[k] < width:
+            found_rows[found], found_columns[found] = (
+                (large[partner[k]], small[k]) if transposed else (small[k], large[partner[k]]))
+            found += 1
+    found_rows, found_columns = found_rows[:found], found_columns[:found]
+    order = _stable_order(found_rows.astype(np.float64))
+    return found_rows[order], found_columns[order]

@@ -33,6 +33,8 @@ from scipy.optimize import linear_sum_assignment
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 
+from dilight_review.engine import _match_kernels
+
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
@@ -126,6 +128,11 @@ def match_dense(distance: npt.ArrayLike, allowed: npt.ArrayLike | None = None,
     edges = np.isfinite(costs)
     if allowed is not None:
         edges &= np.asarray(allowed, dtype=bool)
+    forced, forbidden = list(forced), list(forbidden)
+    if not forced and not forbidden and costs.size:
+        rows, columns = _match_kernels.match_allowed(np.where(edges, costs, 0.0), edges)
+        return Assignment(rows.astype(np.intp), columns.astype(np.intp),
+                          np.zeros(rows.shape[0], dtype=bool))
     banned = {(int(r), int(c)) for r, c in forbidden}
     for row, column in banned:
         if 0 <= row < costs.shape[0] and 0 <= column < costs.shape[1]:

@@ -193,3 +193,18 @@ def test_the_best_placements_are_those_of_every_assignment_solved(rows: int, col
     expected = np.argsort(totals, kind="stable")[:keep]
     found = _match_kernels.best_placements(za, zb, factors, shifts, keep)
     np.testing.assert_array_equal(found, expected)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 9), st.integers(1, 9), st.integers(0, 2**32 - 1), st.floats(0.0, 1.0))
+def test_thresholded_matching_is_the_same_compiled_or_not(rows: int, columns: int, seed: int,
+                                                         density: float) -> None:
+    """The compiled pass (no fixes) and the general path (a fix that names no curve sends
+    the call there) find the same pairs."""
+    rng = np.random.default_rng(seed)
+    cost = rng.integers(0, 5, size=(rows, columns)).astype(float)  # ties
+    allowed = rng.random((rows, columns)) < density
+    fast = match_dense(cost, allowed)
+    general = match_dense(cost, allowed, forbidden=[(-1, -1)])
+    assert fast.pairs() == general.pairs()
+    assert not fast.forced.any()
