@@ -13,6 +13,7 @@ from typing import ClassVar
 from textual.app import App
 from textual.binding import BindingType
 
+from dilight_review.engine.warmup import start_warm_up
 from dilight_review.scene.project import PROJECT_SUFFIX
 from dilight_review.session import Session
 from dilight_review.tui import keymap
@@ -85,6 +86,8 @@ def make_app(paths_or_session: Session | Sequence[Path | str], *,
     Raises:
         InputError: when a file is missing or not a valid key or project file.
     """
+    # the engine's compiled loops load in the background while the screen is built
+    start_warm_up()
     if isinstance(paths_or_session, Session):
         session = paths_or_session
     else:

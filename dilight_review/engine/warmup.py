@@ -1,0 +1,61 @@
+"""Getting the engine's compiled loops ready before the first real shot needs them.
+
+The loops are compiled on a machine's first run and cached; later processes still load
+each one on its first call (a fraction of a second in all). :func:`start_warm_up` does that
+in a background thread on a tiny made-up shot, so that an interactive program can build
+its screen meanwhile instead of waiting for the loads after it.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+
+from dilight_review.engine.types import PairCorrespondence
+from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Region, Scene
+from dilight_review.scene.project import Project
+
+
+def _stroke(identifier: str, centre: tuple[float, float], radius: float, turn: float,
+            segments: int) -> Curve:
+    """An arc of ``segments`` cubic pieces around ``centre``, starting at angle ``turn``."""
+    angles = turn + np.linspace(0.0, 0.8 * math.pi, 3 * segments + 1)
+    points = np.stack((centre[0] + radius * np.cos(angles),
+                       centre[1] + radius * np.sin(angles)), axis=-1)
+    return Curve(identifier, points)
+
+
+def _key(frame: int, turn: float) -> Key:
+    """One key: a layer with guidelines, final art and a region, and one without guides."""
+    guided = LayerKey(
+        guides=(_stroke("g1", (60, 60), 40, turn, 2), _stroke("g2", (80, 50), 25, turn, 1)),
+        curves=tuple(_stroke(f"c{k}", (60 + 5 * k, 60), 20 + 6 * k, turn + 0.3 * k, 1 + k % 3)
+                     for k in range(5)),
+        regions=(Region("r", ("c0", "c1")),))
+    plain = LayerKey(curves=tuple(_stroke(f"p{k}", (150, 80), 10 + 8 * k, turn, 1 + k % 2)
+                                  for k in range(4)))
+    return Key(frame, f"warm-up key {frame}", {"guided": guided, "plain": plain})
+
+
+def warm_up() -> PairCorrespondence:
+    """Correspond and inbetween a tiny made-up shot, which loads (or, on a machine's first
+    run, compiles) every compiled loop that shots of any size use; returns the shot's
+    correspondence (its second key is its first turned by 0.4 rad)."""
+    from dilight_review.engine.correspond import correspond_pair
+    from dilight_review.engine.inbetween import scene_frames
+
+    scene = Scene(200.0, 150.0, layers=(Layer("guided", "guided"), Layer("plain", "plain")),
+                  keys=(_key(1, 0.0), _key(5, 0.4)))
+    project = Project()
+    pairs = [correspond_pair(scene, 0, 1, project)]
+    scene_frames(scene, project, pairs)
+    return pairs[0]
+
+
+def start_warm_up() -> threading.Thread:
+    """:func:`warm_up` in a daemon thread, started; returns the thread."""
+    thread = threading.Thread(target=warm_up, name="engine warm-up", daemon=True)
+    thread.start()
+    return thread
