@@ -79,7 +79,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from dilight_review.engine import _curve_kernels
+from dilight_review.engine import _curve_kernels, _warp_kernels
 from dilight_review.engine.bezier import (
     CurveBatch,
 )
@@ -527,10 +527,11 @@ def automatic_threshold(matched: npt.ArrayLike, floor: float) -> float | None:
     when there are fewer than two pairs (nothing to tell a typical pair from). See the
     module docstring.
     """
-    distances = np.asarray(matched, dtype=np.float64).ravel()
+    distances = np.ascontiguousarray(matched, dtype=np.float64).ravel()
     if distances.shape[0] < 2:
         return None
-    return max(AUTO_MEDIAN_FACTOR * float(np.median(distances)), MIN_CUT_FLOORS * floor)
+    return float(_warp_kernels.median_cut(distances, float(floor), AUTO_MEDIAN_FACTOR,
+                                          MIN_CUT_FLOORS)[1])
 
 
 def _confidence(distance: float, alternative: float, floor: float) -> float:
@@ -634,6 +635,25 @@ def _art_iterations(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
                     bounds: tuple[float, float, float, float] | None, floor: float,
                     similarity: Similarity) -> _Alignment:
     """:func:`_art_alignment` from the first A on: the alternation of matching and fitting."""
+    flat = _warp_kernels.flatten_small_layer(DENSE_LIMIT, art_a, art_b)
+    settings = _warp_kernels.round_settings(NEIGHBOURS, AUTO_MEDIAN_FACTOR, MIN_CUT_FLOORS,
+                                            MIN_GUIDES, ART_ITERATIONS, MFFD_LEVELS)
+    if flat is not None and settings.product_rule != _warp_kernels.UNKNOWN_PRODUCTS:
+        # a small layer: the whole alternation in one compiled call
+        (art_a_flat, counts_a), (art_b_flat, counts_b) = flat
+        (scale, angle, tx, ty, has_warp, origin_x, origin_y, spacing, control, levels,
+         residual, settled, carried, carried_counts) = _warp_kernels.art_rounds(
+            art_a_flat, counts_a, art_b_flat, counts_b, bounds is not None,
+            np.asarray(bounds if bounds is not None else (0.0,) * 4, dtype=np.float64),
+            similarity.scale, similarity.angle, similarity.tx, similarity.ty, floor,
+            settings)
+        fitted = Similarity(scale, angle, tx, ty)
+        return _Alignment(
+            similarity if fitted == similarity else fitted,
+            MFFDWarp((origin_x, origin_y), spacing, control, levels, residual)
+            if has_warp else None,
+            CurveSampler(_warp_kernels.split(carried, carried_counts)) if settled else None,
+            CurveSampler(art_b))
     warp: MFFDWarp | None = None
     probe = _probe_subset(len(art_a))
     whole = len(probe) == len(art_a)
@@ -817,6 +837,28 @@ def _guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
     samples, until the pairs stop changing or after :data:`ART_REFINE_ROUNDS` rounds.
     """
     similarity = matching.similarity
+    flat = _warp_kernels.flatten_small_layer(DENSE_LIMIT, art_a, art_b, guides_a, guides_b)
+    if flat is not None:  # a small layer: the whole refinement in one compiled call
+        (art_a_flat, counts_a), (art_b_flat, counts_b), (guides_a_flat, guide_counts_a), (
+            guides_b_flat, guide_counts_b) = flat
+        guide_rows = np.array([r for r, _ in matching.pairs], dtype=np.int64)
+        guide_columns = np.array([c for _, c in matching.pairs], dtype=np.int64)
+        (has_warp, origin_x, origin_y, spacing, control, levels, residual, settled, carried,
+         carried_counts) = _warp_kernels.guide_rounds(
+            guides_a_flat, guide_counts_a, guides_b_flat, guide_counts_b, guide_rows,
+            guide_columns, np.asarray(matching.reversed, dtype=np.bool_), art_a_flat,
+            counts_a, art_b_flat, counts_b, drawing_bounds is not None,
+            np.asarray(drawing_bounds if drawing_bounds is not None else (0.0,) * 4,
+                       dtype=np.float64),
+            similarity.scale, similarity.angle, similarity.tx, similarity.ty, floor,
+            _warp_kernels.round_settings(NEIGHBOURS, AUTO_MEDIAN_FACTOR, MIN_CUT_FLOORS,
+                                         MIN_GUIDES, ART_REFINE_ROUNDS, MFFD_LEVELS),
+            _COUNT_STEP, MAX_MFFD_SAMPLES_PER_CURVE)
+        warp = MFFDWarp((origin_x, origin_y), spacing, control, levels, residual
+                        ) if has_warp else None
+        return _Alignment(similarity, warp, CurveSampler(
+            _warp_kernels.split(carried, carried_counts)) if settled else None,
+                          CurveSampler(art_b))
     moved_guides = move_curves(guides_a, similarity)
     domain = _union_bounds(drawing_bounds, _bounds(move_curves(art_a, similarity)))
     guide_source, guide_target = _dense_pair_samples(
