@@ -49,6 +49,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 import scipy
 
@@ -402,6 +403,34 @@ def run_export(repeats: int = 2) -> dict[str, Any]:
     }
 
 
+# Start-up ------------------------------------------------------------------------------------
+
+_STARTUP_CHILD = """
+import time
+started = time.perf_counter()
+from dilight_review.engine.warmup import warm_up
+imported = time.perf_counter()
+warm_up()
+print(imported - started, time.perf_counter() - imported)
+"""
+
+
+def run_startup(repeat: int) -> dict[str, Any]:
+    """A fresh process's fixed cost before its first correspondence: importing the engine,
+    and loading its compiled loops from the cache (:func:`warm_up`, a two-layer shot),
+    median of ``repeat`` processes. The first process after an install or a change to a
+    kernel module compiles them instead (about a minute on this machine), once."""
+    subprocess.run([sys.executable, "-c", _STARTUP_CHILD], check=True, capture_output=True)
+    imports, loads = [], []
+    for _ in range(repeat):
+        done = subprocess.run([sys.executable, "-c", _STARTUP_CHILD], check=True,
+                              capture_output=True, text=True)
+        imported, loaded = (float(value) for value in done.stdout.split())
+        imports.append(1e3 * imported)
+        loads.append(1e3 * loaded)
+    return {"import_ms": _median(imports), "first_correspondence_ms": _median(loads)}
+
+
 # Machine -------------------------------------------------------------------------------------
 
 
@@ -422,7 +451,8 @@ def machine(load_before: tuple[float, float, float]) -> dict[str, Any]:
         "cpu": _cpu_model(), "cores": os.cpu_count(), "usable_cores": usable,
         "load_before": list(load_before), "load_after": list(os.getloadavg()),
         "python": platform.python_version(), "numpy": np.__version__,
-        "scipy": scipy.__version__, "platform": platform.platform(),
+        "scipy": scipy.__version__, "numba": numba.__version__,
+        "platform": platform.platform(),
     }
 
 
@@ -491,12 +521,18 @@ def _print_export(figures: dict[str, Any]) -> None:
               f"{entry['ms_per_frame']:9.1f} {entry['vs_bare']:7.2f}×")
 
 
+def _print_startup(figures: dict[str, Any]) -> None:
+    print(f"\nStart-up of a fresh process (compiled loops cached): importing the engine "
+          f"{figures['import_ms']:.0f} ms, then a first tiny correspondence and inbetweening "
+          f"(loading the compiled loops) {figures['first_correspondence_ms']:.0f} ms")
+
+
 def _print_machine(info: dict[str, Any]) -> None:
     before = ", ".join(f"{value:.2f}" for value in info["load_before"])
     after = ", ".join(f"{value:.2f}" for value in info["load_after"])
     print(f"\nmachine: {info['cpu']}, {info['cores']} cores ({info['usable_cores']} usable); "
           f"load average {before} before, {after} after; Python {info['python']}, "
-          f"numpy {info['numpy']}, scipy {info['scipy']}")
+          f"numpy {info['numpy']}, scipy {info['scipy']}, numba {info['numba']}")
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -521,6 +557,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     report["interactivity"] = run_interactivity(repeat)
     report["scale"] = run_scale(traced=not arguments.quick)
     report["export"] = None if arguments.quick else run_export()
+    report["startup"] = run_startup(3)
     report["machine"] = machine(load_before)
     if arguments.json:
         print(json.dumps(report, indent=2))
@@ -530,6 +567,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     _print_scale(report["scale"])
     if report["export"] is not None:
         _print_export(report["export"])
+    _print_startup(report["startup"])
     _print_machine(report["machine"])
 
 
