@@ -447,20 +447,8 @@ def nearest_pairs(centroids_a: np.ndarray, centroids_b: np.ndarray, k_ab: int,
         for c in range(count_b):
             for j in range(k_ba):
                 chosen[near_a[c, j], c] = True
-    edges = 0
-    for r in range(count_a):
-        for c in range(count_b):
-            if chosen[r, c]:
-                edges += 1
-    rows = np.empty(edges, dtype=np.int64)
-    columns = np.empty(edges, dtype=np.int64)
-    at = 0
-    for r in range(count_a):
-        for c in range(count_b):
-            if chosen[r, c]:
-                rows[at], columns[at] = r, c
-                at += 1
-    return rows, columns
+    rows, columns = np.nonzero(chosen)
+    return rows.astype(np.int64), columns.astype(np.int64)
 
 
 @njit(cache=True, nogil=True)
