@@ -32,6 +32,7 @@ minimises ``Σ |A(x_k) − y_k|²`` over all similarities without reflection.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -39,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _curve_kernels, _match_kernels
+from dilight_review.engine import _curve_kernels, _guide_kernels, _match_kernels, _warp_kernels
 from dilight_review.engine.bezier import segment_lengths
 from dilight_review.engine.distance import (
     MIXED_TABLE_ELEMENTS,
@@ -325,12 +326,17 @@ def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex1
         np.ascontiguousarray(shifts, dtype=np.complex128), keep).astype(np.intp)
 
 
+def _trial_count(step_deg: float) -> int:
+    """How many trial rotations a step of ``step_deg`` degrees makes: ``360/step`` rounded up."""
+    return max(1, math.ceil(360.0 / step_deg - 1e-9))
+
+
 def _rotation_starts(sampler_a: CurveSampler, sampler_b: CurveSampler,
                      normalise_a: Similarity, normalise_b: Similarity,
                      step_deg: float) -> list[tuple[Similarity, float]]:
     """The paper's search: the :data:`REFINED_TRIALS` best trial rotations ``k·step`` of the
     normalised guides, as similarities in key j's frame with their angle in degrees."""
-    trials = max(1, math.ceil(360.0 / step_deg - 1e-9))
+    trials = _trial_count(step_deg)
     angles = np.radians(step_deg * np.arange(trials))
     starts = [normalise_b.inverse().compose(Similarity(1.0, float(angle)).compose(normalise_a))
               for angle in angles]
@@ -399,6 +405,54 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
         return GuideMatching((), np.zeros(0), np.zeros(0, dtype=bool), IDENTITY, 0.0)
     guides_a = [np.asarray(c, dtype=np.float64) for c in guides_a]
     guides_b = [np.asarray(c, dtype=np.float64) for c in guides_b]
+    found = _search_compiled(guides_a, guides_b, rotation_step_deg, search_limit)
+    if found is not None:
+        return found
+    return _search_in_python(guides_a, guides_b, rotation_step_deg, search_limit, match_all)
+
+
+@functools.cache
+def _numpy_rules() -> tuple[int, int]:
+    """How numpy multiplies complex arrays and takes their moduli on this machine
+    (``_warp_kernels.product_rule``, ``_guide_kernels.absolute_rule``)."""
+    return _warp_kernels.product_rule(), _guide_kernels.absolute_rule()
+
+
+def _search_compiled(guides_a: list[FloatArray], guides_b: list[FloatArray],
+                     rotation_step_deg: float, search_limit: int) -> GuideMatching | None:
+    """:func:`match_guides` of non-empty guideline lists in one compiled call
+    (:func:`_guide_kernels.search_guides`), when every curve takes part in the search;
+    ``None`` when the compiled search does not cover the curves."""
+    if max(len(guides_a), len(guides_b)) > search_limit:
+        return None
+    product_rule, absolute_rule = _numpy_rules()
+    if (product_rule == _warp_kernels.UNKNOWN_PRODUCTS
+            or absolute_rule == _guide_kernels.UNKNOWN_ABSOLUTE):
+        return None
+    flat_a = _warp_kernels.flatten(guides_a)
+    flat_b = _warp_kernels.flatten(guides_b)
+    if flat_a is None or flat_b is None:
+        return None
+    status, fitted, angle, rows, columns, distance, flipped = _guide_kernels.search_guides(
+        *flat_a, *flat_b, _trial_count(rotation_step_deg), float(rotation_step_deg),
+        HYPOTHESIS_CURVES, HYPOTHESIS_SAMPLES, SCORING_CURVES, REFINED_TRIALS, REFINE_ROUNDS,
+        SAMPLES_PER_SEGMENT, MIXED_TABLE_ELEMENTS, DEGENERATE_SPREAD, MIN_SCALE, product_rule,
+        absolute_rule)
+    if status != _guide_kernels.SEARCHED:
+        return None
+    scale, angle_rad, tx, ty = fitted.tolist()
+    return GuideMatching(tuple(zip(rows.tolist(), columns.tolist(), strict=True)),
+                         distance[rows, columns], flipped[rows, columns],
+                         Similarity(scale, angle_rad, tx, ty), float(angle), distance,
+                         np.arange(len(guides_a), dtype=np.intp),
+                         np.arange(len(guides_b), dtype=np.intp))
+
+
+def _search_in_python(guides_a: list[FloatArray], guides_b: list[FloatArray],
+                      rotation_step_deg: float, search_limit: int,
+                      match_all: bool) -> GuideMatching:
+    """:func:`match_guides` of non-empty guideline lists step by step (any number of
+    curves, either ``match_all``)."""
     centre_a, size_a = _points_bounds(guides_a)
     centre_b, size_b = _points_bounds(guides_b)
     scale = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 1.0

@@ -1,0 +1,186 @@
+"""The compiled guideline search against the Python one, bit for bit: numpy's moduli of
+complex arrays, and whole ``match_guides`` searches on random small guideline sets (1–3
+and up to 20 curves per side, unequal counts, one-point and zero-length curves, trial
+rotations and single-pair hypotheses winning), and the inputs left to Python."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dilight_review.engine import _guide_kernels, similarity
+from dilight_review.engine.distance import CurveSampler
+from dilight_review.engine.similarity import GuideMatching, match_guides
+from dilight_review.engine.types import Similarity
+
+
+def random_curve(rng: np.random.Generator, centre: np.ndarray, kind: str = "any") -> np.ndarray:
+    """A stroke ``(3n+1, 2)`` near ``centre``: ``kind`` "point" (one point), "still" (several
+    segments of zero length) or any (1–4 segments)."""
+    if kind == "point":
+        return centre[None, :].copy()
+    if kind == "still":
+        return np.repeat(centre[None, :], 3 * int(rng.integers(1, 3)) + 1, axis=0)
+    segments = int(rng.integers(1, 5))
+    steps = rng.normal(0.0, 15.0, (3 * segments, 2))
+    return centre + np.concatenate((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
+
+
+def random_guides(seed: int, low: int, high: int,
+                  ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Key i's guidelines (``low``–``high`` curves) and key j's: i's moved by a random
+    similarity (any angle), with noise, some reversed, a curve dropped or added now and
+    then; some degenerate curves on either side."""
+    rng = np.random.default_rng(seed)
+    count = int(rng.integers(low, high + 1))
+    kinds = rng.choice(["any", "any", "any", "any", "point", "still"], count)
+    centres = rng.uniform(0.0, 200.0, (count, 2))
+    guides_a = [random_curve(rng, centres[k], str(kinds[k])) for k in range(count)]
+    angle, scale = rng.uniform(-math.pi, math.pi), rng.uniform(0.7, 1.4)
+    rotation = scale * np.array([[math.cos(angle), -math.sin(angle)],
+                                 [math.sin(angle), math.cos(angle)]])
+    shift = rng.uniform(-50.0, 50.0, 2)
+    guides_b = []
+    for points in guides_a:
+        moved = points @ rotation.T + shift + rng.normal(0.0, 1.0, points.shape)
+        guides_b.append(moved[::-1].copy() if rng.random() < 0.3 else moved)
+    if len(guides_b) > 1 and rng.random() < 0.3:
+        guides_b.pop(int(rng.integers(len(guides_b))))
+    if rng.random() < 0.3:
+        guides_b.append(random_curve(rng, rng.uniform(-300.0, 300.0, 2)))
+    order = rng.permutation(len(guides_b))
+    return guides_a, [guides_b[k] for k in order]
+
+
+def assert_same_matching(compiled: GuideMatching | None, python: GuideMatching) -> None:
+    """Every field of two matchings equal to the last bit."""
+    assert compiled is not None
+    assert compiled.pairs == python.pairs
+    assert compiled.similarity == python.similarity
+    assert (compiled.rotation_trial == python.rotation_trial
+            or (math.isnan(compiled.rotation_trial) and math.isnan(python.rotation_trial)))
+    for name in ("distances", "reversed", "distance_matrix", "search_a", "search_b"):
+        ours, theirs = getattr(compiled, name), getattr(python, name)
+        assert ours.dtype == theirs.dtype and ours.shape == theirs.shape, name
+        assert np.array_equal(ours, theirs), name
+
+
+def both_searches(guides_a: list[np.ndarray], guides_b: list[np.ndarray],
+                  step_deg: float = similarity.DEFAULT_ROTATION_STEP_DEG,
+                  ) -> tuple[GuideMatching | None, GuideMatching]:
+    """The compiled search and the Python one of the same guidelines."""
+    limit = similarity.MAX_SEARCH_CURVES
+    return (similarity._search_compiled(guides_a, guides_b, step_deg, limit),
+            similarity._search_in_python(guides_a, guides_b, step_deg, limit, True))
+
+
+def test_moduli_follow_numpys_rule() -> None:
+    rule = _guide_kernels.absolute_rule()
+    assert rule != _guide_kernels.UNKNOWN_ABSOLUTE
+    rng = np.random.default_rng(7)
+    values = (rng.normal(size=5000) + 1j * rng.normal(size=5000)) * 10.0 ** rng.integers(
+        -8, 8, 5000)
+    values[:6] = [0.0, -0.0j, complex(math.inf, math.nan), complex(math.nan, 1.0),
+                  complex(-math.inf, 2.0), 1e-310]
+    assert np.array_equal(_guide_kernels.absolutes(values, rule), np.abs(values),
+                          equal_nan=True)
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_few_guides_match_the_python_search(seed: int) -> None:
+    guides_a, guides_b = random_guides(seed, 1, 3)
+    assert_same_matching(*both_searches(guides_a, guides_b))
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_layers_of_guides_match_the_python_search(seed: int) -> None:
+    guides_a, guides_b = random_guides(1000 + seed, 4, 20)
+    assert_same_matching(*both_searches(guides_a, guides_b))
+
+
+@pytest.mark.parametrize("step_deg", [360.0, 100.0, 30.0, 7.5])
+def test_other_rotation_steps_match_the_python_search(step_deg: float) -> None:
+    for seed in range(5):
+        guides_a, guides_b = random_guides(2000 + seed, 2, 8)
+        assert_same_matching(*both_searches(guides_a, guides_b, step_deg))
+
+
+def test_single_pair_hypotheses_win_as_in_python() -> None:
+    won_by_pairs = 0
+    for seed in range(40):
+        guides_a, guides_b = random_guides(3000 + seed, 3, 6)
+        # a long stroke far away in key j only throws the normalisation off
+        far = np.array([[900.0, 900.0], [1400.0, 900.0], [1900.0, 1500.0], [2400.0, 900.0]])
+        compiled, python = both_searches(guides_a, [*guides_b, far])
+        assert_same_matching(compiled, python)
+        won_by_pairs += math.isnan(python.rotation_trial)
+    assert won_by_pairs > 0
+
+
+def test_degenerate_guides_match_the_python_search() -> None:
+    rng = np.random.default_rng(11)
+    point = np.array([[5.0, 7.0]])
+    still = np.repeat(np.array([[3.0, -2.0]]), 4, axis=0)
+    stroke = random_curve(rng, np.array([10.0, 10.0]))
+    for guides_a, guides_b in (([point], [point.copy()]), ([point], [still]),
+                               ([still], [still + 1.0]), ([point, still], [stroke]),
+                               ([stroke], [point, still]), ([point, point], [point, point])):
+        assert_same_matching(*both_searches(guides_a, guides_b))
+
+
+def test_uncovered_inputs_are_left_to_python() -> None:
+    guides_a, guides_b = random_guides(5, 3, 3)
+    limit = similarity.MAX_SEARCH_CURVES
+    many = [guides_a[0] + k for k in range(limit + 1)]
+    assert similarity._search_compiled(many, guides_b, 45.0, limit) is None
+    not_finite = [guides_a[0].copy(), *guides_a[1:]]
+    not_finite[0][0, 0] = math.nan
+    assert similarity._search_compiled(not_finite, guides_b, 45.0, limit) is None
+    assert similarity._search_compiled([np.zeros((2, 2))], guides_b, 45.0, limit) is None
+    assert similarity._search_compiled(guides_a, guides_b, 45.0, 2) is None
+
+
+def test_match_guides_takes_the_python_path_beyond_the_search_limit() -> None:
+    guides_a, guides_b = random_guides(21, 6, 6)
+    for match_all in (True, False):
+        found = match_guides(guides_a, guides_b, search_limit=4, match_all=match_all)
+        expected = similarity._search_in_python(guides_a, guides_b, 45.0, 4, match_all)
+        assert_same_matching(found, expected)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_pair_hypotheses_are_numpys(seed: int) -> None:
+    guides_a, guides_b = random_guides(4000 + seed, 1, 9)
+    sampler_a, sampler_b = CurveSampler(guides_a), CurveSampler(guides_b)
+    za = sampler_a.complex_samples(similarity.HYPOTHESIS_SAMPLES)[
+        similarity._longest_first(sampler_a, similarity.SCORING_CURVES)]
+    zb = sampler_b.complex_samples(similarity.HYPOTHESIS_SAMPLES)[
+        similarity._longest_first(sampler_b, similarity.SCORING_CURVES)]
+    product_rule, absolute_rule = similarity._numpy_rules()
+    factors, shifts = _guide_kernels.pair_hypotheses(
+        za, zb, similarity.HYPOTHESIS_CURVES, similarity.DEGENERATE_SPREAD,
+        similarity.MIN_SCALE, product_rule, absolute_rule)
+    # numpy's steps of similarity._pair_hypotheses
+    proposers_a = za[:similarity.HYPOTHESIS_CURVES]
+    proposers_b = zb[:similarity.HYPOTHESIS_CURVES]
+    sources = np.repeat(proposers_a, 2 * proposers_b.shape[0], axis=0)
+    targets = np.tile(np.concatenate((proposers_b, proposers_b[:, ::-1])),
+                      (proposers_a.shape[0], 1))
+    centred_x = sources - sources.mean(axis=1, keepdims=True)
+    centred_y = targets - targets.mean(axis=1, keepdims=True)
+    spread = (np.abs(centred_x) ** 2).sum(axis=1)
+    usable = spread > similarity.DEGENERATE_SPREAD * np.maximum(
+        1.0, np.abs(sources.mean(axis=1)) ** 2)
+    expected = (np.conj(centred_x) * centred_y).sum(axis=1)[usable] / spread[usable]
+    expected = np.where(np.abs(expected) < similarity.MIN_SCALE, similarity.MIN_SCALE,
+                        expected)
+    expected_shifts = (targets.mean(axis=1)[usable]
+                       - expected * sources.mean(axis=1)[usable])
+    assert np.array_equal(factors, expected)
+    assert np.array_equal(shifts, expected_shifts)
+    best = similarity._best_placements(za, zb, factors, shifts, similarity.REFINED_TRIALS)
+    found = [Similarity(float(abs(factors[k])), math.atan2(factors[k].imag, factors[k].real),
+                        float(shifts[k].real), float(shifts[k].imag)) for k in best]
+    assert found == similarity._pair_hypotheses(sampler_a, sampler_b)
