@@ -17,9 +17,8 @@ bit.
 Curves are passed as ``flat`` ``(P, 2)`` control points, curve ``k`` being the next
 ``3·segment_counts[k] + 1`` rows (``_warp_kernels.flatten``).
 
-Numba's cache is keyed on this file only: after a change to ``_curve_kernels``,
-``_match_kernels`` or ``_warp_kernels``, clear this module's cache
-(``__pycache__/_guide_kernels*.nbi``/``.nbc``) so that it is compiled against them again.
+Cached compiled code is stamped with all kernel modules' sources (``_kernel_cache``): a
+change to any of them recompiles this module's kernels too.
 """
 
 from __future__ import annotations

@@ -20,9 +20,8 @@ Curves are passed as ``flat`` ``(P, 2)`` control points, curve ``k`` being the n
 ``has_warp`` false for none. Settings come from the calling modules as arguments (compiled
 code would otherwise freeze their values in its cache).
 
-Numba's cache is keyed on this file only: after a change to ``_curve_kernels`` or
-``_mffd_kernels``, clear this module's cache (``__pycache__/_warp_kernels*.nbi``/``.nbc``)
-so that it is compiled against them again (the tests comparing both paths would fail).
+Cached compiled code is stamped with all kernel modules' sources (``_kernel_cache``): a
+change to any of them recompiles this module's kernels too.
 """
 
 from __future__ import annotations
