@@ -386,3 +386,22 @@ def match_allowed(costs: np.ndarray, allowed: np.ndarray) -> tuple[np.ndarray, n
     found_rows, found_columns = found_rows[:found], found_columns[:found]
     order = _stable_order(found_rows.astype(np.float64))
     return found_rows[order], found_columns[order]
+
+
+@njit(cache=True, nogil=True)
+def nearest_rivals(distance: np.ndarray, rows: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """For each pair ``(rows[k], columns[k])`` of ``distance`` ``(Na, Nb)``, the smallest
+    distance either of its curves has to another curve of the other side: ``(P,)``
+    (infinite when neither has another)."""
+    rivals = np.empty(rows.shape[0])
+    for k in range(rows.shape[0]):
+        r, c = rows[k], columns[k]
+        nearest = np.inf
+        for other in range(distance.shape[1]):
+            if other != c:
+                nearest = min(nearest, distance[r, other])
+        for other in range(distance.shape[0]):
+            if other != r:
+                nearest = min(nearest, distance[other, c])
+        rivals[k] = nearest
+    return rivals

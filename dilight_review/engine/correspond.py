@@ -79,7 +79,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from dilight_review.engine import _curve_kernels, _warp_kernels
+from dilight_review.engine import _curve_kernels, _match_kernels, _warp_kernels
 from dilight_review.engine.bezier import (
     CurveBatch,
 )
@@ -399,14 +399,6 @@ def _recall(result: LayerCorrespondence) -> PreparedLayer | None:
 # Geometry helpers ---------------------------------------------------------------------------
 
 
-def _extent(curves: Sequence[FloatArray]) -> float:
-    """Diagonal of the control points' bounding box (0 without points)."""
-    if not curves:
-        return 0.0
-    points = np.concatenate([c.reshape(-1, 2) for c in curves])
-    return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
-
-
 def _bounds(curves: Sequence[FloatArray]) -> tuple[float, float, float, float] | None:
     if not curves:
         return None
@@ -415,12 +407,37 @@ def _bounds(curves: Sequence[FloatArray]) -> tuple[float, float, float, float] |
     return float(low[0]), float(low[1]), float(high[0]), float(high[1])
 
 
+Box = tuple[float, float, float, float]
+
+#: Bounding boxes of a layer's drawing in a key (final art, guidelines), by the key's
+#: content object: each key is the second of one pair and the first of the next.
+_KEY_BOXES: dict[int, tuple[weakref.ref[LayerKey], Box | None, Box | None]] = {}
+
+
+def _key_boxes(content: LayerKey) -> tuple[Box | None, Box | None]:
+    """The control points' bounding boxes of a layer's final art and of its guidelines in
+    one key (``None`` for no curve), computed once per key content."""
+    key = id(content)
+    entry = _KEY_BOXES.get(key)
+    if entry is not None and entry[0]() is content:
+        return entry[1], entry[2]
+    art = _bounds([curve.points for curve in content.curves])
+    guides = _bounds([guide.points for guide in content.guides])
+
+    def forget(_: weakref.ref[LayerKey]) -> None:
+        _KEY_BOXES.pop(key, None)
+
+    _KEY_BOXES[key] = (weakref.ref(content, forget), art, guides)
+    return art, guides
+
+
 def _distance_floor(content_i: LayerKey, content_j: LayerKey) -> float:
     """The distance floor ``f``: :data:`DISTANCE_FLOOR_FRACTION` of the diagonal of both
     keys' drawings of the layer (guidelines and final art, as drawn), canvas units."""
-    curves = [c.points for c in content_i.curves + content_i.guides + content_j.curves
-              + content_j.guides]
-    return DISTANCE_FLOOR_FRACTION * max(_extent(curves), 1e-12)
+    box = _union_bounds(*_key_boxes(content_i), *_key_boxes(content_j))
+    extent = 0.0 if box is None else float(np.linalg.norm(
+        np.array([box[2] - box[0], box[3] - box[1]])))
+    return DISTANCE_FLOOR_FRACTION * max(extent, 1e-12)
 
 
 def _union_bounds(*boxes: tuple[float, float, float, float] | None,
@@ -541,22 +558,6 @@ def _confidence(distance: float, alternative: float, floor: float) -> float:
     return float(min(1.0, max(0.0, value)))
 
 
-def _second_smallest_dense(matrix: FloatArray, axis: int) -> tuple[IntArray, FloatArray,
-                                                                    FloatArray]:
-    """Per row (axis=1) or column (axis=0): argmin, smallest and second smallest."""
-    values = matrix if axis == 1 else matrix.T
-    count = values.shape[1]
-    if count == 0:
-        empty = np.full(values.shape[0], np.inf)
-        return np.zeros(values.shape[0], dtype=np.intp), empty, empty
-    arg = np.argmin(values, axis=1)
-    smallest = values[np.arange(values.shape[0]), arg]
-    if count == 1:
-        return arg, smallest, np.full(values.shape[0], np.inf)
-    second = np.partition(values, 1, axis=1)[:, 1]
-    return arg, smallest, second
-
-
 def _alternatives_dense(distance: FloatArray, rows: IntArray, columns: IntArray,
                         banned: Sequence[tuple[int, int]]) -> FloatArray:
     """For each pair ``(rows[k], columns[k])``, the nearest rival distance ``(P,)``."""
@@ -565,11 +566,9 @@ def _alternatives_dense(distance: FloatArray, rows: IntArray, columns: IntArray,
         matrix = distance.copy()
         for row, column in banned:
             matrix[row, column] = np.inf
-    arg_r, min_r, second_r = _second_smallest_dense(matrix, 1)
-    arg_c, min_c, second_c = _second_smallest_dense(matrix, 0)
-    row_rival = np.where(arg_r[rows] == columns, second_r[rows], min_r[rows])
-    column_rival = np.where(arg_c[columns] == rows, second_c[columns], min_c[columns])
-    return np.minimum(row_rival, column_rival)
+    return _match_kernels.nearest_rivals(np.ascontiguousarray(matrix, dtype=np.float64),
+                                         np.asarray(rows, dtype=np.intp),
+                                         np.asarray(columns, dtype=np.intp))
 
 
 def _alternatives_sparse(candidates: _Candidates, rows: IntArray, columns: IntArray,
@@ -802,7 +801,7 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     art_b = [curve.points for curve in content_j.curves]
     guides_a = move_curves([guide.points for guide in content_i.guides], parent_similarity)
     guides_b = [guide.points for guide in content_j.guides]
-    drawing_bounds = _union_bounds(_bounds(art_b), _bounds(guides_b))
+    drawing_bounds = _union_bounds(*_key_boxes(content_j))
     floor = _distance_floor(content_i, content_j)
     alignment = _Alignment(IDENTITY, None)
     guide_matches: tuple[Match, ...] = ()
