@@ -83,6 +83,7 @@ from dilight_review.engine import _curve_kernels, _match_kernels, _warp_kernels
 from dilight_review.engine.bezier import (
     CurveBatch,
 )
+from dilight_review.engine.collector import collector_paused
 from dilight_review.engine.distance import (
     SAMPLES_PER_SEGMENT,
     CurveSampler,
@@ -1236,15 +1237,16 @@ def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Project,
     """
     compute, wanted = _ordered_layers(scene, key_i, key_j, layers)
     done: dict[str, LayerCorrespondence] = {}
-    for path in compute:
-        parent_path = _parent_path(scene, path)
-        parent = done.get(parent_path) if parent_path is not None else None
-        explicit = thresholds.get(path) if thresholds is not None else None
-        prepared = prepare_layer_cached(scene, path, key_i, key_j, parent, timings)
-        threshold = explicit if explicit is not None else project.layer_settings(path).threshold
-        done[path] = solve_layer(prepared, threshold,
-                                 project.fixes_for(path, prepared.frame_i, prepared.frame_j),
-                                 timings)
+    with collector_paused():
+        for path in compute:
+            parent_path = _parent_path(scene, path)
+            parent = done.get(parent_path) if parent_path is not None else None
+            explicit = thresholds.get(path) if thresholds is not None else None
+            prepared = prepare_layer_cached(scene, path, key_i, key_j, parent, timings)
+            threshold = (explicit if explicit is not None
+                         else project.layer_settings(path).threshold)
+            done[path] = solve_layer(prepared, threshold, project.fixes_for(
+                path, prepared.frame_i, prepared.frame_j), timings)
     return PairCorrespondence(key_i, key_j, {path: done[path] for path in wanted})
 
 

@@ -32,11 +32,9 @@ rounding: see ``placement``.)
 
 from __future__ import annotations
 
-import gc
 import itertools
 import math
-from collections.abc import Iterable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -44,6 +42,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dilight_review.engine._frame_kernels import placed_points
+from dilight_review.engine.collector import collector_paused
 from dilight_review.engine.equalise import EqualisedPair, equalise_many
 from dilight_review.engine.interpolate import BlendBatch
 from dilight_review.engine.placement import (
@@ -105,25 +104,6 @@ def _unit(value: float) -> float:
     """``value`` clamped to [0, 1]: an easing that overshoots moves drawings past their keys
     but never makes an opacity out of range."""
     return min(1.0, max(0.0, value))
-
-@contextmanager
-def _collector_paused() -> Iterator[None]:
-    """Pause Python's cyclic garbage collector while frames are built.
-
-    A frame is thousands of small acyclic objects (drawables and their tuples); with the
-    collector running, its young-generation passes over everything allocated so far cost
-    about as much as building the drawables. Nothing built here forms reference cycles, so
-    pausing frees no less memory. The collector is restored as it was found (a call made
-    while it is already paused leaves it paused).
-    """
-    was_enabled = gc.isenabled()
-    if was_enabled:
-        gc.disable()
-    try:
-        yield
-    finally:
-        if was_enabled:
-            gc.enable()
 
 
 # Key frames ---------------------------------------------------------------------------------
@@ -917,7 +897,7 @@ def span_frames(scene: Scene, project: Project, pair: PairCorrespondence,
     frames = (scene.keys[pair.key_i].frame, scene.keys[pair.key_j].frame)
     span = (pair.key_i, pair.key_j)
     result = []
-    with _collector_paused():
+    with collector_paused():
         if include_keys:
             result.append(_key_frame(scene, project, pair.key_i, span, 0.0))
         if frames[1] - frames[0] > 1:
@@ -962,7 +942,7 @@ def scene_frames(scene: Scene, project: Project, pairs: Sequence[PairCorresponde
         return [key_frame(scene, project, 0)]
     by_keys = {(pair.key_i, pair.key_j): pair for pair in pairs}
     result: list[Frame] = []
-    with _collector_paused():
+    with collector_paused():
         if wanted is None or first in wanted:
             result.append(_key_frame(scene, project, 0, (0, 1), 0.0))
         for key_i, key_j in scene.pairs:
