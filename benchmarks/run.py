@@ -294,8 +294,9 @@ def _max_rss_mb() -> float:
 
 def scale_child(curves: int, traced: bool) -> dict[str, Any]:
     """One scale size, measured in this (fresh) process; see :func:`run_scale`."""
-    warm, _ = generate_scene(1, 4, 20, 2, 2, seed=3)
-    span_frames(warm, Project(), correspond.correspond_pair(warm, 0, 1, Project()))
+    for curves in (20, correspond.DENSE_LIMIT + 50):  # the dense and the sparse path
+        warm, _ = generate_scene(1, 4, curves, 2, 2, seed=3)
+        span_frames(warm, Project(), correspond.correspond_pair(warm, 0, 1, Project()))
     scene, truth = generate_scene(1, SCALE_GUIDES, curves, 2, SCALE_INBETWEENS, seed=5)
     project = Project()
     correspond.clear_prepared_cache()
@@ -543,14 +544,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="3 runs per figure, no traced-memory pass, no export section")
     parser.add_argument("--repeat", type=int, default=None,
-                        help="timed runs per Table 1 row (default 7, 3 with --quick)")
+                        help="timed runs per Table 1 row (default 15, 3 with --quick)")
     parser.add_argument("--scale-child", type=int, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--traced", action="store_true", help=argparse.SUPPRESS)
     arguments = parser.parse_args(argv)
     if arguments.scale_child is not None:
         print(json.dumps(scale_child(arguments.scale_child, arguments.traced)))
         return
-    repeat = arguments.repeat or (3 if arguments.quick else 7)
+    repeat = arguments.repeat or (3 if arguments.quick else 15)
     load_before = os.getloadavg()
     report: dict[str, Any] = {"repeat": repeat}
     report["rows"] = run_table(repeat)
