@@ -294,8 +294,8 @@ def _max_rss_mb() -> float:
 
 def scale_child(curves: int, traced: bool) -> dict[str, Any]:
     """One scale size, measured in this (fresh) process; see :func:`run_scale`."""
-    for curves in (20, correspond.DENSE_LIMIT + 50):  # the dense and the sparse path
-        warm, _ = generate_scene(1, 4, curves, 2, 2, seed=3)
+    for warm_curves in (20, correspond.DENSE_LIMIT + 50):  # the dense and the sparse path
+        warm, _ = generate_scene(1, 4, warm_curves, 2, 2, seed=3)
         span_frames(warm, Project(), correspond.correspond_pair(warm, 0, 1, Project()))
     scene, truth = generate_scene(1, SCALE_GUIDES, curves, 2, SCALE_INBETWEENS, seed=5)
     project = Project()
