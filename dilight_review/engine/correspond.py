@@ -559,6 +559,15 @@ def _confidence(distance: float, alternative: float, floor: float) -> float:
     return float(min(1.0, max(0.0, value)))
 
 
+def _confidences(distances: FloatArray, alternatives: FloatArray, floor: float) -> FloatArray:
+    """:func:`_confidence` of many pairs, ``(P,)``."""
+    spread = alternatives + floor
+    with np.errstate(invalid="ignore", divide="ignore"):
+        value = np.where(spread > 0, (alternatives - distances) / np.where(spread > 0, spread,
+                                                                             1.0), 0.0)
+    return np.where(np.isfinite(alternatives), np.clip(value, 0.0, 1.0), 1.0)
+
+
 def _alternatives_dense(distance: FloatArray, rows: IntArray, columns: IntArray,
                         banned: Sequence[tuple[int, int]]) -> FloatArray:
     """For each pair ``(rows[k], columns[k])``, the nearest rival distance ``(P,)``."""
@@ -1060,17 +1069,16 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
         rivals = _alternatives_sparse(candidates, assignment.rows, assignment.columns, shape,
                                       forbidden)
     values, orientation = prepared.pairs(assignment.rows, assignment.columns)
-    matches = []
-    for k in range(len(assignment)):
-        row, column = int(assignment.rows[k]), int(assignment.columns[k])
-        value = float(values[k])
-        is_forced = bool(assignment.forced[k])
-        matches.append(Match(
-            prepared.ids_a[row], prepared.ids_b[column], value,
-            1.0 if is_forced else _confidence(value, float(rivals[k]), prepared.floor),
-            bool(orientation[k]), "forced" if is_forced else "auto"))
-    matched_a = set(int(r) for r in assignment.rows)
-    matched_b = set(int(c) for c in assignment.columns)
+    confidences = np.where(assignment.forced, 1.0,
+                           _confidences(values, np.asarray(rivals), prepared.floor))
+    ids_a, ids_b = prepared.ids_a, prepared.ids_b
+    rows, columns = assignment.rows.tolist(), assignment.columns.tolist()
+    matches = [Match(ids_a[row], ids_b[column], value, confidence, back,
+                     "forced" if is_forced else "auto")
+               for row, column, value, confidence, back, is_forced in zip(
+                   rows, columns, values.tolist(), confidences.tolist(),
+                   orientation.tolist(), assignment.forced.tolist(), strict=True)]
+    matched_a, matched_b = set(rows), set(columns)
     result = LayerCorrespondence(
         layer=prepared.layer, key_i=prepared.key_i, key_j=prepared.key_j,
         similarity=prepared.similarity, parent_similarity=prepared.parent_similarity,
