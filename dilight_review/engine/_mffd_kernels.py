@@ -74,28 +74,6 @@ def _stencil_sum(a, b, lattice, j, i, axis):
 
 
 @njit(cache=True)
-def _square_sum(a, b):
-    """``Σ_{l,k} (a_l b_k)²``, added in the order of :func:`_stencil_sum`."""
-    upper, lower = a[0] * b[0], a[2] * b[0]
-    r0 = upper * upper + lower * lower
-    upper, lower = a[0] * b[1], a[2] * b[1]
-    r1 = upper * upper + lower * lower
-    upper, lower = a[0] * b[2], a[2] * b[2]
-    r2 = upper * upper + lower * lower
-    upper, lower = a[0] * b[3], a[2] * b[3]
-    r3 = upper * upper + lower * lower
-    upper, lower = a[1] * b[0], a[3] * b[0]
-    r4 = upper * upper + lower * lower
-    upper, lower = a[1] * b[1], a[3] * b[1]
-    r5 = upper * upper + lower * lower
-    upper, lower = a[1] * b[2], a[3] * b[2]
-    r6 = upper * upper + lower * lower
-    upper, lower = a[1] * b[3], a[3] * b[3]
-    r7 = upper * upper + lower * lower
-    return ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-
-
-@njit(cache=True)
 def _displace_into(points, origin_x, origin_y, spacing, control, add_points, result):
     """``f(p)`` (or ``p + f(p)`` when ``add_points``) for points ``(N, 2)`` into ``result``."""
     mx = control.shape[1] - 3
@@ -167,12 +145,46 @@ def jacobian_determinants(points, origin_x, origin_y, spacing, control):
 
 
 @njit(cache=True)
+def _refine_pair_into(control, tall, fine):
+    """:func:`refine` of a lattice ``(my+3, mx+3, 2)`` into ``fine`` ``(2my+3, 2mx+3, 2)``,
+    through ``tall`` ``(2my+3, mx+3, 2)`` (the rows refined); the same sums as
+    :func:`refine`, with the 2 axes spelled out so that the loops run on vector lanes."""
+    rows = control.shape[0]
+    columns = control.shape[1]
+    for coarse in range(rows - 2):
+        for column in range(columns):
+            for axis in range(2):
+                tall[2 * coarse + 1, column, axis] = (
+                    control[coarse, column, axis] + 6.0 * control[coarse + 1, column, axis]
+                    + control[coarse + 2, column, axis]) / 8.0
+    for coarse in range(rows - 1):
+        for column in range(columns):
+            for axis in range(2):
+                tall[2 * coarse, column, axis] = (
+                    control[coarse, column, axis] + control[coarse + 1, column, axis]) / 2.0
+    for row in range(tall.shape[0]):
+        for coarse in range(columns - 2):
+            for axis in range(2):
+                fine[row, 2 * coarse + 1, axis] = (
+                    tall[row, coarse, axis] + 6.0 * tall[row, coarse + 1, axis]
+                    + tall[row, coarse + 2, axis]) / 8.0
+        for coarse in range(columns - 1):
+            for axis in range(2):
+                fine[row, 2 * coarse, axis] = (
+                    tall[row, coarse, axis] + tall[row, coarse + 1, axis]) / 2.0
+
+
+@njit(cache=True)
 def refine(control):
     """B-spline refinement of a lattice ``(my+3, mx+3, D)`` to ``(2my+3, 2mx+3, D)``."""
     rows = control.shape[0]
     columns = control.shape[1]
     depth = control.shape[2]
     tall = np.empty((2 * (rows - 3) + 3, columns, depth))
+    if depth == 2:
+        fine_pair = np.empty((tall.shape[0], 2 * (columns - 3) + 3, 2))
+        _refine_pair_into(control, tall, fine_pair)
+        return fine_pair
     for coarse in range(rows - 2):
         for column in range(columns):
             for axis in range(depth):
@@ -201,103 +213,232 @@ def refine(control):
 
 
 @njit(cache=True)
-def _approximate(src, residual, origin_x, origin_y, spacing, mx, my, corner, bases):
-    """One BA level: control points ``(my+3, mx+3, 2)`` approximating ``residual`` ``(N, 2)``.
-
-    Fills ``corner`` ``(N, 2)`` (row ``j``, column ``i`` of each point's stencil) and
-    ``bases`` ``(N, 2, 4)`` (``B_k(s)`` and ``B_l(t)`` of each point) for later use.
-    """
-    # per control point: Σ w², Σ w³ z_x / Σw², Σ w³ z_y / Σw² over the points touching it
-    sums = np.zeros((my + 3, mx + 3, 3))
-    for p in range(src.shape[0]):
-        i, s = _locate(src[p, 0], origin_x, spacing, mx)
-        j, t = _locate(src[p, 1], origin_y, spacing, my)
-        corner[p, 0] = j
-        corner[p, 1] = i
-        along_s = _basis(s)
-        along_t = _basis(t)
-        for k in range(4):
-            bases[p, 0, k] = along_s[k]
-            bases[p, 1, k] = along_t[k]
-        total = _square_sum(along_t, along_s)  # > 0: the weights are ≥ 0 and sum to 1
-        share_x = residual[p, 0] / total
-        share_y = residual[p, 1] / total
-        for row in range(4):
-            for column in range(4):
-                weight = along_t[row] * along_s[column]
-                w2 = weight * weight
-                w3 = w2 * weight
-                sums[j + row, i + column, 0] += w2
-                sums[j + row, i + column, 1] += w3 * share_x
-                sums[j + row, i + column, 2] += w3 * share_y
-    step = np.zeros((my + 3, mx + 3, 2))
-    for row in range(my + 3):
-        for column in range(mx + 3):
-            if sums[row, column, 0] > 0.0:
-                step[row, column, 0] = sums[row, column, 1] / sums[row, column, 0]
-                step[row, column, 1] = sums[row, column, 2] / sums[row, column, 0]
-    return step
+def _locate_points(coordinates, origin, spacing, cells, index, local):
+    """:func:`_locate` of every coordinate ``(N,)``: cell indices into ``index`` ``(N,)``
+    and local parameters into ``local`` ``(N,)`` (written without branches so that the
+    loop runs on vector lanes; the values are those of :func:`_locate`)."""
+    top = float(cells)
+    for p in range(coordinates.shape[0]):
+        position = (coordinates[p] - origin) / spacing
+        clamped = min(max(position, 0.0), top)
+        cell = min(math.floor(clamped), cells - 1)
+        is_number = position == position
+        index[p] = cell if is_number else -1
+        local[p] = clamped - cell if is_number else 0.0
 
 
 @njit(cache=True)
-def _cells_touched(step):
-    """Cells ``(my, mx)`` whose value depends on a non-zero control point of ``step``."""
+def _basis_rows(local, bases):
+    """:func:`_basis` of every local parameter ``(N,)`` into the rows of ``bases`` ``(4, N)``."""
+    for p in range(local.shape[0]):
+        u = local[p]
+        v = 1.0 - u
+        u2 = u * u
+        u3 = u * u * u
+        bases[0, p] = v * v * v / 6.0
+        bases[1, p] = (3.0 * u3 - 6.0 * u2 + 4.0) / 6.0
+        bases[2, p] = (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) / 6.0
+        bases[3, p] = u3 / 6.0
+
+
+@njit(cache=True)
+def _shares(along_s, along_t, residual_x, residual_y, shares):
+    """Per point ``residual / Σ w²`` (the weights ``w = B_l(t) B_k(s)``, squares added in
+    the order of :func:`_stencil_sum`) into ``shares`` ``(2, N)``; ``along_s``, ``along_t``:
+    ``(4, N)``; the residual's components ``residual_x``, ``residual_y``: ``(N,)``."""
+    for p in range(residual_x.shape[0]):
+        a0 = along_t[0, p]
+        a1 = along_t[1, p]
+        a2 = along_t[2, p]
+        a3 = along_t[3, p]
+        b0 = along_s[0, p]
+        b1 = along_s[1, p]
+        b2 = along_s[2, p]
+        b3 = along_s[3, p]
+        upper, lower = a0 * b0, a2 * b0
+        r0 = upper * upper + lower * lower
+        upper, lower = a0 * b1, a2 * b1
+        r1 = upper * upper + lower * lower
+        upper, lower = a0 * b2, a2 * b2
+        r2 = upper * upper + lower * lower
+        upper, lower = a0 * b3, a2 * b3
+        r3 = upper * upper + lower * lower
+        upper, lower = a1 * b0, a3 * b0
+        r4 = upper * upper + lower * lower
+        upper, lower = a1 * b1, a3 * b1
+        r5 = upper * upper + lower * lower
+        upper, lower = a1 * b2, a3 * b2
+        r6 = upper * upper + lower * lower
+        upper, lower = a1 * b3, a3 * b3
+        r7 = upper * upper + lower * lower
+        total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))  # > 0: weights ≥ 0, sum 1
+        shares[0, p] = residual_x[p] / total
+        shares[1, p] = residual_y[p] / total
+
+
+@njit(cache=True)
+def _approximate(src_x, src_y, residual_x, residual_y, origin_x, origin_y, spacing, mx, my,
+                 column_of, row_of, along_s, along_t, shares, sums, step):
+    """One BA level: control points ``step`` ``(my+3, mx+3, 2)`` approximating the residual
+    ``(residual_x, residual_y)`` at the points ``(src_x, src_y)`` (all ``(N,)``).
+
+    Fills ``column_of``, ``row_of`` ``(N,)`` (column ``i`` and row ``j`` of each point's
+    stencil) and ``along_s``, ``along_t`` ``(4, N)`` (``B_k(s)`` and ``B_l(t)`` of each
+    point) for later use; ``shares`` ``(2, N)`` and ``sums`` ``(my+3, 3, mx+3)`` are work
+    space.
+    """
+    _locate_points(src_x, origin_x, spacing, mx, column_of, shares[0])
+    _basis_rows(shares[0], along_s)
+    _locate_points(src_y, origin_y, spacing, my, row_of, shares[1])
+    _basis_rows(shares[1], along_t)
+    _shares(along_s, along_t, residual_x, residual_y, shares)
+    # per control point (row, ·, column): Σ w², Σ w³ z_x / Σw², Σ w³ z_y / Σw² over the
+    # points touching it, added point by point; a stencil row's 4 columns lie side by side
+    sums[:] = 0.0
+    for p in range(residual_x.shape[0]):
+        i = column_of[p]
+        j = row_of[p]
+        share_x = shares[0, p]
+        share_y = shares[1, p]
+        s0 = along_s[0, p]
+        s1 = along_s[1, p]
+        s2 = along_s[2, p]
+        s3 = along_s[3, p]
+        for row in range(4):
+            along_row = along_t[row, p]
+            weight0 = along_row * s0
+            weight1 = along_row * s1
+            weight2 = along_row * s2
+            weight3 = along_row * s3
+            square0 = weight0 * weight0
+            square1 = weight1 * weight1
+            square2 = weight2 * weight2
+            square3 = weight3 * weight3
+            cube0 = square0 * weight0
+            cube1 = square1 * weight1
+            cube2 = square2 * weight2
+            cube3 = square3 * weight3
+            r = j + row
+            sums[r, 0, i] += square0
+            sums[r, 0, i + 1] += square1
+            sums[r, 0, i + 2] += square2
+            sums[r, 0, i + 3] += square3
+            sums[r, 1, i] += cube0 * share_x
+            sums[r, 1, i + 1] += cube1 * share_x
+            sums[r, 1, i + 2] += cube2 * share_x
+            sums[r, 1, i + 3] += cube3 * share_x
+            sums[r, 2, i] += cube0 * share_y
+            sums[r, 2, i + 1] += cube1 * share_y
+            sums[r, 2, i + 2] += cube2 * share_y
+            sums[r, 2, i + 3] += cube3 * share_y
+    for row in range(my + 3):
+        for column in range(mx + 3):
+            if sums[row, 0, column] > 0.0:
+                step[row, column, 0] = sums[row, 1, column] / sums[row, 0, column]
+                step[row, column, 1] = sums[row, 2, column] / sums[row, 0, column]
+            else:
+                step[row, column, 0] = 0.0
+                step[row, column, 1] = 0.0
+
+
+@njit(cache=True)
+def _cells_touched(step, touched):
+    """Cells ``(my, mx)`` whose value depends on a non-zero control point of ``step``, into
+    ``touched``: per lattice row the cells whose 4 columns hold one, then 4 rows of those."""
     my = step.shape[0] - 3
     mx = step.shape[1] - 3
-    touched = np.zeros((my, mx), dtype=np.bool_)
+    nonzero = np.empty((my + 3, mx + 3), dtype=np.bool_)
     for row in range(my + 3):
         for column in range(mx + 3):
-            if step[row, column, 0] != 0.0 or step[row, column, 1] != 0.0:
-                for cell_row in range(max(row - 3, 0), min(row, my - 1) + 1):
-                    for cell_column in range(max(column - 3, 0), min(column, mx - 1) + 1):
-                        touched[cell_row, cell_column] = True
-    return touched
+            nonzero[row, column] = (step[row, column, 0] != 0.0) | (step[row, column, 1] != 0.0)
+    moved = np.empty((my + 3, mx), dtype=np.bool_)
+    for row in range(my + 3):
+        for column in range(mx):
+            moved[row, column] = ((nonzero[row, column] | nonzero[row, column + 1])
+                                  | (nonzero[row, column + 2] | nonzero[row, column + 3]))
+    for row in range(my):
+        for column in range(mx):
+            touched[row, column] = ((moved[row, column] | moved[row + 1, column])
+                                    | (moved[row + 2, column] | moved[row + 3, column]))
 
 
 @njit(cache=True)
-def _cell_proven_safe(control, spacing, row, column, min_jacobian):
-    """Whether the derivative bound keeps ``det(I + ∇f)`` above ``min_jacobian`` in a cell.
+def _larger_or_nan(largest, value):
+    """The value of :func:`_max_or_nan` (a NaN, not necessarily the same one, when either
+    is NaN), as a selection rather than branches."""
+    return value if (value > largest) | (value != value) else largest
+
+
+@njit(cache=True)
+def _cells_proven_safe(control, spacing, min_jacobian, along_x, along_y, safe):
+    """Per cell ``(my, mx)``, whether the derivative bound keeps ``det(I + ∇f)`` above
+    ``min_jacobian`` there, into ``safe``.
 
     Bounds on ``∂f/∂x``: the largest control-point difference along x over the cell's 4 × 3
     window, over ``h``; on ``∂f/∂y`` likewise along y over its 3 × 4 window; then
-    ``det ≥ (1 − g_xx)(1 − g_yy) − g_xy g_yx`` (see ``mffd``).
+    ``det ≥ (1 − g_xx)(1 − g_yy) − g_xy g_yx`` (see ``mffd``); NaN anywhere in a window
+    makes the cell unsafe. ``along_x`` ``(my + 3, 2mx)`` and ``along_y`` ``(my, 2mx + 6)``
+    are work space: per lattice row and cell column (then axis) the largest difference
+    along x over the cell's 3 columns, per cell row and lattice column (then axis) the
+    largest along y over its 3 rows. A maximum does not depend on the order it is taken in.
     """
-    g_xx = 0.0
-    g_yx = 0.0
-    g_xy = 0.0
-    g_yy = 0.0
-    for r in range(row, row + 4):
-        for c in range(column, column + 3):
-            g_xx = _max_or_nan(g_xx, abs(control[r, c + 1, 0] - control[r, c, 0]))
-            g_yx = _max_or_nan(g_yx, abs(control[r, c + 1, 1] - control[r, c, 1]))
-    for r in range(row, row + 3):
-        for c in range(column, column + 4):
-            g_xy = _max_or_nan(g_xy, abs(control[r + 1, c, 0] - control[r, c, 0]))
-            g_yy = _max_or_nan(g_yy, abs(control[r + 1, c, 1] - control[r, c, 1]))
-    g_xx /= spacing
-    g_yx /= spacing
-    g_xy /= spacing
-    g_yy /= spacing
-    room_x = 1.0 - g_xx
-    room_y = 1.0 - g_yy
-    if room_x < 0.0:
-        room_x = 0.0
-    if room_y < 0.0:
-        room_y = 0.0
-    low = room_x * room_y - g_xy * g_yx
-    return low > min_jacobian and g_xx < 1.0 and g_yy < 1.0
+    my = control.shape[0] - 3
+    mx = control.shape[1] - 3
+    lattice = control.reshape((my + 3, 2 * (mx + 3)))
+    for row in range(my + 3):
+        for q in range(2 * mx):  # q = 2 column + axis; a column step is 2 entries
+            d0 = abs(lattice[row, q + 2] - lattice[row, q])
+            d1 = abs(lattice[row, q + 4] - lattice[row, q + 2])
+            d2 = abs(lattice[row, q + 6] - lattice[row, q + 4])
+            along_x[row, q] = _larger_or_nan(_larger_or_nan(_larger_or_nan(0.0, d0), d1), d2)
+    for row in range(my):
+        for q in range(2 * (mx + 3)):
+            d0 = abs(lattice[row + 1, q] - lattice[row, q])
+            d1 = abs(lattice[row + 2, q] - lattice[row + 1, q])
+            d2 = abs(lattice[row + 3, q] - lattice[row + 2, q])
+            along_y[row, q] = _larger_or_nan(_larger_or_nan(_larger_or_nan(0.0, d0), d1), d2)
+    for row in range(my):
+        for column in range(mx):
+            x = 2 * column
+            g_xx = _larger_or_nan(_larger_or_nan(0.0, along_x[row, x]), along_x[row + 1, x])
+            g_xx = _larger_or_nan(_larger_or_nan(g_xx, along_x[row + 2, x]),
+                                  along_x[row + 3, x])
+            g_yx = _larger_or_nan(_larger_or_nan(0.0, along_x[row, x + 1]),
+                                  along_x[row + 1, x + 1])
+            g_yx = _larger_or_nan(_larger_or_nan(g_yx, along_x[row + 2, x + 1]),
+                                  along_x[row + 3, x + 1])
+            g_xy = _larger_or_nan(_larger_or_nan(0.0, along_y[row, x]), along_y[row, x + 2])
+            g_xy = _larger_or_nan(_larger_or_nan(g_xy, along_y[row, x + 4]),
+                                  along_y[row, x + 6])
+            g_yy = _larger_or_nan(_larger_or_nan(0.0, along_y[row, x + 1]),
+                                  along_y[row, x + 3])
+            g_yy = _larger_or_nan(_larger_or_nan(g_yy, along_y[row, x + 5]),
+                                  along_y[row, x + 7])
+            g_xx /= spacing
+            g_yx /= spacing
+            g_xy /= spacing
+            g_yy /= spacing
+            room_x = 1.0 - g_xx
+            room_y = 1.0 - g_yy
+            room_x = 0.0 if room_x < 0.0 else room_x
+            room_y = 0.0 if room_y < 0.0 else room_y
+            low = room_x * room_y - g_xy * g_yx
+            safe[row, column] = (low > min_jacobian) & (g_xx < 1.0) & (g_yy < 1.0)
 
 
 @njit(cache=True)
 def _one_to_one_where_changed(control, touched, origin_x, origin_y, spacing, local,
-                              min_jacobian):
+                              min_jacobian, along_x, along_y, safe):
     """Whether ``det(I + ∇f)`` exceeds ``min_jacobian`` on the check grid (local parameters
-    ``local`` per cell and axis) of every touched cell the derivative bound cannot clear."""
+    ``local`` per cell and axis) of every touched cell the derivative bound cannot clear.
+
+    ``along_x`` ``(my + 3, 2mx)``, ``along_y`` ``(my, 2mx + 6)`` and ``safe`` ``(my, mx)``:
+    work space for :func:`_cells_proven_safe`.
+    """
+    _cells_proven_safe(control, spacing, min_jacobian, along_x, along_y, safe)
     for row in range(touched.shape[0]):
         for column in range(touched.shape[1]):
-            if not touched[row, column]:
-                continue
-            if _cell_proven_safe(control, spacing, row, column, min_jacobian):
+            if not touched[row, column] or safe[row, column]:
                 continue
             for v in local:
                 y = origin_y + (row + v) * spacing
@@ -329,13 +470,14 @@ def bounding_box(first, second, corners):
 
 
 @njit(cache=True)
-def _largest_norm(residual):
-    """Largest row norm of ``residual`` ``(N, 2)`` (NaN if any is NaN, 0 if empty)."""
+def _largest_norm_of(residual_x, residual_y):
+    """Largest row norm of the residual given by its components ``(N,)`` each (NaN if any
+    is NaN, 0 if empty)."""
     largest = 0.0
-    for p in range(residual.shape[0]):
-        norm = math.sqrt(residual[p, 0] ** 2 + residual[p, 1] ** 2)
-        largest = _max_or_nan(largest, norm)
-    return largest
+    for p in range(residual_x.shape[0]):
+        norm = math.sqrt(residual_x[p] ** 2 + residual_y[p] ** 2)
+        largest = _larger_or_nan(largest, norm)
+    return math.nan if largest != largest else largest
 
 
 @njit(cache=True)
@@ -358,12 +500,23 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
     count = src.shape[0]
     control = np.zeros((cells_y + 3, cells_x + 3, 2))
     control_spacing = side
-    residual = values.copy()
     damping = np.full(max(max_levels, 0), -2, dtype=np.int64)
     levels = 0
-    largest = _largest_norm(residual)
-    corner = np.empty((count, 2), dtype=np.int64)
-    bases = np.empty((count, 2, 4))
+    src_x = np.empty(count)
+    src_y = np.empty(count)
+    residual_x = np.empty(count)
+    residual_y = np.empty(count)
+    for p in range(count):
+        src_x[p] = src[p, 0]
+        src_y[p] = src[p, 1]
+        residual_x[p] = values[p, 0]
+        residual_y[p] = values[p, 1]
+    largest = _largest_norm_of(residual_x, residual_y)
+    column_of = np.empty(count, dtype=np.int64)
+    row_of = np.empty(count, dtype=np.int64)
+    along_s = np.empty((4, count))
+    along_t = np.empty((4, count))
+    shares = np.empty((2, count))
     for level in range(max_levels):
         if largest <= tolerance:
             break
@@ -372,10 +525,22 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
             break
         mx = cells_x * 2**level
         my = cells_y * 2**level
-        base = control if level == 0 else refine(control)
-        step = _approximate(src, residual, origin_x, origin_y, spacing, mx, my, corner, bases)
+        if level == 0:
+            base = control
+        else:
+            tall = np.empty((my + 3, control.shape[1], 2))
+            base = np.empty((my + 3, mx + 3, 2))
+            _refine_pair_into(control, tall, base)
+        sums = np.empty((my + 3, 3, mx + 3))
+        step = np.empty((my + 3, mx + 3, 2))
+        _approximate(src_x, src_y, residual_x, residual_y, origin_x, origin_y, spacing, mx,
+                     my, column_of, row_of, along_s, along_t, shares, sums, step)
         # earlier levels passed the check everywhere; only cells this level moves can fold
-        touched = _cells_touched(step)
+        touched = np.empty((my, mx), dtype=np.bool_)
+        _cells_touched(step, touched)
+        along_x = np.empty((my + 3, 2 * mx))
+        along_y = np.empty((my, 2 * (mx + 3)))
+        safe = np.empty((my, mx), dtype=np.bool_)
         candidate = np.empty_like(base)
         factor = 1.0
         accepted = False
@@ -387,7 +552,7 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
                         candidate[row, column, axis] = (base[row, column, axis]
                                                         + step[row, column, axis] * factor)
             if _one_to_one_where_changed(candidate, touched, origin_x, origin_y, spacing,
-                                         local, min_jacobian):
+                                         local, min_jacobian, along_x, along_y, safe):
                 accepted = True
                 damping[level] = attempt
                 break
@@ -399,15 +564,15 @@ def fit_levels(src, values, origin_x, origin_y, side, cells_x, cells_y, max_leve
         levels = level + 1
         # refinement is exact: the new lattice adds just the (damped) step at the points
         for p in range(count):
-            j = corner[p, 0]
-            i = corner[p, 1]
-            along_s = (bases[p, 0, 0], bases[p, 0, 1], bases[p, 0, 2], bases[p, 0, 3])
-            along_t = (bases[p, 1, 0], bases[p, 1, 1], bases[p, 1, 2], bases[p, 1, 3])
-            fx = _stencil_sum(along_t, along_s, step, j, i, 0)
-            fy = _stencil_sum(along_t, along_s, step, j, i, 1)
-            residual[p, 0] = residual[p, 0] - factor * fx
-            residual[p, 1] = residual[p, 1] - factor * fy
-        largest = _largest_norm(residual)
+            j = row_of[p]
+            i = column_of[p]
+            along_s_p = (along_s[0, p], along_s[1, p], along_s[2, p], along_s[3, p])
+            along_t_p = (along_t[0, p], along_t[1, p], along_t[2, p], along_t[3, p])
+            fx = _stencil_sum(along_t_p, along_s_p, step, j, i, 0)
+            fy = _stencil_sum(along_t_p, along_s_p, step, j, i, 1)
+            residual_x[p] = residual_x[p] - factor * fx
+            residual_y[p] = residual_y[p] - factor * fy
+        largest = _largest_norm_of(residual_x, residual_y)
     return control, control_spacing, levels, largest, damping
 
 
