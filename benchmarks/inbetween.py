@@ -22,6 +22,7 @@ Not part of the test run.
 from __future__ import annotations
 
 import argparse
+import functools
 import platform
 import re
 import time
@@ -106,7 +107,7 @@ def bench_samples(repeat: int) -> None:
         if len(paths) < 2:
             continue
         scene = load_scene(paths)
-        correspondence, pairs = _best(1, lambda scene=scene: _correspond_all(scene, Project()))
+        correspondence, pairs = _best(1, functools.partial(_correspond_all, scene, Project()))
         _report(folder.name, scene, correspondence, pairs, repeat)
 
 

@@ -181,38 +181,47 @@ def _accuracy(pairs: Sequence[PairCorrespondence], truth: GroundTruth) -> tuple[
     return found / max(true_total, 1), found / max(matched, 1)
 
 
+def _timed_row(scene: Scene, project: Project, truth: GroundTruth,
+               ) -> tuple[float, dict[str, float], int, tuple[float, float]]:
+    """One run of a row from the same state (nothing prepared, no earlier results alive):
+    milliseconds, stages, frame count, and recall and precision."""
+    correspond.clear_prepared_cache()
+    gc.collect()
+    raw: dict[str, float] = {}
+    start = time.perf_counter()
+    pairs = correspond_all(scene, project, raw)
+    frames = scene_frames(scene, project, pairs, timings=raw)
+    elapsed = time.perf_counter() - start
+    return 1e3 * elapsed, _stage_split(raw), len(frames), _accuracy(pairs, truth)
+
+
 def run_table(repeat: int) -> list[dict[str, Any]]:
-    """Table 1: every row timed (median of ``repeat`` warm runs), split by stage."""
+    """Table 1: every row timed (median of ``repeat`` warm runs), split by stage.
+
+    The runs go round the rows (row 1, row 2, …, row 8, row 1, …) after one untimed run
+    of each, so that a slow spell of a shared machine falls on every row a little rather
+    than on one row entirely.
+    """
+    scenes = [table_scene(row) for row in TABLE_1]
+    project = Project()
+    results: list[list[tuple[float, dict[str, float], int, tuple[float, float]]]] = [
+        [] for _ in TABLE_1]
+    for (scene, truth) in scenes:
+        _timed_row(scene, project, truth)  # warm-up
+    for _ in range(repeat):
+        for index, (scene, truth) in enumerate(scenes):
+            results[index].append(_timed_row(scene, project, truth))
     rows = []
-    for row in TABLE_1:
-        scene, truth = table_scene(row)
-        project = Project()
-        totals: list[float] = []
-        splits: list[dict[str, float]] = []
-        recall = precision = math.nan
-        frame_count = 0
-        for attempt in range(repeat + 1):
-            # each run starts from the same state: nothing prepared, no earlier results alive
-            correspond.clear_prepared_cache()
-            gc.collect()
-            raw: dict[str, float] = {}
-            start = time.perf_counter()
-            pairs = correspond_all(scene, project, raw)
-            frames = scene_frames(scene, project, pairs, timings=raw)
-            elapsed = time.perf_counter() - start
-            frame_count = len(frames)
-            recall, precision = _accuracy(pairs, truth)
-            del pairs, frames
-            if attempt == 0:
-                continue  # warm-up
-            totals.append(1e3 * elapsed)
-            splits.append(_stage_split(raw))
+    for row, runs in zip(TABLE_1, results, strict=True):
+        totals = [total for total, _, _, _ in runs]
+        splits = [split for _, split, _, _ in runs]
         ours = _median(totals)
         stages = {name: _median([split[name] for split in splits]) for name in splits[0]}
+        recall, precision = runs[-1][3]
         rows.append({
             "name": row.name, "layers": row.layers, "guides": row.guides,
             "curves": row.curves, "keys": row.keys, "inbetweens": row.inbetweens,
-            "frames": frame_count, "ours_ms": ours, "paper_ms": row.paper_ms,
+            "frames": runs[-1][2], "ours_ms": ours, "paper_ms": row.paper_ms,
             "ratio": ours / row.paper_ms, "stages": stages,
             "runs_ms": totals, "recall": recall, "precision": precision,
         })
