@@ -309,24 +309,7 @@ def _refit(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, level_of:
             source[at + m] = factor_a * table_a[r, level, m] + shift_a
             target[at + m] = table_b[c, level, count - 1 - m] if back else table_b[c, level, m]
         at += count
-    mean_x = source.sum() / total
-    mean_y = target.sum() / total
-    spread = 0.0
-    product = 0.0 + 0.0j
-    for k in range(total):
-        centred_x = source[k] - mean_x
-        spread += centred_x.real * centred_x.real + centred_x.imag * centred_x.imag
-        product += np.conj(centred_x) * (target[k] - mean_y)
-    if spread <= degenerate_spread * max(1.0, abs(mean_x) ** 2) * total:
-        factor = 1.0 + 0.0j
-    else:
-        factor = product / spread
-        if abs(factor) < min_scale:
-            factor = min_scale + 0.0j
-    shift = mean_y - factor * mean_x
-    result[0], result[1] = abs(factor), math.atan2(factor.imag, factor.real)
-    result[2], result[3] = shift.real, shift.imag
-    return result
+    return _match_kernels.similarity_of_samples(source, target, degenerate_spread, min_scale)
 
 
 @njit(cache=True, nogil=True)

@@ -278,6 +278,35 @@ def solve_placements(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a
 
 
 @njit(cache=True, nogil=True)
+def similarity_of_samples(source: np.ndarray, target: np.ndarray, degenerate_spread: float,
+                          min_scale: float) -> np.ndarray:
+    """The least-squares similarity (Umeyama, in complex form) carrying the points
+    ``source`` onto ``target`` (``(K,)`` complex each, paired by index): ``(scale, angle,
+    tx, ty)``, ``(4,)``. A spread under ``degenerate_spread`` (all source points at one
+    place) gives the translation between the means; the scale is at least ``min_scale``."""
+    total = source.shape[0]
+    result = np.array([1.0, 0.0, 0.0, 0.0])
+    mean_x = source.sum() / total
+    mean_y = target.sum() / total
+    spread = 0.0
+    product = 0.0 + 0.0j
+    for k in range(total):
+        centred_x = source[k] - mean_x
+        spread += centred_x.real * centred_x.real + centred_x.imag * centred_x.imag
+        product += np.conj(centred_x) * (target[k] - mean_y)
+    if spread <= degenerate_spread * max(1.0, abs(mean_x) ** 2) * total:
+        factor = 1.0 + 0.0j
+    else:
+        factor = product / spread
+        if abs(factor) < min_scale:
+            factor = min_scale + 0.0j
+    shift = mean_y - factor * mean_x
+    result[0], result[1] = abs(factor), math.atan2(factor.imag, factor.real)
+    result[2], result[3] = shift.real, shift.imag
+    return result
+
+
+@njit(cache=True, nogil=True)
 def fit_pairs(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.ndarray,
               segment_counts_a: np.ndarray, first_points_a: np.ndarray, factor_a: complex,
               shift_a: complex, segments_b: np.ndarray, ends_b: np.ndarray,
@@ -317,24 +346,7 @@ def fit_pairs(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.nd
             source[at + m] = factor_a * za[m] + shift_a
             target[at + m] = zb[count - 1 - m] if flipped[p] else zb[m]
         at += count
-    mean_x = source.sum() / total
-    mean_y = target.sum() / total
-    spread = 0.0
-    product = 0.0 + 0.0j
-    for k in range(total):
-        centred_x = source[k] - mean_x
-        spread += centred_x.real * centred_x.real + centred_x.imag * centred_x.imag
-        product += np.conj(centred_x) * (target[k] - mean_y)
-    if spread <= DEGENERATE_SPREAD * max(1.0, abs(mean_x) ** 2) * total:
-        factor = 1.0 + 0.0j
-    else:
-        factor = product / spread
-        if abs(factor) < MIN_SCALE:
-            factor = MIN_SCALE + 0.0j
-    shift = mean_y - factor * mean_x
-    result[0], result[1] = abs(factor), math.atan2(factor.imag, factor.real)
-    result[2], result[3] = shift.real, shift.imag
-    return result
+    return similarity_of_samples(source, target, DEGENERATE_SPREAD, MIN_SCALE)
 
 
 @njit(cache=True, nogil=True)

@@ -9,23 +9,12 @@ import math
 
 import numpy as np
 import pytest
+from random_strokes import random_curve
 
 from dilight_review.engine import _guide_kernels, similarity
 from dilight_review.engine.distance import CurveSampler
 from dilight_review.engine.similarity import GuideMatching, match_guides
 from dilight_review.engine.types import Similarity
-
-
-def random_curve(rng: np.random.Generator, centre: np.ndarray, kind: str = "any") -> np.ndarray:
-    """A stroke ``(3n+1, 2)`` near ``centre``: ``kind`` "point" (one point), "still" (several
-    segments of zero length) or any (1–4 segments)."""
-    if kind == "point":
-        return centre[None, :].copy()
-    if kind == "still":
-        return np.repeat(centre[None, :], 3 * int(rng.integers(1, 3)) + 1, axis=0)
-    segments = int(rng.integers(1, 5))
-    steps = rng.normal(0.0, 15.0, (3 * segments, 2))
-    return centre + np.concatenate((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
 
 
 def random_guides(seed: int, low: int, high: int,

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from random_strokes import random_curve
 
 from dilight_review.engine import _curve_kernels, _warp_kernels, correspond
 from dilight_review.engine.bezier import CurveBatch
@@ -21,25 +22,13 @@ from dilight_review.engine.types import Similarity
 SIZES = [*range(0, 300), 511, 1000, 1023, 2049, 5000]
 
 
-def random_curve(rng: np.random.Generator, centre: np.ndarray, kind: str = "any") -> np.ndarray:
-    """A stroke ``(3n+1, 2)`` near ``centre``: ``kind`` "point" (one point), "still" (several
-    segments of zero length) or any (1–4 segments)."""
-    if kind == "point":
-        return centre[None, :].copy()
-    if kind == "still":
-        return np.repeat(centre[None, :], 3 * int(rng.integers(1, 3)) + 1, axis=0)
-    segments = int(rng.integers(1, 5))
-    steps = rng.normal(0.0, 12.0, (3 * segments, 2))
-    return centre + np.concatenate((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
-
-
 def random_layer(seed: int, count: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Key i's strokes and key j's: j's are i's moved by a similarity and a smooth bend, with
     noise, a few strokes dropped or added; some degenerate strokes."""
     rng = np.random.default_rng(seed)
     centres = rng.uniform(0.0, 300.0, (count, 2))
     kinds = rng.choice(["any", "any", "any", "point", "still"], count)
-    art_a = [random_curve(rng, centres[k], str(kinds[k])) for k in range(count)]
+    art_a = [random_curve(rng, centres[k], str(kinds[k]), step=12.0) for k in range(count)]
     angle, scale = rng.uniform(-0.4, 0.4), rng.uniform(0.8, 1.25)
     shift = rng.uniform(-40.0, 40.0, 2)
     rotation = scale * np.array([[math.cos(angle), -math.sin(angle)],
@@ -52,7 +41,7 @@ def random_layer(seed: int, count: int) -> tuple[list[np.ndarray], list[np.ndarr
         moved += 6.0 * np.sin(moved[:, ::-1] / 90.0) + rng.normal(0.0, 0.8, moved.shape)
         art_b.append(moved[::-1].copy() if rng.random() < 0.3 else moved)
     for _ in range(int(rng.integers(0, 3))):
-        art_b.append(random_curve(rng, rng.uniform(0.0, 300.0, 2)))
+        art_b.append(random_curve(rng, rng.uniform(0.0, 300.0, 2), step=12.0))
     order = rng.permutation(len(art_b))
     return art_a, [art_b[k] for k in order]
 
@@ -231,8 +220,8 @@ def test_art_iterations_are_the_python_ones(seed: int, count: int, bounded: bool
 @pytest.mark.parametrize("count_a, count_b", [(1, 1), (1, 2), (2, 1), (2, 2)])
 def test_tiny_layers(count_a: int, count_b: int) -> None:
     rng = np.random.default_rng(count_a * 10 + count_b)
-    art_a = [random_curve(rng, rng.uniform(0, 100, 2)) for _ in range(count_a)]
-    art_b = [random_curve(rng, rng.uniform(0, 100, 2), "point" if k else "any")
+    art_a = [random_curve(rng, rng.uniform(0, 100, 2), step=12.0) for _ in range(count_a)]
+    art_b = [random_curve(rng, rng.uniform(0, 100, 2), "point" if k else "any", step=12.0)
              for k in range(count_b)]
     fused = fused_run(correspond._art_iterations, "art_rounds", art_a, art_b, None, 0.5,
                       Similarity())
