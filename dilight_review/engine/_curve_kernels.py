@@ -247,6 +247,45 @@ def _level_table(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarr
 
 
 @njit(cache=True, nogil=True)
+def level_tables(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.ndarray,
+                 segment_counts_a: np.ndarray, first_points_a: np.ndarray,
+                 segments_b: np.ndarray, ends_b: np.ndarray, first_segment_b: np.ndarray,
+                 segment_counts_b: np.ndarray, first_points_b: np.ndarray,
+                 samples_per_segment: int,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every sample Eq. (1) takes of two curve sets, each curve at the count of every pair it
+    can be in: the segment counts that occur (at least 1) ``(L,)``, the level of each count
+    ``(max + 1,)``, both sides' curves at every level at or above their own (``(Na, L, n)``
+    and ``(Nb, L, n)``, ``n`` the largest level's count) and ``b``'s sample means at those
+    levels ``(Nb, L)``."""
+    own_a = np.maximum(segment_counts_a, 1)
+    own_b = np.maximum(segment_counts_b, 1)
+    present = np.zeros(max(own_a.max(), own_b.max()) + 1, dtype=np.bool_)
+    for k in range(own_a.shape[0]):
+        present[own_a[k]] = True
+    for k in range(own_b.shape[0]):
+        present[own_b[k]] = True
+    levels = np.flatnonzero(present)
+    level_of = np.zeros(present.shape[0], dtype=np.int64)
+    for level in range(levels.shape[0]):
+        level_of[levels[level]] = level
+    table_a = _level_table(segments_a, ends_a, first_segment_a, segment_counts_a,
+                           first_points_a, levels, samples_per_segment)
+    table_b = _level_table(segments_b, ends_b, first_segment_b, segment_counts_b,
+                           first_points_b, levels, samples_per_segment)
+    means_b = np.zeros((own_b.shape[0], levels.shape[0]), dtype=np.complex128)
+    for k in range(own_b.shape[0]):
+        for level in range(levels.shape[0]):
+            if levels[level] >= own_b[k]:
+                count = samples_per_segment * levels[level]
+                total = 0.0 + 0.0j
+                for m in range(count):
+                    total += table_b[k, level, m]
+                means_b[k, level] = total / count
+    return levels, level_of, table_a, table_b, means_b
+
+
+@njit(cache=True, nogil=True)
 def distance_matrix_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
                           first_segment_a: np.ndarray, segment_counts_a: np.ndarray,
                           first_points_a: np.ndarray, factors: np.ndarray, shifts: np.ndarray,
@@ -263,28 +302,9 @@ def distance_matrix_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
     placements = factors.shape[0]
     own_a = np.maximum(segment_counts_a, 1)
     own_b = np.maximum(segment_counts_b, 1)
-    present = np.zeros(max(own_a.max(), own_b.max()) + 1, dtype=np.bool_)
-    for k in range(count_a):
-        present[own_a[k]] = True
-    for k in range(count_b):
-        present[own_b[k]] = True
-    levels = np.flatnonzero(present)
-    level_of = np.zeros(present.shape[0], dtype=np.int64)
-    for level in range(levels.shape[0]):
-        level_of[levels[level]] = level
-    table_a = _level_table(segments_a, ends_a, first_segment_a, segment_counts_a,
-                           first_points_a, levels, samples_per_segment)
-    table_b = _level_table(segments_b, ends_b, first_segment_b, segment_counts_b,
-                           first_points_b, levels, samples_per_segment)
-    means_b = np.zeros((count_b, levels.shape[0]), dtype=np.complex128)
-    for k in range(count_b):
-        for level in range(levels.shape[0]):
-            if levels[level] >= own_b[k]:
-                count = samples_per_segment * levels[level]
-                total = 0.0 + 0.0j
-                for m in range(count):
-                    total += table_b[k, level, m]
-                means_b[k, level] = total / count
+    levels, level_of, table_a, table_b, means_b = level_tables(
+        segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a, segments_b,
+        ends_b, first_segment_b, segment_counts_b, first_points_b, samples_per_segment)
     distance = np.empty((placements, count_a, count_b))
     flipped = np.empty((placements, count_a, count_b), dtype=np.bool_)
     moved = np.empty((levels.shape[0], table_a.shape[2]), dtype=np.complex128)

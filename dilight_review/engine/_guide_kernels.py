@@ -207,31 +207,9 @@ def _level_tables(batch_a: _warp_kernels.Batch, batch_b: _warp_kernels.Batch,
     count ``(max + 1,)``, both sides' curves at every level at or above their own
     (``(Na, L, n)``, ``(Nb, L, n)``, ``n`` the largest level's count) and ``b``'s sample
     means at those levels ``(Nb, L)``."""
-    own_a = np.maximum(batch_a[3], 1)
-    own_b = np.maximum(batch_b[3], 1)
-    present = np.zeros(max(own_a.max(), own_b.max()) + 1, dtype=np.bool_)
-    for k in range(own_a.shape[0]):
-        present[own_a[k]] = True
-    for k in range(own_b.shape[0]):
-        present[own_b[k]] = True
-    levels = np.flatnonzero(present)
-    level_of = np.zeros(present.shape[0], dtype=np.int64)
-    for level in range(levels.shape[0]):
-        level_of[levels[level]] = level
-    table_a = _curve_kernels._level_table(batch_a[0], batch_a[1], batch_a[2], batch_a[3],
-                                          batch_a[4], levels, samples_per_segment)
-    table_b = _curve_kernels._level_table(batch_b[0], batch_b[1], batch_b[2], batch_b[3],
-                                          batch_b[4], levels, samples_per_segment)
-    means_b = np.zeros((own_b.shape[0], levels.shape[0]), dtype=np.complex128)
-    for k in range(own_b.shape[0]):
-        for level in range(levels.shape[0]):
-            if levels[level] >= own_b[k]:
-                count = samples_per_segment * levels[level]
-                total = 0.0 + 0.0j
-                for m in range(count):
-                    total += table_b[k, level, m]
-                means_b[k, level] = total / count
-    return levels, level_of, table_a, table_b, means_b
+    return _curve_kernels.level_tables(batch_a[0], batch_a[1], batch_a[2], batch_a[3],
+                                       batch_a[4], batch_b[0], batch_b[1], batch_b[2],
+                                       batch_b[3], batch_b[4], samples_per_segment)
 
 
 @njit(cache=True, nogil=True)
