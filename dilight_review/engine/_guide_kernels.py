@@ -23,6 +23,7 @@ change to any of them recompiles this module's kernels too.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -71,9 +72,10 @@ def absolutes(values: np.ndarray, rule: int) -> np.ndarray:
     return result
 
 
+@functools.cache
 def absolute_rule() -> int:
     """Which rule ``np.abs`` of complex arrays follows on this machine (compared on a fixed
-    set of values)."""
+    set of values, once per process)."""
     rng = np.random.default_rng(20240612)
     values = (rng.normal(size=256) + 1j * rng.normal(size=256)) * 10.0 ** rng.integers(
         -6, 6, 256)

@@ -325,9 +325,10 @@ def products(first: np.ndarray, second: np.ndarray, rule: int) -> np.ndarray:
     return result
 
 
+@functools.cache
 def product_rule() -> int:
     """Which rule numpy's complex multiplication follows on this machine (compared on a
-    fixed set of products)."""
+    fixed set of products, once per process)."""
     rng = np.random.default_rng(20240611)
     first = rng.normal(size=256) + 1j * rng.normal(size=256)
     second = rng.normal(size=256) + 1j * rng.normal(size=256)

@@ -138,13 +138,6 @@ def line_to_cubic(start: npt.ArrayLike, end: npt.ArrayLike) -> FloatArray:
     return np.array([p0, p0 + (p3 - p0) / 3.0, p0 + 2.0 * (p3 - p0) / 3.0, p3])
 
 
-def quadratic_to_cubic(start: npt.ArrayLike, control: npt.ArrayLike,
-                       end: npt.ArrayLike) -> FloatArray:
-    """Exact degree elevation of a quadratic Bézier to a cubic ``(4, 2)``."""
-    p0, q, p3 = (np.asarray(v, dtype=np.float64) for v in (start, control, end))
-    return np.array([p0, p0 + 2.0 * (q - p0) / 3.0, p3 + 2.0 * (q - p3) / 3.0, p3])
-
-
 def bounding_box(points: FloatArray) -> tuple[float, float, float, float]:
     """``(min_x, min_y, max_x, max_y)`` of the control points."""
     low, high = points.min(axis=0), points.max(axis=0)

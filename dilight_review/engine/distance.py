@@ -267,15 +267,21 @@ def distance_matrix(curves_a: Sequence[FloatArray] | CurveSampler,
                    sampler_b.complex_samples, np.maximum(sampler_b.segment_counts, 1))
 
 
+def fits_one_pass(sampler_a: CurveSampler, sampler_b: CurveSampler) -> bool:
+    """Whether both sides' samples at every count they take part in fit
+    :data:`MIXED_TABLE_ELEMENTS`, so that one compiled pass can compute their distances."""
+    levels = np.union1d(np.maximum(sampler_a.segment_counts, 1),
+                        np.maximum(sampler_b.segment_counts, 1))
+    table = (len(sampler_a) + len(sampler_b)) * levels.shape[0] * int(levels[-1])
+    return SAMPLES_PER_SEGMENT * table <= MIXED_TABLE_ELEMENTS
+
+
 def _mixed_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity],
                     sampler_b: CurveSampler) -> tuple[FloatArray, BoolArray] | None:
     """:func:`moved_distance_matrices` in one compiled pass, sampling each curve at every
     count it takes part in; ``None`` when those samples would exceed
     :data:`MIXED_TABLE_ELEMENTS` (the caller then groups pairs by count)."""
-    levels = np.union1d(np.maximum(sampler_a.segment_counts, 1),
-                        np.maximum(sampler_b.segment_counts, 1))
-    table = (len(sampler_a) + len(sampler_b)) * levels.shape[0] * int(levels[-1])
-    if SAMPLES_PER_SEGMENT * table > MIXED_TABLE_ELEMENTS:
+    if not fits_one_pass(sampler_a, sampler_b):
         return None
     batch_a, _, _ = sampler_a.placed_batch()
     batch_b, factor_b, shift_b = sampler_b.placed_batch()

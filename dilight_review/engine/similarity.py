@@ -32,7 +32,6 @@ minimises ``Σ |A(x_k) − y_k|²`` over all similarities without reflection.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -46,6 +45,7 @@ from dilight_review.engine.distance import (
     MIXED_TABLE_ELEMENTS,
     SAMPLES_PER_SEGMENT,
     CurveSampler,
+    fits_one_pass,
     moved_distance_matrices,
 )
 from dilight_review.engine.matching import match_dense
@@ -225,7 +225,7 @@ class _Solver:
             batch_a, _, _ = self.base_a.placed_batch()
             batch_b, factor_b, shift_b = self.sampler_b.placed_batch()
             movers = [self.base_a.moved(transform) for transform in missing]
-            if factor_b != 1.0 or shift_b != 0.0 or not self._small():
+            if factor_b != 1.0 or shift_b != 0.0 or not fits_one_pass(self.base_a, self.sampler_b):
                 self._solve_grouped(missing)
             else:
                 placements = [mover.placed_batch()[1:] for mover in movers]
@@ -244,13 +244,6 @@ class _Solver:
                         pairs, chosen, flips[h][rows[h], columns[h]], float(totals[h]),
                         distances[h], flips[h])
         return [self._solutions[transform] for transform in transforms]
-
-    def _small(self) -> bool:
-        """Whether both sides' samples at every count fit one compiled pass."""
-        levels = np.union1d(np.maximum(self.base_a.segment_counts, 1),
-                            np.maximum(self.sampler_b.segment_counts, 1))
-        table = (len(self.base_a) + len(self.sampler_b)) * levels.shape[0] * int(levels[-1])
-        return SAMPLES_PER_SEGMENT * table <= MIXED_TABLE_ELEMENTS
 
     def _solve_grouped(self, transforms: Sequence[Similarity]) -> None:
         """:meth:`solve_many` through the distance module and :func:`match_dense`."""
@@ -411,13 +404,6 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
     return _search_in_python(guides_a, guides_b, rotation_step_deg, search_limit, match_all)
 
 
-@functools.cache
-def _numpy_rules() -> tuple[int, int]:
-    """How numpy multiplies complex arrays and takes their moduli on this machine
-    (``_warp_kernels.product_rule``, ``_guide_kernels.absolute_rule``)."""
-    return _warp_kernels.product_rule(), _guide_kernels.absolute_rule()
-
-
 def _search_compiled(guides_a: list[FloatArray], guides_b: list[FloatArray],
                      rotation_step_deg: float, search_limit: int) -> GuideMatching | None:
     """:func:`match_guides` of non-empty guideline lists in one compiled call
@@ -425,7 +411,7 @@ def _search_compiled(guides_a: list[FloatArray], guides_b: list[FloatArray],
     ``None`` when the compiled search does not cover the curves."""
     if max(len(guides_a), len(guides_b)) > search_limit:
         return None
-    product_rule, absolute_rule = _numpy_rules()
+    product_rule, absolute_rule = _warp_kernels.product_rule(), _guide_kernels.absolute_rule()
     if (product_rule == _warp_kernels.UNKNOWN_PRODUCTS
             or absolute_rule == _guide_kernels.UNKNOWN_ABSOLUTE):
         return None

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from random_strokes import random_curve
 
-from dilight_review.engine import _guide_kernels, similarity
+from dilight_review.engine import _guide_kernels, _warp_kernels, similarity
 from dilight_review.engine.distance import CurveSampler
 from dilight_review.engine.similarity import GuideMatching, match_guides
 from dilight_review.engine.types import Similarity
@@ -147,7 +147,7 @@ def test_pair_hypotheses_are_numpys(seed: int) -> None:
         similarity._longest_first(sampler_a, similarity.SCORING_CURVES)]
     zb = sampler_b.complex_samples(similarity.HYPOTHESIS_SAMPLES)[
         similarity._longest_first(sampler_b, similarity.SCORING_CURVES)]
-    product_rule, absolute_rule = similarity._numpy_rules()
+    product_rule, absolute_rule = _warp_kernels.product_rule(), _guide_kernels.absolute_rule()
     factors, shifts = _guide_kernels.pair_hypotheses(
         za, zb, similarity.HYPOTHESIS_CURVES, similarity.DEGENERATE_SPREAD,
         similarity.MIN_SCALE, product_rule, absolute_rule)
