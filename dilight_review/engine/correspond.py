@@ -552,15 +552,10 @@ def automatic_threshold(matched: npt.ArrayLike, floor: float) -> float | None:
                                           MIN_CUT_FLOORS)[1])
 
 
-def _confidence(distance: float, alternative: float, floor: float) -> float:
-    if not math.isfinite(alternative):
-        return 1.0
-    value = (alternative - distance) / (alternative + floor) if alternative + floor > 0 else 0.0
-    return float(min(1.0, max(0.0, value)))
-
-
 def _confidences(distances: FloatArray, alternatives: FloatArray, floor: float) -> FloatArray:
-    """:func:`_confidence` of many pairs, ``(P,)``."""
+    """Confidence of each pair ``(P,)`` from its distance and its nearest rival's (module
+    docstring): the rival's lead over the pair relative to the rival plus the floor, in
+    [0, 1]; 1 without a rival."""
     spread = alternatives + floor
     with np.errstate(invalid="ignore", divide="ignore"):
         value = np.where(spread > 0, (alternatives - distances) / np.where(spread > 0, spread,
@@ -777,13 +772,13 @@ def _guide_matches(content_i: LayerKey, content_j: LayerKey, matching: GuideMatc
     rows = np.array([position_a[a] for a, _ in matching.pairs], dtype=np.intp)
     columns = np.array([position_b[b] for _, b in matching.pairs], dtype=np.intp)
     rivals = _alternatives_dense(matching.distance_matrix, rows, columns, ())
-    matches = []
-    for k, (a, b) in enumerate(matching.pairs):
-        matches.append(Match(content_i.guides[a].id, content_j.guides[b].id,
-                             float(matching.distances[k]),
-                             _confidence(float(matching.distances[k]), float(rivals[k]), floor),
-                             bool(matching.reversed[k])))
-    return tuple(matches)
+    distances = np.asarray(matching.distances, dtype=np.float64)
+    confidences = _confidences(distances, rivals, floor)
+    return tuple(Match(content_i.guides[a].id, content_j.guides[b].id, distance, confidence,
+                       back)
+                 for (a, b), distance, confidence, back in zip(
+                     matching.pairs, distances.tolist(), confidences.tolist(),
+                     np.asarray(matching.reversed, dtype=bool).tolist(), strict=True))
 
 
 def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
