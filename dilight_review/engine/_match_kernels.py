@@ -401,6 +401,24 @@ def match_allowed(costs: np.ndarray, allowed: np.ndarray) -> tuple[np.ndarray, n
 
 
 @njit(cache=True, nogil=True)
+def confidences(distances: np.ndarray, rivals: np.ndarray, floor: float) -> np.ndarray:
+    """Confidence of each pair from its distance and its nearest rival's ``(P,)`` each:
+    ``(rival − distance) / (rival + floor)`` clipped to [0, 1] (0 when ``rival + floor`` is
+    not positive; a NaN stays NaN, −0 stays −0, as ``np.clip`` leaves them), and 1 when the
+    rival is not finite: ``(P,)``."""
+    result = np.empty(distances.shape[0])
+    for k in range(distances.shape[0]):
+        rival = rivals[k]
+        if not math.isfinite(rival):
+            result[k] = 1.0
+            continue
+        spread = rival + floor
+        value = (rival - distances[k]) / spread if spread > 0.0 else 0.0
+        result[k] = 0.0 if value < 0.0 else (1.0 if value > 1.0 else value)
+    return result
+
+
+@njit(cache=True, nogil=True)
 def nearest_rivals(distance: np.ndarray, rows: np.ndarray, columns: np.ndarray) -> np.ndarray:
     """For each pair ``(rows[k], columns[k])`` of ``distance`` ``(Na, Nb)``, the smallest
     distance either of its curves has to another curve of the other side: ``(P,)``

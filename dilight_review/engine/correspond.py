@@ -556,11 +556,9 @@ def _confidences(distances: FloatArray, alternatives: FloatArray, floor: float) 
     """Confidence of each pair ``(P,)`` from its distance and its nearest rival's (module
     docstring): the rival's lead over the pair relative to the rival plus the floor, in
     [0, 1]; 1 without a rival."""
-    spread = alternatives + floor
-    with np.errstate(invalid="ignore", divide="ignore"):
-        value = np.where(spread > 0, (alternatives - distances) / np.where(spread > 0, spread,
-                                                                             1.0), 0.0)
-    return np.where(np.isfinite(alternatives), np.clip(value, 0.0, 1.0), 1.0)
+    return _match_kernels.confidences(np.ascontiguousarray(distances, dtype=np.float64),
+                                      np.ascontiguousarray(alternatives, dtype=np.float64),
+                                      float(floor))
 
 
 def _alternatives_dense(distance: FloatArray, rows: IntArray, columns: IntArray,

@@ -208,3 +208,36 @@ def test_thresholded_matching_is_the_same_compiled_or_not(rows: int, columns: in
     general = match_dense(cost, allowed, forbidden=[(-1, -1)])
     assert fast.pairs() == general.pairs()
     assert not fast.forced.any()
+
+
+def numpy_confidences(distances: np.ndarray, rivals: np.ndarray, floor: float) -> np.ndarray:
+    """The confidence rule as array operations: the rival's lead over the pair relative to
+    the rival plus the floor, clipped to [0, 1]; 1 without a finite rival."""
+    spread = rivals + floor
+    with np.errstate(invalid="ignore", divide="ignore"):
+        value = np.where(spread > 0, (rivals - distances) / np.where(spread > 0, spread, 1.0),
+                         0.0)
+    return np.where(np.isfinite(rivals), np.clip(value, 0.0, 1.0), 1.0)
+
+
+distance_values = st.one_of(st.floats(0.0, 1e6), st.sampled_from(
+    [0.0, -0.0, np.inf, np.nan, 1e-300, 5e-324]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(distance_values, distance_values), max_size=12),
+       st.one_of(st.floats(0.0, 1e3), st.sampled_from([0.0, 1e-12, np.nan])))
+def test_compiled_confidences_are_the_array_rule_bit_for_bit(
+        pairs: list[tuple[float, float]], floor: float) -> None:
+    distances = np.array([d for d, _ in pairs], dtype=np.float64)
+    rivals = np.array([r for _, r in pairs], dtype=np.float64)
+    compiled = _match_kernels.confidences(distances, rivals, floor)
+    expected = numpy_confidences(distances, rivals, floor)
+    assert np.array_equal(compiled, expected, equal_nan=True)
+    assert np.array_equal(np.signbit(compiled), np.signbit(expected))
+
+
+def test_confidence_is_the_rival_s_lead_and_one_without_a_rival() -> None:
+    distances = np.array([1.0, 1.0, 3.0, 2.0])
+    rivals = np.array([3.0, np.inf, 1.0, 2.0])
+    assert _match_kernels.confidences(distances, rivals, 1.0).tolist() == [0.5, 1.0, 0.0, 0.0]
