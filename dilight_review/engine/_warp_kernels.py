@@ -126,13 +126,6 @@ def flatten_small_layer(limit: int, art_a: Sequence[FloatArray], art_b: Sequence
     return result
 
 
-def split(flat: FloatArray, segment_counts: IntArray) -> list[FloatArray]:
-    """:func:`flatten` undone: ``(3n_k + 1, 2)`` views of ``flat``, one per curve."""
-    ends = np.cumsum(3 * segment_counts + 1).tolist()
-    starts = [0, *ends[:-1]]
-    return [flat[start:end] for start, end in zip(starts, ends, strict=True)]
-
-
 # numpy's arithmetic, step by step ------------------------------------------------------------
 
 

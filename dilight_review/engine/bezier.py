@@ -224,6 +224,22 @@ class CurveBatch:
             self._first_segment = np.zeros(0, dtype=np.intp)
             self.first_points, self.lengths = np.zeros((0, 2)), np.zeros(0)
 
+    @classmethod
+    def from_flat(cls, flat: FloatArray, segment_counts: npt.NDArray[np.intp]) -> CurveBatch:
+        """The batch of curves already stacked: ``flat`` ``(P, 2)`` float64 control points,
+        curve ``k`` the next ``3·segment_counts[k] + 1`` rows (``segment_counts`` ``(N,)``)."""
+        batch = cls.__new__(cls)
+        batch.size = int(segment_counts.shape[0])
+        batch.segment_counts = np.asarray(segment_counts, dtype=np.intp)
+        if batch.size:
+            (batch._segments, batch._ends, batch._first_segment, batch.first_points,
+             batch.lengths) = _curve_kernels.flatten_curves(flat, batch.segment_counts)
+        else:
+            batch._segments, batch._ends = np.zeros((0, 4, 2)), np.zeros(0)
+            batch._first_segment = np.zeros(0, dtype=np.intp)
+            batch.first_points, batch.lengths = np.zeros((0, 2)), np.zeros(0)
+        return batch
+
     def flattened(self) -> tuple[FloatArray, FloatArray, npt.NDArray[np.intp],
                                  npt.NDArray[np.intp], FloatArray]:
         """The batch as the compiled kernels take it: segments ``(S, 4, 2)``, the global

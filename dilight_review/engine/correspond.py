@@ -230,7 +230,8 @@ class PreparedLayer:
             to fit it on.
         guides: the guideline matches (distances after A).
         guides_from_art: whether the final art stood in for guidelines.
-        warped_a: key i's final art carried by M∘A∘A_p, control points ``(3m+1, 2)``.
+        warped_a: key i's final art carried by M∘A∘A_p, control points ``(3m+1, 2)``
+            (read from ``sampler_a``).
         sampler_a: samples of ``warped_a``.
         sampler_b: samples of key j's final art.
         floor: the distance floor ``f``, canvas units.
@@ -258,7 +259,6 @@ class PreparedLayer:
     warp: PointMap | None
     guides: tuple[Match, ...]
     guides_from_art: bool
-    warped_a: list[FloatArray]
     sampler_a: CurveSampler
     sampler_b: CurveSampler
     floor: float
@@ -280,6 +280,11 @@ class PreparedLayer:
     def scene(self) -> Scene | None:
         """The scene it was computed from, ``None`` once that scene is gone."""
         return self.scene_ref()
+
+    @property
+    def warped_a(self) -> list[FloatArray]:
+        """Key i's final art carried by M∘A∘A_p, control points ``(3m+1, 2)`` per curve."""
+        return self.sampler_a.curves
 
     @property
     def sparse(self) -> bool:
@@ -654,8 +659,8 @@ def _art_iterations(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
             similarity if fitted == similarity else fitted,
             MFFDWarp((origin_x, origin_y), spacing, control, levels, residual)
             if has_warp else None,
-            CurveSampler(_warp_kernels.split(carried, carried_counts)) if settled else None,
-            CurveSampler(art_b))
+            CurveSampler.from_flat(carried, carried_counts) if settled else None,
+            CurveSampler.from_flat(art_b_flat, counts_b))
     warp: MFFDWarp | None = None
     probe = _probe_subset(len(art_a))
     whole = len(probe) == len(art_a)
@@ -858,9 +863,8 @@ def _guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
             _COUNT_STEP, MAX_MFFD_SAMPLES_PER_CURVE)
         warp = MFFDWarp((origin_x, origin_y), spacing, control, levels, residual
                         ) if has_warp else None
-        return _Alignment(similarity, warp, CurveSampler(
-            _warp_kernels.split(carried, carried_counts)) if settled else None,
-                          CurveSampler(art_b))
+        return _Alignment(similarity, warp, CurveSampler.from_flat(carried, carried_counts)
+                          if settled else None, CurveSampler.from_flat(art_b_flat, counts_b))
     moved_guides = move_curves(guides_a, similarity)
     domain = _union_bounds(drawing_bounds, _bounds(move_curves(art_a, similarity)))
     guide_source, guide_target = _dense_pair_samples(
@@ -928,7 +932,6 @@ def _art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Laye
         carried = (CurveSampler(art).moved(full) if warp is None
                    else CurveSampler(_carry(art, full, warp)))
     sampler_a = carried
-    warped_a = sampler_a.curves
     if sampler_b is None:
         sampler_b = CurveSampler([curve.points for curve in content_j.curves])
     prepared = PreparedLayer(
@@ -938,7 +941,7 @@ def _art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Laye
         ids_b=tuple(curve.id for curve in content_j.curves),
         regions_a=content_i.regions, regions_b=content_j.regions,
         similarity=similarity, parent_similarity=parent_similarity, warp=warp,
-        guides=guide_matches, guides_from_art=from_art, warped_a=warped_a,
+        guides=guide_matches, guides_from_art=from_art,
         sampler_a=sampler_a, sampler_b=sampler_b, floor=floor)
     count_a, count_b = len(sampler_a), len(sampler_b)
     if count_a == 0 or count_b == 0:
@@ -1113,7 +1116,7 @@ def _prepared_size(prepared: PreparedLayer) -> int:
                                         candidates.centroids_a))
     for sampler in (prepared.sampler_a, prepared.sampler_b):
         total += sampler.nbytes()
-    total += sum(points.nbytes for points in prepared.warped_a)
+    total += prepared.sampler_a.points_nbytes()
     return total
 
 

@@ -82,6 +82,7 @@ class CurveSampler:
         #: segment count of each curve, shape ``(N,)``.
         self.segment_counts: IntArray = np.array(
             [segment_count(points) for points in self._curves], dtype=np.intp)
+        self._flat: FloatArray | None = None
         self._base: CurveSampler | None = None
         self._transform: Similarity | None = None
         self._complex_cache: dict[int, ComplexArray] = {}
@@ -89,12 +90,35 @@ class CurveSampler:
         self._centroids: FloatArray | None = None
         self._tree: cKDTree | None = None
 
+    @classmethod
+    def from_flat(cls, flat: FloatArray, segment_counts: IntArray) -> CurveSampler:
+        """The sampler of curves already stacked: ``flat`` ``(P, 2)`` float64 control
+        points, curve ``k`` the next ``3·segment_counts[k] + 1`` rows (``segment_counts``
+        ``(N,)``). Its batch is built from ``flat`` as it is; the per-curve arrays are views
+        of it, made when first asked for."""
+        sampler = cls.__new__(cls)
+        sampler._curves = None
+        sampler._flat = flat
+        sampler.segment_counts = np.asarray(segment_counts, dtype=np.intp)
+        sampler._base = None
+        sampler._transform = None
+        sampler._complex_cache = {}
+        sampler._batch = None
+        sampler._centroids = None
+        sampler._tree = None
+        return sampler
+
     @property
     def curves(self) -> list[FloatArray]:
         """Control points of each curve, ``(3n+1, 2)`` arrays (moved ones made on demand)."""
         if self._curves is None:
-            assert self._base is not None and self._transform is not None
-            self._curves = [self._transform.apply(points) for points in self._base.curves]
+            if self._flat is not None:
+                ends = np.cumsum(3 * self.segment_counts + 1).tolist()
+                self._curves = [self._flat[start:end]
+                                for start, end in zip([0, *ends][:-1], ends, strict=True)]
+            else:
+                assert self._base is not None and self._transform is not None
+                self._curves = [self._transform.apply(points) for points in self._base.curves]
         return self._curves
 
     def tree(self) -> cKDTree:
@@ -109,6 +133,7 @@ class CurveSampler:
         combined = transform if self._transform is None else transform.compose(self._transform)
         moved = CurveSampler.__new__(CurveSampler)
         moved._curves = None
+        moved._flat = None
         moved.segment_counts = base.segment_counts
         moved._base, moved._transform = base, combined
         moved._complex_cache = {}
@@ -124,6 +149,16 @@ class CurveSampler:
         """Bytes of the cached samples."""
         return sum(values.nbytes for values in self._complex_cache.values())
 
+    def points_nbytes(self) -> int:
+        """Bytes of the curves' control points (those of a moved sampler counted as if
+        made)."""
+        if self._flat is not None:
+            return int(self._flat.nbytes)
+        if self._curves is not None:
+            return sum(points.nbytes for points in self._curves)
+        assert self._base is not None
+        return self._base.points_nbytes()
+
     def samples(self, count: int) -> FloatArray:
         """Every curve sampled at ``count`` points, shape ``(N, count, 2)``."""
         values = self.complex_samples(count)
@@ -138,9 +173,7 @@ class CurveSampler:
                 factor = move.scale * complex(math.cos(move.angle), math.sin(move.angle))
                 cached = factor * self._base.complex_samples(count) + complex(move.tx, move.ty)
             else:
-                if self._batch is None:
-                    self._batch = CurveBatch(self.curves)
-                cached = self._batch.sample_complex(count)
+                cached = self._own_batch().sample_complex(count)
             self._complex_cache[count] = cached
         return cached
 
@@ -152,17 +185,20 @@ class CurveSampler:
             move = self._transform
             factor = move.scale * complex(math.cos(move.angle), math.sin(move.angle))
             return batch, factor, complex(move.tx, move.ty)
+        return self._own_batch(), 1.0 + 0.0j, 0.0j
+
+    def _own_batch(self) -> CurveBatch:
+        """The batch of this sampler's own curves (built once)."""
         if self._batch is None:
-            self._batch = CurveBatch(self.curves)
-        return self._batch, 1.0 + 0.0j, 0.0j
+            self._batch = (CurveBatch.from_flat(self._flat, self.segment_counts)
+                           if self._flat is not None else CurveBatch(self.curves))
+        return self._batch
 
     def lengths(self) -> FloatArray:
         """Arc length of each curve, shape ``(N,)``, canvas units (0 for a one-point curve)."""
         if self._base is not None and self._transform is not None:
             return self._transform.scale * self._base.lengths()
-        if self._batch is None:
-            self._batch = CurveBatch(self.curves)
-        return self._batch.lengths
+        return self._own_batch().lengths
 
     def centroids(self) -> FloatArray:
         """Each curve's sample mean, shape ``(N, 2)`` (cached): the mean of ``m`` uniform

@@ -129,6 +129,26 @@ def test_batched_sampling_equals_one_curve_at_a_time(batch: list[np.ndarray],
                                rtol=0, atol=1e-9)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.lists(curves(max_segments=6), max_size=8), st.lists(curves(), min_size=1, max_size=4))
+def test_a_sampler_of_stacked_curves_is_the_sampler_of_the_list(
+        batch: list[np.ndarray], others: list[np.ndarray]) -> None:
+    counts = np.array([(len(points) - 1) // 3 for points in batch], dtype=np.intp)
+    flat = np.concatenate(batch) if batch else np.zeros((0, 2))
+    stacked, listed = CurveSampler.from_flat(flat, counts), CurveSampler(batch)
+    assert len(stacked) == len(batch)
+    assert all(np.array_equal(a, b) for a, b in zip(stacked.curves, batch, strict=True))
+    assert stacked.points_nbytes() == listed.points_nbytes()
+    if batch:
+        assert np.array_equal(stacked.samples(7), listed.samples(7))
+        assert np.array_equal(stacked.centroids(), listed.centroids())
+        assert np.array_equal(stacked.lengths(), listed.lengths())
+        move = Similarity(1.5, 0.3, 4.0, -2.0)
+        for a, b in zip(distance_matrix(stacked.moved(move), others),
+                        distance_matrix(listed.moved(move), others), strict=True):
+            assert np.array_equal(a, b)
+
+
 def test_a_moved_sampler_samples_the_moved_curves() -> None:
     rng = np.random.default_rng(6)
     batch = [rng.normal(size=(3 * k + 1, 2)) * 40 for k in (1, 2, 5)]

@@ -238,5 +238,5 @@ def test_malformed_curves_take_the_python_steps() -> None:
                                              [np.zeros((4, 2))]) is None
     flat = _warp_kernels.flatten_small_layer(200, [np.zeros((4, 2))], [np.ones((1, 2))])
     assert flat is not None
-    parts = _warp_kernels.split(*flat[0])
+    parts = CurveSampler.from_flat(*flat[0]).curves
     assert len(parts) == 1 and parts[0].shape == (4, 2)
