@@ -258,14 +258,14 @@ def test_killed_export_leaves_whole_frames_and_a_rerun_completes_it(tmp_path: Pa
         if done >= len(reference) - 1:
             break
         # kill once a few more frames are out, a moment after the last one appeared
-        target = rng.randint(done + 1, min(done + 4, len(reference) - 1))
+        target = rng.randint(done + 1, min(done + 3, len(reference) - 1))
         process = start(export_args(kind, f"out/f.####.{kind}", disk), work)
         deadline = time.monotonic() + 120
         while process.poll() is None and time.monotonic() < deadline:
             if out.exists() and len(list(out.glob(glob))) >= target:
                 break
             time.sleep(0.002)
-        time.sleep(rng.uniform(0.0, 0.03))
+        time.sleep(rng.uniform(0.0, 0.004))  # an SVG frame takes a few milliseconds
         _, err = kill(process)
         if process.returncode == 0:
             break  # it finished before the kill
