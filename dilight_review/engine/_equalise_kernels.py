@@ -589,3 +589,36 @@ def sample_points(control, segment, u):
             out[m, d] = (b0 * control[s, 0, d] + b1 * control[s, 1, d]
                          + b2 * control[s, 2, d] + b3 * control[s, 3, d])
     return out
+
+
+@njit(cache=True)
+def gather_curves(xy, starts, sizes, members):
+    """The samples of curves ``members`` ``(M,)`` one after the other: ``(Σ sizes, 2)``
+    (curve ``c`` is rows ``starts[c]`` to ``starts[c] + sizes[c]`` of ``xy`` ``(K, 2)``)."""
+    total = 0
+    for c in members:
+        total += sizes[c]
+    out = np.empty((total, 2))
+    row = 0
+    for c in members:
+        for k in range(starts[c], starts[c] + sizes[c]):
+            out[row, 0] = xy[k, 0]
+            out[row, 1] = xy[k, 1]
+            row += 1
+    return out
+
+
+@njit(cache=True)
+def scatter_finite_curves(xy, moved, starts, sizes, members):
+    """:func:`gather_curves` undone: ``moved`` ``(Σ sizes, 2)`` written back into ``xy``
+    ``(K, 2)`` when every value is finite; returns whether it was."""
+    for row in range(moved.shape[0]):
+        if not (math.isfinite(moved[row, 0]) and math.isfinite(moved[row, 1])):
+            return False
+    row = 0
+    for c in members:
+        for k in range(starts[c], starts[c] + sizes[c]):
+            xy[k, 0] = moved[row, 0]
+            xy[k, 1] = moved[row, 1]
+            row += 1
+    return True

@@ -40,8 +40,10 @@ import numpy.typing as npt
 
 from dilight_review.engine._equalise_kernels import (
     cut_curves,
+    gather_curves,
     sample_layout,
     sample_points,
+    scatter_finite_curves,
     solve_pairs,
     stacked_segments,
 )
@@ -101,6 +103,15 @@ class EqualisedPair:
     b_reversed: bool = False
 
 
+def _equalised_pair(a: FloatArray, b: FloatArray, b_reversed: bool) -> EqualisedPair:
+    """``EqualisedPair(a, b, b_reversed)``, its fields written straight into its
+    ``__dict__`` (a frozen dataclass's ``__init__`` sets each through
+    ``object.__setattr__``, several times slower)."""
+    pair: EqualisedPair = object.__new__(EqualisedPair)
+    pair.__dict__.update(a=a, b=b, b_reversed=b_reversed)
+    return pair
+
+
 @dataclass
 class _SampleSet:
     """Samples of many curves, stacked curve after curve (see :func:`_sample_many`).
@@ -116,6 +127,7 @@ class _SampleSet:
         xy: sample points ``(K, 2)``.
         starts: index of each curve's first sample, ``(C,)``.
         sizes: samples per curve, ``(C,)``.
+        segment_counts: segments per curve, ``(C,)``.
     """
 
     control: FloatArray
@@ -127,13 +139,7 @@ class _SampleSet:
     xy: FloatArray
     starts: IntArray
     sizes: IntArray
-
-
-def _ranges(starts: IntArray, sizes: IntArray) -> IntArray:
-    """``starts[k] + 0 … sizes[k] − 1`` for every ``k``, concatenated: ``(Σ sizes,)``."""
-    owner = np.repeat(np.arange(sizes.shape[0]), sizes)
-    first = np.cumsum(sizes) - sizes
-    return starts[owner] + np.arange(owner.shape[0]) - first[owner]
+    segment_counts: IntArray
 
 
 def segment_count(points: FloatArray) -> int:
@@ -201,7 +207,7 @@ def _sample_many(curves: Sequence[FloatArray], counts: Sequence[int],
         ENDPOINT_SNAP)
     xy = sample_points(control, segment, u)
     return _SampleSet(control, first_segment, breaks, first_segment + np.arange(size), params,
-                      is_end, xy, np.cumsum(sizes) - sizes, sizes)
+                      is_end, xy, np.cumsum(sizes) - sizes, sizes, per_curve)
 
 
 def _lerp(points: FloatArray, u: FloatArray) -> FloatArray:
@@ -319,25 +325,21 @@ def align_loops(a: FloatArray, b: FloatArray,
     return loop_a, restart_loop(loop_b, shift_f / count), False
 
 
-def _warped_samples(samples: _SampleSet, maps: Sequence[PointMap | None]) -> FloatArray:
-    """All samples ``(K, 2)`` with each pair's ``a`` (curve ``2p``) moved by its map ``maps[p]``
-    (one call per distinct map); an unusable result (wrong shape, not finite) leaves that
-    map's samples as they were."""
-    out = samples.xy
-    groups: dict[int, tuple[PointMap, list[int]]] = {}
-    for index, point_map in enumerate(maps):
-        if point_map is not None:
-            groups.setdefault(id(point_map), (point_map, []))[1].append(index)
-    if groups:
-        out = samples.xy.copy()
-    for point_map, members in groups.values():
+def _warped_samples(samples: _SampleSet,
+                    groups: Sequence[tuple[PointMap, list[int]]]) -> FloatArray:
+    """All samples ``(K, 2)`` with each pair's ``a`` (curve ``2p``) moved by its map: one
+    call per ``(map, pairs)`` group; an unusable result (wrong shape, not finite) leaves
+    that map's samples as they were."""
+    if not groups:
+        return samples.xy
+    out = samples.xy.copy()
+    for point_map, members in groups:
         curves = 2 * np.asarray(members, dtype=np.intp)
-        rows = _ranges(samples.starts[curves], samples.sizes[curves])
-        stacked = samples.xy[rows]
+        stacked = gather_curves(samples.xy, samples.starts, samples.sizes, curves)
         moved = np.asarray(point_map(stacked), dtype=np.float64)
-        if moved.shape != stacked.shape or not bool(np.all(np.isfinite(moved))):
-            continue
-        out[rows] = moved
+        if moved.shape == stacked.shape:
+            scatter_finite_curves(out, np.ascontiguousarray(moved), samples.starts,
+                                  samples.sizes, curves)
     return out
 
 
@@ -365,40 +367,55 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
         raise ValueError(f"{len(pairs)} pairs but {len(flags)} closed flags and "
                          f"{len(maps)} warps")
     results: list[EqualisedPair | None] = [None] * len(pairs)
-    staged: list[tuple[int, FloatArray, FloatArray, int, bool, bool, tuple[int, int]]] = []
+    staged: list[tuple[int, bool]] = []  # (index, b reversed) of the pairs solved together
+    curves: list[FloatArray] = []  # a, b of each staged pair
+    sample_counts: list[int] = []
+    segment_counts: list[int] = []
+    closed_staged: list[bool] = []
+    groups: dict[int, tuple[PointMap, list[int]]] = {}
     for index, ((a_in, b_in), is_closed) in enumerate(zip(pairs, flags, strict=True)):
         a, b = np.asarray(a_in, dtype=np.float64), np.asarray(b_in, dtype=np.float64)
         if a.ndim != 2 or b.ndim != 2 or a.shape[1] != 2 or b.shape[1] != 2:
             raise ValueError(f"curves must be (3n+1, 2) arrays, got {a.shape} and {b.shape}")
         b_reversed = False
-        if is_closed and segment_count(a) > 0 and segment_count(b) > 0:
+        count_a, count_b = (a.shape[0] - 1) // 3, (b.shape[0] - 1) // 3
+        if is_closed and count_a > 0 and count_b > 0:
             a, b, b_reversed = align_loops(a, b, maps[index])
-        count_a, count_b = segment_count(a), segment_count(b)
+            count_a, count_b = segment_count(a), segment_count(b)
         if count_a == 0 or count_b == 0:
             longest = max(count_a, count_b)
             results[index] = EqualisedPair(
                 a.copy() if count_a == longest else point_curve(a[0], longest),
                 b.copy() if count_b == longest else point_curve(b[0], longest), b_reversed)
             continue
-        staged.append((index, a, b, SAMPLES_PER_SEGMENT * max(count_a, count_b), is_closed,
-                       b_reversed, (count_a, count_b)))
+        point_map = maps[index]
+        if point_map is not None:
+            groups.setdefault(id(point_map), (point_map, []))[1].append(len(staged))
+        staged.append((index, b_reversed))
+        curves.append(a)
+        curves.append(b)
+        count = SAMPLES_PER_SEGMENT * (count_a if count_a > count_b else count_b)
+        sample_counts.append(count)
+        sample_counts.append(count)
+        segment_counts.append(count_a)
+        segment_counts.append(count_b)
+        closed_staged.append(is_closed)
     if not staged:
         return [result for result in results if result is not None]
-    samples = _sample_many([curve for entry in staged for curve in (entry[1], entry[2])],
-                           [entry[3] for entry in staged for _ in range(2)],
-                           [count for entry in staged for count in entry[6]])
-    xy = _warped_samples(samples, [maps[entry[0]] for entry in staged])
+    samples = _sample_many(curves, sample_counts, segment_counts)
+    xy = _warped_samples(samples, list(groups.values()))
     cut_params, node_counts = solve_pairs(
         np.ascontiguousarray(xy), samples.starts, samples.sizes,
-        np.array([entry[4] for entry in staged], dtype=np.bool_), samples.is_end,
-        samples.params, _WORK_CONSTANTS)
-    segment_counts = np.diff(samples.first_segment, append=samples.control.shape[0])
-    points, offsets = cut_curves(samples.control, samples.first_segment, segment_counts,
-                                 samples.breaks, samples.break_offsets, cut_params, node_counts)
+        np.array(closed_staged, dtype=np.bool_), samples.is_end, samples.params,
+        _WORK_CONSTANTS)
+    points, offsets = cut_curves(samples.control, samples.first_segment,
+                                 samples.segment_counts, samples.breaks,
+                                 samples.break_offsets, cut_params, node_counts)
     bounds = offsets.tolist()
-    for n, (index, _, _, _, _, b_reversed, _) in enumerate(staged):
-        results[index] = EqualisedPair(points[bounds[2 * n]:bounds[2 * n + 1]],
-                                       points[bounds[2 * n + 1]:bounds[2 * n + 2]], b_reversed)
+    for n, (index, b_reversed) in enumerate(staged):
+        results[index] = _equalised_pair(points[bounds[2 * n]:bounds[2 * n + 1]],
+                                         points[bounds[2 * n + 1]:bounds[2 * n + 2]],
+                                         b_reversed)
     return [result for result in results if result is not None]
 
 

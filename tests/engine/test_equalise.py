@@ -125,6 +125,32 @@ def test_many_equals_one_by_one() -> None:
         assert np.array_equal(result.b, alone_b)
 
 
+def test_many_with_several_warps_equals_one_by_one_with_each_pair_s_warp() -> None:
+    rng = np.random.default_rng(11)
+    curves = [np.cumsum(rng.normal(size=(3 * int(rng.integers(1, 7)) + 1, 2)), axis=0)
+              for _ in range(20)]
+    pairs = [(curves[2 * k], curves[2 * k + 1]) for k in range(10)]
+
+    def bend(points: np.ndarray) -> np.ndarray:
+        return points + 0.3 * np.sin(points[:, ::-1])
+
+    def slide(points: np.ndarray) -> np.ndarray:
+        return points * 1.2 + 0.5
+
+    def broken(points: np.ndarray) -> np.ndarray:
+        return np.where(points > 0.0, np.inf, points)
+
+    def wrong_shape(points: np.ndarray) -> np.ndarray:
+        return points[:-1]
+
+    warps = [bend, None, slide, bend, broken, wrong_shape, slide, None, bend, broken]
+    together = equalise_many(pairs, warps=warps)
+    for (first, second), warp, result in zip(pairs, warps, together, strict=True):
+        alone_a, alone_b = equalise(first, second, warp=warp)
+        assert np.array_equal(result.a, alone_a)
+        assert np.array_equal(result.b, alone_b)
+
+
 def test_cut_between_is_exact_at_segment_ends() -> None:
     curve = np.array([[0, 0], [1, 2], [3, 2], [4, 0], [5, -2], [7, -2], [8, 0]], dtype=float)
     breaks = parameter_breaks(curve)
