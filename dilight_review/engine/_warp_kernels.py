@@ -100,11 +100,13 @@ class RoundSettings(NamedTuple):
 def flatten(curves: Sequence[FloatArray]) -> tuple[FloatArray, IntArray] | None:
     """Curves as ``flat`` ``(P, 2)`` float64 control points and segment counts ``(N,)``;
     ``None`` when one is not a ``(3n+1, 2)`` array."""
-    counts = np.empty(len(curves), dtype=np.int64)
-    for k, points in enumerate(curves):
-        if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] % 3 != 1:
+    rows = []
+    for points in curves:
+        shape = points.shape
+        if len(shape) != 2 or shape[1] != 2 or shape[0] % 3 != 1:
             return None
-        counts[k] = points.shape[0] // 3
+        rows.append(shape[0])
+    counts = np.array(rows, dtype=np.int64) // 3
     if not curves:
         return np.zeros((0, 2)), counts
     return np.concatenate(curves).astype(np.float64, copy=False), counts

@@ -441,8 +441,11 @@ def _distance_floor(content_i: LayerKey, content_j: LayerKey) -> float:
     """The distance floor ``f``: :data:`DISTANCE_FLOOR_FRACTION` of the diagonal of both
     keys' drawings of the layer (guidelines and final art, as drawn), canvas units."""
     box = _union_bounds(*_key_boxes(content_i), *_key_boxes(content_j))
-    extent = 0.0 if box is None else float(np.linalg.norm(
-        np.array([box[2] - box[0], box[3] - box[1]])))
+    if box is None:
+        extent = 0.0
+    else:  # the Euclidean norm as np.linalg.norm takes it: the root of the dot product
+        sides = np.array([box[2] - box[0], box[3] - box[1]])
+        extent = math.sqrt(float(np.dot(sides, sides)))
     return DISTANCE_FLOOR_FRACTION * max(extent, 1e-12)
 
 

@@ -306,9 +306,10 @@ def distance_matrix(curves_a: Sequence[FloatArray] | CurveSampler,
 def fits_one_pass(sampler_a: CurveSampler, sampler_b: CurveSampler) -> bool:
     """Whether both sides' samples at every count they take part in fit
     :data:`MIXED_TABLE_ELEMENTS`, so that one compiled pass can compute their distances."""
-    levels = np.union1d(np.maximum(sampler_a.segment_counts, 1),
-                        np.maximum(sampler_b.segment_counts, 1))
-    table = (len(sampler_a) + len(sampler_b)) * levels.shape[0] * int(levels[-1])
+    levels = {count if count > 1 else 1
+              for counts in (sampler_a.segment_counts, sampler_b.segment_counts)
+              for count in counts.tolist()}
+    table = (len(sampler_a) + len(sampler_b)) * len(levels) * max(levels, default=1)
     return SAMPLES_PER_SEGMENT * table <= MIXED_TABLE_ELEMENTS
 
 
