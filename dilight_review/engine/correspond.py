@@ -109,6 +109,7 @@ from dilight_review.engine.types import (
     PointMap,
     RegionMatch,
     Similarity,
+    filled,
 )
 from dilight_review.scene.model import Curve, LayerKey, Region, Scene
 from dilight_review.scene.project import Fix, Project
@@ -1072,8 +1073,9 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
                            _confidences(values, np.asarray(rivals), prepared.floor))
     ids_a, ids_b = prepared.ids_a, prepared.ids_b
     rows, columns = assignment.rows.tolist(), assignment.columns.tolist()
-    matches = [Match(ids_a[row], ids_b[column], value, confidence, back,
-                     "forced" if is_forced else "auto")
+    matches = [filled(Match, {"a": ids_a[row], "b": ids_b[column], "distance": value,
+                              "confidence": confidence, "reversed": back,
+                              "source": "forced" if is_forced else "auto"})
                for row, column, value, confidence, back, is_forced in zip(
                    rows, columns, values.tolist(), confidences.tolist(),
                    orientation.tolist(), assignment.forced.tolist(), strict=True)]

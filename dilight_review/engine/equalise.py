@@ -55,7 +55,7 @@ from dilight_review.engine.bezier import (
     segment_lengths_many,
     split_segment,
 )
-from dilight_review.engine.types import PointMap
+from dilight_review.engine.types import PointMap, filled
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -101,15 +101,6 @@ class EqualisedPair:
     a: FloatArray
     b: FloatArray
     b_reversed: bool = False
-
-
-def _equalised_pair(a: FloatArray, b: FloatArray, b_reversed: bool) -> EqualisedPair:
-    """``EqualisedPair(a, b, b_reversed)``, its fields written straight into its
-    ``__dict__`` (a frozen dataclass's ``__init__`` sets each through
-    ``object.__setattr__``, several times slower)."""
-    pair: EqualisedPair = object.__new__(EqualisedPair)
-    pair.__dict__.update(a=a, b=b, b_reversed=b_reversed)
-    return pair
 
 
 @dataclass
@@ -413,9 +404,9 @@ def equalise_many(pairs: Sequence[tuple[FloatArray, FloatArray]],
                                  samples.break_offsets, cut_params, node_counts)
     bounds = offsets.tolist()
     for n, (index, b_reversed) in enumerate(staged):
-        results[index] = _equalised_pair(points[bounds[2 * n]:bounds[2 * n + 1]],
-                                         points[bounds[2 * n + 1]:bounds[2 * n + 2]],
-                                         b_reversed)
+        results[index] = filled(EqualisedPair, {
+            "a": points[bounds[2 * n]:bounds[2 * n + 1]],
+            "b": points[bounds[2 * n + 1]:bounds[2 * n + 2]], "b_reversed": b_reversed})
     return [result for result in results if result is not None]
 
 

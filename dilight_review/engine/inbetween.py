@@ -70,6 +70,8 @@ from dilight_review.engine.types import (
     Match,
     PairCorrespondence,
     Similarity,
+    fillable,
+    filled,
 )
 from dilight_review.scene.model import Curve, LayerKey, Region, Scene
 from dilight_review.scene.project import Project
@@ -287,22 +289,15 @@ def _item_style(path: str, item: _Item) -> _Style:
                   first_curve.stroke_width, last_curve.stroke_width)
 
 
-#: Drawables are built by filling their ``__dict__`` (a frozen dataclass's ``__init__`` sets
-#: each field through ``object.__setattr__``, several times slower); only while Drawable has
-#: no ``__post_init__`` and no slots, else through its constructor.
-_FAST_DRAWABLES = (not hasattr(Drawable, "__post_init__")
-                   and not hasattr(Drawable, "__slots__"))
+#: The frame loop builds Drawables by filling their ``__dict__`` as ``types.filled`` does.
+_FAST_DRAWABLES = fillable(Drawable)
 _new_object = object.__new__
 _set_attribute = object.__setattr__
 
 
 def _drawable(fields: dict[str, object]) -> Drawable:
     """A Drawable with these fields (every field given; ``fields`` becomes its ``__dict__``)."""
-    if not _FAST_DRAWABLES:
-        return Drawable(**fields)  # type: ignore[arg-type]
-    drawable: Drawable = _new_object(Drawable)
-    _set_attribute(drawable, "__dict__", fields)
-    return drawable
+    return filled(Drawable, fields)
 
 
 class _Stack:

@@ -10,7 +10,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +18,25 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 MatchSource = Literal["auto", "forced"]
 PointMap = Callable[[FloatArray], FloatArray]
+Instance = TypeVar("Instance")
+
+
+def fillable(cls: type) -> bool:
+    """Whether instances of a dataclass can be made by :func:`filled`: it has no
+    ``__post_init__`` and no slots."""
+    return not hasattr(cls, "__post_init__") and not hasattr(cls, "__slots__")
+
+
+def filled(cls: type[Instance], fields: dict[str, object]) -> Instance:
+    """``cls(**fields)`` for a dataclass given every field, made by setting ``fields`` as
+    the new instance's ``__dict__`` (a frozen dataclass's ``__init__`` sets each field
+    through ``object.__setattr__``, several times slower); through the constructor when
+    the class is not :func:`fillable`. ``fields`` is taken over, not copied."""
+    if not fillable(cls):
+        return cls(**fields)
+    instance: Instance = object.__new__(cls)
+    object.__setattr__(instance, "__dict__", fields)
+    return instance
 
 
 @dataclass(frozen=True)
