@@ -128,6 +128,23 @@ def flatten_small_layer(limit: int, art_a: Sequence[FloatArray], art_b: Sequence
     return result
 
 
+def small_layer(limit: int, *flats: tuple[FloatArray, IntArray] | None,
+                ) -> list[tuple[FloatArray, IntArray]] | None:
+    """:func:`flatten_small_layer` of curve lists already flattened (the first two the final
+    art; ``None`` for one that :func:`flatten` refused)."""
+    art_a, art_b = flats[0], flats[1]
+    if art_a is None or art_b is None or not art_a[1].shape[0] or not art_b[1].shape[0]:
+        return None
+    if max(art_a[1].shape[0], art_b[1].shape[0]) > limit:
+        return None
+    result = []
+    for flat in flats:
+        if flat is None:
+            return None
+        result.append(flat)
+    return result
+
+
 # numpy's arithmetic, step by step ------------------------------------------------------------
 
 

@@ -416,26 +416,63 @@ def _bounds(curves: Sequence[FloatArray]) -> tuple[float, float, float, float] |
 
 Box = tuple[float, float, float, float]
 
-#: Bounding boxes of a layer's drawing in a key (final art, guidelines), by the key's
-#: content object: each key is the second of one pair and the first of the next.
-_KEY_BOXES: dict[int, tuple[weakref.ref[LayerKey], Box | None, Box | None]] = {}
+Flat = tuple[FloatArray, IntArray]
+
+
+@dataclass(frozen=True)
+class _KeyCurves:
+    """A layer's drawing in one key as the correspondence reads it, worked out once per key
+    content (each key is the second of one pair and the first of the next).
+
+    Attributes:
+        art_box, guides_box: the control points' bounding boxes of the final art and of the
+            guidelines (``None`` for no curve).
+        art_flat, guides_flat: the curves stacked as the compiled passes take them
+            (``_warp_kernels.flatten``; ``None`` when a curve is not a ``(3n+1, 2)`` array).
+    """
+
+    art_box: Box | None
+    guides_box: Box | None
+    art_flat: Flat | None
+    guides_flat: Flat | None
+
+
+_KEY_CURVES: dict[int, tuple[weakref.ref[LayerKey], _KeyCurves]] = {}
+_KEY_CURVES_LOCK = threading.Lock()
+
+
+def _key_curves(content: LayerKey) -> _KeyCurves:
+    """:class:`_KeyCurves` of a key's content (remembered while the content lives, until
+    :func:`clear_prepared_cache`)."""
+    key = id(content)
+    entry = _KEY_CURVES.get(key)
+    if entry is not None and entry[0]() is content:
+        return entry[1]
+    art = [curve.points for curve in content.curves]
+    guides = [guide.points for guide in content.guides]
+    made = _KeyCurves(_bounds(art), _bounds(guides), _warp_kernels.flatten(art),
+                      _warp_kernels.flatten(guides))
+
+    def forget(_: weakref.ref[LayerKey]) -> None:
+        with _KEY_CURVES_LOCK:
+            _KEY_CURVES.pop(key, None)
+
+    with _KEY_CURVES_LOCK:
+        _KEY_CURVES[key] = (weakref.ref(content, forget), made)
+    return made
+
+
+def _moved_flat(flat: Flat | None, similarity: Similarity) -> Flat | None:
+    """Stacked curves moved by a similarity (the same values as stacking the moved curves)."""
+    if flat is None or similarity == IDENTITY:
+        return flat
+    return similarity.apply(flat[0]), flat[1]
 
 
 def _key_boxes(content: LayerKey) -> tuple[Box | None, Box | None]:
-    """The control points' bounding boxes of a layer's final art and of its guidelines in
-    one key (``None`` for no curve), computed once per key content."""
-    key = id(content)
-    entry = _KEY_BOXES.get(key)
-    if entry is not None and entry[0]() is content:
-        return entry[1], entry[2]
-    art = _bounds([curve.points for curve in content.curves])
-    guides = _bounds([guide.points for guide in content.guides])
-
-    def forget(_: weakref.ref[LayerKey]) -> None:
-        _KEY_BOXES.pop(key, None)
-
-    _KEY_BOXES[key] = (weakref.ref(content, forget), art, guides)
-    return art, guides
+    """The bounding boxes of a layer's final art and of its guidelines in one key."""
+    curves = _key_curves(content)
+    return curves.art_box, curves.guides_box
 
 
 def _distance_floor(content_i: LayerKey, content_j: LayerKey) -> float:
@@ -813,18 +850,24 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     art_b = [curve.points for curve in content_j.curves]
     guides_a = move_curves([guide.points for guide in content_i.guides], parent_similarity)
     guides_b = [guide.points for guide in content_j.guides]
-    drawing_bounds = _union_bounds(*_key_boxes(content_j))
+    curves_i, curves_j = _key_curves(content_i), _key_curves(content_j)
+    drawing_bounds = _union_bounds(curves_j.art_box, curves_j.guides_box)
     floor = _distance_floor(content_i, content_j)
     alignment = _Alignment(IDENTITY, None)
     guide_matches: tuple[Match, ...] = ()
     from_art = False
     if len(guides_a) >= MIN_GUIDES and len(guides_b) >= MIN_GUIDES:
+        flat_guides_a = _moved_flat(curves_i.guides_flat, parent_similarity)
         with timed(timings, STAGE_GUIDES):
-            matching = match_guides(guides_a, guides_b)
+            matching = match_guides(guides_a, guides_b,
+                                    flattened=(flat_guides_a, curves_j.guides_flat))
             guide_matches = _guide_matches(content_i, content_j, matching, floor)
         with timed(timings, STAGE_WARP):
             alignment = _guide_warp(guides_a, guides_b, matching, art_a, art_b,
-                                    drawing_bounds, floor)
+                                    drawing_bounds, floor, (
+                                        _moved_flat(curves_i.art_flat, parent_similarity),
+                                        curves_j.art_flat, flat_guides_a,
+                                        curves_j.guides_flat))
     elif art_a and art_b:
         from_art = True
         alignment = _art_alignment(art_a, art_b, drawing_bounds, floor, timings)
@@ -838,7 +881,9 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
 def _guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
                 matching: GuideMatching, art_a: Sequence[FloatArray],
                 art_b: Sequence[FloatArray], drawing_bounds: tuple[float, float, float, float]
-                | None, floor: float) -> _Alignment:
+                | None, floor: float,
+                flats: tuple[Flat | None, Flat | None, Flat | None, Flat | None] | None = None,
+                ) -> _Alignment:
     """M from the matched guidelines, then refined with the sure final-art pairs.
 
     ``guides_a`` and ``art_a`` are key i's after the parent's similarity. The guideline pairs
@@ -848,7 +893,10 @@ def _guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
     samples, until the pairs stop changing or after :data:`ART_REFINE_ROUNDS` rounds.
     """
     similarity = matching.similarity
-    flat = _warp_kernels.flatten_small_layer(DENSE_LIMIT, art_a, art_b, guides_a, guides_b)
+    if flats is None:
+        flat = _warp_kernels.flatten_small_layer(DENSE_LIMIT, art_a, art_b, guides_a, guides_b)
+    else:
+        flat = _warp_kernels.small_layer(DENSE_LIMIT, *flats)
     if flat is not None:  # a small layer: the whole refinement in one compiled call
         (art_a_flat, counts_a), (art_b_flat, counts_b), (guides_a_flat, guide_counts_a), (
             guides_b_flat, guide_counts_b) = flat
@@ -1160,9 +1208,12 @@ def prepare_layer_cached(scene: Scene, layer: str, key_i: int, key_j: int,
 
 
 def clear_prepared_cache() -> None:
-    """Forget every prepared layer (the next call computes everything again)."""
+    """Forget every prepared layer and what was worked out per key (the next call computes
+    everything again)."""
     with _CACHE_LOCK:
         _CACHE.clear()
+    with _KEY_CURVES_LOCK:
+        _KEY_CURVES.clear()
 
 
 # Public API ---------------------------------------------------------------------------------

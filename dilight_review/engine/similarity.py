@@ -378,7 +378,10 @@ def _pair_hypotheses(sampler_a: CurveSampler, sampler_b: CurveSampler) -> list[S
 def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray], *,
                  rotation_step_deg: float = DEFAULT_ROTATION_STEP_DEG,
                  search_limit: int = MAX_SEARCH_CURVES,
-                 match_all: bool = True) -> GuideMatching:
+                 match_all: bool = True,
+                 flattened: tuple[tuple[FloatArray, npt.NDArray[np.int64]] | None,
+                                  tuple[FloatArray, npt.NDArray[np.int64]] | None]
+                 | None = None) -> GuideMatching:
     """Match key i's guidelines to key j's and fit the similarity A between them.
 
     Args:
@@ -389,6 +392,8 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
         search_limit: at most this many longest curves per side score the trials.
         match_all: whether the final matching and fit use every curve (dense ``Na × Nb``);
             when false they use the searched curves only (for thousands of curves).
+        flattened: both sides already stacked as ``_warp_kernels.flatten`` stacks them,
+            when the caller has them.
 
     Returns:
         the matching and ``A``; pair indices are into ``guides_a`` and ``guides_b``. With no
@@ -398,14 +403,17 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
         return GuideMatching((), np.zeros(0), np.zeros(0, dtype=bool), IDENTITY, 0.0)
     guides_a = [np.asarray(c, dtype=np.float64) for c in guides_a]
     guides_b = [np.asarray(c, dtype=np.float64) for c in guides_b]
-    found = _search_compiled(guides_a, guides_b, rotation_step_deg, search_limit)
+    found = _search_compiled(guides_a, guides_b, rotation_step_deg, search_limit, flattened)
     if found is not None:
         return found
     return _search_in_python(guides_a, guides_b, rotation_step_deg, search_limit, match_all)
 
 
 def _search_compiled(guides_a: list[FloatArray], guides_b: list[FloatArray],
-                     rotation_step_deg: float, search_limit: int) -> GuideMatching | None:
+                     rotation_step_deg: float, search_limit: int,
+                     flattened: tuple[tuple[FloatArray, npt.NDArray[np.int64]] | None,
+                                      tuple[FloatArray, npt.NDArray[np.int64]] | None]
+                     | None = None) -> GuideMatching | None:
     """:func:`match_guides` of non-empty guideline lists in one compiled call
     (:func:`_guide_kernels.search_guides`), when every curve takes part in the search;
     ``None`` when the compiled search does not cover the curves."""
@@ -415,8 +423,8 @@ def _search_compiled(guides_a: list[FloatArray], guides_b: list[FloatArray],
     if (product_rule == _warp_kernels.UNKNOWN_PRODUCTS
             or absolute_rule == _guide_kernels.UNKNOWN_ABSOLUTE):
         return None
-    flat_a = _warp_kernels.flatten(guides_a)
-    flat_b = _warp_kernels.flatten(guides_b)
+    flat_a, flat_b = flattened if flattened is not None else (
+        _warp_kernels.flatten(guides_a), _warp_kernels.flatten(guides_b))
     if flat_a is None or flat_b is None:
         return None
     status, fitted, angle, rows, columns, distance, flipped = _guide_kernels.search_guides(

@@ -240,3 +240,35 @@ def test_malformed_curves_take_the_python_steps() -> None:
     assert flat is not None
     parts = CurveSampler.from_flat(*flat[0]).curves
     assert len(parts) == 1 and parts[0].shape == (4, 2)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 6), st.integers(0, 6),
+       st.sampled_from([Similarity(), Similarity(1.3, 0.7, 5.0, -2.0)]))
+def test_curves_stacked_once_per_key_are_those_stacked_per_pair(
+        seed: int, count_a: int, count_b: int, parent: Similarity) -> None:
+    rng = np.random.default_rng(seed)
+    art = [random_curve(rng, rng.uniform(0, 300, 2), str(rng.choice(["any", "point", "still"])))
+           for _ in range(count_a)]
+    guides = [random_curve(rng, rng.uniform(0, 300, 2)) for _ in range(count_b)]
+    moved_art, moved_guides = (correspond.move_curves(art, parent),
+                               correspond.move_curves(guides, parent))
+    per_pair = _warp_kernels.flatten_small_layer(4, moved_art, guides, moved_guides, art)
+    once = _warp_kernels.small_layer(
+        4, correspond._moved_flat(_warp_kernels.flatten(art), parent),
+        _warp_kernels.flatten(guides), correspond._moved_flat(_warp_kernels.flatten(guides),
+                                                              parent),
+        _warp_kernels.flatten(art))
+    assert (per_pair is None) == (once is None)
+    for (flat, counts), (other_flat, other_counts) in zip(per_pair or [], once or [],
+                                                          strict=True):
+        assert np.array_equal(flat, other_flat) and np.array_equal(counts, other_counts)
+
+
+def test_forgetting_prepared_layers_forgets_what_was_worked_out_per_key() -> None:
+    from dilight_review.scene.model import LayerKey
+    content = LayerKey()
+    correspond._key_curves(content)
+    assert id(content) in correspond._KEY_CURVES
+    correspond.clear_prepared_cache()
+    assert id(content) not in correspond._KEY_CURVES
