@@ -11,6 +11,7 @@ from pathlib import Path
 import click
 
 from dilight_review.api import ShotFrames
+from dilight_review.commands import engine_ready
 from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
 from dilight_review.export.patterns import (
@@ -152,6 +153,7 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
                           ("--preview", preview_path)):
         if extra is not None:
             shot.refuse_overwrite([extra], option)
+    engine_ready()
     provider = ShotFrames(scene, shot.project)
     with _progress_bar(f"export {kind}") as progress:
         result = export_sequence(scene, provider, options, progress)

@@ -9,6 +9,7 @@ from typing import Any
 
 import click
 
+from dilight_review.commands import engine_ready
 from dilight_review.engine.correspond import correspond_pair, warp_curve
 from dilight_review.engine.types import Drawable, Frame, LayerCorrespondence, Match
 from dilight_review.errors import InputError
@@ -138,7 +139,9 @@ def match_command(inputs: tuple[Path, ...], layer_name: str | None, threshold: f
     shot = open_shot(inputs)
     for message in shot.messages:
         click.echo(f"dilight: {message}", err=True)
-    document = match_document(shot, _layer_filter(shot.scene, layer_name), threshold)
+    layers = _layer_filter(shot.scene, layer_name)
+    engine_ready()
+    document = match_document(shot, layers, threshold)
     if output_format == "json":
         click.echo(json.dumps(document, indent=2))
     else:
@@ -204,6 +207,7 @@ def lighttable_command(inputs: tuple[Path, ...], output: Path, pair_number: int 
         raise InputError(inputs[0], "--pair", f"there are only {len(scene.pairs)} key pairs")
     key_i, key_j = scene.pairs[pair_number - 1]
     shot.refuse_overwrite([output], "-o")
+    engine_ready()
     pair = correspond_pair(scene, key_i, key_j, shot.project)
     frame = light_table_frame(scene, dict(pair.layers), key_i, key_j)
     atomic_write_text(output, frame_to_svg(frame, scene, guides=True))

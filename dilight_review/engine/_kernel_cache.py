@@ -33,6 +33,11 @@ def kernel_sources_digest(folder: Path = ENGINE_FOLDER) -> str:
 _DIGEST = kernel_sources_digest()
 
 
+def current_digest() -> str:
+    """:func:`kernel_sources_digest` of the kernel modules as this process loaded them."""
+    return _DIGEST
+
+
 def _is_engine_file(py_file: str) -> bool:
     return Path(py_file).resolve().parent == ENGINE_FOLDER
 

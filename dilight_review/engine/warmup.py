@@ -3,13 +3,19 @@
 The loops are compiled on a machine's first run and cached; later processes still load
 each one on its first call (a fraction of a second in all). :func:`start_warm_up` does that
 in a background thread on a tiny made-up shot, so that an interactive program can build
-its screen meanwhile instead of waiting for the loads after it.
+its screen meanwhile instead of waiting for the loads after it. A command-line program calls
+:func:`prepare_compiled_loops` first: on a machine where the loops are not compiled yet it
+says so and compiles them all at once (about a minute), instead of stalling silently inside
+its first shot.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -51,7 +57,48 @@ def warm_up() -> PairCorrespondence:
     project = Project()
     pairs = [correspond_pair(scene, 0, 1, project)]
     scene_frames(scene, project, pairs)
+    _mark_ready()
     return pairs[0]
+
+
+def _ready_marker() -> Path | None:
+    """The empty file recording that :func:`warm_up` ran with this version of the kernels
+    and of numba, in the folder numba caches the kernels in (``None`` when that folder
+    cannot be told)."""
+    import numba
+
+    from dilight_review.engine import _curve_kernels, _kernel_cache
+
+    folder = getattr(getattr(_curve_kernels.flatten_curves, "_cache", None), "_cache_path",
+                     None)
+    if not isinstance(folder, str):
+        return None
+    return Path(folder) / (f"dilight-review-ready-{_kernel_cache.current_digest()[:16]}"
+                           f"-numba-{numba.__version__}")
+
+
+def _mark_ready() -> None:
+    marker = _ready_marker()
+    if marker is not None:
+        # a folder it cannot be written in is one numba could not cache in either
+        with contextlib.suppress(OSError):
+            marker.touch()
+
+
+def compiled_loops_ready() -> bool:
+    """Whether the compiled loops of this version are cached on this machine (a warm-up
+    ran with them)."""
+    marker = _ready_marker()
+    return marker is not None and marker.exists()
+
+
+def prepare_compiled_loops(notice: Callable[[str], None]) -> None:
+    """Compile every loop now, telling ``notice`` first, when this machine has not cached
+    them yet; otherwise do nothing (they load as they are first called)."""
+    if compiled_loops_ready():
+        return
+    notice("compiling the engine's loops for this machine, once (about a minute)")
+    warm_up()
 
 
 def start_warm_up() -> threading.Thread:

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import pytest
+
+from dilight_review.engine import _kernel_cache, warmup
 from dilight_review.engine.warmup import start_warm_up, warm_up
 
 
@@ -18,3 +23,38 @@ def test_the_warm_up_runs_in_a_background_thread() -> None:
     assert thread.daemon
     thread.join(timeout=120)
     assert not thread.is_alive()
+
+
+def test_a_machine_without_the_compiled_loops_is_told_once_and_prepared(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    marker = tmp_path / "ready"
+    monkeypatch.setattr(warmup, "_ready_marker", lambda: marker)
+    told: list[str] = []
+    assert not warmup.compiled_loops_ready()
+    warmup.prepare_compiled_loops(told.append)
+    assert len(told) == 1 and "once" in told[0]
+    assert marker.exists() and warmup.compiled_loops_ready()
+    warmup.prepare_compiled_loops(told.append)
+    assert len(told) == 1  # ready now: nothing said, nothing done
+
+
+def test_the_ready_mark_sits_with_the_cached_loops_and_names_their_version() -> None:
+    marker = warmup._ready_marker()
+    assert marker is not None
+    cached = {path.suffix for path in marker.parent.iterdir()}
+    assert ".nbi" in cached  # numba's index files of the cached kernels
+    assert _kernel_cache.current_digest()[:16] in marker.name
+    warm_up()
+    assert warmup.compiled_loops_ready()
+
+
+def test_a_cli_command_on_a_prepared_machine_says_nothing_about_compiling(
+        tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from dilight_review.cli import cli
+    warm_up()
+    samples = sorted((Path(__file__).parents[2] / "samples").glob("*/*.svg"))[:2]
+    result = CliRunner().invoke(cli, ["match", *map(str, samples)])
+    assert result.exit_code == 0, result.output
+    assert "compiling" not in result.output
