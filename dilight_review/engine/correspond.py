@@ -73,11 +73,10 @@ import weakref
 from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
 from dilight_review.engine import _curve_kernels, _match_kernels, _warp_kernels
 from dilight_review.engine.bezier import (
@@ -113,6 +112,9 @@ from dilight_review.engine.types import (
 )
 from dilight_review.scene.model import Curve, LayerKey, Region, Scene
 from dilight_review.scene.project import Fix, Project
+
+if TYPE_CHECKING:  # scipy loads only for layers that need a k-d tree
+    from scipy.spatial import cKDTree
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]

@@ -24,14 +24,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
 from dilight_review.engine import _curve_kernels
 from dilight_review.engine.bezier import CurveBatch
 from dilight_review.engine.types import IDENTITY, Similarity
+
+if TYPE_CHECKING:  # scipy loads only for layers that need a k-d tree
+    from scipy.spatial import cKDTree
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -124,6 +127,8 @@ class CurveSampler:
     def tree(self) -> cKDTree:
         """A k-d tree on :meth:`centroids` (cached)."""
         if self._tree is None:
+            from scipy.spatial import cKDTree
+
             self._tree = cKDTree(self.centroids())
         return self._tree
 

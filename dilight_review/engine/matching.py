@@ -29,9 +29,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linear_sum_assignment
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 
 from dilight_review.engine import _match_kernels
 
@@ -122,6 +119,8 @@ def match_dense(distance: npt.ArrayLike, allowed: npt.ArrayLike | None = None,
             np.isfinite(costs).all()):
         # every edge exists: the largest matchings pair every curve of the smaller side, and
         # the rectangular assignment is the cheapest of them
+        from scipy.optimize import linear_sum_assignment  # imported when first needed
+
         rows, columns = linear_sum_assignment(costs)
         return Assignment(rows.astype(np.intp), columns.astype(np.intp),
                           np.zeros(rows.shape[0], dtype=bool))
@@ -154,6 +153,8 @@ def match_dense(distance: npt.ArrayLike, allowed: npt.ArrayLike | None = None,
     dummy = _dummy_cost(count, float(sub_costs[sub_edges].max()))
     dummies = np.full((count, count), np.inf)
     np.fill_diagonal(dummies, dummy)
+    from scipy.optimize import linear_sum_assignment
+
     row_index, column_index = linear_sum_assignment(np.hstack((sub_costs, dummies)))
     real = column_index < sub_costs.shape[1]
     row_index, column_index = row_index[real], column_index[real]
@@ -217,6 +218,9 @@ def match_sparse(rows: npt.ArrayLike, columns: npt.ArrayLike, distances: npt.Arr
     data = np.concatenate((edge_costs + shift, np.full(count, dummy)))
     matrix_rows = np.concatenate((row_of, np.arange(count)))
     matrix_columns = np.concatenate((column_of, width + np.arange(count)))
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+
     graph = csr_matrix((data, (matrix_rows, matrix_columns)), shape=(count, width + count))
     row_index, column_index = min_weight_full_bipartite_matching(graph)
     real = column_index < width

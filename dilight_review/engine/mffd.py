@@ -42,7 +42,6 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
 from dilight_review.engine import _mffd_kernels as kernels
 
@@ -180,6 +179,8 @@ def _median_spacing(points: FloatArray) -> float:
     """Median distance from each point to its nearest other point (0 for < 2 points)."""
     if points.shape[0] < 2:
         return 0.0
+    from scipy.spatial import cKDTree  # imported when first needed
+
     distances, _ = cKDTree(points).query(points, k=2)
     return float(np.median(distances[:, 1]))
 
