@@ -452,8 +452,9 @@ def _key_curves(content: LayerKey) -> _KeyCurves:
         return entry[1]
     art = [curve.points for curve in content.curves]
     guides = [guide.points for guide in content.guides]
-    made = _KeyCurves(_bounds(art), _bounds(guides), _warp_kernels.flatten(art),
-                      _warp_kernels.flatten(guides))
+    art_flat, guides_flat = _warp_kernels.flatten(art), _warp_kernels.flatten(guides)
+    made = _KeyCurves(_flat_bounds(art, art_flat), _flat_bounds(guides, guides_flat), art_flat,
+                      guides_flat)
 
     def forget(_: weakref.ref[LayerKey]) -> None:
         with _KEY_CURVES_LOCK:
@@ -462,6 +463,14 @@ def _key_curves(content: LayerKey) -> _KeyCurves:
     with _KEY_CURVES_LOCK:
         _KEY_CURVES[key] = (weakref.ref(content, forget), made)
     return made
+
+
+def _flat_bounds(curves: Sequence[FloatArray], flat: Flat | None) -> Box | None:
+    """:func:`_bounds` of curves, read from their stacked points when there are those."""
+    if flat is None or not curves:
+        return _bounds(curves)
+    low, high = flat[0].min(axis=0), flat[0].max(axis=0)
+    return float(low[0]), float(low[1]), float(high[0]), float(high[1])
 
 
 def _moved_flat(flat: Flat | None, similarity: Similarity) -> Flat | None:
