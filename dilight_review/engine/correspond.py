@@ -78,7 +78,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _curve_kernels, _match_kernels, _warp_kernels
+from dilight_review.engine import _curve_kernels, _match_kernels, _mffd_kernels, _warp_kernels
 from dilight_review.engine.bezier import (
     CurveBatch,
 )
@@ -465,12 +465,14 @@ def _key_curves(content: LayerKey) -> _KeyCurves:
     return made
 
 
+_NO_POINTS = np.zeros((0, 2))
+
+
 def _flat_bounds(curves: Sequence[FloatArray], flat: Flat | None) -> Box | None:
     """:func:`_bounds` of curves, read from their stacked points when there are those."""
     if flat is None or not curves:
         return _bounds(curves)
-    low, high = flat[0].min(axis=0), flat[0].max(axis=0)
-    return float(low[0]), float(low[1]), float(high[0]), float(high[1])
+    return _mffd_kernels.bounding_box(flat[0], _NO_POINTS, _NO_POINTS)
 
 
 def _moved_flat(flat: Flat | None, similarity: Similarity) -> Flat | None:
