@@ -164,6 +164,23 @@ def _smallest_row_distances(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
+def _nearest_gap(point: complex, others: np.ndarray) -> float:
+    """The smallest ``|point − others[k]|`` over ``others`` ``(N,)`` (∞ for none; NaN gaps
+    left out). Squares are compared and one root taken: within an ulp of the gaps taken one by
+    one, far inside the slack of :func:`best_placements`' bounds; where a square overflows,
+    the gaps are taken one by one."""
+    smallest = np.inf
+    for k in range(others.shape[0]):
+        gap = point - others[k]
+        smallest = min(smallest, gap.real * gap.real + gap.imag * gap.imag)
+    if smallest < np.inf:
+        return math.sqrt(smallest)
+    for k in range(others.shape[0]):
+        smallest = min(smallest, abs(point - others[k]))
+    return smallest
+
+
+@njit(cache=True, nogil=True)
 def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts: np.ndarray,
                     keep: int) -> np.ndarray:
     """The ``keep`` placements ``z ↦ factors[h]·z + shifts[h]`` of ``za`` ``(Na, n)`` whose
@@ -186,18 +203,11 @@ def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts:
         total = 0.0
         if rows_a <= rows_b:
             for r in range(rows_a):
-                placed = factors[h] * means_a[r] + shifts[h]
-                smallest = np.inf
-                for c in range(rows_b):
-                    smallest = min(smallest, abs(placed - means_b[c]))
-                total += smallest
+                total += _nearest_gap(factors[h] * means_a[r] + shifts[h], means_b)
         else:
+            placed_a = factors[h] * means_a + shifts[h]
             for c in range(rows_b):
-                smallest = np.inf
-                for r in range(rows_a):
-                    smallest = min(smallest, abs(factors[h] * means_a[r] + shifts[h]
-                                                 - means_b[c]))
-                total += smallest
+                total += _nearest_gap(means_b[c], placed_a)
         bounds[h] = total * slack * slack
     scores = np.full(count, np.inf)
     best_totals = np.full(keep, np.inf)

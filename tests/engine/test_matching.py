@@ -241,3 +241,21 @@ def test_confidence_is_the_rival_s_lead_and_one_without_a_rival() -> None:
     distances = np.array([1.0, 1.0, 3.0, 2.0])
     rivals = np.array([3.0, np.inf, 1.0, 2.0])
     assert _match_kernels.confidences(distances, rivals, 1.0).tolist() == [0.5, 1.0, 0.0, 0.0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.complex_numbers(max_magnitude=1e6, allow_nan=False, allow_infinity=False),
+       st.lists(st.complex_numbers(max_magnitude=1e6, allow_nan=False,
+                                   allow_infinity=False), max_size=8))
+def test_the_nearest_mean_gap_is_the_smallest_modulus(point: complex,
+                                                       others: list[complex]) -> None:
+    values = np.array(others, dtype=np.complex128)
+    found = _match_kernels._nearest_gap(point, values)
+    expected = min((abs(point - other) for other in others), default=np.inf)
+    assert found == pytest.approx(expected, rel=1e-15, abs=0.0) or found == expected
+
+
+def test_the_nearest_mean_gap_survives_squares_that_overflow_and_skips_nan() -> None:
+    far = np.array([3e200 + 4e200j, complex(np.nan, 0.0)])
+    assert _match_kernels._nearest_gap(0j, far) == pytest.approx(5e200, rel=1e-15)
+    assert _match_kernels._nearest_gap(1 + 1j, np.array([complex(np.nan, 1.0), 4 + 5j])) == 5.0
