@@ -252,7 +252,13 @@ def test_the_nearest_mean_gap_is_the_smallest_modulus(point: complex,
     values = np.array(others, dtype=np.complex128)
     found = _match_kernels._nearest_gap(point, values)
     expected = min((abs(point - other) for other in others), default=np.inf)
-    assert found == pytest.approx(expected, rel=1e-15, abs=0.0) or found == expected
+    if expected == np.inf:
+        assert found == np.inf
+        return
+    # never above the smallest gap (a bound must stay below the distances), and within an ulp
+    # of it unless its square underflows
+    assert found <= expected * (1.0 + 2.0**-51)
+    assert found >= expected * (1.0 - 2.0**-51) or expected < 1e-150
 
 
 def test_the_nearest_mean_gap_survives_squares_that_overflow_and_skips_nan() -> None:
