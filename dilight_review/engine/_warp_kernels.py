@@ -640,20 +640,37 @@ def _sample_table(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndar
     return samples, starts, means
 
 
+#: A pair whose sample means are farther apart than a row's best distance found so far by
+#: more than this fraction cannot be that row's nearest (Eq. (1) is at least the gap of the
+#: means); the margin keeps rounding from deciding it.
+GAP_MARGIN = 1e-9
+
+
 @njit(cache=True, nogil=True)
-def pair_distances(batch_a: Batch, factor_a: complex, shift_a: complex,
-                   batch_b: Batch, rows: np.ndarray, columns: np.ndarray,
-                   samples_per_segment: int) -> tuple[np.ndarray, np.ndarray]:
-    """``_curve_kernels.distance_pairs_mixed`` (same values), each curve sampled once per
-    count it takes part in rather than once per pair: Eq. (1) distances and reversed flags
-    of the pairs ``(a[rows[p]], b[columns[p]])`` ``(P,)``, ``a`` placed by ``z ↦
-    factor_a·z + shift_a``."""
+def mutual_nearest_pairs(batch_a: Batch, factor_a: complex, shift_a: complex,
+                         batch_b: Batch, rows: np.ndarray, columns: np.ndarray,
+                         samples_per_segment: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_curve_kernels.mutual_nearest`` of the pairs ``(a[rows[p]], b[columns[p]])``
+    ``(P,)`` (sorted by row) under Eq. (1), ``a`` placed by ``z ↦ factor_a·z + shift_a``,
+    without the distances that cannot matter.
+
+    Eq. (1) is at least the gap between the two curves' sample means, so a row's pairs are
+    tried nearest means first and one whose gap exceeds the row's best distance so far is
+    left out: it is not the row's nearest. A column holding a row's nearest then gets every
+    pair left out whose gap could undercut that distance, so each column's minimum is exact
+    wherever the mutual test reads it. The chosen pairs are exactly those of the full
+    computation (ties included).
+
+    Returns the chosen pairs' indices ``(K,)`` by row, and the distances and reversed flags
+    ``(P,)`` (∞ and false where left out).
+    """
     pairs = rows.shape[0]
-    distance = np.empty(pairs)
-    flipped = np.empty(pairs, dtype=np.bool_)
-    if pairs == 0:
-        return distance, flipped
+    distance = np.full(pairs, np.inf)
+    flipped = np.zeros(pairs, dtype=np.bool_)
     segment_counts_a, segment_counts_b = batch_a[3], batch_b[3]
+    count_a, count_b = segment_counts_a.shape[0], segment_counts_b.shape[0]
+    if pairs == 0:
+        return np.zeros(0, dtype=np.int64), distance, flipped
     largest = 1
     for p in range(pairs):
         largest = max(largest, segment_counts_a[rows[p]], segment_counts_b[columns[p]])
@@ -670,8 +687,8 @@ def pair_distances(batch_a: Batch, factor_a: complex, shift_a: complex,
     for size in range(largest + 1):
         if level_of[size] >= 0:
             level_counts[level_of[size]] = samples_per_segment * size
-    used_a = np.zeros((segment_counts_a.shape[0], levels), dtype=np.bool_)
-    used_b = np.zeros((segment_counts_b.shape[0], levels), dtype=np.bool_)
+    used_a = np.zeros((count_a, levels), dtype=np.bool_)
+    used_b = np.zeros((count_b, levels), dtype=np.bool_)
     for p in range(pairs):
         used_a[rows[p], pair_level[p]] = True
         used_b[columns[p], pair_level[p]] = True
@@ -679,14 +696,54 @@ def pair_distances(batch_a: Batch, factor_a: complex, shift_a: complex,
                                                  level_counts)
     samples_b, starts_b, means_b = _sample_table(*batch_b, 1.0 + 0.0j, 0.0j, used_b,
                                                  level_counts)
+    gap = np.empty(pairs)
     for p in range(pairs):
-        r, c, level = rows[p], columns[p], pair_level[p]
-        count = level_counts[level]
-        start_a, start_b = starts_a[r, level], starts_b[c, level]
-        distance[p], flipped[p] = _curve_kernels._pair_distance_rows(
-            samples_a[start_a:start_a + count], samples_b[start_b:start_b + count], count,
-            means_a[r, level], means_b[c, level])
-    return distance, flipped
+        between = means_a[rows[p], pair_level[p]] - means_b[columns[p], pair_level[p]]
+        gap[p] = math.sqrt(between.real * between.real + between.imag * between.imag)
+    known = np.zeros(pairs, dtype=np.bool_)
+    best_row = np.full(count_a, np.inf)
+    first = 0
+    while first < pairs:
+        last = first + 1
+        while last < pairs and rows[last] == rows[first]:
+            last += 1
+        best = np.inf
+        for p in first + np.argsort(gap[first:last]):
+            if gap[p] * (1.0 - GAP_MARGIN) > best:
+                continue
+            _known_pair(samples_a, starts_a, means_a, samples_b, starts_b, means_b, rows,
+                        columns, pair_level, level_counts, p, distance, flipped, known)
+            best = min(best, distance[p])
+        best_row[rows[first]] = best
+        first = last
+    # the largest row-nearest distance in each column, then whatever could undercut it
+    column_needs = np.full(count_b, -np.inf)
+    for p in range(pairs):
+        if known[p] and distance[p] <= best_row[rows[p]]:
+            column_needs[columns[p]] = max(column_needs[columns[p]], distance[p])
+    for p in range(pairs):
+        if not known[p] and not gap[p] * (1.0 - GAP_MARGIN) > column_needs[columns[p]]:
+            _known_pair(samples_a, starts_a, means_a, samples_b, starts_b, means_b, rows,
+                        columns, pair_level, level_counts, p, distance, flipped, known)
+    return (_curve_kernels.mutual_nearest(rows, columns, distance, count_a, count_b),
+            distance, flipped)
+
+
+@njit(cache=True, nogil=True)
+def _known_pair(samples_a: np.ndarray, starts_a: np.ndarray, means_a: np.ndarray,
+                samples_b: np.ndarray, starts_b: np.ndarray, means_b: np.ndarray,
+                rows: np.ndarray, columns: np.ndarray, pair_level: np.ndarray,
+                level_counts: np.ndarray, p: int, distance: np.ndarray, flipped: np.ndarray,
+                known: np.ndarray) -> None:
+    """Eq. (1) of pair ``p`` from the sample tables, into ``distance``, ``flipped`` and
+    ``known``."""
+    r, c, level = rows[p], columns[p], pair_level[p]
+    count = level_counts[level]
+    start_a, start_b = starts_a[r, level], starts_b[c, level]
+    distance[p], flipped[p] = _curve_kernels._pair_distance_rows(
+        samples_a[start_a:start_a + count], samples_b[start_b:start_b + count], count,
+        means_a[r, level], means_b[c, level])
+    known[p] = True
 
 
 @njit(cache=True, nogil=True)
@@ -699,9 +756,9 @@ def _sure_pairs(batch_a: Batch, factor_a: complex, shift_a: complex,
     rows, columns = _curve_kernels.nearest_pairs(
         centroids_a, centroids_b, min(settings.neighbours, count_b),
         min(settings.neighbours, count_a))
-    distances, flipped = pair_distances(batch_a, factor_a, shift_a, batch_b, rows, columns,
-                                        settings.samples_per_segment)
-    chosen = _curve_kernels.mutual_nearest(rows, columns, distances, count_a, count_b)
+    chosen, distances, flipped = mutual_nearest_pairs(batch_a, factor_a, shift_a, batch_b,
+                                                      rows, columns,
+                                                      settings.samples_per_segment)
     has_cut, cut = median_cut(distances[chosen], floor, settings.median_factor,
                               settings.min_cut_floors)
     if has_cut:

@@ -117,23 +117,38 @@ def test_centroids_of_nothing() -> None:
     assert _warp_kernels.centroids(*CurveBatch([]).flattened(), 5, 64).shape == (0, 2)
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.integers(0, 2**32 - 1))
-def test_pair_distances_are_the_mixed_kernels(seed: int) -> None:
+@settings(max_examples=120, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans(), st.integers(1, 8))
+def test_mutual_nearest_pairs_leave_out_only_distances_that_cannot_matter(
+        seed: int, with_copies: bool, neighbours: int) -> None:
     rng = np.random.default_rng(seed)
     art_a, art_b = random_layer(seed, int(rng.integers(1, 15)))
     art_b = art_b or [np.zeros((1, 2))]
+    if with_copies:  # exact ties: copies of curves on both sides
+        art_a = [*art_a, art_b[0].copy(), art_b[0].copy()]
+        art_b = [*art_b, art_b[-1].copy()]
     batch_a, batch_b = CurveBatch(art_a), CurveBatch(art_b)
-    pairs = int(rng.integers(0, 60))
-    rows = rng.integers(0, len(art_a), pairs)
-    columns = rng.integers(0, len(art_b), pairs)
-    factor, shift = complex(*rng.normal(size=2)), complex(*rng.normal(0.0, 50.0, 2))
-    expected = _curve_kernels.distance_pairs_mixed(
+    factor, shift = ((1.0 + 0.0j, 0.0j) if with_copies and rng.random() < 0.5 else
+                     (complex(*rng.normal(1.0, 0.1, 2)), complex(*rng.normal(0.0, 20.0, 2))))
+    centroids_a = _warp_kernels.centroids(*batch_a.flattened(), 5, 64)
+    centroids_a = np.stack((factor.real * centroids_a[:, 0] - factor.imag * centroids_a[:, 1]
+                            + shift.real, factor.imag * centroids_a[:, 0]
+                            + factor.real * centroids_a[:, 1] + shift.imag), axis=1)
+    centroids_b = _warp_kernels.centroids(*batch_b.flattened(), 5, 64)
+    rows, columns = _curve_kernels.nearest_pairs(centroids_a, centroids_b,
+                                                 min(neighbours, len(art_b)),
+                                                 min(neighbours, len(art_a)))
+    full, full_flipped = _curve_kernels.distance_pairs_mixed(
         *batch_a.flattened(), factor, shift, *batch_b.flattened(), rows, columns, 5)
-    mine = _warp_kernels.pair_distances(batch_a.flattened(), factor, shift,
-                                        batch_b.flattened(), rows, columns, 5)
-    np.testing.assert_array_equal(mine[0], expected[0])
-    np.testing.assert_array_equal(mine[1], expected[1])
+    expected = _curve_kernels.mutual_nearest(rows, columns, full, len(art_a), len(art_b))
+    chosen, distance, flipped = _warp_kernels.mutual_nearest_pairs(
+        batch_a.flattened(), factor, shift, batch_b.flattened(), rows, columns, 5)
+    np.testing.assert_array_equal(chosen, expected)
+    known = np.isfinite(distance)
+    np.testing.assert_array_equal(distance[known], full[known])
+    np.testing.assert_array_equal(flipped[known], full_flipped[known])
+    assert known[chosen].all()
+    assert np.all(full[~known] > 0.0)  # only pairs apart were left out
 
 
 @settings(max_examples=60, deadline=None)
