@@ -27,12 +27,19 @@ def fillable(cls: type) -> bool:
     return not hasattr(cls, "__post_init__") and not hasattr(cls, "__slots__")
 
 
+#: :func:`fillable` of each class :func:`filled` has made.
+_FILLABLE: dict[type, bool] = {}
+
+
 def filled(cls: type[Instance], fields: dict[str, object]) -> Instance:
     """``cls(**fields)`` for a dataclass given every field, made by setting ``fields`` as
     the new instance's ``__dict__`` (a frozen dataclass's ``__init__`` sets each field
     through ``object.__setattr__``, several times slower); through the constructor when
     the class is not :func:`fillable`. ``fields`` is taken over, not copied."""
-    if not fillable(cls):
+    can_fill = _FILLABLE.get(cls)
+    if can_fill is None:
+        can_fill = _FILLABLE.setdefault(cls, fillable(cls))
+    if not can_fill:
         return cls(**fields)
     instance: Instance = object.__new__(cls)
     object.__setattr__(instance, "__dict__", fields)
