@@ -592,19 +592,30 @@ def sample_points(control, segment, u):
 
 
 @njit(cache=True)
-def gather_curves(xy, starts, sizes, members):
-    """The samples of curves ``members`` ``(M,)`` one after the other: ``(Σ sizes, 2)``
-    (curve ``c`` is rows ``starts[c]`` to ``starts[c] + sizes[c]`` of ``xy`` ``(K, 2)``)."""
+def _curve_rows(starts, sizes, members):
+    """The rows of curves ``members`` ``(M,)`` one after the other, ``(Σ sizes,)`` (curve
+    ``c`` is rows ``starts[c]`` to ``starts[c] + sizes[c]``)."""
     total = 0
     for c in members:
         total += sizes[c]
-    out = np.empty((total, 2))
-    row = 0
+    rows = np.empty(total, dtype=np.intp)
+    at = 0
     for c in members:
-        for k in range(starts[c], starts[c] + sizes[c]):
-            out[row, 0] = xy[k, 0]
-            out[row, 1] = xy[k, 1]
-            row += 1
+        for k in range(sizes[c]):
+            rows[at] = starts[c] + k
+            at += 1
+    return rows
+
+
+@njit(cache=True)
+def gather_curves(xy, starts, sizes, members):
+    """The samples of curves ``members`` ``(M,)`` of ``xy`` ``(K, 2)`` one after the other
+    (:func:`_curve_rows`): ``(Σ sizes, 2)``."""
+    rows = _curve_rows(starts, sizes, members)
+    out = np.empty((rows.shape[0], 2))
+    for at in range(rows.shape[0]):
+        out[at, 0] = xy[rows[at], 0]
+        out[at, 1] = xy[rows[at], 1]
     return out
 
 
@@ -612,13 +623,11 @@ def gather_curves(xy, starts, sizes, members):
 def scatter_finite_curves(xy, moved, starts, sizes, members):
     """:func:`gather_curves` undone: ``moved`` ``(Σ sizes, 2)`` written back into ``xy``
     ``(K, 2)`` when every value is finite; returns whether it was."""
-    for row in range(moved.shape[0]):
-        if not (math.isfinite(moved[row, 0]) and math.isfinite(moved[row, 1])):
+    for at in range(moved.shape[0]):
+        if not (math.isfinite(moved[at, 0]) and math.isfinite(moved[at, 1])):
             return False
-    row = 0
-    for c in members:
-        for k in range(starts[c], starts[c] + sizes[c]):
-            xy[k, 0] = moved[row, 0]
-            xy[k, 1] = moved[row, 1]
-            row += 1
+    rows = _curve_rows(starts, sizes, members)
+    for at in range(rows.shape[0]):
+        xy[rows[at], 0] = moved[at, 0]
+        xy[rows[at], 1] = moved[at, 1]
     return True
