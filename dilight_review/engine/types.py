@@ -73,6 +73,9 @@ class Similarity:
         """Transform points of shape ``(..., 2)``; returns the same shape."""
         array = np.asarray(points, dtype=np.float64)
         c, s = self.scale * math.cos(self.angle), self.scale * math.sin(self.angle)
+        if array.shape == (2,):  # one point (a pivot): the same arithmetic on floats
+            x, y = float(array[0]), float(array[1])
+            return np.array([c * x - s * y + self.tx, s * x + c * y + self.ty])
         x, y = array[..., 0], array[..., 1]
         return np.stack((c * x - s * y + self.tx, s * x + c * y + self.ty), axis=-1)
 
