@@ -300,31 +300,45 @@ def distance_matrix_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
     """
     count_a, count_b = segment_counts_a.shape[0], segment_counts_b.shape[0]
     placements = factors.shape[0]
-    own_a = np.maximum(segment_counts_a, 1)
-    own_b = np.maximum(segment_counts_b, 1)
     levels, level_of, table_a, table_b, means_b = level_tables(
         segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a, segments_b,
         ends_b, first_segment_b, segment_counts_b, first_points_b, samples_per_segment)
     distance = np.empty((placements, count_a, count_b))
     flipped = np.empty((placements, count_a, count_b), dtype=np.bool_)
+    for h in range(placements):
+        placed_table_distances(segment_counts_a, segment_counts_b, levels, level_of, table_a,
+                               table_b, means_b, factors[h], shifts[h], samples_per_segment,
+                               distance[h], flipped[h])
+    return distance, flipped
+
+
+@njit(cache=True, nogil=True)
+def placed_table_distances(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray,
+                           levels: np.ndarray, level_of: np.ndarray, table_a: np.ndarray,
+                           table_b: np.ndarray, means_b: np.ndarray, factor: complex,
+                           shift: complex, samples_per_segment: int, distance: np.ndarray,
+                           flipped: np.ndarray) -> None:
+    """Eq. (1) of every curve of ``a`` placed by ``z ↦ factor·z + shift`` against every
+    curve of ``b``, from :func:`level_tables`' samples, into ``distance`` and ``flipped``
+    ``(Na, Nb)``."""
+    own_a = np.maximum(segment_counts_a, 1)
+    own_b = np.maximum(segment_counts_b, 1)
     moved = np.empty((levels.shape[0], table_a.shape[2]), dtype=np.complex128)
     means_a = np.zeros(levels.shape[0], dtype=np.complex128)
-    for h in range(placements):
-        for r in range(count_a):
-            for level in range(levels.shape[0]):
-                if levels[level] >= own_a[r]:
-                    count = samples_per_segment * levels[level]
-                    total = 0.0 + 0.0j
-                    for m in range(count):
-                        moved[level, m] = factors[h] * table_a[r, level, m] + shifts[h]
-                        total += moved[level, m]
-                    means_a[level] = total / count
-            for c in range(count_b):
-                level = level_of[max(own_a[r], own_b[c])]
-                distance[h, r, c], flipped[h, r, c] = _pair_distance_rows(
-                    moved[level], table_b[c, level], samples_per_segment * levels[level],
-                    means_a[level], means_b[c, level])
-    return distance, flipped
+    for r in range(own_a.shape[0]):
+        for level in range(levels.shape[0]):
+            if levels[level] >= own_a[r]:
+                count = samples_per_segment * levels[level]
+                total = 0.0 + 0.0j
+                for m in range(count):
+                    moved[level, m] = factor * table_a[r, level, m] + shift
+                    total += moved[level, m]
+                means_a[level] = total / count
+        for c in range(own_b.shape[0]):
+            level = level_of[max(own_a[r], own_b[c])]
+            distance[r, c], flipped[r, c] = _pair_distance_rows(
+                moved[level], table_b[c, level], samples_per_segment * levels[level],
+                means_a[level], means_b[c, level])
 
 
 @njit(cache=True, nogil=True)

@@ -18,86 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-_PAIRWISE_BLOCK = 128
-
-
-@njit(cache=True)
-def _block_sum(values, start, count):
-    """numpy's sum of at most ``_PAIRWISE_BLOCK`` contiguous values (eight running sums)."""
-    if count < 8:
-        total = 0.0
-        for k in range(count):
-            total += values[start + k]
-        return total
-    r0 = values[start]
-    r1 = values[start + 1]
-    r2 = values[start + 2]
-    r3 = values[start + 3]
-    r4 = values[start + 4]
-    r5 = values[start + 5]
-    r6 = values[start + 6]
-    r7 = values[start + 7]
-    k = 8
-    blocked = count - count % 8
-    while k < blocked:
-        r0 += values[start + k]
-        r1 += values[start + k + 1]
-        r2 += values[start + k + 2]
-        r3 += values[start + k + 3]
-        r4 += values[start + k + 4]
-        r5 += values[start + k + 5]
-        r6 += values[start + k + 6]
-        r7 += values[start + k + 7]
-        k += 8
-    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while k < count:
-        total += values[start + k]
-        k += 1
-    return total
-
-
-@njit(cache=True)
-def _pairwise_sum(values, start, count):
-    """``values[start:start+count].sum()`` as numpy adds a contiguous row: blocks of
-    ``_PAIRWISE_BLOCK`` summed by :func:`_block_sum`, longer runs halved (at a multiple of
-    8) and the halves added. The halving runs on an explicit stack (compiled code that
-    calls itself does not load reliably from numba's cache)."""
-    if count <= _PAIRWISE_BLOCK:
-        return _block_sum(values, start, count)
-    depth = 64
-    frame_start = np.empty(depth, dtype=np.intp)
-    frame_count = np.empty(depth, dtype=np.intp)
-    frame_stage = np.zeros(depth, dtype=np.intp)
-    partial = np.empty(depth)
-    frames = 1
-    results = 0
-    frame_start[0] = start
-    frame_count[0] = count
-    while frames > 0:
-        top = frames - 1
-        first, size = frame_start[top], frame_count[top]
-        if size <= _PAIRWISE_BLOCK:
-            partial[results] = _block_sum(values, first, size)
-            results += 1
-            frames -= 1
-            continue
-        half = size // 2
-        half -= half % 8
-        if frame_stage[top] == 0:
-            frame_stage[top] = 1
-            frame_start[frames], frame_count[frames], frame_stage[frames] = first, half, 0
-            frames += 1
-        elif frame_stage[top] == 1:
-            frame_stage[top] = 2
-            frame_start[frames] = first + half
-            frame_count[frames] = size - half
-            frame_stage[frames] = 0
-            frames += 1
-        else:
-            partial[results - 2] = partial[results - 2] + partial[results - 1]
-            results -= 1
-            frames -= 1
-    return partial[0]
+from dilight_review.engine._warp_kernels import pairwise_sum
 
 
 @njit(cache=True)
@@ -197,7 +118,7 @@ def _curve_length(xy, start, size, scratch):
         dx = xy[start + k + 1, 0] - xy[start + k, 0]
         dy = xy[start + k + 1, 1] - xy[start + k, 1]
         scratch[k] = math.sqrt(dx * dx + dy * dy)
-    return _pairwise_sum(scratch, 0, size - 1)
+    return pairwise_sum(scratch, 0, size - 1)
 
 
 @njit(cache=True)

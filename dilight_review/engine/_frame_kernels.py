@@ -1,10 +1,10 @@
 """Compiled loops of frame building: every layer's placement at every α of a span, and the
 blended, G1-corrected and placed points of every frame in one call.
 
-The arithmetic is that of ``placement.intermediate_similarity``, ``Similarity.compose``,
-``interpolate.BlendBatch.blended`` and the placement as a complex multiply-add, term for
-term, so results agree with those to rounding (exactly, where no complex product is
-involved).
+:func:`intermediate_terms` is ``placement.intermediate_similarity`` itself; the rest repeats
+the arithmetic of ``Similarity.compose``, ``interpolate.BlendBatch.blended`` and the
+placement as a complex multiply-add, term for term, so results agree with those to
+rounding (exactly, where no complex product is involved).
 """
 
 from __future__ import annotations
@@ -20,8 +20,9 @@ PLACEMENT_COLUMNS = 5
 
 
 @njit(cache=True)
-def _intermediate(scale, angle, tx, ty, qx, qy, ox, oy, alpha):
-    """``intermediate_similarity`` as ``(scale, angle, tx, ty)``."""
+def intermediate_terms(scale, angle, tx, ty, qx, qy, ox, oy, alpha):
+    """``placement.intermediate_similarity`` of the similarity ``(scale, angle, tx, ty)``,
+    pivots ``(qx, qy)`` and ``(ox, oy)``, as ``(scale, angle, tx, ty)``."""
     if alpha == 1.0:
         return 1.0, 0.0, 0.0, 0.0
     inverse_scale = 1.0 / scale
@@ -64,11 +65,11 @@ def placements(levels, level_offsets, alphas):
         alpha = alphas[f]
         for layer in range(layers):
             top = level_offsets[layer + 1] - 1
-            scale, angle, tx, ty = _intermediate(
+            scale, angle, tx, ty = intermediate_terms(
                 levels[top, 0], levels[top, 1], levels[top, 2], levels[top, 3],
                 levels[top, 4], levels[top, 5], levels[top, 6], levels[top, 7], alpha)
             for level in range(top - 1, level_offsets[layer] - 1, -1):
-                own_scale, own_angle, own_tx, own_ty = _intermediate(
+                own_scale, own_angle, own_tx, own_ty = intermediate_terms(
                     levels[level, 0], levels[level, 1], levels[level, 2], levels[level, 3],
                     levels[level, 4], levels[level, 5], levels[level, 6], levels[level, 7],
                     alpha)

@@ -225,27 +225,12 @@ def _solve(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, levels: n
     rows and columns ``(min(Na, Nb),)`` by row and their total."""
     factor, shift = _warp_kernels._placement(transform[0], transform[1], transform[2],
                                              transform[3])
-    own_a = np.maximum(segment_counts_a, 1)
-    own_b = np.maximum(segment_counts_b, 1)
-    count_a, count_b = own_a.shape[0], own_b.shape[0]
+    count_a, count_b = segment_counts_a.shape[0], segment_counts_b.shape[0]
     distance = np.empty((count_a, count_b))
     flipped = np.empty((count_a, count_b), dtype=np.bool_)
-    moved = np.empty((levels.shape[0], table_a.shape[2]), dtype=np.complex128)
-    means_a = np.zeros(levels.shape[0], dtype=np.complex128)
-    for r in range(count_a):
-        for level in range(levels.shape[0]):
-            if levels[level] >= own_a[r]:
-                count = samples_per_segment * levels[level]
-                total = 0.0 + 0.0j
-                for m in range(count):
-                    moved[level, m] = factor * table_a[r, level, m] + shift
-                    total += moved[level, m]
-                means_a[level] = total / count
-        for c in range(count_b):
-            level = level_of[max(own_a[r], own_b[c])]
-            distance[r, c], flipped[r, c] = _curve_kernels._pair_distance_rows(
-                moved[level], table_b[c, level], samples_per_segment * levels[level],
-                means_a[level], means_b[c, level])
+    _curve_kernels.placed_table_distances(segment_counts_a, segment_counts_b, levels,
+                                          level_of, table_a, table_b, means_b, factor, shift,
+                                          samples_per_segment, distance, flipped)
     finite = True
     for r in range(count_a):
         for c in range(count_b):

@@ -43,42 +43,31 @@ def _is_engine_file(py_file: str) -> bool:
 
 
 class _EngineStamp:
-    """Stamps an engine kernel with the digest of all kernel modules."""
+    """Stamps an engine kernel with the digest of all kernel modules, and locates only the
+    engine's kernels (before a numba locator class in the bases)."""
 
     _py_file: str
 
     def get_source_stamp(self) -> Any:
         return ("dilight-review kernels", _DIGEST)
 
-
-class EngineUserProvidedLocator(_EngineStamp, caching.UserProvidedCacheLocator):
-    """The folder ``NUMBA_CACHE_DIR`` names, when set."""
-
     @classmethod
     def from_function(cls, py_func: Any, py_file: str) -> Any:
         if not _is_engine_file(py_file):
             return None
-        return super().from_function(py_func, py_file)
+        return super().from_function(py_func, py_file)  # type: ignore[misc]
+
+
+class EngineUserProvidedLocator(_EngineStamp, caching.UserProvidedCacheLocator):
+    """The folder ``NUMBA_CACHE_DIR`` names, when set."""
 
 
 class EngineInTreeLocator(_EngineStamp, caching.InTreeCacheLocator):
     """``__pycache__`` beside the engine's sources, when writable."""
 
-    @classmethod
-    def from_function(cls, py_func: Any, py_file: str) -> Any:
-        if not _is_engine_file(py_file):
-            return None
-        return super().from_function(py_func, py_file)
-
 
 class EngineUserWideLocator(_EngineStamp, caching.UserWideCacheLocator):
     """The user's cache folder otherwise."""
-
-    @classmethod
-    def from_function(cls, py_func: Any, py_file: str) -> Any:
-        if not _is_engine_file(py_file):
-            return None
-        return super().from_function(py_func, py_file)
 
 
 def install() -> None:

@@ -119,13 +119,7 @@ def flatten_small_layer(limit: int, art_a: Sequence[FloatArray], art_b: Sequence
     every curve is a ``(3n+1, 2)`` array; ``None`` otherwise."""
     if not art_a or not art_b or max(len(art_a), len(art_b)) > limit:
         return None
-    result = []
-    for curves in (art_a, art_b, *others):
-        flat = flatten(curves)
-        if flat is None:
-            return None
-        result.append(flat)
-    return result
+    return small_layer(limit, *(flatten(curves) for curves in (art_a, art_b, *others)))
 
 
 def small_layer(limit: int, *flats: tuple[FloatArray, IntArray] | None,

@@ -137,7 +137,7 @@ def _hidden_in_key(scene: Scene, key_index: int, path: str) -> bool:
 
 def _stroke_from_curve(path: str, curve: Curve, points: FloatArray, z: float, side: Side,
                        guide: bool) -> Drawable:
-    return _drawable({
+    return filled(Drawable, {
         "layer": path, "kind": "stroke", "paths": (points,), "color": curve.stroke or "#000000",
         "opacity": float(curve.opacity), "stroke_width": float(curve.stroke_width),
         "closed": curve.closed, "fill_rule": "nonzero",
@@ -147,7 +147,7 @@ def _stroke_from_curve(path: str, curve: Curve, points: FloatArray, z: float, si
 
 def _fill_from_region(path: str, region: Region, loops: Sequence[FloatArray], z: float,
                       side: Side) -> Drawable:
-    return _drawable({
+    return filled(Drawable, {
         "layer": path, "kind": "fill", "paths": tuple(loops), "color": region.fill,
         "opacity": float(region.opacity), "stroke_width": 0.0, "closed": True,
         "fill_rule": region.fill_rule, "source_a": region.id if side == "a" else None,
@@ -293,11 +293,6 @@ def _item_style(path: str, item: _Item) -> _Style:
 _FAST_DRAWABLES = fillable(Drawable)
 _new_object = object.__new__
 _set_attribute = object.__setattr__
-
-
-def _drawable(fields: dict[str, object]) -> Drawable:
-    """A Drawable with these fields (every field given; ``fields`` becomes its ``__dict__``)."""
-    return filled(Drawable, fields)
 
 
 class _Stack:

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine._frame_kernels import placements
+from dilight_review.engine._frame_kernels import intermediate_terms, placements
 from dilight_review.engine.interpolate import interp
 from dilight_review.engine.types import IDENTITY, Similarity
 
@@ -81,25 +81,10 @@ def intermediate_similarity(similarity: Similarity, pivot_i: Point, pivot_j: Poi
     """
     if alpha == 1.0:
         return IDENTITY
-    inverse_scale = 1.0 / similarity.scale
-    scale = (1.0 - alpha) * inverse_scale + alpha
-    angle = (1.0 - alpha) * -similarity.angle
-    # plain float arithmetic, term for term what Similarity.apply does on arrays
-    qx, qy = float(pivot_i[0]), float(pivot_i[1])
-    ox, oy = float(pivot_j[0]), float(pivot_j[1])
-    c = similarity.scale * math.cos(similarity.angle)
-    s = similarity.scale * math.sin(similarity.angle)
-    carried_x = c * qx - s * qy + similarity.tx
-    carried_y = s * qx + c * qy + similarity.ty
-    blend_x = (1.0 - alpha) * carried_x + alpha * ox
-    blend_y = (1.0 - alpha) * carried_y + alpha * oy
-    frame_x = (1.0 - alpha) * qx + alpha * ox
-    frame_y = (1.0 - alpha) * qy + alpha * oy
-    c = scale * math.cos(angle)
-    s = scale * math.sin(angle)
-    moved_x = c * blend_x - s * blend_y + 0.0
-    moved_y = s * blend_x + c * blend_y + 0.0
-    return Similarity(scale, angle, frame_x - moved_x, frame_y - moved_y)
+    return Similarity(*intermediate_terms(
+        similarity.scale, similarity.angle, similarity.tx, similarity.ty,
+        float(pivot_i[0]), float(pivot_i[1]), float(pivot_j[0]), float(pivot_j[1]),
+        float(alpha)))
 
 
 @dataclass(frozen=True)

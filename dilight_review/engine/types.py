@@ -74,8 +74,8 @@ class Similarity:
         array = np.asarray(points, dtype=np.float64)
         c, s = self.scale * math.cos(self.angle), self.scale * math.sin(self.angle)
         if array.shape == (2,):  # one point (a pivot): the same arithmetic on floats
-            x, y = float(array[0]), float(array[1])
-            return np.array([c * x - s * y + self.tx, s * x + c * y + self.ty])
+            px, py = float(array[0]), float(array[1])
+            return np.array([c * px - s * py + self.tx, s * px + c * py + self.ty])
         x, y = array[..., 0], array[..., 1]
         return np.stack((c * x - s * y + self.tx, s * x + c * y + self.ty), axis=-1)
 

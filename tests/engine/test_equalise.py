@@ -322,7 +322,7 @@ def test_the_compiled_path_has_the_least_work(m: int, n: int, seed: int) -> None
 @given(st.lists(st.floats(0.0, 1e3), min_size=0, max_size=700))
 @settings(max_examples=60, deadline=None)
 def test_curve_lengths_are_summed_as_numpy_sums(values: list[float]) -> None:
-    from dilight_review.engine._equalise_kernels import _pairwise_sum
+    from dilight_review.engine._warp_kernels import pairwise_sum as _pairwise_sum
 
     array = np.array(values, dtype=float)
     assert _pairwise_sum(array, 0, array.shape[0]) == array[None, :].sum(axis=1)[0]
