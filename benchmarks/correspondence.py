@@ -2,9 +2,9 @@
 
     python -m benchmarks.correspondence [--quick] [--large N]
 
-(a) every layer of every key pair of each scene under ``samples/`` is corresponded and
-    timed; where the SVGs carry ``data-dilight-truth`` (the bundled samples do), the matches
-    are also scored against it.
+(a) every layer of every key pair of each scene under ``dilight_review/samples/`` is
+    corresponded and timed; where the SVGs carry ``data-dilight-truth`` (the bundled samples
+    do), the matches are also scored against it.
 (b) generated scenes with large motion (``broad``: 45–90° per key, ``extreme``: 120–180°
     and a strong warp), shuffled and reversed strokes and strokes present in one key
     only, matched three ways with the same automatic threshold rule:
@@ -44,7 +44,7 @@ from dilight_review.engine.types import LayerCorrespondence, Match
 from dilight_review.scene.model import Scene
 from dilight_review.scene.project import Project
 
-SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+SAMPLES = Path(__file__).resolve().parent.parent / "dilight_review" / "samples"
 TRUTH_ATTRIBUTE = "data-dilight-truth"
 
 #: Generated scenarios: (name, rotation range per key in degrees, warp amplitude).
@@ -174,7 +174,7 @@ def run_samples() -> None:
     scenes = sample_scenes()
     print("(a) bundled samples: every layer of every key pair, this method")
     if not scenes:
-        print("    no SVG scenes under samples/")
+        print("    no SVG scenes under dilight_review/samples/")
         return
     print(f"    {'scene':<16}{'keys':>5}{'layers':>7}{'curves':>8}{'time ms':>9}"
           f"{'ms/pair':>9}{'truth correct':>15}")

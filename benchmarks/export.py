@@ -37,7 +37,7 @@ from dilight_review.scene.model import Key, Layer, Scene
 WIDTH, HEIGHT = 1920, 1080
 GENERATED_STROKES = 300
 GENERATED_FILLS = 40
-SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+SAMPLES = Path(__file__).resolve().parent.parent / "dilight_review" / "samples"
 
 
 def hex_colour(channels: np.ndarray) -> str:

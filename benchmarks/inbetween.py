@@ -1,7 +1,7 @@
 """Inbetweening time: every inbetween of each bundled sample, split by stage.
 
 Run ``python -m benchmarks.inbetween`` from the repository root. For each folder under
-``samples/`` holding ``NAME.####.svg`` key files:
+``dilight_review/samples/`` holding ``NAME.####.svg`` key files:
 
 - the scene is loaded (``dilight_review.scene.io.load_scene``);
 - every consecutive key pair is corresponded (``dilight_review.engine.correspond.
@@ -37,7 +37,7 @@ from dilight_review.engine.inbetween import scene_frames
 from dilight_review.scene.model import Scene
 from dilight_review.scene.project import Project
 
-SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+SAMPLES = Path(__file__).resolve().parent.parent / "dilight_review" / "samples"
 KEY_FILE = re.compile(r".+\.\d+\.svg$")
 
 
@@ -94,7 +94,7 @@ def _report(name: str, scene: Scene, correspondence: float, pairs: Sequence[Any]
 
 
 def bench_samples(repeat: int) -> None:
-    """Every sample folder under ``samples/``."""
+    """Every sample folder under ``dilight_review/samples/``."""
     try:
         from dilight_review.scene.io import load_scene
     except ImportError:

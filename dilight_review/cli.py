@@ -1,8 +1,14 @@
-"""The ``dilight`` command. Thin: each subcommand opens the shot and calls the library."""
+"""The ``dilight`` command. Thin: each subcommand opens the shot and calls the library.
+
+A subcommand's module is imported only when that subcommand runs, so that ``dilight
+--version`` and ``dilight --help`` load neither the engine nor the terminal UI; ``--help``
+lists the subcommands from :data:`COMMANDS`.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+import importlib
+from typing import Any, NamedTuple
 
 import click
 
@@ -15,8 +21,68 @@ EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
 
 
+class Subcommand(NamedTuple):
+    """Where a subcommand lives, and the line ``dilight --help`` shows for it (the first
+    sentence of its docstring)."""
+
+    module: str
+    attribute: str
+    summary: str
+
+
+COMMANDS: dict[str, Subcommand] = {
+    "convert": Subcommand("dilight_review.commands.scene", "convert_command",
+                          "Convert key files (SVG or JSON) or a project into one JSON scene "
+                          "file."),
+    "export": Subcommand("dilight_review.commands.export", "export_command",
+                         "Write the frames of the shot (key frames and inbetweens) as PNG or "
+                         "SVG files."),
+    "info": Subcommand("dilight_review.commands.scene", "info_command",
+                       "Show the layers, guidelines, curves, regions and pivots of key files "
+                       "or a project."),
+    "init": Subcommand("dilight_review.commands.scene", "init_command",
+                       "Create a project file over key files (their paths relative to it, "
+                       "with checksums)."),
+    "lighttable": Subcommand("dilight_review.commands.match", "lighttable_command",
+                             "Draw key i's final art warped by M∘A over key j, with key j's "
+                             "guidelines."),
+    "match": Subcommand("dilight_review.commands.match", "match_command",
+                        "Show which curve of each key frame matches which curve of the next."),
+    "review": Subcommand("dilight_review.commands.review", "review_command",
+                         "Review and fix the stroke matches of a shot in the terminal."),
+}
+
+
 class DilightGroup(click.Group):
-    """A click group that turns every ``InputError`` into one line on stderr and status 2."""
+    """A click group that imports a subcommand's module when the subcommand is invoked, and
+    turns every ``InputError`` into one line on stderr and status 2."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*COMMANDS, *super().list_commands(ctx)})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        entry = COMMANDS.get(cmd_name)
+        if entry is None:
+            return super().get_command(ctx, cmd_name)
+        command = getattr(importlib.import_module(entry.module), entry.attribute)
+        if not isinstance(command, click.Command):
+            raise TypeError(f"{entry.module}.{entry.attribute} is not a click command")
+        return command
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """The subcommands and their summaries, without importing them."""
+        rows = []
+        for name in self.list_commands(ctx):
+            entry = COMMANDS.get(name)
+            if entry is not None:
+                rows.append((name, entry.summary))
+                continue
+            command = super().get_command(ctx, name)
+            if command is not None and not command.hidden:
+                rows.append((name, command.get_short_help_str(formatter.width)))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
@@ -38,22 +104,6 @@ class DilightGroup(click.Group):
 def cli() -> None:
     """DiLight Review: find which stroke of one key frame becomes which stroke of the next,
     review the matches, and export the inbetweens."""
-
-
-def _register() -> None:
-    from dilight_review.commands.export import export_command
-    from dilight_review.commands.match import lighttable_command, match_command
-    from dilight_review.commands.review import review_command
-    from dilight_review.commands.scene import convert_command, info_command, init_command
-
-    for name, command in (("info", info_command), ("init", init_command),
-                          ("convert", convert_command), ("match", match_command),
-                          ("lighttable", lighttable_command), ("export", export_command),
-                          ("review", review_command)):
-        cli.add_command(command, name)
-
-
-_register()
 
 
 def main() -> None:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from dilight_review.errors import InputError
@@ -24,7 +26,8 @@ from dilight_review.scene.project import (
     save_project,
 )
 
-SAMPLES_FOLDER = Path(__file__).resolve().parent.parent / "samples"
+#: The bundled sample scenes, installed inside the package: a folder of key files per sample.
+SAMPLES_FOLDER: Traversable = resources.files("dilight_review") / "samples"
 DEFAULT_SAMPLE = "limb-swing"
 
 
@@ -144,23 +147,48 @@ def new_project(paths: Sequence[Path], project_path: Path, scene: Scene) -> Proj
     return replace(project, keys=tuple(keys))
 
 
-def sample_folders() -> list[Path]:
-    """The bundled sample scenes, each a folder of ``NAME.####.svg`` key files."""
+def _key_resources(folder: Traversable) -> list[Traversable]:
+    """The ``*.svg`` files of a bundled sample folder, in name order."""
+    if not folder.is_dir():
+        return []
+    return sorted((entry for entry in folder.iterdir()
+                   if entry.is_file() and entry.name.endswith(".svg")),
+                  key=lambda entry: entry.name)
+
+
+def sample_folders() -> list[Traversable]:
+    """The bundled sample scenes, each a folder of ``NAME.####.svg`` key files, in name order."""
     if not SAMPLES_FOLDER.is_dir():
         return []
-    return sorted(folder for folder in SAMPLES_FOLDER.iterdir()
-                  if folder.is_dir() and any(folder.glob("*.svg")))
+    return sorted((folder for folder in SAMPLES_FOLDER.iterdir() if _key_resources(folder)),
+                  key=lambda folder: folder.name)
 
 
-def sample_key_files(name: str = DEFAULT_SAMPLE) -> list[Path]:
-    """The key files of a bundled sample, in name order.
+def sample_resources(name: str = DEFAULT_SAMPLE) -> list[Traversable]:
+    """The key files of a bundled sample as package resources, in name order (read them with
+    ``read_bytes``; they may not be files on disk).
 
     Raises:
         InputError: when no bundled sample has that name.
     """
-    folder = SAMPLES_FOLDER / name
-    files = sorted(folder.glob("*.svg")) if folder.is_dir() else []
+    files = _key_resources(SAMPLES_FOLDER / name) if name and "/" not in name else []
     if not files:
-        known = ", ".join(path.name for path in sample_folders()) or "none"
-        raise InputError(folder, "", f"no bundled sample of that name (bundled: {known})")
+        known = ", ".join(folder.name for folder in sample_folders()) or "none"
+        raise InputError("--sample", name, f"no bundled sample of that name (bundled: {known})")
     return files
+
+
+def sample_key_files(name: str = DEFAULT_SAMPLE) -> list[Path]:
+    """The key files of a bundled sample where they are installed, in name order. They are
+    read, never written: the reviewer works on a copy.
+
+    Raises:
+        InputError: when no bundled sample has that name, or the package is installed in an
+            archive rather than as files.
+    """
+    files = sample_resources(name)
+    if not all(isinstance(entry, Path) for entry in files):
+        raise InputError("--sample", name, "the bundled samples are inside an archive here, "
+                                           "not files; `dilight review --sample NAME` opens "
+                                           "a copy")
+    return [Path(str(entry)) for entry in files]

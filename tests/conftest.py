@@ -14,7 +14,7 @@ import pytest
 
 from dilight_review import api
 
-SAMPLES = Path(__file__).resolve().parents[1] / "samples"
+SAMPLES = Path(__file__).resolve().parents[1] / "dilight_review" / "samples"
 
 
 @pytest.fixture(scope="session", autouse=True)

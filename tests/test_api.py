@@ -8,7 +8,8 @@ import numpy as np
 
 import dilight_review as dl
 
-ARM = sorted((Path(__file__).resolve().parents[1] / "samples" / "limb-swing").glob("*.svg"))
+ARM = sorted((Path(__file__).resolve().parents[1] / "dilight_review" / "samples"
+              / "limb-swing").glob("*.svg"))
 
 
 def test_a_pipeline_gets_every_frame_with_key_frames_exact(tmp_path: Path) -> None:

@@ -9,14 +9,17 @@ import sys
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
+import click
 import pytest
 from click.testing import CliRunner
 
-from dilight_review.cli import cli
+from dilight_review.cli import COMMANDS, cli
+from dilight_review.errors import InputError
 from dilight_review.scene.io import load_scene
 from dilight_review.scene.project import Fix, read_project, save_project
+from dilight_review.workspace import sample_key_files
 
-SAMPLES = Path(__file__).resolve().parents[1] / "samples"
+SAMPLES = Path(__file__).resolve().parents[1] / "dilight_review" / "samples"
 ARM = sorted((SAMPLES / "limb-swing").glob("arm.*.svg"))
 
 
@@ -123,3 +126,31 @@ def test_a_missing_layer_name_lists_the_layers() -> None:
     code, _, err = run("match", *map(str, ARM[:2]), "--layer", "tail")
     assert code == 2
     assert "tail" in err and "upper_arm/forearm" in err
+
+
+def test_help_lists_every_command_with_its_own_summary() -> None:
+    """``dilight --help`` shows each subcommand's first docstring sentence without importing
+    it; the summaries it shows are the commands' own."""
+    code, out, _ = run("--help")
+    assert code == 0
+    listed = out.split("Commands:", 1)[1]
+    context = click.Context(cli)
+    for name, entry in COMMANDS.items():
+        command = cli.get_command(context, name)
+        assert command is not None and command.name == name
+        assert command.get_short_help_str(limit=1000) == entry.summary
+        assert name in listed
+        assert " ".join(entry.summary.split()[:4]) in " ".join(listed.split())
+
+
+def test_an_unknown_command_is_a_usage_error() -> None:
+    code, _, err = run("matsh")
+    assert code == 2
+    assert "No such command 'matsh'" in err
+
+
+def test_sample_lists_the_bundled_ones_when_the_name_is_wrong() -> None:
+    with pytest.raises(InputError, match="bouncing-ball, head-turn, limb-swing"):
+        sample_key_files("no-such-sample")
+    assert [path.name for path in sample_key_files("limb-swing")] == [
+        "arm.0001.svg", "arm.0013.svg", "arm.0025.svg"]

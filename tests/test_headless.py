@@ -36,7 +36,7 @@ SMALL_SHOT = """
 import sys
 from pathlib import Path
 from dilight_review.cli import cli
-keys = sorted(str(path) for path in Path("samples/limb-swing").glob("*.svg"))
+keys = sorted(str(path) for path in Path("dilight_review/samples/limb-swing").glob("*.svg"))
 try:
     cli(["match", *keys], standalone_mode=False)
 finally:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import click
 
-from dilight_review.engine.warmup import prepare_compiled_loops
-
 
 def engine_ready() -> None:
     """Before a command's first shot: on a machine where the engine's loops are not compiled
     yet, say so on stderr and compile them (once per install)."""
+    from dilight_review.engine.warmup import prepare_compiled_loops
+
     prepare_compiled_loops(lambda message: click.echo(f"dilight: {message}", err=True))

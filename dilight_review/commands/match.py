@@ -5,18 +5,18 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
 from dilight_review.commands import engine_ready
-from dilight_review.engine.correspond import correspond_pair, warp_curve
-from dilight_review.engine.types import Drawable, Frame, LayerCorrespondence, Match
 from dilight_review.errors import InputError
-from dilight_review.export.svg import frame_to_svg
 from dilight_review.fsutil import atomic_write_text
 from dilight_review.scene.model import Scene
 from dilight_review.workspace import Shot, open_shot
+
+if TYPE_CHECKING:
+    from dilight_review.engine.types import Frame, LayerCorrespondence, Match
 
 MATCH_JSON_VERSION = 1
 LIGHT_TABLE_COLOR = "#d62728"
@@ -70,6 +70,8 @@ def layer_document(correspondence: LayerCorrespondence) -> dict[str, Any]:
 def match_document(shot: Shot, layers: list[str] | None,
                    threshold: float | None) -> dict[str, Any]:
     """The whole ``dilight match --format json`` document (every key pair)."""
+    from dilight_review.engine.correspond import correspond_pair
+
     scene = shot.scene
     pairs = []
     for key_i, key_j in scene.pairs:
@@ -151,6 +153,9 @@ def match_command(inputs: tuple[Path, ...], layer_name: str | None, threshold: f
 def light_table_frame(scene: Scene, correspondences: dict[str, LayerCorrespondence],
                       key_i: int, key_j: int) -> Frame:
     """Key j's final art and guidelines with key i's final art warped by M∘A over it."""
+    from dilight_review.engine.correspond import warp_curve
+    from dilight_review.engine.types import Drawable, Frame
+
     drawables: list[Drawable] = []
     key = scene.keys[key_j]
     for layer in scene.layers:
@@ -194,6 +199,9 @@ def lighttable_command(inputs: tuple[Path, ...], output: Path, pair_number: int 
 
     Give two key files (KEY_I KEY_J), or a project and --pair N.
     """
+    from dilight_review.engine.correspond import correspond_pair
+    from dilight_review.export.svg import frame_to_svg
+
     shot = open_shot(inputs)
     scene = shot.scene
     if len(scene.keys) < 2:

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import os
-import shutil
 from collections.abc import Mapping
 from pathlib import Path
 
 import click
 
 from dilight_review.errors import InputError
-from dilight_review.workspace import DEFAULT_SAMPLE, sample_key_files
+from dilight_review.fsutil import atomic_write_bytes
+from dilight_review.workspace import DEFAULT_SAMPLE, sample_resources
 
 DATA_FOLDER_NAME = "dilight-review"
 
@@ -35,16 +35,16 @@ def sample_working_copy(name: str = DEFAULT_SAMPLE,
     Raises:
         InputError: when no bundled sample has that name, or the copy cannot be made.
     """
-    bundled = sample_key_files(name)
+    bundled = sample_resources(name)
     folder = data_home(environ) / DATA_FOLDER_NAME / "samples" / name
     made = not folder.is_dir()
     copies = []
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        for path in bundled:
-            target = folder / path.name
+        for resource in bundled:
+            target = folder / resource.name
             if not target.exists():
-                shutil.copy2(path, target)
+                atomic_write_bytes(target, resource.read_bytes())
             copies.append(target)
     except OSError as error:
         raise InputError(folder, "", f"cannot make a working copy of the sample: "

@@ -5,15 +5,18 @@ from __future__ import annotations
 import json
 from functools import cache
 from importlib import resources
-from typing import Any
-
-import jsonschema
+from typing import TYPE_CHECKING, Any
 
 from dilight_review.errors import InputError
+
+if TYPE_CHECKING:
+    import jsonschema
 
 
 @cache
 def _validator(schema_name: str) -> jsonschema.protocols.Validator:
+    import jsonschema
+
     text = resources.files("dilight_review.schemas").joinpath(schema_name).read_text("utf-8")
     schema = json.loads(text)
     validator_class = jsonschema.validators.validator_for(schema)

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from dilight_review.engine.mffd import MFFDWarp, fit_mffd, refine
 
-SAMPLES = Path(__file__).resolve().parents[2] / "samples"
+SAMPLES = Path(__file__).resolve().parents[2] / "dilight_review" / "samples"
 
 #: What "reproduces its point pairs" means here: every point lands within this fraction of
 #: the drawing's size of its target (0.1 % of a 400-unit drawing is 0.4 units).
@@ -123,7 +123,7 @@ def sample_scenes() -> list[list[Path]]:
             if folder.is_dir() and any(folder.glob("*.svg"))]
 
 
-@pytest.mark.skipif(not sample_scenes(), reason="samples/ holds no SVG scenes yet")
+@pytest.mark.skipif(not sample_scenes(), reason="no bundled SVG scenes")
 @pytest.mark.parametrize("paths", sample_scenes(), ids=lambda paths: paths[0].parent.name)
 def test_the_samples_warps_are_one_to_one(paths: list[Path]) -> None:
     io = pytest.importorskip("dilight_review.scene.io",

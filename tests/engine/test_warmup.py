@@ -54,7 +54,7 @@ def test_a_cli_command_on_a_prepared_machine_says_nothing_about_compiling(
 
     from dilight_review.cli import cli
     warm_up()
-    samples = sorted((Path(__file__).parents[2] / "samples").glob("*/*.svg"))[:2]
+    samples = sorted((Path(__file__).parents[2] / "dilight_review" / "samples").glob("*/*.svg"))[:2]
     result = CliRunner().invoke(cli, ["match", *map(str, samples)])
     assert result.exit_code == 0, result.output
     assert "compiling" not in result.output

@@ -222,7 +222,7 @@ def test_export_package_imports_no_terminal_ui():
 
 
 def test_real_engine_on_a_bundled_sample(tmp_path: Path):
-    samples = sorted((REPO / "samples" / "bouncing-ball").glob("*.svg"))
+    samples = sorted((REPO / "dilight_review" / "samples" / "bouncing-ball").glob("*.svg"))
     if not samples:
         pytest.skip("the bouncing-ball sample is not bundled")
     try:

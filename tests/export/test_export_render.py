@@ -194,10 +194,10 @@ def test_auto_falls_back_to_resvg_when_skia_cannot_load(monkeypatch: pytest.Monk
 def test_bundled_samples_render_alike():
     from pathlib import Path
 
-    samples = Path(__file__).resolve().parents[2] / "samples"
+    samples = Path(__file__).resolve().parents[2] / "dilight_review" / "samples"
     sample_files = sorted(samples.glob("*/*.svg")) if samples.is_dir() else []
     if not sample_files:
-        pytest.skip("no bundled samples (samples/*/*.svg) to render")
+        pytest.skip("no bundled samples (dilight_review/samples/*/*.svg) to render")
     try:
         from dilight_review.scene.io import load_scene
     except ImportError as missing:

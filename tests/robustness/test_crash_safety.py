@@ -34,7 +34,7 @@ from dilight_review.scene.project import (
 from dilight_review.workspace import is_project_path
 
 REPO = Path(__file__).resolve().parents[2]
-SAMPLE = REPO / "samples" / "bouncing-ball"
+SAMPLE = REPO / "dilight_review" / "samples" / "bouncing-ball"
 SEED = 20240611
 
 #: The project versions the saving process writes: version n has 3n fixes and a keymap entry

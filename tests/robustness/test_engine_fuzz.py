@@ -38,7 +38,7 @@ from dilight_review.scene.project import Project
 from dilight_review.scene.svg import MAX_COORDINATE
 
 REPO = Path(__file__).resolve().parents[2]
-SAMPLE_FILES = sorted((REPO / "samples").glob("*/*.svg"))
+SAMPLE_FILES = sorted((REPO / "dilight_review" / "samples").glob("*/*.svg"))
 
 #: Bounded and repeatable; no shrinking, so that a failure is reported in seconds (the
 #: failing example is printed as generated).
@@ -415,7 +415,7 @@ def test_a_project_with_a_nan_setting_is_refused_naming_the_file(tmp_path: Path,
     from dilight_review.workspace import open_shot
 
     keys = []
-    for sample in sorted((REPO / "samples" / "bouncing-ball").glob("*.svg"))[:2]:
+    for sample in sorted((REPO / "dilight_review" / "samples" / "bouncing-ball").glob("*.svg"))[:2]:
         (tmp_path / sample.name).write_bytes(sample.read_bytes())
         keys.append(tmp_path / sample.name)
     path = tmp_path / "shot.dilight.json"

@@ -35,7 +35,7 @@ from dilight_review.scene.project import read_project, save_project
 from dilight_review.session import Session
 
 REPO = Path(__file__).resolve().parents[2]
-SAMPLE_KEYS = [REPO / "samples" / "bouncing-ball" / name
+SAMPLE_KEYS = [REPO / "dilight_review" / "samples" / "bouncing-ball" / name
                for name in ("ball.0001.svg", "ball.0005.svg", "ball.0009.svg")]
 FRAMES = [f"{n:04d}" for n in range(1, 10)]
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Regenerate the bundled sample scenes (key-frame SVGs) beside this script.
 
-    python samples/make_samples.py
+    python dilight_review/samples/make_samples.py
 
 Three scenes, each a folder of Inkscape SVGs named ``NAME.####.svg`` where ``####`` is the
 key's frame in the shot (24 fps):
@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from xml.sax.saxutils import quoteattr
 
@@ -185,10 +186,10 @@ class Stroke:
     """One ``<path>``: anchor points in canvas units, drawn as a smooth cubic spline."""
 
     truth: str
-    points: np.ndarray
+    points: np.ndarray | Sequence[Sequence[float]]  # anchors (n, 2)
     style: str
     closed: bool = False
-    corners: tuple = ()
+    corners: tuple[int, ...] = ()
     tension: float = 1.0 / 6.0
     stack: int = 5  # paint group inside the layer: lower first; shuffled only within a group
 
@@ -719,7 +720,7 @@ def head_outline(psi):
         face = [[-0.97, -0.4], [-1.0, 0.02], [-0.96, 0.4], [-0.82, 0.72], [-0.52, 1.03],
                 [0.0, 1.2], [0.52, 1.03], [0.82, 0.72], [0.96, 0.4], [1.0, 0.02], [0.97, -0.4]]
         back = []
-        corners = ()
+        corners: tuple[int, ...] = ()
     elif psi < 70:
         face = [[-0.74, 0.5], [-0.7, 0.78], [-0.45, 1.0], [0.05, 1.15], [0.45, 1.2],
                 [0.68, 1.11], [0.8, 0.95], [0.86, 0.72], [0.9, 0.45], [0.87, 0.25], [0.92, 0.07],
