@@ -42,6 +42,7 @@ def cli() -> None:
 
 def _register() -> None:
     from dilight_review.commands.export import export_command
+    from dilight_review.commands.farm import farm_job_command, freeze_command
     from dilight_review.commands.match import lighttable_command, match_command
     from dilight_review.commands.review import review_command
     from dilight_review.commands.scene import convert_command, info_command, init_command
@@ -49,7 +50,8 @@ def _register() -> None:
     for name, command in (("info", info_command), ("init", init_command),
                           ("convert", convert_command), ("match", match_command),
                           ("lighttable", lighttable_command), ("export", export_command),
-                          ("review", review_command)):
+                          ("review", review_command), ("freeze", freeze_command),
+                          ("farm-job", farm_job_command)):
         cli.add_command(command, name)
 
 

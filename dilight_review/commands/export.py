@@ -14,6 +14,7 @@ from dilight_review.api import ShotFrames
 from dilight_review.commands import engine_ready
 from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
+from dilight_review.export.frozen import read_frozen
 from dilight_review.export.patterns import (
     format_frames,
     parse_frames,
@@ -104,11 +105,14 @@ def _summary(result: ExportResult, kind: str) -> str:
               help="also write every frame tiled on one PNG")
 @click.option("--preview", "preview_path", type=click.Path(path_type=Path, dir_okay=False),
               help="also write an animated GIF at the scene's frame rate")
+@click.option("--matches", "matches_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="use the matches frozen in this file (dilight freeze) instead of "
+                   "computing them")
 def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_pattern: str | None,
                    frames_spec: str | None, width: int | None, scale: float | None,
                    background: str | None, guides: bool, depth: str, jobs: int, renderer: str,
                    xdts_path: Path | None, overwrite: bool, contact_path: Path | None,
-                   preview_path: Path | None) -> None:
+                   preview_path: Path | None, matches_path: Path | None) -> None:
     """Write the frames of the shot (key frames and inbetweens) as PNG or SVG files.
 
     Frames already written are skipped on a rerun (an interrupted export resumes); every
@@ -153,8 +157,10 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
                           ("--preview", preview_path)):
         if extra is not None:
             shot.refuse_overwrite([extra], option)
+    frozen = read_frozen(matches_path, scene, shot.project) if matches_path else {}
     engine_ready()
     provider = ShotFrames(scene, shot.project)
+    provider.pairs.update(frozen)
     with _progress_bar(f"export {kind}") as progress:
         result = export_sequence(scene, provider, options, progress)
     notice = renderer_notice()
