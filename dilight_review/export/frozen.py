@@ -266,6 +266,13 @@ def read_frozen(path: Path, scene: Scene, project: Project) -> Pairs:
         raise InputError(path, "", f"{size} bytes is more than a frozen-matches file may "
                                    f"have ({MAX_FROZEN_BYTES})")
     document = parse_json(path.read_bytes(), path)
+    if not isinstance(document, dict) or document.get("format") != FROZEN_FORMAT:
+        raise InputError(path, "format", f"not a frozen-matches file (format "
+                                         f"{FROZEN_FORMAT!r}); write one with dilight freeze")
+    if document.get("version") != FROZEN_VERSION:
+        raise InputError(path, "version", f"version {document.get('version')!r} is not one "
+                                          f"this dilight reads ({FROZEN_VERSION}); freeze "
+                                          "the matches again")
     validate_document(document, FROZEN_SCHEMA, path)
     _refuse_other_inputs(document, match_inputs(scene, project), path)
     pairs: Pairs = {}
