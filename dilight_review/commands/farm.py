@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+from click.core import ParameterSource
 
 from dilight_review.commands import engine_ready
 from dilight_review.commands.export import export_command
@@ -235,16 +236,16 @@ def _common_folder(paths: list[Path]) -> Path:
 
 def _farm_job(project_input: Path, kind: OutputKind, pattern: str, frames_spec: str | None,
               chunk: int, output: Path, matches: Path | None, dilight_command: str,
-              export_values: dict[str, Any]) -> None:
+              export_values: dict[str, Any], given: set[str]) -> None:
     if not is_project_path(project_input):
         raise InputError(project_input, "", "a farm job renders a project file "
                                             "(NAME.dilight.json); make one with dilight init")
     for other in OUTPUT_KINDS:
         for option in sorted(other.own_options - kind.own_options):
-            if export_values.get(option) != _export_option(option).default:
+            if option in given:
                 raise click.UsageError(f"{_flag(_export_option(option))} applies to "
                                        f"--{other.name}, not --{kind.name}")
-    if export_values.get("width") is not None and export_values.get("scale") is not None:
+    if {"width", "scale"} <= given:
         raise click.UsageError("give --width or --scale, not both")
     parse_pattern(pattern)
     shot = open_shot([project_input])
@@ -279,7 +280,7 @@ def _farm_job(project_input: Path, kind: OutputKind, pattern: str, frames_spec: 
     for name in RENDER_OPTIONS:
         parameter = _export_option(name)
         value = export_values.get(name)
-        if value is None or value == parameter.default or value is False:
+        if name not in given or value is None or value is False:
             continue
         render_args += [_flag(parameter)] if value is True else [
             _flag(parameter), _literal(str(value), _flag(parameter))]
@@ -332,9 +333,13 @@ def _farm_job_command() -> click.Command:
             raise click.UsageError("give one of " + " or ".join(
                 f"--{kind.name} PATTERN" for kind in OUTPUT_KINDS))
         kind = given[0]
+        context = click.get_current_context()
+        given_options = {name for name in values
+                         if context.get_parameter_source(name) not in (
+                             ParameterSource.DEFAULT, ParameterSource.DEFAULT_MAP, None)}
         _farm_job(values["project"], kind, values[f"{kind.name}_pattern"], values["frames_spec"],
                   values["chunk"], values["output"], values["matches"],
-                  values["dilight_command"], values)
+                  values["dilight_command"], values, given_options)
 
     parameters: list[click.Parameter] = [
         click.Argument(["project"], type=click.Path(path_type=Path, dir_okay=False)),
