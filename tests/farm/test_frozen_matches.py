@@ -7,13 +7,12 @@ import json
 from pathlib import Path
 
 import pytest
+from farm_helpers import dilight
 
 from dilight_review import api
 from dilight_review.export.frozen import freeze_matches, read_frozen, write_frozen
 from dilight_review.export.svg import build_svg
 from dilight_review.session import Session
-
-from farm_helpers import dilight
 
 
 def _fixed(project: Path) -> Session:
