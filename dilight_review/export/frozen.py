@@ -250,6 +250,30 @@ def _refuse_other_inputs(document: Mapping[str, Any], inputs: MatchInputs,
                                           f"now); {again}")
 
 
+def _refuse_unknown_ids(scene: Scene, found: LayerCorrespondence, source: Path,
+                       where: str) -> None:
+    """Raise when a frozen layer names a layer, curve, guideline or region the keys lack."""
+    if found.layer not in {layer.path for layer in scene.layers}:
+        raise InputError(source, f"{where}.layer", f"the shot has no layer {found.layer!r}")
+    content_i = scene.keys[found.key_i].layer(found.layer)
+    content_j = scene.keys[found.key_j].layer(found.layer)
+    named: tuple[tuple[str, Sequence[tuple[str, str]], set[str], set[str]], ...] = (
+        ("guides", [(pair.a, pair.b) for pair in found.guides],
+         {item.id for item in content_i.guides}, {item.id for item in content_j.guides}),
+        ("matches", [(pair.a, pair.b) for pair in found.matches],
+         {item.id for item in content_i.curves}, {item.id for item in content_j.curves}),
+        ("regions", [(pair.a, pair.b) for pair in found.regions],
+         {item.id for item in content_i.regions}, {item.id for item in content_j.regions}))
+    for field, pairs, ids_i, ids_j in named:
+        for number, (a, b) in enumerate(pairs):
+            for side, name, ids, key in (("a", a, ids_i, found.key_i),
+                                         ("b", b, ids_j, found.key_j)):
+                if name not in ids:
+                    raise InputError(source, f"{where}.{field}[{number}].{side}",
+                                     f"layer {found.layer} has no {name!r} in key "
+                                     f"{scene.keys[key].frame}")
+
+
 def read_frozen(path: Path, scene: Scene, project: Project) -> Pairs:
     """The frozen correspondences of a shot, by key-index pair.
 
@@ -282,9 +306,12 @@ def read_frozen(path: Path, scene: Scene, project: Project) -> Pairs:
         if (key_i, key_j) not in expected:
             raise InputError(path, f"pairs[{index}]", f"the shot has no key pair "
                                                       f"({key_i}, {key_j})")
-        layers = {layer["layer"]: _layer(layer, key_i, key_j, path,
-                                         f"pairs[{index}].layers[{position}]")
-                  for position, layer in enumerate(entry["layers"])}
+        layers = {}
+        for position, layer in enumerate(entry["layers"]):
+            where = f"pairs[{index}].layers[{position}]"
+            found = _layer(layer, key_i, key_j, path, where)
+            _refuse_unknown_ids(scene, found, path, where)
+            layers[found.layer] = found
         pairs[(key_i, key_j)] = PairCorrespondence(key_i, key_j, layers)
     missing = sorted(expected - set(pairs))
     if missing:

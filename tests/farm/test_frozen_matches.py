@@ -113,3 +113,12 @@ def test_freeze_keeps_a_current_file_and_replaces_a_stale_one(project: Path,
     rewritten = dilight("freeze", project, "-o", frozen)
     assert rewritten.exit_code == 0 and rewritten.stdout.startswith(f"wrote {frozen}")
     assert json.loads(frozen.read_text())["thresholds"][0]["threshold"] == 30.0
+
+
+def test_a_curve_the_keys_lack_is_refused(project: Path, frozen: Path, tmp_path: Path) -> None:
+    document = json.loads(frozen.read_text())
+    layer = next(layer for layer in document["pairs"][0]["layers"] if layer["matches"])
+    layer["matches"][0]["a"] = "no-such-stroke"
+    frozen.write_text(json.dumps(document))
+    line = _refusal(project, frozen, tmp_path)
+    assert ".matches[0].a: layer " in line and "has no 'no-such-stroke' in key 1" in line
