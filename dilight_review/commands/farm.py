@@ -24,6 +24,7 @@ from dilight_review.commands.export import export_command
 from dilight_review.errors import InputError
 from dilight_review.export.frozen import freeze_matches, frozen_is_current, write_frozen
 from dilight_review.export.patterns import format_frames, parse_frames, parse_pattern
+from dilight_review.export.render import output_size, parse_color
 from dilight_review.fsutil import atomic_write_text
 from dilight_review.scene.project import PROJECT_SUFFIX
 from dilight_review.workspace import is_project_path, open_shot
@@ -259,6 +260,11 @@ def _farm_job(project_input: Path, kind: OutputKind, pattern: str, frames_spec: 
     frames = (parse_frames(frames_spec, first=scene.first_frame, last=scene.last_frame)
               if frames_spec is not None else tuple(range(scene.first_frame,
                                                           scene.last_frame + 1)))
+    if "background" in given:
+        parse_color(export_values["background"])
+    if kind.name == "png":
+        output_size((scene.width, scene.height), width=export_values.get("width"),
+                    scale=export_values.get("scale"))
     target = _absolute(Path(pattern))
     output_name = target.name
     if parse_pattern(output_name).has_frame != parse_pattern(pattern).has_frame:

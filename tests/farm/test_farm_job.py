@@ -119,3 +119,13 @@ def test_key_files_are_refused_for_a_project(project: Path) -> None:
     assert result.exit_code == 2
     assert result.stderr.strip() == (f"dilight: {key}: a farm job renders a project file "
                                      "(NAME.dilight.json); make one with dilight init")
+
+
+def test_render_options_the_tasks_would_refuse_are_refused_here(project: Path) -> None:
+    folder = project.parent
+    result = dilight("farm-job", project, "--png", folder / "a.####.png", "--background",
+                     "not-a-colour", "-o", folder / "job.yaml")
+    assert result.exit_code == 2
+    assert result.stderr.startswith("dilight: ") and "not-a-colour" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not (folder / "job.yaml").exists()
