@@ -37,6 +37,12 @@ COMMANDS: dict[str, Subcommand] = {
     "export": Subcommand("dilight_review.commands.export", "export_command",
                          "Write the frames of the shot (key frames and inbetweens) as PNG or "
                          "SVG files."),
+    "farm-job": Subcommand("dilight_review.commands.farm", "farm_job_command",
+                           "Write the shot's export as an Open Job Description job for a render "
+                           "farm."),
+    "freeze": Subcommand("dilight_review.commands.farm", "freeze_command",
+                         "Compute the matches of every key pair once and freeze them in a file, "
+                         "for ``dilight export --matches``."),
     "info": Subcommand("dilight_review.commands.scene", "info_command",
                        "Show the layers, guidelines, curves, regions and pivots of key files "
                        "or a project."),
