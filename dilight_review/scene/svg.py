@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 from xml.parsers import expat
@@ -69,10 +69,12 @@ SVG_NS = "http://www.w3.org/2000/svg"
 XLINK_NS = "http://www.w3.org/1999/xlink"
 INKSCAPE_NS = "http://www.inkscape.org/namespaces/inkscape"
 KRITA_NS = "http://krita.org/namespaces/svg/krita"
+SERIF_NS = "http://www.serif.com/"
 XINCLUDE_NS = "http://www.w3.org/2001/XInclude"
 _INKSCAPE_LABEL = f"{{{INKSCAPE_NS}}}label"
 _INKSCAPE_GROUPMODE = f"{{{INKSCAPE_NS}}}groupmode"
 _KRITA_LABEL = f"{{{KRITA_NS}}}label"
+_SERIF_ID = f"{{{SERIF_NS}}}id"
 _XLINK_HREF = f"{{{XLINK_NS}}}href"
 
 ROLE_ATTRIBUTE = "data-dilight-role"
@@ -104,7 +106,9 @@ _NUMBER_RE = re.compile(_NUMBER)
 _FRACTION_RE = re.compile(rf"\s*({_NUMBER})\s*(%?)\s*")
 _ILLUSTRATOR_ESCAPE_RE = re.compile(r"_x([0-9A-Fa-f]{2,6})_")
 _ILLUSTRATOR_DUPLICATE_RE = re.compile(r"(?:_\d+_)+$")
-_PIVOT_NAME_RE = re.compile(r"pivot(?:[-_ ]?\d+)?")
+_NAME_WORD_RE = re.compile(r"[A-Z]?[a-z]+|[A-Z]+(?![a-z])")
+_GENERATED_ROOT_ID_RE = re.compile(r"svg\d*")
+_PHYSICAL_UNITS = frozenset({"pt", "pc", "mm", "cm", "in", "q"})
 _SELECTOR_RE = re.compile(r"(\*|[A-Za-z_][\w-]*)?((?:[.#][\w-]+)*)")
 _SELECTOR_PART_RE = re.compile(r"([.#])([\w-]+)")
 _BRACE_RE = re.compile(r"[{}]")
@@ -121,12 +125,22 @@ class SvgDrawing:
         layers: the file's layers, parents before children, in document order; ``hidden`` is
             whether the layer is hidden in this file.
         layer_keys: what each layer draws, by layer path, in the same order.
+        canvas_given: whether the root gives a size or a ``viewBox``; without either the canvas
+            is the 100 × 100 default and the caller may choose another (OpenToonz writes no
+            size).
+        bounds: ``(x_min, y_min, x_max, y_max)`` of every curve's and guideline's control
+            points in canvas units, ``None`` for a drawing without curves.
+        warnings: one line each (element first, without the file name) for what was guessed:
+            a pivot read from a path, a canvas size that depends on a resolution.
     """
 
     width: float
     height: float
     layers: tuple[Layer, ...]
     layer_keys: Mapping[str, LayerKey]
+    canvas_given: bool = True
+    bounds: tuple[float, float, float, float] | None = None
+    warnings: tuple[str, ...] = ()
 
 
 def parse_svg(data: bytes, source: str = "") -> SvgDrawing:
@@ -458,6 +472,13 @@ def _one_line(text: str) -> str:
     return " ".join(text.split())
 
 
+def _length_unit(value: str) -> str:
+    """The unit of a length as written (``"pt"`` for ``"460.8pt"``), lower case; ``""`` when
+    none or unreadable."""
+    match = _LENGTH_RE.fullmatch(value) if value else None
+    return match.group(2).lower() if match else ""
+
+
 def _affine_compose(outer: Affine, inner: Affine) -> Affine:
     """The map that applies ``inner`` first, then ``outer``."""
     a1, b1, c1, d1, e1, f1 = outer
@@ -506,11 +527,30 @@ def _clean_name(text: str | None) -> str:
 def _names(node: _Node) -> list[str]:
     """The names a drawing program may have given an element, most specific first."""
     attrib = node.attrib
-    names = [attrib.get(_INKSCAPE_LABEL), attrib.get(_KRITA_LABEL), attrib.get("data-name")]
+    names = [attrib.get(_INKSCAPE_LABEL), attrib.get(_KRITA_LABEL), attrib.get(_SERIF_ID),
+             attrib.get("data-name")]
     element_id = attrib.get("id")
     if element_id:
         names.append(decode_illustrator_id(element_id))
     return [name for name in (_clean_name(name) for name in names) if name]
+
+
+def _has_word(text: str, word: str) -> bool:
+    """Whether ``text`` holds ``word`` as a word of its own, in any case: words are split at
+    anything that is not a letter and at lower-to-upper case changes (``torso-pivot``,
+    ``pivot_1_``, ``armPivot`` and ``PIVOT`` hold ``pivot``; ``pivots`` does not)."""
+    return any(part.lower() == word for part in _NAME_WORD_RE.findall(text))
+
+
+def _is_pivot_named(node: _Node) -> bool:
+    """Whether the element's name, id or one of its classes contains the word ``pivot``."""
+    candidates = _names(node) + node.attrib.get("class", "").split()
+    return any(_has_word(name, "pivot") for name in candidates)
+
+
+def _is_guide_group(node: _Node) -> bool:
+    """A ``<g>`` named as a guide group (label, ``data-name`` or id containing ``guide``)."""
+    return node.tag == "g" and any("guide" in name.lower() for name in _names(node))
 
 
 @dataclass(frozen=True)
@@ -610,6 +650,14 @@ class _Reader:
         self.layers: list[_LayerState] = []
         self.top_level = _Siblings()
         self.implicit_layer: _LayerState | None = None
+        self.warnings: list[str] = []
+        self.canvas_given = True
+        root_id = decode_illustrator_id(document.root.attrib.get("id", "").strip())
+        self.root_layer_name = "" if (self.inkscape_mode or not root_id or
+                                      _GENERATED_ROOT_ID_RE.fullmatch(root_id)) \
+            else _clean_name(root_id)
+        """Illustrator writes a one-layer document with the layer's name as the root id and
+        the layer's content directly under the root: the whole file is then that layer."""
         self.assigned_ids: set[str] = set()
         self.visited = 0
         self.segments = 0
@@ -756,6 +804,11 @@ class _Reader:
             display_none_above=False, depth=0, via_use=False, root_viewport_ctm=viewport_ctm,
         )
         self.measure(root)
+        if self.root_layer_name:
+            name = self.top_level.claim(self.root_layer_name)
+            self.implicit_layer = _LayerState(name, name, None, False, 0.0)
+            self.layers.append(self.implicit_layer)
+            context = replace(context, layer=self.implicit_layer)
         self.visit(root, context)
         layers = tuple(Layer(state.path, state.name, state.parent, state.hidden)
                        for state in self.layers)
@@ -764,7 +817,18 @@ class _Reader:
                                  state.pivot, state.z, state.hidden)
             for state in self.layers
         }
-        return SvgDrawing(width, height, layers, layer_keys)
+        return SvgDrawing(width, height, layers, layer_keys, self.canvas_given,
+                          self.bounds(), tuple(self.warnings))
+
+    def bounds(self) -> tuple[float, float, float, float] | None:
+        """The box around every curve's and guideline's control points (see SvgDrawing)."""
+        arrays = [curve.points for state in self.layers for curve in (*state.curves,
+                                                                       *state.guides)]
+        if not arrays:
+            return None
+        stacked = np.concatenate(arrays)
+        low, high = stacked.min(axis=0), stacked.max(axis=0)
+        return float(low[0]), float(low[1]), float(high[0]), float(high[1])
 
     def canvas_size(self, root: _Node,
                     viewbox: tuple[float, float, float, float] | None) -> tuple[float, float]:
@@ -777,6 +841,16 @@ class _Reader:
             return self.length(root, name, value, 0.0)
 
         width, height = given("width"), given("height")
+        self.canvas_given = not (width is None and height is None and viewbox is None)
+        units = sorted({_length_unit(root.attrib.get(name, "")) for name in ("width", "height")}
+                       & _PHYSICAL_UNITS)
+        if units:
+            self.warnings.append(
+                f"{root.name()}: the canvas size is given in {' and '.join(units)} "
+                f"({_one_line(root.attrib.get('width', ''))} × "
+                f"{_one_line(root.attrib.get('height', ''))}), read at 96 per inch; the "
+                "program that wrote it may have meant another resolution (Krita writes its "
+                "own into these units), which gives another size in pixels")
         if viewbox is not None:
             aspect = viewbox[2] / viewbox[3]
             if width is None and height is None:
@@ -855,9 +929,7 @@ class _Reader:
         in_guides = context.in_guides
         suppressed = context.suppressed or display_none
         display_none_above = context.display_none_above or display_none
-        is_guide_group = not in_guides and (
-            role == "guide" or (tag == "g" and any("guide" in name.lower()
-                                                   for name in _names(node))))
+        is_guide_group = not in_guides and (role == "guide" or _is_guide_group(node))
         if is_guide_group:
             in_guides = True
         elif self.is_layer(node, context):
@@ -887,7 +959,24 @@ class _Reader:
             return False
         if self.inkscape_mode:
             return node.attrib.get(_INKSCAPE_GROUPMODE, "").strip() == "layer"
-        return node.parent is self.document.root and context.layer is None
+        if (not self.root_layer_name and node.parent is self.document.root
+                and context.layer is None):
+            return True
+        return self.holds_own_guides_or_pivot(node)
+
+    @staticmethod
+    def holds_own_guides_or_pivot(node: _Node) -> bool:
+        """A group with a guide group, a guideline or a pivot among its children: a sub-layer
+        as Illustrator and Affinity write them (named groups, no Inkscape layers)."""
+        for child in node.children:
+            if not child.is_svg:
+                continue
+            role = child.attrib.get(ROLE_ATTRIBUTE, "").strip().lower()
+            if role in ROLES or _is_guide_group(child):
+                return True
+            if child.tag in _SHAPE_TAGS and _is_pivot_named(child):
+                return True
+        return False
 
     def viewport(self, node: _Node, context: _Context,
                  size_override: tuple[str | None, str | None]
@@ -997,13 +1086,14 @@ class _Reader:
     def shape(self, node: _Node, context: _Context, ctm: Affine, inherited: _Inherited,
               declared: dict[str, str], opacity: float, drawn: bool, role: str) -> None:
         tag = node.tag
-        if tag in ("circle", "ellipse") and (
-                role == "pivot" or any(_PIVOT_NAME_RE.fullmatch(name.lower())
-                                       for name in _names(node))):
+        pivot_named = role == "" and _is_pivot_named(node)
+        if tag in ("circle", "ellipse") and (role == "pivot" or pivot_named):
             self.pivot(node, context, ctm)
             return
         if role == "pivot":
             raise self.error(node, f'{ROLE_ATTRIBUTE}="pivot" needs a <circle> or <ellipse>')
+        if pivot_named and not context.in_guides and self.path_pivot(node, context, ctm):
+            return
         as_guide = context.in_guides or role == "guide"
         if not (drawn or as_guide):
             return
@@ -1046,9 +1136,33 @@ class _Reader:
                             self.length(node, "cy", node.attrib.get("cy"), height)]])
         point = apply_affine(ctm, centre)
         self.check_points(node, point)
+        self.set_pivot(context, (float(point[0, 0]), float(point[0, 1])))
+
+    def set_pivot(self, context: _Context, point: tuple[float, float]) -> None:
         layer = self.layer_for(context)
         if layer.pivot is None:
-            layer.pivot = (float(point[0, 0]), float(point[0, 1]))
+            layer.pivot = point
+
+    def path_pivot(self, node: _Node, context: _Context, ctm: Affine) -> bool:
+        """A closed shape named pivot (a pivot circle turned into a path) gives the pivot: the
+        centre of its box after all transforms, with a warning. False when it is open (it is
+        then drawn as art, with a warning)."""
+        subpaths = self.local_subpaths(node, context.viewport)
+        if not subpaths:
+            return False
+        if not all(subpath.closed for subpath in subpaths):
+            self.warnings.append(f"{node.name()}: named pivot but not closed, so it is drawn as "
+                                 "art; a pivot is a circle, an ellipse or a closed path")
+            return False
+        points = apply_affine(ctm, np.concatenate([subpath.points for subpath in subpaths]))
+        self.check_points(node, points)
+        low, high = points.min(axis=0), points.max(axis=0)
+        centre = (float((low[0] + high[0]) / 2.0), float((low[1] + high[1]) / 2.0))
+        self.set_pivot(context, centre)
+        self.warnings.append(f"{node.name()}: a closed path named pivot is read as the pivot, "
+                             f"its centre ({centre[0]:.6g}, {centre[1]:.6g}); draw pivots as "
+                             "circles to be exact")
+        return True
 
     def check_points(self, node: _Node, points: FloatArray) -> None:
         largest = float(np.max(np.abs(points))) if points.size else 0.0
