@@ -70,13 +70,15 @@ def is_project_path(path: Path) -> bool:
     return str(path).endswith(PROJECT_SUFFIX)
 
 
-def open_shot(paths: Sequence[Path], *, create_project: bool = False) -> Shot:
+def open_shot(paths: Sequence[Path], *, create_project: bool = False,
+              canvas: tuple[float, float] | None = None) -> Shot:
     """Open a project file, or key files (SVG or JSON scenes).
 
     Args:
         paths: one project file, or one or more key files in any order.
         create_project: for key files, write ``NAME.dilight.json`` beside the first one (or
             reuse the one already there when it lists the same files) and say so.
+        canvas: the canvas size to use instead of the keys' (``--canvas``).
 
     Raises:
         InputError: when a file is missing or not a valid key or project file.
@@ -89,16 +91,16 @@ def open_shot(paths: Sequence[Path], *, create_project: bool = False) -> Shot:
         if len(paths) != 1:
             raise InputError(projects[0], "", "a project file is opened on its own, without "
                                               "key files beside it on the command line")
-        return _open_project(projects[0])
+        return _open_project(projects[0], canvas)
     for path in paths:
         if not path.is_file():
             raise InputError(path, "", "no such file")
-    scene = load_scene(paths)
+    scene = load_scene(paths, canvas=canvas)
     if not create_project:
         return Shot(scene, Project(), None)
     project_path = default_project_path(paths)
     if project_path.exists():
-        existing = _open_project(project_path)
+        existing = _open_project(project_path, canvas)
         wanted = {path.resolve() for path in paths}
         if {path.resolve() for path in key_paths(existing.project, project_path)} == wanted:
             existing.messages.insert(0, f"opened the existing project {project_path}")
@@ -110,7 +112,7 @@ def open_shot(paths: Sequence[Path], *, create_project: bool = False) -> Shot:
     return Shot(scene, project, project_path, [f"created the project {project_path}"])
 
 
-def _open_project(project_path: Path) -> Shot:
+def _open_project(project_path: Path, canvas: tuple[float, float] | None = None) -> Shot:
     if not project_path.is_file():
         raise InputError(project_path, "", "no such file")
     if project_path.is_symlink():
@@ -126,7 +128,7 @@ def _open_project(project_path: Path) -> Shot:
                              f"the key file {project.keys[index].path} is missing")
     frames = [key.frame for key in project.keys if key.frame is not None]
     scene = load_scene(files, frames=frames if len(frames) == len(files) else None,
-                       fps=project.fps)
+                       fps=project.fps, canvas=canvas)
     report = check_project(project, project_path, scene)
     return Shot(scene, project, project_path, report.messages(project_path))
 

@@ -12,6 +12,7 @@ import click
 
 from dilight_review.api import ShotFrames
 from dilight_review.commands import engine_ready
+from dilight_review.commands.scene import CANVAS, open_with_canvas
 from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
 from dilight_review.export.patterns import (
@@ -32,7 +33,6 @@ from dilight_review.export.sequence import (
 )
 from dilight_review.export.xdts import timesheet_text
 from dilight_review.fsutil import atomic_write_text
-from dilight_review.workspace import open_shot
 
 #: Exit status when some frames could not be written.
 EXIT_SOME_FAILED = 1
@@ -104,11 +104,12 @@ def _summary(result: ExportResult, kind: str) -> str:
               help="also write every frame tiled on one PNG")
 @click.option("--preview", "preview_path", type=click.Path(path_type=Path, dir_okay=False),
               help="also write an animated GIF at the scene's frame rate")
+@CANVAS
 def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_pattern: str | None,
                    frames_spec: str | None, width: int | None, scale: float | None,
                    background: str | None, guides: bool, depth: str, jobs: int, renderer: str,
                    xdts_path: Path | None, overwrite: bool, contact_path: Path | None,
-                   preview_path: Path | None) -> None:
+                   preview_path: Path | None, canvas_text: str | None) -> None:
     """Write the frames of the shot (key frames and inbetweens) as PNG or SVG files.
 
     Frames already written are skipped on a rerun (an interrupted export resumes); every
@@ -130,9 +131,7 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     parse_pattern(pattern)
     fill = parse_color(background) if background is not None else None
 
-    shot = open_shot(inputs)
-    for message in shot.messages:
-        click.echo(f"dilight: {message}", err=True)
+    shot = open_with_canvas(inputs, canvas_text)
     scene = shot.scene
     if not scene.keys:
         raise InputError(inputs[0], "", "the shot has no key frames")

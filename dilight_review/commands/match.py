@@ -10,6 +10,7 @@ from typing import Any
 import click
 
 from dilight_review.commands import engine_ready
+from dilight_review.commands.scene import CANVAS, open_with_canvas
 from dilight_review.engine.correspond import correspond_pair, warp_curve
 from dilight_review.engine.types import Drawable, Frame, LayerCorrespondence, Match
 from dilight_review.errors import InputError
@@ -86,7 +87,7 @@ def match_document(shot: Shot, layers: list[str] | None,
             "to_frame": scene.keys[key_j].frame,
             "layers": [layer_document(pair.layers[path]) for path in chosen],
         })
-    return {"version": MATCH_JSON_VERSION, "pairs": pairs}
+    return {"version": MATCH_JSON_VERSION, "warnings": list(scene.warnings), "pairs": pairs}
 
 
 def match_table(document: dict[str, Any]) -> str:
@@ -133,12 +134,11 @@ def match_table(document: dict[str, Any]) -> str:
                    "layer (default: the project's, else automatic)")
 @click.option("--format", "output_format", type=click.Choice(["table", "json"]),
               default="table", show_default=True)
+@CANVAS
 def match_command(inputs: tuple[Path, ...], layer_name: str | None, threshold: float | None,
-                  output_format: str) -> None:
+                  output_format: str, canvas_text: str | None) -> None:
     """Show which curve of each key frame matches which curve of the next."""
-    shot = open_shot(inputs)
-    for message in shot.messages:
-        click.echo(f"dilight: {message}", err=True)
+    shot = open_with_canvas(inputs, canvas_text)
     layers = _layer_filter(shot.scene, layer_name)
     engine_ready()
     document = match_document(shot, layers, threshold)

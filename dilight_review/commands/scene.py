@@ -9,21 +9,37 @@ from typing import Any
 import click
 
 from dilight_review.errors import InputError
-from dilight_review.scene.io import write_scene_json
+from dilight_review.scene.io import parse_canvas, write_scene_json
 from dilight_review.scene.model import Scene
 from dilight_review.scene.project import PROJECT_SUFFIX, save_project
-from dilight_review.workspace import new_project, open_shot
+from dilight_review.terminal_text import printable
+from dilight_review.workspace import Shot, new_project, open_shot
 
 INPUTS = click.argument("inputs", nargs=-1, required=True,
                         type=click.Path(path_type=Path, dir_okay=False))
+CANVAS = click.option("--canvas", "canvas_text", metavar="WxH",
+                      help="the canvas size in canvas units, such as 1920x1080 (for files "
+                           "that give none, as OpenToonz writes them)")
+
+
+def open_with_canvas(inputs: tuple[Path, ...], canvas_text: str | None) -> Shot:
+    """``open_shot`` with ``--canvas``; prints the shot's messages and the scene's warnings,
+    one line each on stderr."""
+    canvas = parse_canvas(canvas_text) if canvas_text is not None else None
+    shot = open_shot(inputs, canvas=canvas)
+    for message in shot.messages:
+        click.echo(f"dilight: {message}", err=True)
+    for warning in shot.scene.warnings:
+        click.echo(f"dilight: warning: {printable(warning)}", err=True)
+    return shot
 
 
 def scene_summary(scene: Scene) -> dict[str, Any]:
     """The JSON document ``dilight info --format json`` prints.
 
-    Shape: ``{"version": 1, "canvas": {"width", "height"}, "fps", "keys": [{"file", "frame",
-    "layers": [{"name", "path", "parent", "hidden", "guides", "curves", "regions",
-    "pivot"}]}]}``; ``pivot`` is ``[x, y]`` in canvas units or ``null``.
+    Shape: ``{"version": 1, "canvas": {"width", "height"}, "fps", "warnings": [str], "keys":
+    [{"file", "frame", "layers": [{"name", "path", "parent", "hidden", "guides", "curves",
+    "regions", "pivot"}]}]}``; ``pivot`` is ``[x, y]`` in canvas units or ``null``.
     """
     keys = []
     for key in scene.keys:
@@ -48,6 +64,7 @@ def scene_summary(scene: Scene) -> dict[str, Any]:
         "version": 1,
         "canvas": {"width": scene.width, "height": scene.height},
         "fps": scene.fps,
+        "warnings": list(scene.warnings),
         "keys": keys,
     }
 
@@ -75,11 +92,10 @@ def _summary_text(summary: dict[str, Any]) -> str:
 @INPUTS
 @click.option("--format", "output_format", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="text for people, json for pipelines")
-def info_command(inputs: tuple[Path, ...], output_format: str) -> None:
+@CANVAS
+def info_command(inputs: tuple[Path, ...], output_format: str, canvas_text: str | None) -> None:
     """Show the layers, guidelines, curves, regions and pivots of key files or a project."""
-    shot = open_shot(inputs)
-    for message in shot.messages:
-        click.echo(f"dilight: {message}", err=True)
+    shot = open_with_canvas(inputs, canvas_text)
     summary = scene_summary(shot.scene)
     if output_format == "json":
         click.echo(json.dumps(summary, indent=2))
@@ -108,9 +124,10 @@ def init_command(inputs: tuple[Path, ...], output: Path, force: bool) -> None:
 @INPUTS
 @click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
               help="the JSON scene file to write")
-def convert_command(inputs: tuple[Path, ...], output: Path) -> None:
+@CANVAS
+def convert_command(inputs: tuple[Path, ...], output: Path, canvas_text: str | None) -> None:
     """Convert key files (SVG or JSON) or a project into one JSON scene file."""
-    shot = open_shot(inputs)
+    shot = open_with_canvas(inputs, canvas_text)
     shot.refuse_overwrite([output], "-o")
     write_scene_json(shot.scene, output)
     click.echo(f"wrote {output}: {len(shot.scene.keys)} key frames, "

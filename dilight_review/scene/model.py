@@ -205,6 +205,9 @@ class Scene:
         fps: frames per second of playback.
         layers: every layer of every key, parents before children, in document order.
         keys: the key frames, sorted by frame number, frame numbers unique.
+        warnings: what loading had to guess or found suspicious, one line each (a canvas
+            guessed, keys that share no layer, a layer missing in some keys, sizes that depend
+            on a resolution). Not part of the scene's value: equal scenes may differ in it.
     """
 
     width: float
@@ -212,6 +215,7 @@ class Scene:
     fps: float = DEFAULT_FPS
     layers: tuple[Layer, ...] = ()
     keys: tuple[Key, ...] = ()
+    warnings: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         frames = [key.frame for key in self.keys]
