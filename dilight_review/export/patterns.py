@@ -4,14 +4,19 @@ Name patterns, with the frame number as the scene numbers it:
 
 - ``shot.####.png``: a run of ``#`` (its length is the zero padding: ``shot.0007.png``), the
   compositing convention that Nuke, Natron, OpenToonz and Krita read;
-- ``shot.%04d.png``: printf style (``%d``, ``%4d``, ``%04d``; ``%%`` is a literal ``%``);
-- ``shot.{frame:04d}.png``: Python format style (``{frame}``, ``{frame:4d}``,
-  ``{frame:04d}``; ``{{`` and ``}}`` are literal braces).
+- ``shot.%04d.png``: printf style (``%d``, ``%04d``; ``%%`` is a literal ``%``);
+- ``shot.{frame:04d}.png``: Python format style (``{frame}``, ``{frame:04d}``; ``{{`` and
+  ``}}`` are literal braces).
+
+A space-padded field (``%4d``, ``{frame:4d}``) is refused with a hint: ``shot.   7.png`` is
+read as a sequence by no compositor. Negative frames keep the minus before the zero padding,
+as Nuke writes them: ``shot.####.png`` names frame −3 ``shot.-003.png``.
 
 A pattern holds at most one placeholder; one without any names a single file.
 
-Frame selections (``--frames``): comma-separated frame numbers and inclusive ranges,
-``1-48,60``.
+Frame selections (``--frames``): comma-separated frame numbers and inclusive ranges with an
+optional step, as compositors write them: ``1-48,60``, ``1-25x2`` (1, 3, … 25), negative
+frames ``-3--1`` (−3, −2, −1) and ``-5-5x5``.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ MAX_FRAMES = 1_000_000
 
 _PRINTF = re.compile(r"%(0?)(\d*)d")
 _FORMAT = re.compile(r"\{frame(?::(0?)(\d*)d)?\}")
+_RANGE = re.compile(r"(-?\d+)(?:\s*-\s*(-?\d+)(?:\s*[xX]\s*(\d+))?)?")
 
 
 @dataclass(frozen=True)
@@ -100,16 +106,18 @@ def parse_pattern(pattern: str) -> NamePattern:
             if not match:
                 raise InputError("", pattern, "a % that is no %d or %04d field; write %% for "
                                               "a literal %")
+            _refuse_space_padding(pattern, match.group(1), match.group(2), "%0{}d")
             width = match.group(2)
-            field_here = (int(width) if width else 0, bool(match.group(1)) or not width)
+            field_here = (int(width) if width else 0, True)
             index = match.end()
         elif ch == "{":
             match = _FORMAT.match(pattern, index)
             if not match:
                 raise InputError("", pattern, "a brace that is no {frame} or {frame:04d} field;"
                                               " write {{ and }} for literal braces")
+            _refuse_space_padding(pattern, match.group(1), match.group(2), "{{frame:0{}d}}")
             width = match.group(2)
-            field_here = (int(width) if width else 0, bool(match.group(1)) or not width)
+            field_here = (int(width) if width else 0, True)
             index = match.end()
         elif ch == "}":
             raise InputError("", pattern, "a } that closes no {frame} field; write }} for a "
@@ -130,6 +138,15 @@ def parse_pattern(pattern: str) -> NamePattern:
     return NamePattern(pattern, pieces[0], pieces[1], width=field[0], zero_pad=field[1])
 
 
+def _refuse_space_padding(pattern: str, zero: str | None, width: str | None,
+                          zero_padded: str) -> None:
+    if width and not zero:
+        raise InputError("", pattern, f"the field pads frame numbers with spaces (frame 7 "
+                                      f"would be '{' ' * (int(width) - 1)}7'), which no "
+                                      f"compositor reads as a sequence; write "
+                                      f"{zero_padded.format(width)} or {'#' * int(width)}")
+
+
 def format_name(pattern: str, frame: int) -> str:
     """The file name of ``frame`` under ``pattern`` (``format_name("a.####.png", 7)`` is
     ``"a.0007.png"``)."""
@@ -141,8 +158,9 @@ def parse_frames(spec: str, *, first: int | None = None, last: int | None = None
     """Parse a frame selection such as ``1-48,60``.
 
     Args:
-        spec: comma-separated whole numbers ``N`` and inclusive ranges ``A-B`` (``A <= B``);
-            spaces are allowed around the parts.
+        spec: comma-separated whole numbers ``N`` (negative ones too) and inclusive ranges
+            ``A-B`` (``A <= B``) with an optional step ``A-BxS`` (``S >= 1``; ``B`` is
+            included when the steps land on it); spaces are allowed around the parts.
         first: the shot's first frame: a frame before it is an error (when given).
         last: the shot's last frame: a frame after it is an error (when given).
         source: what to name in error messages.
@@ -162,15 +180,18 @@ def parse_frames(spec: str, *, first: int | None = None, last: int | None = None
         part = raw.strip()
         if not part:
             raise InputError(source, spec, "an empty entry between commas")
-        match = re.fullmatch(r"(\d+)\s*(?:-\s*(\d+))?", part)
+        match = _RANGE.fullmatch(part)
         if not match:
             raise InputError(source, part, "not a frame number or range; write numbers and "
-                                           "ranges such as 1-48,60")
+                                           "ranges such as 1-48,60, 1-25x2 or -3--1")
         start = int(match.group(1))
         stop = int(match.group(2)) if match.group(2) is not None else start
+        step = int(match.group(3)) if match.group(3) is not None else 1
         if stop < start:
             raise InputError(source, part, f"the range runs backwards ({start} > {stop})")
-        if stop - start + 1 + len(frames) > MAX_FRAMES:
+        if step < 1:
+            raise InputError(source, part, "the step must be at least 1")
+        if (stop - start) // step + 1 + len(frames) > MAX_FRAMES:
             raise InputError(source, part, f"more than {MAX_FRAMES} frames selected")
         for frame in (start, stop):
             if first is not None and last is not None and not first <= frame <= last:
@@ -182,7 +203,7 @@ def parse_frames(spec: str, *, first: int | None = None, last: int | None = None
             if last is not None and frame > last:
                 raise InputError(source, part, f"frame {frame} is after the shot's last "
                                                f"frame {last}")
-        frames.update(range(start, stop + 1))
+        frames.update(range(start, stop + 1, step))
     return tuple(sorted(frames))
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import stat
+import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -257,13 +258,8 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
             tick()
         else:
             todo.append(frame)
-    folders = {result.paths[frame].parent for frame in todo}
-    for folder in sorted(folders):
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            raise InputError(folder, "", f"cannot create the output folder: "
-                                         f"{error.strerror or error}") from None
+    for folder in sorted({result.paths[frame].parent for frame in todo}):
+        prepare_folder(folder)
 
     batch_size = options.batch_size or BATCH_PER_JOB * options.jobs
     prepare = getattr(frames_provider, "prepare", None)
@@ -288,6 +284,40 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
     result.skipped.sort()
     result.failed.sort()
     return result
+
+
+def prepare_folder(folder: Path) -> None:
+    """Make sure files can be written in ``folder``: create it (and its parents) if missing.
+
+    Raises:
+        InputError: naming the folder when it (or the nearest existing folder above it)
+            exists but cannot be written, is not a folder, or cannot be created.
+    """
+    existing = folder
+    while not existing.exists() and existing.parent != existing:
+        existing = existing.parent
+    if existing.exists() and not existing.is_dir():
+        raise InputError(existing, "", "is not a folder, so the output cannot go there")
+    if existing != folder:
+        _probe_writable(existing)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise InputError(folder, "", f"cannot create the output folder: "
+                                         f"{error.strerror or error}") from None
+    _probe_writable(folder)
+
+
+def _probe_writable(folder: Path) -> None:
+    """Create and remove a file in ``folder``: permissions alone do not tell (a read-only
+    mount, ``/proc``, a superuser's access checks)."""
+    try:
+        handle, name = tempfile.mkstemp(dir=folder, prefix=".dilight-probe-")
+    except OSError as error:
+        raise InputError(folder, "", f"the folder exists but is not writable "
+                                     f"({error.strerror or error})") from None
+    os.close(handle)
+    os.unlink(name)
 
 
 def _requested_frames(scene: CanvasLike, options: ExportOptions) -> tuple[int, ...]:

@@ -68,7 +68,7 @@ def test_frame_selections():
     ("1,,3", "empty entry"),
     ("1-", "not a frame number or range"),
     ("a-b", "not a frame number or range"),
-    ("-3", "not a frame number or range"),
+    ("-3", "outside the shot"),  # a negative frame, before this shot
     ("1.5", "not a frame number or range"),
     ("9-3", "runs backwards"),
     ("0-4", "outside the shot"),
@@ -110,3 +110,45 @@ def test_confined_outputs_stay_inside(tmp_path: Path):
         resolve_output("link/s.####.png", 1, base, confine=True)
     # Not confined, the user's own choice goes where it says.
     assert resolve_output("../s.####.png", 1, base) == base / "../s.0001.png"
+
+
+@pytest.mark.parametrize(("spec", "frames"), [
+    ("1-25x2", tuple(range(1, 26, 2))),
+    ("1-10x4", (1, 5, 9)),
+    ("-3--1", (-3, -2, -1)),
+    ("-3", (-3,)),
+    ("-5-5x5", (-5, 0, 5)),
+    ("-2-1, 7", (-2, -1, 0, 1, 7)),
+])
+def test_frame_ranges_as_compositors_write_them(spec: str, frames: tuple[int, ...]):
+    assert parse_frames(spec) == frames
+
+
+@pytest.mark.parametrize(("spec", "problem"), [("1-9x0", "step"), ("-1--3", "backwards"),
+                                                ("1-9x", "not a frame")])
+def test_bad_steps_and_negative_ranges_are_named(spec: str, problem: str):
+    with pytest.raises(InputError, match=problem):
+        parse_frames(spec)
+
+
+def test_negative_frames_keep_the_minus_before_the_padding():
+    assert format_name("arm.####.png", -3) == "arm.-003.png"
+    assert format_name("arm.%04d.png", -12) == "arm.-012.png"
+
+
+@pytest.mark.parametrize(("pattern", "hint"), [("shot.%4d.png", "%04d"),
+                                                ("shot.{frame:4d}.png", "{frame:04d}")])
+def test_space_padding_is_refused_with_a_hint(pattern: str, hint: str):
+    with pytest.raises(InputError, match=re.escape(hint)) as caught:
+        parse_pattern(pattern)
+    assert "####" in str(caught.value) and "spaces" in str(caught.value)
+
+
+def test_an_existing_folder_that_cannot_be_written_says_not_writable(tmp_path: Path):
+    from dilight_review.export.sequence import prepare_folder
+
+    with pytest.raises(InputError, match="not writable"):
+        prepare_folder(Path("/proc"))
+    prepare_folder(tmp_path / "new" / "deeper")
+    assert (tmp_path / "new" / "deeper").is_dir()
+    assert list((tmp_path / "new" / "deeper").iterdir()) == []
