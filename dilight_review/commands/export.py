@@ -15,6 +15,8 @@ from dilight_review.commands import engine_ready
 from dilight_review.commands.scene import CANVAS, open_with_canvas
 from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
+from dilight_review.export.exr import channel_prefixes
+from dilight_review.export.manifest import Recipe, key_records, project_digest
 from dilight_review.export.patterns import (
     format_frames,
     parse_frames,
@@ -22,7 +24,12 @@ from dilight_review.export.patterns import (
     resolve_output,
 )
 from dilight_review.export.preview import PREVIEW_WIDTH, write_contact_sheet, write_preview_gif
-from dilight_review.export.render import output_size, parse_color, renderer_notice
+from dilight_review.export.render import (
+    output_size,
+    parse_color,
+    renderer_notice,
+    resolve_renderer,
+)
 from dilight_review.export.sequence import (
     ExportKind,
     ExportOptions,
@@ -31,8 +38,9 @@ from dilight_review.export.sequence import (
     export_sequence,
     provide_frames,
 )
-from dilight_review.export.xdts import timesheet_text
+from dilight_review.export.xdts import Track, opentoonz_sequence_warnings, timesheet_text
 from dilight_review.fsutil import atomic_write_text
+from dilight_review.scene.model import Scene
 
 #: Exit status when some frames could not be written.
 EXIT_SOME_FAILED = 1
@@ -82,6 +90,12 @@ def _summary(result: ExportResult, kind: str) -> str:
 @click.option("--png", "png_pattern", metavar="PATTERN",
               help="write PNG frames: shot.####.png, shot.%04d.png or shot.{frame:04d}.png")
 @click.option("--svg", "svg_pattern", metavar="PATTERN", help="write SVG frames instead")
+@click.option("--exr", "exr_pattern", metavar="PATTERN",
+              help="write OpenEXR frames instead: half float, linear, premultiplied, one "
+                   "layer per animation layer")
+@click.option("--per-layer", "per_layer", type=click.Choice(["names", "folders"]),
+              help="also write one pass per layer: shot.arm.forearm.####.png (names) or "
+                   "arm.forearm/shot.####.png (folders)")
 @click.option("--frames", "frames_spec", metavar="SPEC",
               help="which frames, such as 1-48,60 (default: all)")
 @click.option("--width", type=int, help="PNG width in pixels (height follows the canvas)")
@@ -98,7 +112,14 @@ def _summary(result: ExportResult, kind: str) -> str:
               show_default=True, help="rasteriser (auto: skia, else resvg)")
 @click.option("--xdts", "xdts_path", type=click.Path(path_type=Path, dir_okay=False),
               help="also write an XDTS timesheet (OpenToonz) for the sequence")
-@click.option("--overwrite", is_flag=True, help="rewrite frames whose files exist")
+@click.option("--cut", default="1", show_default=True, help="the XDTS cut number (1-4 digits)")
+@click.option("--scene", "scene_number", default="1", show_default=True,
+              help="the XDTS scene number (1-4 digits)")
+@click.option("--xdts-per-layer", is_flag=True,
+              help="one timesheet column per layer pass (with --per-layer)")
+@click.option("--overwrite", is_flag=True, help="rewrite every frame whose file exists")
+@click.option("--force", is_flag=True,
+              help="re-render the frames already there that other settings or keys made")
 @click.option("--contact-sheet", "contact_path", type=click.Path(path_type=Path,
                                                                  dir_okay=False),
               help="also write every frame tiled on one PNG")
@@ -106,22 +127,31 @@ def _summary(result: ExportResult, kind: str) -> str:
               help="also write an animated GIF at the scene's frame rate")
 @CANVAS
 def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_pattern: str | None,
+                   exr_pattern: str | None, per_layer: str | None,
                    frames_spec: str | None, width: int | None, scale: float | None,
                    background: str | None, guides: bool, depth: str, jobs: int, renderer: str,
-                   xdts_path: Path | None, overwrite: bool, contact_path: Path | None,
+                   xdts_path: Path | None, cut: str, scene_number: str, xdts_per_layer: bool,
+                   overwrite: bool, force: bool, contact_path: Path | None,
                    preview_path: Path | None, canvas_text: str | None) -> None:
-    """Write the frames of the shot (key frames and inbetweens) as PNG or SVG files.
+    """Write the frames of the shot (key frames and inbetweens) as PNG, OpenEXR or SVG files.
 
-    Frames already written are skipped on a rerun (an interrupted export resumes); every
-    file is written whole or not at all. Exit status 1 when some frames failed.
+    Frames already written with the same settings and keys are skipped on a rerun (an
+    interrupted export resumes); frames made otherwise refuse the export unless --force;
+    every file is written whole or not at all. Exit status 1 when some frames failed or the
+    sequence mixes settings.
     """
-    if (png_pattern is None) == (svg_pattern is None):
-        raise click.UsageError("give one of --png PATTERN or --svg PATTERN")
-    kind: ExportKind = "png" if png_pattern is not None else "svg"
-    pattern = png_pattern if png_pattern is not None else svg_pattern
-    assert pattern is not None
+    given = [(kind_name, text) for kind_name, text in (("png", png_pattern),
+                                                       ("svg", svg_pattern),
+                                                       ("exr", exr_pattern)) if text]
+    if len(given) != 1:
+        raise click.UsageError("give one of --png PATTERN, --svg PATTERN or --exr PATTERN")
+    kind: ExportKind = "png" if given[0][0] == "png" else "svg" if given[0][0] == "svg" \
+        else "exr"
+    pattern = given[0][1]
     if width is not None and scale is not None:
         raise click.UsageError("give --width or --scale, not both")
+    if xdts_per_layer and per_layer is None:
+        raise click.UsageError("--xdts-per-layer needs --per-layer")
     if kind == "svg":
         for name, given in (("--width", width is not None), ("--scale", scale is not None),
                             ("--depth", depth != "8")):
@@ -138,41 +168,65 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     frames = None
     if frames_spec is not None:
         frames = parse_frames(frames_spec, first=scene.first_frame, last=scene.last_frame)
-    if kind == "png":
-        output_size((scene.width, scene.height), width=width, scale=scale)
+    pixel_size = None
+    if kind in ("png", "exr"):
+        pixel_size = output_size((scene.width, scene.height), width=width, scale=scale)
+    for label, value in (("--cut", cut), ("--scene", scene_number)):
+        if not (value.isdigit() and 1 <= len(value) <= 4):
+            raise InputError(label, value, "not a number of 1 to 4 digits")
 
-    options = ExportOptions(kind=kind, pattern=pattern, frames=frames, width=width,
-                            scale=scale, background=fill, guides=guides, depth=int(depth),
-                            jobs=jobs, renderer=renderer, overwrite=overwrite)
+    passes: list[tuple[str | None, str]] = [(None, pattern)]
+    if per_layer is not None:
+        passes += [(layer.path, pass_pattern(pattern, layer.path, per_layer))
+                   for layer in scene.layers]
     wanted = frames if frames is not None else tuple(range(scene.first_frame,
                                                            scene.last_frame + 1))
-    shot.refuse_overwrite([resolve_output(pattern, frame, Path.cwd()) for frame in wanted],
-                          f"--{kind}")
+    for _, text in passes:
+        shot.refuse_overwrite([resolve_output(text, frame, Path.cwd()) for frame in wanted],
+                              f"--{kind}")
     for option, extra in (("--xdts", xdts_path), ("--contact-sheet", contact_path),
                           ("--preview", preview_path)):
         if extra is not None:
             shot.refuse_overwrite([extra], option)
+    keys = key_records(scene)
+    project = project_digest(shot.project)
     engine_ready()
     provider = ShotFrames(scene, shot.project)
-    with _progress_bar(f"export {kind}") as progress:
-        result = export_sequence(scene, provider, options, progress)
+    results: list[tuple[str | None, str, ExportResult]] = []
+    for layer, text in passes:
+        settings = {
+            "kind": kind, "size": list(pixel_size) if pixel_size else None,
+            "background": list(fill) if fill else None, "guides": guides,
+            "depth": int(depth) if kind != "svg" else None,
+            "renderer": resolve_renderer(renderer) if kind != "svg" else None,
+            "canvas": [scene.width, scene.height], "pass": layer,
+        }
+        options = ExportOptions(kind=kind, pattern=text, frames=frames, width=width,
+                                scale=scale, background=fill, guides=guides, depth=int(depth),
+                                jobs=jobs, renderer=renderer, overwrite=overwrite,
+                                recipe=Recipe(settings, keys, project), force=force,
+                                layer_pass=layer)
+        with _progress_bar(f"export {kind}" + (f" {layer}" if layer else "")) as progress:
+            result = export_sequence(scene, provider, options, progress)
+        results.append((layer, text, result))
+        click.echo(_summary(result, kind))
+        for frame, message in result.failed:
+            click.echo(f"dilight: frame {frame} ({result.paths.get(frame, '?')}) failed: "
+                       f"{message}", err=True)
+        if result.rerendered:
+            click.echo(f"dilight: re-rendered {len(result.rerendered)} frames made with other "
+                       f"settings or keys ({format_frames(result.rerendered)})", err=True)
+        if result.mixed:
+            click.echo(f"dilight: {text}: the sequence mixes settings: frames "
+                       f"{format_frames(result.mixed)} were made with other settings or keys; "
+                       "export them again with --force", err=True)
     notice = renderer_notice()
     if notice:
         click.echo(f"dilight: {notice}", err=True)
-    click.echo(_summary(result, kind))
-    for frame, message in result.failed:
-        click.echo(f"dilight: frame {frame} ({result.paths.get(frame, '?')}) failed: {message}",
-                   err=True)
+    result = results[0][2]
 
     if xdts_path is not None:
-        present = sorted(set(result.written) | set(result.skipped))
-        if present:
-            name = parse_pattern(pattern).stem
-            atomic_write_text(xdts_path, timesheet_text(present, name=name,
-                                                        first_frame=scene.first_frame))
-            click.echo(f"wrote {xdts_path}: timesheet of {len(present)} frames")
-        else:
-            click.echo("dilight: no frames were written, so no timesheet either", err=True)
+        _write_timesheet(xdts_path, scene, results, xdts_per_layer, cut, scene_number)
 
     if contact_path is not None or preview_path is not None:
         provider.prepare(wanted)
@@ -193,5 +247,45 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
                                   guides=guides, renderer=renderer)
                 click.echo(f"wrote {preview_path}: {len(shown)} frames at {scene.fps:g} fps")
 
-    if not result.ok:
+    if not all(item.ok for _, _, item in results):
         click.get_current_context().exit(EXIT_SOME_FAILED)
+
+
+def pass_pattern(pattern: str, layer_path: str, style: str) -> str:
+    """The pattern of a layer's pass: the layer's path (``/`` as ``.``) after the sequence's
+    stem (``names``: ``out/shot.arm.forearm.####.png``) or as a folder (``folders``:
+    ``out/arm.forearm/shot.####.png``)."""
+    dotted = ".".join(channel_prefixes([layer_path]))
+    folder, slash, name = pattern.replace("\\", "/").rpartition("/")
+    parsed = parse_pattern(name)
+    if style == "folders":
+        return f"{folder}{slash}{dotted}/{name}"
+    stem = parsed.stem
+    if not parsed.prefix.rstrip("._- "):
+        return f"{folder}{slash}{dotted}.{name}"
+    index = name.find(stem) + len(stem)
+    return f"{folder}{slash}{name[:index]}.{dotted}{name[index:]}"
+
+
+def _write_timesheet(xdts_path: Path, scene: Scene,
+                     results: list[tuple[str | None, str, ExportResult]], per_layer: bool,
+                     cut: str, scene_number: str) -> None:
+    _, pattern, main = results[0]
+    present = sorted(set(main.written) | set(main.skipped))
+    if not present:
+        click.echo("dilight: no frames were written, so no timesheet either", err=True)
+        return
+    parsed = parse_pattern(pattern)
+    tracks: list[Track] = []
+    if per_layer:
+        tracks = [Track(parse_pattern(text).stem if layer else parsed.stem,
+                        tuple(sorted(set(result.written) | set(result.skipped))))
+                  for layer, text, result in results[1:]]
+    key_frames = [key.frame for key in scene.keys if key.frame in set(present)]
+    atomic_write_text(xdts_path, timesheet_text(present, name=parsed.stem,
+                                                first_frame=scene.first_frame, cut=cut,
+                                                scene=scene_number, key_frames=key_frames,
+                                                tracks=tracks))
+    click.echo(f"wrote {xdts_path}: timesheet of {len(present)} frames")
+    for line in opentoonz_sequence_warnings(parsed, present, scene.first_frame):
+        click.echo(f"dilight: warning: {xdts_path}: {line}", err=True)

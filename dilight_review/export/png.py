@@ -1,6 +1,7 @@
 """PNG encoding of rendered frames: 8 or 16 bits per channel, straight alpha, tagged sRGB.
 
-The chunks are written here with ``zlib`` (signature, IHDR, sRGB, gAMA, cHRM, IDAT, IEND),
+The chunks are written here with ``zlib`` (signature, IHDR, sRGB, gAMA, cHRM, the optional
+iTXt text, IDAT, IEND),
 with no time stamp or other varying data, so one array always gives the same bytes, in any
 process. Pillow cannot write 16-bit RGBA PNGs, and compositors need the sRGB tag: Natron
 reads an untagged 16-bit PNG as Rec.709.
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -46,8 +48,17 @@ def _chunk(kind: bytes, payload: bytes) -> bytes:
     return struct.pack(">I", len(payload)) + kind + payload + struct.pack(">I", crc)
 
 
+def _text_chunk(keyword: str, text: str) -> bytes:
+    """An uncompressed ``iTXt`` chunk (PNG §11.3.4.5): keyword, flags, no language, UTF-8."""
+    name = keyword.encode("latin-1")
+    if not 1 <= len(name) <= 79:
+        raise ValueError(f"a PNG text keyword has 1 to 79 characters, got {keyword!r}")
+    return _chunk(b"iTXt", name + b"\0\0\0\0\0" + text.encode("utf-8"))
+
+
 def encode_png(pixels: npt.NDArray[Any], *,
-               compress_level: int = DEFAULT_COMPRESS_LEVEL) -> bytes:
+               compress_level: int = DEFAULT_COMPRESS_LEVEL,
+               text: Mapping[str, str] | None = None) -> bytes:
     """Encode an image as PNG bytes.
 
     Args:
@@ -55,6 +66,7 @@ def encode_png(pixels: npt.NDArray[Any], *,
             ``(H, W)`` gray), straight alpha, sRGB; ``uint8`` for 8 bits per channel,
             ``uint16`` for 16.
         compress_level: zlib level 0–9.
+        text: ``iTXt`` chunks to write before the image data, by keyword (in key order).
 
     Returns:
         The PNG file's bytes; equal arrays give equal bytes.
@@ -93,6 +105,7 @@ def encode_png(pixels: npt.NDArray[Any], *,
         _chunk(b"gAMA", struct.pack(">I", SRGB_GAMMA)),
         _chunk(b"cHRM", struct.pack(">8I", *SRGB_CHROMATICITIES)),
     ]
+    parts.extend(_text_chunk(keyword, value) for keyword, value in sorted((text or {}).items()))
     for start in range(0, len(compressed), IDAT_CHUNK_BYTES):
         parts.append(_chunk(b"IDAT", compressed[start:start + IDAT_CHUNK_BYTES]))
     parts.append(_chunk(b"IEND", b""))

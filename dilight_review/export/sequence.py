@@ -1,4 +1,5 @@
-"""Exporting a shot's frames as a PNG sequence or as SVG files.
+"""Exporting a shot's frames as a PNG or OpenEXR sequence or as SVG files, whole or one layer
+per pass.
 
 ``export_sequence`` asks a frames provider for the frames it needs, in batches, renders each
 one (PNG) or writes its SVG, and writes every file through a temporary file that is renamed
@@ -12,6 +13,11 @@ numpy, skia and this package once forks each worker: nothing of the caller's sta
 or locks is inherited, and a worker starts in milliseconds), else by ``spawn``. A frame's
 bytes depend on that frame alone, never on its batch, its worker or the job count: any
 split of the frames and any number of jobs give byte-identical files.
+
+Given a recipe (settings, key hashes, fixes: :mod:`dilight_review.export.manifest`), an
+export records it beside the frames and in each PNG, skips only the frames made with the same
+recipe, and refuses frames made otherwise unless forced, so that a sequence never mixes
+settings or keys unnoticed (``ExportResult.mixed`` names frames left from another recipe).
 """
 
 from __future__ import annotations
@@ -23,13 +29,29 @@ import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
-from dilight_review.export.patterns import NamePattern, parse_pattern, resolve_output
+from dilight_review.export.exr import channel_prefixes, encode_exr
+from dilight_review.export.manifest import (
+    Manifest,
+    Recipe,
+    differences,
+    manifest_path,
+    png_recipe_digest,
+    png_text,
+    read_manifest,
+    write_manifest,
+)
+from dilight_review.export.patterns import (
+    NamePattern,
+    format_frames,
+    parse_pattern,
+    resolve_output,
+)
 from dilight_review.export.png import encode_png
 from dilight_review.export.render import (
     DEPTHS,
@@ -42,7 +64,7 @@ from dilight_review.export.svg import CanvasLike, build_svg
 from dilight_review.fsutil import atomic_write_bytes
 from dilight_review.scene.model import Layer
 
-ExportKind = Literal["png", "svg"]
+ExportKind = Literal["png", "svg", "exr"]
 FramesProvider = Callable[[Sequence[int]], list[Frame]]
 Progress = Callable[[int, int], None]
 
@@ -58,7 +80,7 @@ class ExportOptions:
     """What to export and how.
 
     Attributes:
-        kind: ``"png"`` or ``"svg"``.
+        kind: ``"png"``, ``"svg"`` or ``"exr"`` (:mod:`dilight_review.export.exr`).
         pattern: the file name pattern (``shot.####.png``, ``shot.%04d.png``,
             ``shot.{frame:04d}.png``), relative to ``base_dir`` unless absolute.
         frames: the scene frame numbers to export, or ``None`` for every frame from the
@@ -75,6 +97,12 @@ class ExportOptions:
         confine: refuse a pattern that leads out of ``base_dir`` (for patterns read from
             files).
         batch_size: frames per provider call; 0 picks ``BATCH_PER_JOB × jobs``.
+        recipe: what the frames depend on (settings, key hashes, fixes). When given, a
+            manifest beside the frames records each frame's recipe, PNG frames carry it, and a
+            frame already there with another recipe (or none recorded) refuses the export
+            unless ``force`` (see :mod:`dilight_review.export.manifest`).
+        force: re-render the frames already there that were made with another recipe.
+        layer_pass: paint only this layer's own drawables (a per-layer pass), or ``None``.
     """
 
     kind: ExportKind
@@ -91,6 +119,9 @@ class ExportOptions:
     base_dir: Path | None = None
     confine: bool = False
     batch_size: int = 0
+    recipe: Recipe | None = None
+    force: bool = False
+    layer_pass: str | None = None
 
 
 @dataclass
@@ -104,6 +135,10 @@ class ExportResult:
         paths: every requested frame's output path.
         renderer: the rasteriser used (``"skia"``/``"resvg"``), ``None`` for SVG.
         size: the PNG size ``(width, height)`` in pixels, ``None`` for SVG.
+        rerendered: frames that were there with another recipe and were made again.
+        mixed: frames of the sequence still on disk that another recipe made (outside the
+            frames asked for): the sequence mixes settings.
+        manifest: the manifest written, ``None`` without a recipe.
     """
 
     written: list[int] = field(default_factory=list)
@@ -112,11 +147,14 @@ class ExportResult:
     paths: dict[int, Path] = field(default_factory=dict)
     renderer: str | None = None
     size: tuple[int, int] | None = None
+    rerendered: list[int] = field(default_factory=list)
+    mixed: list[int] = field(default_factory=list)
+    manifest: Path | None = None
 
     @property
     def ok(self) -> bool:
-        """True when every frame was written or skipped."""
-        return not self.failed
+        """True when every frame was written or skipped and the sequence does not mix."""
+        return not self.failed and not self.mixed
 
 
 @dataclass(frozen=True)
@@ -131,6 +169,8 @@ class _Settings:
     guides: bool
     depth: int
     renderer: str
+    recipe: Recipe | None = None
+    layer_pass: str | None = None
 
 
 _worker_settings: _Settings | None = None
@@ -138,15 +178,36 @@ _worker_settings: _Settings | None = None
 
 def frame_bytes(frame: Frame, settings: _Settings) -> bytes:
     """The file content of one frame: PNG bytes, or the SVG document as UTF-8."""
+    frame = layer_pass(frame, settings.layer_pass)
     if settings.kind == "svg":
         document = build_svg(frame, settings.scene_size, layers=settings.layers,
                              guides=settings.guides, background=settings.background)
         return document.encode("utf-8")
     width, height = settings.pixel_size
-    pixels = render_frame(frame, settings.scene_size, width, height,
-                          background=settings.background, guides=settings.guides,
-                          depth=settings.depth, renderer=settings.renderer)
-    return encode_png(pixels)
+
+    def render(part: Frame, background: RGBA | None) -> Any:
+        return render_frame(part, settings.scene_size, width, height, background=background,
+                            guides=settings.guides, depth=settings.depth,
+                            renderer=settings.renderer)
+
+    if settings.kind == "exr":
+        paths = [layer.path for layer in settings.layers]
+        passes = [(prefix, render(layer_pass(frame, path), None))
+                  for prefix, path in zip(channel_prefixes(paths), paths, strict=True)]
+        return encode_exr(render(frame, settings.background), passes)
+    pixels = render(frame, settings.background)
+    text = png_text(settings.recipe, frame.number) if settings.recipe is not None else None
+    return encode_png(pixels, text=text)
+
+
+def layer_pass(frame: Frame, layer: str | None) -> Frame:
+    """``frame`` with only what layer ``layer`` paints itself (not its sub-layers), for a
+    per-layer pass; the whole frame for ``None``."""
+    if layer is None:
+        return frame
+    return replace(frame, drawables=tuple(drawable for drawable in frame.drawables
+                                          if drawable.layer == layer),
+                   layer_order=tuple(item for item in frame.layer_order if item[0] == layer))
 
 
 def _write_frame(frame: Frame, path: Path, settings: _Settings) -> None:
@@ -212,7 +273,7 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
     Raises:
         InputError: for bad options (pattern, size, depth, renderer, jobs, frames).
     """
-    if options.kind not in ("png", "svg"):
+    if options.kind not in ("png", "svg", "exr"):
         raise InputError("", "kind", f"unknown export kind {options.kind!r}")
     if options.depth not in DEPTHS:
         raise InputError("--depth", str(options.depth), "must be 8 or 16")
@@ -227,16 +288,21 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
     base_dir = Path(options.base_dir) if options.base_dir is not None else Path.cwd()
 
     result = ExportResult()
-    if options.kind == "png":
+    if options.kind in ("png", "exr"):
         result.size = output_size(scene_size, width=options.width, scale=options.scale)
         result.renderer = resolve_renderer(options.renderer)
     settings = _Settings(
         kind=options.kind, scene_size=scene_size, layers=tuple(scene.layers),
         pixel_size=result.size or (0, 0), background=options.background,
         guides=options.guides, depth=options.depth, renderer=result.renderer or "auto",
+        recipe=options.recipe, layer_pass=options.layer_pass,
     )
     for frame in frames:
         result.paths[frame] = resolve_output(pattern, frame, base_dir, confine=options.confine)
+    manifest: Manifest | None = None
+    if options.recipe is not None:
+        result.manifest = manifest_path(pattern, result.paths[frames[0]])
+        manifest = read_manifest(result.manifest, pattern.text)
 
     total = len(frames)
     done = 0
@@ -248,16 +314,32 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
             progress(done, total)
 
     todo: list[int] = []
+    stale: dict[int, str | None] = {}
     for frame in frames:
         path = result.paths[frame]
         if not options.overwrite and _is_complete(path):
-            result.skipped.append(frame)
-            tick()
+            recorded = _recorded_digest(manifest, frame, path)
+            if options.recipe is None or recorded == options.recipe.digest:
+                result.skipped.append(frame)
+                tick()
+                continue
+            stale[frame] = recorded
+            todo.append(frame)
         elif path.is_dir() and not path.is_symlink():
             result.failed.append((frame, f"{path} is a folder"))
             tick()
         else:
             todo.append(frame)
+    if stale and options.recipe is not None and manifest is not None:
+        if not options.force:
+            first = min(stale)
+            old = manifest.recipes.get(stale[first] or "")
+            raise InputError(pattern.text, "", f"{len(stale)} frame"
+                             f"{'' if len(stale) == 1 else 's'} already there "
+                             f"({format_frames(sorted(stale))}) were made "
+                             f"{differences(old, options.recipe)}; pass --force to re-render "
+                             "them or --overwrite to rewrite every frame")
+        result.rerendered = sorted(stale)
     for folder in sorted({result.paths[frame].parent for frame in todo}):
         prepare_folder(folder)
 
@@ -265,6 +347,37 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
     prepare = getattr(frames_provider, "prepare", None)
     if callable(prepare):
         prepare(list(todo))
+    try:
+        _write_frames(frames_provider, todo, batch_size, settings, options, result, tick)
+    finally:
+        if manifest is not None and result.manifest is not None and options.recipe is not None:
+            manifest.record(options.recipe, result.written)
+            for frame in result.skipped:
+                manifest.frames.setdefault(frame, options.recipe.digest)
+            write_manifest(result.manifest, manifest)
+            result.mixed = sorted(
+                frame for frame, digest in manifest.frames.items()
+                if digest != options.recipe.digest and frame not in result.paths
+                and _is_complete(resolve_output(pattern, frame, base_dir)))
+    result.written.sort()
+    result.skipped.sort()
+    result.failed.sort()
+    return result
+
+
+def _recorded_digest(manifest: Manifest | None, frame: int, path: Path) -> str | None:
+    """The recipe a frame on disk was made with: the manifest's record, else the PNG's own."""
+    if manifest is None:
+        return None
+    recorded = manifest.frames.get(frame)
+    if recorded is None and path.suffix.lower() == ".png":
+        recorded = png_recipe_digest(path)
+    return recorded
+
+
+def _write_frames(frames_provider: FramesProvider, todo: list[int], batch_size: int,
+                  settings: _Settings, options: ExportOptions, result: ExportResult,
+                  tick: Callable[[], None]) -> None:
     workers = min(options.jobs, len(todo))  # no idle processes for a short run
     if workers <= 1:
         for number, frame_or_error in provide_frames(frames_provider, todo, batch_size):
@@ -280,10 +393,6 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
             tick()
     else:
         _export_parallel(frames_provider, todo, batch_size, settings, workers, result, tick)
-    result.written.sort()
-    result.skipped.sort()
-    result.failed.sort()
-    return result
 
 
 def prepare_folder(folder: Path) -> None:
@@ -360,7 +469,8 @@ def provide_frames(provider: FramesProvider, numbers: Sequence[int],
 
 
 #: Modules the fork server imports once, so that forked workers start with them loaded.
-FORKSERVER_PRELOAD = ["dilight_review.export.sequence", "skia", "resvg_py", "PIL.Image"]
+FORKSERVER_PRELOAD = ["dilight_review.export.sequence", "skia", "resvg_py", "PIL.Image",
+                      "OpenEXR"]
 
 
 def worker_context() -> multiprocessing.context.BaseContext:

@@ -18,7 +18,7 @@ from PIL import Image
 
 from dilight_review import api
 from dilight_review.api import ShotFrames
-from dilight_review.commands import export as export_module
+from dilight_review.commands import scene as scene_commands
 from dilight_review.commands.export import export_command
 from dilight_review.engine.types import Frame, PairCorrespondence
 from dilight_review.errors import InputError
@@ -53,7 +53,7 @@ def shot(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Engine]
                   tuple(keys))
     engine = Engine()
 
-    monkeypatch.setattr(export_module, "open_shot", lambda paths: Shot(
+    monkeypatch.setattr(scene_commands, "open_shot", lambda paths, **options: Shot(
         scene, Project(), None,
         messages=["the key walk.0005.svg changed since the project saw it"]))
 
@@ -93,13 +93,15 @@ def test_png_sequence_with_timesheet(shot: tuple[Path, Engine]):
                  "renders/walk.####.png", "--scale", "0.25", "--xdts", "walk.xdts")
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in (folder / "renders").iterdir())
-    assert names == [f"walk.{n:04d}.png" for n in range(1, 10)]
+    assert names == [f"walk.{n:04d}.png" for n in range(1, 10)] + ["walk.dilight-export.json"]
     assert "wrote 9 PNG frames" in result.stdout and "160×90" in result.stdout
     assert "walk.0005.svg changed" in result.stderr
     assert engine.pairs_computed == [(0, 1), (1, 2)]
     document = read_timesheet((folder / "walk.xdts").read_text())
     assert timesheet_cells(document) == [str(n) for n in range(1, 10)]
-    assert document["timeTables"][0]["timeTableHeaders"][0]["names"] == ["walk"]
+    # the frames, then the key column (keys 1, 5 and 9 held over inbetween marks)
+    assert document["timeTables"][0]["timeTableHeaders"][0]["names"] == ["walk", "walk"]
+    assert timesheet_cells(document, 1) == ["1"] * 4 + ["5"] * 4 + ["9"]
 
 
 def test_only_the_pairs_the_frames_need(shot: tuple[Path, Engine]):
@@ -174,7 +176,7 @@ def test_renderer_fallback_is_reported_once(shot: tuple[Path, Engine],
 
 
 @pytest.mark.parametrize(("args", "problem"), [
-    (["--frames", "1-3"], "give one of --png PATTERN or --svg PATTERN"),
+    (["--frames", "1-3"], "give one of --png PATTERN, --svg PATTERN or --exr PATTERN"),
     (["--png", "a.####.png", "--svg", "a.####.svg"], "give one of"),
     (["--png", "a.####.png", "--width", "100", "--scale", "2"], "not both"),
     (["--svg", "a.####.svg", "--depth", "16"], "--depth applies to --png"),
