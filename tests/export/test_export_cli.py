@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 from click.testing import CliRunner, Result
-from export_helpers import line_art_frame
+from export_helpers import line_art_frame, read_png
 from PIL import Image
 
 from dilight_review import api
@@ -243,3 +243,119 @@ def test_real_engine_on_a_bundled_sample(tmp_path: Path):
     assert names == ["ball.0001.png", "ball.0002.png", "ball.0003.png", "ball.0004.png"]
     assert read_timesheet((tmp_path / "ball.xdts").read_text())["timeTables"][0][
         "duration"] == 4
+
+
+KEYS = ("walk.0001.svg", "walk.0005.svg", "walk.0009.svg")
+
+
+def test_a_rerun_with_other_settings_refuses_in_one_line_then_force_rerenders(
+        shot: tuple[Path, Engine]):
+    folder, _ = shot
+    first = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25", "--frames", "1-4")
+    assert first.exit_code == 0, first.output
+    other = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.5")
+    assert isinstance(other.exception, InputError)
+    line = other.exception.one_line()
+    assert "4 frames already there (1-4)" in line and "160×90 → 320×180" in line
+    assert "--force" in line and "\n" not in line
+    assert not (folder / "out" / "walk.0005.png").exists(), "refused before writing"
+    forced = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.5", "--force")
+    assert forced.exit_code == 0, forced.output
+    sizes = {Image.open(path).size for path in (folder / "out").glob("*.png")}
+    assert sizes == {(320, 180)}
+
+
+def test_a_partial_rerun_leaving_a_mixed_sequence_exits_1(shot: tuple[Path, Engine]):
+    assert run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25").exit_code == 0
+    mixed = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.5", "--frames", "5-9",
+                "--force")
+    assert mixed.exit_code == 1
+    assert "mixes settings: frames 1-4" in mixed.stderr
+
+
+def test_same_settings_skip_and_a_changed_key_is_detected(shot: tuple[Path, Engine]):
+    folder, _ = shot
+    assert run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25").exit_code == 0
+    again = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25")
+    assert again.exit_code == 0 and "skipped 9 already there" in again.stdout
+    (folder / "walk.0005.svg").write_text("<svg><!-- redrawn --></svg>")
+    changed = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25")
+    assert isinstance(changed.exception, InputError)
+    assert "walk.0005.svg changed" in changed.exception.one_line()
+
+
+def test_png_frames_record_their_recipe_in_a_text_chunk(shot: tuple[Path, Engine]):
+    import json
+
+    from dilight_review.export.manifest import PNG_TEXT_KEY, png_recipe_digest
+
+    folder, _ = shot
+    assert run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25").exit_code == 0
+    frame = folder / "out" / "walk.0003.png"
+    with Image.open(frame) as image:
+        record = json.loads(image.text[PNG_TEXT_KEY])
+    assert record["frame"] == 3 and record["settings"]["size"] == [160, 90]
+    assert [key["file"].rsplit("/", 1)[-1] for key in record["keys"]] == list(KEYS)
+    manifest = json.loads((folder / "out" / "walk.dilight-export.json").read_text())
+    assert manifest["frames"]["3"] == record["digest"] == png_recipe_digest(frame)
+    # a run killed before it saved the manifest: the frames' own records still count
+    (folder / "out" / "walk.dilight-export.json").unlink()
+    again = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25")
+    assert again.exit_code == 0 and "skipped 9 already there" in again.stdout
+
+
+def test_exr_frames_hold_one_layer_per_animation_layer(shot: tuple[Path, Engine]):
+    import numpy as np
+    import OpenEXR
+
+    from dilight_review.export.exr import srgb_to_linear
+
+    folder, _ = shot
+    result = run(*KEYS, "--exr", "out/walk.####.exr", "--scale", "0.25", "--frames", "1-2",
+                 "--depth", "16")
+    assert result.exit_code == 0, result.output
+    png = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25", "--frames", "1",
+              "--depth", "16")
+    assert png.exit_code == 0, png.output
+    with OpenEXR.File(str(folder / "out" / "walk.0001.exr"), separate_channels=True) as exr:
+        channels = exr.channels()
+        names = set(channels)
+        assert {"R", "G", "B", "A"} <= names
+        for layer in ("layer0", "layer1", "layer2"):
+            assert {f"{layer}.{c}" for c in "RGBA"} <= names
+        assert all(channel.pixels.dtype == np.float16 for channel in channels.values())
+        alpha = channels["A"].pixels.astype(np.float64)
+        red = channels["R"].pixels.astype(np.float64)
+    pixels, info = read_png((folder / "out" / "walk.0001.png").read_bytes())
+    assert info["bit_depth"] == 16
+    straight = pixels.astype(np.float64) / 65535.0
+    expected_red = srgb_to_linear(straight[:, :, 0]) * straight[:, :, 3]
+    assert np.abs(alpha - straight[:, :, 3]).max() < 1e-3  # half precision near 1
+    assert np.abs(red - expected_red).max() < 2e-3
+    assert alpha.max() == 1.0 and red.max() > 0
+
+
+def test_per_layer_passes_and_a_timesheet_column_each(shot: tuple[Path, Engine]):
+    folder, _ = shot
+    result = run(*KEYS, "--png", "out/walk.####.png", "--scale", "0.25", "--per-layer",
+                 "names", "--xdts", "walk.xdts", "--xdts-per-layer", "--cut", "7",
+                 "--scene", "12")
+    assert result.exit_code == 0, result.output
+    for layer in ("layer0", "layer1", "layer2"):
+        assert len(list((folder / "out").glob(f"walk.{layer}.*.png"))) == 9
+    document = read_timesheet((folder / "walk.xdts").read_text())
+    assert document["header"] == {"cut": "7", "scene": "12"}
+    names = document["timeTables"][0]["timeTableHeaders"][0]["names"]
+    assert names == ["walk.layer0", "walk.layer1", "walk.layer2", "walk"]
+    # the passes add up to the composite where they do not overlap: each is one layer only
+    with Image.open(folder / "out" / "walk.layer1.0001.png") as image:
+        alpha = sum(pixel[3] > 0 for pixel in image.getdata())
+    with Image.open(folder / "out" / "walk.0001.png") as image:
+        total = sum(pixel[3] > 0 for pixel in image.getdata())
+    assert 0 < alpha < total
+
+
+def test_opentoonz_sequence_warning_for_frames_not_from_one(shot: tuple[Path, Engine]):
+    result = run(*KEYS, "--png", "out/walk####.png", "--scale", "0.25", "--xdts", "w.xdts")
+    assert result.exit_code == 0
+    assert "NAME.####.png" in result.stderr
