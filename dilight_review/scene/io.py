@@ -18,6 +18,7 @@ from pathlib import Path
 from dilight_review.errors import InputError
 from dilight_review.fsutil import atomic_write_text
 from dilight_review.scene.json_format import dumps_scene, loads_scene
+from dilight_review.scene.kra import read_kra
 from dilight_review.scene.model import DEFAULT_FPS, Key, Layer, Scene
 from dilight_review.scene.svg import MAX_SVG_BYTES, SvgDrawing, parse_svg
 
@@ -28,7 +29,7 @@ MAX_FRAME = 1_000_000_000
 MAX_FPS = 1000.0
 MAX_CANVAS = 1e9
 """Largest canvas side accepted, in canvas units (as for SVG coordinates)."""
-SUFFIXES = (".svg", ".json")
+SUFFIXES = (".svg", ".kra", ".json")
 """File name suffixes ``load_scene`` reads (any case)."""
 
 _DIGITS = re.compile(r"\d+")
@@ -139,8 +140,8 @@ class _Source:
 
 def _read_source(path: Path, position: int, frame: int | None) -> _Source:
     suffix = path.suffix.lower()
-    if suffix == ".svg":
-        drawing = read_svg(path)
+    if suffix in (".svg", ".kra"):
+        drawing = read_svg(path) if suffix == ".svg" else read_kra(path)
         if frame is None:
             frame = frame_from_name(path)
         if frame is None:
@@ -183,7 +184,8 @@ def load_scene(paths: Sequence[Path], frames: Sequence[int] | None = None,
     """Load a shot from key-frame files.
 
     Args:
-        paths: ``.svg`` files (one key each) and ``.json`` scenes (their keys), in any order.
+        paths: ``.svg`` and Krita ``.kra`` files (one key each) and ``.json`` scenes (their
+            keys), in any order.
         frames: an explicit frame number per path, replacing the numbers taken from the file
             names (the last run of digits, else the position 1, 2, 3 … in ``paths``).
         fps: frames per second; by default the first JSON scene's, else 24.

@@ -143,18 +143,20 @@ class SvgDrawing:
     warnings: tuple[str, ...] = ()
 
 
-def parse_svg(data: bytes, source: str = "") -> SvgDrawing:
+def parse_svg(data: bytes, source: str = "", layer_name: str | None = None) -> SvgDrawing:
     """Read a key-frame drawing from the bytes of an SVG file.
 
     Args:
         data: the file's bytes (any encoding its XML declaration names; UTF-8 by default).
         source: the file name, for messages.
+        layer_name: read the whole file as one layer of this name (its groups with their
+            own guides or pivot as its sub-layers), as for a Krita vector layer.
 
     Raises:
         InputError: for anything that is not a well-formed, safe SVG drawing within the limits.
     """
     document = _parse_xml(data, source)
-    return _Reader(document, source).read()
+    return _Reader(document, source, layer_name).read()
 
 
 # --------------------------------------------------------------------------------------------
@@ -209,7 +211,13 @@ def _split_name(name: str) -> tuple[str, str]:
     return (namespace, local) if separator else ("", name)
 
 
-def _parse_xml(data: bytes, source: str) -> _Document:
+def parse_guarded_xml(data: bytes, source: str) -> _Node:
+    """The root element of an XML document, parsed with this module's guards (no entity
+    declarations, no external entities, no XInclude, nesting and element-count limits).
+
+    Raises:
+        InputError: for anything that is not well-formed, safe XML within the limits.
+    """
     if len(data) > MAX_SVG_BYTES:
         raise InputError(source, "", f"the file is larger than the limit of {MAX_SVG_BYTES:,} "
                                      "bytes")
@@ -287,7 +295,11 @@ def _parse_xml(data: bytes, source: str) -> _Document:
         raise InputError(source, "", f"cannot decode the file: {error}") from None
     if not roots:
         raise InputError(source, "", "the file has no root element")
-    root = roots[0]
+    return roots[0]
+
+
+def _parse_xml(data: bytes, source: str) -> _Document:
+    root = parse_guarded_xml(data, source)
     if root.tag != "svg" or not root.is_svg:
         raise InputError(source, root.name(), "not an SVG drawing: the root element is "
                                               f"<{root.tag}>, not <svg>")
@@ -633,7 +645,8 @@ class _Subpath:
 class _Reader:
     """Walks a parsed document and collects layers, curves, regions and pivots."""
 
-    def __init__(self, document: _Document, source: str) -> None:
+    def __init__(self, document: _Document, source: str,
+                 layer_name: str | None = None) -> None:
         self.document = document
         self.source = source
         rules = _parse_stylesheet(document.stylesheet)
@@ -656,6 +669,9 @@ class _Reader:
         self.root_layer_name = "" if (self.inkscape_mode or not root_id or
                                       _GENERATED_ROOT_ID_RE.fullmatch(root_id)) \
             else _clean_name(root_id)
+        if layer_name is not None:
+            self.inkscape_mode = False
+            self.root_layer_name = _clean_name(layer_name) or IMPLICIT_LAYER_NAME
         """Illustrator writes a one-layer document with the layer's name as the root id and
         the layer's content directly under the root: the whole file is then that layer."""
         self.assigned_ids: set[str] = set()
