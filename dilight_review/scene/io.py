@@ -299,10 +299,14 @@ def _layer_warnings(keys: Sequence[Key]) -> list[str]:
     for key in keys:
         seen.update(dict.fromkeys(key.layers))
     for path in seen:
-        missing = [_key_name(key) for key in keys if path not in key.layers]
-        if missing:
-            lines.append(f"layer {path} is missing in {_listed(missing)} of {len(keys)} keys: "
-                         "it appears or vanishes there")
+        missing = [key for key in keys if path not in key.layers]
+        if len(missing) == 1:
+            lines.append(f"layer {path} is missing in {_key_name(missing[0])} of {len(keys)} "
+                         "keys: it appears or vanishes there")
+        elif missing:
+            lines.append(f"layer {path} is missing in {len(missing)} of {len(keys)} keys "
+                         f"(frames {_listed([str(key.frame) for key in missing])}): it appears "
+                         "or vanishes there")
     return lines
 
 
