@@ -140,14 +140,12 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     every file is written whole or not at all. Exit status 1 when some frames failed or the
     sequence mixes settings.
     """
-    given = [(kind_name, text) for kind_name, text in (("png", png_pattern),
-                                                       ("svg", svg_pattern),
-                                                       ("exr", exr_pattern)) if text]
-    if len(given) != 1:
+    patterns: tuple[tuple[ExportKind, str | None], ...] = (
+        ("png", png_pattern), ("svg", svg_pattern), ("exr", exr_pattern))
+    chosen = [(kind_name, text) for kind_name, text in patterns if text]
+    if len(chosen) != 1:
         raise click.UsageError("give one of --png PATTERN, --svg PATTERN or --exr PATTERN")
-    kind: ExportKind = "png" if given[0][0] == "png" else "svg" if given[0][0] == "svg" \
-        else "exr"
-    pattern = given[0][1]
+    kind, pattern = chosen[0]
     if width is not None and scale is not None:
         raise click.UsageError("give --width or --scale, not both")
     if xdts_per_layer and per_layer is None:
@@ -197,7 +195,7 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
         settings = {
             "kind": kind, "size": list(pixel_size) if pixel_size else None,
             "background": list(fill) if fill else None, "guides": guides,
-            "depth": int(depth) if kind != "svg" else None,
+            "depth": {"png": int(depth), "exr": 16, "svg": None}[kind],
             "renderer": resolve_renderer(renderer) if kind != "svg" else None,
             "canvas": [scene.width, scene.height], "pass": layer,
         }

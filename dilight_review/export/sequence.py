@@ -186,8 +186,10 @@ def frame_bytes(frame: Frame, settings: _Settings) -> bytes:
     width, height = settings.pixel_size
 
     def render(part: Frame, background: RGBA | None) -> Any:
+        # EXR half floats hold more than 8 bits: its samples are always rendered at 16
         return render_frame(part, settings.scene_size, width, height, background=background,
-                            guides=settings.guides, depth=settings.depth,
+                            guides=settings.guides,
+                            depth=16 if settings.kind == "exr" else settings.depth,
                             renderer=settings.renderer)
 
     if settings.kind == "exr":
