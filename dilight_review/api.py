@@ -51,12 +51,14 @@ def inbetween(scene: Scene, project: Project | None = None,
 
 def export_shot(scene: Scene, project: Project | None, pattern: str,
                 **options: object) -> ExportResult:
-    """Write the shot's frames; ``pattern`` ending in ``.svg`` writes SVG, else PNG.
+    """Write the shot's frames; ``pattern`` ending in ``.svg`` writes SVG, in ``.exr``
+    OpenEXR, else PNG.
 
     ``options`` are the fields of ``ExportOptions`` (frames, width, scale, background, guides,
     depth, jobs, renderer, overwrite).
     """
-    kind = "svg" if pattern.lower().endswith(".svg") else "png"
+    suffix = pattern.lower().rsplit(".", 1)[-1]
+    kind = suffix if suffix in ("svg", "exr") else "png"
     settings = ExportOptions(kind=kind, pattern=pattern, **options)  # type: ignore[arg-type]
     return export_sequence(scene, ShotFrames(scene, project or Project()), settings)
 
