@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import io
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -60,7 +60,8 @@ def channel_prefixes(paths: Sequence[str]) -> list[str]:
 
 
 def encode_exr(composite: npt.NDArray[Any],
-               layers: Sequence[tuple[str, npt.NDArray[Any]]] = ()) -> bytes:
+               layers: Sequence[tuple[str, npt.NDArray[Any]]] = (),
+               attributes: Mapping[str, str] | None = None) -> bytes:
     """The bytes of one EXR frame.
 
     Args:
@@ -68,6 +69,7 @@ def encode_exr(composite: npt.NDArray[Any],
             layer ``R``, ``G``, ``B``, ``A``.
         layers: ``(prefix, pixels)`` per animation layer, same shape and type; channels
             ``prefix.R`` … ``prefix.A``.
+        attributes: string attributes added to the header.
 
     Returns:
         A single-part scanline EXR, ``HALF`` channels, linear premultiplied, ZIP compressed.
@@ -80,7 +82,8 @@ def encode_exr(composite: npt.NDArray[Any],
         for index, name in enumerate("RGBA"):
             key = f"{prefix}{LAYER_SEPARATOR}{name}" if prefix else name
             channels[key] = np.ascontiguousarray(values[:, :, index])
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    header: dict[str, Any] = {"compression": OpenEXR.ZIP_COMPRESSION,
+                              "type": OpenEXR.scanlineimage, **(attributes or {})}
     stream = io.BytesIO()
     OpenEXR.File(header, channels).write(stream)
     return stream.getvalue()

@@ -8,8 +8,9 @@ names it. Each export writes, beside its frames, ``STEM.dilight-export.json``::
     {"format": "dilight-export", "version": 1, "pattern": "shot.####.png",
      "recipes": {DIGEST: RECIPE, ...}, "frames": {"1": DIGEST, "2": DIGEST, ...}}
 
-and every PNG frame carries the digest and its recipe in an ``iTXt`` chunk
-(:data:`PNG_TEXT_KEY`), so that frames written by a run that was killed before it could save
+and every frame carries the digest: a PNG its digest and recipe in an ``iTXt`` chunk
+(:data:`PNG_TEXT_KEY`), an SVG in a closing comment, an EXR in a header attribute
+(:data:`EXR_ATTRIBUTE`), so that frames written by a run that was killed before it could save
 the manifest are still known. A rerun compares each frame already there with the current
 recipe: equal ones are skipped, others are re-rendered only when asked (``--force``);
 otherwise the export is refused in one line saying what differs.
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import struct
 import zlib
 from collections.abc import Mapping, Sequence
@@ -142,6 +144,44 @@ def png_text(recipe: Recipe, frame: int) -> dict[str, str]:
     return {PNG_TEXT_KEY: json.dumps({"frame": frame, "digest": recipe.digest,
                                       **recipe.as_dict()}, sort_keys=True,
                                      separators=(",", ":"))}
+
+
+SVG_COMMENT_RE = re.compile(rb"<!-- " + PNG_TEXT_KEY.encode() + rb" frame=(-?\d+) "
+                            rb"digest=([0-9a-f]{64}) -->\s*$")
+#: The EXR header attribute (a string) that records a frame's recipe digest.
+EXR_ATTRIBUTE = "dilightExportDigest"
+
+
+def svg_comment(recipe: Recipe, frame: int) -> str:
+    """The comment that ends an SVG frame, recording its recipe digest (the recipe itself
+    is in the manifest; a comment cannot hold every file name safely)."""
+    return f"<!-- {PNG_TEXT_KEY} frame={int(frame)} digest={recipe.digest} -->\n"
+
+
+def recorded_digest(path: Path) -> str | None:
+    """The recipe digest a frame file records about itself (PNG chunk, SVG comment or EXR
+    header attribute); ``None`` when it records none."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".png":
+        return png_recipe_digest(path)
+    if suffix == ".svg":
+        try:
+            with open(path, "rb") as handle:
+                handle.seek(max(0, Path(path).stat().st_size - 512))
+                match = SVG_COMMENT_RE.search(handle.read())
+        except OSError:
+            return None
+        return match.group(2).decode() if match else None
+    if suffix == ".exr":
+        try:
+            import OpenEXR
+
+            with OpenEXR.File(str(path), header_only=True) as image:
+                value = image.header().get(EXR_ATTRIBUTE)
+        except Exception:  # OpenEXR raises its own types for unreadable files
+            return None
+        return str(value) if value else None
+    return None
 
 
 def png_recipe_digest(path: Path) -> str | None:

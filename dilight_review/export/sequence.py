@@ -37,13 +37,15 @@ from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
 from dilight_review.export.exr import channel_prefixes, encode_exr
 from dilight_review.export.manifest import (
+    EXR_ATTRIBUTE,
     Manifest,
     Recipe,
     differences,
     manifest_path,
-    png_recipe_digest,
     png_text,
     read_manifest,
+    recorded_digest,
+    svg_comment,
     write_manifest,
 )
 from dilight_review.export.patterns import (
@@ -182,6 +184,8 @@ def frame_bytes(frame: Frame, settings: _Settings) -> bytes:
     if settings.kind == "svg":
         document = build_svg(frame, settings.scene_size, layers=settings.layers,
                              guides=settings.guides, background=settings.background)
+        if settings.recipe is not None:
+            document += svg_comment(settings.recipe, frame.number)
         return document.encode("utf-8")
     width, height = settings.pixel_size
 
@@ -196,7 +200,8 @@ def frame_bytes(frame: Frame, settings: _Settings) -> bytes:
         paths = [layer.path for layer in settings.layers]
         passes = [(prefix, render(layer_pass(frame, path), None))
                   for prefix, path in zip(channel_prefixes(paths), paths, strict=True)]
-        return encode_exr(render(frame, settings.background), passes)
+        attributes = {EXR_ATTRIBUTE: settings.recipe.digest} if settings.recipe else {}
+        return encode_exr(render(frame, settings.background), passes, attributes)
     pixels = render(frame, settings.background)
     text = png_text(settings.recipe, frame.number) if settings.recipe is not None else None
     return encode_png(pixels, text=text)
@@ -335,12 +340,13 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
     if stale and options.recipe is not None and manifest is not None:
         if not options.force:
             first = min(stale)
-            old = manifest.recipes.get(stale[first] or "")
+            digest = stale[first]
+            how = differences(manifest.recipes.get(digest), options.recipe) if digest is None \
+                or digest in manifest.recipes else "with other settings or keys"
             raise InputError(pattern.text, "", f"{len(stale)} frame"
                              f"{'' if len(stale) == 1 else 's'} already there "
-                             f"({format_frames(sorted(stale))}) were made "
-                             f"{differences(old, options.recipe)}; pass --force to re-render "
-                             "them or --overwrite to rewrite every frame")
+                             f"({format_frames(sorted(stale))}) were made {how}; pass --force "
+                             "to re-render them or --overwrite to rewrite every frame")
         result.rerendered = sorted(stale)
     for folder in sorted({result.paths[frame].parent for frame in todo}):
         prepare_folder(folder)
@@ -353,9 +359,9 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
         _write_frames(frames_provider, todo, batch_size, settings, options, result, tick)
     finally:
         if manifest is not None and result.manifest is not None and options.recipe is not None:
-            manifest.record(options.recipe, result.written)
             for frame in result.skipped:
                 manifest.frames.setdefault(frame, options.recipe.digest)
+            manifest.record(options.recipe, result.written)
             write_manifest(result.manifest, manifest)
             result.mixed = sorted(
                 frame for frame, digest in manifest.frames.items()
@@ -368,13 +374,11 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
 
 
 def _recorded_digest(manifest: Manifest | None, frame: int, path: Path) -> str | None:
-    """The recipe a frame on disk was made with: the manifest's record, else the PNG's own."""
+    """The recipe a frame on disk was made with: the manifest's record, else the file's own."""
     if manifest is None:
         return None
     recorded = manifest.frames.get(frame)
-    if recorded is None and path.suffix.lower() == ".png":
-        recorded = png_recipe_digest(path)
-    return recorded
+    return recorded if recorded is not None else recorded_digest(path)
 
 
 def _write_frames(frames_provider: FramesProvider, todo: list[int], batch_size: int,

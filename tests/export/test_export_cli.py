@@ -359,3 +359,23 @@ def test_opentoonz_sequence_warning_for_frames_not_from_one(shot: tuple[Path, En
     result = run(*KEYS, "--png", "out/walk####.png", "--scale", "0.25", "--xdts", "w.xdts")
     assert result.exit_code == 0
     assert "NAME.####.png" in result.stderr
+
+
+@pytest.mark.parametrize(("option", "suffix"), [("--svg", "svg"), ("--exr", "exr")])
+def test_svg_and_exr_frames_record_their_recipe_too(shot: tuple[Path, Engine], option: str,
+                                                    suffix: str):
+    from dilight_review.export.manifest import recorded_digest
+
+    folder, _ = shot
+    extra = ["--scale", "0.25"] if suffix == "exr" else []
+    pattern = f"out/walk.####.{suffix}"
+    assert run(*KEYS, option, pattern, "--frames", "1-3", *extra).exit_code == 0
+    manifest = folder / "out" / "walk.dilight-export.json"
+    digests = {recorded_digest(folder / "out" / f"walk.000{n}.{suffix}") for n in (1, 2, 3)}
+    assert len(digests) == 1 and None not in digests
+    manifest.unlink()  # as after a killed run
+    again = run(*KEYS, option, pattern, "--frames", "1-3", *extra)
+    assert again.exit_code == 0 and "skipped 3 already there" in again.stdout
+    other = run(*KEYS, option, pattern, "--frames", "1-3", "--guides", *extra)
+    assert isinstance(other.exception, InputError)
+    assert "guides false → true" in other.exception.one_line()

@@ -237,7 +237,7 @@ def clean_export(kind: str, folder: Path) -> dict[str, bytes]:
                             cwd=folder, env=child_env(), capture_output=True, text=True,
                             timeout=300, stdin=subprocess.DEVNULL)
     assert result.returncode == 0, result.stderr
-    return {path.name: path.read_bytes() for path in (folder / "out").iterdir()}
+    return {path.name: path.read_bytes() for path in (folder / "out").glob(f"f.*.{kind}")}
 
 
 @pytest.mark.parametrize("disk", ["plain", "slow"])

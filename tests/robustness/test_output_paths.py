@@ -124,7 +124,7 @@ def test_export_writes_under_the_named_folder_only(shot: Path, kind: str):
     outside = [path for path in changed if path != "out" and not path.startswith("out/")]
     assert not outside, f"written outside out/: {outside}"
     assert sorted(p.name for p in (shot / "out").iterdir()) == [
-        f"x.{number}.{kind}" for number in FRAMES]
+        f"x.{number}.{kind}" for number in FRAMES] + ["x.dilight-export.json"]  # the manifest
 
 
 def test_export_extras_go_where_named_too(shot: Path):
@@ -135,7 +135,7 @@ def test_export_extras_go_where_named_too(shot: Path):
                   "--preview", "sheets/preview.gif"))
     changed = changes(before, snapshot(shot))
     allowed = {"out", "sheets", "sheets/x.xdts", "sheets/contact.png", "sheets/preview.gif"}
-    allowed |= {f"out/x.{number}.png" for number in FRAMES}
+    allowed |= {f"out/x.{number}.png" for number in FRAMES} | {"out/x.dilight-export.json"}
     assert set(changed) - {"sheets"} <= allowed, sorted(set(changed) - allowed)
 
 
