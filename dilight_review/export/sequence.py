@@ -341,8 +341,10 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
         if not options.force:
             first = min(stale)
             digest = stale[first]
-            how = differences(manifest.recipes.get(digest), options.recipe) if digest is None \
-                or digest in manifest.recipes else "with other settings or keys"
+            if digest is None or digest in manifest.recipes:
+                how = differences(manifest.recipes.get(digest or ""), options.recipe)
+            else:
+                how = "with other settings or keys"
             raise InputError(pattern.text, "", f"{len(stale)} frame"
                              f"{'' if len(stale) == 1 else 's'} already there "
                              f"({format_frames(sorted(stale))}) were made {how}; pass --force "
