@@ -106,9 +106,10 @@ def test_ordinary_nested_groups_are_plain_groups():
     assert [layer.path for layer in key.layers] == ["body"]
 
 
-def test_generated_root_ids_do_not_name_a_layer():
+@pytest.mark.parametrize("root_id", ["svg8", "svg1", "SVGRoot", "svg"])
+def test_generated_root_ids_do_not_name_a_layer(root_id):
     key = drawing('<g id="arm"><path d="M0 0 L 1 1" stroke="black"/></g>',
-                  'id="svg8" width="10" height="10"')
+                  f'id="{root_id}" width="10" height="10"')
     assert [layer.path for layer in key.layers] == ["arm"]
 
 
