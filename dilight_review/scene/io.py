@@ -265,7 +265,7 @@ def _file_warnings(sources: Sequence[_Source]) -> list[str]:
     """The files' own warnings, one line per distinct warning, naming the files it is about."""
     files: dict[str, list[Path]] = {}
     for source in sources:
-        for warning in source.warnings:
+        for warning in dict.fromkeys(source.warnings):
             files.setdefault(warning, []).append(source.path)
     lines = []
     for warning, paths in files.items():

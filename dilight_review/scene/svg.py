@@ -150,7 +150,8 @@ def parse_svg(data: bytes, source: str = "", layer_name: str | None = None) -> S
         data: the file's bytes (any encoding its XML declaration names; UTF-8 by default).
         source: the file name, for messages.
         layer_name: read the whole file as one layer of this name (its groups with their
-            own guides or pivot as its sub-layers), as for a Krita vector layer.
+            own guides or pivot as its sub-layers), as for a Krita vector layer; its canvas
+            is then the enclosing document's business (no warning about its units).
 
     Raises:
         InputError: for anything that is not a well-formed, safe SVG drawing within the limits.
@@ -669,6 +670,8 @@ class _Reader:
         self.root_layer_name = "" if (self.inkscape_mode or not root_id or
                                       _GENERATED_ROOT_ID_RE.fullmatch(root_id)) \
             else _clean_name(root_id)
+        self.embedded = layer_name is not None
+        """A layer inside another document (Krita's), whose canvas that document sets."""
         if layer_name is not None:
             self.inkscape_mode = False
             self.root_layer_name = _clean_name(layer_name) or IMPLICIT_LAYER_NAME
@@ -860,7 +863,7 @@ class _Reader:
         self.canvas_given = not (width is None and height is None and viewbox is None)
         units = sorted({_length_unit(root.attrib.get(name, "")) for name in ("width", "height")}
                        & _PHYSICAL_UNITS)
-        if units:
+        if units and not self.embedded:
             self.warnings.append(
                 f"{root.name()}: the canvas size is given in {' and '.join(units)} "
                 f"({_one_line(root.attrib.get('width', ''))} × "

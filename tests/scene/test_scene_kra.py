@@ -118,6 +118,7 @@ def test_layer_names_nesting_visibility_and_stack_order(tmp_path):
     # Krita lists the top of the stack first: the forearm paints over the upper arm
     assert keys["arm/forearm"].z > keys["arm/upper∕arm"].z
     assert any("Background" in warning and "raster" in warning for warning in drawing.warnings)
+    assert not any(" pt " in warning for warning in drawing.warnings), "the units are resolved"
 
 
 def test_kra_keys_load_with_frames_from_their_names(tmp_path):
