@@ -49,8 +49,8 @@ class OutputKind:
 
     Attributes:
         name: the export option without dashes (``png`` writes ``--png PATTERN``).
-        own_options: the export options (by parameter name) that apply to this kind only;
-            each is refused with the other kinds.
+        own_options: the export options (by parameter name) that apply to this kind and
+            not to every kind; one that another kind has and this one lacks is refused.
     """
 
     name: str
@@ -61,6 +61,7 @@ class OutputKind:
 OUTPUT_KINDS = (
     OutputKind("png", frozenset({"width", "scale", "depth"})),
     OutputKind("svg"),
+    OutputKind("exr", frozenset({"width", "scale"})),
 )
 #: Export options passed through to every render task when given (by parameter name).
 RENDER_OPTIONS = ("width", "scale", "background", "guides", "depth", "renderer", "jobs",
