@@ -35,7 +35,6 @@ from pathlib import Path
 
 from benchmarks.scenes import GroundTruth, generate_scene
 from dilight_review.engine.correspond import (
-    clear_prepared_cache,
     correspond_pair,
     prepare_with_transform,
     solve_layer,
@@ -125,7 +124,6 @@ def score_layer(result: LayerCorrespondence, truth: Iterable[tuple[str, str]],
 
 def score_scene(scene: Scene, truth: GroundTruth, method: Method) -> Score:
     total = Score()
-    clear_prepared_cache()
     for (layer, key_i, key_j), pairs in truth.pairs.items():
         started = time.perf_counter()
         result = method(scene, layer, key_i, key_j)
@@ -182,7 +180,6 @@ def run_samples() -> None:
         scene = load_scene(paths)
         truth_by_frame = {key.frame: svg_truth(Path(key.source)) for key in scene.keys
                           if key.source and Path(key.source).exists()}
-        clear_prepared_cache()
         started = time.perf_counter()
         results = [correspond_pair(scene, i, j, Project()) for i, j in scene.pairs]
         elapsed = time.perf_counter() - started
@@ -239,7 +236,6 @@ def run_large(curves: int) -> None:
     print(f"(c) one layer with {curves} strokes per key (sparse path), 12 guidelines, 60°")
     scene, truth = generate_scene(1, 12, curves, 2, 4, rotation_deg=60.0, warp=0.1,
                                   extra_fraction=0.05, seed=7)
-    clear_prepared_cache()
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     started = time.perf_counter()
     result = correspond_pair(scene, 0, 1, Project()).layers["part0"]

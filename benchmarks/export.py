@@ -29,8 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from dilight_review.engine.types import Drawable, Frame
+from dilight_review.export.paint import hex_rgb
 from dilight_review.export.png import encode_png
-from dilight_review.export.render import hex_rgb, render_frame, resolve_renderer
+from dilight_review.export.render import render_frame, resolve_renderer
 from dilight_review.export.sequence import ExportOptions, export_sequence
 from dilight_review.scene.model import Key, Layer, Scene
 

@@ -5,8 +5,8 @@ Run ``python -m benchmarks.inbetween`` from the repository root. For each folder
 
 - the scene is loaded (``dilight_review.scene.io.load_scene``);
 - every consecutive key pair is corresponded (``dilight_review.engine.correspond.
-  correspond_pair``), timed as "correspondence" on its first call (the correspondence engine
-  keeps prepared layers in a cache, so later calls with the same scene measure the cache);
+  correspond_pair``), timed as "correspondence" (every call prepares every layer: no cache
+  of prepared layers is passed);
 - every frame of the shot is computed (``dilight_review.engine.inbetween.scene_frames``),
   timed as a whole and by stage: "equalisation" (Sederberg–Greenwood correspondence and the
   cuts, including region runs), "preparation" (everything else done once per span) and

@@ -11,8 +11,9 @@ What is measured (``benchmarks/README.md`` explains each figure):
 1. **Table 1.** For each row of the paper's Table 1 a generated scene with its counts
    (:func:`table_scene`), and the time to compute all its inbetweens in this process:
    every key pair corresponded (``correspond_pair``) and every frame built
-   (``scene_frames``), split by stage. Warm: one untimed run first; the engine's cache of
-   prepared layers is cleared before every timed run, so each run does all the work.
+   (``scene_frames``), split by stage. Warm: one untimed run first; every timed run
+   prepares every layer again (no cache of prepared layers is passed), so each run does all
+   the work.
    Median of ``--repeat`` runs, beside the paper's time.
 2. **Interactivity.** Re-solving a 100-curve layer after a threshold change (on its
    prepared layer, and through the session as the reviewer does), and recomputing a span's
@@ -56,6 +57,7 @@ import scipy
 from benchmarks.scenes import GroundTruth, generate_scene
 from dilight_review.engine import correspond
 from dilight_review.engine.inbetween import scene_frames, span_frames
+from dilight_review.engine.prepared import DENSE_LIMIT, PreparedLayers
 from dilight_review.engine.types import PairCorrespondence
 from dilight_review.scene.model import Key, Layer, LayerKey, Scene
 from dilight_review.scene.project import Project
@@ -155,8 +157,11 @@ def _median(values: Sequence[float]) -> float:
 
 def correspond_all(scene: Scene, project: Project,
                    timings: dict[str, float] | None = None) -> list[PairCorrespondence]:
-    """Every consecutive key pair corresponded; stages added to ``timings`` when given."""
-    return [correspond.correspond_pair(scene, key_i, key_j, project, timings=timings)
+    """Every consecutive key pair corresponded (one new cache of prepared layers for them
+    all, as ``api.correspond`` does); stages added to ``timings`` when given."""
+    cache = PreparedLayers(scene)
+    return [correspond.correspond_pair(scene, key_i, key_j, project, timings=timings,
+                                       cache=cache)
             for key_i, key_j in scene.pairs]
 
 
@@ -185,7 +190,6 @@ def _timed_row(scene: Scene, project: Project, truth: GroundTruth,
                ) -> tuple[float, dict[str, float], int, tuple[float, float]]:
     """One run of a row from the same state (nothing prepared, no earlier results alive):
     milliseconds, stages, frame count, and recall and precision."""
-    correspond.clear_prepared_cache()
     gc.collect()
     raw: dict[str, float] = {}
     start = time.perf_counter()
@@ -246,7 +250,6 @@ def run_interactivity(repeat: int) -> dict[str, Any]:
     thresholds = [None, 35.0, 45.0, 55.0, 65.0, 75.0, 85.0, 95.0]
     presses = 8 * max(repeat, 3)
     scene, _ = generate_scene(1, 6, 100, 2, 8, seed=11)
-    correspond.clear_prepared_cache()
     start = time.perf_counter()
     prepared = correspond.prepare_layer(scene, "part0", 0, 1)
     prepare_ms = 1e3 * (time.perf_counter() - start)
@@ -303,12 +306,11 @@ def _max_rss_mb() -> float:
 
 def scale_child(curves: int, traced: bool) -> dict[str, Any]:
     """One scale size, measured in this (fresh) process; see :func:`run_scale`."""
-    for warm_curves in (20, correspond.DENSE_LIMIT + 50):  # the dense and the sparse path
+    for warm_curves in (20, DENSE_LIMIT + 50):  # the dense and the sparse path
         warm, _ = generate_scene(1, 4, warm_curves, 2, 2, seed=3)
         span_frames(warm, Project(), correspond.correspond_pair(warm, 0, 1, Project()))
     scene, truth = generate_scene(1, SCALE_GUIDES, curves, 2, SCALE_INBETWEENS, seed=5)
     project = Project()
-    correspond.clear_prepared_cache()
     gc.collect()
     baseline = _max_rss_mb()
     start = time.perf_counter()
@@ -328,7 +330,6 @@ def scale_child(curves: int, traced: bool) -> dict[str, Any]:
     }
     if traced:
         del frames
-        correspond.clear_prepared_cache()
         gc.collect()
         tracemalloc.start()
         pair = correspond.correspond_pair(scene, 0, 1, project)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from dilight_review.engine.correspond import correspond_pair
 from dilight_review.engine.inbetween import scene_frames
+from dilight_review.engine.prepared import PreparedLayers
 from dilight_review.engine.types import Frame, PairCorrespondence
 from dilight_review.export.sequence import ExportOptions, ExportResult, export_sequence
 from dilight_review.scene.model import Scene
@@ -31,11 +32,18 @@ def load(paths: Sequence[Path | str], *, create_project: bool = False) -> Shot:
 
 
 def correspond(scene: Scene, project: Project | None = None,
-               pairs: Iterable[tuple[int, int]] | None = None) -> list[PairCorrespondence]:
-    """The correspondence of every consecutive key pair (or of the given index pairs)."""
+               pairs: Iterable[tuple[int, int]] | None = None,
+               cache: PreparedLayers | None = None) -> list[PairCorrespondence]:
+    """The correspondence of every consecutive key pair (or of the given index pairs).
+
+    ``cache`` keeps the scene's prepared layers between calls (another threshold or other
+    fixes then only solve the matching); without one, a cache lives for this call only.
+    """
     project = project if project is not None else Project()
     chosen = scene.pairs if pairs is None else tuple(pairs)
-    return [correspond_pair(scene, key_i, key_j, project) for key_i, key_j in chosen]
+    cache = cache if cache is not None else PreparedLayers(scene)
+    return [correspond_pair(scene, key_i, key_j, project, cache=cache)
+            for key_i, key_j in chosen]
 
 
 def inbetween(scene: Scene, project: Project | None = None,
@@ -80,6 +88,7 @@ class ShotFrames:
         self.wanted: set[int] = set()
         self.ready: dict[int, Frame] = {}
         self.failed_spans: set[int | None] = set()
+        self.prepared = PreparedLayers(scene)
 
     def span_of(self, frame: int) -> int | None:
         """Index ``i`` of the span ``(i, i+1)`` holding ``frame`` (a key ending a span is in
@@ -117,7 +126,7 @@ class ShotFrames:
                 pair = self.pair_of(number)
                 if pair is not None and pair not in self.pairs:
                     self.pairs[pair] = correspond_pair(self.scene, pair[0], pair[1],
-                                                       self.project)
+                                                       self.project, cache=self.prepared)
             try:
                 made = scene_frames(self.scene, self.project, list(self.pairs.values()),
                                     frames=sorted(group))

@@ -11,7 +11,7 @@ of that layer in that span, and (for a sub-layer) its parent's correspondence. E
 result is stored under a fingerprint of exactly those inputs, so an edit invalidates only the
 layers and pairs it touches (and the sub-layers below them), and undoing an edit finds the
 earlier results still cached. The expensive, threshold-independent part of a layer (A, M,
-the warped art, the distances) comes from the engine's cache of prepared layers, so an edit
+the warped art, the distances) comes from the session's cache of prepared layers, so an edit
 only solves the matching again, in milliseconds. Span frames are cached the same way under a
 fingerprint that adds the span's easing, the keys' pivots and z indices and the
 unmatched-curve policies.
@@ -35,7 +35,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from dilight_review.engine import correspond, inbetween, settings, timing
+from dilight_review.engine import correspond, inbetween, pivots_and_depth
+from dilight_review.engine.easing import parse_easing
+from dilight_review.engine.prepared import PreparedLayers
 from dilight_review.engine.types import (
     Frame,
     LayerCorrespondence,
@@ -201,6 +203,7 @@ class Session:
         self._redo: list[Edit] = []
         self._layers = {layer.path: layer for layer in scene.layers}
         self._solve_lock = threading.Lock()
+        self._prepared_layers = PreparedLayers(scene)
         self._correspondences = _BoundedCache(CACHE_DEPTH)
         self._warped = _BoundedCache(CACHE_DEPTH)
         self._frames = _BoundedCache(CACHE_DEPTH)
@@ -319,10 +322,7 @@ class Session:
             cached = self._correspondences.get((pair_index, layer), fingerprint)
         if isinstance(cached, LayerCorrespondence):
             return cached
-        parent_path = self._layers[layer].parent
-        parent = (self.layer_correspondence(pair_index, parent_path, project)
-                  if parent_path is not None else None)
-        prepared = self._prepared_layer(pair_index, layer, parent)
+        prepared = self._prepared_layer(pair_index, layer, project)
         frame_i, frame_j = self.pair_frames(pair_index)
         with self._solve_lock:
             result = correspond.solve_layer(prepared, project.layer_settings(layer).threshold,
@@ -332,11 +332,16 @@ class Session:
         return result
 
     def _prepared_layer(self, pair_index: int, layer: str,
-                        parent: LayerCorrespondence | None) -> correspond.PreparedLayer:
-        """The threshold-independent part of a layer's correspondence, from the engine's
-        cache of prepared layers (keyed by scene, layer, keys and the parent's similarity)."""
+                        project: Project) -> correspond.PreparedLayer:
+        """The threshold-independent part of a layer's correspondence under ``project`` (its
+        parent's correspondence decides A_p), from the session's cache of prepared layers
+        (keyed by layer, keys and the parent's similarity)."""
+        parent_path = self._layers[layer].parent
+        parent = (self.layer_correspondence(pair_index, parent_path, project)
+                  if parent_path is not None else None)
         key_i, key_j = self.pair_keys(pair_index)
-        return correspond.prepare_layer_cached(self.scene, layer, key_i, key_j, parent)
+        return correspond.prepare_layer_cached(self._prepared_layers, layer, key_i, key_j,
+                                               parent)
 
     def correspondence(self, pair_index: int) -> PairCorrespondence:
         """Every layer's correspondence for a key pair (cached layer by layer)."""
@@ -382,8 +387,8 @@ class Session:
             return cached
         key_i, _ = self.pair_keys(pair_index)
         source = self.layer_guides(key_i, layer) if guides else self.layer_curves(key_i, layer)
-        prepared = correspond.prepared_for(found)
-        if not guides and prepared is not None and len(prepared.warped_a) == len(source):
+        prepared = self._prepared_layer(pair_index, layer, project)
+        if not guides and len(prepared.warped_a) == len(source):
             # the matcher already carried key i's art by M∘A∘A_p: reuse it
             result = tuple(curve.with_points(points)
                            for curve, points in zip(source, prepared.warped_a, strict=True))
@@ -411,10 +416,12 @@ class Session:
             side: ``"a"`` for a curve of key i (partners come from key j), ``"b"`` for a
                 curve of key j.
         """
-        found = self.layer_correspondence(pair_index, layer)
+        if layer not in self._layers:
+            raise InputError("", "layer", f"the shot has no layer {layer!r}")
+        prepared = self._prepared_layer(pair_index, layer, self._project)
         return [Candidate(str(other), float(distance), bool(reverse))
                 for other, distance, reverse
-                in correspond.candidates(self.scene, found, side, curve_id, limit=limit)]
+                in correspond.candidates(prepared, side, curve_id, limit=limit)]
 
     def doubtful(self, include_forced: bool = True) -> list[DoubtfulMatch]:
         """Every match of every layer and pair, lowest confidence first.
@@ -499,12 +506,12 @@ class Session:
     def resolved_pivot(self, key_index: int, layer: str) -> tuple[float, float]:
         """The pivot of a layer in a key: the user's, else the drawing's, else the engine's
         default."""
-        x, y = settings.resolved_pivot(self.scene, self._project, key_index, layer)
+        x, y = pivots_and_depth.resolved_pivot(self.scene, self._project, key_index, layer)
         return float(x), float(y)
 
     def resolved_z(self, key_index: int, layer: str) -> float:
         """The z index of a layer in a key: the user's, else the drawing's."""
-        return float(settings.resolved_z(self.scene, self._project, key_index, layer))
+        return float(pivots_and_depth.resolved_z(self.scene, self._project, key_index, layer))
 
     # Editing -------------------------------------------------------------------------------
 
@@ -721,7 +728,7 @@ class Session:
         """
         cleaned = " ".join(str(text).split())
         try:
-            timing.parse_easing(cleaned)
+            parse_easing(cleaned)
         except ValueError as error:
             raise InputError("", "easing", str(error)) from None
         frame_i, frame_j = self.pair_frames(pair_index)

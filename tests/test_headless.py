@@ -11,8 +11,8 @@ CHECK = """
 import sys
 import dilight_review.engine.correspond
 import dilight_review.engine.inbetween
-import dilight_review.engine.settings
-import dilight_review.engine.timing
+import dilight_review.engine.pivots_and_depth
+import dilight_review.engine.easing
 import dilight_review.export.sequence
 import dilight_review.scene
 import dilight_review.scene.io

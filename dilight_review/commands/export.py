@@ -14,6 +14,7 @@ from dilight_review.api import ShotFrames
 from dilight_review.commands import engine_ready
 from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
+from dilight_review.export.paint import parse_color
 from dilight_review.export.patterns import (
     format_frames,
     parse_frames,
@@ -21,7 +22,7 @@ from dilight_review.export.patterns import (
     resolve_output,
 )
 from dilight_review.export.preview import PREVIEW_WIDTH, write_contact_sheet, write_preview_gif
-from dilight_review.export.render import output_size, parse_color, renderer_notice
+from dilight_review.export.render import output_size, renderer_notice
 from dilight_review.export.sequence import (
     ExportKind,
     ExportOptions,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _curve_kernels
+from dilight_review.engine.kernels import curves as curve_kernels
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -218,7 +218,7 @@ class CurveBatch:
         if self.size:
             flat = np.concatenate(curves).astype(np.float64, copy=False)
             (self._segments, self._ends, self._first_segment, self.first_points,
-             self.lengths) = _curve_kernels.flatten_curves(flat, counts)
+             self.lengths) = curve_kernels.flatten_curves(flat, counts)
         else:
             self._segments, self._ends = np.zeros((0, 4, 2)), np.zeros(0)
             self._first_segment = np.zeros(0, dtype=np.intp)
@@ -233,7 +233,7 @@ class CurveBatch:
         batch.segment_counts = np.asarray(segment_counts, dtype=np.intp)
         if batch.size:
             (batch._segments, batch._ends, batch._first_segment, batch.first_points,
-             batch.lengths) = _curve_kernels.flatten_curves(flat, batch.segment_counts)
+             batch.lengths) = curve_kernels.flatten_curves(flat, batch.segment_counts)
         else:
             batch._segments, batch._ends = np.zeros((0, 4, 2)), np.zeros(0)
             batch._first_segment = np.zeros(0, dtype=np.intp)
@@ -254,7 +254,7 @@ class CurveBatch:
         ``(M, count)``."""
         wanted = (np.arange(self.size, dtype=np.intp) if members is None
                   else np.asarray(members, dtype=np.intp).ravel())
-        return _curve_kernels.sample_curves(*self.flattened(), wanted, count)
+        return curve_kernels.sample_curves(*self.flattened(), wanted, count)
 
     def sample(self, count: int, members: npt.ArrayLike | None = None) -> FloatArray:
         """Curves at ``t = k/(count−1)``, as :func:`sample_uniform`.

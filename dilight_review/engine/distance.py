@@ -14,7 +14,7 @@ orientation is returned with the distance: interpolation needs it.
 
 Pairs are grouped by their ``n``: each curve is sampled once per distinct ``n`` it takes part
 in (:class:`CurveSampler` caches those), and every group is one call of a compiled loop
-(``_curve_kernels``) that makes no temporary array.
+(``curve_kernels``) that makes no temporary array.
 
 Degenerate curves are fine: a one-point curve (no segment) is sampled as ``n`` copies of its
 point, a zero-length curve likewise; nothing divides by a length, so no NaN can appear.
@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _curve_kernels
 from dilight_review.engine.bezier import CurveBatch
+from dilight_review.engine.kernels import curves as curve_kernels
 from dilight_review.engine.types import IDENTITY, Similarity
 
 if TYPE_CHECKING:  # scipy loads only for layers that need a k-d tree
@@ -227,7 +227,7 @@ def _block(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
 
     Returns distances ``(R, C)`` and reversed flags ``(R, C)``.
     """
-    return _curve_kernels.distance_block(np.ascontiguousarray(za), np.ascontiguousarray(zb))
+    return curve_kernels.distance_block(np.ascontiguousarray(za), np.ascontiguousarray(zb))
 
 
 def _pairs(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
@@ -235,7 +235,7 @@ def _pairs(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
 
     Returns distances ``(P,)`` and reversed flags ``(P,)``.
     """
-    return _curve_kernels.distance_pairs(np.ascontiguousarray(za), np.ascontiguousarray(zb))
+    return curve_kernels.distance_pairs(np.ascontiguousarray(za), np.ascontiguousarray(zb))
 
 
 def _matrix(samples_a: Callable[[int], ComplexArray], seg_a: IntArray,
@@ -334,7 +334,7 @@ def _mixed_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity],
     for index, move in enumerate(moves):
         placed = sampler_a if move is IDENTITY else sampler_a.moved(move)
         _, factors[index], shifts[index] = placed.placed_batch()
-    return _curve_kernels.distance_matrix_mixed(*batch_a.flattened(), factors, shifts,
+    return curve_kernels.distance_matrix_mixed(*batch_a.flattened(), factors, shifts,
                                                 *batch_b.flattened(), SAMPLES_PER_SEGMENT)
 
 
@@ -393,7 +393,7 @@ def pair_distances(curves_a: Sequence[FloatArray] | CurveSampler,
     batch_b, factor_b, shift_b = sampler_b.placed_batch()
     if factor_b == 1.0 and shift_b == 0.0:
         # one compiled pass that samples each pair's curves at its count
-        return _curve_kernels.distance_pairs_mixed(
+        return curve_kernels.distance_pairs_mixed(
             *batch_a.flattened(), factor_a, shift_a, *batch_b.flattened(), row_index,
             column_index, SAMPLES_PER_SEGMENT)
     largest = np.maximum(np.maximum(sampler_a.segment_counts[row_index],

@@ -20,7 +20,7 @@ same number of cubic segments and segment ``k`` of one becomes segment ``k`` of 
    two results trace their inputs exactly and have equal segment counts.
 
 All pairs of a call are sampled together; their grids, paths and cuts are then worked out
-pair after pair in compiled loops (``_equalise_kernels``), each row's horizontal moves
+pair after pair in compiled loops (``equalise_kernels``), each row's horizontal moves
 resolved by a running minimum.
 
 Closed curves: when both curves of a pair are closed, each is made an explicit loop (a
@@ -38,15 +38,6 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine._equalise_kernels import (
-    cut_curves,
-    gather_curves,
-    sample_layout,
-    sample_points,
-    scatter_finite_curves,
-    solve_pairs,
-    stacked_segments,
-)
 from dilight_review.engine.bezier import (
     evaluate,
     line_to_cubic,
@@ -54,6 +45,15 @@ from dilight_review.engine.bezier import (
     reverse,
     segment_lengths_many,
     split_segment,
+)
+from dilight_review.engine.kernels.equalise import (
+    cut_curves,
+    gather_curves,
+    sample_layout,
+    sample_points,
+    scatter_finite_curves,
+    solve_pairs,
+    stacked_segments,
 )
 from dilight_review.engine.types import PointMap, filled
 

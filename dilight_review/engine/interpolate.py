@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine._frame_kernels import blended_points, shared_g1_joints
+from dilight_review.engine.kernels.frames import blended_points, shared_g1_joints
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -90,15 +90,6 @@ def _corrected(points: FloatArray, joints: IntArray, before: IntArray,
     new_p = np.where(ok[:, None], q - length_u * unit, p)
     new_r = np.where(ok[:, None], q + length_v * unit, r)
     return new_p, new_r
-
-
-def restore_g1(points: FloatArray, joints: IntArray, before: IntArray, after: IntArray) -> None:
-    """Make ``points`` G1 at ``joints`` in place (the paper's formula; Fig. 9)."""
-    if joints.size == 0:
-        return
-    new_p, new_r = _corrected(points, joints, before, after)
-    points[before] = new_p
-    points[after] = new_r
 
 
 def interp(c1: npt.ArrayLike, c2: npt.ArrayLike, alpha: float, closed: bool = False) -> FloatArray:

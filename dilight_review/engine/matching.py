@@ -4,7 +4,7 @@ Edges carry distances ``d ≥ 0`` (weight ``−d``); only allowed edges (under t
 forbidden) exist. Among all matchings with the largest number of pairs, the one with the
 smallest total distance is returned. Sides may differ in size.
 
-Both solvers use the same reduction (DESIGN.md §4) to one *full* assignment problem: the
+Both solvers use the same reduction to one *full* assignment problem: the
 ``r`` rows (the smaller side) get ``r`` dummy columns, dummy ``k`` joined to row ``k`` alone
 with a cost ``B`` larger than any matching's total distance. Every row is then assigned (to
 a real column or to its own dummy); each real pair saves more than ``B`` minus any distance,
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _match_kernels
+from dilight_review.engine.kernels import matching as match_kernels
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -129,7 +129,7 @@ def match_dense(distance: npt.ArrayLike, allowed: npt.ArrayLike | None = None,
         edges &= np.asarray(allowed, dtype=bool)
     forced, forbidden = list(forced), list(forbidden)
     if not forced and not forbidden and costs.size:
-        rows, columns = _match_kernels.match_allowed(np.where(edges, costs, 0.0), edges)
+        rows, columns = match_kernels.match_allowed(np.where(edges, costs, 0.0), edges)
         return Assignment(rows.astype(np.intp), columns.astype(np.intp),
                           np.zeros(rows.shape[0], dtype=bool))
     banned = {(int(r), int(c)) for r, c in forbidden}

@@ -33,7 +33,7 @@ Outside the lattice the warp is continued by its value on the lattice's boundary
 drawings plus :data:`MARGIN_FRACTION` of their size on each side).
 
 The levels, the check and the evaluation run as compiled loops
-(:mod:`dilight_review.engine._mffd_kernels`): a fit or an evaluation is one call.
+(:mod:`dilight_review.engine.kernels.mffd`): a fit or an evaluation is one call.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _mffd_kernels as kernels
+from dilight_review.engine.kernels import mffd as kernels
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -70,7 +70,7 @@ CHECK_POINTS_PER_CELL = 3
 MAX_DAMPING_STEPS = 6
 
 #: Local parameters of the one-to-one check grid in a cell, edges included.
-_CHECK_LOCAL = np.linspace(0.0, 1.0, CHECK_POINTS_PER_CELL + 1)
+CHECK_LOCAL = np.linspace(0.0, 1.0, CHECK_POINTS_PER_CELL + 1)
 
 
 def refine(control: FloatArray) -> FloatArray:
@@ -236,5 +236,5 @@ def fit_mffd(source: npt.ArrayLike, target: npt.ArrayLike, *,
     control, spacing, levels, largest, _ = kernels.fit_levels(
         src, np.ascontiguousarray(dst - src), origin[0], origin[1], side,
         cells0[0], cells0[1], int(max_levels), float(tolerance), float(min_spacing),
-        _CHECK_LOCAL, MIN_JACOBIAN, MAX_DAMPING_STEPS)
+        CHECK_LOCAL, MIN_JACOBIAN, MAX_DAMPING_STEPS)
     return MFFDWarp(origin, spacing, control, levels, largest)

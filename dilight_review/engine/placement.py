@@ -48,8 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine._frame_kernels import intermediate_terms, placements
 from dilight_review.engine.interpolate import interp
+from dilight_review.engine.kernels.frames import intermediate_terms, placements
 from dilight_review.engine.types import IDENTITY, Similarity
 
 FloatArray = npt.NDArray[np.float64]

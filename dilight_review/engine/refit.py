@@ -28,8 +28,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _mffd_kernels as kernels
 from dilight_review.engine.bezier import bernstein
+from dilight_review.engine.kernels import mffd as kernels
 from dilight_review.engine.mffd import MFFDWarp
 from dilight_review.engine.types import Similarity
 
@@ -50,9 +50,9 @@ DEFAULT_TOLERANCE = 0.25
 MAX_DEPTH = 6
 
 _FIT_T = np.linspace(0.0, 1.0, FIT_INTERVALS + 1)
-_FIT_BASIS = bernstein(_FIT_T)  # (10, 4)
-#: Least-squares solve for the inner control points: ``[P1, P2] = _SOLVE @ residual``.
-_SOLVE = np.ascontiguousarray(np.linalg.pinv(_FIT_BASIS[:, 1:3]))  # (2, 10)
+FIT_BASIS = bernstein(_FIT_T)  # (10, 4)
+#: Least-squares solve for the inner control points: ``[P1, P2] = FIT_SOLVE @ residual``.
+FIT_SOLVE = np.ascontiguousarray(np.linalg.pinv(FIT_BASIS[:, 1:3]))  # (2, 10)
 
 
 def _split_half(pieces: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -68,11 +68,11 @@ def _fit(mapped: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Fitted cubics ``(K, 4, 2)`` through mapped samples ``(K, 10, 2)``, and their error
     ``(K,)`` (largest sample distance, canvas units)."""
     start, end = mapped[:, 0], mapped[:, -1]
-    residual = (mapped - _FIT_BASIS[None, :, 0, None] * start[:, None, :]
-                - _FIT_BASIS[None, :, 3, None] * end[:, None, :])
-    inner = np.einsum("ij,kjd->kid", _SOLVE, residual)  # (K, 2, 2)
+    residual = (mapped - FIT_BASIS[None, :, 0, None] * start[:, None, :]
+                - FIT_BASIS[None, :, 3, None] * end[:, None, :])
+    inner = np.einsum("ij,kjd->kid", FIT_SOLVE, residual)  # (K, 2, 2)
     fitted = np.concatenate((start[:, None], inner, end[:, None]), axis=1)
-    error = np.linalg.norm(np.einsum("ij,kjd->kid", _FIT_BASIS, fitted) - mapped, axis=2)
+    error = np.linalg.norm(np.einsum("ij,kjd->kid", FIT_BASIS, fitted) - mapped, axis=2)
     return fitted, error.max(axis=1)
 
 
@@ -127,7 +127,7 @@ def transform_curves(curves: Sequence[FloatArray], mapping: PointMap | Similarit
     for depth in range(max_depth + 1):
         if open_pieces.shape[0] == 0:
             break
-        samples = np.einsum("ij,kjd->kid", _FIT_BASIS, open_pieces)
+        samples = np.einsum("ij,kjd->kid", FIT_BASIS, open_pieces)
         mapped = np.asarray(mapping(samples.reshape(-1, 2)), dtype=np.float64).reshape(
             samples.shape)
         fitted, error = _fit(mapped)
@@ -165,7 +165,7 @@ def _refit_through_warp(arrays: Sequence[FloatArray], with_segments: Sequence[in
     chosen = [arrays[k] for k in with_segments]
     sizes = np.array([points.shape[0] for points in chosen], dtype=np.int64)
     refitted, offsets = kernels.refit_through_warp(
-        np.concatenate(chosen), sizes, _FIT_BASIS, _SOLVE, float(limit),
+        np.concatenate(chosen), sizes, FIT_BASIS, FIT_SOLVE, float(limit),
         int(max_depth), warp.origin[0], warp.origin[1], warp.spacing, warp.control)
     ends = offsets.tolist()
     for row, k in enumerate(with_segments):

@@ -1,6 +1,6 @@
 """Guideline matching (section 4.1) and the least-squares similarity A (section 4.2).
 
-:func:`fit_similarity` is Umeyama's closed form written with complex numbers (DESIGN.md §4):
+:func:`fit_similarity` is Umeyama's closed form written with complex numbers (Eq. 2):
 for points ``x`` and ``y`` as ``x + iy``, with means ``μx``, ``μy`` and centred ``x̃``, ``ỹ``,
 ``a = Σ conj(x̃)·ỹ / Σ|x̃|²``, scale ``|a|``, angle ``arg a``, translation ``μy − a·μx``. It
 minimises ``Σ |A(x_k) − y_k|²`` over all similarities without reflection.
@@ -39,7 +39,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _curve_kernels, _guide_kernels, _match_kernels, _warp_kernels
 from dilight_review.engine.bezier import segment_lengths
 from dilight_review.engine.distance import (
     MIXED_TABLE_ELEMENTS,
@@ -48,6 +47,10 @@ from dilight_review.engine.distance import (
     fits_one_pass,
     moved_distance_matrices,
 )
+from dilight_review.engine.kernels import curves as curve_kernels
+from dilight_review.engine.kernels import guides as guide_kernels
+from dilight_review.engine.kernels import matching as match_kernels
+from dilight_review.engine.kernels import warp as warp_kernels
 from dilight_review.engine.matching import match_dense
 from dilight_review.engine.types import IDENTITY, Similarity
 
@@ -159,7 +162,7 @@ def paired_samples(curves_a: Sequence[FloatArray] | CurveSampler,
     order = np.argsort(counts, kind="stable")
     batch_a, factor_a, shift_a = sampler_a.placed_batch()
     batch_b, factor_b, shift_b = sampler_b.placed_batch()
-    return _curve_kernels.paired_samples(*batch_a.flattened(), factor_a, shift_a,
+    return curve_kernels.paired_samples(*batch_a.flattened(), factor_a, shift_a,
                                          *batch_b.flattened(), factor_b, shift_b, rows[order],
                                          columns[order], counts[order], back[order])
 
@@ -231,7 +234,7 @@ class _Solver:
                 placements = [mover.placed_batch()[1:] for mover in movers]
                 factors = np.array([factor for factor, _ in placements], dtype=np.complex128)
                 shifts = np.array([shift for _, shift in placements], dtype=np.complex128)
-                distances, flips, rows, columns, totals = _match_kernels.solve_placements(
+                distances, flips, rows, columns, totals = match_kernels.solve_placements(
                     *batch_a.flattened(), factors, shifts, *batch_b.flattened(),
                     SAMPLES_PER_SEGMENT)
                 for h, transform in enumerate(missing):
@@ -273,7 +276,7 @@ class _Solver:
             else:
                 rows = np.array([r for r, _ in pairs], dtype=np.intp)
                 columns = np.array([c for _, c in pairs], dtype=np.intp)
-                scale, angle, tx, ty = _match_kernels.fit_pairs(
+                scale, angle, tx, ty = match_kernels.fit_pairs(
                     *batch_a.flattened(), factor_a, shift_a, *batch_b.flattened(), rows,
                     columns, np.asarray(flipped, dtype=bool), SAMPLES_PER_SEGMENT)
                 found = Similarity(float(scale), float(angle), float(tx), float(ty))
@@ -310,10 +313,10 @@ def _best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex1
                      keep: int) -> IntArray:
     """The ``keep`` placements ``z ↦ factor·z + shift`` of ``a`` whose unthresholded
     matching with ``b`` (Eq. 1 at a common count) has the smallest total, best first
-    (:func:`_match_kernels.best_placements`)."""
+    (:func:`match_kernels.best_placements`)."""
     if factors.shape[0] == 0 or za.shape[0] == 0 or zb.shape[0] == 0:
         return np.zeros(0, dtype=np.intp)
-    return _match_kernels.best_placements(
+    return match_kernels.best_placements(
         np.ascontiguousarray(za), np.ascontiguousarray(zb),
         np.ascontiguousarray(factors, dtype=np.complex128),
         np.ascontiguousarray(shifts, dtype=np.complex128), keep).astype(np.intp)
@@ -379,8 +382,8 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
                  rotation_step_deg: float = DEFAULT_ROTATION_STEP_DEG,
                  search_limit: int = MAX_SEARCH_CURVES,
                  match_all: bool = True,
-                 flattened: tuple[tuple[FloatArray, npt.NDArray[np.int64]] | None,
-                                  tuple[FloatArray, npt.NDArray[np.int64]] | None]
+                 flattened: tuple[tuple[FloatArray, npt.NDArray[np.int64]],
+                                  tuple[FloatArray, npt.NDArray[np.int64]]]
                  | None = None) -> GuideMatching:
     """Match key i's guidelines to key j's and fit the similarity A between them.
 
@@ -392,7 +395,7 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
         search_limit: at most this many longest curves per side score the trials.
         match_all: whether the final matching and fit use every curve (dense ``Na × Nb``);
             when false they use the searched curves only (for thousands of curves).
-        flattened: both sides already stacked as ``_warp_kernels.flatten`` stacks them,
+        flattened: both sides already stacked as ``warp_kernels.flatten`` stacks them,
             when the caller has them.
 
     Returns:
@@ -411,28 +414,21 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
 
 def _search_compiled(guides_a: list[FloatArray], guides_b: list[FloatArray],
                      rotation_step_deg: float, search_limit: int,
-                     flattened: tuple[tuple[FloatArray, npt.NDArray[np.int64]] | None,
-                                      tuple[FloatArray, npt.NDArray[np.int64]] | None]
+                     flattened: tuple[tuple[FloatArray, npt.NDArray[np.int64]],
+                                      tuple[FloatArray, npt.NDArray[np.int64]]]
                      | None = None) -> GuideMatching | None:
     """:func:`match_guides` of non-empty guideline lists in one compiled call
-    (:func:`_guide_kernels.search_guides`), when every curve takes part in the search;
+    (:func:`guide_kernels.search_guides`), when every curve takes part in the search;
     ``None`` when the compiled search does not cover the curves."""
     if max(len(guides_a), len(guides_b)) > search_limit:
         return None
-    product_rule, absolute_rule = _warp_kernels.product_rule(), _guide_kernels.absolute_rule()
-    if (product_rule == _warp_kernels.UNKNOWN_PRODUCTS
-            or absolute_rule == _guide_kernels.UNKNOWN_ABSOLUTE):
-        return None
     flat_a, flat_b = flattened if flattened is not None else (
-        _warp_kernels.flatten(guides_a), _warp_kernels.flatten(guides_b))
-    if flat_a is None or flat_b is None:
-        return None
-    status, fitted, angle, rows, columns, distance, flipped = _guide_kernels.search_guides(
+        warp_kernels.flatten(guides_a), warp_kernels.flatten(guides_b))
+    status, fitted, angle, rows, columns, distance, flipped = guide_kernels.search_guides(
         *flat_a, *flat_b, _trial_count(rotation_step_deg), float(rotation_step_deg),
         HYPOTHESIS_CURVES, HYPOTHESIS_SAMPLES, SCORING_CURVES, REFINED_TRIALS, REFINE_ROUNDS,
-        SAMPLES_PER_SEGMENT, MIXED_TABLE_ELEMENTS, DEGENERATE_SPREAD, MIN_SCALE, product_rule,
-        absolute_rule)
-    if status != _guide_kernels.SEARCHED:
+        SAMPLES_PER_SEGMENT, MIXED_TABLE_ELEMENTS, DEGENERATE_SPREAD, MIN_SCALE)
+    if status != guide_kernels.SEARCHED:
         return None
     scale, angle_rad, tx, ty = fitted.tolist()
     return GuideMatching(tuple(zip(rows.tolist(), columns.tolist(), strict=True)),

@@ -67,13 +67,14 @@ def _ready_marker() -> Path | None:
     cannot be told)."""
     import numba
 
-    from dilight_review.engine import _curve_kernels, _kernel_cache
+    from dilight_review.engine.kernels import cache as kernel_cache
+    from dilight_review.engine.kernels import curves as curve_kernels
 
-    folder = getattr(getattr(_curve_kernels.flatten_curves, "_cache", None), "_cache_path",
+    folder = getattr(getattr(curve_kernels.flatten_curves, "_cache", None), "_cache_path",
                      None)
     if not isinstance(folder, str):
         return None
-    return Path(folder) / (f"dilight-review-ready-{_kernel_cache.current_digest()[:16]}"
+    return Path(folder) / (f"dilight-review-ready-{kernel_cache.current_digest()[:16]}"
                            f"-numba-{numba.__version__}")
 
 

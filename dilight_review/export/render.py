@@ -25,7 +25,6 @@ samples are widened exactly (``v · 257``).
 from __future__ import annotations
 
 import io
-import re
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -34,8 +33,8 @@ import numpy.typing as npt
 
 from dilight_review.engine.types import Drawable, Frame
 from dilight_review.errors import InputError
+from dilight_review.export.paint import RGBA, hex_rgb, visible_drawables
 
-RGBA = tuple[int, int, int, int]
 RendererName = Literal["auto", "skia", "resvg"]
 RENDERERS: tuple[str, ...] = ("auto", "skia", "resvg")
 DEPTHS: tuple[int, ...] = (8, 16)
@@ -43,64 +42,9 @@ DEPTHS: tuple[int, ...] = (8, 16)
 #: Largest output side in pixels; beyond it a frame would take gigabytes of memory.
 MAX_SIDE = 16384
 
-_NAMED_COLORS: dict[str, RGBA] = {
-    "none": (0, 0, 0, 0),
-    "transparent": (0, 0, 0, 0),
-    "black": (0, 0, 0, 255),
-    "white": (255, 255, 255, 255),
-    "gray": (128, 128, 128, 255),
-    "grey": (128, 128, 128, 255),
-    "red": (255, 0, 0, 255),
-    "green": (0, 128, 0, 255),
-    "blue": (0, 0, 255, 255),
-}
-_HEX = re.compile(r"#([0-9a-fA-F]{3,4}|[0-9a-fA-F]{6}|[0-9a-fA-F]{8})")
-
 # Import state of the back ends: (module or None, reason it failed or None).
 _skia_state: tuple[Any, str | None] | None = None
 _fallback_notice: str | None = None
-
-
-def parse_color(text: str) -> RGBA:
-    """Parse a colour as the user writes it: ``#rgb``, ``#rgba``, ``#rrggbb``, ``#rrggbbaa``,
-    ``r,g,b`` or ``r,g,b,a`` (0–255 each), or a name (``white``, ``black``, ``none``, …).
-
-    Returns:
-        ``(r, g, b, a)``, straight alpha, each in 0–255.
-
-    Raises:
-        InputError: when the text is no colour.
-    """
-    value = text.strip()
-    if value.lower() in _NAMED_COLORS:
-        return _NAMED_COLORS[value.lower()]
-    match = _HEX.fullmatch(value)
-    if match:
-        digits = match.group(1)
-        if len(digits) in (3, 4):
-            digits = "".join(ch * 2 for ch in digits)
-        channels = [int(digits[k:k + 2], 16) for k in range(0, len(digits), 2)]
-        if len(channels) == 3:
-            channels.append(255)
-        return (channels[0], channels[1], channels[2], channels[3])
-    parts = [part.strip() for part in value.split(",")]
-    if len(parts) in (3, 4) and all(part.isdigit() for part in parts):
-        numbers = [int(part) for part in parts]
-        if all(0 <= number <= 255 for number in numbers):
-            if len(numbers) == 3:
-                numbers.append(255)
-            return (numbers[0], numbers[1], numbers[2], numbers[3])
-    raise InputError("--background", text, "not a colour: use #rrggbb, #rrggbbaa, r,g,b[,a] "
-                                           "or a name such as white, black or none")
-
-
-def hex_rgb(color: str) -> tuple[int, int, int]:
-    """``"#rrggbb"`` (or ``#rgb``) to ``(r, g, b)`` in 0–255; black for anything else."""
-    match = _HEX.fullmatch(color.strip())
-    if not match:
-        return (0, 0, 0)
-    r, g, b, _ = parse_color(color)
-    return (r, g, b)
 
 
 def _load_skia() -> tuple[Any, str | None]:
@@ -113,11 +57,6 @@ def _load_skia() -> tuple[Any, str | None]:
         else:
             _skia_state = (skia, None)
     return _skia_state
-
-
-def skia_available() -> bool:
-    """Whether skia-python imports on this machine."""
-    return _load_skia()[0] is not None
 
 
 def resvg_available() -> bool:
@@ -195,21 +134,6 @@ def output_size(scene_size: tuple[float, float], *, width: int | None = None,
                          f"the frame would be {size[0]}×{size[1]} pixels; the limit is "
                          f"{MAX_SIDE} per side")
     return size
-
-
-def visible_drawables(frame: Frame, guides: bool) -> list[Drawable]:
-    """The drawables painted for ``frame``, in paint order: guidelines only when ``guides``;
-    strokes of zero width and empty geometry left out (SVG paints nothing for them)."""
-    chosen = []
-    for drawable in frame.drawables:
-        if drawable.guide and not guides:
-            continue
-        if drawable.kind == "stroke" and not drawable.stroke_width > 0:
-            continue
-        if not drawable.paths or drawable.opacity <= 0:
-            continue
-        chosen.append(drawable)
-    return chosen
 
 
 def unpremultiply(pixels: npt.NDArray[Any]) -> npt.NDArray[Any]:

@@ -38,7 +38,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from dilight_review.engine.types import Drawable, Frame
-from dilight_review.export.render import RGBA, hex_rgb, visible_drawables
+from dilight_review.export.paint import RGBA, hex_rgb, visible_drawables
 from dilight_review.scene.model import Layer
 
 SVG_NAMESPACE = "http://www.w3.org/2000/svg"

@@ -11,10 +11,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dilight_review.engine import correspond
+from dilight_review.engine import alignment, art_matching, correspond
 from dilight_review.engine.correspond import (
     candidates,
-    clear_prepared_cache,
     correspond_layer,
     correspond_pair,
     prepare_layer,
@@ -22,6 +21,7 @@ from dilight_review.engine.correspond import (
     warp_curve,
 )
 from dilight_review.engine.distance import curve_distance
+from dilight_review.engine.prepared import DENSE_LIMIT, PreparedLayers
 from dilight_review.engine.types import LayerCorrespondence, Similarity
 from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Region, Scene
 from dilight_review.scene.project import Fix, LayerSettings, Project
@@ -79,11 +79,6 @@ def bend(points: np.ndarray, amount: float = 6.0) -> np.ndarray:
 
 MOVE = Similarity(1.15, math.radians(70.0), 900.0, 500.0)
 PLACE = Similarity(1.0, 0.0, 600.0, 500.0)
-
-
-@pytest.fixture(autouse=True)
-def fresh_cache() -> None:
-    clear_prepared_cache()
 
 
 def moved_scene(*, shuffle: bool = True, reverse: bool = True, seed: int = 0,
@@ -301,20 +296,21 @@ def test_regions_follow_their_matched_contours() -> None:
 
 def test_candidates_list_the_nearest_first_and_the_partner_on_top() -> None:
     scene, truth = moved_scene()
-    result = correspond_layer(scene, "body", 0, 1, Project())
-    listed = candidates(scene, result, "a", "c3", limit=5)
+    prepared = prepare_layer(scene, "body", 0, 1)
+    listed = candidates(prepared, "a", "c3", limit=5)
     assert len(listed) == 5 and listed[0][0] == truth["c3"]
     assert [d for _, d, _ in listed] == sorted(d for _, d, _ in listed)
-    back = candidates(scene, result, "b", truth["c3"])
+    back = candidates(prepared, "b", truth["c3"])
     assert back[0][0] == "c3" and len(back) == 20
-    assert candidates(scene, result, "a", "c3", limit=0) == []
+    assert candidates(prepared, "a", "c3", limit=0) == []
     with pytest.raises(KeyError):
-        candidates(scene, result, "a", "nope")
-    # a correspondence from elsewhere (the prepared layer forgotten) gives the same list
-    clear_prepared_cache()
-    rebuilt = LayerCorrespondence(result.layer, 0, 1, result.similarity,
-                                  result.parent_similarity, result.warp)
-    again = candidates(scene, rebuilt, "a", "c3", limit=5)
+        candidates(prepared, "a", "nope")
+    # the same transform applied afresh gives the same list
+    result = solve_layer(prepared)
+    rebuilt = correspond.prepare_with_transform(
+        scene, "body", 0, 1, similarity=result.similarity,
+        parent_similarity=result.parent_similarity, warp=result.warp)
+    again = candidates(rebuilt, "a", "c3", limit=5)
     assert [name for name, _, _ in again] == [name for name, _, _ in listed]
     assert [d for _, d, _ in again] == pytest.approx([d for _, d, _ in listed])
 
@@ -331,7 +327,8 @@ def test_the_light_table_warp_lands_each_curve_on_its_partner() -> None:
 
 def test_a_threshold_change_solves_again_without_preparing(monkeypatch) -> None:
     scene, _ = moved_scene()
-    correspond_layer(scene, "body", 0, 1, Project())
+    cache = PreparedLayers(scene)
+    correspond_layer(scene, "body", 0, 1, Project(), cache=cache)
     calls: list[str] = []
     original = correspond.prepare_layer
 
@@ -341,8 +338,10 @@ def test_a_threshold_change_solves_again_without_preparing(monkeypatch) -> None:
 
     monkeypatch.setattr(correspond, "prepare_layer", counting)
     for percent in (5.0, 20.0, 100.0):
-        correspond_layer(scene, "body", 0, 1, Project(), threshold=percent)
+        correspond_layer(scene, "body", 0, 1, Project(), threshold=percent, cache=cache)
     assert calls == []
+    correspond_layer(scene, "body", 0, 1, Project(), cache=PreparedLayers(scene))
+    assert calls == ["prepare"]  # another cache: prepared again
     prepared = prepare_layer(scene, "body", 0, 1)
     assert pairs_of(solve_layer(prepared, 100.0)) == pairs_of(
         correspond_layer(scene, "body", 0, 1, Project(), threshold=100.0))
@@ -351,18 +350,19 @@ def test_a_threshold_change_solves_again_without_preparing(monkeypatch) -> None:
 def test_the_sparse_path_agrees_with_the_dense_one(monkeypatch) -> None:
     scene, truth = moved_scene()
     dense = correspond_layer(scene, "body", 0, 1, Project())
-    clear_prepared_cache()
-    monkeypatch.setattr(correspond, "DENSE_LIMIT", 5)
-    sparse = correspond_layer(scene, "body", 0, 1, Project(), threshold=dense.threshold)
+    monkeypatch.setattr(art_matching, "DENSE_LIMIT", 5)
+    monkeypatch.setattr(alignment, "DENSE_LIMIT", 5)
+    prepared = prepare_layer(scene, "body", 0, 1)
+    sparse = solve_layer(prepared, dense.threshold)
     assert pairs_of(sparse) == pairs_of(dense) == set(truth.items())
-    assert correspond.prepared_for(sparse).candidates is not None
-    listed = candidates(scene, sparse, "a", "c0", limit=3)
+    assert prepared.candidates is not None
+    listed = candidates(prepared, "a", "c0", limit=3)
     assert listed[0][0] == truth["c0"]
 
 
 def test_a_large_layer_takes_the_sparse_path_and_matches() -> None:
     rng = np.random.default_rng(3)
-    count = correspond.DENSE_LIMIT + 100
+    count = DENSE_LIMIT + 100
     centres = np.stack(np.meshgrid(np.arange(25), np.arange(24)), -1).reshape(-1, 2)[:count]
     art = [c * 40.0 + rng.normal(0, 6, (4, 2)).cumsum(axis=0) for c in centres]
     guides = [np.array([[0, 0], [300, 20], [600, 10], [960, 0.0]]),
@@ -373,8 +373,9 @@ def test_a_large_layer_takes_the_sparse_path_and_matches() -> None:
     first = layer_key(guides, art)
     second = layer_key([turn.apply(g) for g in guides], [turn.apply(art[k]) for k in order],
                        prefix="d")
-    result = correspond_layer(two_keys(first, second), "body", 0, 1, Project())
-    assert correspond.prepared_for(result).candidates is not None
+    prepared = prepare_layer(two_keys(first, second), "body", 0, 1)
+    assert prepared.candidates is not None
+    result = solve_layer(prepared)
     truth = {(f"c{int(k)}", f"d{p}") for p, k in enumerate(order)}
     assert len(pairs_of(result) & truth) >= 0.99 * count
 
@@ -414,11 +415,11 @@ def finite_result(result: LayerCorrespondence) -> None:
        st.lists(odd_curves(), max_size=4), st.lists(odd_curves(), max_size=4))
 def test_degenerate_curves_and_empty_layers_give_finite_results(art_a, art_b, guides_a,
                                                                 guides_b) -> None:
-    clear_prepared_cache()
     first = layer_key(guides_a, art_a, regions=(Region("r", ("c0", "c1")),))
     second = layer_key(guides_b, art_b, regions=(Region("q", ("c0",)),))
     scene = two_keys(first, second)
-    result = correspond_pair(scene, 0, 1, Project()).layers["body"]
+    prepared = prepare_layer(scene, "body", 0, 1)
+    result = solve_layer(prepared)
     finite_result(result)
     assert len(result.matches) + len(result.unmatched_a) == len(art_a)
     assert len(result.matches) + len(result.unmatched_b) == len(art_b)
@@ -426,8 +427,7 @@ def test_degenerate_curves_and_empty_layers_give_finite_results(art_a, art_b, gu
         assert np.all(np.isfinite(warp_curve(result, curve).points))
     for side, curves in (("a", first.curves), ("b", second.curves)):
         for curve in curves[:1]:
-            assert all(math.isfinite(d) for _, d, _ in candidates(scene, result, side,
-                                                                  curve.id))
+            assert all(math.isfinite(d) for _, d, _ in candidates(prepared, side, curve.id))
 
 
 def test_an_empty_layer_and_a_layer_present_in_one_key_only() -> None:

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dilight_review.engine import bezier, correspond
+from dilight_review.engine import art_matching, bezier
 from dilight_review.engine import distance as distance_module
 from dilight_review.engine.distance import (
     CurveSampler,
@@ -215,8 +215,8 @@ def test_nearest_curves_found_pair_by_pair_are_the_k_d_tree_s(seed: int, count_a
                          for _ in range(count_a)])
     right = CurveSampler([rng.normal(size=(3 * int(rng.integers(0, 4)) + 1, 2)) * 60
                           for _ in range(count_b)])
-    brute = correspond._knn_candidates(left, right, both_ways)
-    with patch.object(correspond, "BRUTE_FORCE_PAIRS", 0):
-        trees = correspond._knn_candidates(left, right, both_ways)
+    brute = art_matching.knn_candidates(left, right, both_ways)
+    with patch.object(art_matching, "BRUTE_FORCE_PAIRS", 0):
+        trees = art_matching.knn_candidates(left, right, both_ways)
     for found, expected in zip(brute, trees, strict=True):
         np.testing.assert_array_equal(found, expected)

@@ -294,7 +294,7 @@ def test_the_compiled_path_has_the_least_work(m: int, n: int, seed: int) -> None
     """The kernel's running-minimum sweep finds a path of least work (checked against the
     plain recurrence), made of unit moves from (0, 0) to (m, n)."""
     from dilight_review.engine import equalise as module
-    from dilight_review.engine._equalise_kernels import _least_work_path
+    from dilight_review.engine.kernels.equalise import _least_work_path
 
     rng = np.random.default_rng(seed)
     length_a, length_b = rng.random(m) / m, rng.random(n) / n
@@ -318,14 +318,6 @@ def test_the_compiled_path_has_the_least_work(m: int, n: int, seed: int) -> None
     least = _least_work(length_a, length_b, turn_a, turn_b)
     assert total == pytest.approx(least, rel=1e-12, abs=1e-12)
 
-
-@given(st.lists(st.floats(0.0, 1e3), min_size=0, max_size=700))
-@settings(max_examples=60, deadline=None)
-def test_curve_lengths_are_summed_as_numpy_sums(values: list[float]) -> None:
-    from dilight_review.engine._warp_kernels import pairwise_sum as _pairwise_sum
-
-    array = np.array(values, dtype=float)
-    assert _pairwise_sum(array, 0, array.shape[0]) == array[None, :].sum(axis=1)[0]
 
 
 @given(st.lists(cubic_curves(), min_size=1, max_size=4))

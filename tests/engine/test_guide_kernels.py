@@ -1,7 +1,9 @@
-"""The compiled guideline search against the Python one, bit for bit: numpy's moduli of
-complex arrays, and whole ``match_guides`` searches on random small guideline sets (1–3
-and up to 20 curves per side, unequal counts, one-point and zero-length curves, trial
-rotations and single-pair hypotheses winning), and the inputs left to Python."""
+"""The compiled guideline search against the numpy one (which searches layers beyond the
+compiled search's reach), within :data:`TOLERANCE`: whole ``match_guides`` searches on
+random small guideline sets (1–3 and up to 20 curves per side, unequal counts, one-point
+and zero-length curves, trial rotations and single-pair hypotheses winning), and the inputs
+left to numpy. The compiled loops add sums in order where numpy adds pairwise; the pairs
+found are the same and every distance and parameter agrees to the tolerance."""
 
 from __future__ import annotations
 
@@ -11,10 +13,14 @@ import numpy as np
 import pytest
 from random_strokes import random_curve
 
-from dilight_review.engine import _guide_kernels, _warp_kernels, similarity
+from dilight_review.engine import similarity
 from dilight_review.engine.distance import CurveSampler
+from dilight_review.engine.kernels import guides as guide_kernels
 from dilight_review.engine.similarity import GuideMatching, match_guides
 from dilight_review.engine.types import Similarity
+
+#: Largest difference allowed between the two searches (canvas units, radians).
+TOLERANCE = 1e-6
 
 
 def random_guides(seed: int, low: int, high: int,
@@ -43,38 +49,50 @@ def random_guides(seed: int, low: int, high: int,
     return guides_a, [guides_b[k] for k in order]
 
 
-def assert_same_matching(compiled: GuideMatching | None, python: GuideMatching) -> None:
-    """Every field of two matchings equal to the last bit."""
+def degenerate(points: np.ndarray) -> bool:
+    """Whether a curve has no extent (one point, or all its control points at one place): it
+    reads the same both ways, so its orientation is a tie."""
+    return bool(np.ptp(points, axis=0).max() < TOLERANCE)
+
+
+def assert_same_matching(compiled: GuideMatching | None, python: GuideMatching,
+                         guides_a: list[np.ndarray] | None = None,
+                         guides_b: list[np.ndarray] | None = None) -> None:
+    """The same pairs and curves searched; A and the distances within :data:`TOLERANCE`;
+    the same orientations, except for a pair with a curve that reads the same both ways
+    (when the guidelines are given). Which start won (``rotation_trial``) is not compared:
+    starts that converge to the same A tie on totals equal to rounding."""
     assert compiled is not None
     assert compiled.pairs == python.pairs
-    assert compiled.similarity == python.similarity
-    assert (compiled.rotation_trial == python.rotation_trial
-            or (math.isnan(compiled.rotation_trial) and math.isnan(python.rotation_trial)))
-    for name in ("distances", "reversed", "distance_matrix", "search_a", "search_b"):
-        ours, theirs = getattr(compiled, name), getattr(python, name)
-        assert ours.dtype == theirs.dtype and ours.shape == theirs.shape, name
-        assert np.array_equal(ours, theirs), name
+    mine, theirs = compiled.similarity, python.similarity
+    assert math.isclose(mine.scale, theirs.scale, rel_tol=TOLERANCE)
+    assert abs(math.remainder(mine.angle - theirs.angle, 2 * math.pi)) <= TOLERANCE
+    assert abs(mine.tx - theirs.tx) <= TOLERANCE and abs(mine.ty - theirs.ty) <= TOLERANCE
+    for name in ("search_a", "search_b"):
+        ours, expected = getattr(compiled, name), getattr(python, name)
+        assert ours.dtype == expected.dtype and ours.shape == expected.shape, name
+        assert np.array_equal(ours, expected), name
+    assert compiled.reversed.shape == python.reversed.shape
+    for k, (a, b) in enumerate(python.pairs):
+        if compiled.reversed[k] != python.reversed[k]:
+            assert guides_a is not None and guides_b is not None, f"orientation of pair {k}"
+            assert degenerate(guides_a[a]) or degenerate(guides_b[b]), f"orientation of {k}"
+    for name in ("distances", "distance_matrix"):
+        ours, expected = getattr(compiled, name), getattr(python, name)
+        assert ours.shape == expected.shape, name
+        np.testing.assert_allclose(ours, expected, rtol=TOLERANCE, atol=TOLERANCE,
+                                   err_msg=name)
 
 
 def both_searches(guides_a: list[np.ndarray], guides_b: list[np.ndarray],
                   step_deg: float = similarity.DEFAULT_ROTATION_STEP_DEG,
-                  ) -> tuple[GuideMatching | None, GuideMatching]:
-    """The compiled search and the Python one of the same guidelines."""
+                  ) -> tuple[GuideMatching | None, GuideMatching, list[np.ndarray],
+                             list[np.ndarray]]:
+    """The compiled search and the Python one of the same guidelines, and the guidelines."""
     limit = similarity.MAX_SEARCH_CURVES
     return (similarity._search_compiled(guides_a, guides_b, step_deg, limit),
-            similarity._search_in_python(guides_a, guides_b, step_deg, limit, True))
-
-
-def test_moduli_follow_numpys_rule() -> None:
-    rule = _guide_kernels.absolute_rule()
-    assert rule != _guide_kernels.UNKNOWN_ABSOLUTE
-    rng = np.random.default_rng(7)
-    values = (rng.normal(size=5000) + 1j * rng.normal(size=5000)) * 10.0 ** rng.integers(
-        -8, 8, 5000)
-    values[:6] = [0.0, -0.0j, complex(math.inf, math.nan), complex(math.nan, 1.0),
-                  complex(-math.inf, 2.0), 1e-310]
-    assert np.array_equal(_guide_kernels.absolutes(values, rule), np.abs(values),
-                          equal_nan=True)
+            similarity._search_in_python(guides_a, guides_b, step_deg, limit, True),
+            guides_a, guides_b)
 
 
 @pytest.mark.parametrize("seed", range(60))
@@ -102,8 +120,8 @@ def test_single_pair_hypotheses_win_as_in_python() -> None:
         guides_a, guides_b = random_guides(3000 + seed, 3, 6)
         # a long stroke far away in key j only throws the normalisation off
         far = np.array([[900.0, 900.0], [1400.0, 900.0], [1900.0, 1500.0], [2400.0, 900.0]])
-        compiled, python = both_searches(guides_a, [*guides_b, far])
-        assert_same_matching(compiled, python)
+        compiled, python, _, _ = both_searches(guides_a, [*guides_b, far])
+        assert_same_matching(compiled, python, guides_a, [*guides_b, far])
         won_by_pairs += math.isnan(python.rotation_trial)
     assert won_by_pairs > 0
 
@@ -127,7 +145,6 @@ def test_uncovered_inputs_are_left_to_python() -> None:
     not_finite = [guides_a[0].copy(), *guides_a[1:]]
     not_finite[0][0, 0] = math.nan
     assert similarity._search_compiled(not_finite, guides_b, 45.0, limit) is None
-    assert similarity._search_compiled([np.zeros((2, 2))], guides_b, 45.0, limit) is None
     assert similarity._search_compiled(guides_a, guides_b, 45.0, 2) is None
 
 
@@ -140,17 +157,16 @@ def test_match_guides_takes_the_python_path_beyond_the_search_limit() -> None:
 
 
 @pytest.mark.parametrize("seed", range(20))
-def test_pair_hypotheses_are_numpys(seed: int) -> None:
+def test_pair_hypotheses_are_the_numpy_ones(seed: int) -> None:
     guides_a, guides_b = random_guides(4000 + seed, 1, 9)
     sampler_a, sampler_b = CurveSampler(guides_a), CurveSampler(guides_b)
     za = sampler_a.complex_samples(similarity.HYPOTHESIS_SAMPLES)[
         similarity._longest_first(sampler_a, similarity.SCORING_CURVES)]
     zb = sampler_b.complex_samples(similarity.HYPOTHESIS_SAMPLES)[
         similarity._longest_first(sampler_b, similarity.SCORING_CURVES)]
-    product_rule, absolute_rule = _warp_kernels.product_rule(), _guide_kernels.absolute_rule()
-    factors, shifts = _guide_kernels.pair_hypotheses(
+    factors, shifts = guide_kernels.pair_hypotheses(
         za, zb, similarity.HYPOTHESIS_CURVES, similarity.DEGENERATE_SPREAD,
-        similarity.MIN_SCALE, product_rule, absolute_rule)
+        similarity.MIN_SCALE)
     # numpy's steps of similarity._pair_hypotheses
     proposers_a = za[:similarity.HYPOTHESIS_CURVES]
     proposers_b = zb[:similarity.HYPOTHESIS_CURVES]
@@ -167,9 +183,14 @@ def test_pair_hypotheses_are_numpys(seed: int) -> None:
                         expected)
     expected_shifts = (targets.mean(axis=1)[usable]
                        - expected * sources.mean(axis=1)[usable])
-    assert np.array_equal(factors, expected)
-    assert np.array_equal(shifts, expected_shifts)
+    np.testing.assert_allclose(factors, expected, rtol=TOLERANCE, atol=TOLERANCE)
+    np.testing.assert_allclose(shifts, expected_shifts, rtol=TOLERANCE, atol=TOLERANCE)
     best = similarity._best_placements(za, zb, factors, shifts, similarity.REFINED_TRIALS)
     found = [Similarity(float(abs(factors[k])), math.atan2(factors[k].imag, factors[k].real),
                         float(shifts[k].real), float(shifts[k].imag)) for k in best]
-    assert found == similarity._pair_hypotheses(sampler_a, sampler_b)
+    ranked = similarity._pair_hypotheses(sampler_a, sampler_b)
+    assert len(found) == len(ranked)
+    for mine, theirs in zip(found, ranked, strict=True):
+        np.testing.assert_allclose([mine.scale, mine.angle, mine.tx, mine.ty],
+                                   [theirs.scale, theirs.angle, theirs.tx, theirs.ty],
+                                   rtol=TOLERANCE, atol=TOLERANCE)

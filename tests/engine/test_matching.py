@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
-from dilight_review.engine import _curve_kernels, _match_kernels
+from dilight_review.engine.kernels import curves as curve_kernels
+from dilight_review.engine.kernels import matching as match_kernels
 from dilight_review.engine.matching import Assignment, match_dense, match_sparse
 
 
@@ -168,7 +169,7 @@ def test_the_compiled_assignment_is_scipy_s(rows: int, columns: int, seed: int,
     cost = (rng.integers(0, 4, size=(rows, columns)).astype(float) if integral
             else rng.random((rows, columns)) * 100.0)
     expected_rows, expected_columns = linear_sum_assignment(cost)
-    found_rows, found_columns = _match_kernels.assignment(cost)
+    found_rows, found_columns = match_kernels.assignment(cost)
     np.testing.assert_array_equal(found_rows, expected_rows)
     np.testing.assert_array_equal(found_columns, expected_columns)
 
@@ -185,13 +186,13 @@ def test_the_best_placements_are_those_of_every_assignment_solved(rows: int, col
     zb = (rng.normal(size=(columns, 16)) + 1j * rng.normal(size=(columns, 16))) * 30.0
     factors = rng.normal(size=placements) + 1j * rng.normal(size=placements)
     shifts = (rng.normal(size=placements) + 1j * rng.normal(size=placements)) * 20.0
-    costs = _curve_kernels.placement_distances(za, zb, factors, shifts)
+    costs = curve_kernels.placement_distances(za, zb, factors, shifts)
     totals = []
     for cost in costs:
         chosen_rows, chosen_columns = linear_sum_assignment(cost)
         totals.append(cost[chosen_rows, chosen_columns].sum())
     expected = np.argsort(totals, kind="stable")[:keep]
-    found = _match_kernels.best_placements(za, zb, factors, shifts, keep)
+    found = match_kernels.best_placements(za, zb, factors, shifts, keep)
     np.testing.assert_array_equal(found, expected)
 
 
@@ -231,7 +232,7 @@ def test_compiled_confidences_are_the_array_rule_bit_for_bit(
         pairs: list[tuple[float, float]], floor: float) -> None:
     distances = np.array([d for d, _ in pairs], dtype=np.float64)
     rivals = np.array([r for _, r in pairs], dtype=np.float64)
-    compiled = _match_kernels.confidences(distances, rivals, floor)
+    compiled = match_kernels.confidences(distances, rivals, floor)
     expected = numpy_confidences(distances, rivals, floor)
     assert np.array_equal(compiled, expected, equal_nan=True)
     assert np.array_equal(np.signbit(compiled), np.signbit(expected))
@@ -240,7 +241,7 @@ def test_compiled_confidences_are_the_array_rule_bit_for_bit(
 def test_confidence_is_the_rival_s_lead_and_one_without_a_rival() -> None:
     distances = np.array([1.0, 1.0, 3.0, 2.0])
     rivals = np.array([3.0, np.inf, 1.0, 2.0])
-    assert _match_kernels.confidences(distances, rivals, 1.0).tolist() == [0.5, 1.0, 0.0, 0.0]
+    assert match_kernels.confidences(distances, rivals, 1.0).tolist() == [0.5, 1.0, 0.0, 0.0]
 
 
 @settings(max_examples=200, deadline=None)
@@ -250,7 +251,7 @@ def test_confidence_is_the_rival_s_lead_and_one_without_a_rival() -> None:
 def test_the_nearest_mean_gap_is_the_smallest_modulus(point: complex,
                                                        others: list[complex]) -> None:
     values = np.array(others, dtype=np.complex128)
-    found = _match_kernels._nearest_gap(point, values)
+    found = match_kernels._nearest_gap(point, values)
     expected = min((abs(point - other) for other in others), default=np.inf)
     if expected == np.inf:
         assert found == np.inf
@@ -263,5 +264,5 @@ def test_the_nearest_mean_gap_is_the_smallest_modulus(point: complex,
 
 def test_the_nearest_mean_gap_survives_squares_that_overflow_and_skips_nan() -> None:
     far = np.array([3e200 + 4e200j, complex(np.nan, 0.0)])
-    assert _match_kernels._nearest_gap(0j, far) == pytest.approx(5e200, rel=1e-15)
-    assert _match_kernels._nearest_gap(1 + 1j, np.array([complex(np.nan, 1.0), 4 + 5j])) == 5.0
+    assert match_kernels._nearest_gap(0j, far) == pytest.approx(5e200, rel=1e-15)
+    assert match_kernels._nearest_gap(1 + 1j, np.array([complex(np.nan, 1.0), 4 + 5j])) == 5.0

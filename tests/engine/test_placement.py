@@ -10,6 +10,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dilight_review.engine.pivots_and_depth import (
+    default_pivot,
+    resolved_pivot,
+    resolved_z,
+    span_pivots,
+    span_z,
+)
 from dilight_review.engine.placement import (
     check_similarity,
     intermediate_similarity,
@@ -17,13 +24,6 @@ from dilight_review.engine.placement import (
     place,
     place_blend,
     placement_rows,
-)
-from dilight_review.engine.settings import (
-    default_pivot,
-    resolved_pivot,
-    resolved_z,
-    span_pivots,
-    span_z,
 )
 from dilight_review.engine.types import IDENTITY, Similarity
 from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Scene

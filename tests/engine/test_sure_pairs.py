@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dilight_review.engine import correspond
+from dilight_review.engine import art_matching
 
 
 def mutual_nearest_reference(rows: np.ndarray, columns: np.ndarray, distances: np.ndarray,
@@ -37,7 +37,7 @@ def test_mutual_nearest_keeps_one_edge_per_curve_even_on_ties(count_a: int, coun
         order = rng.permutation(rows.shape[0])
         rows, columns = rows[order], columns[order]
     distances = rng.integers(0, 4, size=rows.shape[0]).astype(float)  # many ties
-    found = correspond._mutual_nearest(rows, columns, distances, (count_a, count_b))
+    found = art_matching.mutual_nearest(rows, columns, distances, (count_a, count_b))
     expected = mutual_nearest_reference(rows, columns, distances, (count_a, count_b))
     np.testing.assert_array_equal(found, expected)
     assert len(set(rows[found].tolist())) == len(found)

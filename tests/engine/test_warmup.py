@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from dilight_review.engine import _kernel_cache, warmup
+from dilight_review.engine import warmup
+from dilight_review.engine.kernels import cache as kernel_cache
 from dilight_review.engine.warmup import start_warm_up, warm_up
 
 
@@ -43,7 +44,7 @@ def test_the_ready_mark_sits_with_the_cached_loops_and_names_their_version() -> 
     assert marker is not None
     cached = {path.suffix for path in marker.parent.iterdir()}
     assert ".nbi" in cached  # numba's index files of the cached kernels
-    assert _kernel_cache.current_digest()[:16] in marker.name
+    assert kernel_cache.current_digest()[:16] in marker.name
     warm_up()
     assert warmup.compiled_loops_ready()
 

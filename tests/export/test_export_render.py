@@ -17,9 +17,9 @@ from benchmarks.export import mean_abs_error
 from dilight_review.engine.types import Drawable, Frame
 from dilight_review.errors import InputError
 from dilight_review.export import render
+from dilight_review.export.paint import parse_color
 from dilight_review.export.render import (
     output_size,
-    parse_color,
     render_frame,
     resolve_renderer,
     unpremultiply,

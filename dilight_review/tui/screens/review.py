@@ -25,7 +25,7 @@ from textual.timer import Timer
 from textual.widgets import DataTable, Label, ProgressBar, Static, Tree
 from textual.worker import Worker, WorkerState, get_current_worker
 
-from dilight_review.engine.timing import PRESETS
+from dilight_review.engine.easing import PRESETS
 from dilight_review.engine.types import LayerCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export.sequence import ExportKind, ExportOptions, export_sequence

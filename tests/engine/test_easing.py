@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dilight_review.engine.timing import (
+from dilight_review.engine.easing import (
     LINEAR,
     PRESETS,
     Easing,

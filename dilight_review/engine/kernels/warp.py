@@ -1,43 +1,33 @@
-"""Compiled refinement rounds of the correspondence warp, for layers small enough for the
-dense path (``correspond._guide_warp`` and ``correspond._art_iterations``).
+"""The alignment of a layer's keys (sections 4.2 and 5.3): the warp M and its refinement
+rounds, and, for a layer without guidelines, the alternation of similarity and warp fits.
 
 A round carries key i's final art by M∘A (refitted under M), finds the sure pairs (each
 curve's nearest by centroid, Eq. (1) for those, mutual nearest under the automatic cut) and
-fits M (and, without guidelines, A) again on their samples. In Python every step is a few
-numpy calls on arrays of 5–20 curves; here a whole loop is one call, the layer's curves kept
-flattened between rounds, calling the compiled loops of :mod:`._curve_kernels` and
-:mod:`._mffd_kernels` for sampling, distances, refitting and the multilevel fit.
-
-Each step computes exactly what the Python code computes, to the last bit: numpy's sums are
-added in numpy's pairwise order (:func:`pairwise_sum`, :func:`pairwise_sum_complex`),
-complex numbers divided by a real as numpy divides them, a median as ``np.median``
-takes it. The tests compare the fused loops with the Python ones bit for bit.
+fits M (and, without guidelines, A) again on their samples; a whole loop is one call, the
+layer's curves kept flattened between rounds, calling :mod:`.curves` and :mod:`.mffd` for
+sampling, distances, refitting and the multilevel fit (``docs/architecture.md``).
 
 Curves are passed as ``flat`` ``(P, 2)`` control points, curve ``k`` being the next
-``3·segment_counts[k] + 1`` rows; a batch (``batch_*``) is the tuple
-``_curve_kernels.flatten_curves`` returns without the lengths. A warp is its lattice's
+``3·segment_counts[k] + 1`` rows (:func:`flatten`); a batch (``batch_*``) is the tuple
+``curves.flatten_curves`` returns without the lengths. A warp is its lattice's
 ``origin_x, origin_y, spacing, control`` (``control`` ``(my + 3, mx + 3, 2)``), with
-``has_warp`` false for none. Settings come from the calling modules as arguments (compiled
-code would otherwise freeze their values in its cache).
-
-Cached compiled code is stamped with all kernel modules' sources (``_kernel_cache``): a
-change to any of them recompiles this module's kernels too.
+``has_warp`` false for none. Settings come from the engine as arguments
+(:class:`RoundSettings`; compiled code would otherwise freeze their values in its cache).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-from llvmlite import ir
-from numba import njit, types
-from numba.core.extending import intrinsic
+from numba import njit
 
-from dilight_review.engine import _curve_kernels, _mffd_kernels, distance, mffd, refit, similarity
+from dilight_review.engine.kernels import curves as curve_kernels
+from dilight_review.engine.kernels import matching as match_kernels
+from dilight_review.engine.kernels import mffd as mffd_kernels
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -72,7 +62,6 @@ class RoundSettings(NamedTuple):
         refit_depth: most halvings of a segment in the refit.
         degenerate_spread: similarity fit: spread under which only a translation is fitted.
         min_scale: similarity fit: least scale.
-        product_rule: how numpy multiplies complex arrays here (:func:`product_rule`).
     """
 
     samples_per_segment: int
@@ -94,265 +83,25 @@ class RoundSettings(NamedTuple):
     refit_depth: int
     degenerate_spread: float
     min_scale: float
-    product_rule: int
 
 
-def flatten(curves: Sequence[FloatArray]) -> tuple[FloatArray, IntArray] | None:
-    """Curves as ``flat`` ``(P, 2)`` float64 control points and segment counts ``(N,)``;
-    ``None`` when one is not a ``(3n+1, 2)`` array."""
+def flatten(curves: Sequence[FloatArray]) -> tuple[FloatArray, IntArray]:
+    """Curves ``(3n+1, 2)`` each as ``flat`` ``(P, 2)`` float64 control points and segment
+    counts ``(N,)``.
+
+    Raises:
+        ValueError: when a curve is not a ``(3n+1, 2)`` array.
+    """
     rows = []
     for points in curves:
         shape = points.shape
         if len(shape) != 2 or shape[1] != 2 or shape[0] % 3 != 1:
-            return None
+            raise ValueError(f"control points of shape {shape} are not (3n+1, 2)")
         rows.append(shape[0])
     counts = np.array(rows, dtype=np.int64) // 3
     if not curves:
         return np.zeros((0, 2)), counts
     return np.concatenate(curves).astype(np.float64, copy=False), counts
-
-
-def flatten_small_layer(limit: int, art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
-                        *others: Sequence[FloatArray]) -> list[tuple[FloatArray, IntArray]] | None:
-    """:func:`flatten` of a layer's final art ``art_a``, ``art_b`` and other curve lists, when
-    the rounds here apply: both sides of the art have curves, at most ``limit`` each, and
-    every curve is a ``(3n+1, 2)`` array; ``None`` otherwise."""
-    if not art_a or not art_b or max(len(art_a), len(art_b)) > limit:
-        return None
-    return small_layer(limit, *(flatten(curves) for curves in (art_a, art_b, *others)))
-
-
-def small_layer(limit: int, *flats: tuple[FloatArray, IntArray] | None,
-                ) -> list[tuple[FloatArray, IntArray]] | None:
-    """:func:`flatten_small_layer` of curve lists already flattened (the first two the final
-    art; ``None`` for one that :func:`flatten` refused)."""
-    art_a, art_b = flats[0], flats[1]
-    if art_a is None or art_b is None or not art_a[1].shape[0] or not art_b[1].shape[0]:
-        return None
-    if max(art_a[1].shape[0], art_b[1].shape[0]) > limit:
-        return None
-    result = []
-    for flat in flats:
-        if flat is None:
-            return None
-        result.append(flat)
-    return result
-
-
-# numpy's arithmetic, step by step ------------------------------------------------------------
-
-
-#: numpy sums blocks of at most this many floats directly, larger ones by halves.
-PAIRWISE_BLOCK = 128
-
-
-@njit(cache=True, nogil=True)
-def _block_sum(values: np.ndarray, start: int, count: int) -> float:
-    """numpy's sum of ``values[start:start + count]``, ``count ≤ PAIRWISE_BLOCK``: in order
-    below 8 values, else with 8 accumulators."""
-    if count < 8:
-        total = -0.0
-        for i in range(start, start + count):
-            total += values[i]
-        return total
-    r0, r1, r2, r3 = values[start], values[start + 1], values[start + 2], values[start + 3]
-    r4, r5, r6, r7 = values[start + 4], values[start + 5], values[start + 6], values[start + 7]
-    i = 8
-    while i < count - count % 8:
-        at = start + i
-        r0 += values[at]
-        r1 += values[at + 1]
-        r2 += values[at + 2]
-        r3 += values[at + 3]
-        r4 += values[at + 4]
-        r5 += values[at + 5]
-        r6 += values[at + 6]
-        r7 += values[at + 7]
-        i += 8
-    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < count:
-        total += values[start + i]
-        i += 1
-    return total
-
-
-@njit(cache=True, nogil=True)
-def _block_sum_complex(values: np.ndarray, start: int, count: int) -> complex:
-    """numpy's sum of ``values[start:start + count]`` (complex), ``2·count ≤
-    PAIRWISE_BLOCK`` floats: in order below 4 values, else with 4 accumulators."""
-    if count < 4:
-        real, imag = -0.0, -0.0
-        for i in range(start, start + count):
-            real += values[i].real
-            imag += values[i].imag
-        return complex(real, imag)
-    r0, r1 = values[start].real, values[start].imag
-    r2, r3 = values[start + 1].real, values[start + 1].imag
-    r4, r5 = values[start + 2].real, values[start + 2].imag
-    r6, r7 = values[start + 3].real, values[start + 3].imag
-    i = 4
-    while i < count - count % 4:
-        at = start + i
-        r0 += values[at].real
-        r1 += values[at].imag
-        r2 += values[at + 1].real
-        r3 += values[at + 1].imag
-        r4 += values[at + 2].real
-        r5 += values[at + 2].imag
-        r6 += values[at + 3].real
-        r7 += values[at + 3].imag
-        i += 4
-    real = (r0 + r2) + (r4 + r6)
-    imag = (r1 + r3) + (r5 + r7)
-    while i < count:
-        real += values[start + i].real
-        imag += values[start + i].imag
-        i += 1
-    return complex(real, imag)
-
-
-@njit(cache=True, nogil=True)
-def _pairwise_halves(count: int, unit: int) -> tuple[np.ndarray, np.ndarray]:
-    """numpy's pairwise split of ``count`` values of ``unit`` floats each: the blocks
-    (start, count) ``(B,)`` in order, and the merges as a postfix program ``(2B − 1,)``
-    (−1: add the last two results, else push block k)."""
-    limit = PAIRWISE_BLOCK // unit
-    blocks = np.empty((2 * count // limit + 2, 2), dtype=np.int64)
-    program = np.empty(2 * blocks.shape[0], dtype=np.int64)
-    pending = np.empty((64, 3), dtype=np.int64)  # start, count, halves done
-    pending[0, 0], pending[0, 1], pending[0, 2] = 0, count, 0
-    depth, found, steps = 0, 0, 0
-    while depth >= 0:
-        start, size, done = pending[depth, 0], pending[depth, 1], pending[depth, 2]
-        if size <= limit:
-            blocks[found, 0], blocks[found, 1] = start, size
-            program[steps] = found
-            found += 1
-            steps += 1
-            depth -= 1
-            continue
-        half = (unit * size) // 2
-        half = (half - half % 8) // unit
-        if done == 2:
-            program[steps] = -1
-            steps += 1
-            depth -= 1
-            continue
-        pending[depth, 2] = done + 1
-        depth += 1
-        if done == 0:
-            pending[depth, 0], pending[depth, 1] = start, half
-        else:
-            pending[depth, 0], pending[depth, 1] = start + half, size - half
-        pending[depth, 2] = 0
-    return blocks[:found], program[:steps]
-
-
-@njit(cache=True, nogil=True)
-def pairwise_sum(values: np.ndarray, start: int, count: int) -> float:
-    """``values[start:start + count].sum()`` ``(N,)`` float64, added in numpy's pairwise
-    order (blocks of 8 accumulators, halves above 128 values), without the reduction's
-    initial 0."""
-    if count <= PAIRWISE_BLOCK:
-        return _block_sum(values, start, count)
-    blocks, program = _pairwise_halves(count, 1)
-    stack = np.empty(64)
-    top = 0
-    for step in program:
-        if step < 0:
-            stack[top - 2] = stack[top - 2] + stack[top - 1]
-            top -= 1
-        else:
-            stack[top] = _block_sum(values, start + blocks[step, 0], blocks[step, 1])
-            top += 1
-    return stack[0]
-
-
-@njit(cache=True, nogil=True)
-def pairwise_sum_complex(values: np.ndarray, start: int, count: int) -> complex:
-    """``values[start:start + count].sum()`` ``(N,)`` complex128 in numpy's pairwise order
-    (numpy sums the ``2·count`` interleaved floats: 4 complex accumulators), without the
-    reduction's initial 0."""
-    if 2 * count <= PAIRWISE_BLOCK:
-        return _block_sum_complex(values, start, count)
-    blocks, program = _pairwise_halves(count, 2)
-    stack = np.empty(64, dtype=np.complex128)
-    top = 0
-    for step in program:
-        if step < 0:
-            stack[top - 2] = complex(stack[top - 2].real + stack[top - 1].real,
-                                     stack[top - 2].imag + stack[top - 1].imag)
-            top -= 1
-        else:
-            stack[top] = _block_sum_complex(values, start + blocks[step, 0], blocks[step, 1])
-            top += 1
-    return stack[0]
-
-
-@intrinsic
-def _fused_multiply_add(typingctx, first, second, third):
-    """``first · second + third`` rounded once (float64)."""
-    signature = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, arguments):
-        double = ir.DoubleType()
-        function = builder.module.declare_intrinsic(
-            "llvm.fma", [double], ir.FunctionType(double, [double, double, double]))
-        return builder.call(function, arguments)
-
-    return signature, codegen
-
-
-#: :data:`RoundSettings.product_rule` values: numpy multiplies complex arrays with two
-#: roundings per part, with one (fused multiply-add, its SIMD loops on CPUs that have it), or
-#: neither of those (a similarity fit cannot then be matched here).
-PLAIN_PRODUCTS, FUSED_PRODUCTS, UNKNOWN_PRODUCTS = 0, 1, -1
-
-
-@njit(cache=True, nogil=True)
-def _product(first: complex, second: complex, rule: int) -> complex:
-    """``first · second`` as numpy multiplies complex arrays under ``rule``."""
-    if rule == FUSED_PRODUCTS:
-        return complex(
-            _fused_multiply_add(first.real, second.real,  # type: ignore[call-arg]
-                                -(first.imag * second.imag)),
-            _fused_multiply_add(first.real, second.imag,  # type: ignore[call-arg]
-                                first.imag * second.real))
-    return complex(first.real * second.real - first.imag * second.imag,
-                   first.real * second.imag + first.imag * second.real)
-
-
-@njit(cache=True, nogil=True)
-def products(first: np.ndarray, second: np.ndarray, rule: int) -> np.ndarray:
-    """:func:`_product` of two complex arrays ``(N,)``, element by element."""
-    result = np.empty(first.shape[0], dtype=np.complex128)
-    for k in range(first.shape[0]):
-        result[k] = _product(first[k], second[k], rule)
-    return result
-
-
-@functools.cache
-def product_rule() -> int:
-    """Which rule numpy's complex multiplication follows on this machine (compared on a
-    fixed set of products, once per process)."""
-    rng = np.random.default_rng(20240611)
-    first = rng.normal(size=256) + 1j * rng.normal(size=256)
-    second = rng.normal(size=256) + 1j * rng.normal(size=256)
-    expected = first * second
-    for rule in (FUSED_PRODUCTS, PLAIN_PRODUCTS):
-        if np.array_equal(products(first, second, rule), expected):
-            return rule
-    return UNKNOWN_PRODUCTS
-
-
-@njit(cache=True, nogil=True)
-def _over_real(value: complex, divisor: float) -> complex:
-    """``value / divisor`` as numpy divides a complex number by a real one (Smith's rule:
-    by the reciprocal)."""
-    ratio = 0.0 / divisor
-    scale = 1.0 / (divisor + 0.0 * ratio)
-    return complex((value.real + value.imag * ratio) * scale,
-                   (value.imag - value.real * ratio) * scale)
 
 
 @njit(cache=True, nogil=True)
@@ -376,21 +125,50 @@ def _first_min(first: float, second: float) -> float:
 
 
 @njit(cache=True, nogil=True)
+def _order_statistic(values: np.ndarray, rank: int) -> float:
+    """The ``rank``-th smallest of ``values`` ``(N,)`` (no NaN), reordering ``values`` in
+    place (quickselect, middle pivot)."""
+    low, high = 0, values.shape[0] - 1
+    while low < high:
+        pivot = values[(low + high) // 2]
+        left, right = low, high
+        while left <= right:
+            while values[left] < pivot:
+                left += 1
+            while values[right] > pivot:
+                right -= 1
+            if left <= right:
+                values[left], values[right] = values[right], values[left]
+                left += 1
+                right -= 1
+        if rank <= right:
+            high = right
+        elif rank >= left:
+            low = left
+        else:
+            break
+    return values[rank]
+
+
+@njit(cache=True, nogil=True)
 def median_cut(distances: np.ndarray, floor: float, median_factor: float,
                min_cut_floors: float) -> tuple[bool, float]:
-    """``correspond.automatic_threshold``: ``(False, 0)`` for fewer than two distances
-    ``(P,)``, else ``(True, max(median_factor · median, min_cut_floors · floor))`` (NaN when
-    a distance is)."""
+    """The automatic cut of the final-art matching (section 4.3): ``(False, 0)`` for fewer
+    than two distances ``(P,)``, else ``(True, max(median_factor · median, min_cut_floors ·
+    floor))`` (NaN when a distance is)."""
     count = distances.shape[0]
     if count < 2:
         return False, 0.0
-    ordered = np.sort(distances)
-    if ordered[count - 1] != ordered[count - 1]:
-        median = math.nan
-    elif count % 2:
-        median = -0.0 + ordered[count // 2]
+    for k in range(count):
+        if distances[k] != distances[k]:
+            return True, _first_max(median_factor * math.nan, min_cut_floors * floor)
+    scratch = distances.copy()
+    upper = _order_statistic(scratch, count // 2)
+    if count % 2:
+        median = -0.0 + upper
     else:
-        median = (-0.0 + ordered[count // 2 - 1] + ordered[count // 2]) / 2.0
+        lower = _order_statistic(scratch[:count // 2], count // 2 - 1)
+        median = (-0.0 + lower + upper) / 2.0
     return True, _first_max(median_factor * median, min_cut_floors * floor)
 
 
@@ -417,7 +195,7 @@ def _move(points: np.ndarray, scale: float, angle: float, tx: float, ty: float) 
 
 
 @njit(cache=True, nogil=True)
-def _bounds(points: np.ndarray) -> tuple[float, float, float, float]:
+def point_bounds(points: np.ndarray) -> tuple[float, float, float, float]:
     """``min``/``max`` over the rows of ``points`` ``(P, 2)``, ``P ≥ 1``, NaN-propagating
     as numpy's: ``(min_x, min_y, max_x, max_y)``."""
     low_x, low_y = points[0, 0], points[0, 1]
@@ -432,7 +210,7 @@ def _bounds(points: np.ndarray) -> tuple[float, float, float, float]:
 
 @njit(cache=True, nogil=True)
 def _union(box: np.ndarray, low_x: float, low_y: float, high_x: float, high_y: float) -> None:
-    """``correspond._union_bounds`` of ``box`` ``(4,)`` (updated in place) and another box."""
+    """The union of ``box`` ``(4,)`` (updated in place) and another box."""
     box[0] = _first_min(box[0], low_x)
     box[1] = _first_min(box[1], low_y)
     box[2] = _first_max(box[2], high_x)
@@ -443,7 +221,7 @@ def _union(box: np.ndarray, low_x: float, low_y: float, high_x: float, high_y: f
 def _batch(flat: np.ndarray, segment_counts: np.ndarray) -> tuple[Batch, np.ndarray]:
     """``CurveBatch`` of flattened curves: (segments, ends, first segment, segment counts,
     first points) and the arc lengths ``(N,)``."""
-    segments, ends, first_segment, first_points, lengths = _curve_kernels.flatten_curves(
+    segments, ends, first_segment, first_points, lengths = curve_kernels.flatten_curves(
         flat, segment_counts)
     return (segments, ends, first_segment, segment_counts, first_points), lengths
 
@@ -452,7 +230,7 @@ def _batch(flat: np.ndarray, segment_counts: np.ndarray) -> tuple[Batch, np.ndar
 def centroids(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarray,
               segment_counts: np.ndarray, first_points: np.ndarray,
               samples_per_segment: int, max_samples: int) -> np.ndarray:
-    """``CurveSampler.centroids`` of a batch: each curve's mean of ``m`` uniform samples,
+    """The centroids of a batch's curves: each curve's mean of ``m`` uniform samples,
     ``m = min(samples_per_segment · max(largest segment count, 1), max_samples)``:
     ``(N, 2)``."""
     curves = segment_counts.shape[0]
@@ -465,18 +243,20 @@ def centroids(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarray,
     count = min(samples_per_segment * largest, max_samples)
     samples = np.empty(count, dtype=np.complex128)
     for k in range(curves):
-        _curve_kernels._sample_curve(segments, ends, first_segment, segment_counts,
+        curve_kernels._sample_curve(segments, ends, first_segment, segment_counts,
                                      first_points, k, count, samples)
-        mean = _over_real(0.0 + pairwise_sum_complex(samples, 0, count), float(count))
+        mean = samples.sum() / count
         result[k, 0], result[k, 1] = mean.real, mean.imag
     return result
 
 
 @njit(cache=True, nogil=True)
 def fit_similarity(source: np.ndarray, target: np.ndarray, degenerate_spread: float,
-                   min_scale: float, product_rule: int) -> tuple[float, float, float, float]:
-    """``similarity.fit_similarity`` (unit weights) of points ``(P, 2)`` onto ``(P, 2)``,
-    numpy's complex products taken by ``product_rule``: ``(scale, angle, tx, ty)``."""
+                   min_scale: float) -> tuple[float, float, float, float]:
+    """The least-squares similarity (Eq. 2, unit weights) of points ``(P, 2)`` onto
+    ``(P, 2)``: ``(scale, angle, tx, ty)``; the identity for no points, a translation when
+    the source points all coincide (spread under ``degenerate_spread``), a scale never
+    below ``min_scale``."""
     count = source.shape[0]
     if count == 0:
         return 1.0, 0.0, 0.0, 0.0
@@ -486,20 +266,20 @@ def fit_similarity(source: np.ndarray, target: np.ndarray, degenerate_spread: fl
     for p in range(count):
         zx[p] = complex(source[p, 0], source[p, 1])
         zy[p] = complex(target[p, 0], target[p, 1])
-    mean_x = _over_real(0.0 + pairwise_sum_complex(zx, 0, count), total)
-    mean_y = _over_real(0.0 + pairwise_sum_complex(zy, 0, count), total)
+    mean_x = zx.sum() / total
+    mean_y = zy.sum() / total
     squares = np.empty(count)
     crossed = np.empty(count, dtype=np.complex128)
     for p in range(count):
         cx = zx[p] - mean_x
         cy = zy[p] - mean_y
         squares[p] = cx.real * cx.real + cx.imag * cx.imag
-        crossed[p] = _product(complex(cx.real, -cx.imag), cy, product_rule)
-    spread = 0.0 + pairwise_sum(squares, 0, count)
+        crossed[p] = cx.conjugate() * cy
+    spread = squares.sum()
     if spread <= degenerate_spread * _first_max(1.0, math.pow(abs(mean_x), 2.0)) * total:
         factor = 1.0 + 0.0j
     else:
-        factor = _over_real(0.0 + pairwise_sum_complex(crossed, 0, count), spread)
+        factor = crossed.sum() / spread
         if abs(factor) < min_scale:
             factor = min_scale + 0.0j
     shift_x = mean_y.real - (factor.real * mean_x.real - factor.imag * mean_x.imag)
@@ -510,22 +290,22 @@ def fit_similarity(source: np.ndarray, target: np.ndarray, degenerate_spread: fl
 @njit(cache=True, nogil=True)
 def _fit_warp(source: np.ndarray, target: np.ndarray, has_bounds: bool, bounds: np.ndarray,
               settings: RoundSettings):
-    """``correspond._fit_warp`` of points ``(P, 2)``, ``P ≥ 1``, onto ``(P, 2)``: the MFFD
+    """M carrying points ``(P, 2)``, ``P ≥ 1``, onto ``(P, 2)``: the MFFD
     over ``bounds`` ``(4,)`` (when ``has_bounds``) and the points; ``(origin_x, origin_y,
     spacing, control, levels, residual)``."""
-    low_x, low_y, high_x, high_y = _bounds(source)
+    low_x, low_y, high_x, high_y = point_bounds(source)
     domain = np.array([low_x, low_y, high_x, high_y])
     if has_bounds:
         domain[:] = bounds
         _union(domain, low_x, low_y, high_x, high_y)
-    low_x, low_y, high_x, high_y = _bounds(target)
+    low_x, low_y, high_x, high_y = point_bounds(target)
     _union(domain, low_x, low_y, high_x, high_y)
     domain_side = _first_max(domain[2] - domain[0], domain[3] - domain[1])
     min_spacing = domain_side / 2 ** (settings.levels - 1) if domain_side > 0.0 else 0.0
     corners = np.empty((2, 2))
     corners[0, 0], corners[0, 1], corners[1, 0], corners[1, 1] = (domain[0], domain[1],
                                                                   domain[2], domain[3])
-    low_x, low_y, high_x, high_y = _mffd_kernels.bounding_box(source, target, corners)
+    low_x, low_y, high_x, high_y = mffd_kernels.bounding_box(source, target, corners)
     extent = high_x - low_x if (high_x - low_x != high_x - low_x
                                 or high_x - low_x >= high_y - low_y) else high_y - low_y
     if not extent > 0.0:
@@ -540,7 +320,7 @@ def _fit_warp(source: np.ndarray, target: np.ndarray, has_bounds: bool, bounds: 
     for p in range(source.shape[0]):
         values[p, 0] = target[p, 0] - source[p, 0]
         values[p, 1] = target[p, 1] - source[p, 1]
-    control, spacing, levels, residual, _ = _mffd_kernels.fit_levels(
+    control, spacing, levels, residual, _ = mffd_kernels.fit_levels(
         source, values, low_x, low_y, side, cells_x, cells_y, settings.levels,
         settings.relative_tolerance * side, min_spacing, settings.check_local,
         settings.min_jacobian, settings.damping_steps)
@@ -551,7 +331,7 @@ def _fit_warp(source: np.ndarray, target: np.ndarray, has_bounds: bool, bounds: 
 def _carry(moved: np.ndarray, segment_counts: np.ndarray, has_warp: bool, origin_x: float,
            origin_y: float, spacing: float, control: np.ndarray,
            settings: RoundSettings) -> tuple[np.ndarray, np.ndarray]:
-    """``refit.transform_curves`` of flattened curves (already moved by A) under a warp
+    """Flattened curves (already moved by A) under a warp
     (unchanged without one): the carried curves flattened and their segment counts."""
     curves = segment_counts.shape[0]
     if not has_warp:
@@ -573,7 +353,7 @@ def _carry(moved: np.ndarray, segment_counts: np.ndarray, has_warp: bool, origin
             row += size
             member += 1
         at += size
-    refitted, offsets = _mffd_kernels.refit_through_warp(
+    refitted, offsets = mffd_kernels.refit_through_warp(
         chosen, sizes, settings.fit_basis, settings.fit_solve, settings.refit_limit,
         settings.refit_depth, origin_x, origin_y, spacing, control)
     carried = np.empty((refitted.shape[0] + curves - with_segments, 2))
@@ -587,7 +367,7 @@ def _carry(moved: np.ndarray, segment_counts: np.ndarray, has_warp: bool, origin
             member += 1
             at += 3 * segment_counts[k] + 1
         else:
-            _mffd_kernels._displace_into(moved[at:at + 1], origin_x, origin_y, spacing,
+            mffd_kernels._displace_into(moved[at:at + 1], origin_x, origin_y, spacing,
                                          control, True, carried[row:row + 1])
             carried_counts[k] = 0
             size = 1
@@ -624,7 +404,7 @@ def _sample_table(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndar
                 continue
             count = level_counts[level]
             row = samples[start:start + count]
-            _curve_kernels._sample_curve(segments, ends, first_segment, segment_counts,
+            curve_kernels._sample_curve(segments, ends, first_segment, segment_counts,
                                          first_points, k, count, row)
             mean = 0.0 + 0.0j
             for m in range(count):
@@ -644,7 +424,7 @@ GAP_MARGIN = 1e-9
 def mutual_nearest_pairs(batch_a: Batch, factor_a: complex, shift_a: complex,
                          batch_b: Batch, rows: np.ndarray, columns: np.ndarray,
                          samples_per_segment: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``_curve_kernels.mutual_nearest`` of the pairs ``(a[rows[p]], b[columns[p]])``
+    """``curve_kernels.mutual_nearest`` of the pairs ``(a[rows[p]], b[columns[p]])``
     ``(P,)`` (sorted by row) under Eq. (1), ``a`` placed by ``z ↦ factor_a·z + shift_a``,
     without the distances that cannot matter.
 
@@ -702,7 +482,7 @@ def mutual_nearest_pairs(batch_a: Batch, factor_a: complex, shift_a: complex,
         while last < pairs and rows[last] == rows[first]:
             last += 1
         best = np.inf
-        for p in first + np.argsort(gap[first:last]):
+        for p in first + match_kernels.stable_order(gap[first:last]):
             if gap[p] * (1.0 - GAP_MARGIN) > best:
                 continue
             _known_pair(samples_a, starts_a, means_a, samples_b, starts_b, means_b, rows,
@@ -719,7 +499,7 @@ def mutual_nearest_pairs(batch_a: Batch, factor_a: complex, shift_a: complex,
         if not known[p] and not gap[p] * (1.0 - GAP_MARGIN) > column_needs[columns[p]]:
             _known_pair(samples_a, starts_a, means_a, samples_b, starts_b, means_b, rows,
                         columns, pair_level, level_counts, p, distance, flipped, known)
-    return (_curve_kernels.mutual_nearest(rows, columns, distance, count_a, count_b),
+    return (curve_kernels.mutual_nearest(rows, columns, distance, count_a, count_b),
             distance, flipped)
 
 
@@ -734,7 +514,7 @@ def _known_pair(samples_a: np.ndarray, starts_a: np.ndarray, means_a: np.ndarray
     r, c, level = rows[p], columns[p], pair_level[p]
     count = level_counts[level]
     start_a, start_b = starts_a[r, level], starts_b[c, level]
-    distance[p], flipped[p] = _curve_kernels._pair_distance_rows(
+    distance[p], flipped[p] = curve_kernels._pair_distance_rows(
         samples_a[start_a:start_a + count], samples_b[start_b:start_b + count], count,
         means_a[r, level], means_b[c, level])
     known[p] = True
@@ -743,13 +523,18 @@ def _known_pair(samples_a: np.ndarray, starts_a: np.ndarray, means_a: np.ndarray
 @njit(cache=True, nogil=True)
 def _sure_pairs(batch_a: Batch, factor_a: complex, shift_a: complex,
                 centroids_a: np.ndarray, batch_b: Batch, centroids_b: np.ndarray, floor: float,
-                settings: RoundSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``correspond._inlier_pairs`` (both ways) of ``a`` placed by ``z ↦ factor_a·z +
-    shift_a`` against ``b``, both non-empty: rows, columns and reversed flags ``(P,)``."""
+                both_ways: bool, settings: RoundSettings,
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pairs a transform can be fitted on, of ``a`` placed by ``z ↦ factor_a·z +
+    shift_a`` against ``b`` (both non-empty): each curve of ``a`` compared (Eq. 1) with its
+    ``settings.neighbours`` nearest of ``b`` by centroid (and, when ``both_ways``, each of
+    ``b`` with its nearest of ``a``); the pairs whose curves are each other's nearest among
+    those, under the automatic cut of their distances. Rows, columns and reversed flags
+    ``(P,)``."""
     count_a, count_b = centroids_a.shape[0], centroids_b.shape[0]
-    rows, columns = _curve_kernels.nearest_pairs(
+    rows, columns = curve_kernels.nearest_pairs(
         centroids_a, centroids_b, min(settings.neighbours, count_b),
-        min(settings.neighbours, count_a))
+        min(settings.neighbours, count_a) if both_ways else 0)
     chosen, distances, flipped = mutual_nearest_pairs(batch_a, factor_a, shift_a, batch_b,
                                                       rows, columns,
                                                       settings.samples_per_segment)
@@ -773,14 +558,32 @@ def _same_pairs(rows: np.ndarray, columns: np.ndarray, previous_rows: np.ndarray
 
 
 @njit(cache=True, nogil=True)
+def _grouped_by_count(counts: np.ndarray) -> np.ndarray:
+    """Indices that sort non-negative integers ``counts`` ``(P,)``, equal counts in index
+    order (a counting sort)."""
+    if counts.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    starts = np.zeros(counts.max() + 2, dtype=np.int64)
+    for count in counts:
+        starts[count + 1] += 1
+    for value in range(1, starts.shape[0]):
+        starts[value] += starts[value - 1]
+    order = np.empty(counts.shape[0], dtype=np.int64)
+    for k in range(counts.shape[0]):
+        order[starts[counts[k]]] = k
+        starts[counts[k]] += 1
+    return order
+
+
+@njit(cache=True, nogil=True)
 def _pair_samples(batch_a: Batch, factor_a: complex, shift_a: complex,
                   batch_b: Batch, rows: np.ndarray, columns: np.ndarray, flipped: np.ndarray,
                   counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``counts[p]`` samples of each pair ``(a[rows[p]], b[columns[p]])`` ``(P,)``, pairs
     grouped by count (stable), ``a`` placed by ``z ↦ factor_a·z + shift_a``: ``(Σ, 2)``
     points of ``a`` and their partners on ``b``."""
-    order = np.argsort(counts, kind="mergesort")
-    return _curve_kernels.paired_samples(*batch_a, factor_a, shift_a, *batch_b, 1.0 + 0.0j,
+    order = _grouped_by_count(counts)
+    return curve_kernels.paired_samples(*batch_a, factor_a, shift_a, *batch_b, 1.0 + 0.0j,
                                          0.0j, rows[order], columns[order], counts[order],
                                          flipped[order])
 
@@ -801,7 +604,7 @@ def guide_pair_samples(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b:
                        segment_counts_b: np.ndarray, rows: np.ndarray, columns: np.ndarray,
                        flipped: np.ndarray, spacing: float, samples_per_segment: int,
                        count_step: int, max_samples: int) -> tuple[np.ndarray, np.ndarray]:
-    """``correspond._dense_pair_samples`` of flattened curves: the pairs ``(a[rows[p]],
+    """Samples of flattened curve pairs: the pairs ``(a[rows[p]],
     b[columns[p]])`` ``(P,)`` sampled about ``spacing`` apart along the longer curve (at
     least Eq. (1)'s count, in multiples of ``count_step``, at most ``max_samples``; Eq.
     (1)'s count when ``spacing`` is 0): ``(Σ, 2)`` points of ``a`` and of ``b``."""
@@ -818,43 +621,32 @@ def guide_pair_samples(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b:
 
 
 @njit(cache=True, nogil=True)
-def guide_rounds(guides_a: np.ndarray, guide_counts_a: np.ndarray,
-                 guides_b: np.ndarray, guide_counts_b: np.ndarray, guide_rows: np.ndarray,
-                 guide_columns: np.ndarray, guide_flipped: np.ndarray, art_a: np.ndarray,
-                 segment_counts_a: np.ndarray, art_b: np.ndarray, segment_counts_b: np.ndarray,
-                 has_bounds: bool, drawing_bounds: np.ndarray, scale: float, angle: float,
-                 tx: float, ty: float, floor: float, settings: RoundSettings,
-                 count_step: int, max_guide_samples: int):
-    """``correspond._guide_warp`` for a small layer: M fitted on the matched guidelines,
-    then refitted with the sure final-art pairs until they settle.
+def guide_fit(guides_a: np.ndarray, guide_counts_a: np.ndarray, guides_b: np.ndarray,
+              guide_counts_b: np.ndarray, guide_rows: np.ndarray, guide_columns: np.ndarray,
+              guide_flipped: np.ndarray, domain: np.ndarray, scale: float, angle: float,
+              tx: float, ty: float, settings: RoundSettings, count_step: int,
+              max_guide_samples: int):
+    """M fitted on the matched guidelines alone (section 4.2).
 
     Args:
         guides_a: key i's guidelines (after the parent's similarity), flattened, at least
             one; guides_b: key j's.
         guide_rows, guide_columns, guide_flipped: the guideline pairs ``(G,)``.
-        art_a: key i's final art (after the parent's similarity), flattened, at least one
-            curve; art_b: key j's, at least one.
-        has_bounds, drawing_bounds: the drawings' ``(min_x, min_y, max_x, max_y)`` ``(4,)``,
-            when there is one.
+        domain: the drawings' ``(min_x, min_y, max_x, max_y)`` ``(4,)`` (key j's drawing and
+            key i's art after A): the lattice covers it.
         scale, angle, tx, ty: A.
-        floor: the distance floor, canvas units.
-        count_step, max_guide_samples: guideline pairs' sample counts are multiples of
-            ``count_step``, at most ``max_guide_samples``.
+        count_step, max_guide_samples: guideline pairs are sampled about one finest lattice
+            cell apart, at least Eq. (1)'s count, in multiples of ``count_step``, at most
+            ``max_guide_samples``.
 
     Returns:
-        ``(has_warp, origin_x, origin_y, spacing, control, levels, residual, settled,
-        carried, carried_counts)``: M (``has_warp`` false for none) and, when the pairs
-        settled (``settled``), key i's art carried by M∘A, flattened.
+        ``(has_warp, origin_x, origin_y, spacing, control, levels, residual, guide_source,
+        guide_target)``: M (``has_warp`` false for none) and the guideline samples
+        ``(S, 2)`` it was fitted on (after A) and their partners.
     """
     moved_guides = _move(guides_a, scale, angle, tx, ty)
-    moved = _move(art_a, scale, angle, tx, ty)
-    low_x, low_y, high_x, high_y = _bounds(moved)
-    domain = np.array([low_x, low_y, high_x, high_y])
-    if has_bounds:
-        domain[:] = drawing_bounds
-        _union(domain, low_x, low_y, high_x, high_y)
     covered = domain.copy()
-    low_x, low_y, high_x, high_y = _bounds(moved_guides)
+    low_x, low_y, high_x, high_y = point_bounds(moved_guides)
     _union(covered, low_x, low_y, high_x, high_y)
     side = _first_max(covered[2] - covered[0], covered[3] - covered[1])
     guide_source, guide_target = guide_pair_samples(
@@ -867,6 +659,41 @@ def guide_rounds(guides_a: np.ndarray, guide_counts_a: np.ndarray,
     if has_warp:
         origin_x, origin_y, spacing, control, levels, residual = _fit_warp(
             guide_source, guide_target, True, domain, settings)
+    return (has_warp, origin_x, origin_y, spacing, control, levels, residual, guide_source,
+            guide_target)
+
+
+@njit(cache=True, nogil=True)
+def guide_rounds(guides_a: np.ndarray, guide_counts_a: np.ndarray,
+                 guides_b: np.ndarray, guide_counts_b: np.ndarray, guide_rows: np.ndarray,
+                 guide_columns: np.ndarray, guide_flipped: np.ndarray, art_a: np.ndarray,
+                 segment_counts_a: np.ndarray, art_b: np.ndarray, segment_counts_b: np.ndarray,
+                 both_ways: bool, domain: np.ndarray, scale: float, angle: float,
+                 tx: float, ty: float, floor: float, settings: RoundSettings,
+                 count_step: int, max_guide_samples: int):
+    """M from the matched guidelines (:func:`guide_fit`), then refitted with the sure
+    final-art pairs until they settle (``settings.rounds`` at most).
+
+    Args:
+        guides_a, guide_counts_a, guides_b, guide_counts_b, guide_rows, guide_columns,
+        guide_flipped, domain, scale, angle, tx, ty, count_step, max_guide_samples: as
+            :func:`guide_fit`.
+        art_a: the probed final art of key i (after the parent's similarity), flattened, at
+            least one curve; art_b: key j's, at least one.
+        both_ways: whether key j's curves look for their nearest of key i's too (true when
+            every curve of key i is probed).
+        floor: the distance floor, canvas units.
+
+    Returns:
+        ``(has_warp, origin_x, origin_y, spacing, control, levels, residual, settled,
+        carried, carried_counts)``: M (``has_warp`` false for none) and, when the pairs
+        settled (``settled``), the probed art carried by M∘A, flattened.
+    """
+    (has_warp, origin_x, origin_y, spacing, control, levels, residual, guide_source,
+     guide_target) = guide_fit(guides_a, guide_counts_a, guides_b, guide_counts_b,
+                               guide_rows, guide_columns, guide_flipped, domain, scale, angle,
+                               tx, ty, settings, count_step, max_guide_samples)
+    moved = _move(art_a, scale, angle, tx, ty)
     factor, shift = _placement(scale, angle, tx, ty)
     batch_a, _ = _batch(art_a, segment_counts_a)
     batch_b, _ = _batch(art_b, segment_counts_b)
@@ -881,7 +708,7 @@ def guide_rounds(guides_a: np.ndarray, guide_counts_a: np.ndarray,
         centroids_c = centroids(*batch_c, settings.samples_per_segment,
                                 settings.max_centroid_samples)
         rows, columns, flipped = _sure_pairs(batch_c, 1.0 + 0.0j, 0.0j, centroids_c, batch_b,
-                                             centroids_b, floor, settings)
+                                             centroids_b, floor, both_ways, settings)
         if rows.shape[0] < settings.min_pairs or (round_index > 0 and _same_pairs(
                 rows, columns, previous_rows, previous_columns)):
             return (has_warp, origin_x, origin_y, spacing, control, levels, residual, True,
@@ -902,15 +729,17 @@ def guide_rounds(guides_a: np.ndarray, guide_counts_a: np.ndarray,
 
 @njit(cache=True, nogil=True)
 def art_rounds(art_a: np.ndarray, segment_counts_a: np.ndarray,
-               art_b: np.ndarray, segment_counts_b: np.ndarray, has_bounds: bool,
-               bounds: np.ndarray, scale: float, angle: float, tx: float, ty: float,
-               floor: float, settings: RoundSettings):
-    """``correspond._art_iterations`` for a small layer: alternate the sure pairs and the
-    fit of A (then A and M) on them.
+               art_b: np.ndarray, segment_counts_b: np.ndarray, both_ways: bool,
+               has_bounds: bool, bounds: np.ndarray, scale: float, angle: float, tx: float,
+               ty: float, floor: float, settings: RoundSettings):
+    """A and M of a layer without guidelines (its final art stands in): alternate the sure
+    pairs and the fit of A (then A and M) on them.
 
     Args:
-        art_a: key i's final art (after the parent's similarity), flattened, at least one
-            curve; art_b: key j's, at least one.
+        art_a: the probed final art of key i (after the parent's similarity), flattened, at
+            least one curve; art_b: key j's, at least one.
+        both_ways: whether key j's curves look for their nearest of key i's too (true when
+            every curve of key i is probed).
         has_bounds, bounds: the drawings' ``(min_x, min_y, max_x, max_y)`` ``(4,)``, when
             there is one.
         scale, angle, tx, ty: the first A.
@@ -942,14 +771,16 @@ def art_rounds(art_a: np.ndarray, segment_counts_a: np.ndarray,
             centroids_c = centroids(*batch_c, settings.samples_per_segment,
                                     settings.max_centroid_samples)
             rows, columns, flipped = _sure_pairs(batch_c, 1.0 + 0.0j, 0.0j, centroids_c,
-                                                 batch_b, centroids_b, floor, settings)
+                                                 batch_b, centroids_b, floor, both_ways,
+                                                 settings)
         else:
             # under A alone: key i's samples and centroids, moved
             carried, carried_counts = art_a, segment_counts_a
             factor, shift = _placement(scale, angle, tx, ty)
             rows, columns, flipped = _sure_pairs(batch_a, factor, shift,
                                                  _move(base_centroids, scale, angle, tx, ty),
-                                                 batch_b, centroids_b, floor, settings)
+                                                 batch_b, centroids_b, floor, both_ways,
+                                                 settings)
         if rows.shape[0] == 0:
             break
         if iteration > 0 and _same_pairs(rows, columns, previous_rows, previous_columns):
@@ -964,28 +795,10 @@ def art_rounds(art_a: np.ndarray, segment_counts_a: np.ndarray,
         source, target = _pair_samples(batch_a, 1.0 + 0.0j, 0.0j, batch_b, rows, columns,
                                        flipped, counts)
         scale, angle, tx, ty = fit_similarity(source, target, settings.degenerate_spread,
-                                              settings.min_scale, settings.product_rule)
+                                              settings.min_scale)
         if with_warp:
             origin_x, origin_y, spacing, control, levels, residual = _fit_warp(
                 _move(source, scale, angle, tx, ty), target, has_bounds, bounds, settings)
             has_warp = True
     return (scale, angle, tx, ty, has_warp, origin_x, origin_y, spacing, control, levels,
             residual, False, np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
-
-
-@functools.cache
-def round_settings(neighbours: int, median_factor: float, min_cut_floors: float,
-                   min_pairs: int, rounds: int, levels: int) -> RoundSettings:
-    """:class:`RoundSettings` with the given correspondence constants and the sampling,
-    MFFD, refit and similarity-fit modules' own (one object per set of arguments)."""
-    return RoundSettings(
-        samples_per_segment=distance.SAMPLES_PER_SEGMENT,
-        max_centroid_samples=distance.MAX_CENTROID_SAMPLES, neighbours=neighbours,
-        median_factor=median_factor, min_cut_floors=min_cut_floors, min_pairs=min_pairs,
-        rounds=rounds, levels=levels, margin=mffd.MARGIN_FRACTION,
-        relative_tolerance=mffd.RELATIVE_TOLERANCE, check_local=mffd._CHECK_LOCAL,
-        min_jacobian=mffd.MIN_JACOBIAN, damping_steps=mffd.MAX_DAMPING_STEPS,
-        fit_basis=refit._FIT_BASIS, fit_solve=refit._SOLVE,
-        refit_limit=refit.DEFAULT_TOLERANCE * refit.EPSILON, refit_depth=refit.MAX_DEPTH,
-        degenerate_spread=similarity.DEGENERATE_SPREAD, min_scale=similarity.MIN_SCALE,
-        product_rule=product_rule())

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from dilight_review.engine._curve_kernels import (
+from dilight_review.engine.kernels.curves import (
     _means,
     _pair_distance_rows,
     _sample_curve,
@@ -33,7 +33,7 @@ MIN_SCALE = 1e-9
 
 
 @njit(cache=True, nogil=True)
-def _stable_order(values: np.ndarray) -> np.ndarray:
+def stable_order(values: np.ndarray) -> np.ndarray:
     """Indices that sort ``values`` ``(N,)`` (a few dozen at most), equal values in index
     order."""
     order = np.empty(values.shape[0], dtype=np.int64)
@@ -154,7 +154,7 @@ def _smallest_row_distances(za: np.ndarray, zb: np.ndarray) -> np.ndarray:
         for c in range(zb.shape[0]):
             gaps[c] = abs(means_a[r] - means_b[c])
         best = np.inf
-        for c in _stable_order(gaps):
+        for c in stable_order(gaps):
             if gaps[c] >= best:
                 break
             distance = _pair_distance_rows(za[r], zb[c], count, means_a[r], means_b[c])[0]
@@ -242,7 +242,7 @@ def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts:
                 best_totals[slot] = best_totals[slot - 1]
                 slot -= 1
             best_totals[slot] = total
-    return _stable_order(scores)[:keep]
+    return stable_order(scores)[:keep]
 
 
 @njit(cache=True, nogil=True)
@@ -406,7 +406,7 @@ def match_allowed(costs: np.ndarray, allowed: np.ndarray) -> tuple[np.ndarray, n
                 (large[partner[k]], small[k]) if transposed else (small[k], large[partner[k]]))
             found += 1
     found_rows, found_columns = found_rows[:found], found_columns[:found]
-    order = _stable_order(found_rows.astype(np.float64))
+    order = stable_order(found_rows.astype(np.float64))
     return found_rows[order], found_columns[order]
 
 

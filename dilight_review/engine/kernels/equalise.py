@@ -2,8 +2,8 @@
 the kept nodes and the cuts of many stacked pairs in one call.
 
 Each kernel repeats the arithmetic of the array formulation term for term (same operations
-in the same order: sequential running sums, numpy's pairwise sum for curve lengths), so the
-paths found are those of the array code and the cut points agree to rounding.
+in the same order: sequential running sums), so the paths found are those of the array code
+and the cut points agree to rounding.
 
 Layout shared by the kernels: curves are stacked ``2p`` (pair ``p``'s ``a``) and ``2p + 1``
 (its ``b``); curve ``c`` has ``sizes[c]`` samples from row ``starts[c]`` of the flat sample
@@ -17,8 +17,6 @@ import math
 
 import numpy as np
 from numba import njit
-
-from dilight_review.engine._warp_kernels import pairwise_sum
 
 
 @njit(cache=True)
@@ -113,12 +111,12 @@ def _pair_grid(xy, start, size, total_a, total_b, closed, lengths, turns):
 
 @njit(cache=True)
 def _curve_length(xy, start, size, scratch):
-    """Sum of a curve's sample-segment lengths, summed as numpy sums one row."""
+    """Sum of a curve's sample-segment lengths."""
     for k in range(size - 1):
         dx = xy[start + k + 1, 0] - xy[start + k, 0]
         dy = xy[start + k + 1, 1] - xy[start + k, 1]
         scratch[k] = math.sqrt(dx * dx + dy * dy)
-    return pairwise_sum(scratch, 0, size - 1)
+    return scratch[:size - 1].sum()
 
 
 @njit(cache=True)

@@ -2,90 +2,37 @@
 for layers whose curves all take part in the search.
 
 From both keys' flattened curves it normalises them, ranks the trial rotations and the
-single-pair hypotheses (:func:`_match_kernels.best_placements`), matches the best few,
+single-pair hypotheses (:func:`match_kernels.best_placements`), matches the best few,
 refits A on their pairs and matches again, keeps the best candidate and refines it for the
 given number of rounds: the similarity, the pairs and the whole distance and orientation
 matrices under it, as the Python steps give them.
 
-Each step computes exactly what the Python code computes, to the last bit: similarities
-composed and inverted as ``Similarity`` does it, placed as ``CurveSampler.placed_batch``
-places them, numpy's sums in numpy's pairwise order and its complex products and quotients
-(:mod:`._warp_kernels`), and ``np.abs`` of complex arrays as numpy's loops take it on this
-machine (:func:`absolute_rule`). The tests compare this search with the Python one bit for
-bit.
+Similarities are composed and inverted as ``Similarity`` does it and placed as
+``CurveSampler.placed_batch`` places them; sums are added in order, so values agree with
+the numpy search of ``similarity`` to rounding (the tests compare the two within a stated
+tolerance).
 
 Curves are passed as ``flat`` ``(P, 2)`` control points, curve ``k`` being the next
-``3·segment_counts[k] + 1`` rows (``_warp_kernels.flatten``).
-
-Cached compiled code is stamped with all kernel modules' sources (``_kernel_cache``): a
-change to any of them recompiles this module's kernels too.
+``3·segment_counts[k] + 1`` rows (``warp.flatten``).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from dilight_review.engine import _curve_kernels, _match_kernels, _warp_kernels
+from dilight_review.engine.kernels import curves as curve_kernels
+from dilight_review.engine.kernels import matching as match_kernels
+from dilight_review.engine.kernels import warp as warp_kernels
 
 #: :func:`search_guides` status: the search ran ...
 SEARCHED = 0
 #: ... or it does not cover these curves (non-finite coordinates, samples too many for one
 #: distance pass, a distance that is not finite): the caller searches in Python.
 NOT_COVERED = 1
-
-#: :func:`absolute_rule` values: numpy takes ``|z|`` of complex arrays as
-#: ``max · sqrt(1 + (min/max)²)`` with a fused multiply-add (its SIMD loops on CPUs that
-#: have one), the same without, as the C library's ``hypot``, or none of those (the search
-#: then runs in Python).
-FUSED_ABSOLUTE, PLAIN_ABSOLUTE, HYPOT_ABSOLUTE, UNKNOWN_ABSOLUTE = 0, 1, 2, -1
-
-
-@njit(cache=True, nogil=True)
-def _absolute(value: complex, rule: int) -> float:
-    """``|value|`` as ``np.abs`` of a complex array computes it under ``rule``."""
-    if rule == HYPOT_ABSOLUTE:
-        return math.hypot(value.real, value.imag)
-    real, imag = abs(value.real), abs(value.imag)
-    if real == math.inf or imag == math.inf:
-        return math.inf
-    if real != real or imag != imag:
-        return math.nan
-    larger, smaller = max(real, imag), min(real, imag)
-    ratio = 0.0 if larger == 0.0 else smaller / larger
-    square: float = ratio * ratio + 1.0
-    if rule == FUSED_ABSOLUTE:
-        square = _warp_kernels._fused_multiply_add(ratio, ratio, 1.0)  # type: ignore[call-arg]
-    return math.sqrt(square) * larger
-
-
-@njit(cache=True, nogil=True)
-def absolutes(values: np.ndarray, rule: int) -> np.ndarray:
-    """:func:`_absolute` of each of ``values`` ``(N,)`` complex: ``(N,)``."""
-    result = np.empty(values.shape[0])
-    for k in range(values.shape[0]):
-        result[k] = _absolute(values[k], rule)
-    return result
-
-
-@functools.cache
-def absolute_rule() -> int:
-    """Which rule ``np.abs`` of complex arrays follows on this machine (compared on a fixed
-    set of values, once per process)."""
-    rng = np.random.default_rng(20240612)
-    values = (rng.normal(size=256) + 1j * rng.normal(size=256)) * 10.0 ** rng.integers(
-        -6, 6, 256)
-    values[:4] = [0.0, 3.0, 4.0j, complex(-0.0, 1e-300)]
-    expected = np.abs(values)
-    for rule in (FUSED_ABSOLUTE, PLAIN_ABSOLUTE, HYPOT_ABSOLUTE):
-        if np.array_equal(absolutes(values, rule), expected):
-            return rule
-    return UNKNOWN_ABSOLUTE
-
 
 @njit(cache=True, nogil=True)
 def _compose(second: tuple[float, float, float, float],
@@ -113,13 +60,13 @@ def _inverse(transform: tuple[float, float, float, float]) -> tuple[float, float
 def _centre_and_size(flat: np.ndarray) -> tuple[float, float, float]:
     """``similarity._points_bounds`` of control points ``(P, 2)``, ``P ≥ 1``: the
     barycentre's x and y and ``max(w, h)`` of the bounding box."""
-    low_x, low_y, high_x, high_y = _warp_kernels._bounds(flat)
+    low_x, low_y, high_x, high_y = warp_kernels.point_bounds(flat)
     total_x, total_y = -0.0, -0.0
     for p in range(flat.shape[0]):
         total_x += flat[p, 0]
         total_y += flat[p, 1]
     count = flat.shape[0]
-    size = _warp_kernels._nan_max(high_x - low_x, high_y - low_y)
+    size = warp_kernels._nan_max(high_x - low_x, high_y - low_y)
     return total_x / count, total_y / count, size
 
 
@@ -127,7 +74,7 @@ def _centre_and_size(flat: np.ndarray) -> tuple[float, float, float]:
 def _longest_first(lengths: np.ndarray, limit: int) -> np.ndarray:
     """Indices of at most ``limit`` longest curves ``(N,)`` arc lengths, longest first,
     ties in index order: ``(min(N, limit),)``."""
-    order = _match_kernels._stable_order(-lengths)
+    order = match_kernels.stable_order(-lengths)
     return order[:min(limit, order.shape[0])]
 
 
@@ -143,16 +90,13 @@ def _rows(samples: np.ndarray, members: np.ndarray) -> np.ndarray:
 
 @njit(cache=True, nogil=True)
 def _mean(values: np.ndarray) -> complex:
-    """``values.mean()`` of complex ``(n,)`` as numpy takes it."""
-    count = values.shape[0]
-    return _warp_kernels._over_real(_warp_kernels.pairwise_sum_complex(values, 0, count),
-                                    float(count))
+    """The mean of complex ``values`` ``(n,)``."""
+    return values.sum() / values.shape[0]
 
 
 @njit(cache=True, nogil=True)
 def pair_hypotheses(za: np.ndarray, zb: np.ndarray, proposers: int, degenerate_spread: float,
-                    min_scale: float, product_rule: int, absolute_rule: int,
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    min_scale: float) -> tuple[np.ndarray, np.ndarray]:
     """The placements ``z ↦ factor·z + shift`` of ``similarity._pair_hypotheses`` before they
     are ranked: for the first ``proposers`` curves of ``za`` ``(Na, n)`` and of ``zb``
     ``(Nb, n)`` (longest first), every pair and both directions of ``zb``'s, the fit on that
@@ -174,11 +118,11 @@ def pair_hypotheses(za: np.ndarray, zb: np.ndarray, proposers: int, degenerate_s
         source_mean = _mean(source)
         for m in range(count):
             centred_x[m] = source[m] - source_mean
-            modulus = _absolute(centred_x[m], absolute_rule)
+            modulus = abs(centred_x[m])
             squares[m] = modulus * modulus
-        spread = _warp_kernels.pairwise_sum(squares, 0, count)
-        mean_modulus = _absolute(source_mean, absolute_rule)
-        usable = spread > degenerate_spread * _warp_kernels._nan_max(
+        spread = squares.sum()
+        mean_modulus = abs(source_mean)
+        usable = spread > degenerate_spread * warp_kernels._nan_max(
             1.0, mean_modulus * mean_modulus)
         for j in range(2 * from_b):
             if not usable:
@@ -187,29 +131,26 @@ def pair_hypotheses(za: np.ndarray, zb: np.ndarray, proposers: int, degenerate_s
                 target[m] = zb[j, m] if j < from_b else zb[j - from_b, count - 1 - m]
             target_mean = _mean(target)
             for m in range(count):
-                products[m] = _warp_kernels._product(centred_x[m].conjugate(),
-                                                     target[m] - target_mean, product_rule)
-            factor = _warp_kernels._over_real(
-                _warp_kernels.pairwise_sum_complex(products, 0, count), spread)
-            if _absolute(factor, absolute_rule) < min_scale:
+                products[m] = centred_x[m].conjugate() * (target[m] - target_mean)
+            factor = products.sum() / spread
+            if abs(factor) < min_scale:
                 factor = complex(min_scale, 0.0)
             factors[found] = factor
-            shifts[found] = target_mean - _warp_kernels._product(factor, source_mean,
-                                                                 product_rule)
+            shifts[found] = target_mean - factor * source_mean
             found += 1
     return factors[:found], shifts[:found]
 
 
 @njit(cache=True, nogil=True)
-def _level_tables(batch_a: _warp_kernels.Batch, batch_b: _warp_kernels.Batch,
+def _level_tables(batch_a: warp_kernels.Batch, batch_b: warp_kernels.Batch,
                   samples_per_segment: int,
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The samples ``_curve_kernels.distance_matrix_mixed`` takes of both sides, once for
+    """The samples ``curve_kernels.distance_matrix_mixed`` takes of both sides, once for
     every placement: the segment counts that occur (at least 1) ``(L,)``, the level of each
     count ``(max + 1,)``, both sides' curves at every level at or above their own
     (``(Na, L, n)``, ``(Nb, L, n)``, ``n`` the largest level's count) and ``b``'s sample
     means at those levels ``(Nb, L)``."""
-    return _curve_kernels.level_tables(batch_a[0], batch_a[1], batch_a[2], batch_a[3],
+    return curve_kernels.level_tables(batch_a[0], batch_a[1], batch_a[2], batch_a[3],
                                        batch_a[4], batch_b[0], batch_b[1], batch_b[2],
                                        batch_b[3], batch_b[4], samples_per_segment)
 
@@ -220,15 +161,15 @@ def _solve(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, levels: n
            means_b: np.ndarray, transform: np.ndarray, samples_per_segment: int,
            ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """``_Solver.solve`` of the similarity ``transform`` ``(4,)`` (scale, angle, tx, ty) as
-    ``_match_kernels.solve_placements`` computes it, from :func:`_level_tables`: whether
+    ``match_kernels.solve_placements`` computes it, from :func:`_level_tables`: whether
     every distance is finite, the distances and reversed flags ``(Na, Nb)``, the assigned
     rows and columns ``(min(Na, Nb),)`` by row and their total."""
-    factor, shift = _warp_kernels._placement(transform[0], transform[1], transform[2],
+    factor, shift = warp_kernels._placement(transform[0], transform[1], transform[2],
                                              transform[3])
     count_a, count_b = segment_counts_a.shape[0], segment_counts_b.shape[0]
     distance = np.empty((count_a, count_b))
     flipped = np.empty((count_a, count_b), dtype=np.bool_)
-    _curve_kernels.placed_table_distances(segment_counts_a, segment_counts_b, levels,
+    curve_kernels.placed_table_distances(segment_counts_a, segment_counts_b, levels,
                                           level_of, table_a, table_b, means_b, factor, shift,
                                           samples_per_segment, distance, flipped)
     finite = True
@@ -238,7 +179,7 @@ def _solve(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, levels: n
     if not finite:
         nothing = np.zeros(0, dtype=np.int64)
         return False, distance, flipped, nothing, nothing, math.nan
-    rows, columns = _match_kernels.assignment(distance)
+    rows, columns = match_kernels.assignment(distance)
     total = 0.0
     for k in range(rows.shape[0]):
         total += distance[rows[k], columns[k]]
@@ -250,7 +191,7 @@ def _refit(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, level_of:
            table_a: np.ndarray, table_b: np.ndarray, rows: np.ndarray, columns: np.ndarray,
            flipped: np.ndarray, samples_per_segment: int, degenerate_spread: float,
            min_scale: float) -> np.ndarray:
-    """``_Solver.refit`` as ``_match_kernels.fit_pairs`` computes it, from the samples of
+    """``_Solver.refit`` as ``match_kernels.fit_pairs`` computes it, from the samples of
     :func:`_level_tables`: A fitted on the Eq. (1) samples of the pairs ``(rows[p],
     columns[p])`` ``(P,)``, ``flipped`` ``(Na, Nb)`` saying which run the other way:
     ``(scale, angle, tx, ty)``."""
@@ -274,7 +215,7 @@ def _refit(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, level_of:
             source[at + m] = factor_a * table_a[r, level, m] + shift_a
             target[at + m] = table_b[c, level, count - 1 - m] if back else table_b[c, level, m]
         at += count
-    return _match_kernels.similarity_of_samples(source, target, degenerate_spread, min_scale)
+    return match_kernels.similarity_of_samples(source, target, degenerate_spread, min_scale)
 
 
 @njit(cache=True, nogil=True)
@@ -413,8 +354,7 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
                   segment_counts_b: np.ndarray, trials: int, step_deg: float,
                   hypothesis_curves: int, hypothesis_samples: int, scoring_curves: int,
                   refined: int, rounds: int, samples_per_segment: int, table_limit: int,
-                  degenerate_spread: float, min_scale: float, product_rule: int,
-                  absolute_rule: int,
+                  degenerate_spread: float, min_scale: float,
                   ) -> tuple[int, np.ndarray, float, np.ndarray, np.ndarray, np.ndarray,
                              np.ndarray]:
     """``similarity.match_guides`` of every curve of ``a`` against every curve of ``b`` (at
@@ -432,8 +372,6 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
         samples_per_segment: Eq. (1)'s samples per cubic segment.
         table_limit: most complex samples one distance pass may take.
         degenerate_spread, min_scale: the similarity fit's constants.
-        product_rule, absolute_rule: how numpy multiplies complex arrays and takes their
-            moduli here.
 
     Returns:
         the status (:data:`SEARCHED` or :data:`NOT_COVERED`; the rest is meaningless for
@@ -453,8 +391,8 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
             return failed
     if not _small(segment_counts_a, segment_counts_b, samples_per_segment, table_limit):
         return failed
-    batch_a, lengths_a = _warp_kernels._batch(flat_a, segment_counts_a)
-    batch_b, lengths_b = _warp_kernels._batch(flat_b, segment_counts_b)
+    batch_a, lengths_a = warp_kernels._batch(flat_a, segment_counts_a)
+    batch_b, lengths_b = warp_kernels._batch(flat_b, segment_counts_b)
     centre_ax, centre_ay, size_a = _centre_and_size(flat_a)
     centre_bx, centre_by, size_b = _centre_and_size(flat_b)
     scale = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 1.0
@@ -462,9 +400,9 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
     back_from_b = _inverse((1.0, 0.0, -centre_bx, -centre_by))
     everything_a = np.arange(segment_counts_a.shape[0])
     everything_b = np.arange(segment_counts_b.shape[0])
-    za = _curve_kernels.sample_curves(batch_a[0], batch_a[1], batch_a[2], batch_a[3],
+    za = curve_kernels.sample_curves(batch_a[0], batch_a[1], batch_a[2], batch_a[3],
                                       batch_a[4], everything_a, hypothesis_samples)
-    zb = _curve_kernels.sample_curves(batch_b[0], batch_b[1], batch_b[2], batch_b[3],
+    zb = curve_kernels.sample_curves(batch_b[0], batch_b[1], batch_b[2], batch_b[3],
                                       batch_b[4], everything_b, hypothesis_samples)
     # the trial rotations
     starts = np.empty((trials, 4))
@@ -474,17 +412,16 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
         angle = (step_deg * k) * (math.pi / 180.0)
         start = _compose(back_from_b, _compose((1.0, angle, 0.0, 0.0), normalise_a))
         starts[k, 0], starts[k, 1], starts[k, 2], starts[k, 3] = start
-        factors[k], shifts[k] = _warp_kernels._placement(start[0], start[1], start[2],
+        factors[k], shifts[k] = warp_kernels._placement(start[0], start[1], start[2],
                                                          start[3])
-    best_trials = _match_kernels.best_placements(za, zb, factors, shifts, refined)
+    best_trials = match_kernels.best_placements(za, zb, factors, shifts, refined)
     # the single-pair hypotheses
     scored_a = _rows(za, _longest_first(lengths_a, scoring_curves))
     scored_b = _rows(zb, _longest_first(lengths_b, scoring_curves))
     pair_factors, pair_shifts = pair_hypotheses(scored_a, scored_b, hypothesis_curves,
-                                                degenerate_spread, min_scale, product_rule,
-                                                absolute_rule)
+                                                degenerate_spread, min_scale)
     if pair_factors.shape[0] > 0:
-        best_pairs = _match_kernels.best_placements(scored_a, scored_b, pair_factors,
+        best_pairs = match_kernels.best_placements(scored_a, scored_b, pair_factors,
                                                     pair_shifts, refined)
     else:
         best_pairs = nothing

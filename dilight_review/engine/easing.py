@@ -152,12 +152,6 @@ def _coordinate(c1: float, c2: float, t: FloatArray) -> FloatArray:
     return 3.0 * s * s * t * c1 + 3.0 * s * t * t * c2 + t * t * t
 
 
-def _complement(c1: float, c2: float, t: FloatArray) -> FloatArray:
-    """``1 − _coordinate(c1, c2, t)`` computed without cancellation near ``t = 1``."""
-    s = 1.0 - t
-    return 3.0 * s * s * t * (1.0 - c1) + 3.0 * s * t * t * (1.0 - c2) + s * s * s
-
-
 def _slope(c1: float, c2: float, t: FloatArray) -> FloatArray:
     """Derivative in ``t`` of :func:`_coordinate`."""
     s = 1.0 - t

@@ -1,4 +1,5 @@
-"""Optional per-stage timing of the engine, for benchmarks and profiling."""
+"""Optional per-stage timing of the engine, for benchmarks and profiling: a stopwatch adding
+the seconds of a block to a dict of stage names."""
 
 from __future__ import annotations
 
@@ -7,6 +8,14 @@ from types import TracebackType
 
 #: Seconds spent per stage name, accumulated across calls.
 Timings = dict[str, float]
+
+#: Stage names of the correspondence's timings: guideline matching (A; for a layer without
+#: guidelines, the search over its longest strokes), the warp (M, with its refinement
+#: rounds; for a layer without guidelines, the alternation of matching and fitting) and the
+#: final-art stage (carrying the art, its distances and the matching).
+STAGE_GUIDES = "guides"
+STAGE_WARP = "warp"
+STAGE_ART = "art"
 
 
 class timed:

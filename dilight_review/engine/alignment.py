@@ -1,0 +1,225 @@
+"""The alignment of a layer's keys: A from the guidelines, M fitted on them and refined on the
+sure final-art pairs (sections 4.2, 5.3; ``docs/architecture.md``).
+
+Refinement (beyond the paper, which fits M on the guidelines alone): guidelines are few and
+the final art lies off them, where M only extrapolates. Once M∘A has brought the art close,
+the pairs that are sure (each curve the other's nearest, under the automatic threshold) are
+added to the MFFD's data and M is fitted again, until those pairs stop changing
+(:data:`ART_REFINE_ROUNDS` at most). A stays the guidelines' similarity. On the benchmark
+this adds little for layers of 60 strokes (99.0 → 99.2 % of curves handled right, broad
+motion) and a great deal for big ones (80 → 97 % on a 2,000-stroke layer, where the strokes
+are close together and the guidelines far apart).
+
+Layers without guidelines (fewer than :data:`MIN_GUIDES` on either side): the final art
+stands in. Its longest strokes find the rotation and A as guidelines would; then matching
+and fitting alternate (first the similarity alone, then the similarity and M) on the sure
+pairs until they stop changing, :data:`ART_ITERATIONS` rounds at most.
+``guides_from_art`` is then true and ``guides`` empty.
+
+Each loop is one compiled call (:mod:`.kernels.warp`): key i's final art (a spread subset of
+at most :data:`MAX_PROBE_CURVES` strokes of a big layer, the "probe") is carried by M∘A,
+its sure pairs with key j's art found and the fit redone on them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from dilight_review.engine import distance, mffd, refit, similarity
+from dilight_review.engine.distance import CurveSampler
+from dilight_review.engine.kernels import warp as warp_kernels
+from dilight_review.engine.mffd import MFFDWarp
+from dilight_review.engine.prepared import (
+    DENSE_LIMIT,
+    NEIGHBOURS,
+    Box,
+    Flat,
+    union_bounds,
+)
+from dilight_review.engine.refit import transform_curves
+from dilight_review.engine.similarity import MAX_SEARCH_CURVES, GuideMatching, match_guides
+from dilight_review.engine.stopwatch import STAGE_GUIDES, STAGE_WARP, Timings, timed
+from dilight_review.engine.thresholds import AUTO_MEDIAN_FACTOR, MIN_CUT_FLOORS
+from dilight_review.engine.types import IDENTITY, PointMap, Similarity
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+
+#: Fewer guidelines than this on a side: the final art stands in (one guideline gives a
+#: similarity but cannot tell a rotation of a symmetric stroke from its mirror).
+MIN_GUIDES = 2
+
+#: Alternations of matching and fitting when the final art stands in for guidelines.
+ART_ITERATIONS = 6
+
+#: With guidelines: how many times M is refitted on the guidelines plus the confident
+#: final-art pairs (stops earlier when those pairs stop changing).
+ART_REFINE_ROUNDS = 6
+
+#: Levels of the MFFD fitted for correspondence: the finest has 2**4 = 16 cells across the
+#: longer side of the drawing (with its margin), and guideline samples are one such cell
+#: apart (section 4.2). Finer lattices only fit the noise of hand-drawn guidelines; with 7
+#: levels the benchmark lost a few tenths of a percent.
+MFFD_LEVELS = 5
+
+#: The refinement probes with at most this many of key i's strokes (evenly spread over the
+#: layer's document order): enough pairs for the MFFD's lattice, a bounded cost.
+MAX_PROBE_CURVES = 1500
+
+#: At most this many samples per guideline pair for the MFFD.
+MAX_MFFD_SAMPLES_PER_CURVE = 400
+
+#: Sample counts for the MFFD are rounded up to a multiple of this, so that pairs share
+#: counts and are sampled together.
+_COUNT_STEP = 8
+
+
+_NO_POINTS = np.zeros((0, 2))
+_NO_BOX = np.zeros(4)
+
+
+def round_settings(rounds: int) -> warp_kernels.RoundSettings:
+    """The compiled loops' settings: ``rounds`` rounds at most, and the correspondence's,
+    sampling's, MFFD's, refit's and similarity fit's constants."""
+    return warp_kernels.RoundSettings(
+        samples_per_segment=distance.SAMPLES_PER_SEGMENT,
+        max_centroid_samples=distance.MAX_CENTROID_SAMPLES, neighbours=NEIGHBOURS,
+        median_factor=AUTO_MEDIAN_FACTOR, min_cut_floors=MIN_CUT_FLOORS, min_pairs=MIN_GUIDES,
+        rounds=rounds, levels=MFFD_LEVELS, margin=mffd.MARGIN_FRACTION,
+        relative_tolerance=mffd.RELATIVE_TOLERANCE, check_local=mffd.CHECK_LOCAL,
+        min_jacobian=mffd.MIN_JACOBIAN, damping_steps=mffd.MAX_DAMPING_STEPS,
+        fit_basis=refit.FIT_BASIS, fit_solve=refit.FIT_SOLVE,
+        refit_limit=refit.DEFAULT_TOLERANCE * refit.EPSILON, refit_depth=refit.MAX_DEPTH,
+        degenerate_spread=similarity.DEGENERATE_SPREAD, min_scale=similarity.MIN_SCALE)
+
+
+def move_curves(curves: Sequence[FloatArray], similarity: Similarity) -> list[FloatArray]:
+    """Control points of many curves moved by one similarity (one array operation)."""
+    if not curves:
+        return []
+    if similarity == IDENTITY:
+        return [np.asarray(points, dtype=np.float64) for points in curves]
+    sizes = np.array([points.shape[0] for points in curves])
+    moved = similarity.apply(np.concatenate(curves))
+    return np.split(moved, np.cumsum(sizes)[:-1])
+
+def carry(curves: Sequence[FloatArray], similarity: Similarity,
+           warp: PointMap | None) -> list[FloatArray]:
+    """Curves moved by ``similarity``, then refitted under ``warp`` (section 3)."""
+    moved = move_curves(curves, similarity)
+    return transform_curves(moved, warp) if warp is not None else moved
+
+@dataclass
+class Alignment:
+    """A and M for a layer, and what computing them left that the art stage can reuse.
+
+    Attributes:
+        similarity: A.
+        warp: M, or ``None``.
+        carried: a sampler over all of key i's final art carried by exactly this M∘A∘A_p
+            (the last refinement probe, when it covered the whole layer), else ``None``.
+        sampler_b: a sampler over key j's final art, when one was made.
+    """
+
+    similarity: Similarity
+    warp: MFFDWarp | None
+    carried: CurveSampler | None = None
+    sampler_b: CurveSampler | None = None
+
+def probe_subset(count: int) -> IntArray:
+    """Indices of at most :data:`MAX_PROBE_CURVES` curves spread evenly over ``count``."""
+    if count <= MAX_PROBE_CURVES:
+        return np.arange(count, dtype=np.intp)
+    return np.unique(np.linspace(0, count - 1, MAX_PROBE_CURVES).round().astype(np.intp))
+
+
+def _probe(art: Flat) -> tuple[Flat, bool]:
+    """The probed strokes of a layer's art (:func:`probe_subset`), flattened, and whether
+    they are all of them."""
+    flat, counts = art
+    probe = probe_subset(counts.shape[0])
+    if probe.shape[0] == counts.shape[0]:
+        return art, True
+    ends = np.cumsum(3 * counts + 1)
+    starts = ends - (3 * counts + 1)
+    rows = np.concatenate([np.arange(starts[k], ends[k]) for k in probe])
+    return (flat[rows], counts[probe]), False
+
+
+def _warp(has_warp: bool, origin_x: float, origin_y: float, spacing: float,
+          control: FloatArray, levels: int, residual: float) -> MFFDWarp | None:
+    return MFFDWarp((origin_x, origin_y), spacing, control, levels, residual) if has_warp \
+        else None
+
+
+def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: Flat,
+               art_b: Flat, drawing_bounds: Box | None, floor: float) -> Alignment:
+    """M from the matched guidelines, then refined with the sure final-art pairs.
+
+    ``guides_a`` and ``art_a`` are key i's, flattened, after the parent's similarity. The
+    guideline pairs are sampled about one finest-lattice cell apart (section 4.2) and M
+    fitted on them; each refinement round carries the probed art by M∘A, takes the sure
+    pairs and fits M again on the guidelines plus those pairs' Eq. (1) samples, until the
+    pairs stop changing or after :data:`ART_REFINE_ROUNDS` rounds. The lattice covers key
+    j's drawing and key i's art after A.
+    """
+    similarity_a = matching.similarity
+    moved_art = similarity_a.apply(art_a[0]) if art_a[0].shape[0] else _NO_POINTS
+    art_box = (warp_kernels.point_bounds(moved_art) if moved_art.shape[0] else None)
+    domain = union_bounds(drawing_bounds, art_box)
+    assert domain is not None  # key j has guidelines: its drawing has a box
+    guide_rows = np.array([r for r, _ in matching.pairs], dtype=np.int64)
+    guide_columns = np.array([c for _, c in matching.pairs], dtype=np.int64)
+    guide_flipped = np.asarray(matching.reversed, dtype=np.bool_)
+    placement = (similarity_a.scale, similarity_a.angle, similarity_a.tx, similarity_a.ty)
+    box = np.asarray(domain, dtype=np.float64)
+    if not art_a[1].shape[0] or not art_b[1].shape[0]:
+        fitted = warp_kernels.guide_fit(*guides_a, *guides_b, guide_rows, guide_columns,
+                                        guide_flipped, box, *placement, round_settings(0),
+                                        _COUNT_STEP, MAX_MFFD_SAMPLES_PER_CURVE)
+        return Alignment(similarity_a, _warp(*fitted[:7]))
+    probed, whole = _probe(art_a)
+    (has_warp, origin_x, origin_y, spacing, control, levels, residual, settled, carried,
+     carried_counts) = warp_kernels.guide_rounds(
+        *guides_a, *guides_b, guide_rows, guide_columns, guide_flipped, *probed, *art_b,
+        whole, box, *placement, floor, round_settings(ART_REFINE_ROUNDS), _COUNT_STEP,
+        MAX_MFFD_SAMPLES_PER_CURVE)
+    return Alignment(similarity_a,
+                     _warp(has_warp, origin_x, origin_y, spacing, control, levels, residual),
+                     CurveSampler.from_flat(carried, carried_counts) if settled and whole
+                     else None, CurveSampler.from_flat(*art_b))
+
+
+def art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray], flat_a: Flat,
+                  flat_b: Flat, bounds: Box | None, floor: float,
+                  timings: Timings | None = None) -> Alignment:
+    """A and M from the final art alone (no guidelines): alternate matching and fitting.
+
+    ``art_a`` (and ``flat_a``, the same flattened) is key i's art after the parent's
+    similarity, non-empty, as is key j's; returns A and M for it. The longest strokes give
+    the first A (the guideline search); then the sure pairs refit A, and once they stop
+    changing A and M, until they stop changing again or after :data:`ART_ITERATIONS` rounds
+    (the last two always fit M). On a big layer the probe stands for key i's strokes.
+    """
+    dense = max(len(art_a), len(art_b)) <= DENSE_LIMIT
+    with timed(timings, STAGE_GUIDES):
+        first = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES,
+                             match_all=dense).similarity
+    with timed(timings, STAGE_WARP):
+        probed, whole = _probe(flat_a)
+        (scale, angle, tx, ty, has_warp, origin_x, origin_y, spacing, control, levels,
+         residual, settled, carried, carried_counts) = warp_kernels.art_rounds(
+            *probed, *flat_b, whole, bounds is not None,
+            np.asarray(bounds, dtype=np.float64) if bounds is not None else _NO_BOX,
+            first.scale, first.angle, first.tx, first.ty, floor,
+            round_settings(ART_ITERATIONS))
+        fitted = Similarity(scale, angle, tx, ty)
+        return Alignment(
+            first if fitted == first else fitted,
+            _warp(has_warp, origin_x, origin_y, spacing, control, levels, residual),
+            CurveSampler.from_flat(carried, carried_counts) if settled and whole else None,
+            CurveSampler.from_flat(*flat_b))

@@ -1,0 +1,279 @@
+"""The final-art matching (section 4.3; ``docs/architecture.md``): key i's art carried by
+M∘A∘A_p, its Eq. (1) distances to key j's (dense matrix or sparse candidate edges), and
+the maximum-cardinality, minimum-distance matching under a threshold and the user's fixes;
+regions after (section 5.2).
+
+Large layers (more than :data:`DENSE_LIMIT` curves on a side) never build the ``Na × Nb``
+matrix: a k-d tree on the warped curve centroids gives each curve its :data:`NEIGHBOURS`
+nearest on the other side (both ways), plus every pair whose centroids are within the
+threshold distance, at most :data:`MAX_CANDIDATES_PER_CURVE` per curve (Eq. 1 is never below
+the centroid distance: the mean of distances is at least the distance of the means, so no
+pair under the threshold is missed within that cap); Eq. (1) is computed for those pairs
+and the matching is sparse. There ``max_distance`` is the largest centroid distance between
+the two sides (a lower bound of the largest Eq. 1 distance, from the extreme points along
+:data:`EXTREME_DIRECTIONS` directions), and the refinement probes with at most
+:data:`MAX_PROBE_CURVES` of key i's strokes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from dilight_review.engine.alignment import carry
+from dilight_review.engine.distance import CurveSampler, distance_matrix, pair_distances
+from dilight_review.engine.kernels import curves as curve_kernels
+from dilight_review.engine.matching import Assignment, match_dense, match_sparse
+from dilight_review.engine.prepared import (
+    BRUTE_FORCE_PAIRS,
+    DENSE_LIMIT,
+    NEIGHBOURS,
+    CandidateEdges,
+    PreparedLayer,
+)
+from dilight_review.engine.stopwatch import STAGE_ART, Timings, timed
+from dilight_review.engine.thresholds import (
+    automatic_threshold,
+    confidences,
+    nearest_rivals_dense,
+    nearest_rivals_sparse,
+)
+from dilight_review.engine.types import (
+    LayerCorrespondence,
+    Match,
+    PointMap,
+    RegionMatch,
+    Similarity,
+    filled,
+)
+from dilight_review.scene.model import LayerKey, Scene
+from dilight_review.scene.project import Fix
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Sparse path: directions along which extreme centroids are taken for ``max_distance``
+#: (32 directions find the farthest pair to within cos(π/32) ≈ 0.5 %).
+EXTREME_DIRECTIONS = 32
+
+def mutual_nearest(rows: IntArray, columns: IntArray, distances: FloatArray,
+                    shape: tuple[int, int]) -> IntArray:
+    """Edges ``(E,)`` whose two curves are each other's nearest (one edge per curve).
+
+    Returns the indices of those edges, by row.
+    """
+    if rows.shape[0] == 0:
+        return np.zeros(0, dtype=np.intp)
+    return curve_kernels.mutual_nearest(rows, columns, distances, shape[0],
+                                         shape[1]).astype(np.intp)
+
+def knn_candidates(sampler_a: CurveSampler, sampler_b: CurveSampler, both_ways: bool = True,
+                    ) -> tuple[IntArray, IntArray, FloatArray, BoolArray]:
+    """Sparse edges: each curve's :data:`NEIGHBOURS` nearest by centroid (from ``a`` to
+    ``b``, and from ``b`` to ``a`` too when ``both_ways``), with Eq. (1) for each."""
+    centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
+    count_a, count_b = len(sampler_a), len(sampler_b)
+    if count_a and count_b and count_a * count_b <= BRUTE_FORCE_PAIRS:
+        rows, columns = curve_kernels.nearest_pairs(
+            centroids_a, centroids_b, min(NEIGHBOURS, count_b),
+            min(NEIGHBOURS, count_a) if both_ways else 0)
+        distances, flipped = pair_distances(sampler_a, sampler_b, rows, columns)
+        return rows.astype(np.intp), columns.astype(np.intp), distances, flipped
+    rows_list, columns_list = [], []
+    if count_a and count_b:
+        k = min(NEIGHBOURS, count_b)
+        _, near_b = sampler_b.tree().query(centroids_a, k=k)
+        rows_list.append(np.repeat(np.arange(count_a), k))
+        columns_list.append(np.asarray(near_b).reshape(-1))
+        if both_ways:
+            k = min(NEIGHBOURS, count_a)
+            _, near_a = sampler_a.tree().query(centroids_b, k=k)
+            rows_list.append(np.asarray(near_a).reshape(-1))
+            columns_list.append(np.repeat(np.arange(count_b), k))
+    if not rows_list:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty, np.zeros(0), np.zeros(0, dtype=bool)
+    width = max(count_b, 1)
+    codes = np.unique(np.concatenate(rows_list) * width + np.concatenate(columns_list))
+    rows, columns = codes // width, codes % width
+    distances, flipped = pair_distances(sampler_a, sampler_b, rows, columns)
+    return rows, columns, distances, flipped
+
+def _farthest_centroids(centroids_a: FloatArray, centroids_b: FloatArray) -> float:
+    """Largest distance between a point of ``a`` and one of ``b`` (extreme-point search)."""
+    if centroids_a.shape[0] == 0 or centroids_b.shape[0] == 0:
+        return 0.0
+    angles = np.linspace(0.0, 2.0 * math.pi, EXTREME_DIRECTIONS, endpoint=False)
+    directions = np.stack((np.cos(angles), np.sin(angles)), axis=-1)
+    pick_a = np.unique(np.argmax(centroids_a @ directions.T, axis=0))
+    pick_b = np.unique(np.argmax(centroids_b @ directions.T, axis=0))
+    gaps = centroids_a[pick_a][:, None, :] - centroids_b[pick_b][None, :, :]
+    return float(np.sqrt((gaps**2).sum(axis=2)).max())
+
+def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: LayerKey,
+               content_j: LayerKey, parent_similarity: Similarity, similarity: Similarity,
+               warp: PointMap | None, guide_matches: tuple[Match, ...], from_art: bool,
+               floor: float, carried: CurveSampler | None = None,
+               sampler_b: CurveSampler | None = None) -> PreparedLayer:
+    """Warp key i's art, compute distances (dense or sparse) and the automatic threshold.
+
+    ``carried``, when given, already holds key i's art carried by ``warp ∘ similarity ∘
+    parent_similarity``; ``sampler_b``, when given, key j's art.
+    """
+    if carried is None:
+        full = similarity.compose(parent_similarity)
+        art = [curve.points for curve in content_i.curves]
+        carried = (CurveSampler(art).moved(full) if warp is None
+                   else CurveSampler(carry(art, full, warp)))
+    sampler_a = carried
+    if sampler_b is None:
+        sampler_b = CurveSampler([curve.points for curve in content_j.curves])
+    prepared = PreparedLayer(
+        layer=layer, key_i=key_i, key_j=key_j,
+        frame_i=scene.keys[key_i].frame, frame_j=scene.keys[key_j].frame,
+        ids_a=tuple(curve.id for curve in content_i.curves),
+        ids_b=tuple(curve.id for curve in content_j.curves),
+        regions_a=content_i.regions, regions_b=content_j.regions,
+        similarity=similarity, parent_similarity=parent_similarity, warp=warp,
+        guides=guide_matches, guides_from_art=from_art,
+        sampler_a=sampler_a, sampler_b=sampler_b, floor=floor)
+    count_a, count_b = len(sampler_a), len(sampler_b)
+    if count_a == 0 or count_b == 0:
+        prepared.distance = np.zeros((count_a, count_b))
+        prepared.reversed = np.zeros((count_a, count_b), dtype=bool)
+        return prepared
+    if max(count_a, count_b) <= DENSE_LIMIT:
+        distance, flipped = distance_matrix(sampler_a, sampler_b)
+        prepared.distance, prepared.reversed = distance, flipped
+        prepared.max_distance = float(distance.max())
+        nearest_b = np.argmin(distance, axis=1)
+        rows = np.arange(count_a)
+        mutual = np.argmin(distance, axis=0)[nearest_b] == rows
+        best = distance[rows[mutual], nearest_b[mutual]]
+    else:
+        rows, columns, distances, back = knn_candidates(sampler_a, sampler_b)
+        centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
+        prepared.candidates = CandidateEdges(rows, columns, distances, back, 0.0,
+                                          sampler_b.tree(), centroids_a)
+        prepared.max_distance = _farthest_centroids(centroids_a, centroids_b)
+        best = distances[mutual_nearest(rows, columns, distances, (count_a, count_b))]
+    cut = automatic_threshold(best, floor)
+    prepared.auto_cut = cut
+    if cut is None or prepared.max_distance <= 0.0:
+        prepared.auto_threshold = 100.0
+    else:
+        prepared.auto_threshold = float(min(100.0, 100.0 * cut / prepared.max_distance))
+    return prepared
+
+def _fix_pairs(prepared: PreparedLayer, fixes: Iterable[Fix],
+               ) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
+    """Forced and forbidden pairs as indices; fixes naming a missing curve are ignored."""
+    forced: list[tuple[int, int]] = []
+    forbidden: list[tuple[int, int]] = []
+    for fix in fixes:
+        row, column = prepared.index("a", fix.a), prepared.index("b", fix.b)
+        if row is None or column is None:
+            continue
+        (forced if fix.kind == "force" else forbidden).append((row, column))
+    banned = set(forbidden)
+    return [pair for pair in forced if pair not in banned], forbidden
+
+def _region_matches(prepared: PreparedLayer, matches: Sequence[Match]) -> tuple[RegionMatch,
+                                                                                 ...]:
+    """Section 5.2: regions sharing matched contour curves, matched by their worst pair."""
+    if not prepared.regions_a or not prepared.regions_b or not matches:
+        return ()
+    regions_of_a: dict[str, list[int]] = {}
+    regions_of_b: dict[str, list[int]] = {}
+    for k, region in enumerate(prepared.regions_a):
+        for curve_id in dict.fromkeys(region.contour):
+            regions_of_a.setdefault(curve_id, []).append(k)
+    for k, region in enumerate(prepared.regions_b):
+        for curve_id in dict.fromkeys(region.contour):
+            regions_of_b.setdefault(curve_id, []).append(k)
+    worst = np.full((len(prepared.regions_a), len(prepared.regions_b)), -np.inf)
+    for match in matches:
+        for ra in regions_of_a.get(match.a, ()):
+            for rb in regions_of_b.get(match.b, ()):
+                worst[ra, rb] = max(worst[ra, rb], match.distance)
+    shared = np.isfinite(worst)
+    if not shared.any():
+        return ()
+    assignment = match_dense(np.where(shared, worst, np.inf), shared)
+    return tuple(RegionMatch(prepared.regions_a[r].id, prepared.regions_b[c].id,
+                             float(worst[r, c])) for r, c in assignment.pairs())
+
+def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
+                fixes: Iterable[Fix] = (), timings: Timings | None = None,
+                ) -> LayerCorrespondence:
+    """The matching of a prepared layer for a threshold and fixes (cheap).
+
+    Args:
+        prepared: from :func:`prepare_layer`.
+        threshold: percent of ``prepared.max_distance``, clamped to [0, 100]; ``None`` (or
+            NaN) for the automatic one.
+        fixes: the layer's fixes for this key pair; ones naming curves that are not there
+            are ignored.
+        timings: optional dict adding up seconds per stage (the matching is
+            :data:`STAGE_ART`).
+
+    Returns:
+        the layer's correspondence.
+    """
+    with timed(timings, STAGE_ART):
+        return _solve_prepared(prepared, threshold, fixes)
+
+def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
+                    fixes: Iterable[Fix]) -> LayerCorrespondence:
+    """:func:`solve_layer` without the timing."""
+    if threshold is not None and math.isnan(threshold):
+        threshold = None  # not a threshold: the automatic one
+    automatic = threshold is None
+    percent = prepared.auto_threshold if threshold is None else min(max(float(threshold), 0.0),
+                                                                    100.0)
+    limit = percent / 100.0 * prepared.max_distance
+    forced, forbidden = _fix_pairs(prepared, fixes)
+    shape = (len(prepared.ids_a), len(prepared.ids_b))
+    assignment: Assignment
+    if prepared.distance is not None and prepared.reversed is not None:
+        distance = prepared.distance
+        allowed = np.ones(shape, dtype=bool) if percent >= 100.0 else distance <= limit
+        assignment = match_dense(distance, allowed, forced, forbidden)
+        rivals = nearest_rivals_dense(distance, assignment.rows, assignment.columns, forbidden)
+    else:
+        if percent < 100.0:
+            prepared.ensure_radius(limit)
+        candidates = prepared.candidates  # one snapshot for the whole solve
+        assert candidates is not None
+        keep = (np.ones(candidates.distances.shape, dtype=bool) if percent >= 100.0
+                else candidates.distances <= limit)
+        assignment = match_sparse(candidates.rows[keep], candidates.columns[keep],
+                                  candidates.distances[keep], shape, forced, forbidden)
+        rivals = nearest_rivals_sparse(candidates, assignment.rows, assignment.columns, shape,
+                                      forbidden)
+    values, orientation = prepared.pairs(assignment.rows, assignment.columns)
+    confidence = np.where(assignment.forced, 1.0,
+                          confidences(values, np.asarray(rivals), prepared.floor))
+    ids_a, ids_b = prepared.ids_a, prepared.ids_b
+    rows, columns = assignment.rows.tolist(), assignment.columns.tolist()
+    matches = [filled(Match, {"a": ids_a[row], "b": ids_b[column], "distance": value,
+                              "confidence": confidence, "reversed": back,
+                              "source": "forced" if is_forced else "auto"})
+               for row, column, value, confidence, back, is_forced in zip(
+                   rows, columns, values.tolist(), confidence.tolist(),
+                   orientation.tolist(), assignment.forced.tolist(), strict=True)]
+    matched_a, matched_b = set(rows), set(columns)
+    result = LayerCorrespondence(
+        layer=prepared.layer, key_i=prepared.key_i, key_j=prepared.key_j,
+        similarity=prepared.similarity, parent_similarity=prepared.parent_similarity,
+        warp=prepared.warp, guides=prepared.guides, matches=tuple(matches),
+        unmatched_a=tuple(i for k, i in enumerate(prepared.ids_a) if k not in matched_a),
+        unmatched_b=tuple(i for k, i in enumerate(prepared.ids_b) if k not in matched_b),
+        regions=_region_matches(prepared, matches), threshold=percent,
+        threshold_auto=automatic, max_distance=prepared.max_distance,
+        guides_from_art=prepared.guides_from_art)
+    return result

@@ -1,0 +1,731 @@
+"""The plan of a span and its frames (``docs/architecture.md``).
+
+For each span (a pair of consecutive keys and their :class:`PairCorrespondence`) a plan is
+made once: per layer, its motion (similarity, pivots, parent), every matched curve and
+guideline equalised (``equalise``), every matched region cut into equal loop pairs
+(``regions``), the unmatched material carried into key j's space; then all layers' curves
+are stacked into one blend batch for the span. The frames of a span are built together: a
+blend of the stacked control points at every α (``interpolate.BlendBatch``), one similarity
+per layer and α (``placement``), then the drawables' styles.
+
+What a frame holds, per layer:
+
+* matched curves and guidelines, interpolated (``source_a`` and ``source_b`` set);
+* unmatched curves, guidelines and regions by the layer's policy: ``"carry"`` moves them with
+  the layer's interpolated transform, key i's shown for α < 0.5 and key j's for α ≥ 0.5, each
+  exactly in place at its own key; ``"drop"`` leaves them out of the inbetweens;
+* matched regions as closed fills (``regions``), below the strokes; guidelines last, flagged
+  ``guide=True`` (the exporter draws them only on request).
+
+Layers paint in ascending z (each key's z, project override first, interpolated with α; ties
+keep the scene's layer order). Inside a layer the order is key i's document order for
+α < 0.5 and key j's for α ≥ 0.5.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from dilight_review.engine.easing import parse_easing, span_alphas
+from dilight_review.engine.equalise import EqualisedPair, equalise_many
+from dilight_review.engine.interpolate import BlendBatch
+from dilight_review.engine.kernels.frames import placed_points
+from dilight_review.engine.key_frames import hidden_in_key, unit_interval
+from dilight_review.engine.pivots_and_depth import span_pivots, span_z
+from dilight_review.engine.placement import (
+    LayerMotion,
+    check_similarity,
+    layer_motion,
+    placement_rows,
+)
+from dilight_review.engine.regions import (
+    AnchorPair,
+    PendingRegions,
+    RegionBlend,
+    blend_colour,
+    blend_value,
+    region_loops,
+)
+from dilight_review.engine.stopwatch import Timings, timed
+from dilight_review.engine.types import (
+    IDENTITY,
+    Drawable,
+    Frame,
+    LayerCorrespondence,
+    Match,
+    PairCorrespondence,
+    Similarity,
+    fillable,
+)
+from dilight_review.scene.model import Curve, LayerKey, Region, Scene
+from dilight_review.scene.project import Project
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+
+ItemKind = Literal["fill", "stroke", "guide"]
+
+#: α at and above which an inbetween shows key j's side (carried curves, hidden flags,
+#: document order, non-blendable styles).
+SWITCH_ALPHA = 0.5
+
+STAGE_EQUALISATION = "equalisation"
+
+STAGE_INTERPOLATION = "interpolation"
+
+STAGE_PREPARATION = "preparation"
+
+
+# Span plans ---------------------------------------------------------------------------------
+
+
+@dataclass
+class _Item:
+    """One drawable of a layer's inbetweens.
+
+    ``slots`` index the blended (``source == "blend"``) or carried geometry; ``order_a`` and
+    ``order_b`` are its document positions in key i and key j (``None`` when absent).
+    """
+
+    kind: ItemKind
+    source: Literal["blend", "carry_a", "carry_b"]
+    slots: tuple[int, ...]
+    order_a: int | None
+    order_b: int | None
+    curve_a: Curve | None = None
+    curve_b: Curve | None = None
+    region_a: Region | None = None
+    region_b: Region | None = None
+    rows: tuple[tuple[int, int], ...] = ()
+    style: _Style | None = None
+
+@dataclass
+class _Style:
+    """What an item's drawable is at any α, worked out once per span.
+
+    ``fields_a`` and ``fields_b`` are the drawable's fields that do not change with α in the
+    first and the second half of the span; colour, opacity and width blend from ``*_start``
+    (α = 0) to ``*_end`` (α = 1); ``colour`` is set when both ends have the same colour.
+    ``width_start`` is ``None`` for a fill (no width).
+    """
+
+    fields_a: dict[str, object]
+    fields_b: dict[str, object]
+    colour_start: str
+    colour_end: str
+    colour: str | None
+    opacity_start: float
+    opacity_end: float
+    width_start: float | None
+    width_end: float
+
+def _item_style(path: str, item: _Item) -> _Style:
+    """The :class:`_Style` of an item: colours, opacities and widths of its two ends.
+
+    A side that is missing takes the other's values; a stroke without colour on one side
+    fades from or to opacity 0 there.
+    """
+    if item.kind == "fill":
+        region_a, region_b = item.region_a, item.region_b
+        first = region_a if region_a is not None else region_b
+        last = region_b if region_b is not None else region_a
+        assert first is not None and last is not None
+        common: dict[str, object] = {
+            "layer": path, "kind": "fill", "paths": (), "color": "", "opacity": 0.0,
+            "stroke_width": 0.0, "closed": True, "fill_rule": first.fill_rule,
+            "source_a": region_a.id if region_a is not None else None,
+            "source_b": region_b.id if region_b is not None else None, "z": 0.0,
+            "guide": False}
+        second = dict(common, fill_rule=last.fill_rule)
+        return _Style(common, second, first.fill, last.fill,
+                      first.fill if first.fill == last.fill else None,
+                      first.opacity, last.opacity, None, 0.0)
+    curve_a, curve_b = item.curve_a, item.curve_b
+    first_curve = curve_a if curve_a is not None else curve_b
+    last_curve = curve_b if curve_b is not None else curve_a
+    assert first_curve is not None and last_curve is not None
+    colour_a, colour_b = first_curve.stroke, last_curve.stroke
+    start = colour_a or colour_b or "#000000"
+    end = colour_b or colour_a or "#000000"
+    common = {
+        "layer": path, "kind": "stroke", "paths": (), "color": "", "opacity": 0.0,
+        "stroke_width": 0.0, "closed": first_curve.closed, "fill_rule": "nonzero",
+        "source_a": curve_a.id if curve_a is not None else None,
+        "source_b": curve_b.id if curve_b is not None else None, "z": 0.0,
+        "guide": item.kind == "guide"}
+    second = dict(common, closed=last_curve.closed)
+    return _Style(common, second, start, end, start if start == end else None,
+                  first_curve.opacity if colour_a is not None else 0.0,
+                  last_curve.opacity if colour_b is not None else 0.0,
+                  first_curve.stroke_width, last_curve.stroke_width)
+
+#: The frame loop builds Drawables by filling their ``__dict__`` as ``types.filled`` does.
+_FAST_DRAWABLES = fillable(Drawable)
+
+_new_object = object.__new__
+
+_set_attribute = object.__setattr__
+
+class _Stack:
+    """Arrays of shape ``(k_i, 2)`` stacked into one, to transform them in one call."""
+
+    def __init__(self) -> None:
+        self.parts: list[FloatArray] = []
+        self.data: FloatArray = np.zeros((0, 2))
+
+    def add(self, points: FloatArray) -> int:
+        """Queue one array; returns its slot."""
+        self.parts.append(np.asarray(points, dtype=np.float64))
+        return len(self.parts) - 1
+
+    def freeze(self, transform: Similarity | None = None) -> None:
+        """Stack the queued arrays, moved by ``transform`` when given (call once, after the
+        last ``add``)."""
+        if self.parts:
+            self.data = np.concatenate(self.parts)
+            if transform is not None:
+                self.data = transform.apply(self.data)
+
+    def rows(self) -> list[tuple[int, int]]:
+        """``(start, stop)`` rows of each slot in :attr:`data`."""
+        return _rows([part.shape[0] for part in self.parts])
+
+def _rows(sizes: Sequence[int], offset: int = 0) -> list[tuple[int, int]]:
+    """``(start, stop)`` of consecutive blocks of these sizes, the first at ``offset``."""
+    rows = []
+    for size in sizes:
+        rows.append((offset, offset + size))
+        offset += size
+    return rows
+
+@dataclass
+class _Drawing:
+    """What a frame needs to draw one layer in one half of the span, in paint order.
+
+    ``fills`` hold ``(fields, source, rows)`` and ``strokes`` (strokes, then guidelines)
+    ``(fields, source, start, stop)``: the half's constant fields, where the geometry is
+    (0: the blend, 1: the half's carried stack) and its span-wide rows. Their widths,
+    opacities and colours are the span's items ``first`` onwards, fills first.
+    """
+
+    fills: list[tuple[dict[str, object], int, tuple[tuple[int, int], ...]]] = field(
+        default_factory=list)
+    strokes: list[tuple[dict[str, object], int, int, int]] = field(default_factory=list)
+    first: int = 0
+
+@dataclass
+class _LayerPlan:
+    """Everything about one layer in one span that does not depend on α."""
+
+    path: str
+    order: int
+    motion: LayerMotion
+    z_i: float
+    z_j: float
+    hidden_i: bool
+    hidden_j: bool
+    present: bool
+    items: list[_Item] = field(default_factory=list)
+    blend_pairs: list[tuple[FloatArray, FloatArray, bool]] = field(default_factory=list)
+    carried_a: _Stack = field(default_factory=_Stack)
+    carried_b: _Stack = field(default_factory=_Stack)
+    order_a: list[_Item] = field(default_factory=list)
+    order_b: list[_Item] = field(default_factory=list)
+    drawing_a: _Drawing = field(default_factory=_Drawing)
+    drawing_b: _Drawing = field(default_factory=_Drawing)
+
+    def visible(self, alpha: float) -> bool:
+        return self.present and not (self.hidden_j if alpha >= SWITCH_ALPHA else self.hidden_i)
+
+@dataclass
+class _Content:
+    """A layer's drawing in a span while its plan is being built."""
+
+    plan: _LayerPlan
+    correspondence: LayerCorrespondence
+    layer_i: LayerKey
+    layer_j: LayerKey
+    carry: Similarity
+    curve_pairs: list[tuple[int, int, Match]] = field(default_factory=list)
+    guide_pairs: list[tuple[int, int, Match]] = field(default_factory=list)
+    requests: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)
+    closed: list[bool] = field(default_factory=list)
+    blend_pairs: list[tuple[FloatArray, FloatArray, bool]] = field(default_factory=list)
+    region_pairs: list[tuple[int, int]] = field(default_factory=list)
+    regions_a: set[int] = field(default_factory=set)
+    regions_b: set[int] = field(default_factory=set)
+    pending: PendingRegions | None = None
+    region_blends: list[RegionBlend] = field(default_factory=list)
+
+def _index_by_id(curves: Sequence[Curve]) -> dict[str, int]:
+    return {curve.id: k for k, curve in enumerate(curves)}
+
+def _matched_pairs(matches: Sequence[Match], curves_i: Sequence[Curve],
+                   curves_j: Sequence[Curve], path: str, what: str,
+                   frames: tuple[int, int]) -> list[tuple[int, int, Match]]:
+    index_i, index_j = _index_by_id(curves_i), _index_by_id(curves_j)
+    found = []
+    for match in matches:
+        if match.a not in index_i:
+            raise ValueError(f"layer {path}: the correspondence names {what} {match.a!r}, "
+                             f"which key {frames[0]} does not have")
+        if match.b not in index_j:
+            raise ValueError(f"layer {path}: the correspondence names {what} {match.b!r}, "
+                             f"which key {frames[1]} does not have")
+        found.append((index_i[match.a], index_j[match.b], match))
+    return found
+
+class SpanPlan:
+    """A span prepared for inbetweening: build once, then ask for frames at any α.
+
+    Args:
+        scene: the scene.
+        project: the project (policies, pivots, z, easing).
+        pair: the correspondence of the span's two keys.
+        timings: optional dict accumulating seconds per stage (``"equalisation"``,
+            ``"preparation"``; :meth:`frame` adds ``"interpolation"``).
+
+    Raises:
+        ValueError: when the correspondence names curves the keys do not have, or holds a
+            similarity without a finite positive scale.
+    """
+
+    def __init__(self, scene: Scene, project: Project, pair: PairCorrespondence,
+                 timings: Timings | None = None) -> None:
+        if not (0 <= pair.key_i < len(scene.keys) and 0 <= pair.key_j < len(scene.keys)
+                and pair.key_i < pair.key_j):
+            raise ValueError(f"a span needs two keys of the scene in order, got "
+                             f"{pair.key_i} and {pair.key_j}")
+        self.scene, self.project, self.pair = scene, project, pair
+        self.key_i, self.key_j = pair.key_i, pair.key_j
+        self.frames = (scene.keys[pair.key_i].frame, scene.keys[pair.key_j].frame)
+        self.easing = parse_easing(project.easing(*self.frames))
+        self.timings = timings
+        self.layers: dict[str, _LayerPlan] = {}
+        self._order = {layer.path: k for k, layer in enumerate(scene.layers)}
+        self._contents: list[_Content] = []
+        for layer in scene.layers:
+            self._plan_layer(layer.path)
+        self._equalise_curves()
+        self._equalise_regions()
+        for content in self._contents:
+            self._finish(content)
+        self.paint_layers = sorted(self.layers.values(), key=lambda plan: plan.order)
+        self._assemble()
+
+    # Planning -------------------------------------------------------------------------------
+
+    def _correspondence(self, path: str) -> LayerCorrespondence:
+        found = self.pair.layers.get(path)
+        if found is not None:
+            return found
+        layer = self.scene.layer(path)
+        parent_full = IDENTITY
+        if layer.parent is not None and layer.parent in self.layers:
+            parent_full = self.layers[layer.parent].motion.full_similarity
+        return LayerCorrespondence(layer=path, key_i=self.key_i, key_j=self.key_j,
+                                   parent_similarity=parent_full)
+
+    def _plan_layer(self, path: str) -> _LayerPlan:
+        if path in self.layers:
+            return self.layers[path]
+        scene, project = self.scene, self.project
+        layer = scene.layer(path)
+        parent_motion = None
+        if layer.parent is not None:
+            try:
+                parent_motion = self._plan_layer(layer.parent).motion
+            except KeyError:
+                parent_motion = None
+        with timed(self.timings, STAGE_PREPARATION):
+            correspondence = self._correspondence(path)
+            check_similarity(correspondence.similarity, f"layer {path}")
+            check_similarity(correspondence.parent_similarity, f"layer {path} (parent)")
+            carry = correspondence.full_similarity
+            pivot_i, pivot_j = span_pivots(scene, project, self.key_i, self.key_j, path, carry)
+            motion = layer_motion(carry, pivot_i, pivot_j, parent_motion)
+            z_i, z_j = span_z(scene, project, self.key_i, self.key_j, path)
+            key_i, key_j = scene.keys[self.key_i], scene.keys[self.key_j]
+            present = path in key_i.layers or path in key_j.layers
+            hidden_i = hidden_in_key(scene, self.key_i, path)
+            hidden_j = hidden_in_key(scene, self.key_j, path)
+            if path not in key_i.layers:
+                hidden_i = hidden_j
+            if path not in key_j.layers:
+                hidden_j = hidden_i
+            plan = _LayerPlan(path, self._order[path], motion,
+                              z_i, z_j, hidden_i, hidden_j, present)
+            self.layers[path] = plan
+        if present:
+            self._plan_content(plan, correspondence, key_i.layer(path), key_j.layer(path),
+                               carry)
+        return plan
+
+    def _plan_content(self, plan: _LayerPlan, correspondence: LayerCorrespondence,
+                      layer_i: LayerKey, layer_j: LayerKey, carry: Similarity) -> None:
+        """Queue a layer's matched curves and guidelines for equalisation."""
+        path = plan.path
+        with timed(self.timings, STAGE_PREPARATION):
+            content = _Content(plan, correspondence, layer_i, layer_j, carry)
+            content.curve_pairs = _matched_pairs(correspondence.matches, layer_i.curves,
+                                                 layer_j.curves, path, "curve", self.frames)
+            content.guide_pairs = _matched_pairs(correspondence.guides, layer_i.guides,
+                                                 layer_j.guides, path, "guideline", self.frames)
+            firsts: list[FloatArray] = []
+            for group, curves_i, curves_j in (
+                    (content.curve_pairs, layer_i.curves, layer_j.curves),
+                    (content.guide_pairs, layer_i.guides, layer_j.guides)):
+                for index_i, index_j, match in group:
+                    a, b = curves_i[index_i], curves_j[index_j]
+                    firsts.append(a.points)
+                    content.requests.append((a.points, b.points[::-1] if match.reversed
+                                             else b.points))
+                    content.closed.append(a.closed and b.closed)
+            if firsts:  # key i's curves carried into key j's space in one transform
+                carried = carry.apply(np.concatenate(firsts))
+                stops = np.cumsum([points.shape[0] for points in firsts]).tolist()
+                content.requests = [
+                    (carried[stop - points.shape[0]:stop], b_points)
+                    for stop, points, (_, b_points) in zip(stops, firsts, content.requests,
+                                                           strict=True)]
+            self._contents.append(content)
+
+    def _equalise_curves(self) -> None:
+        """Equalise every layer's matched curves and guidelines in one call."""
+        requests = [request for content in self._contents for request in content.requests]
+        closed = [flag for content in self._contents for flag in content.closed]
+        warps = [content.correspondence.warp for content in self._contents
+                 for _ in content.requests]
+        with timed(self.timings, STAGE_EQUALISATION):
+            equalised = equalise_many(requests, closed, warps=warps) if requests else []
+        results = iter(equalised)
+        with timed(self.timings, STAGE_PREPARATION):
+            for content in self._contents:
+                self._blend_curves(content, [next(results) for _ in content.requests])
+
+    def _blend_curves(self, content: _Content, equalised: list[EqualisedPair]) -> None:
+        """Items and anchors of a layer's equalised curves; its regions queued."""
+        plan, layer_i, layer_j = content.plan, content.layer_i, content.layer_j
+        content.region_pairs, content.regions_a, content.regions_b = self._region_pairs(
+            content.correspondence, layer_i, layer_j)
+        anchors: dict[tuple[str, str], AnchorPair] = {}
+        with_anchors = bool(content.region_pairs)  # only matched regions are built on them
+        results = iter(zip(equalised, content.closed, strict=True))
+        kinds: tuple[tuple[ItemKind, list[tuple[int, int, Match]], tuple[Curve, ...],
+                           tuple[Curve, ...]], ...] = (
+            ("stroke", content.curve_pairs, layer_i.curves, layer_j.curves),
+            ("guide", content.guide_pairs, layer_i.guides, layer_j.guides))
+        for kind, group, curves_i, curves_j in kinds:
+            for index_i, index_j, match in group:
+                result, is_closed = next(results)
+                a, b = curves_i[index_i], curves_j[index_j]
+                if kind == "stroke":
+                    if with_anchors:
+                        anchors[(a.id, b.id)] = AnchorPair(
+                            result.a, result.b, match.reversed != result.b_reversed)
+                    if a.stroke is None and b.stroke is None:
+                        continue
+                content.blend_pairs.append((result.a, result.b, is_closed))
+                plan.items.append(_Item(kind, "blend", (len(content.blend_pairs) - 1,),
+                                        index_i, index_j, curve_a=a, curve_b=b))
+        content.pending = PendingRegions(
+            [(layer_i.regions[x], layer_j.regions[y]) for x, y in content.region_pairs],
+            layer_i, layer_j, content.carry, anchors)
+
+    def _equalise_regions(self) -> None:
+        """Equalise every layer's region runs in one call."""
+        pendings = [content.pending for content in self._contents
+                    if content.pending is not None]
+        requests = [request for pending in pendings for request in pending.requests]
+        closed = [flag for pending in pendings for flag in pending.closed]
+        warps = [content.correspondence.warp for content in self._contents
+                 if content.pending is not None for _ in content.pending.requests]
+        with timed(self.timings, STAGE_EQUALISATION):
+            equalised = equalise_many(requests, closed, warps=warps) if requests else []
+            results = iter(equalised)
+            for content in self._contents:
+                if content.pending is not None:
+                    content.region_blends = content.pending.finish(
+                        [next(results) for _ in content.pending.requests])
+
+    def _finish(self, content: _Content) -> None:
+        """A layer's region items, blend pairs, carried material and paint orders (item rows
+        are the layer's own until :meth:`_assemble` stacks the span)."""
+        plan = content.plan
+        with timed(self.timings, STAGE_PREPARATION):
+            for (index_i, index_j), region_blend in zip(content.region_pairs,
+                                                        content.region_blends, strict=True):
+                slots = []
+                for loop_a, loop_b in region_blend.loops:
+                    content.blend_pairs.append((loop_a, loop_b, True))
+                    slots.append(len(content.blend_pairs) - 1)
+                plan.items.append(_Item("fill", "blend", tuple(slots), index_i, index_j,
+                                        region_a=region_blend.region_a,
+                                        region_b=region_blend.region_b))
+            plan.blend_pairs = content.blend_pairs
+            if self.project.layer_settings(plan.path).unmatched == "carry":
+                self._plan_carried(plan, content.layer_i, content.layer_j,
+                                   content.curve_pairs, content.guide_pairs,
+                                   content.regions_a, content.regions_b)
+            plan.carried_a.freeze(content.carry)  # key i's material into key j's space
+            plan.carried_b.freeze()
+            blend_rows = _rows([first.shape[0] for first, _, _ in plan.blend_pairs])
+            carried_rows = {"carry_a": plan.carried_a.rows(), "carry_b": plan.carried_b.rows()}
+            for item in plan.items:
+                rows = blend_rows if item.source == "blend" else carried_rows[item.source]
+                item.rows = tuple(rows[slot] for slot in item.slots)
+                item.style = _item_style(plan.path, item)
+            rank = {"fill": 0, "stroke": 1, "guide": 2}
+            plan.order_a = sorted((item for item in plan.items if item.order_a is not None),
+                                  key=lambda item: (rank[item.kind], item.order_a or 0))
+            plan.order_b = sorted((item for item in plan.items if item.order_b is not None),
+                                  key=lambda item: (rank[item.kind], item.order_b or 0))
+
+    def _region_pairs(self, correspondence: LayerCorrespondence, layer_i: LayerKey,
+                      layer_j: LayerKey) -> tuple[list[tuple[int, int]], set[int], set[int]]:
+        index_i = {region.id: k for k, region in enumerate(layer_i.regions)}
+        index_j = {region.id: k for k, region in enumerate(layer_j.regions)}
+        pairs = []
+        for match in correspondence.regions:
+            if match.a not in index_i or match.b not in index_j:
+                missing = match.a if match.a not in index_i else match.b
+                raise ValueError(f"layer {correspondence.layer}: the correspondence names "
+                                 f"region {missing!r}, which its key does not have")
+            pairs.append((index_i[match.a], index_j[match.b]))
+        return pairs, {x for x, _ in pairs}, {y for _, y in pairs}
+
+    def _plan_carried(self, plan: _LayerPlan, layer_i: LayerKey, layer_j: LayerKey,
+                      curve_pairs: list[tuple[int, int, Match]],
+                      guide_pairs: list[tuple[int, int, Match]], regions_a: set[int],
+                      regions_b: set[int]) -> None:
+        """Unmatched material queued on each side's stack as drawn (key i's stack is carried
+        into key j's space when it is frozen)."""
+        for side, layer_key, stack, taken_curves, taken_guides, taken_regions in (
+                ("a", layer_i, plan.carried_a, {x for x, _, _ in curve_pairs},
+                 {x for x, _, _ in guide_pairs}, regions_a),
+                ("b", layer_j, plan.carried_b, {y for _, y, _ in curve_pairs},
+                 {y for _, y, _ in guide_pairs}, regions_b)):
+            source: Literal["carry_a", "carry_b"] = "carry_a" if side == "a" else "carry_b"
+            for k, region in enumerate(layer_key.regions):
+                if k in taken_regions:
+                    continue
+                loops = region_loops(layer_key, region)
+                if not loops:
+                    continue
+                slots = tuple(stack.add(loop) for loop in loops)
+                plan.items.append(_Item(
+                    "fill", source, slots, k if side == "a" else None,
+                    k if side == "b" else None,
+                    region_a=region if side == "a" else None,
+                    region_b=region if side == "b" else None))
+            for kind, curves, taken in (("stroke", layer_key.curves, taken_curves),
+                                        ("guide", layer_key.guides, taken_guides)):
+                for k, curve in enumerate(curves):
+                    if k in taken or (kind == "stroke" and curve.stroke is None):
+                        continue
+                    plan.items.append(_Item(
+                        "stroke" if kind == "stroke" else "guide", source,
+                        (stack.add(curve.points),),
+                        k if side == "a" else None, k if side == "b" else None,
+                        curve_a=curve if side == "a" else None,
+                        curve_b=curve if side == "b" else None))
+
+    def _assemble(self) -> None:
+        """Stack the span: every layer's blend pairs in one batch and its carried material in
+        one array per side, each point tagged with its layer; items' rows made span-wide and
+        each half's drawing entries listed in paint order."""
+        with timed(self.timings, STAGE_PREPARATION):
+            pairs: list[tuple[FloatArray, FloatArray, bool]] = []
+            blend_groups: list[IntArray] = []
+            stacks: dict[str, list[FloatArray]] = {"carry_a": [], "carry_b": []}
+            stack_groups: dict[str, list[IntArray]] = {"carry_a": [], "carry_b": []}
+            offsets = {"blend": 0, "carry_a": 0, "carry_b": 0}
+            items: list[_Item] = []
+            for column, plan in enumerate(self.paint_layers):
+                sizes = {"blend": sum(first.shape[0] for first, _, _ in plan.blend_pairs),
+                         "carry_a": int(plan.carried_a.data.shape[0]),
+                         "carry_b": int(plan.carried_b.data.shape[0])}
+                for item in plan.items:
+                    shift = offsets[item.source]
+                    item.rows = tuple((start + shift, stop + shift) for start, stop in item.rows)
+                pairs.extend(plan.blend_pairs)
+                blend_groups.append(np.full(sizes["blend"], column, dtype=np.intp))
+                for source, stack in (("carry_a", plan.carried_a), ("carry_b", plan.carried_b)):
+                    if stack.parts:
+                        stacks[source].append(stack.data)
+                        stack_groups[source].append(
+                            np.full(sizes[source], column, dtype=np.intp))
+                for source, size in sizes.items():
+                    offsets[source] += size
+                for drawing, order, carried_source, second_half in (
+                        (plan.drawing_a, plan.order_a, "carry_a", False),
+                        (plan.drawing_b, plan.order_b, "carry_b", True)):
+                    drawing.first = len(items)
+                    for item in order:  # fills come first in paint order
+                        if not item.rows or item.source not in ("blend", carried_source):
+                            continue
+                        style = item.style
+                        assert style is not None
+                        fields = style.fields_b if second_half else style.fields_a
+                        geometry = 0 if item.source == "blend" else 1
+                        if item.kind == "fill":
+                            drawing.fills.append((fields, geometry, item.rows))
+                        else:
+                            drawing.strokes.append((fields, geometry, *item.rows[0]))
+                        items.append(item)
+            self._items = items
+            self._blend = BlendBatch(pairs)
+            self._blend_groups = _joined(blend_groups)
+            self._carried = {source: np.concatenate(parts) if parts else np.zeros((0, 2))
+                             for source, parts in stacks.items()}
+            self._carried_groups = {source: _joined(parts)
+                                    for source, parts in stack_groups.items()}
+
+    # Frames ---------------------------------------------------------------------------------
+
+    def alphas(self) -> tuple[list[int], FloatArray]:
+        """The span's frame numbers (both keys included) and their α after easing."""
+        return span_alphas(self.frames[0], self.frames[1], self.easing)
+
+    def frame(self, alpha: float, number: int) -> Frame:
+        """The frame at ``alpha`` computed by interpolation (also at α = 0 or 1).
+
+        Use :func:`span_frames` for the span's frames: it gives the keys their own drawing.
+        """
+        return self._frames([float(alpha)], [number])[0]
+
+    def _frames(self, alphas: Sequence[float], numbers: Sequence[int]) -> list[Frame]:
+        """:meth:`frame` at each of ``alphas``, numbered ``numbers``: the placements, blends
+        and carried material of all of them in one compiled call each, then the drawables."""
+        with timed(self.timings, STAGE_INTERPOLATION):
+            alpha_array = np.asarray(alphas, dtype=np.float64)
+            layers = self.paint_layers
+            placement = placement_rows([plan.motion for plan in layers], alpha_array)
+            blended = self._blend.blended_many(alpha_array, self._blend_groups, placement)
+            carried = {source: placed_points(points, self._carried_groups[source], placement)
+                       for source, points in self._carried.items()}
+            widths, opacities, colours = self._item_values(alpha_array)
+            new_object, set_attribute, fast = _new_object, _set_attribute, _FAST_DRAWABLES
+            frames = []
+            for f, (alpha, number) in enumerate(zip(alphas, numbers, strict=True)):
+                second_half = alpha >= SWITCH_ALPHA
+                sources = (blended[f], carried["carry_b" if second_half else "carry_a"][f])
+                frame_widths, frame_opacities, frame_colours = widths[f], opacities[f], \
+                    colours[f]
+                painted = []
+                for plan in layers:
+                    if not plan.visible(alpha):
+                        continue
+                    z = blend_value(plan.z_i, plan.z_j, alpha)
+                    drawables: list[Drawable] = []
+                    append = drawables.append
+                    drawing = plan.drawing_b if second_half else plan.drawing_a
+                    first = drawing.first
+                    middle = first + len(drawing.fills)
+                    last = middle + len(drawing.strokes)
+                    for (fields_template, source, rows), colour, opacity in zip(
+                            drawing.fills, frame_colours[first:middle],
+                            frame_opacities[first:middle], strict=True):
+                        data = sources[source]
+                        fields = fields_template.copy()
+                        fields["paths"] = tuple([data[start:stop] for start, stop in rows])
+                        fields["color"] = colour
+                        fields["opacity"] = opacity
+                        fields["z"] = z
+                        if fast:
+                            drawable: Drawable = new_object(Drawable)
+                            set_attribute(drawable, "__dict__", fields)
+                        else:
+                            drawable = Drawable(**fields)  # type: ignore[arg-type]
+                        append(drawable)
+                    for (fields_template, source, start, stop), width, colour, opacity in zip(
+                            drawing.strokes, frame_widths[middle:last],
+                            frame_colours[middle:last], frame_opacities[middle:last],
+                            strict=True):
+                        fields = fields_template.copy()
+                        fields["paths"] = (sources[source][start:stop],)
+                        fields["stroke_width"] = width
+                        fields["color"] = colour
+                        fields["opacity"] = opacity
+                        fields["z"] = z
+                        if fast:
+                            drawable = new_object(Drawable)
+                            set_attribute(drawable, "__dict__", fields)
+                        else:
+                            drawable = Drawable(**fields)  # type: ignore[arg-type]
+                        append(drawable)
+                    painted.append((z, plan.order, plan.path, drawables))
+                painted.sort(key=lambda entry: (entry[0], entry[1]))
+                frames.append(Frame(
+                    number=number, span=(self.key_i, self.key_j), alpha=float(alpha),
+                    key_index=None,
+                    drawables=tuple(itertools.chain.from_iterable(
+                        entry[3] for entry in painted)),
+                    layer_order=tuple((path, z) for z, _, path, _ in painted)))
+            return frames
+
+    def _item_values(self, alphas: FloatArray) -> tuple[list[list[float]], list[list[float]],
+                                                         list[list[str]]]:
+        """Width, opacity and colour of every drawn item at every α, ``[frame][item]``.
+
+        Between the keys ``(1 − α)·start + α·end`` (widths and opacities clamped as
+        ``unit_interval`` does); at α = 0 and 1 exactly the end's values.
+        """
+        styles = []
+        for item in self._items:
+            assert item.style is not None
+            styles.append(item.style)
+        width_start = np.array([0.0 if style.width_start is None else style.width_start
+                                for style in styles], dtype=np.float64)
+        width_end = np.array([style.width_end for style in styles], dtype=np.float64)
+        opacity_start = np.array([style.opacity_start for style in styles], dtype=np.float64)
+        opacity_end = np.array([style.opacity_end for style in styles], dtype=np.float64)
+        alpha, rest = alphas[:, None], 1.0 - alphas[:, None]
+        width = rest * width_start + alpha * width_end
+        width = np.where(width > 0.0, width, 0.0)
+        opacity = rest * opacity_start + alpha * opacity_end
+        opacity = np.where(opacity > 0.0, opacity, 0.0)
+        opacity = np.where(opacity < 1.0, opacity, 1.0)
+        widths, opacities = width.tolist(), opacity.tolist()
+        fixed = [style.colour or "" for style in styles]
+        varying = [k for k, style in enumerate(styles) if style.colour is None]
+        colours = []
+        for f, value in enumerate(alphas.tolist()):
+            if value in (0.0, 1.0):
+                widths[f] = [0.0 if style.width_start is None
+                             else _end_value(style.width_start, style.width_end, value)
+                             for style in styles]
+                opacities[f] = [unit_interval(_end_value(style.opacity_start,
+                                                         style.opacity_end, value))
+                                for style in styles]
+            if not varying:
+                colours.append(fixed)
+                continue
+            row = list(fixed)
+            mixed: dict[tuple[str, str], str] = {}
+            for k in varying:
+                ends = (styles[k].colour_start, styles[k].colour_end)
+                if ends not in mixed:
+                    mixed[ends] = blend_colour(*ends, value)
+                row[k] = mixed[ends]
+            colours.append(row)
+        return widths, opacities, colours
+
+def _end_value(start: float, end: float, alpha: float) -> float:
+    """A width or opacity at a key (α = 0 or 1), non-negative."""
+    value = blend_value(start, end, alpha)
+    return value if value > 0.0 else 0.0
+
+def _joined(parts: Sequence[IntArray]) -> IntArray:
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.intp)
+
+def plan_span(scene: Scene, project: Project, pair: PairCorrespondence,
+              timings: Timings | None = None) -> SpanPlan:
+    """Prepare a span once (equalisation and everything else that does not depend on α)."""
+    return SpanPlan(scene, project, pair, timings)
