@@ -88,7 +88,6 @@ class ShotFrames:
         self.wanted: set[int] = set()
         self.ready: dict[int, Frame] = {}
         self.failed_spans: set[int | None] = set()
-        self.prepared = PreparedLayers(scene)
 
     def span_of(self, frame: int) -> int | None:
         """Index ``i`` of the span ``(i, i+1)`` holding ``frame`` (a key ending a span is in
@@ -126,7 +125,7 @@ class ShotFrames:
                 pair = self.pair_of(number)
                 if pair is not None and pair not in self.pairs:
                     self.pairs[pair] = correspond_pair(self.scene, pair[0], pair[1],
-                                                       self.project, cache=self.prepared)
+                                                       self.project)
             try:
                 made = scene_frames(self.scene, self.project, list(self.pairs.values()),
                                     frames=sorted(group))
