@@ -18,6 +18,7 @@ from dilight_review.errors import InputError
 from dilight_review.export.exr import channel_prefixes
 from dilight_review.export.frozen import read_frozen
 from dilight_review.export.manifest import Recipe, key_records, project_digest
+from dilight_review.export.paint import parse_color
 from dilight_review.export.patterns import (
     format_frames,
     parse_frames,
@@ -25,12 +26,7 @@ from dilight_review.export.patterns import (
     resolve_output,
 )
 from dilight_review.export.preview import PREVIEW_WIDTH, write_contact_sheet, write_preview_gif
-from dilight_review.export.render import (
-    output_size,
-    parse_color,
-    renderer_notice,
-    resolve_renderer,
-)
+from dilight_review.export.render import output_size, renderer_notice, resolve_renderer
 from dilight_review.export.sequence import (
     ExportKind,
     ExportOptions,

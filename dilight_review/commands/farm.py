@@ -23,8 +23,9 @@ from dilight_review.commands import engine_ready
 from dilight_review.commands.export import export_command
 from dilight_review.errors import InputError
 from dilight_review.export.frozen import freeze_matches, frozen_is_current, write_frozen
+from dilight_review.export.paint import parse_color
 from dilight_review.export.patterns import format_frames, parse_frames, parse_pattern
-from dilight_review.export.render import output_size, parse_color
+from dilight_review.export.render import output_size
 from dilight_review.fsutil import atomic_write_text
 from dilight_review.scene.project import PROJECT_SUFFIX
 from dilight_review.workspace import is_project_path, open_shot

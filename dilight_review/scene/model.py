@@ -50,7 +50,7 @@ class Curve:
     """One stroke: a piecewise cubic Bézier curve.
 
     Attributes:
-        id: the curve's id (DESIGN.md §3): the element id, ``id.k`` for subpath ``k``, or a
+        id: the curve's id (docs/format.md): the element id, ``id.k`` for subpath ``k``, or a
             generated id. For people and fixes only; matching never looks at it.
         points: control points, float64 array of shape ``(3n+1, 2)`` in canvas units.
         stroke: stroke colour ``"#rrggbb"``, or ``None`` when the curve is not painted as a

@@ -2,7 +2,7 @@
 chose, and the matches a user fixed by hand.
 
 Key files are stored by path relative to the project file, each with its SHA-256, so a project
-notices when a drawing changed underneath it. Fixes name curves by id (DESIGN.md §3); a fix
+notices when a drawing changed underneath it. Fixes name curves by id (docs/format.md); a fix
 whose curve no longer exists is reported on load and kept, never dropped silently.
 
 Saving is atomic (temporary file, fsync, rename): the file on disk is always a whole project.

@@ -1,4 +1,4 @@
-"""Reading one key-frame SVG file into the scene model (DESIGN.md §3; docs/format.md).
+"""Reading one key-frame SVG file into the scene model (docs/format.md).
 
 The XML is parsed by expat with guards first (no entity declarations, no external entities, no
 XInclude, size, nesting and element-count limits), so a hostile file is refused before any work
