@@ -1,8 +1,8 @@
 """Loading a shot from key-frame files, and saving it as a JSON scene.
 
 ``load_scene`` takes SVG key frames (one key each) and JSON scenes (any number of keys each),
-numbers the keys, merges their layers and returns one :class:`Scene` (docs/format.md). Anything wrong with the files is an :class:`InputError`; nothing else escapes
-for bad input.
+numbers the keys, merges their layers and returns one :class:`Scene` (docs/format.md).
+Anything wrong with the files is an :class:`InputError`; nothing else escapes for bad input.
 """
 
 from __future__ import annotations
