@@ -10,6 +10,7 @@ which saves the project at once.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar, Literal
@@ -56,6 +57,9 @@ from dilight_review.tui.widgets.preview import (
 )
 
 EditSide = Literal["i", "j"]
+#: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
+#: the project.
+SessionEdit = Callable[[], bool]
 
 
 def describe_error(error: BaseException) -> str:
@@ -443,10 +447,11 @@ class ReviewScreen(Screen[None]):
 
     # Editing -------------------------------------------------------------------------------
 
-    def apply(self, edit: str, *args: object) -> bool:
-        """Run a session edit method by name, show the result; errors become notices."""
+    def apply(self, edit: SessionEdit) -> bool:
+        """Run a session edit (a call of a typed ``Session`` method), show the result; errors
+        become notices."""
         try:
-            changed = bool(getattr(self.session, edit)(*args))
+            changed = edit()
         except (InputError, ValueError, OSError) as error:
             self.notify(describe_error(error), severity="error")
             return False
@@ -543,11 +548,13 @@ class ReviewScreen(Screen[None]):
                 return
             self._keep_cursor = (side, curve_id)
             if choice.partner is None:
-                if row.a is not None and row.b is not None:
-                    self.apply("forbid", pair_index, layer, row.a, row.b)
+                matched_a, matched_b = row.a, row.b
+                if matched_a is not None and matched_b is not None:
+                    self.apply(lambda: self.session.forbid(pair_index, layer, matched_a,
+                                                           matched_b))
                 return
             a, b = (curve_id, choice.partner) if side == "a" else (choice.partner, curve_id)
-            self.apply("force", pair_index, layer, a, b)
+            self.apply(lambda: self.session.force(pair_index, layer, a, b))
 
         self.app.push_screen(PartnerPicker(self.session, pair_index, layer, side, curve_id,
                                            partner, row.forbidden), chosen)
@@ -566,27 +573,29 @@ class ReviewScreen(Screen[None]):
         row = self.row_or_bell()
         if row is None:
             return
-        if row.a is None or row.b is None:
+        a, b = row.a, row.b
+        if a is None or b is None:
             self.notify("this curve has no partner to unmatch", severity="warning")
             return
-        self._keep_cursor = ("a", row.a)
-        self.apply("forbid", self.pair_index, self.layer_path, row.a, row.b)
+        self._keep_cursor = ("a", a)
+        self.apply(lambda: self.session.forbid(self.pair_index, self.layer_path, a, b))
 
     def action_lock_match(self) -> None:
         """Keep the selected automatic match whatever happens (a force of it)."""
         row = self.row_or_bell()
         if row is None:
             return
-        if row.match is None or row.a is None or row.b is None:
+        a, b = row.a, row.b
+        if row.match is None or a is None or b is None:
             self.notify("only a match can be locked", severity="warning")
             return
         if row.match.source == "forced":
-            self.notify(f"{row.a} → {row.b} is already fixed")
+            self.notify(f"{a} → {b} is already fixed")
             return
         if self.ready_or_notice() is None:
             return
-        self._keep_cursor = ("a", row.a)
-        self.apply("lock", self.pair_index, self.layer_path, row.a, row.b)
+        self._keep_cursor = ("a", a)
+        self.apply(lambda: self.session.lock(self.pair_index, self.layer_path, a, b))
 
     def action_clear_curve_fixes(self) -> None:
         """Remove the fixes that name the selected curve(s) in this span."""
@@ -597,14 +606,15 @@ class ReviewScreen(Screen[None]):
             self.notify("no fix names this curve here")
             return
         self._keep_cursor = ("a", row.a) if row.a is not None else ("b", row.b or "")
-        self.apply("clear_fixes", self.pair_index, self.layer_path, row.a, row.b)
+        self.apply(lambda: self.session.clear_fixes(self.pair_index, self.layer_path, row.a,
+                                                    row.b))
 
     def action_clear_layer_fixes(self) -> None:
         """Remove every fix of the layer in this span."""
         if not self.has_pairs or not self.session.fixes_of(self.pair_index, self.layer_path):
             self.notify("no fixes in this layer and span")
             return
-        self.apply("clear_fixes", self.pair_index, self.layer_path)
+        self.apply(lambda: self.session.clear_fixes(self.pair_index, self.layer_path))
 
     def action_next_doubtful(self) -> None:
         """Jump to the next doubtful match (lowest confidence first) of the whole shot."""
@@ -658,14 +668,14 @@ class ReviewScreen(Screen[None]):
         if self.ready_or_notice() is None:
             return
         self._remember_cursor()
-        self.apply("step_threshold", self.pair_index, self.layer_path, steps)
+        self.apply(lambda: self.session.step_threshold(self.pair_index, self.layer_path, steps))
 
     def action_threshold_auto(self) -> None:
         """Go back to the automatic threshold."""
         if not self.layer_path:
             return
         self._remember_cursor()
-        self.apply("set_threshold", self.layer_path, None)
+        self.apply(lambda: self.session.set_threshold(self.layer_path, None))
 
     def action_edit_threshold(self) -> None:
         """Type the layer's threshold (a percentage, or auto)."""
@@ -679,7 +689,7 @@ class ReviewScreen(Screen[None]):
             text = values["threshold"].strip().rstrip("%").strip().lower()
             try:
                 threshold = None if text in ("", "auto") else float(text)
-                self.apply_or_raise("set_threshold", layer, threshold)
+                self.apply_or_raise(lambda: self.session.set_threshold(layer, threshold))
             except ValueError as error:
                 return (describe_error(error) if isinstance(error, InputError)
                         else f"{values['threshold']!r} is not a number or auto")
@@ -691,21 +701,22 @@ class ReviewScreen(Screen[None]):
             f"Threshold of {layer}", [Field("threshold", "percent", value, "auto")], submit,
             hint="Percent of the layer's largest curve distance, or auto."))
 
-    def apply_or_raise(self, edit: str, *args: object) -> None:
+    def apply_or_raise(self, edit: SessionEdit) -> None:
         """Run a session edit, letting its errors through to the caller (dialogs)."""
-        if getattr(self.session, edit)(*args):
+        if edit():
             self.last_edit = self.session.history[-1].description
             self.after_edit()
 
     def action_toggle_unmatched(self) -> None:
         """Switch the layer's unmatched curves between carry and drop."""
         if self.layer_path:
-            self.apply("toggle_unmatched", self.layer_path)
+            self.apply(lambda: self.session.toggle_unmatched(self.layer_path))
 
     def action_z_step(self, delta: int) -> None:
         """Move the layer's z index in the edited key."""
         if self.has_pairs and self.layer_path:
-            self.apply("step_z", self.current_key, self.layer_path, float(delta))
+            self.apply(lambda: self.session.step_z(self.current_key, self.layer_path,
+                                                   float(delta)))
 
     def action_edit_key_settings(self) -> None:
         """Type the pivot and the z index of the layer in the edited key."""
@@ -728,7 +739,8 @@ class ReviewScreen(Screen[None]):
             except ValueError:
                 return "pivot and z are numbers (empty: the drawing's value)"
             try:
-                self.apply_or_raise("set_key_settings", key_index, layer, new_pivot, new_z)
+                self.apply_or_raise(lambda: self.session.set_key_settings(
+                    key_index, layer, new_pivot, new_z))
             except (InputError, OSError) as error:
                 return describe_error(error)
             return None
@@ -743,8 +755,8 @@ class ReviewScreen(Screen[None]):
         if not self.has_pairs or not self.layer_path:
             return
         step = self.preview.pivot_step() * (LARGE_STEP_FACTOR if message.large else 1)
-        self.apply("nudge_pivot", self.current_key, self.layer_path, message.dx * step,
-                   message.dy * step)
+        self.apply(lambda: self.session.nudge_pivot(self.current_key, self.layer_path,
+                                                    message.dx * step, message.dy * step))
 
     # Actions: preview and playback ---------------------------------------------------------
 
