@@ -12,10 +12,12 @@ from typing import ClassVar
 
 from textual.app import App
 from textual.binding import BindingType
+from textual.notifications import SeverityLevel
 
 from dilight_review.engine.warmup import start_warm_up
 from dilight_review.scene.project import PROJECT_SUFFIX
 from dilight_review.session import Session
+from dilight_review.terminal_text import markup_safe
 from dilight_review.tui import keymap
 from dilight_review.tui.commands import ReviewCommands
 from dilight_review.tui.screens.help import HelpScreen
@@ -55,6 +57,13 @@ class ReviewApp(App[None]):
         self.session = session
         self.keymap_in_force = dict(keymap_overrides or {})
         self.startup_warnings = list(warnings)
+
+    def notify(self, message: str, *, title: str = "", severity: SeverityLevel = "information",
+               timeout: float | None = None, markup: bool = True) -> None:
+        """Show a notification. Its text is shown as written: notifications carry names
+        from the user's files (ids, layers, paths), which must never be read as markup."""
+        super().notify(markup_safe(message), title=markup_safe(title), severity=severity,
+                       timeout=timeout, markup=True)
 
     def get_default_screen(self) -> ReviewScreen:
         return ReviewScreen(self.session, shot_name(self.session))

@@ -10,7 +10,9 @@ from functools import partial
 from typing import Any
 
 from textual.command import DiscoveryHit, Hit, Hits, Provider
+from textual.content import Content
 
+from dilight_review.terminal_text import markup_safe, printable
 from dilight_review.tui import keymap
 
 
@@ -99,13 +101,18 @@ class ReviewCommands(Provider):
     async def discover(self) -> Hits:
         """Every command, before anything is typed."""
         for command in self.commands():
-            yield DiscoveryHit(command.name, command.run, help=command.help)
+            yield DiscoveryHit(Content(printable(command.name)), command.run,
+                               text=command.name, help=markup_safe(command.help))
 
     async def search(self, query: str) -> Hits:
         """Commands whose name matches what was typed, best first."""
         matcher = self.matcher(query)
         for command in self.commands():
-            score = matcher.match(command.name)
+            name = printable(command.name)
+            score, offsets = matcher.fuzzy_search.match(matcher.query, name)
             if score > 0:
-                yield Hit(score, matcher.highlight(command.name), command.run,
-                          text=command.name, help=command.help)
+                shown = Content(name)
+                for offset in offsets:
+                    shown = shown.stylize(matcher.match_style, offset, offset + 1)
+                yield Hit(score, shown, command.run, text=command.name,
+                          help=markup_safe(command.help))

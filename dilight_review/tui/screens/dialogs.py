@@ -19,6 +19,7 @@ from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, OptionList, Static
 from textual.widgets.option_list import Option
 
+from dilight_review.terminal_text import markup_safe
 from dilight_review.tui import keymap
 
 #: Returns an error message, or ``None`` when the values were applied.
@@ -114,7 +115,7 @@ class ValueDialog(FormDialog[bool]):
         if error is None:
             self.dismiss(True)
         else:
-            self.query_one("#dialog-error", Static).update(error)
+            self.query_one("#dialog-error", Static).update(markup_safe(error))
 
 
 class EasingDialog(ModalScreen[bool]):
@@ -155,7 +156,7 @@ class EasingDialog(ModalScreen[bool]):
         if error is None:
             self.dismiss(True)
         else:
-            self.query_one("#dialog-error", Static).update(error)
+            self.query_one("#dialog-error", Static).update(markup_safe(error))
 
     def on_option_list_option_highlighted(self, event: OptionList.OptionHighlighted) -> None:
         if event.option.id is not None:

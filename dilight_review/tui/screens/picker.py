@@ -18,6 +18,7 @@ from textual.worker import get_current_worker
 
 from dilight_review.errors import InputError
 from dilight_review.session import Candidate, Session, Side
+from dilight_review.terminal_text import markup_safe, printable
 from dilight_review.tui import keymap
 from dilight_review.tui.messages import WorkFailed
 
@@ -61,10 +62,10 @@ class PartnerPicker(ModalScreen[PickerChoice | None]):
         frame_i, frame_j = self.session.pair_frames(self.pair_index)
         own, other = (frame_i, frame_j) if self.side == "a" else (frame_j, frame_i)
         with Vertical(classes="dialog", id="picker"):
-            yield Label(f"Partner of {self.curve_id} (key {own}) in key {other}",
+            yield Label(f"Partner of {markup_safe(self.curve_id)} (key {own}) in key {other}",
                         classes="dialog-title")
-            yield Static(f"layer {self.layer_path} · nearest first · distance after the "
-                         "light-table warp", classes="dialog-hint")
+            yield Static(f"layer {markup_safe(self.layer_path)} · nearest first · distance "
+                         "after the light-table warp", classes="dialog-hint")
             yield OptionList(Option(Text("finding candidates…", style="dim"), disabled=True),
                              id="candidates")
 
@@ -89,9 +90,10 @@ class PartnerPicker(ModalScreen[PickerChoice | None]):
     def on_candidates_found(self, message: CandidatesFound) -> None:
         options = self.query_one("#candidates", OptionList)
         options.clear_options()
-        width = max((len(candidate.curve_id) for candidate in message.candidates), default=4)
+        width = max((len(printable(candidate.curve_id)) for candidate in message.candidates),
+                    default=4)
         for candidate in message.candidates:
-            prompt = Text(f"{candidate.curve_id:<{width}}  ")
+            prompt = Text(f"{printable(candidate.curve_id):<{width}}  ")
             prompt.append(f"{candidate.distance:9.2f}", style="bold")
             if candidate.reversed:
                 prompt.append("  ↺ reversed", style="dim")

@@ -31,6 +31,7 @@ from dilight_review.engine.types import LayerCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export.sequence import ExportKind, ExportOptions, export_sequence
 from dilight_review.session import DoubtfulMatch, Session, Side
+from dilight_review.terminal_text import markup_safe, printable
 from dilight_review.tui import keymap
 from dilight_review.tui.messages import (
     DoubtfulFound,
@@ -237,7 +238,8 @@ class ReviewScreen(Screen[None]):
             if self._failure is None and self._showing == shown:
                 # an edit of what is on screen: keep it until the worker has the new result
                 # (no flash of "matching…" for a re-solve that takes milliseconds)
-                self.match_table.border_title = f"matches · {self.layer_path} · updating…"
+                self.match_table.border_title = (f"matches · {markup_safe(self.layer_path)} · "
+                                                 "updating…")
                 self.request_view()
                 return
             self._showing = None
@@ -270,15 +272,15 @@ class ReviewScreen(Screen[None]):
         """The header line: shot, key pair, layer, edited key, last saved edit."""
         bar = Text()
         bar.append(" DiLight Review ", style="bold reverse")
-        bar.append(f" {self.shot_name}  ")
+        bar.append(f" {printable(self.shot_name)}  ")
         if self.has_pairs:
             frame_i, frame_j = self.session.pair_frames(self.pair_index)
             bar.append(f"keys {frame_i} → {frame_j}", style="bold")
             bar.append(f" (pair {self.pair_index + 1}/{self.session.pair_count})")
             key_frame = self.session.scene.keys[self.current_key].frame
-            bar.append(f"  {self.layer_path} · key {key_frame}", style="dim")
+            bar.append(f"  {printable(self.layer_path)} · key {key_frame}", style="dim")
         if self.last_edit:
-            bar.append(f"  ✓ {self.last_edit}", style="green")
+            bar.append(f"  ✓ {printable(self.last_edit)}", style="green")
         self.query_one("#pair-bar", Static).update(bar)
 
     def show_table(self, result: LayerCorrespondence) -> None:
@@ -295,7 +297,7 @@ class ReviewScreen(Screen[None]):
                 keep = ("a", selected.a) if selected.a is not None else ("b", selected.b or "")
         self.match_table.show_rows(self.session.pair_frames(self.pair_index), rows, keep)
         self._keep_cursor = None
-        self.match_table.border_title = f"matches · {self.layer_path}"
+        self.match_table.border_title = f"matches · {markup_safe(self.layer_path)}"
 
     def show_preview(self) -> None:
         """Draw the light table, key i, or the current frame of the span."""
@@ -361,7 +363,7 @@ class ReviewScreen(Screen[None]):
             return
         frame_i, frame_j = self.session.pair_frames(self.pair_index)
         if self.frame_position is not None:
-            entries = [(Ink.KEY_J, self.layer_path), (Ink.OTHER, "other layers")]
+            entries = [(Ink.KEY_J, printable(self.layer_path)), (Ink.OTHER, "other layers")]
         elif self.edit_side == "i":
             entries = [(Ink.KEY_I, f"key {frame_i}"), (Ink.SELECTED, "selected")]
         else:
@@ -383,7 +385,7 @@ class ReviewScreen(Screen[None]):
         key_frame = self.session.scene.keys[self.current_key].frame
         policy = self.session.project.layer_settings(self.layer_path).unmatched
         info.append(f"key {key_frame} pivot {pivot[0]:.4g},{pivot[1]:.4g} z {z:g}  ")
-        info.append(f"{self.session.easing(self.pair_index)}  {policy}")
+        info.append(f"{printable(self.session.easing(self.pair_index))}  {policy}")
         self.query_one("#view-info", Static).update(info)
         flags = [name for name, on in (("guides", self.show_guides),
                                        ("canvas", self.fit_canvas)) if on]
@@ -698,7 +700,8 @@ class ReviewScreen(Screen[None]):
             return None
 
         self.app.push_screen(ValueDialog(
-            f"Threshold of {layer}", [Field("threshold", "percent", value, "auto")], submit,
+            f"Threshold of {markup_safe(layer)}", [Field("threshold", "percent", value, "auto")],
+            submit,
             hint="Percent of the layer's largest curve distance, or auto."))
 
     def apply_or_raise(self, edit: SessionEdit) -> None:
@@ -746,7 +749,7 @@ class ReviewScreen(Screen[None]):
             return None
 
         self.app.push_screen(ValueDialog(
-            f"Pivot and z of {layer} in key {frame}",
+            f"Pivot and z of {markup_safe(layer)} in key {frame}",
             [Field("x", "pivot x", f"{pivot[0]:g}"), Field("y", "pivot y", f"{pivot[1]:g}"),
              Field("z", "z index", f"{z:g}")], submit,
             hint="Canvas units. Empty fields take the drawing's value."))

@@ -10,6 +10,7 @@ from textual.widgets import Tree
 from textual.widgets.tree import TreeNode
 
 from dilight_review.scene.model import Scene
+from dilight_review.terminal_text import printable
 
 #: Mark shown after a layer that needs review (doubtful matches or unmatched curves).
 REVIEW_MARK = "!"
@@ -36,7 +37,7 @@ class LayerSummary:
 
 def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
     """A tree label: ``arm  4↔ 1∅  35% auto !`` (``…`` while the layer is being matched)."""
-    label = Text(name, style="dim" if hidden else "")
+    label = Text(printable(name), style="dim" if hidden else "")
     if hidden:
         label.append(" (hidden)", style="dim italic")
     if summary is None:

@@ -12,6 +12,7 @@ from textual.widgets.data_table import CellDoesNotExist
 
 from dilight_review.engine.types import LayerCorrespondence, Match
 from dilight_review.session import DOUBTFUL_CONFIDENCE
+from dilight_review.terminal_text import printable
 
 #: The other side of an unmatched curve.
 NO_PARTNER = "—"
@@ -111,7 +112,7 @@ class MatchTable(DataTable[Text | str]):
         self._shown = None
         self._columns_for(frames, [], first_width=len(message))
         self.rows_by_key = {}
-        self.add_row(Text(message, style="dim", no_wrap=True), "", "", "", "",
+        self.add_row(Text(printable(message), style="dim", no_wrap=True), "", "", "", "",
                      key="\x1fmessage")
 
     def show_rows(self, frames: tuple[int, int], rows: list[MatchRow],
@@ -142,8 +143,8 @@ class MatchTable(DataTable[Text | str]):
         label_a, label_b = f"key {frames[0]}", f"key {frames[1]}"
         cap = self._id_width
         width_a = max([len(label_a), first_width,
-                       *(min(len(row.a), cap) for row in rows if row.a)])
-        width_b = max([len(label_b), *(min(len(row.b), cap) for row in rows if row.b)])
+                       *(min(len(printable(row.a)), cap) for row in rows if row.a)])
+        width_b = max([len(label_b), *(min(len(printable(row.b)), cap) for row in rows if row.b)])
         self.clear(columns=True)
         self.add_column(label_a, key="a", width=width_a)
         self.add_column(label_b, key="b", width=width_b)
@@ -153,8 +154,8 @@ class MatchTable(DataTable[Text | str]):
 
     @staticmethod
     def _cells(row: MatchRow, id_width: int) -> tuple[Text | str, ...]:
-        a = short_id(row.a, id_width) if row.a is not None else NO_PARTNER
-        b = short_id(row.b, id_width) if row.b is not None else NO_PARTNER
+        a = Text(short_id(printable(row.a), id_width) if row.a is not None else NO_PARTNER)
+        b = Text(short_id(printable(row.b), id_width) if row.b is not None else NO_PARTNER)
         match = row.match
         if match is None:
             state = Text("forbid" if row.forbidden else "alone", style="red")
