@@ -6,6 +6,7 @@ running it, so tests can drive it with ``App.run_test`` and snapshot it.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import ClassVar
@@ -14,7 +15,7 @@ from textual.app import App
 from textual.binding import BindingType
 from textual.notifications import SeverityLevel
 
-from dilight_review.engine.warmup import start_warm_up
+from dilight_review.engine.warmup import compiled_loops_ready, start_warm_up
 from dilight_review.scene.project import PROJECT_SUFFIX
 from dilight_review.session import Session
 from dilight_review.terminal_text import markup_safe
@@ -52,9 +53,11 @@ class ReviewApp(App[None]):
     COMMANDS = App.COMMANDS | {ReviewCommands}
 
     def __init__(self, session: Session, *, keymap_overrides: Mapping[str, str] | None = None,
-                 warnings: Sequence[str] = ()) -> None:
+                 warnings: Sequence[str] = (),
+                 compiling: threading.Thread | None = None) -> None:
         super().__init__()
         self.session = session
+        self.compiling = compiling
         self.keymap_in_force = dict(keymap_overrides or {})
         self.startup_warnings = list(warnings)
 
@@ -66,7 +69,7 @@ class ReviewApp(App[None]):
                        timeout=timeout, markup=True)
 
     def get_default_screen(self) -> ReviewScreen:
-        return ReviewScreen(self.session, shot_name(self.session))
+        return ReviewScreen(self.session, shot_name(self.session), compiling=self.compiling)
 
     def on_mount(self) -> None:
         if self.keymap_in_force:
@@ -95,8 +98,10 @@ def make_app(paths_or_session: Session | Sequence[Path | str], *,
     Raises:
         InputError: when a file is missing or not a valid key or project file.
     """
-    # the engine's compiled loops load in the background while the screen is built
-    start_warm_up()
+    # the engine's compiled loops load (or, on a machine's first run, compile) in the
+    # background while the screen is built; the screen says so while they compile
+    first_run = not compiled_loops_ready()
+    warm_up = start_warm_up()
     if isinstance(paths_or_session, Session):
         session = paths_or_session
     else:
@@ -111,4 +116,5 @@ def make_app(paths_or_session: Session | Sequence[Path | str], *,
         str(session.project_path) if session.project_path is not None else "project")
     overrides = keymap.effective_keymap(project_keys, user)
     return ReviewApp(session, keymap_overrides=overrides,
-                     warnings=[*warnings, *project_warnings])
+                     warnings=[*warnings, *project_warnings],
+                     compiling=warm_up if first_run else None)

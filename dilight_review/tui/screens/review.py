@@ -10,6 +10,8 @@ which saves the project at once.
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,6 +60,10 @@ from dilight_review.tui.widgets.preview import (
 )
 
 EditSide = Literal["i", "j"]
+#: What the reviewer says while the engine's loops compile on a machine's first run.
+COMPILING = "compiling the engine (once, about a minute)"
+#: How often the compilation notice counts its seconds.
+COMPILE_POLL_SECONDS = 1.0
 #: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
 #: the project.
 SessionEdit = Callable[[], bool]
@@ -96,10 +102,13 @@ class ReviewScreen(Screen[None]):
     frame_position: reactive[int | None] = reactive[int | None](None, init=False)
     playing: reactive[bool] = reactive(False, init=False)
 
-    def __init__(self, session: Session, shot_name: str) -> None:
+    def __init__(self, session: Session, shot_name: str,
+                 compiling: threading.Thread | None = None) -> None:
         super().__init__()
         self.session = session
         self.shot_name = shot_name
+        self._compiling = compiling
+        self._compile_started = time.monotonic()
         self.last_edit = ""
         self._requested: tuple[ViewRequest, int] | None = None
         self._failure: str | None = None
@@ -128,6 +137,9 @@ class ReviewScreen(Screen[None]):
                 yield preview
                 yield Static(id="legend")
                 yield Static(id="view-info")
+        with Horizontal(id="compile-status"):
+            yield Label(COMPILING, id="compile-label")
+            yield ProgressBar(id="compile-progress", show_eta=False, show_percentage=False)
         with Horizontal(id="export-status"):
             yield Label("exporting", id="export-label")
             yield ProgressBar(id="export-progress", show_eta=False)
@@ -158,6 +170,9 @@ class ReviewScreen(Screen[None]):
         if first:
             self.layer_tree.select_layer(first)
         self.query_one("#export-status").display = False
+        self.query_one("#compile-status").display = self.compiling
+        if self.compiling:
+            self.set_interval(COMPILE_POLL_SECONDS, self.count_compile_seconds)
         self.match_table.focus()
         self.show_keys()
         self.refresh_view()
@@ -210,6 +225,22 @@ class ReviewScreen(Screen[None]):
     # Showing the state ---------------------------------------------------------------------
 
     @property
+    def compiling(self) -> bool:
+        """Whether the engine's loops are being compiled (a machine's first run)."""
+        return self._compiling is not None and self._compiling.is_alive()
+
+    def count_compile_seconds(self) -> None:
+        """Count the seconds of the first-run compilation; clear the notice when done."""
+        if self.compiling:
+            seconds = time.monotonic() - self._compile_started
+            self.query_one("#compile-label", Label).update(f"{COMPILING} · {seconds:.0f} s")
+            return
+        if self._compiling is not None:
+            self._compiling = None
+            self.query_one("#compile-status").display = False
+            self.refresh_view()
+
+    @property
     def has_pairs(self) -> bool:
         """Whether the shot has a key pair to review (two keys or more)."""
         return self.session.pair_count > 0
@@ -246,7 +277,7 @@ class ReviewScreen(Screen[None]):
             summaries: dict[str, LayerSummary | None] = {
                 layer.path: None for layer in self.session.scene.layers}
             self.layer_tree.show_summaries(summaries)
-            message = self._failure or "matching…"
+            message = self._failure or (f"{COMPILING}…" if self.compiling else "matching…")
             self.match_table.show_message(frames, message)
             self.preview.picture = Picture(message=message)
             self.show_info()
