@@ -31,7 +31,7 @@ import math
 import threading
 from collections import OrderedDict
 from collections.abc import Hashable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -102,6 +102,34 @@ class DoubtfulMatch:
 
 
 @dataclass(frozen=True)
+class MatchChange:
+    """What a settings change did to one layer's matches in one key pair.
+
+    Attributes:
+        pair_index: index of the key pair in ``Scene.pairs``.
+        appeared: matches the new settings make that the old ones did not.
+        gone: matches of the old settings the new ones no longer make.
+    """
+
+    pair_index: int
+    appeared: int
+    gone: int
+
+
+@dataclass(frozen=True)
+class _ThresholdStep:
+    """A threshold step that a step the other way undoes: where it was made, which way,
+    the pair's own threshold before it (absent: ``has_own`` false) and the project after."""
+
+    pair_index: int
+    layer: str
+    direction: int
+    has_own: bool
+    own: float | None
+    after: Project
+
+
+@dataclass(frozen=True)
 class Candidate:
     """A possible partner of a curve.
 
@@ -128,6 +156,21 @@ def next_threshold(current: float, up: bool) -> float:
     else:
         target = (math.ceil(current / step - 1e-9) - 1) * step
     return round(min(max(target, THRESHOLD_STEP_MIN), THRESHOLD_MAX), 3)
+
+
+def _checked_threshold(value: float | None) -> float | None:
+    """A threshold in percent rounded to 1/1000 (``None`` stays ``None``).
+
+    Raises:
+        InputError: when it is not a number in [``THRESHOLD_MIN``, ``THRESHOLD_MAX``].
+    """
+    if value is None:
+        return None
+    value = float(value)
+    if not math.isfinite(value) or not THRESHOLD_MIN <= value <= THRESHOLD_MAX:
+        raise InputError("", "threshold", f"{value:g} is not a percentage between "
+                                          f"{THRESHOLD_MIN:g} and {THRESHOLD_MAX:g}")
+    return round(value, 3)
 
 
 def checked_pivot(pivot: tuple[float, float] | None) -> tuple[float, float] | None:
@@ -204,6 +247,7 @@ class Session:
         self._correspondences = _BoundedCache(CACHE_DEPTH)
         self._warped = _BoundedCache(CACHE_DEPTH)
         self._frames = _BoundedCache(CACHE_DEPTH)
+        self._threshold_steps: list[_ThresholdStep] = []
 
     @classmethod
     def open(cls, paths: Sequence[Path], *, create_project: bool = False) -> Session:
@@ -283,7 +327,7 @@ class Session:
         parent = self._layers[layer].parent if layer in self._layers else None
         parent_fingerprint = (self._layer_fingerprint(project, pair_index, parent)
                               if parent is not None else None)
-        return (project.layer_settings(layer).threshold, fixes, parent_fingerprint)
+        return (project.threshold_for(layer, frame_i, frame_j), fixes, parent_fingerprint)
 
     def _frames_fingerprint(self, project: Project, pair_index: int) -> Hashable:
         frame_i, frame_j = self.pair_frames(pair_index)
@@ -325,7 +369,8 @@ class Session:
         prepared = self._prepared_layer(pair_index, layer, parent)
         frame_i, frame_j = self.pair_frames(pair_index)
         with self._solve_lock:
-            result = correspond.solve_layer(prepared, project.layer_settings(layer).threshold,
+            result = correspond.solve_layer(prepared,
+                                            project.threshold_for(layer, frame_i, frame_j),
                                             project.fixes_for(layer, frame_i, frame_j))
         with self._lock:
             self._correspondences.put((pair_index, layer), fingerprint, result)
@@ -566,38 +611,121 @@ class Session:
         return self.scene.keys[key_index].frame
 
     def effective_threshold(self, pair_index: int, layer: str) -> float:
-        """The threshold a layer uses in a pair: the user's, else the automatic one."""
-        chosen = self._project.layer_settings(layer).threshold
+        """The threshold a layer uses in a pair: the pair's own or the layer's shot-wide one,
+        else the pair's automatic one."""
+        chosen = self._project.threshold_for(layer, *self.pair_frames(pair_index))
         if chosen is not None:
             return chosen
         return self.layer_correspondence(pair_index, layer).threshold
 
+    def has_own_threshold(self, pair_index: int, layer: str) -> bool:
+        """Whether a layer has its own threshold in a pair (else it follows the layer's
+        shot-wide one)."""
+        frame_i, frame_j = self.pair_frames(pair_index)
+        return (layer, frame_i, frame_j) in self._project.pair_thresholds
+
+    def pairs_following_layer(self, layer: str) -> list[int]:
+        """The key pairs where a layer follows its shot-wide threshold."""
+        return [index for index in range(self.pair_count)
+                if not self.has_own_threshold(index, layer)]
+
     def set_threshold(self, layer: str, value: float | None) -> bool:
-        """Set a layer's matching threshold in percent (``None``: automatic).
+        """Set a layer's shot-wide matching threshold in percent (``None``: automatic), used
+        by every key pair without a threshold of its own.
 
         Raises:
             InputError: when the value is not a number in [0, 100].
         """
         self._require_layer(layer)
-        if value is not None:
-            value = float(value)
-            if not math.isfinite(value) or not THRESHOLD_MIN <= value <= THRESHOLD_MAX:
-                raise InputError("", "threshold", f"{value:g} is not a percentage between "
-                                                  f"{THRESHOLD_MIN:g} and {THRESHOLD_MAX:g}")
-            value = round(value, 3)
-        description = (f"threshold of {layer}: automatic" if value is None
-                       else f"threshold of {layer}: {value:g}%")
+        value = _checked_threshold(value)
+        shown = "automatic" if value is None else f"{value:g}%"
+        following = len(self.pairs_following_layer(layer))
+        where = ("every pair" if following == self.pair_count
+                 else f"{following} of {self.pair_count} pairs")
         return self.edit(self._project.with_layer_settings(layer, threshold=value),
-                         description)
+                         f"threshold of {layer} in {where}: {shown}")
+
+    def set_pair_threshold(self, pair_index: int, layer: str, value: float | None) -> bool:
+        """Set a layer's threshold in one key pair (``None``: the pair's automatic threshold).
+        A value equal to the layer's shot-wide one makes the pair follow it again.
+
+        Raises:
+            InputError: when the value is not a number in [0, 100].
+        """
+        self._require_layer(layer)
+        value = _checked_threshold(value)
+        frame_i, frame_j = self.pair_frames(pair_index)
+        shown = "automatic" if value is None else f"{value:g}%"
+        if value == self._project.layer_settings(layer).threshold:
+            project = self._project.without_pair_threshold(layer, frame_i, frame_j)
+        else:
+            project = self._project.with_pair_threshold(layer, frame_i, frame_j, value)
+        return self.edit(project, f"threshold of {layer} in keys {frame_i} → {frame_j}: "
+                                  f"{shown}")
+
+    def follow_layer_threshold(self, pair_index: int, layer: str) -> bool:
+        """Drop a layer's own threshold in one key pair: it follows the shot-wide one."""
+        self._require_layer(layer)
+        frame_i, frame_j = self.pair_frames(pair_index)
+        return self.edit(self._project.without_pair_threshold(layer, frame_i, frame_j),
+                         f"threshold of {layer} in keys {frame_i} → {frame_j}: the layer's")
 
     def step_threshold(self, pair_index: int, layer: str, steps: int) -> bool:
-        """Move a layer's threshold by ``steps`` steps (up when positive), from the automatic
-        value when none is set, snapping to the step grid (``THRESHOLD_STEPS``), within
-        [``THRESHOLD_STEP_MIN``, 100]."""
+        """Move a layer's threshold in one key pair by ``steps`` steps (up when positive),
+        from the value in use (automatic when none is set), snapping to the step grid
+        (``THRESHOLD_STEPS``), within [``THRESHOLD_STEP_MIN``, 100].
+
+        A step the other way straight after a step (no other edit between) returns to the
+        threshold before that step, automatic or the layer's included, not to the grid.
+        """
+        if steps == 0:
+            return False
+        direction = 1 if steps > 0 else -1
+        frame_i, frame_j = self.pair_frames(pair_index)
+        trail = self._threshold_steps
+        if trail and trail[-1].after is not self._project:
+            trail.clear()
+        if (trail and trail[-1].pair_index == pair_index and trail[-1].layer == layer
+                and trail[-1].direction == -direction):
+            last = trail.pop()
+            project = (self._project.with_pair_threshold(layer, frame_i, frame_j, last.own)
+                       if last.has_own
+                       else self._project.without_pair_threshold(layer, frame_i, frame_j))
+            value = project.threshold_for(layer, frame_i, frame_j)
+            shown = "automatic" if value is None else f"{value:g}%"
+            changed = self.edit(project, f"threshold of {layer} in keys {frame_i} → "
+                                         f"{frame_j}: back to {shown}")
+            if trail:
+                # the step before it can be undone in turn, from the project now current
+                trail[-1] = replace(trail[-1], after=self._project)
+            if abs(steps) > 1:
+                return self.step_threshold(pair_index, layer, steps - direction) or changed
+            return changed
+        key = (layer, frame_i, frame_j)
+        has_own = key in self._project.pair_thresholds
+        own = self._project.pair_thresholds.get(key)
         value = self.effective_threshold(pair_index, layer)
         for _ in range(abs(steps)):
             value = next_threshold(value, up=steps > 0)
-        return self.set_threshold(layer, value)
+        changed = self.edit(self._project.with_pair_threshold(layer, frame_i, frame_j, value),
+                            f"threshold of {layer} in keys {frame_i} → {frame_j}: {value:g}%")
+        if changed:
+            trail.append(_ThresholdStep(pair_index, layer, direction, has_own, own,
+                                        self._project))
+        return changed
+
+    def match_changes(self, before: Project, after: Project, layer: str,
+                      pair_indices: Iterable[int]) -> list[MatchChange]:
+        """How a layer's matches differ between two projects in the given key pairs
+        (computed when needed; meant for a worker thread)."""
+        changes = []
+        for pair_index in pair_indices:
+            old = {(match.a, match.b)
+                   for match in self.layer_correspondence(pair_index, layer, before).matches}
+            new = {(match.a, match.b)
+                   for match in self.layer_correspondence(pair_index, layer, after).matches}
+            changes.append(MatchChange(pair_index, len(new - old), len(old - new)))
+        return changes
 
     def _fix(self, pair_index: int, layer: str, kind: FixKind, a: str, b: str) -> Fix:
         self._require_layer(layer)

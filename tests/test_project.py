@@ -17,6 +17,7 @@ from dilight_review.scene.project import (
     Project,
     check_project,
     project_for_keys,
+    project_from_dict,
     project_to_dict,
     read_project,
     save_project,
@@ -31,6 +32,8 @@ def full_project() -> Project:
     project = project.with_easing(1, 9, "cubic-bezier(0.1, 0.7, 1, 0.1)")
     project = project.with_fix(Fix("arm", 1, 9, "force", "upper", "upper-2"))
     project = project.with_fix(Fix("arm", 1, 9, "forbid", "hand", "thumb"))
+    project = project.with_pair_threshold("arm", 1, 9, 20.0)
+    project = project.with_pair_threshold("leg", 1, 9, None)
     return project.with_keymap({"match.next_doubtful": "N"})
 
 
@@ -117,3 +120,18 @@ def test_a_changed_key_file_and_orphan_fixes_are_reported_and_kept(tmp_path: Pat
     assert any("a.0009.svg changed" in line for line in lines)
     assert any("gone" in line and "kept" in line for line in lines)
     assert len(read_project(project_path).fixes) == 2
+
+
+def test_pair_thresholds_override_the_layer_and_older_files_still_load() -> None:
+    project = full_project()
+    assert project.threshold_for("arm", 1, 9) == 20.0
+    assert project.threshold_for("arm", 9, 17) == 35.0
+    assert project.threshold_for("leg", 1, 9) is None
+    document = project_to_dict(project)
+    assert {"layer": "leg", "from_frame": 1, "to_frame": 9, "threshold": None} in document[
+        "pair_thresholds"]
+    del document["pair_thresholds"]
+    older = project_from_dict(document)
+    assert older.pair_thresholds == {}
+    assert older.threshold_for("arm", 1, 9) == 35.0
+    assert project.without_pair_threshold("arm", 1, 9).threshold_for("arm", 1, 9) == 35.0

@@ -51,6 +51,7 @@ def top_layer(session: Session) -> str:
 EDITS: dict[str, Callable[[Session], bool]] = {
     "threshold": lambda s: s.set_threshold(top_layer(s), 30.0),
     "threshold step": lambda s: s.step_threshold(0, top_layer(s), -1),
+    "pair threshold": lambda s: s.set_pair_threshold(1, top_layer(s), 20.0),
     "force": lambda s: s.force(0, top_layer(s), *first_match(s, top_layer(s))),
     "forbid": lambda s: s.forbid(0, top_layer(s), *first_match(s, top_layer(s))),
     "lock": lambda s: s.lock(0, top_layer(s), *first_match(s, top_layer(s))),
@@ -273,3 +274,64 @@ def test_threshold_steps() -> None:
     assert next_threshold(1.0, up=False) == 0.9
     assert next_threshold(0.1, up=False) == 0.1
     assert next_threshold(100.0, up=True) == 100.0
+
+
+def test_a_pair_threshold_changes_that_pair_only(session: Session) -> None:
+    layer = top_layer(session)
+    automatic = [session.layer_correspondence(index, layer).threshold
+                 for index in range(session.pair_count)]
+    assert session.set_pair_threshold(0, layer, 12.5)
+    assert session.layer_correspondence(0, layer).threshold == 12.5
+    assert [session.layer_correspondence(index, layer).threshold
+            for index in range(1, session.pair_count)] == automatic[1:]
+    saved_thresholds = on_disk(session)["pair_thresholds"]
+    frame_i, frame_j = session.pair_frames(0)
+    assert saved_thresholds == [{"layer": layer, "from_frame": frame_i, "to_frame": frame_j,
+                                 "threshold": 12.5}]
+    # the shot-wide threshold reaches every pair without its own
+    assert session.set_threshold(layer, 44.0)
+    assert session.pairs_following_layer(layer) == list(range(1, session.pair_count))
+    assert session.layer_correspondence(0, layer).threshold == 12.5
+    assert all(session.layer_correspondence(index, layer).threshold == 44.0
+               for index in range(1, session.pair_count))
+    # automatic in one pair, whatever the layer says
+    assert session.set_pair_threshold(1, layer, None)
+    assert session.layer_correspondence(1, layer).threshold == automatic[1]
+    assert session.follow_layer_threshold(1, layer)
+    assert session.layer_correspondence(1, layer).threshold == 44.0
+
+
+def test_a_step_back_returns_to_the_threshold_before(session: Session) -> None:
+    layer = top_layer(session)
+    automatic = session.layer_correspondence(0, layer).threshold
+    assert session.step_threshold(0, layer, 1)
+    raised = session.effective_threshold(0, layer)
+    assert raised > automatic and raised == next_threshold(automatic, up=True)
+    assert session.step_threshold(0, layer, 1)
+    assert session.step_threshold(0, layer, -1)
+    assert session.effective_threshold(0, layer) == raised
+    assert session.step_threshold(0, layer, -1)
+    assert not session.has_own_threshold(0, layer)
+    assert session.layer_correspondence(0, layer).threshold == automatic
+    # once the way back is used up, steps follow the grid again
+    assert session.step_threshold(0, layer, -1)
+    assert session.effective_threshold(0, layer) == next_threshold(automatic, up=False)
+    # another edit in between starts afresh
+    session.set_threshold(layer, 50.0)
+    assert session.step_threshold(0, layer, 1)
+    assert session.effective_threshold(0, layer) == next_threshold(
+        next_threshold(automatic, up=False), up=True)
+
+
+def test_match_changes_count_what_appears_and_goes(session: Session) -> None:
+    layer = top_layer(session)
+    before = session.project
+    matched = len(session.layer_correspondence(0, layer).matches)
+    assert session.set_pair_threshold(0, layer, 0.1)
+    after = session.project
+    remaining = len(session.layer_correspondence(0, layer).matches)
+    assert remaining < matched
+    changes = session.match_changes(before, after, layer, [0, 1])
+    assert [(change.pair_index, change.gone) for change in changes] == [
+        (0, matched - remaining), (1, 0)]
+    assert changes[1].appeared == 0

@@ -53,8 +53,9 @@ class LayerSettings:
     """Per-layer settings.
 
     Attributes:
-        threshold: the matching threshold in percent of the layer's largest curve distance,
-            or ``None`` for the automatic threshold.
+        threshold: the layer's shot-wide matching threshold in percent of its largest curve
+            distance, or ``None`` for the automatic threshold; a key pair may set its own
+            (``Project.pair_thresholds``).
         unmatched: what happens to curves left unmatched: ``"carry"`` moves them with the
             layer (key i's in the first half of a span, key j's in the second); ``"drop"``
             leaves them out of the inbetweens (the paper's behaviour).
@@ -112,6 +113,9 @@ class Project:
         fixes: hand-made matches, in the order they were made.
         fps: playback rate overriding the scene's, or ``None``.
         keymap: key bindings of the reviewer overridden by binding id.
+        pair_thresholds: thresholds of one layer in one span, by ``(layer path, from_frame,
+            to_frame)``, overriding the layer's shot-wide threshold there: a percentage, or
+            ``None`` for that span's automatic threshold.
     """
 
     keys: tuple[KeyFile, ...] = ()
@@ -121,9 +125,10 @@ class Project:
     fixes: tuple[Fix, ...] = ()
     fps: float | None = None
     keymap: Mapping[str, str] = field(default_factory=dict)
+    pair_thresholds: Mapping[tuple[str, int, int], float | None] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name in ("layers", "key_layers", "spans", "keymap"):
+        for name in ("layers", "key_layers", "spans", "keymap", "pair_thresholds"):
             object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
 
     # Reading -----------------------------------------------------------------------------
@@ -140,6 +145,14 @@ class Project:
         """The easing of the span between two keys (``linear`` when none was set)."""
         return self.spans.get((from_frame, to_frame), DEFAULT_EASING)
 
+    def threshold_for(self, layer: str, from_frame: int, to_frame: int) -> float | None:
+        """The threshold of a layer in a span: the span's own when set, else the layer's
+        shot-wide one (``None``: automatic)."""
+        key = (layer, from_frame, to_frame)
+        if key in self.pair_thresholds:
+            return self.pair_thresholds[key]
+        return self.layer_settings(layer).threshold
+
     def fixes_for(self, layer: str, from_frame: int, to_frame: int) -> tuple[Fix, ...]:
         """The fixes of one layer in one span, oldest first."""
         return tuple(
@@ -155,6 +168,20 @@ class Project:
         layers = dict(self.layers)
         layers[layer] = replace(self.layer_settings(layer), **changes)
         return replace(self, layers=layers)
+
+    def with_pair_threshold(self, layer: str, from_frame: int, to_frame: int,
+                            threshold: float | None) -> Project:
+        """A project whose layer has its own threshold in one span (``None``: that span's
+        automatic threshold, whatever the layer's shot-wide one)."""
+        thresholds = dict(self.pair_thresholds)
+        thresholds[(layer, from_frame, to_frame)] = threshold
+        return replace(self, pair_thresholds=thresholds)
+
+    def without_pair_threshold(self, layer: str, from_frame: int, to_frame: int) -> Project:
+        """A project whose layer follows its shot-wide threshold in one span."""
+        thresholds = dict(self.pair_thresholds)
+        thresholds.pop((layer, from_frame, to_frame), None)
+        return replace(self, pair_thresholds=thresholds)
 
     def with_key_layer_settings(self, frame: int, layer: str, **changes: Any) -> Project:
         """A project whose layer ``layer`` in the key at ``frame`` has overrides changed."""
@@ -241,6 +268,11 @@ def project_to_dict(project: Project) -> dict[str, Any]:
         ],
         "keymap": dict(sorted(project.keymap.items())),
     }
+    if project.pair_thresholds:
+        document["pair_thresholds"] = [
+            {"layer": layer, "from_frame": start, "to_frame": end, "threshold": threshold}
+            for (layer, start, end), threshold in sorted(project.pair_thresholds.items())
+        ]
     if project.fps is not None:
         document["fps"] = project.fps
     return document
@@ -282,9 +314,15 @@ def project_from_dict(document: Any, source: object = "") -> Project:
             entry["a"], entry["b"])
         for entry in document.get("fixes", [])
     )
+    pair_thresholds = {
+        (entry["layer"], int(entry["from_frame"]), int(entry["to_frame"])):
+            None if entry["threshold"] is None else float(entry["threshold"])
+        for entry in document.get("pair_thresholds", [])
+    }
     fps = document.get("fps")
     return Project(keys, layers, key_layers, spans, fixes,
-                   None if fps is None else float(fps), document.get("keymap", {}))
+                   None if fps is None else float(fps), document.get("keymap", {}),
+                   pair_thresholds)
 
 
 def read_project(path: Path) -> Project:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from textual.message import Message
 
-from dilight_review.session import DoubtfulMatch
+from dilight_review.session import DoubtfulMatch, MatchChange
 
 
 @dataclass
@@ -33,6 +33,19 @@ class DoubtfulFound(Message):
     """
 
     matches: list[DoubtfulMatch]
+
+
+@dataclass
+class MatchesChanged(Message):
+    """A settings edit was made and its effect on the matches counted.
+
+    Attributes:
+        description: the edit, for people.
+        changes: matches that appeared or went, per touched key pair.
+    """
+
+    description: str
+    changes: list[MatchChange]
 
 
 @dataclass

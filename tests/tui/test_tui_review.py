@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 from textual.widgets import Input, OptionList, Static
+from textual.widgets._toast import Toast
 from tui_helpers import press, review_screen, saved, settle
 
 from dilight_review.session import Session
@@ -59,24 +60,41 @@ async def test_pair_keys_step_through_pairs(session: Session) -> None:
         assert screen.pair_index == 0
 
 
-async def test_threshold_keys_rematch_and_save(session: Session) -> None:
+def pair_thresholds_on_disk(session: Session) -> dict[tuple[str, int, int], float | None]:
+    """The saved thresholds of single key pairs, by ``(layer, from_frame, to_frame)``."""
+    return {(entry["layer"], entry["from_frame"], entry["to_frame"]): entry["threshold"]
+            for entry in saved(session).get("pair_thresholds", [])}
+
+
+async def test_threshold_keys_rematch_this_pair_and_save(session: Session) -> None:
     app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
+    async with app.run_test(size=SIZE, notifications=True) as pilot:
         await settle(pilot)
         screen = review_screen(app)
         layer = screen.layer_path
+        span = (layer, *session.pair_frames(0))
         automatic = session.layer_correspondence(0, layer).threshold
         await press(pilot, "minus")
-        lowered = saved(session)["layers"][layer]["threshold"]
-        assert lowered < automatic
+        lowered = pair_thresholds_on_disk(session)[span]
+        assert lowered is not None and lowered < automatic
+        assert layer not in saved(session)["layers"]
         result = session.cached_layer_correspondence(0, layer)
         assert result is not None and result.threshold == lowered
+        # the other pairs keep their automatic threshold
+        assert session.project.threshold_for(layer, *session.pair_frames(1)) is None
+        toasts = [str(toast._notification.message) for toast in app.screen.query(Toast)]
+        assert any(f"keys {span[1]} → {span[2]}" in text and ("appear" in text or "go" in text
+                                                               or "no match" in text)
+                   for text in toasts)
+        # back up: the automatic threshold again, not a step of the grid
         await press(pilot, "plus")
-        assert saved(session)["layers"][layer]["threshold"] > lowered
+        assert span not in pair_thresholds_on_disk(session)
+        result = session.cached_layer_correspondence(0, layer)
+        assert result is not None and result.threshold == automatic
+        await press(pilot, "plus", "plus")
+        assert pair_thresholds_on_disk(session)[span] > automatic
         await press(pilot, "0")
-        assert saved(session)["layers"][layer]["threshold"] is None
-        await press(pilot, "minus", "a")
-        assert saved(session)["layers"][layer]["threshold"] is None
+        assert pair_thresholds_on_disk(session).get(span) is None
         assert "threshold" in str(screen.query_one("#pair-bar").render())
 
 
@@ -87,16 +105,27 @@ async def test_typed_threshold_is_checked_before_saving(session: Session) -> Non
         layer = review_screen(app).layer_path
         await press(pilot, "percent_sign")
         assert isinstance(app.screen, ValueDialog)
-        field = app.screen.query_one(Input)
-        field.value = "150"
+        every_pair = app.screen.query_one("#field-layer", Input)
+        this_pair = app.screen.query_one("#field-pair", Input)
+        every_pair.value = "150"
         await press(pilot, "enter")
         assert isinstance(app.screen, ValueDialog)
         assert "between 0 and 100" in str(app.screen.query_one("#dialog-error").render())
         assert layer not in saved(session)["layers"]
-        field.value = "42%"
+        every_pair.value = "42%"
         await press(pilot, "enter")
         assert not isinstance(app.screen, ValueDialog)
         assert saved(session)["layers"][layer]["threshold"] == 42.0
+        assert session.layer_correspondence(1, layer).threshold == 42.0
+
+        await press(pilot, "percent_sign")
+        this_pair = app.screen.query_one("#field-pair", Input)
+        assert this_pair.value == "layer"
+        this_pair.value = "30"
+        await press(pilot, "enter")
+        assert pair_thresholds_on_disk(session) == {(layer, *session.pair_frames(0)): 30.0}
+        assert session.layer_correspondence(0, layer).threshold == 30.0
+        assert session.layer_correspondence(1, layer).threshold == 42.0
 
 
 async def test_unmatch_forbids_the_selected_pair(session: Session) -> None:
@@ -365,15 +394,16 @@ async def test_undo_and_redo_every_edit(session: Session) -> None:
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
         layer = review_screen(app).layer_path
+        span = (layer, *session.pair_frames(0))
         await press(pilot, "minus", "x")
         after = saved(session)
-        assert after["fixes"] and after["layers"][layer]["threshold"] is not None
+        assert after["fixes"] and pair_thresholds_on_disk(session).get(span) is not None
         await press(pilot, "u")
         assert saved(session)["fixes"] == []
         await press(pilot, "ctrl+z")
-        assert layer not in saved(session)["layers"]
+        assert span not in pair_thresholds_on_disk(session)
         await press(pilot, "ctrl+r")
-        assert saved(session)["layers"][layer]["threshold"] is not None
+        assert pair_thresholds_on_disk(session).get(span) is not None
         await press(pilot, "ctrl+y")
         assert saved(session) == after
         await press(pilot, "ctrl+y")

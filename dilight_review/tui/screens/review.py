@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar, Literal
@@ -32,13 +32,15 @@ from dilight_review.engine.timing import PRESETS
 from dilight_review.engine.types import LayerCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export.sequence import ExportKind, ExportOptions, export_sequence
-from dilight_review.session import DoubtfulMatch, Session, Side
+from dilight_review.scene.project import Project
+from dilight_review.session import DoubtfulMatch, MatchChange, Session, Side
 from dilight_review.terminal_text import markup_safe, printable
 from dilight_review.tui import keymap
 from dilight_review.tui.messages import (
     DoubtfulFound,
     ExportFinished,
     ExportProgressed,
+    MatchesChanged,
     PivotNudged,
     ViewComputed,
     WorkFailed,
@@ -60,6 +62,10 @@ from dilight_review.tui.widgets.preview import (
 )
 
 EditSide = Literal["i", "j"]
+#: What the threshold dialog's pair field says when the pair follows the layer's threshold.
+FOLLOW_LAYER = "layer"
+#: Pairs named one by one in a threshold change's notice.
+MAX_LISTED_PAIRS = 4
 #: What the reviewer says while the engine's loops compile on a machine's first run.
 COMPILING = "compiling the engine (once, about a minute)"
 #: How often the compilation notice counts its seconds.
@@ -67,6 +73,59 @@ COMPILE_POLL_SECONDS = 1.0
 #: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
 #: the project.
 SessionEdit = Callable[[], bool]
+
+
+def threshold_text(value: float | None) -> str:
+    """A threshold as typed in the threshold dialog: ``auto`` or the percentage."""
+    return "auto" if value is None else f"{value:g}"
+
+
+def parse_threshold(text: str, field: str) -> float | None:
+    """A typed threshold: a percentage (``35``, ``35%``), or ``auto`` (or nothing) for the
+    automatic threshold.
+
+    Raises:
+        InputError: naming ``field`` when the text is neither.
+    """
+    cleaned = text.strip().rstrip("%").strip().lower()
+    if cleaned in ("", "auto"):
+        return None
+    try:
+        return float(cleaned)
+    except ValueError:
+        raise InputError("", field, f"{text.strip()!r} is not a percentage or auto") from None
+
+
+def describe_match_changes(session: Session, description: str,
+                           changes: Sequence[MatchChange]) -> str:
+    """One line for people: an edit and how many matches it made appear or go, pair by pair
+    (``threshold of arm in keys 1 → 13: 40% · 2 matches appear, 1 goes``)."""
+    def counted(appeared: int, gone: int) -> str:
+        if not appeared and not gone:
+            return "no match changes"
+        parts = []
+        if appeared:
+            parts.append(f"{appeared} match{'es' if appeared > 1 else ''} "
+                         f"appear{'s' if appeared == 1 else ''}")
+        if gone:
+            parts.append(f"{gone} go{'es' if gone == 1 else ''}")
+        return ", ".join(parts)
+
+    if not changes:
+        return f"{description} · no pair follows it"
+    total = counted(sum(change.appeared for change in changes),
+                    sum(change.gone for change in changes))
+    if len(changes) == 1:
+        return f"{description} · {total}"
+    touched = [change for change in changes if change.appeared or change.gone]
+    listed = "; ".join(
+        "keys {} → {}: +{} −{}".format(*session.pair_frames(change.pair_index),
+                                       change.appeared, change.gone)
+        for change in touched[:MAX_LISTED_PAIRS])
+    more = (f"; {len(touched) - MAX_LISTED_PAIRS} more pairs"
+            if len(touched) > MAX_LISTED_PAIRS else "")
+    detail = f" ({listed}{more})" if touched else ""
+    return f"{description} · {len(changes)} pairs: {total}{detail}"
 
 
 def describe_error(error: BaseException) -> str:
@@ -295,8 +354,10 @@ class ReviewScreen(Screen[None]):
             matched=len(result.matches),
             unmatched=len(result.unmatched_a) + len(result.unmatched_b),
             threshold=result.threshold,
-            automatic=self.session.project.layer_settings(result.layer).threshold is None,
+            automatic=self.session.project.threshold_for(
+                result.layer, *self.session.pair_frames(self.pair_index)) is None,
             needs_review=self.session.needs_review(result),
+            own_threshold=self.session.has_own_threshold(self.pair_index, result.layer),
         )
 
     def show_bar(self) -> None:
@@ -697,43 +758,94 @@ class ReviewScreen(Screen[None]):
     # Actions: layer settings ---------------------------------------------------------------
 
     def action_threshold_step(self, steps: int) -> None:
-        """Move the layer's threshold by whole steps (live re-matching follows)."""
+        """Move the layer's threshold in this pair by whole steps (live re-matching follows;
+        a notice says how many matches appear or go)."""
         if self.ready_or_notice() is None:
             return
         self._remember_cursor()
-        self.apply(lambda: self.session.step_threshold(self.pair_index, self.layer_path, steps))
+        pair_index, layer = self.pair_index, self.layer_path
+        self.apply_threshold(lambda: self.session.step_threshold(pair_index, layer, steps),
+                             layer, [pair_index])
 
     def action_threshold_auto(self) -> None:
-        """Go back to the automatic threshold."""
-        if not self.layer_path:
+        """The automatic threshold in this pair."""
+        if not self.has_pairs or not self.layer_path:
+            self.app.bell()
             return
         self._remember_cursor()
-        self.apply(lambda: self.session.set_threshold(self.layer_path, None))
+        pair_index, layer = self.pair_index, self.layer_path
+        self.apply_threshold(lambda: self.session.set_pair_threshold(pair_index, layer, None),
+                             layer, [pair_index])
+
+    def apply_threshold(self, edit: SessionEdit, layer: str, pairs: list[int],
+                        raising: bool = False) -> None:
+        """Make a threshold edit, then report (from a worker) how many matches it made
+        appear or go in the pairs it touched."""
+        before = self.session.project
+        if raising:
+            self.apply_or_raise(edit)
+        elif not self.apply(edit):
+            return
+        after = self.session.project
+        if after is not before:
+            self.report_match_changes(before, after, layer, pairs,
+                                      self.session.history[-1].description)
+
+    @work(thread=True, group="threshold-report", exit_on_error=False)
+    def report_match_changes(self, before: Project, after: Project, layer: str,
+                             pairs: list[int], description: str) -> None:
+        """Count the matches that appear or go in each touched pair (in a worker)."""
+        try:
+            changes = self.session.match_changes(before, after, layer, pairs)
+        except Exception as error:
+            self.post_message(WorkFailed("counting the changed matches",
+                                         describe_error(error)))
+            return
+        self.post_message(MatchesChanged(description, changes))
+
+    def on_matches_changed(self, message: MatchesChanged) -> None:
+        self.notify(describe_match_changes(self.session, message.description,
+                                           message.changes), timeout=6)
 
     def action_edit_threshold(self) -> None:
-        """Type the layer's threshold (a percentage, or auto)."""
-        if not self.layer_path:
+        """Type the layer's threshold in this pair and its shot-wide threshold."""
+        if not self.has_pairs or not self.layer_path:
+            self.app.bell()
             return
-        layer = self.layer_path
-        chosen = self.session.project.layer_settings(layer).threshold
-        value = "auto" if chosen is None else f"{chosen:g}"
+        layer, pair_index = self.layer_path, self.pair_index
+        frame_i, frame_j = self.session.pair_frames(pair_index)
+        project = self.session.project
+        shot_wide = project.layer_settings(layer).threshold
+        own_value = (threshold_text(project.threshold_for(layer, frame_i, frame_j))
+                     if self.session.has_own_threshold(pair_index, layer) else FOLLOW_LAYER)
 
         def submit(values: dict[str, str]) -> str | None:
-            text = values["threshold"].strip().rstrip("%").strip().lower()
+            pair_text = values["pair"].strip().lower()
+            follow = pair_text == FOLLOW_LAYER
             try:
-                threshold = None if text in ("", "auto") else float(text)
-                self.apply_or_raise(lambda: self.session.set_threshold(layer, threshold))
-            except ValueError as error:
-                return (describe_error(error) if isinstance(error, InputError)
-                        else f"{values['threshold']!r} is not a number or auto")
-            except OSError as error:
+                new_shot_wide = parse_threshold(values["layer"], "every pair")
+                new_own = None if follow else parse_threshold(pair_text, "this pair")
+                if new_shot_wide != shot_wide:
+                    self.apply_threshold(
+                        lambda: self.session.set_threshold(layer, new_shot_wide), layer,
+                        self.session.pairs_following_layer(layer), raising=True)
+                if pair_text != own_value:
+                    edit: SessionEdit = (
+                        (lambda: self.session.follow_layer_threshold(pair_index, layer))
+                        if follow else
+                        (lambda: self.session.set_pair_threshold(pair_index, layer, new_own)))
+                    self.apply_threshold(edit, layer, [pair_index], raising=True)
+            except (InputError, OSError) as error:
                 return describe_error(error)
             return None
 
         self.app.push_screen(ValueDialog(
-            f"Threshold of {markup_safe(layer)}", [Field("threshold", "percent", value, "auto")],
+            f"Threshold of {markup_safe(layer)}",
+            [Field("pair", f"keys {frame_i} → {frame_j}", own_value, FOLLOW_LAYER),
+             Field("layer", "every pair", threshold_text(shot_wide), "auto")],
             submit,
-            hint="Percent of the layer's largest curve distance, or auto."))
+            hint="Percent of the layer's largest curve distance, or auto. A pair set to "
+                 f"{FOLLOW_LAYER} uses the layer's threshold for every pair."))
 
     def apply_or_raise(self, edit: SessionEdit) -> None:
         """Run a session edit, letting its errors through to the caller (dialogs)."""

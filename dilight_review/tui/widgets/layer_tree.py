@@ -14,6 +14,8 @@ from dilight_review.terminal_text import printable
 
 #: Mark shown after a layer that needs review (doubtful matches or unmatched curves).
 REVIEW_MARK = "!"
+#: Mark shown after the threshold of a layer that has its own threshold in this pair.
+OWN_THRESHOLD_MARK = "pair"
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,8 @@ class LayerSummary:
         threshold: the threshold in use, percent.
         automatic: whether the threshold is the automatic one.
         needs_review: whether something needs a look (the review mark).
+        own_threshold: whether the pair has its own threshold (else the layer's shot-wide
+            one applies).
     """
 
     matched: int
@@ -33,10 +37,12 @@ class LayerSummary:
     threshold: float
     automatic: bool
     needs_review: bool
+    own_threshold: bool = False
 
 
 def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
-    """A tree label: ``arm  4↔ 1∅  35% auto !`` (``…`` while the layer is being matched)."""
+    """A tree label: ``arm  4↔ 1∅  35% auto !``, ``arm  4↔ 1∅  40% pair`` when the pair has
+    its own threshold (``…`` while the layer is being matched)."""
     label = Text(printable(name), style="dim" if hidden else "")
     if hidden:
         label.append(" (hidden)", style="dim italic")
@@ -48,6 +54,8 @@ def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
     threshold = f"{summary.threshold:.3g}%"
     label.append(f"  {threshold} auto" if summary.automatic else f"  {threshold}",
                  style="dim" if summary.automatic else "bold")
+    if summary.own_threshold:
+        label.append(f" {OWN_THRESHOLD_MARK}", style="italic")
     if summary.needs_review:
         label.append(f" {REVIEW_MARK}", style="bold red")
     return label
