@@ -104,7 +104,7 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
             "Layer settings"),
     KeySpec("view.guides", "g", "toggle_guides", "Show or hide guidelines",
             "Preview and playback"),
-    KeySpec("view.key", "k", "toggle_key", "Preview and edit key i or key j",
+    KeySpec("view.key", "i", "toggle_key", "Preview and edit key i or key j",
             "Preview and playback"),
     KeySpec("view.fit", "f", "toggle_fit", "Fit the preview to the layer or the canvas",
             "Preview and playback"),
@@ -143,6 +143,14 @@ PREVIEW_KEYS: tuple[KeySpec, ...] = (
             "Pivot down, large step", "Layer settings"),
 )
 
+#: Bindings of the layer tree and the match table (active when one has focus), as in vim
+#: and less; the arrow keys move too.
+LIST_KEYS: tuple[KeySpec, ...] = (
+    KeySpec("list.down", "j", "cursor_down", "Down a row (layer tree, match table)",
+            "General"),
+    KeySpec("list.up", "k", "cursor_up", "Up a row (layer tree, match table)", "General"),
+)
+
 #: Bindings of the whole application.
 APP_KEYS: tuple[KeySpec, ...] = (
     KeySpec("app.help", "?", "help", "Help: every key", "General", show=True,
@@ -158,7 +166,8 @@ DIALOG_KEYS: tuple[KeySpec, ...] = (
     KeySpec("dialog.close", "escape", "close", "Close without changes", "General"),
 )
 
-ALL_KEYS: tuple[KeySpec, ...] = (*MAIN_KEYS, *PREVIEW_KEYS, *APP_KEYS, *DIALOG_KEYS)
+ALL_KEYS: tuple[KeySpec, ...] = (*MAIN_KEYS, *PREVIEW_KEYS, *LIST_KEYS, *APP_KEYS,
+                                  *DIALOG_KEYS)
 KEY_IDS = frozenset(spec.id for spec in ALL_KEYS)
 
 

@@ -269,7 +269,7 @@ async def test_z_keys_move_the_layer_in_the_edited_key(session: Session) -> None
         assert key_layer_on_disk(session, frame_j, layer)["z"] == drawn + 1
         await press(pilot, "z", "z")
         assert key_layer_on_disk(session, frame_j, layer)["z"] == drawn - 1
-        await press(pilot, "k", "Z")
+        await press(pilot, "i", "Z")
         frame_i = session.scene.keys[session.pair_keys(0)[0]].frame
         assert key_layer_on_disk(session, frame_i, layer)["z"] == (
             session.scene.keys[0].layer(layer).z + 1)
@@ -355,10 +355,10 @@ async def test_view_toggles(session: Session) -> None:
         assert screen.fit_canvas
         scene = session.scene
         assert screen.preview.picture.bounds == (0.0, 0.0, scene.width, scene.height)
-        await press(pilot, "k")
+        await press(pilot, "i")
         assert screen.edit_side == "i"
         assert "as drawn" in str(screen.preview.border_title)
-        await press(pilot, "k", "g", "f")
+        await press(pilot, "i", "g", "f")
         assert (screen.edit_side, screen.show_guides, screen.fit_canvas) == ("j", False, False)
         assert saved(session)["fixes"] == [] and session.history == ()
 
@@ -530,3 +530,25 @@ async def test_edit_that_cannot_be_saved_is_reported(session: Session,
         assert session.project.fixes == ()
         assert any(note.severity == "error" and "No space" in note.message
                    for note in app._notifications)
+
+
+async def test_j_and_k_move_in_the_table_and_the_tree(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        table = screen.match_table
+        assert table.cursor_row == 0
+        await press(pilot, "j", "j")
+        assert table.cursor_row == 2
+        await press(pilot, "k")
+        assert table.cursor_row == 1
+        first_layer = screen.layer_path
+        screen.layer_tree.focus()
+        await press(pilot, "j")
+        assert screen.layer_path != first_layer
+        await press(pilot, "k")
+        assert screen.layer_path == first_layer
+        # i (not k) switches the preview between key i and key j
+        await press(pilot, "i")
+        assert screen.edit_side == "i"

@@ -21,6 +21,7 @@ from textual.widgets.option_list import Option
 
 from dilight_review.terminal_text import markup_safe
 from dilight_review.tui import keymap
+from dilight_review.tui.widgets.text_input import TextInput
 
 #: Returns an error message, or ``None`` when the values were applied.
 SubmitValues = Callable[[dict[str, str]], str | None]
@@ -95,7 +96,7 @@ class ValueDialog(FormDialog[bool]):
             for field in self.fields:
                 with Horizontal(classes="field"):
                     yield Label(field.label, classes="field-label")
-                    yield Input(field.value, placeholder=field.placeholder,
+                    yield TextInput(field.value, placeholder=field.placeholder,
                                 id=f"field-{field.name}")
             if self.hint:
                 yield Static(self.hint, classes="dialog-hint")
@@ -106,7 +107,7 @@ class ValueDialog(FormDialog[bool]):
 
     def values(self) -> dict[str, str]:
         """The text of every input, by field name."""
-        return {field.name: self.query_one(f"#field-{field.name}", Input).value
+        return {field.name: self.query_one(f"#field-{field.name}", TextInput).value
                 for field in self.fields}
 
     def apply(self) -> None:
@@ -138,7 +139,7 @@ class EasingDialog(ModalScreen[bool]):
                              id="easing-presets")
             with Horizontal(classes="field"):
                 yield Label("easing", classes="field-label")
-                yield Input(self.current, placeholder="cubic-bezier(0.4, 0, 0.2, 1)",
+                yield TextInput(self.current, placeholder="cubic-bezier(0.4, 0, 0.2, 1)",
                             id="easing-text")
             yield Static("Enter on a preset applies it; or type a cubic-bezier and press "
                          "Enter.", classes="dialog-hint")

@@ -19,7 +19,7 @@ from dilight_review.tui import keymap
 #: Keys that belong to Textual's own widgets, listed for completeness (they have no id).
 MOVING_AROUND: tuple[tuple[str, str], ...] = (
     ("tab / shift+tab", "Next or previous panel: layers, matches, preview"),
-    ("↑ ↓ pgup pgdn", "Move in the layer tree or the match table"),
+    ("↑ ↓ pgup pgdn", "Move in the layer tree or the match table (or j k)"),
     ("enter", "Match table: choose the partner; layer tree: fold"),
 )
 

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import ClassVar
 
 from rich.text import Text
+from textual.binding import BindingType
 from textual.widgets import Tree
 from textual.widgets.tree import TreeNode
 
 from dilight_review.scene.model import Scene
 from dilight_review.terminal_text import printable
+from dilight_review.tui import keymap
 
 #: Mark shown after a layer that needs review (doubtful matches or unmatched curves).
 REVIEW_MARK = "!"
@@ -63,6 +66,8 @@ def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
 
 class LayerTree(Tree[str]):
     """The layers of a scene; each node's data is the layer's path."""
+
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.LIST_KEYS)
 
     DEFAULT_CSS = """
     LayerTree {

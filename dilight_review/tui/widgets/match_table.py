@@ -5,14 +5,17 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import ClassVar
 
 from rich.text import Text
+from textual.binding import BindingType
 from textual.widgets import DataTable
 from textual.widgets.data_table import CellDoesNotExist
 
 from dilight_review.engine.types import LayerCorrespondence, Match
 from dilight_review.session import DOUBTFUL_CONFIDENCE
 from dilight_review.terminal_text import printable
+from dilight_review.tui import keymap
 
 #: The other side of an unmatched curve.
 NO_PARTNER = "—"
@@ -80,6 +83,8 @@ def rows_of(result: LayerCorrespondence, forbidden: Iterable[tuple[str, str]] = 
 
 class MatchTable(DataTable[Text | str]):
     """Rows of key-i curve, key-j curve, distance, confidence and state."""
+
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.LIST_KEYS)
 
     DEFAULT_CSS = """
     MatchTable {
