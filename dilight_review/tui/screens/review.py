@@ -64,6 +64,8 @@ from dilight_review.tui.widgets.preview import (
 EditSide = Literal["i", "j"]
 #: What the threshold dialog's pair field says when the pair follows the layer's threshold.
 FOLLOW_LAYER = "layer"
+#: Sidebar widths the resize keys keep to (columns), and their step.
+MIN_SIDEBAR_WIDTH, MIN_PREVIEW_WIDTH, SIDEBAR_STEP = 24, 20, 4
 #: Pairs named one by one in a threshold change's notice.
 MAX_LISTED_PAIRS = 4
 #: What the reviewer says while the engine's loops compile on a machine's first run.
@@ -909,6 +911,26 @@ class ReviewScreen(Screen[None]):
     def action_toggle_guides(self) -> None:
         """Show or hide the guidelines in the preview."""
         self.show_guides = not self.show_guides
+
+    def action_toggle_maximise(self) -> None:
+        """Give the preview the whole width, or show the sidebar again."""
+        sidebar = self.query_one("#sidebar")
+        sidebar.display = not sidebar.display
+        if not sidebar.display and self.focused is not self.preview:
+            self.preview.focus()
+
+    def action_resize_sidebar(self, direction: int) -> None:
+        """Make the sidebar (layer tree and match table) narrower or wider by a step."""
+        sidebar = self.query_one("#sidebar")
+        if not sidebar.display:
+            sidebar.display = True
+        widest = max(self.size.width - MIN_PREVIEW_WIDTH, MIN_SIDEBAR_WIDTH)
+        width = sidebar.size.width + direction * SIDEBAR_STEP
+        width = min(max(width, MIN_SIDEBAR_WIDTH), widest)
+        if width == sidebar.size.width:
+            self.app.bell()
+            return
+        sidebar.styles.width = width
 
     def action_toggle_fit(self) -> None:
         """Fit the preview to the layer or to the whole canvas."""

@@ -20,7 +20,7 @@ from dilight_review.tui import keymap
 #: The other side of an unmatched curve.
 NO_PARTNER = "—"
 #: Curve ids get what the table's width leaves them, within these bounds (longer ones are
-#: shortened with an ellipsis).
+#: shortened in the middle, keeping both ends).
 MIN_ID_WIDTH, MAX_ID_WIDTH, DEFAULT_ID_WIDTH = 6, 24, 9
 #: Widths of the number and state columns.
 DISTANCE_WIDTH, CONFIDENCE_WIDTH, STATE_WIDTH = 4, 4, 6
@@ -53,8 +53,16 @@ class MatchRow:
 
 
 def short_id(curve_id: str, width: int) -> str:
-    """A curve id cut to ``width`` characters."""
-    return curve_id if len(curve_id) <= width else curve_id[:width - 1] + "…"
+    """A curve id in at most ``width`` characters: cut in the middle, keeping both ends
+    (``eye_near-left-lid`` → ``eye_ne…ft-lid``), since ids that share a start differ at
+    their end."""
+    if len(curve_id) <= width:
+        return curve_id
+    if width <= 1:
+        return "…"[:width]
+    tail = (width - 1) // 2
+    head = width - 1 - tail
+    return curve_id[:head] + "…" + (curve_id[-tail:] if tail else "")
 
 
 def format_distance(distance: float) -> str:
