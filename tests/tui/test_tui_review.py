@@ -14,6 +14,7 @@ from dilight_review.session import Session
 from dilight_review.tui.app import make_app
 from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
 from dilight_review.tui.screens.picker import UNMATCH_OPTION, PartnerPicker
+from dilight_review.tui.screens.review import DEFAULT_MAX_FPS, MAX_FPS_VARIABLE, playback_fps_cap
 from dilight_review.workspace import open_shot
 
 SIZE = (100, 30)
@@ -379,8 +380,10 @@ async def test_stepping_and_playback(session: Session) -> None:
         assert screen.frame_position == 1
         await press(pilot, "space")
         assert screen.playing
+        assert screen._timer is not None
+        assert screen._timer._interval == 1.0 / min(session.fps, DEFAULT_MAX_FPS)
         start = screen.frame_position
-        await pilot.pause(3.0 / session.fps)
+        await pilot.pause(3.0 / min(session.fps, DEFAULT_MAX_FPS))
         assert screen.frame_position != start
         await press(pilot, "space")
         assert not screen.playing
@@ -552,3 +555,10 @@ async def test_j_and_k_move_in_the_table_and_the_tree(session: Session) -> None:
         # i (not k) switches the preview between key i and key j
         await press(pilot, "i")
         assert screen.edit_side == "i"
+
+
+def test_playback_rate_is_capped_unless_configured() -> None:
+    assert playback_fps_cap({}) == DEFAULT_MAX_FPS == 12.0
+    assert playback_fps_cap({MAX_FPS_VARIABLE: "30"}) == 30.0
+    for bad in ("fast", "0", "-5", "nan", "inf"):
+        assert playback_fps_cap({MAX_FPS_VARIABLE: bad}) == DEFAULT_MAX_FPS

@@ -10,9 +10,11 @@ which saves the project at once.
 
 from __future__ import annotations
 
+import math
+import os
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar, Literal
@@ -64,6 +66,9 @@ from dilight_review.tui.widgets.preview import (
 EditSide = Literal["i", "j"]
 #: What the threshold dialog's pair field says when the pair follows the layer's threshold.
 FOLLOW_LAYER = "layer"
+#: Playback draws at most this many frames a second unless ``$DILIGHT_REVIEW_MAX_FPS`` says
+#: otherwise: each frame repaints the preview, which costs terminal traffic over SSH.
+DEFAULT_MAX_FPS, MAX_FPS_VARIABLE = 12.0, "DILIGHT_REVIEW_MAX_FPS"
 #: Sidebar widths the resize keys keep to (columns), and their step.
 MIN_SIDEBAR_WIDTH, MIN_PREVIEW_WIDTH, SIDEBAR_STEP = 24, 20, 4
 #: Pairs named one by one in a threshold change's notice.
@@ -75,6 +80,18 @@ COMPILE_POLL_SECONDS = 1.0
 #: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
 #: the project.
 SessionEdit = Callable[[], bool]
+
+
+def playback_fps_cap(environ: Mapping[str, str] | None = None) -> float:
+    """The highest rate playback draws at: ``$DILIGHT_REVIEW_MAX_FPS`` when it is a positive
+    number, else ``DEFAULT_MAX_FPS`` (a shot at 24 fps plays every frame, each shown for
+    two ticks' worth of time, at half the terminal traffic)."""
+    environ = os.environ if environ is None else environ
+    try:
+        value = float(environ.get(MAX_FPS_VARIABLE, ""))
+    except ValueError:
+        return DEFAULT_MAX_FPS
+    return value if math.isfinite(value) and value > 0 else DEFAULT_MAX_FPS
 
 
 def threshold_text(value: float | None) -> str:
@@ -965,7 +982,8 @@ class ReviewScreen(Screen[None]):
             self.set_reactive(ReviewScreen.frame_position, 0)
         if self._timer is not None:
             self._timer.stop()
-        self._timer = self.set_interval(1.0 / max(self.session.fps, 1.0), self.advance_frame)
+        rate = min(max(self.session.fps, 1.0), playback_fps_cap())
+        self._timer = self.set_interval(1.0 / rate, self.advance_frame)
         self.playing = True
 
     def stop_playback(self) -> None:
