@@ -48,7 +48,9 @@ from dilight_review.scene.project import (
     UNMATCHED_POLICIES,
     Fix,
     FixKind,
+    LastView,
     Project,
+    ReviewedMatch,
     UnmatchedPolicy,
     save_project,
 )
@@ -461,12 +463,15 @@ class Session:
                 for other, distance, reverse
                 in correspond.candidates(self.scene, found, side, curve_id, limit=limit)]
 
-    def doubtful(self, include_forced: bool = True) -> list[DoubtfulMatch]:
+    def doubtful(self, include_forced: bool = True,
+                 include_reviewed: bool = True) -> list[DoubtfulMatch]:
         """Every match of every layer and pair, lowest confidence first.
 
         Ties keep the shot's order (pair, then layer, then key i's curve order). With
-        ``include_forced`` false, matches a user fixed are left out: they were reviewed.
+        ``include_forced`` false, matches a user fixed are left out; with
+        ``include_reviewed`` false, those a user marked as reviewed.
         """
+        reviewed = self._project.reviewed
         found: list[tuple[float, int, int, int, DoubtfulMatch]] = []
         layer_order = {layer.path: index for index, layer in enumerate(self.scene.layers)}
         for pair_index in range(self.pair_count):
@@ -475,10 +480,86 @@ class Session:
                 for position, match in enumerate(result.matches):
                     if match.source == "forced" and not include_forced:
                         continue
+                    if not include_reviewed and self._reviewed_mark(
+                            pair_index, layer, match.a, match.b) in reviewed:
+                        continue
                     found.append((match.confidence, pair_index, layer_order[layer], position,
                                   DoubtfulMatch(pair_index, layer, match)))
         found.sort(key=lambda entry: entry[:4])
         return [entry[4] for entry in found]
+
+    def _reviewed_mark(self, pair_index: int, layer: str, a: str, b: str) -> ReviewedMatch:
+        frame_i, frame_j = self.pair_frames(pair_index)
+        return ReviewedMatch(layer, frame_i, frame_j, a, b)
+
+    def is_reviewed(self, pair_index: int, layer: str, a: str, b: str) -> bool:
+        """Whether a user marked the match ``a``–``b`` of a layer in a pair as reviewed."""
+        return self._reviewed_mark(pair_index, layer, a, b) in self._project.reviewed
+
+    def set_reviewed(self, pair_index: int, layer: str, a: str, b: str,
+                     reviewed: bool = True) -> bool:
+        """Mark the match ``a``–``b`` as reviewed (accepted as it is), or take the mark off.
+
+        Raises:
+            InputError: when marking a pair that is not a current match of the layer.
+        """
+        self._require_layer(layer)
+        if reviewed and not any(match.a == a and match.b == b for match in
+                                self.layer_correspondence(pair_index, layer).matches):
+            raise InputError("", "match", f"{a} → {b} is not a match of layer {layer} now")
+        mark = self._reviewed_mark(pair_index, layer, a, b)
+        verb = "reviewed" if reviewed else "not reviewed"
+        return self.edit(self._project.with_reviewed([mark], reviewed),
+                         f"{a} → {b} in {layer}: {verb}")
+
+    def accept_above(self, confidence: float) -> int:
+        """Mark as reviewed every automatic match of the shot at ``confidence`` or above
+        (every pair is matched; meant for a worker thread); returns how many were marked.
+
+        Raises:
+            InputError: when ``confidence`` is not a number in [0, 1].
+        """
+        value = float(confidence)
+        if not math.isfinite(value) or not 0.0 <= value <= 1.0:
+            raise InputError("", "confidence", f"{value:g} is not a confidence between 0 "
+                                               "and 1")
+        marks = [self._reviewed_mark(found.pair_index, found.layer, found.match.a,
+                                     found.match.b)
+                 for found in self.doubtful(include_forced=False, include_reviewed=False)
+                 if found.match.confidence >= value]
+        if not marks:
+            return 0
+        noun = "match" if len(marks) == 1 else "matches"
+        self.edit(self._project.with_reviewed(marks),
+                  f"accept {len(marks)} {noun} at confidence {value:g} or above")
+        return len(marks)
+
+    def remember_view(self, pair_index: int, layer: str) -> None:
+        """Save where the reviewer is (a pair and a layer) to reopen there; not an edit (no
+        undo entry).
+
+        Raises:
+            OSError: when the project file cannot be written.
+        """
+        self._require_layer(layer)
+        frame_i, frame_j = self.pair_frames(pair_index)
+        view = LastView(frame_i, frame_j, layer)
+        with self._lock:
+            if self._project.last_view == view:
+                return
+            project = self._project.with_last_view(view)
+            self._save(project)
+            self._project = project
+
+    def last_view(self) -> tuple[int, str] | None:
+        """The pair index and layer the reviewer was on last, when the shot still has them."""
+        view = self._project.last_view
+        if view is None or view.layer not in self._layers:
+            return None
+        for index in range(self.pair_count):
+            if self.pair_frames(index) == (view.from_frame, view.to_frame):
+                return index, view.layer
+        return None
 
     def needs_review(self, result: LayerCorrespondence) -> bool:
         """Whether a layer's correspondence has unmatched curves or doubtful automatic
@@ -576,10 +657,11 @@ class Session:
             if not self._undo:
                 return None
             last = self._undo[-1]
-            self._save(last.before)
+            project = last.before.with_last_view(self._project.last_view)
+            self._save(project)
             self._undo.pop()
             self._redo.append(last)
-            self._project = last.before
+            self._project = project
             return last
 
     def redo(self) -> Edit | None:
@@ -588,10 +670,11 @@ class Session:
             if not self._redo:
                 return None
             last = self._redo[-1]
-            self._save(last.after)
+            project = last.after.with_last_view(self._project.last_view)
+            self._save(project)
             self._redo.pop()
             self._undo.append(last)
-            self._project = last.after
+            self._project = project
             return last
 
     def _save(self, project: Project) -> None:

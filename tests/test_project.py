@@ -14,7 +14,9 @@ from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Scene
 from dilight_review.scene.project import (
     Fix,
     KeyFile,
+    LastView,
     Project,
+    ReviewedMatch,
     check_project,
     project_for_keys,
     project_from_dict,
@@ -34,6 +36,8 @@ def full_project() -> Project:
     project = project.with_fix(Fix("arm", 1, 9, "forbid", "hand", "thumb"))
     project = project.with_pair_threshold("arm", 1, 9, 20.0)
     project = project.with_pair_threshold("leg", 1, 9, None)
+    project = project.with_reviewed([ReviewedMatch("arm", 1, 9, "elbow", "elbow-2")])
+    project = project.with_last_view(LastView(1, 9, "arm"))
     return project.with_keymap({"match.next_doubtful": "N"})
 
 

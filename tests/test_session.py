@@ -335,3 +335,53 @@ def test_match_changes_count_what_appears_and_goes(session: Session) -> None:
     assert [(change.pair_index, change.gone) for change in changes] == [
         (0, matched - remaining), (1, 0)]
     assert changes[1].appeared == 0
+
+
+def test_reviewed_matches_leave_the_doubtful_ones_and_are_saved(session: Session) -> None:
+    layer = top_layer(session)
+    a, b = first_match(session, layer)
+    assert session.set_reviewed(0, layer, a, b)
+    assert session.is_reviewed(0, layer, a, b)
+    frame_i, frame_j = session.pair_frames(0)
+    assert on_disk(session)["reviewed"] == [
+        {"layer": layer, "from_frame": frame_i, "to_frame": frame_j, "a": a, "b": b}]
+    remaining = session.doubtful(include_forced=False, include_reviewed=False)
+    assert all((item.pair_index, item.layer, item.match.a) != (0, layer, a)
+               for item in remaining)
+    assert len(remaining) == len(session.doubtful()) - 1
+    assert session.set_reviewed(0, layer, a, b, reviewed=False)
+    assert not session.is_reviewed(0, layer, a, b)
+    with pytest.raises(InputError, match="not a match"):
+        session.set_reviewed(0, layer, a, "no-such-curve")
+
+
+def test_accept_above_marks_every_confident_automatic_match(session: Session) -> None:
+    everything = session.doubtful(include_forced=False)
+    threshold = sorted(item.match.confidence for item in everything)[len(everything) // 2]
+    confident = [item for item in everything if item.match.confidence >= threshold]
+    assert session.accept_above(threshold) == len(confident)
+    assert all(session.is_reviewed(item.pair_index, item.layer, item.match.a, item.match.b)
+               for item in confident)
+    left = session.doubtful(include_forced=False, include_reviewed=False)
+    assert left and all(item.match.confidence < threshold for item in left)
+    assert session.accept_above(threshold) == 0
+    session.undo()
+    assert not session.project.reviewed
+    with pytest.raises(InputError):
+        session.accept_above(1.5)
+
+
+def test_the_last_view_is_saved_without_an_undo_entry(session: Session) -> None:
+    layer = top_layer(session)
+    assert session.last_view() is None
+    session.set_threshold(layer, 30.0)
+    session.remember_view(1, layer)
+    assert len(session.history) == 1
+    frame_i, frame_j = session.pair_frames(1)
+    assert on_disk(session)["last_view"] == {"from_frame": frame_i, "to_frame": frame_j,
+                                             "layer": layer}
+    session.undo()
+    assert session.last_view() == (1, layer)
+    assert session.project_path is not None
+    reopened = Session.open([session.project_path])
+    assert reopened.last_view() == (1, layer)

@@ -101,6 +101,40 @@ class Fix:
 
 
 @dataclass(frozen=True)
+class ReviewedMatch:
+    """A match a user looked at and accepted as it is, in one layer and one key pair.
+
+    Attributes:
+        layer: the layer's path.
+        from_frame: frame number of the span's first key.
+        to_frame: frame number of the span's second key.
+        a: the curve id in the first key.
+        b: the curve id in the second key.
+    """
+
+    layer: str
+    from_frame: int
+    to_frame: int
+    a: str
+    b: str
+
+
+@dataclass(frozen=True)
+class LastView:
+    """Where the reviewer was when it last moved: a span and a layer, to reopen there.
+
+    Attributes:
+        from_frame: frame number of the span's first key.
+        to_frame: frame number of the span's second key.
+        layer: the layer's path.
+    """
+
+    from_frame: int
+    to_frame: int
+    layer: str
+
+
+@dataclass(frozen=True)
 class Project:
     """Everything a user decided about a shot, apart from the drawings themselves.
 
@@ -116,6 +150,8 @@ class Project:
         pair_thresholds: thresholds of one layer in one span, by ``(layer path, from_frame,
             to_frame)``, overriding the layer's shot-wide threshold there: a percentage, or
             ``None`` for that span's automatic threshold.
+        reviewed: matches a user accepted as they are (they leave the doubtful ones).
+        last_view: where the reviewer was last, or ``None``.
     """
 
     keys: tuple[KeyFile, ...] = ()
@@ -126,6 +162,8 @@ class Project:
     fps: float | None = None
     keymap: Mapping[str, str] = field(default_factory=dict)
     pair_thresholds: Mapping[tuple[str, int, int], float | None] = field(default_factory=dict)
+    reviewed: frozenset[ReviewedMatch] = frozenset()
+    last_view: LastView | None = None
 
     def __post_init__(self) -> None:
         for name in ("layers", "key_layers", "spans", "keymap", "pair_thresholds"):
@@ -182,6 +220,16 @@ class Project:
         thresholds = dict(self.pair_thresholds)
         thresholds.pop((layer, from_frame, to_frame), None)
         return replace(self, pair_thresholds=thresholds)
+
+    def with_reviewed(self, marks: Iterable[ReviewedMatch], reviewed: bool = True) -> Project:
+        """A project with matches marked as reviewed (or the marks taken off)."""
+        changed = set(marks)
+        kept = self.reviewed | changed if reviewed else self.reviewed - changed
+        return replace(self, reviewed=frozenset(kept))
+
+    def with_last_view(self, view: LastView | None) -> Project:
+        """A project that remembers where the reviewer was."""
+        return replace(self, last_view=view)
 
     def with_key_layer_settings(self, frame: int, layer: str, **changes: Any) -> Project:
         """A project whose layer ``layer`` in the key at ``frame`` has overrides changed."""
@@ -268,6 +316,17 @@ def project_to_dict(project: Project) -> dict[str, Any]:
         ],
         "keymap": dict(sorted(project.keymap.items())),
     }
+    if project.reviewed:
+        document["reviewed"] = [
+            {"layer": mark.layer, "from_frame": mark.from_frame, "to_frame": mark.to_frame,
+             "a": mark.a, "b": mark.b}
+            for mark in sorted(project.reviewed,
+                               key=lambda m: (m.layer, m.from_frame, m.to_frame, m.a, m.b))
+        ]
+    if project.last_view is not None:
+        view = project.last_view
+        document["last_view"] = {"from_frame": view.from_frame, "to_frame": view.to_frame,
+                                 "layer": view.layer}
     if project.pair_thresholds:
         document["pair_thresholds"] = [
             {"layer": layer, "from_frame": start, "to_frame": end, "threshold": threshold}
@@ -319,10 +378,18 @@ def project_from_dict(document: Any, source: object = "") -> Project:
             None if entry["threshold"] is None else float(entry["threshold"])
         for entry in document.get("pair_thresholds", [])
     }
+    reviewed = frozenset(
+        ReviewedMatch(entry["layer"], int(entry["from_frame"]), int(entry["to_frame"]),
+                      entry["a"], entry["b"])
+        for entry in document.get("reviewed", [])
+    )
+    view = document.get("last_view")
+    last_view = (LastView(int(view["from_frame"]), int(view["to_frame"]), view["layer"])
+                 if view is not None else None)
     fps = document.get("fps")
     return Project(keys, layers, key_layers, spans, fixes,
                    None if fps is None else float(fps), document.get("keymap", {}),
-                   pair_thresholds)
+                   pair_thresholds, reviewed, last_view)
 
 
 def read_project(path: Path) -> Project:

@@ -42,6 +42,8 @@ NAMES: dict[str, str] = {
     "match.clear": "match: clear the fixes of the selected curve",
     "match.clear-layer": "match: clear every fix of the layer in this span",
     "match.next-doubtful": "match: next doubtful match",
+    "match.reviewed": "match: mark the selected match reviewed, or not",
+    "match.accept-above": "match: accept every match above a confidence…",
     "layer.threshold-up": "layer: threshold up in this pair",
     "layer.threshold-down": "layer: threshold down in this pair",
     "layer.threshold-auto": "layer: automatic threshold in this pair",

@@ -49,6 +49,19 @@ class MatchesChanged(Message):
 
 
 @dataclass
+class MatchesAccepted(Message):
+    """The confident automatic matches of the shot were marked reviewed.
+
+    Attributes:
+        confidence: the lowest confidence accepted.
+        count: how many matches were marked (0: none was left to mark).
+    """
+
+    confidence: float
+    count: int
+
+
+@dataclass
 class WorkFailed(Message):
     """A background computation raised.
 

@@ -562,3 +562,50 @@ def test_playback_rate_is_capped_unless_configured() -> None:
     assert playback_fps_cap({MAX_FPS_VARIABLE: "30"}) == 30.0
     for bad in ("fast", "0", "-5", "nan", "inf"):
         assert playback_fps_cap({MAX_FPS_VARIABLE: bad}) == DEFAULT_MAX_FPS
+
+
+async def test_reopens_at_the_last_pair_and_layer(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        await press(pilot, "right_square_bracket")
+        layer = session.scene.layers[-1].path
+        screen.select_layer(layer)
+        await settle(pilot)
+    assert session.project_path is not None
+    again = make_app([session.project_path], read_user_keymap=False)
+    async with again.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(again)
+        assert (screen.pair_index, screen.layer_path) == (1, layer)
+        assert screen.layer_tree.selected_layer == layer
+
+
+async def test_reviewed_mark_and_accept_above(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        row = screen.match_table.selected
+        assert row is not None and row.a is not None and row.b is not None
+        await press(pilot, "r")
+        assert session.is_reviewed(0, screen.layer_path, row.a, row.b)
+        selected = screen.match_table.selected
+        assert selected is not None and selected.reviewed and selected.a == row.a
+        await press(pilot, "r")
+        assert not session.is_reviewed(0, screen.layer_path, row.a, row.b)
+
+        await press(pilot, "A")
+        assert isinstance(app.screen, ValueDialog)
+        app.screen.query_one("#field-confidence", Input).value = "0.95"
+        await press(pilot, "enter")
+        await settle(pilot)
+        accepted = [item for item in session.doubtful(include_forced=False)
+                    if item.match.confidence >= 0.95]
+        assert accepted and len(saved(session)["reviewed"]) == len(accepted)
+        # n now only visits what was not accepted
+        await press(pilot, "n")
+        selected = screen.match_table.selected
+        assert selected is not None and selected.match is not None
+        assert selected.match.confidence < 0.95 and not selected.reviewed

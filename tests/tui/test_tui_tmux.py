@@ -114,8 +114,8 @@ def test_review_in_a_real_terminal(tmp_path: Path,
     assert "layers" in screen and "matches" in screen and "light table" in screen
 
     session.send("+")
-    wait_for(lambda: any(settings.get("threshold") is not None
-                         for settings in project_file(folder).get("layers", {}).values()),
+    wait_for(lambda: any(entry.get("threshold") is not None
+                         for entry in project_file(folder).get("pair_thresholds", [])),
              STEP_SECONDS, "the threshold in the project file", session)
     wait_for(lambda: "✓ threshold" in session.screen(), STEP_SECONDS,
              "the saved threshold on screen", session)
@@ -130,4 +130,4 @@ def test_review_in_a_real_terminal(tmp_path: Path,
     wait_for(lambda: not session.alive(), STEP_SECONDS, "the reviewer to quit", session)
     document = project_file(folder)
     assert [fix["kind"] for fix in document["fixes"]] == ["forbid"]
-    assert any(settings["threshold"] is not None for settings in document["layers"].values())
+    assert any(entry["threshold"] is not None for entry in document["pair_thresholds"])

@@ -42,6 +42,7 @@ from dilight_review.tui.messages import (
     DoubtfulFound,
     ExportFinished,
     ExportProgressed,
+    MatchesAccepted,
     MatchesChanged,
     PivotNudged,
     ViewComputed,
@@ -69,6 +70,8 @@ FOLLOW_LAYER = "layer"
 #: Playback draws at most this many frames a second unless ``$DILIGHT_REVIEW_MAX_FPS`` says
 #: otherwise: each frame repaints the preview, which costs terminal traffic over SSH.
 DEFAULT_MAX_FPS, MAX_FPS_VARIABLE = 12.0, "DILIGHT_REVIEW_MAX_FPS"
+#: The confidence the accept dialog proposes.
+DEFAULT_ACCEPT_CONFIDENCE = 0.9
 #: Sidebar widths the resize keys keep to (columns), and their step.
 MIN_SIDEBAR_WIDTH, MIN_PREVIEW_WIDTH, SIDEBAR_STEP = 24, 20, 4
 #: Pairs named one by one in a threshold change's notice.
@@ -186,6 +189,7 @@ class ReviewScreen(Screen[None]):
         self.session = session
         self.shot_name = shot_name
         self._compiling = compiling
+        self._view_unsaved = False
         self._compile_started = time.monotonic()
         self.last_edit = ""
         self._requested: tuple[ViewRequest, int] | None = None
@@ -244,6 +248,10 @@ class ReviewScreen(Screen[None]):
                        if any(key.layer(layer.path).curves for key in scene.keys)]
         first = with_curves[0] if with_curves else (scene.layers[0].path if scene.layers
                                                     else "")
+        last = self.session.last_view()
+        if last is not None:
+            self.set_reactive(ReviewScreen.pair_index, last[0])
+            first = last[1]
         self.set_reactive(ReviewScreen.layer_path, first)
         if first:
             self.layer_tree.select_layer(first)
@@ -333,6 +341,7 @@ class ReviewScreen(Screen[None]):
 
     def refresh_view(self) -> None:
         """Show everything from the session's caches; ask a worker for what is missing."""
+        self.remember_view()
         self.show_bar()
         if not self.has_pairs or not self.layer_path:
             self.match_table.show_message((self.session.scene.first_frame,) * 2,
@@ -367,6 +376,18 @@ class ReviewScreen(Screen[None]):
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
 
+    def remember_view(self) -> None:
+        """Save the pair and layer on screen in the project, to reopen there."""
+        if not self.has_pairs or not self.layer_path:
+            return
+        try:
+            self.session.remember_view(self.pair_index, self.layer_path)
+        except OSError as error:
+            if not self._view_unsaved:
+                self._view_unsaved = True
+                self.notify(f"where the review is cannot be saved: {describe_error(error)}",
+                            severity="warning")
+
     def summary(self, result: LayerCorrespondence) -> LayerSummary:
         """What the tree shows for a layer."""
         return LayerSummary(
@@ -400,7 +421,10 @@ class ReviewScreen(Screen[None]):
         fixes = self.session.fixes_of(self.pair_index, self.layer_path)
         forbidden = [(fix.a, fix.b) for fix in fixes if fix.kind == "forbid"]
         order = [curve.id for curve in self.session.layer_curves(key_i, self.layer_path)]
-        rows = rows_of(result, forbidden, order)
+        reviewed = {(match.a, match.b) for match in result.matches
+                    if self.session.is_reviewed(self.pair_index, self.layer_path, match.a,
+                                                match.b)}
+        rows = rows_of(result, forbidden, order, reviewed)
         keep = self._keep_cursor
         if keep is None:
             selected = self.match_table.selected
@@ -710,6 +734,65 @@ class ReviewScreen(Screen[None]):
         self._keep_cursor = ("a", a)
         self.apply(lambda: self.session.lock(self.pair_index, self.layer_path, a, b))
 
+    def action_toggle_reviewed(self) -> None:
+        """Mark the selected automatic match as reviewed (it leaves the doubtful ones), or
+        take the mark off."""
+        row = self.row_or_bell()
+        if row is None:
+            return
+        a, b = row.a, row.b
+        if row.match is None or a is None or b is None:
+            self.notify("only a match can be marked reviewed", severity="warning")
+            return
+        pair_index, layer = self.pair_index, self.layer_path
+        self._keep_cursor = ("a", a)
+        self.apply(lambda: self.session.set_reviewed(pair_index, layer, a, b,
+                                                     not row.reviewed))
+
+    def action_accept_above(self) -> None:
+        """Type a confidence; every automatic match of the shot at or above it is marked
+        reviewed (in the background: every pair is matched)."""
+        if not self.has_pairs:
+            self.app.bell()
+            return
+
+        def submit(values: dict[str, str]) -> str | None:
+            text = values["confidence"].strip()
+            try:
+                confidence = float(text)
+            except ValueError:
+                return f"{text!r} is not a confidence between 0 and 1"
+            if not 0.0 <= confidence <= 1.0:
+                return f"{confidence:g} is not a confidence between 0 and 1"
+            self.accept_matches_above(confidence)
+            return None
+
+        self.app.push_screen(ValueDialog(
+            "Accept the confident matches",
+            [Field("confidence", "confidence", f"{DEFAULT_ACCEPT_CONFIDENCE:g}")], submit,
+            hint="Every automatic match of the shot at this confidence or above is marked "
+                 "reviewed; u undoes it."))
+
+    @work(thread=True, exclusive=True, group="accept", exit_on_error=False)
+    def accept_matches_above(self, confidence: float) -> None:
+        """Match every pair and mark the confident matches (in a worker)."""
+        try:
+            count = self.session.accept_above(confidence)
+        except Exception as error:
+            self.post_message(WorkFailed("accepting matches", describe_error(error)))
+            return
+        self.post_message(MatchesAccepted(confidence, count))
+
+    def on_matches_accepted(self, message: MatchesAccepted) -> None:
+        if not message.count:
+            self.notify(f"no automatic match left at confidence {message.confidence:g} or "
+                        "above")
+            return
+        self.last_edit = self.session.history[-1].description
+        self.notify(self.last_edit, timeout=4)
+        self._remember_cursor()
+        self.after_edit()
+
     def action_clear_curve_fixes(self) -> None:
         """Remove the fixes that name the selected curve(s) in this span."""
         row = self.row_or_bell()
@@ -740,7 +823,7 @@ class ReviewScreen(Screen[None]):
     def find_doubtful(self) -> None:
         """Match every pair (in a worker) and rank the automatic matches."""
         try:
-            found = self.session.doubtful(include_forced=False)
+            found = self.session.doubtful(include_forced=False, include_reviewed=False)
         except Exception as error:
             self.post_message(WorkFailed("finding doubtful matches", describe_error(error)))
             return

@@ -3,7 +3,7 @@ curves."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -35,12 +35,14 @@ class MatchRow:
         b: the curve of key j, or ``None`` for an unmatched curve of key i.
         match: the match, for a matched pair.
         forbidden: for an unmatched curve, the partners a user forbade.
+        reviewed: for a match, whether a user marked it as reviewed.
     """
 
     a: str | None
     b: str | None
     match: Match | None = None
     forbidden: tuple[str, ...] = ()
+    reviewed: bool = False
 
     @property
     def key(self) -> str:
@@ -75,12 +77,14 @@ def format_distance(distance: float) -> str:
 
 
 def rows_of(result: LayerCorrespondence, forbidden: Iterable[tuple[str, str]] = (),
-            order_a: Iterable[str] = ()) -> list[MatchRow]:
+            order_a: Iterable[str] = (),
+            reviewed: Collection[tuple[str, str]] = ()) -> list[MatchRow]:
     """The table's rows: matches and key i's unmatched curves in key i's drawing order, then
-    key j's unmatched curves."""
+    key j's unmatched curves; ``reviewed`` names the ``(a, b)`` matches marked reviewed."""
     forbids = list(forbidden)
     position = {curve_id: index for index, curve_id in enumerate(order_a)}
-    rows = [MatchRow(match.a, match.b, match) for match in result.matches]
+    rows = [MatchRow(match.a, match.b, match, reviewed=(match.a, match.b) in reviewed)
+            for match in result.matches]
     rows += [MatchRow(a, None, forbidden=tuple(b for fa, b in forbids if fa == a))
              for a in result.unmatched_a]
     rows.sort(key=lambda row: position.get(row.a or "", len(position)))
@@ -174,11 +178,14 @@ class MatchTable(DataTable[Text | str]):
             state = Text("forbid" if row.forbidden else "alone", style="red")
             return a, b, "", "", state
         distance = Text(format_distance(match.distance), justify="right")
-        low = match.source == "auto" and match.confidence < DOUBTFUL_CONFIDENCE
+        low = (match.source == "auto" and not row.reviewed
+               and match.confidence < DOUBTFUL_CONFIDENCE)
         confidence = Text(f"{match.confidence:.2f}", justify="right",
                           style="bold yellow" if low else "")
         if match.source == "forced":
             state = Text("fixed", style="bold green")
+        elif row.reviewed:
+            state = Text("ok", style="green")
         else:
             state = Text("auto?" if low else "auto", style="yellow" if low else "dim")
         if match.reversed:
