@@ -1,9 +1,18 @@
 """Figures for the reviewer: launch to the first full screen, and a threshold key press to
-the updated table and preview, measured with Textual's pilot on the largest bundled sample.
+the updated table and preview, measured with Textual's pilot on the largest bundled sample;
+then, through a real pseudo-terminal at 120×36 (``--terminal``), the bytes each action
+writes to the terminal and the time from a key press to a settled screen.
 
 Run from the repository root::
 
     python -m benchmarks.reviewer [--size 160x48] [--presses 10]
+    python -m benchmarks.reviewer --terminal [--terminal-size 120x36] [--presses 10]
+
+In the terminal run, ``dilight review`` runs on a pseudo-terminal; a reader thread stamps
+every chunk the reviewer writes. After a key press the screen is settled once nothing has
+been written for ``SETTLE_SECONDS``; the latency is the time from the key to the last byte
+before that quiet, and the bytes are all the bytes in between. Playback is measured as
+bytes per frame shown over a few seconds; idle as bytes written while nothing is pressed.
 
 "The first full screen" is the moment the layer tree, the match table and the light table
 all show the first pair's correspondence (not "matching…"). A press is timed from the key
@@ -16,9 +25,19 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
+import fcntl
+import itertools
+import os
+import pty
 import shutil
 import statistics
+import struct
+import subprocess
+import sys
 import tempfile
+import termios
+import threading
 import time
 from pathlib import Path
 
@@ -87,12 +106,11 @@ async def measure(sample: str, size: tuple[int, int], presses: int) -> tuple[flo
                 pressed = time.perf_counter()
                 await pilot.press(key)
                 while True:
-                    wanted = session.project.layer_settings(screen.layer_path).threshold
+                    # the cache answers for the current project only: a result is the new one
                     result = session.cached_layer_correspondence(screen.pair_index,
                                                                  screen.layer_path)
                     redrawn = screen.preview.picture is not picture
-                    if (session.project is not before and result is not None
-                            and result.threshold == wanted and redrawn
+                    if (session.project is not before and result is not None and redrawn
                             and full_screen(app)):
                         break
                     await pilot.pause(POLL_SECONDS)
@@ -102,12 +120,183 @@ async def measure(sample: str, size: tuple[int, int], presses: int) -> tuple[flo
         return first_screen, press_times
 
 
+#: A screen is settled when nothing was written for this long (seconds).
+SETTLE_SECONDS = 0.25
+#: Seconds of playback measured, and of idle time watched.
+PLAYBACK_SECONDS, IDLE_SECONDS = 3.0, 3.0
+#: Keys as the terminal sends them.
+KEYS = {"plus": b"+", "minus": b"-", "next_pair": b"]", "previous_pair": b"[",
+        "next_doubtful": b"n", "tab": b"\t", "right": b"\x1b[C", "left": b"\x1b[D",
+        "space": b" ", "escape": b"\x1b", "quit": b"q"}
+
+
+class Terminal:
+    """``dilight review`` on a pseudo-terminal, with every chunk of its output time-stamped."""
+
+    def __init__(self, arguments: list[str], size: tuple[int, int], folder: Path) -> None:
+        width, height = size
+        leader, follower = pty.openpty()
+        fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", height, width, 0, 0))
+        environment = {**os.environ, "TERM": "xterm-256color", "COLUMNS": str(width),
+                       "LINES": str(height)}
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "dilight_review.cli", "review", *arguments], cwd=folder,
+            stdin=follower, stdout=follower, stderr=follower, env=environment,
+            start_new_session=True)
+        os.close(follower)
+        self.leader = leader
+        self.chunks: list[tuple[float, int]] = []
+        self.text = bytearray()
+        self._lock = threading.Lock()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        while True:
+            try:
+                data = os.read(self.leader, 65536)
+            except OSError:
+                return
+            if not data:
+                return
+            with self._lock:
+                self.chunks.append((time.perf_counter(), len(data)))
+                self.text += data[-4096:]
+                del self.text[:-65536]
+
+    def send(self, key: bytes) -> float:
+        """Type a key; returns when it was sent."""
+        sent = time.perf_counter()
+        os.write(self.leader, key)
+        return sent
+
+    def settle(self, since: float, timeout: float = TIMEOUT_SECONDS) -> tuple[float, int]:
+        """Wait for a quiet screen; returns (seconds from ``since`` to the last byte, bytes
+        written since ``since``)."""
+        while True:
+            time.sleep(SETTLE_SECONDS / 5)
+            now = time.perf_counter()
+            with self._lock:
+                after = [(stamp, size) for stamp, size in self.chunks if stamp >= since]
+            last = after[-1][0] if after else since
+            if now - last >= SETTLE_SECONDS and (after or now - since > 1.0):
+                return last - since, sum(size for _, size in after)
+            if now - since > timeout:
+                raise TimeoutError("the screen never settled")
+
+    def written_between(self, start: float, end: float) -> int:
+        """Bytes written between two moments."""
+        with self._lock:
+            return sum(size for stamp, size in self.chunks if start <= stamp < end)
+
+    def saw(self, text: bytes) -> bool:
+        """Whether the recent output holds ``text``."""
+        with self._lock:
+            return text in self.text
+
+    def close(self) -> None:
+        """Quit the reviewer (or kill it)."""
+        with contextlib.suppress(OSError):
+            os.write(self.leader, KEYS["quit"])
+        try:
+            self.process.wait(10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+        os.close(self.leader)
+
+
+def measure_terminal(sample: str, size: tuple[int, int],
+                     presses: int) -> dict[str, list[tuple[float, int]]]:
+    """(latency seconds, bytes) per press of each action, through a real pseudo-terminal;
+    ``"playback frame"`` holds (seconds per frame, bytes per frame) and ``"idle"`` (seconds
+    watched, bytes)."""
+    figures: dict[str, list[tuple[float, int]]] = {}
+    with tempfile.TemporaryDirectory() as folder:
+        names = []
+        for path in sample_key_files(sample):
+            shutil.copy2(path, Path(folder) / path.name)
+            names.append(path.name)
+        terminal = Terminal(names, size, Path(folder))
+        try:
+            started = time.perf_counter()
+            while not (terminal.saw(b"light table") and terminal.saw(b"conf")):
+                time.sleep(0.05)
+                if time.perf_counter() - started > TIMEOUT_SECONDS:
+                    raise TimeoutError("the reviewer never showed its first screen")
+            terminal.settle(started)
+            # notifications from opening the shot time out before anything is measured
+            time.sleep(9.0)
+            terminal.settle(time.perf_counter())
+
+            def timed(name: str, keys: list[str]) -> None:
+                for key in keys:
+                    figures.setdefault(name, []).append(
+                        terminal.settle(terminal.send(KEYS[key])))
+
+            idle_start = time.perf_counter()
+            time.sleep(IDLE_SECONDS)
+            figures["idle"] = [(IDLE_SECONDS,
+                                terminal.written_between(idle_start, time.perf_counter()))]
+            timed("+ / - (threshold)", ["plus" if k % 2 == 0 else "minus"
+                                        for k in range(presses)])
+            timed("] / [ (pair)", ["next_pair" if k % 2 == 0 else "previous_pair"
+                                   for k in range(presses)])
+            timed("n (next doubtful)", ["next_doubtful"] * presses)
+            terminal.settle(terminal.send(KEYS["tab"]))  # the preview takes the arrows
+            timed("pivot nudge", ["right" if k % 2 == 0 else "left" for k in range(presses)])
+            # playback: frames advance on a timer; count the repaints over a few seconds
+            terminal.settle(terminal.send(KEYS["space"]))
+            play_start = time.perf_counter()
+            time.sleep(PLAYBACK_SECONDS)
+            play_end = time.perf_counter()
+            with terminal._lock:
+                stamps = [stamp for stamp, _ in terminal.chunks
+                          if play_start <= stamp < play_end]
+            repaints = 1 + sum(1 for first, second in itertools.pairwise(stamps)
+                               if second - first > 0.02)
+            written = terminal.written_between(play_start, play_end)
+            figures["playback frame"] = [(PLAYBACK_SECONDS / repaints, written // repaints)]
+            terminal.send(KEYS["space"])
+        finally:
+            terminal.close()
+    return figures
+
+
+def print_terminal_figures(sample: str, curves: int, size: tuple[int, int],
+                           presses: int) -> None:
+    """Measure through a pseudo-terminal and print bytes and latency per action."""
+    figures = measure_terminal(sample, size, presses)
+    print(f"sample: {sample} ({curves} curves and guidelines over all keys), "
+          f"pseudo-terminal {size[0]}x{size[1]}")
+    idle_seconds, idle_bytes = figures.pop("idle")[0]
+    print(f"idle: {idle_bytes} bytes in {idle_seconds:.0f} s")
+    seconds, written = figures.pop("playback frame")[0]
+    print(f"playback: {written / 1024:.1f} KB per frame, a frame every "
+          f"{seconds * 1000:.0f} ms ({1 / seconds:.1f} fps)")
+    for name, samples in figures.items():
+        latencies = [latency for latency, _ in samples]
+        sizes = [size for _, size in samples]
+        print(f"{name}: key to settled screen median {statistics.median(latencies) * 1000:.0f}"
+              f" ms, worst {max(latencies) * 1000:.0f} ms; written median "
+              f"{statistics.median(sizes) / 1024:.1f} KB, worst {max(sizes) / 1024:.1f} KB "
+              f"over {len(samples)} presses")
+
+
 def main() -> None:
-    """Print the two figures."""
+    """Print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--size", default="160x48", help="terminal size, WxH")
-    parser.add_argument("--presses", type=int, default=10, help="threshold presses to time")
+    parser.add_argument("--presses", type=int, default=10, help="key presses to time")
+    parser.add_argument("--terminal", action="store_true",
+                        help="measure bytes and latency through a real pseudo-terminal")
+    parser.add_argument("--terminal-size", default="120x36", help="its size, WxH")
     arguments = parser.parse_args()
+    if arguments.terminal:
+        sample, curves = largest_sample()
+        columns, rows = (int(part) for part in arguments.terminal_size.lower().split("x"))
+        print_terminal_figures(sample, curves, (columns, rows), arguments.presses)
+        return
     width, height = (int(part) for part in arguments.size.lower().split("x"))
     sample, curves = largest_sample()
     first_screen, press_times = asyncio.run(measure(sample, (width, height),

@@ -119,6 +119,24 @@ class MatchChange:
 
 
 @dataclass(frozen=True)
+class StrokeHit:
+    """A stroke found by its id, located in the shot.
+
+    Attributes:
+        pair_index: the key pair that shows it (the pair starting at its key; the last key's
+            strokes in the last pair).
+        layer: the layer's path.
+        side: ``"a"`` for a stroke of the pair's key i, ``"b"`` for key j.
+        curve_id: the stroke's id.
+    """
+
+    pair_index: int
+    layer: str
+    side: Side
+    curve_id: str
+
+
+@dataclass(frozen=True)
 class _ThresholdStep:
     """A threshold step that a step the other way undoes: where it was made, which way,
     the pair's own threshold before it (absent: ``has_own`` false) and the project after."""
@@ -560,6 +578,25 @@ class Session:
             if self.pair_frames(index) == (view.from_frame, view.to_frame):
                 return index, view.layer
         return None
+
+    def find_strokes(self, text: str) -> list[StrokeHit]:
+        """The strokes of the shot whose id contains ``text`` (any case), in the shot's
+        order: pair, layer, key i's strokes then the last key's."""
+        wanted = text.strip().casefold()
+        if not wanted:
+            return []
+        hits = []
+        for pair_index in range(self.pair_count):
+            key_i, key_j = self.pair_keys(pair_index)
+            sides: list[tuple[Side, int]] = [("a", key_i)]
+            if pair_index == self.pair_count - 1:
+                sides.append(("b", key_j))
+            for layer in self.scene.layers:
+                for side, key_index in sides:
+                    hits += [StrokeHit(pair_index, layer.path, side, curve.id)
+                             for curve in self.layer_curves(key_index, layer.path)
+                             if wanted in curve.id.casefold()]
+        return hits
 
     def needs_review(self, result: LayerCorrespondence) -> bool:
         """Whether a layer's correspondence has unmatched curves or doubtful automatic

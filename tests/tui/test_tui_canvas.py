@@ -7,11 +7,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dilight_review.tui.widgets.canvas import (
+    INK_COLOURS,
+    INK_COLOURS_16,
     BrailleRaster,
     Ink,
     Picture,
     Stroke,
     Viewport,
+    ink_colours,
     rasterise,
     sample_curves,
 )
@@ -65,3 +68,30 @@ def test_a_picture_draws_its_strokes_and_pivot() -> None:
     inks = set(np.unique(raster.dots).tolist())
     assert inks == {0, int(Ink.KEY_J), int(Ink.PIVOT)}
     assert viewport.units_per_dot > 0
+
+
+def test_kinds_of_stroke_differ_without_colour() -> None:
+    line = np.array([[0.0, 4.0], [20.0, 4.0], [40.0, 4.0], [60.0, 4.0]])
+
+    def dots(ink: Ink) -> np.ndarray:
+        raster = BrailleRaster(32, 3)
+        raster.draw_curves([line], ink)
+        return raster.dots > 0
+
+    solid, warped = dots(Ink.KEY_J), dots(Ink.KEY_I)
+    alone, selected_i = dots(Ink.UNMATCHED), dots(Ink.SELECTED_I)
+    # warped key i is dashed: gaps along a line key j draws solid
+    assert warped.sum() < solid.sum() and (warped & ~solid).sum() == 0
+    # alone and selected are heavy (two dots thick), alone dashed too
+    selected = dots(Ink.SELECTED)
+    assert selected.sum() > solid.sum() and (solid & ~selected).sum() == 0
+    assert (alone & ~selected).sum() == 0 and alone.sum() < selected.sum()
+    # the selected pair's key-i stroke is heavy and dashed, unlike its key-j stroke
+    assert (selected_i != selected).any() and (selected_i != alone).any()
+
+
+def test_sixteen_colour_terminals_keep_every_ink_distinct() -> None:
+    for colours in (ink_colours("standard"), ink_colours("truecolor")):
+        assert len(set(colours.values())) == len(colours)
+    assert ink_colours("standard") == INK_COLOURS_16
+    assert ink_colours("256") == INK_COLOURS

@@ -609,3 +609,35 @@ async def test_reviewed_mark_and_accept_above(session: Session) -> None:
         selected = screen.match_table.selected
         assert selected is not None and selected.match is not None
         assert selected.match.confidence < 0.95 and not selected.reviewed
+
+
+async def test_slash_finds_strokes_across_the_shot(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        target = next(layer.path for layer in session.scene.layers
+                      if layer.path != screen.layer_path
+                      and session.layer_curves(1, layer.path))
+        wanted = session.layer_curves(1, target)[-1].id
+        hits = session.find_strokes(wanted.upper())
+        assert hits and all(wanted.casefold() in hit.curve_id.casefold() for hit in hits)
+        await press(pilot, "slash")
+        assert isinstance(app.screen, ValueDialog)
+        app.screen.query_one("#field-id", Input).value = wanted.upper()
+        await press(pilot, "enter")
+        await settle(pilot)
+        first = hits[0]
+        assert (screen.pair_index, screen.layer_path) == (first.pair_index, first.layer)
+        selected = screen.match_table.selected
+        assert selected is not None and selected.names(first.side, first.curve_id)
+        if len(hits) > 1:
+            await press(pilot, "slash", "enter")
+            await settle(pilot)
+            assert (screen.pair_index, screen.layer_path) == (hits[1].pair_index,
+                                                              hits[1].layer)
+        await press(pilot, "slash")
+        app.screen.query_one("#field-id", Input).value = "no-stroke-has-this-id"
+        await press(pilot, "enter")
+        assert isinstance(app.screen, ValueDialog)
+        assert "no stroke id contains" in str(app.screen.query_one("#dialog-error").render())

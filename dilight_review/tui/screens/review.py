@@ -35,7 +35,7 @@ from dilight_review.engine.types import LayerCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export.sequence import ExportKind, ExportOptions, export_sequence
 from dilight_review.scene.project import Project
-from dilight_review.session import DoubtfulMatch, MatchChange, Session, Side
+from dilight_review.session import DoubtfulMatch, MatchChange, Session, Side, StrokeHit
 from dilight_review.terminal_text import markup_safe, printable
 from dilight_review.tui import keymap
 from dilight_review.tui.messages import (
@@ -51,7 +51,7 @@ from dilight_review.tui.messages import (
 from dilight_review.tui.screens.dialogs import EasingDialog, Field, ValueDialog
 from dilight_review.tui.screens.export import ExportDialog
 from dilight_review.tui.screens.picker import PartnerPicker, PickerChoice
-from dilight_review.tui.widgets.canvas import INK_COLOURS, Ink, Picture
+from dilight_review.tui.widgets.canvas import INK_LEGEND, Ink, Picture, ink_colours
 from dilight_review.tui.widgets.key_bar import KeyBar
 from dilight_review.tui.widgets.layer_tree import LayerSummary, LayerTree
 from dilight_review.tui.widgets.match_table import MatchRow, MatchTable, rows_of
@@ -190,6 +190,7 @@ class ReviewScreen(Screen[None]):
         self.shot_name = shot_name
         self._compiling = compiling
         self._view_unsaved = False
+        self._last_search = ""
         self._compile_started = time.monotonic()
         self.last_edit = ""
         self._requested: tuple[ViewRequest, int] | None = None
@@ -503,12 +504,14 @@ class ReviewScreen(Screen[None]):
             entries = [(Ink.KEY_I, f"key {frame_i}"), (Ink.SELECTED, "selected")]
         else:
             entries = [(Ink.KEY_J, f"key {frame_j}"), (Ink.KEY_I, f"key {frame_i} warped"),
-                       (Ink.SELECTED, "selected"), (Ink.UNMATCHED, "alone")]
+                       (Ink.SELECTED, f"selected in {frame_j}"),
+                       (Ink.SELECTED_I, f"in {frame_i}"), (Ink.UNMATCHED, "alone")]
+        colours = ink_colours(self.app.console.color_system)
         for ink, label in entries:
-            legend.append("━ ", style=INK_COLOURS[ink])
+            legend.append(f"{INK_LEGEND[ink]} ", style=colours[ink])
             legend.append(f"{label}  ")
         if self.frame_position is None:
-            legend.append("+ ", style=INK_COLOURS[Ink.PIVOT])
+            legend.append(f"{INK_LEGEND[Ink.PIVOT]} ", style=colours[Ink.PIVOT])
             legend.append("pivot")
         self.query_one("#legend", Static).update(legend)
         info = Text()
@@ -733,6 +736,54 @@ class ReviewScreen(Screen[None]):
             return
         self._keep_cursor = ("a", a)
         self.apply(lambda: self.session.lock(self.pair_index, self.layer_path, a, b))
+
+    def action_search(self) -> None:
+        """Find a stroke by id across the shot; the same text again goes to the next one."""
+        if not self.has_pairs:
+            self.app.bell()
+            return
+
+        def submit(values: dict[str, str]) -> str | None:
+            text = values["id"].strip()
+            hits = self.session.find_strokes(text)
+            if not hits:
+                return f"no stroke id contains {text!r}" if text else "type part of an id"
+            here = (self.pair_index, self.layer_path)
+            selected = self.match_table.selected
+            start = 0
+            if text.casefold() == self._last_search.casefold() and selected is not None:
+                # the next hit after the one on screen
+                for index, hit in enumerate(hits):
+                    if (hit.pair_index, hit.layer) == here and selected.names(hit.side,
+                                                                               hit.curve_id):
+                        start = index + 1
+                        break
+            self._last_search = text
+            index = start % len(hits)
+            self.show_stroke(hits[index])
+            frame_i, frame_j = self.session.pair_frames(hits[index].pair_index)
+            self.notify(f"{hits[index].curve_id} in {hits[index].layer}, keys {frame_i} → "
+                        f"{frame_j} ({index + 1} of {len(hits)}; / and enter for the next)",
+                        timeout=4)
+            return None
+
+        self.app.push_screen(ValueDialog(
+            "Find a stroke", [Field("id", "id contains", self._last_search)], submit,
+            hint="Part of a stroke id, any case; the whole shot is searched."))
+
+    def show_stroke(self, hit: StrokeHit) -> None:
+        """Show a stroke's pair and layer with the cursor on its row."""
+        self._keep_cursor = (hit.side, hit.curve_id)
+        if hit.pair_index != self.pair_index:
+            self.set_reactive(ReviewScreen.pair_index, hit.pair_index)
+            self.stop_playback()
+            self.set_reactive(ReviewScreen.frame_position, None)
+        if hit.layer != self.layer_path:
+            self.set_reactive(ReviewScreen.layer_path, hit.layer)
+            self.layer_tree.select_layer(hit.layer)
+        self._failure = None
+        self.refresh_view()
+        self.match_table.focus()
 
     def action_toggle_reviewed(self) -> None:
         """Mark the selected automatic match as reviewed (it leaves the doubtful ones), or

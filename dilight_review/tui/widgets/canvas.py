@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 from rich.segment import Segment
 from rich.style import Style
-from textual.geometry import Size
+from textual.geometry import Region, Size
 from textual.reactive import reactive
 from textual.strip import Strip
 from textual.widget import Widget
@@ -58,20 +58,51 @@ class Ink(IntEnum):
     KEY_I = 3
     KEY_J = 4
     UNMATCHED = 5
-    SELECTED = 6
-    PIVOT = 7
+    SELECTED_I = 6
+    SELECTED = 7
+    PIVOT = 8
 
 
-#: Colour of each ink (hex, independent of the theme so that both drawings stay distinct).
+#: Colour of each ink, from the Okabe–Ito palette (told apart with the common colour
+#: vision deficiencies), independent of the theme so that both drawings stay distinct.
 INK_COLOURS: dict[Ink, str] = {
     Ink.GUIDE: "#6b7785",
     Ink.OTHER: "#8a8f98",
-    Ink.KEY_I: "#ff9f43",
-    Ink.KEY_J: "#48dbfb",
-    Ink.UNMATCHED: "#ff6b6b",
-    Ink.SELECTED: "#fff35c",
-    Ink.PIVOT: "#1dd1a1",
+    Ink.KEY_I: "#e69f00",
+    Ink.KEY_J: "#56b4e9",
+    Ink.UNMATCHED: "#d55e00",
+    Ink.SELECTED_I: "#cc79a7",
+    Ink.SELECTED: "#f0e442",
+    Ink.PIVOT: "#009e73",
 }
+#: The same inks on a 16-colour terminal, each a different colour (left to Rich, the
+#: truecolour ones above would fold warped and alone into one red).
+INK_COLOURS_16: dict[Ink, str] = {
+    Ink.GUIDE: "bright_black",
+    Ink.OTHER: "white",
+    Ink.KEY_I: "yellow",
+    Ink.KEY_J: "bright_cyan",
+    Ink.UNMATCHED: "bright_red",
+    Ink.SELECTED_I: "bright_magenta",
+    Ink.SELECTED: "bright_white",
+    Ink.PIVOT: "bright_green",
+}
+#: Cues that do not depend on colour (with ``NO_COLOR`` every ink is one grey): dashes as
+#: (samples drawn, samples skipped) along a stroke, and heavy inks drawn two dots thick.
+INK_DASHES: dict[Ink, tuple[int, int]] = {Ink.KEY_I: (4, 3), Ink.SELECTED_I: (6, 2),
+                                          Ink.UNMATCHED: (2, 2), Ink.GUIDE: (1, 2)}
+HEAVY_INKS = frozenset({Ink.UNMATCHED, Ink.SELECTED, Ink.SELECTED_I})
+#: How the legend draws each ink: the line it makes in the preview.
+INK_LEGEND: dict[Ink, str] = {
+    Ink.GUIDE: "┈┈", Ink.OTHER: "──", Ink.KEY_I: "╌╌", Ink.KEY_J: "──",
+    Ink.UNMATCHED: "╍╍", Ink.SELECTED_I: "┅┅", Ink.SELECTED: "━━", Ink.PIVOT: "+",
+}
+
+
+def ink_colours(color_system: str | None) -> dict[Ink, str]:
+    """The ink colours for a terminal's colour system (Rich's name: ``"standard"`` is 16
+    colours)."""
+    return INK_COLOURS_16 if color_system in ("standard", "windows") else INK_COLOURS
 
 
 @dataclass(frozen=True)
@@ -195,9 +226,18 @@ class BrailleRaster:
         np.maximum.at(self.dots, (y, x), np.uint8(ink))
 
     def draw_curves(self, curves: Sequence[FloatArray], ink: Ink) -> None:
-        """Draw piecewise cubic curves given in dot coordinates."""
+        """Draw piecewise cubic curves given in dot coordinates, dashed or heavy as the ink
+        says (``INK_DASHES``, ``HEAVY_INKS``)."""
         limit = 4.0 * (self.dots_wide + self.dots_high) + 8.0
-        self.plot(sample_curves(curves, limit=limit), ink)
+        samples = sample_curves(curves, limit=limit)
+        dashes = INK_DASHES.get(ink)
+        if dashes is not None:
+            drawn, skipped = dashes
+            samples = samples[np.arange(len(samples)) % (drawn + skipped) < drawn]
+        self.plot(samples, ink)
+        if ink in HEAVY_INKS:
+            self.plot(samples + np.array([1.0, 0.0]), ink)
+            self.plot(samples + np.array([0.0, 1.0]), ink)
 
     def draw_cross(self, centre: tuple[float, float], ink: Ink, arm: int = 3) -> None:
         """A small ``+`` mark of ``arm`` dots each way around a dot-coordinate point."""
@@ -301,8 +341,21 @@ class BrailleCanvas(Widget):
         self.viewport: Viewport | None = None
 
     def watch_picture(self) -> None:
+        previous = self._strips
         self._drawn_for = None
-        self.refresh()
+        size = self.content_size
+        if not previous or not size.width or not size.height:
+            self.refresh()
+            return
+        # repaint only the lines that changed: over SSH a whole preview is tens of KB
+        self._rebuild()
+        changed = [y for y, strip in enumerate(self._strips)
+                   if y >= len(previous) or list(strip) != list(previous[y])]
+        if len(self._strips) != len(previous):
+            self.refresh()
+            return
+        for y in changed:
+            self.refresh(Region(0, y, size.width, 1))
 
     def _rebuild(self) -> None:
         size = self.content_size
@@ -317,7 +370,8 @@ class BrailleCanvas(Widget):
             self._strips = self._message_strips(self.picture.message, width, height, base)
             return
         raster, self.viewport = rasterise(self.picture, width, height)
-        styles = {ink: base + Style(color=colour) for ink, colour in INK_COLOURS.items()}
+        colours = ink_colours(self.app.console.color_system)
+        styles = {ink: base + Style(color=colour) for ink, colour in colours.items()}
         styles[Ink.EMPTY] = base
         strips = []
         for runs in raster.lines():

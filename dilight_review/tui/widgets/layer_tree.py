@@ -79,6 +79,7 @@ class LayerTree(Tree[str]):
         super().__init__("layers", id=id)
         self.scene = scene
         self.nodes_by_path: dict[str, TreeNode[str]] = {}
+        self._summaries: dict[str, LayerSummary | None] = {}
         self._add_layers()
         self.show_root = False
         self.guide_depth = 2
@@ -92,10 +93,15 @@ class LayerTree(Tree[str]):
             self.nodes_by_path[layer.path] = node
 
     def show_summaries(self, summaries: Mapping[str, LayerSummary | None]) -> None:
-        """Relabel every layer from its summary (``None``: still being matched)."""
+        """Relabel every layer from its summary (``None``: still being matched); labels that
+        did not change are left alone (no repaint)."""
         for layer in self.scene.layers:
+            summary = summaries.get(layer.path)
+            if layer.path in self._summaries and self._summaries[layer.path] == summary:
+                continue
+            self._summaries[layer.path] = summary
             node = self.nodes_by_path[layer.path]
-            node.set_label(layer_label(layer.name, layer.hidden, summaries.get(layer.path)))
+            node.set_label(layer_label(layer.name, layer.hidden, summary))
 
     def select_layer(self, path: str) -> None:
         """Move the cursor to a layer."""

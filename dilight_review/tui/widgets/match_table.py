@@ -137,7 +137,16 @@ class MatchTable(DataTable[Text | str]):
         """Show rows, keeping the cursor on the curve ``keep = (side, id)`` when it is
         still there."""
         previous_row = self.cursor_row
-        self._shown = (frames, rows)
+        if self._shown == (frames, rows) and self._id_width == self.id_width():
+            # the same rows: only the cursor may move (no repaint of the whole table)
+            if keep is not None:
+                side, curve_id = keep
+                for index, row in enumerate(rows):
+                    if row.names(side, curve_id) and index != previous_row:
+                        self.move_cursor(row=index, animate=False)
+                        break
+            return
+        self._shown = (frames, list(rows))
         self._id_width = self.id_width()
         self._columns_for(frames, rows)
         self.rows_by_key = {}

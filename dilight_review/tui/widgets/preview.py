@@ -66,7 +66,7 @@ def light_table_picture(
     alone_a, alone_b = set(unmatched_a), set(unmatched_b)
     strokes = [Stroke(curve.points, Ink.GUIDE) for curve in (*key_j_guides, *warped_i_guides)]
     for curve in warped_i_curves:
-        ink = (Ink.SELECTED if curve.id == selected_a else
+        ink = (Ink.SELECTED_I if curve.id == selected_a else
                Ink.UNMATCHED if curve.id in alone_a else Ink.KEY_I)
         strokes.append(Stroke(curve.points, ink))
     for curve in key_j_curves:
