@@ -375,7 +375,8 @@ async def test_stepping_and_playback(session: Session) -> None:
         assert screen.frame_position == 2
         frames = session.cached_span_frames(0)
         assert frames is not None
-        assert f"frame {frames[2].number}" in str(screen.preview.border_title)
+        assert f"frame {frames[2].number} (3/{len(frames)})" in str(
+            screen.query_one("#view-info", Static).render())
         await press(pilot, "comma")
         assert screen.frame_position == 1
         await press(pilot, "space")

@@ -27,6 +27,7 @@ from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
 from textual.screen import Screen
 from textual.timer import Timer
+from textual.widget import Widget
 from textual.widgets import DataTable, Label, ProgressBar, Static, Tree
 from textual.worker import Worker, WorkerState, get_current_worker
 
@@ -191,6 +192,7 @@ class ReviewScreen(Screen[None]):
         self._compiling = compiling
         self._view_unsaved = False
         self._last_search = ""
+        self._border_texts: dict[tuple[str, bool], str] = {}
         self._compile_started = time.monotonic()
         self.last_edit = ""
         self._requested: tuple[ViewRequest, int] | None = None
@@ -357,8 +359,8 @@ class ReviewScreen(Screen[None]):
             if self._failure is None and self._showing == shown:
                 # an edit of what is on screen: keep it until the worker has the new result
                 # (no flash of "matching…" for a re-solve that takes milliseconds)
-                self.match_table.border_title = (f"matches · {markup_safe(self.layer_path)} · "
-                                                 "updating…")
+                self.set_border_title(self.match_table, f"matches · "
+                                      f"{markup_safe(self.layer_path)} · updating…")
                 self.request_view()
                 return
             self._showing = None
@@ -376,6 +378,18 @@ class ReviewScreen(Screen[None]):
                                         for path, result in pair.layers.items()})
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
+
+    def set_border_title(self, widget: Widget, title: str, subtitle: bool = False) -> None:
+        """Set a panel's border title (or subtitle) when it changes: setting one repaints
+        the whole panel."""
+        key = (widget.id or "", subtitle)
+        if self._border_texts.get(key) == title:
+            return
+        self._border_texts[key] = title
+        if subtitle:
+            widget.border_subtitle = title
+        else:
+            widget.border_title = title
 
     def remember_view(self) -> None:
         """Save the pair and layer on screen in the project, to reopen there."""
@@ -433,7 +447,7 @@ class ReviewScreen(Screen[None]):
                 keep = ("a", selected.a) if selected.a is not None else ("b", selected.b or "")
         self.match_table.show_rows(self.session.pair_frames(self.pair_index), rows, keep)
         self._keep_cursor = None
-        self.match_table.border_title = f"matches · {markup_safe(self.layer_path)}"
+        self.set_border_title(self.match_table, f"matches · {markup_safe(self.layer_path)}")
 
     def show_preview(self) -> None:
         """Draw the light table, key i, or the current frame of the span."""
@@ -453,9 +467,11 @@ class ReviewScreen(Screen[None]):
             bounds = canvas if self.fit_canvas else span_bounds(frames, self.layer_path, canvas)
             preview.picture = frame_picture(frames[position], self.layer_path,
                                             show_guides=self.show_guides, bounds=bounds)
-            preview.border_title = (f"frame {frames[position].number} "
-                                    f"({position + 1}/{len(frames)})")
-            self.show_info(frames[position].alpha)
+            # the frame number goes under the preview: a changing border title would
+            # repaint the whole panel on every frame of the playback
+            self.set_border_title(preview, "playback")
+            self.show_info(frames[position].alpha,
+                           f"frame {frames[position].number} ({position + 1}/{len(frames)})")
             return
         selected = self.match_table.selected
         key_i, key_j = self.session.pair_keys(self.pair_index)
@@ -466,7 +482,7 @@ class ReviewScreen(Screen[None]):
                 self.session.layer_guides(key_i, self.layer_path) if self.show_guides else (),
                 selected=selected.a if selected else None, pivot=pivot, canvas=canvas,
                 fit_canvas=self.fit_canvas)
-            preview.border_title = f"key {scene.keys[key_i].frame} as drawn"
+            self.set_border_title(preview, f"key {scene.keys[key_i].frame} as drawn")
             self.show_info()
             return
         warped = self.session.cached_warped_curves(self.pair_index, self.layer_path)
@@ -487,10 +503,10 @@ class ReviewScreen(Screen[None]):
             selected_b=selected.b if selected else None,
             unmatched_a=result.unmatched_a, unmatched_b=result.unmatched_b,
             pivot=pivot, canvas=canvas, fit_canvas=self.fit_canvas)
-        preview.border_title = "light table"
+        self.set_border_title(preview, "light table")
         self.show_info()
 
-    def show_info(self, alpha: float | None = None) -> None:
+    def show_info(self, alpha: float | None = None, frame: str = "") -> None:
         """The legend and the settings line under the preview."""
         legend = Text()
         if not self.has_pairs:
@@ -517,7 +533,7 @@ class ReviewScreen(Screen[None]):
         info = Text()
         if alpha is not None:
             info.append("▶ " if self.playing else "❚❚ ", style="bold")
-            info.append(f"α {alpha:.2f}  ")
+            info.append(f"{frame}  α {alpha:.2f}  " if frame else f"α {alpha:.2f}  ")
         pivot = self.session.resolved_pivot(self.current_key, self.layer_path)
         z = self.session.resolved_z(self.current_key, self.layer_path)
         key_frame = self.session.scene.keys[self.current_key].frame
@@ -527,7 +543,7 @@ class ReviewScreen(Screen[None]):
         self.query_one("#view-info", Static).update(info)
         flags = [name for name, on in (("guides", self.show_guides),
                                        ("canvas", self.fit_canvas)) if on]
-        self.preview.border_subtitle = " · ".join(flags)
+        self.set_border_title(self.preview, " · ".join(flags), subtitle=True)
 
     # Background work -----------------------------------------------------------------------
 

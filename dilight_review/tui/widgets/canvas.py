@@ -331,7 +331,9 @@ class BrailleCanvas(Widget):
     }
     """
 
-    picture: reactive[Picture] = reactive(Picture, layout=False, always_update=True)
+    # repainted by ``watch_picture``, line by line
+    picture: reactive[Picture] = reactive(Picture, layout=False, repaint=False,
+                                          always_update=True)
 
     def __init__(self, *, name: str | None = None, id: str | None = None,
                  classes: str | None = None) -> None:
