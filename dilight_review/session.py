@@ -137,6 +137,21 @@ class StrokeHit:
 
 
 @dataclass(frozen=True)
+class FixState:
+    """A fix of the project and whether it still fits the drawing.
+
+    Attributes:
+        fix: the fix.
+        pair_index: the key pair of its span, or ``None`` when the shot has no such span.
+        problem: why it no longer fits (a curve or the span is gone), or ``""``.
+    """
+
+    fix: Fix
+    pair_index: int | None
+    problem: str
+
+
+@dataclass(frozen=True)
 class _ThresholdStep:
     """A threshold step that a step the other way undoes: where it was made, which way,
     the pair's own threshold before it (absent: ``has_own`` false) and the project after."""
@@ -578,6 +593,29 @@ class Session:
             if self.pair_frames(index) == (view.from_frame, view.to_frame):
                 return index, view.layer
         return None
+
+    def fix_states(self) -> list[FixState]:
+        """Every fix of the project, oldest first, each with what keeps it from fitting the
+        drawing now (a key, a layer or a curve that is gone)."""
+        spans = {self.pair_frames(index): index for index in range(self.pair_count)}
+        states = []
+        for fix in self._project.fixes:
+            pair_index = spans.get((fix.from_frame, fix.to_frame))
+            problem = ""
+            if pair_index is None:
+                problem = f"keys {fix.from_frame} → {fix.to_frame} are no longer a pair"
+            elif fix.layer not in self._layers:
+                problem = f"layer {fix.layer} is gone"
+            else:
+                key_i, key_j = self.pair_keys(pair_index)
+                ids_a = {curve.id for curve in self.layer_curves(key_i, fix.layer)}
+                ids_b = {curve.id for curve in self.layer_curves(key_j, fix.layer)}
+                gone = [name for name, ids in ((fix.a, ids_a), (fix.b, ids_b))
+                        if name not in ids]
+                if gone:
+                    problem = f"no curve {' or '.join(gone)} in the drawing"
+            states.append(FixState(fix, pair_index, problem))
+        return states
 
     def find_strokes(self, text: str) -> list[StrokeHit]:
         """The strokes of the shot whose id contains ``text`` (any case), in the shot's

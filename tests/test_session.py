@@ -14,6 +14,7 @@ import pytest
 
 from dilight_review.engine import correspond
 from dilight_review.errors import InputError
+from dilight_review.scene.project import Fix
 from dilight_review.session import Session, next_threshold
 from dilight_review.workspace import open_shot, sample_key_files
 
@@ -385,3 +386,18 @@ def test_the_last_view_is_saved_without_an_undo_entry(session: Session) -> None:
     assert session.project_path is not None
     reopened = Session.open([session.project_path])
     assert reopened.last_view() == (1, layer)
+
+
+def test_fixes_that_no_longer_fit_the_drawing_are_flagged(session: Session) -> None:
+    layer = top_layer(session)
+    a, b = first_match(session, layer)
+    session.forbid(0, layer, a, b)
+    frame_i, frame_j = session.pair_frames(0)
+    session.edit(session.project.with_fix(Fix(layer, frame_i, frame_j, "force", "erased", b)),
+                 "a fix whose curve was erased from the drawing")
+    session.edit(session.project.with_fix(Fix(layer, frame_i, 999, "force", a, b)),
+                 "a fix of a span the shot no longer has")
+    states = session.fix_states()
+    assert [(state.pair_index, bool(state.problem)) for state in states] == [
+        (0, False), (0, True), (None, True)]
+    assert "erased" in states[1].problem and "999" in states[2].problem

@@ -42,6 +42,7 @@ NAMES: dict[str, str] = {
     "match.clear": "match: clear the fixes of the selected curve",
     "match.clear-layer": "match: clear every fix of the layer in this span",
     "match.next-doubtful": "match: next doubtful match",
+    "match.fixes": "match: list every fix, the stale ones flagged…",
     "match.search": "match: find a stroke by id…",
     "match.reviewed": "match: mark the selected match reviewed, or not",
     "match.accept-above": "match: accept every match above a confidence…",

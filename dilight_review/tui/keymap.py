@@ -86,6 +86,8 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
             "Matches"),
     KeySpec("match.clear-layer", "C", "clear_layer_fixes",
             "Clear every fix of the layer in the span", "Matches"),
+    KeySpec("match.fixes", "F", "list_fixes", "List every fix, the stale ones flagged…",
+            "Matches"),
     KeySpec("match.search", "slash", "search", "Find a stroke by id…", "Matches",
             key_display="/"),
     KeySpec("match.reviewed", "r", "toggle_reviewed", "Mark the match reviewed (or not)",

@@ -10,9 +10,11 @@ from textual.widgets import Input, OptionList, Static
 from textual.widgets._toast import Toast
 from tui_helpers import press, review_screen, saved, settle
 
+from dilight_review.scene.project import Fix
 from dilight_review.session import Session
 from dilight_review.tui.app import make_app
 from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
+from dilight_review.tui.screens.fixes import STALE_MARK, FixesScreen
 from dilight_review.tui.screens.picker import UNMATCH_OPTION, PartnerPicker
 from dilight_review.tui.screens.review import DEFAULT_MAX_FPS, MAX_FPS_VARIABLE, playback_fps_cap
 from dilight_review.workspace import open_shot
@@ -642,3 +644,29 @@ async def test_slash_finds_strokes_across_the_shot(session: Session) -> None:
         await press(pilot, "enter")
         assert isinstance(app.screen, ValueDialog)
         assert "no stroke id contains" in str(app.screen.query_one("#dialog-error").render())
+
+
+async def test_fix_list_flags_stale_fixes_and_goes_to_one(session: Session) -> None:
+    layer = session.scene.layers[-1].path
+    curves_i = session.layer_curves(session.pair_keys(1)[0], layer)
+    curves_j = session.layer_curves(session.pair_keys(1)[1], layer)
+    session.force(1, layer, curves_i[0].id, curves_j[-1].id)
+    frame_i, frame_j = session.pair_frames(0)
+    session.edit(session.project.with_fix(Fix(layer, frame_i, frame_j, "forbid", "erased",
+                                               curves_j[0].id)), "stale")
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        await press(pilot, "F")
+        fixes = app.screen
+        assert isinstance(fixes, FixesScreen)
+        options = fixes.query_one(OptionList)
+        prompts = [str(options.get_option_at_index(k).prompt) for k in range(2)]
+        assert not prompts[0].startswith(STALE_MARK) and prompts[1].startswith(STALE_MARK)
+        assert "erased" in prompts[1]
+        await press(pilot, "enter")
+        assert not isinstance(app.screen, FixesScreen)
+        assert (screen.pair_index, screen.layer_path) == (1, layer)
+        selected = screen.match_table.selected
+        assert selected is not None and selected.a == curves_i[0].id

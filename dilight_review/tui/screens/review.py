@@ -36,7 +36,14 @@ from dilight_review.engine.types import LayerCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export.sequence import ExportKind, ExportOptions, export_sequence
 from dilight_review.scene.project import Project
-from dilight_review.session import DoubtfulMatch, MatchChange, Session, Side, StrokeHit
+from dilight_review.session import (
+    DoubtfulMatch,
+    FixState,
+    MatchChange,
+    Session,
+    Side,
+    StrokeHit,
+)
 from dilight_review.terminal_text import markup_safe, printable
 from dilight_review.tui import keymap
 from dilight_review.tui.messages import (
@@ -51,6 +58,7 @@ from dilight_review.tui.messages import (
 )
 from dilight_review.tui.screens.dialogs import EasingDialog, Field, ValueDialog
 from dilight_review.tui.screens.export import ExportDialog
+from dilight_review.tui.screens.fixes import FixesScreen
 from dilight_review.tui.screens.picker import PartnerPicker, PickerChoice
 from dilight_review.tui.widgets.canvas import INK_LEGEND, Ink, Picture, ink_colours
 from dilight_review.tui.widgets.key_bar import KeyBar
@@ -800,6 +808,17 @@ class ReviewScreen(Screen[None]):
         self._failure = None
         self.refresh_view()
         self.match_table.focus()
+
+    def action_list_fixes(self) -> None:
+        """List every fix of the shot, flagging those that no longer fit the drawing."""
+        def chosen(state: FixState | None) -> None:
+            if state is None or state.pair_index is None:
+                return
+            fix = state.fix
+            if fix.layer in {layer.path for layer in self.session.scene.layers}:
+                self.show_stroke(StrokeHit(state.pair_index, fix.layer, "a", fix.a))
+
+        self.app.push_screen(FixesScreen(self.session.fix_states()), chosen)
 
     def action_toggle_reviewed(self) -> None:
         """Mark the selected automatic match as reviewed (it leaves the doubtful ones), or
