@@ -31,7 +31,7 @@ import math
 import threading
 from collections import OrderedDict
 from collections.abc import Hashable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -50,7 +50,9 @@ from dilight_review.scene.project import (
     UNMATCHED_POLICIES,
     Fix,
     FixKind,
+    LastView,
     Project,
+    ReviewedMatch,
     UnmatchedPolicy,
     save_project,
 )
@@ -104,6 +106,67 @@ class DoubtfulMatch:
 
 
 @dataclass(frozen=True)
+class MatchChange:
+    """What a settings change did to one layer's matches in one key pair.
+
+    Attributes:
+        pair_index: index of the key pair in ``Scene.pairs``.
+        appeared: matches the new settings make that the old ones did not.
+        gone: matches of the old settings the new ones no longer make.
+    """
+
+    pair_index: int
+    appeared: int
+    gone: int
+
+
+@dataclass(frozen=True)
+class StrokeHit:
+    """A stroke found by its id, located in the shot.
+
+    Attributes:
+        pair_index: the key pair that shows it (the pair starting at its key; the last key's
+            strokes in the last pair).
+        layer: the layer's path.
+        side: ``"a"`` for a stroke of the pair's key i, ``"b"`` for key j.
+        curve_id: the stroke's id.
+    """
+
+    pair_index: int
+    layer: str
+    side: Side
+    curve_id: str
+
+
+@dataclass(frozen=True)
+class FixState:
+    """A fix of the project and whether it still fits the drawing.
+
+    Attributes:
+        fix: the fix.
+        pair_index: the key pair of its span, or ``None`` when the shot has no such span.
+        problem: why it no longer fits (a curve or the span is gone), or ``""``.
+    """
+
+    fix: Fix
+    pair_index: int | None
+    problem: str
+
+
+@dataclass(frozen=True)
+class _ThresholdStep:
+    """A threshold step that a step the other way undoes: where it was made, which way,
+    the pair's own threshold before it (absent: ``has_own`` false) and the project after."""
+
+    pair_index: int
+    layer: str
+    direction: int
+    has_own: bool
+    own: float | None
+    after: Project
+
+
+@dataclass(frozen=True)
 class Candidate:
     """A possible partner of a curve.
 
@@ -130,6 +193,21 @@ def next_threshold(current: float, up: bool) -> float:
     else:
         target = (math.ceil(current / step - 1e-9) - 1) * step
     return round(min(max(target, THRESHOLD_STEP_MIN), THRESHOLD_MAX), 3)
+
+
+def _checked_threshold(value: float | None) -> float | None:
+    """A threshold in percent rounded to 1/1000 (``None`` stays ``None``).
+
+    Raises:
+        InputError: when it is not a number in [``THRESHOLD_MIN``, ``THRESHOLD_MAX``].
+    """
+    if value is None:
+        return None
+    value = float(value)
+    if not math.isfinite(value) or not THRESHOLD_MIN <= value <= THRESHOLD_MAX:
+        raise InputError("", "threshold", f"{value:g} is not a percentage between "
+                                          f"{THRESHOLD_MIN:g} and {THRESHOLD_MAX:g}")
+    return round(value, 3)
 
 
 def checked_pivot(pivot: tuple[float, float] | None) -> tuple[float, float] | None:
@@ -207,6 +285,7 @@ class Session:
         self._correspondences = _BoundedCache(CACHE_DEPTH)
         self._warped = _BoundedCache(CACHE_DEPTH)
         self._frames = _BoundedCache(CACHE_DEPTH)
+        self._threshold_steps: list[_ThresholdStep] = []
 
     @classmethod
     def open(cls, paths: Sequence[Path], *, create_project: bool = False) -> Session:
@@ -286,7 +365,7 @@ class Session:
         parent = self._layers[layer].parent if layer in self._layers else None
         parent_fingerprint = (self._layer_fingerprint(project, pair_index, parent)
                               if parent is not None else None)
-        return (project.layer_settings(layer).threshold, fixes, parent_fingerprint)
+        return (project.threshold_for(layer, frame_i, frame_j), fixes, parent_fingerprint)
 
     def _frames_fingerprint(self, project: Project, pair_index: int) -> Hashable:
         frame_i, frame_j = self.pair_frames(pair_index)
@@ -325,7 +404,8 @@ class Session:
         prepared = self._prepared_layer(pair_index, layer, project)
         frame_i, frame_j = self.pair_frames(pair_index)
         with self._solve_lock:
-            result = correspond.solve_layer(prepared, project.layer_settings(layer).threshold,
+            result = correspond.solve_layer(prepared,
+                                            project.threshold_for(layer, frame_i, frame_j),
                                             project.fixes_for(layer, frame_i, frame_j))
         with self._lock:
             self._correspondences.put((pair_index, layer), fingerprint, result)
@@ -423,12 +503,15 @@ class Session:
                 for other, distance, reverse
                 in correspond.candidates(prepared, side, curve_id, limit=limit)]
 
-    def doubtful(self, include_forced: bool = True) -> list[DoubtfulMatch]:
+    def doubtful(self, include_forced: bool = True,
+                 include_reviewed: bool = True) -> list[DoubtfulMatch]:
         """Every match of every layer and pair, lowest confidence first.
 
         Ties keep the shot's order (pair, then layer, then key i's curve order). With
-        ``include_forced`` false, matches a user fixed are left out: they were reviewed.
+        ``include_forced`` false, matches a user fixed are left out; with
+        ``include_reviewed`` false, those a user marked as reviewed.
         """
+        reviewed = self._project.reviewed
         found: list[tuple[float, int, int, int, DoubtfulMatch]] = []
         layer_order = {layer.path: index for index, layer in enumerate(self.scene.layers)}
         for pair_index in range(self.pair_count):
@@ -437,10 +520,128 @@ class Session:
                 for position, match in enumerate(result.matches):
                     if match.source == "forced" and not include_forced:
                         continue
+                    if not include_reviewed and self._reviewed_mark(
+                            pair_index, layer, match.a, match.b) in reviewed:
+                        continue
                     found.append((match.confidence, pair_index, layer_order[layer], position,
                                   DoubtfulMatch(pair_index, layer, match)))
         found.sort(key=lambda entry: entry[:4])
         return [entry[4] for entry in found]
+
+    def _reviewed_mark(self, pair_index: int, layer: str, a: str, b: str) -> ReviewedMatch:
+        frame_i, frame_j = self.pair_frames(pair_index)
+        return ReviewedMatch(layer, frame_i, frame_j, a, b)
+
+    def is_reviewed(self, pair_index: int, layer: str, a: str, b: str) -> bool:
+        """Whether a user marked the match ``a``–``b`` of a layer in a pair as reviewed."""
+        return self._reviewed_mark(pair_index, layer, a, b) in self._project.reviewed
+
+    def set_reviewed(self, pair_index: int, layer: str, a: str, b: str,
+                     reviewed: bool = True) -> bool:
+        """Mark the match ``a``–``b`` as reviewed (accepted as it is), or take the mark off.
+
+        Raises:
+            InputError: when marking a pair that is not a current match of the layer.
+        """
+        self._require_layer(layer)
+        if reviewed and not any(match.a == a and match.b == b for match in
+                                self.layer_correspondence(pair_index, layer).matches):
+            raise InputError("", "match", f"{a} → {b} is not a match of layer {layer} now")
+        mark = self._reviewed_mark(pair_index, layer, a, b)
+        verb = "reviewed" if reviewed else "not reviewed"
+        return self.edit(self._project.with_reviewed([mark], reviewed),
+                         f"{a} → {b} in {layer}: {verb}")
+
+    def accept_above(self, confidence: float) -> int:
+        """Mark as reviewed every automatic match of the shot at ``confidence`` or above
+        (every pair is matched; meant for a worker thread); returns how many were marked.
+
+        Raises:
+            InputError: when ``confidence`` is not a number in [0, 1].
+        """
+        value = float(confidence)
+        if not math.isfinite(value) or not 0.0 <= value <= 1.0:
+            raise InputError("", "confidence", f"{value:g} is not a confidence between 0 "
+                                               "and 1")
+        marks = [self._reviewed_mark(found.pair_index, found.layer, found.match.a,
+                                     found.match.b)
+                 for found in self.doubtful(include_forced=False, include_reviewed=False)
+                 if found.match.confidence >= value]
+        if not marks:
+            return 0
+        noun = "match" if len(marks) == 1 else "matches"
+        self.edit(self._project.with_reviewed(marks),
+                  f"accept {len(marks)} {noun} at confidence {value:g} or above")
+        return len(marks)
+
+    def remember_view(self, pair_index: int, layer: str) -> None:
+        """Save where the reviewer is (a pair and a layer) to reopen there; not an edit (no
+        undo entry).
+
+        Raises:
+            OSError: when the project file cannot be written.
+        """
+        self._require_layer(layer)
+        frame_i, frame_j = self.pair_frames(pair_index)
+        view = LastView(frame_i, frame_j, layer)
+        with self._lock:
+            if self._project.last_view == view:
+                return
+            project = self._project.with_last_view(view)
+            self._save(project)
+            self._project = project
+
+    def last_view(self) -> tuple[int, str] | None:
+        """The pair index and layer the reviewer was on last, when the shot still has them."""
+        view = self._project.last_view
+        if view is None or view.layer not in self._layers:
+            return None
+        for index in range(self.pair_count):
+            if self.pair_frames(index) == (view.from_frame, view.to_frame):
+                return index, view.layer
+        return None
+
+    def fix_states(self) -> list[FixState]:
+        """Every fix of the project, oldest first, each with what keeps it from fitting the
+        drawing now (a key, a layer or a curve that is gone)."""
+        spans = {self.pair_frames(index): index for index in range(self.pair_count)}
+        states = []
+        for fix in self._project.fixes:
+            pair_index = spans.get((fix.from_frame, fix.to_frame))
+            problem = ""
+            if pair_index is None:
+                problem = f"keys {fix.from_frame} → {fix.to_frame} are no longer a pair"
+            elif fix.layer not in self._layers:
+                problem = f"layer {fix.layer} is gone"
+            else:
+                key_i, key_j = self.pair_keys(pair_index)
+                ids_a = {curve.id for curve in self.layer_curves(key_i, fix.layer)}
+                ids_b = {curve.id for curve in self.layer_curves(key_j, fix.layer)}
+                gone = [name for name, ids in ((fix.a, ids_a), (fix.b, ids_b))
+                        if name not in ids]
+                if gone:
+                    problem = f"no curve {' or '.join(gone)} in the drawing"
+            states.append(FixState(fix, pair_index, problem))
+        return states
+
+    def find_strokes(self, text: str) -> list[StrokeHit]:
+        """The strokes of the shot whose id contains ``text`` (any case), in the shot's
+        order: pair, layer, key i's strokes then the last key's."""
+        wanted = text.strip().casefold()
+        if not wanted:
+            return []
+        hits = []
+        for pair_index in range(self.pair_count):
+            key_i, key_j = self.pair_keys(pair_index)
+            sides: list[tuple[Side, int]] = [("a", key_i)]
+            if pair_index == self.pair_count - 1:
+                sides.append(("b", key_j))
+            for layer in self.scene.layers:
+                for side, key_index in sides:
+                    hits += [StrokeHit(pair_index, layer.path, side, curve.id)
+                             for curve in self.layer_curves(key_index, layer.path)
+                             if wanted in curve.id.casefold()]
+        return hits
 
     def needs_review(self, result: LayerCorrespondence) -> bool:
         """Whether a layer's correspondence has unmatched curves or doubtful automatic
@@ -538,10 +739,11 @@ class Session:
             if not self._undo:
                 return None
             last = self._undo[-1]
-            self._save(last.before)
+            project = last.before.with_last_view(self._project.last_view)
+            self._save(project)
             self._undo.pop()
             self._redo.append(last)
-            self._project = last.before
+            self._project = project
             return last
 
     def redo(self) -> Edit | None:
@@ -550,10 +752,11 @@ class Session:
             if not self._redo:
                 return None
             last = self._redo[-1]
-            self._save(last.after)
+            project = last.after.with_last_view(self._project.last_view)
+            self._save(project)
             self._redo.pop()
             self._undo.append(last)
-            self._project = last.after
+            self._project = project
             return last
 
     def _save(self, project: Project) -> None:
@@ -573,38 +776,121 @@ class Session:
         return self.scene.keys[key_index].frame
 
     def effective_threshold(self, pair_index: int, layer: str) -> float:
-        """The threshold a layer uses in a pair: the user's, else the automatic one."""
-        chosen = self._project.layer_settings(layer).threshold
+        """The threshold a layer uses in a pair: the pair's own or the layer's shot-wide one,
+        else the pair's automatic one."""
+        chosen = self._project.threshold_for(layer, *self.pair_frames(pair_index))
         if chosen is not None:
             return chosen
         return self.layer_correspondence(pair_index, layer).threshold
 
+    def has_own_threshold(self, pair_index: int, layer: str) -> bool:
+        """Whether a layer has its own threshold in a pair (else it follows the layer's
+        shot-wide one)."""
+        frame_i, frame_j = self.pair_frames(pair_index)
+        return (layer, frame_i, frame_j) in self._project.pair_thresholds
+
+    def pairs_following_layer(self, layer: str) -> list[int]:
+        """The key pairs where a layer follows its shot-wide threshold."""
+        return [index for index in range(self.pair_count)
+                if not self.has_own_threshold(index, layer)]
+
     def set_threshold(self, layer: str, value: float | None) -> bool:
-        """Set a layer's matching threshold in percent (``None``: automatic).
+        """Set a layer's shot-wide matching threshold in percent (``None``: automatic), used
+        by every key pair without a threshold of its own.
 
         Raises:
             InputError: when the value is not a number in [0, 100].
         """
         self._require_layer(layer)
-        if value is not None:
-            value = float(value)
-            if not math.isfinite(value) or not THRESHOLD_MIN <= value <= THRESHOLD_MAX:
-                raise InputError("", "threshold", f"{value:g} is not a percentage between "
-                                                  f"{THRESHOLD_MIN:g} and {THRESHOLD_MAX:g}")
-            value = round(value, 3)
-        description = (f"threshold of {layer}: automatic" if value is None
-                       else f"threshold of {layer}: {value:g}%")
+        value = _checked_threshold(value)
+        shown = "automatic" if value is None else f"{value:g}%"
+        following = len(self.pairs_following_layer(layer))
+        where = ("every pair" if following == self.pair_count
+                 else f"{following} of {self.pair_count} pairs")
         return self.edit(self._project.with_layer_settings(layer, threshold=value),
-                         description)
+                         f"threshold of {layer} in {where}: {shown}")
+
+    def set_pair_threshold(self, pair_index: int, layer: str, value: float | None) -> bool:
+        """Set a layer's threshold in one key pair (``None``: the pair's automatic threshold).
+        A value equal to the layer's shot-wide one makes the pair follow it again.
+
+        Raises:
+            InputError: when the value is not a number in [0, 100].
+        """
+        self._require_layer(layer)
+        value = _checked_threshold(value)
+        frame_i, frame_j = self.pair_frames(pair_index)
+        shown = "automatic" if value is None else f"{value:g}%"
+        if value == self._project.layer_settings(layer).threshold:
+            project = self._project.without_pair_threshold(layer, frame_i, frame_j)
+        else:
+            project = self._project.with_pair_threshold(layer, frame_i, frame_j, value)
+        return self.edit(project, f"threshold of {layer} in keys {frame_i} → {frame_j}: "
+                                  f"{shown}")
+
+    def follow_layer_threshold(self, pair_index: int, layer: str) -> bool:
+        """Drop a layer's own threshold in one key pair: it follows the shot-wide one."""
+        self._require_layer(layer)
+        frame_i, frame_j = self.pair_frames(pair_index)
+        return self.edit(self._project.without_pair_threshold(layer, frame_i, frame_j),
+                         f"threshold of {layer} in keys {frame_i} → {frame_j}: the layer's")
 
     def step_threshold(self, pair_index: int, layer: str, steps: int) -> bool:
-        """Move a layer's threshold by ``steps`` steps (up when positive), from the automatic
-        value when none is set, snapping to the step grid (``THRESHOLD_STEPS``), within
-        [``THRESHOLD_STEP_MIN``, 100]."""
+        """Move a layer's threshold in one key pair by ``steps`` steps (up when positive),
+        from the value in use (automatic when none is set), snapping to the step grid
+        (``THRESHOLD_STEPS``), within [``THRESHOLD_STEP_MIN``, 100].
+
+        A step the other way straight after a step (no other edit between) returns to the
+        threshold before that step, automatic or the layer's included, not to the grid.
+        """
+        if steps == 0:
+            return False
+        direction = 1 if steps > 0 else -1
+        frame_i, frame_j = self.pair_frames(pair_index)
+        trail = self._threshold_steps
+        if trail and trail[-1].after is not self._project:
+            trail.clear()
+        if (trail and trail[-1].pair_index == pair_index and trail[-1].layer == layer
+                and trail[-1].direction == -direction):
+            last = trail.pop()
+            project = (self._project.with_pair_threshold(layer, frame_i, frame_j, last.own)
+                       if last.has_own
+                       else self._project.without_pair_threshold(layer, frame_i, frame_j))
+            value = project.threshold_for(layer, frame_i, frame_j)
+            shown = "automatic" if value is None else f"{value:g}%"
+            changed = self.edit(project, f"threshold of {layer} in keys {frame_i} → "
+                                         f"{frame_j}: back to {shown}")
+            if trail:
+                # the step before it can be undone in turn, from the project now current
+                trail[-1] = replace(trail[-1], after=self._project)
+            if abs(steps) > 1:
+                return self.step_threshold(pair_index, layer, steps - direction) or changed
+            return changed
+        key = (layer, frame_i, frame_j)
+        has_own = key in self._project.pair_thresholds
+        own = self._project.pair_thresholds.get(key)
         value = self.effective_threshold(pair_index, layer)
         for _ in range(abs(steps)):
             value = next_threshold(value, up=steps > 0)
-        return self.set_threshold(layer, value)
+        changed = self.edit(self._project.with_pair_threshold(layer, frame_i, frame_j, value),
+                            f"threshold of {layer} in keys {frame_i} → {frame_j}: {value:g}%")
+        if changed:
+            trail.append(_ThresholdStep(pair_index, layer, direction, has_own, own,
+                                        self._project))
+        return changed
+
+    def match_changes(self, before: Project, after: Project, layer: str,
+                      pair_indices: Iterable[int]) -> list[MatchChange]:
+        """How a layer's matches differ between two projects in the given key pairs
+        (computed when needed; meant for a worker thread)."""
+        changes = []
+        for pair_index in pair_indices:
+            old = {(match.a, match.b)
+                   for match in self.layer_correspondence(pair_index, layer, before).matches}
+            new = {(match.a, match.b)
+                   for match in self.layer_correspondence(pair_index, layer, after).matches}
+            changes.append(MatchChange(pair_index, len(new - old), len(old - new)))
+        return changes
 
     def _fix(self, pair_index: int, layer: str, kind: FixKind, a: str, b: str) -> Fix:
         self._require_layer(layer)

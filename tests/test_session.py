@@ -14,6 +14,7 @@ import pytest
 
 from dilight_review.engine import correspond
 from dilight_review.errors import InputError
+from dilight_review.scene.project import Fix
 from dilight_review.session import Session, next_threshold
 from dilight_review.workspace import open_shot, sample_key_files
 
@@ -51,6 +52,7 @@ def top_layer(session: Session) -> str:
 EDITS: dict[str, Callable[[Session], bool]] = {
     "threshold": lambda s: s.set_threshold(top_layer(s), 30.0),
     "threshold step": lambda s: s.step_threshold(0, top_layer(s), -1),
+    "pair threshold": lambda s: s.set_pair_threshold(1, top_layer(s), 20.0),
     "force": lambda s: s.force(0, top_layer(s), *first_match(s, top_layer(s))),
     "forbid": lambda s: s.forbid(0, top_layer(s), *first_match(s, top_layer(s))),
     "lock": lambda s: s.lock(0, top_layer(s), *first_match(s, top_layer(s))),
@@ -273,3 +275,129 @@ def test_threshold_steps() -> None:
     assert next_threshold(1.0, up=False) == 0.9
     assert next_threshold(0.1, up=False) == 0.1
     assert next_threshold(100.0, up=True) == 100.0
+
+
+def test_a_pair_threshold_changes_that_pair_only(session: Session) -> None:
+    layer = top_layer(session)
+    automatic = [session.layer_correspondence(index, layer).threshold
+                 for index in range(session.pair_count)]
+    assert session.set_pair_threshold(0, layer, 12.5)
+    assert session.layer_correspondence(0, layer).threshold == 12.5
+    assert [session.layer_correspondence(index, layer).threshold
+            for index in range(1, session.pair_count)] == automatic[1:]
+    saved_thresholds = on_disk(session)["pair_thresholds"]
+    frame_i, frame_j = session.pair_frames(0)
+    assert saved_thresholds == [{"layer": layer, "from_frame": frame_i, "to_frame": frame_j,
+                                 "threshold": 12.5}]
+    # the shot-wide threshold reaches every pair without its own
+    assert session.set_threshold(layer, 44.0)
+    assert session.pairs_following_layer(layer) == list(range(1, session.pair_count))
+    assert session.layer_correspondence(0, layer).threshold == 12.5
+    assert all(session.layer_correspondence(index, layer).threshold == 44.0
+               for index in range(1, session.pair_count))
+    # automatic in one pair, whatever the layer says
+    assert session.set_pair_threshold(1, layer, None)
+    assert session.layer_correspondence(1, layer).threshold == automatic[1]
+    assert session.follow_layer_threshold(1, layer)
+    assert session.layer_correspondence(1, layer).threshold == 44.0
+
+
+def test_a_step_back_returns_to_the_threshold_before(session: Session) -> None:
+    layer = top_layer(session)
+    automatic = session.layer_correspondence(0, layer).threshold
+    assert session.step_threshold(0, layer, 1)
+    raised = session.effective_threshold(0, layer)
+    assert raised > automatic and raised == next_threshold(automatic, up=True)
+    assert session.step_threshold(0, layer, 1)
+    assert session.step_threshold(0, layer, -1)
+    assert session.effective_threshold(0, layer) == raised
+    assert session.step_threshold(0, layer, -1)
+    assert not session.has_own_threshold(0, layer)
+    assert session.layer_correspondence(0, layer).threshold == automatic
+    # once the way back is used up, steps follow the grid again
+    assert session.step_threshold(0, layer, -1)
+    assert session.effective_threshold(0, layer) == next_threshold(automatic, up=False)
+    # another edit in between starts afresh
+    session.set_threshold(layer, 50.0)
+    assert session.step_threshold(0, layer, 1)
+    assert session.effective_threshold(0, layer) == next_threshold(
+        next_threshold(automatic, up=False), up=True)
+
+
+def test_match_changes_count_what_appears_and_goes(session: Session) -> None:
+    layer = top_layer(session)
+    before = session.project
+    matched = len(session.layer_correspondence(0, layer).matches)
+    assert session.set_pair_threshold(0, layer, 0.1)
+    after = session.project
+    remaining = len(session.layer_correspondence(0, layer).matches)
+    assert remaining < matched
+    changes = session.match_changes(before, after, layer, [0, 1])
+    assert [(change.pair_index, change.gone) for change in changes] == [
+        (0, matched - remaining), (1, 0)]
+    assert changes[1].appeared == 0
+
+
+def test_reviewed_matches_leave_the_doubtful_ones_and_are_saved(session: Session) -> None:
+    layer = top_layer(session)
+    a, b = first_match(session, layer)
+    assert session.set_reviewed(0, layer, a, b)
+    assert session.is_reviewed(0, layer, a, b)
+    frame_i, frame_j = session.pair_frames(0)
+    assert on_disk(session)["reviewed"] == [
+        {"layer": layer, "from_frame": frame_i, "to_frame": frame_j, "a": a, "b": b}]
+    remaining = session.doubtful(include_forced=False, include_reviewed=False)
+    assert all((item.pair_index, item.layer, item.match.a) != (0, layer, a)
+               for item in remaining)
+    assert len(remaining) == len(session.doubtful()) - 1
+    assert session.set_reviewed(0, layer, a, b, reviewed=False)
+    assert not session.is_reviewed(0, layer, a, b)
+    with pytest.raises(InputError, match="not a match"):
+        session.set_reviewed(0, layer, a, "no-such-curve")
+
+
+def test_accept_above_marks_every_confident_automatic_match(session: Session) -> None:
+    everything = session.doubtful(include_forced=False)
+    threshold = sorted(item.match.confidence for item in everything)[len(everything) // 2]
+    confident = [item for item in everything if item.match.confidence >= threshold]
+    assert session.accept_above(threshold) == len(confident)
+    assert all(session.is_reviewed(item.pair_index, item.layer, item.match.a, item.match.b)
+               for item in confident)
+    left = session.doubtful(include_forced=False, include_reviewed=False)
+    assert left and all(item.match.confidence < threshold for item in left)
+    assert session.accept_above(threshold) == 0
+    session.undo()
+    assert not session.project.reviewed
+    with pytest.raises(InputError):
+        session.accept_above(1.5)
+
+
+def test_the_last_view_is_saved_without_an_undo_entry(session: Session) -> None:
+    layer = top_layer(session)
+    assert session.last_view() is None
+    session.set_threshold(layer, 30.0)
+    session.remember_view(1, layer)
+    assert len(session.history) == 1
+    frame_i, frame_j = session.pair_frames(1)
+    assert on_disk(session)["last_view"] == {"from_frame": frame_i, "to_frame": frame_j,
+                                             "layer": layer}
+    session.undo()
+    assert session.last_view() == (1, layer)
+    assert session.project_path is not None
+    reopened = Session.open([session.project_path])
+    assert reopened.last_view() == (1, layer)
+
+
+def test_fixes_that_no_longer_fit_the_drawing_are_flagged(session: Session) -> None:
+    layer = top_layer(session)
+    a, b = first_match(session, layer)
+    session.forbid(0, layer, a, b)
+    frame_i, frame_j = session.pair_frames(0)
+    session.edit(session.project.with_fix(Fix(layer, frame_i, frame_j, "force", "erased", b)),
+                 "a fix whose curve was erased from the drawing")
+    session.edit(session.project.with_fix(Fix(layer, frame_i, 999, "force", a, b)),
+                 "a fix of a span the shot no longer has")
+    states = session.fix_states()
+    assert [(state.pair_index, bool(state.problem)) for state in states] == [
+        (0, False), (0, True), (None, True)]
+    assert "erased" in states[1].problem and "999" in states[2].problem

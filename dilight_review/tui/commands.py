@@ -10,7 +10,9 @@ from functools import partial
 from typing import Any
 
 from textual.command import DiscoveryHit, Hit, Hits, Provider
+from textual.content import Content
 
+from dilight_review.terminal_text import markup_safe, printable
 from dilight_review.tui import keymap
 
 
@@ -40,10 +42,14 @@ NAMES: dict[str, str] = {
     "match.clear": "match: clear the fixes of the selected curve",
     "match.clear-layer": "match: clear every fix of the layer in this span",
     "match.next-doubtful": "match: next doubtful match",
-    "layer.threshold-up": "layer: threshold up",
-    "layer.threshold-down": "layer: threshold down",
-    "layer.threshold-auto": "layer: automatic threshold",
-    "layer.threshold-set": "layer: type the threshold…",
+    "match.fixes": "match: list every fix, the stale ones flagged…",
+    "match.search": "match: find a stroke by id…",
+    "match.reviewed": "match: mark the selected match reviewed, or not",
+    "match.accept-above": "match: accept every match above a confidence…",
+    "layer.threshold-up": "layer: threshold up in this pair",
+    "layer.threshold-down": "layer: threshold down in this pair",
+    "layer.threshold-auto": "layer: automatic threshold in this pair",
+    "layer.threshold-set": "layer: type the threshold (this pair, every pair)…",
     "layer.unmatched-policy": "layer: unmatched curves carry / drop",
     "layer.z-down": "layer: z index down in this key",
     "layer.z-up": "layer: z index up in this key",
@@ -51,6 +57,9 @@ NAMES: dict[str, str] = {
     "view.guides": "view: show or hide guidelines",
     "view.key": "view: preview key i or key j",
     "view.fit": "view: fit to the layer or the canvas",
+    "view.maximise": "view: maximise the preview or show the sidebar",
+    "view.sidebar-narrower": "view: narrower sidebar",
+    "view.sidebar-wider": "view: wider sidebar",
     "view.play": "view: play or pause",
     "view.step-back": "view: previous frame",
     "view.step-forward": "view: next frame",
@@ -99,13 +108,18 @@ class ReviewCommands(Provider):
     async def discover(self) -> Hits:
         """Every command, before anything is typed."""
         for command in self.commands():
-            yield DiscoveryHit(command.name, command.run, help=command.help)
+            yield DiscoveryHit(Content(printable(command.name)), command.run,
+                               text=command.name, help=markup_safe(command.help))
 
     async def search(self, query: str) -> Hits:
         """Commands whose name matches what was typed, best first."""
         matcher = self.matcher(query)
         for command in self.commands():
-            score = matcher.match(command.name)
+            name = printable(command.name)
+            score, offsets = matcher.fuzzy_search.match(matcher.query, name)
             if score > 0:
-                yield Hit(score, matcher.highlight(command.name), command.run,
-                          text=command.name, help=command.help)
+                shown = Content(name)
+                for offset in offsets:
+                    shown = shown.stylize(matcher.match_style, offset, offset + 1)
+                yield Hit(score, shown, command.run, text=command.name,
+                          help=markup_safe(command.help))

@@ -86,16 +86,24 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
             "Matches"),
     KeySpec("match.clear-layer", "C", "clear_layer_fixes",
             "Clear every fix of the layer in the span", "Matches"),
+    KeySpec("match.fixes", "F", "list_fixes", "List every fix, the stale ones flagged…",
+            "Matches"),
+    KeySpec("match.search", "slash", "search", "Find a stroke by id…", "Matches",
+            key_display="/"),
+    KeySpec("match.reviewed", "r", "toggle_reviewed", "Mark the match reviewed (or not)",
+            "Matches", short="reviewed"),
+    KeySpec("match.accept-above", "A", "accept_above",
+            "Accept every match above a confidence…", "Matches"),
     KeySpec("match.next-doubtful", "n", "next_doubtful", "Next doubtful match", "Matches",
             show=True, short="doubtful"),
-    KeySpec("layer.threshold-up", "+,=", "threshold_step(1)", "Threshold up a step",
+    KeySpec("layer.threshold-up", "+,=", "threshold_step(1)", "Threshold up a step in this pair",
             "Layer settings", show=True, key_display="+", footer_group="threshold"),
-    KeySpec("layer.threshold-down", "-", "threshold_step(-1)", "Threshold down a step",
+    KeySpec("layer.threshold-down", "-", "threshold_step(-1)", "Threshold down a step in this pair",
             "Layer settings", show=True, footer_group="threshold"),
-    KeySpec("layer.threshold-auto", "0,a", "threshold_auto", "Automatic threshold",
+    KeySpec("layer.threshold-auto", "0,a", "threshold_auto", "Automatic threshold in this pair",
             "Layer settings"),
-    KeySpec("layer.threshold-set", "%", "edit_threshold", "Type the threshold…",
-            "Layer settings"),
+    KeySpec("layer.threshold-set", "%", "edit_threshold",
+            "Type the threshold (this pair, every pair)…", "Layer settings"),
     KeySpec("layer.unmatched-policy", "d", "toggle_unmatched",
             "Unmatched curves: carry or drop", "Layer settings"),
     KeySpec("layer.z-down", "z", "z_step(-1)", "Z index down in this key", "Layer settings"),
@@ -104,10 +112,16 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
             "Layer settings"),
     KeySpec("view.guides", "g", "toggle_guides", "Show or hide guidelines",
             "Preview and playback"),
-    KeySpec("view.key", "k", "toggle_key", "Preview and edit key i or key j",
+    KeySpec("view.key", "i", "toggle_key", "Preview and edit key i or key j",
             "Preview and playback"),
     KeySpec("view.fit", "f", "toggle_fit", "Fit the preview to the layer or the canvas",
             "Preview and playback"),
+    KeySpec("view.maximise", "p", "toggle_maximise", "Maximise the preview or show the sidebar",
+            "Preview and playback"),
+    KeySpec("view.sidebar-narrower", "less_than_sign", "resize_sidebar(-1)",
+            "Narrower sidebar", "Preview and playback", key_display="<"),
+    KeySpec("view.sidebar-wider", "greater_than_sign", "resize_sidebar(1)", "Wider sidebar",
+            "Preview and playback", key_display=">"),
     KeySpec("view.play", "space", "toggle_play", "Play or pause the span",
             "Preview and playback", show=True, priority=True, short="play"),
     KeySpec("view.step-back", "comma", "step_frame(-1)", "Previous frame of the span",
@@ -143,6 +157,14 @@ PREVIEW_KEYS: tuple[KeySpec, ...] = (
             "Pivot down, large step", "Layer settings"),
 )
 
+#: Bindings of the layer tree and the match table (active when one has focus), as in vim
+#: and less; the arrow keys move too.
+LIST_KEYS: tuple[KeySpec, ...] = (
+    KeySpec("list.down", "j", "cursor_down", "Down a row (layer tree, match table)",
+            "General"),
+    KeySpec("list.up", "k", "cursor_up", "Up a row (layer tree, match table)", "General"),
+)
+
 #: Bindings of the whole application.
 APP_KEYS: tuple[KeySpec, ...] = (
     KeySpec("app.help", "?", "help", "Help: every key", "General", show=True,
@@ -158,7 +180,8 @@ DIALOG_KEYS: tuple[KeySpec, ...] = (
     KeySpec("dialog.close", "escape", "close", "Close without changes", "General"),
 )
 
-ALL_KEYS: tuple[KeySpec, ...] = (*MAIN_KEYS, *PREVIEW_KEYS, *APP_KEYS, *DIALOG_KEYS)
+ALL_KEYS: tuple[KeySpec, ...] = (*MAIN_KEYS, *PREVIEW_KEYS, *LIST_KEYS, *APP_KEYS,
+                                  *DIALOG_KEYS)
 KEY_IDS = frozenset(spec.id for spec in ALL_KEYS)
 
 
@@ -264,6 +287,7 @@ STATUS_LINES: dict[str, tuple[StatusEntry, ...]] = {
         (("match.unmatch",), "unmatch"),
         (("match.lock",), "lock"),
         (("match.next-doubtful",), "doubtful"),
+        (("match.reviewed",), "reviewed"),
         (("layer.threshold-up", "layer.threshold-down"), "threshold"),
         (("view.play",), "play"),
         (("edit.undo",), "undo"),
@@ -288,6 +312,7 @@ STATUS_LINES: dict[str, tuple[StatusEntry, ...]] = {
         (("view.key",), "key i/j"),
         (("view.guides",), "guides"),
         (("view.fit",), "fit"),
+        (("view.maximise",), "maximise"),
         (("edit.undo",), "undo"),
         (("app.help",), "help"),
     ),

@@ -7,12 +7,16 @@ from pathlib import Path
 
 import pytest
 from textual.widgets import Input, OptionList, Static
+from textual.widgets._toast import Toast
 from tui_helpers import press, review_screen, saved, settle
 
+from dilight_review.scene.project import Fix
 from dilight_review.session import Session
 from dilight_review.tui.app import make_app
 from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
+from dilight_review.tui.screens.fixes import STALE_MARK, FixesScreen
 from dilight_review.tui.screens.picker import UNMATCH_OPTION, PartnerPicker
+from dilight_review.tui.screens.review import DEFAULT_MAX_FPS, MAX_FPS_VARIABLE, playback_fps_cap
 from dilight_review.workspace import open_shot
 
 SIZE = (100, 30)
@@ -59,24 +63,41 @@ async def test_pair_keys_step_through_pairs(session: Session) -> None:
         assert screen.pair_index == 0
 
 
-async def test_threshold_keys_rematch_and_save(session: Session) -> None:
+def pair_thresholds_on_disk(session: Session) -> dict[tuple[str, int, int], float | None]:
+    """The saved thresholds of single key pairs, by ``(layer, from_frame, to_frame)``."""
+    return {(entry["layer"], entry["from_frame"], entry["to_frame"]): entry["threshold"]
+            for entry in saved(session).get("pair_thresholds", [])}
+
+
+async def test_threshold_keys_rematch_this_pair_and_save(session: Session) -> None:
     app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
+    async with app.run_test(size=SIZE, notifications=True) as pilot:
         await settle(pilot)
         screen = review_screen(app)
         layer = screen.layer_path
+        span = (layer, *session.pair_frames(0))
         automatic = session.layer_correspondence(0, layer).threshold
         await press(pilot, "minus")
-        lowered = saved(session)["layers"][layer]["threshold"]
-        assert lowered < automatic
+        lowered = pair_thresholds_on_disk(session)[span]
+        assert lowered is not None and lowered < automatic
+        assert layer not in saved(session)["layers"]
         result = session.cached_layer_correspondence(0, layer)
         assert result is not None and result.threshold == lowered
+        # the other pairs keep their automatic threshold
+        assert session.project.threshold_for(layer, *session.pair_frames(1)) is None
+        toasts = [str(toast._notification.message) for toast in app.screen.query(Toast)]
+        assert any(f"keys {span[1]} → {span[2]}" in text and ("appear" in text or "go" in text
+                                                               or "no match" in text)
+                   for text in toasts)
+        # back up: the automatic threshold again, not a step of the grid
         await press(pilot, "plus")
-        assert saved(session)["layers"][layer]["threshold"] > lowered
+        assert span not in pair_thresholds_on_disk(session)
+        result = session.cached_layer_correspondence(0, layer)
+        assert result is not None and result.threshold == automatic
+        await press(pilot, "plus", "plus")
+        assert pair_thresholds_on_disk(session)[span] > automatic
         await press(pilot, "0")
-        assert saved(session)["layers"][layer]["threshold"] is None
-        await press(pilot, "minus", "a")
-        assert saved(session)["layers"][layer]["threshold"] is None
+        assert pair_thresholds_on_disk(session).get(span) is None
         assert "threshold" in str(screen.query_one("#pair-bar").render())
 
 
@@ -87,16 +108,27 @@ async def test_typed_threshold_is_checked_before_saving(session: Session) -> Non
         layer = review_screen(app).layer_path
         await press(pilot, "percent_sign")
         assert isinstance(app.screen, ValueDialog)
-        field = app.screen.query_one(Input)
-        field.value = "150"
+        every_pair = app.screen.query_one("#field-layer", Input)
+        this_pair = app.screen.query_one("#field-pair", Input)
+        every_pair.value = "150"
         await press(pilot, "enter")
         assert isinstance(app.screen, ValueDialog)
         assert "between 0 and 100" in str(app.screen.query_one("#dialog-error").render())
         assert layer not in saved(session)["layers"]
-        field.value = "42%"
+        every_pair.value = "42%"
         await press(pilot, "enter")
         assert not isinstance(app.screen, ValueDialog)
         assert saved(session)["layers"][layer]["threshold"] == 42.0
+        assert session.layer_correspondence(1, layer).threshold == 42.0
+
+        await press(pilot, "percent_sign")
+        this_pair = app.screen.query_one("#field-pair", Input)
+        assert this_pair.value == "layer"
+        this_pair.value = "30"
+        await press(pilot, "enter")
+        assert pair_thresholds_on_disk(session) == {(layer, *session.pair_frames(0)): 30.0}
+        assert session.layer_correspondence(0, layer).threshold == 30.0
+        assert session.layer_correspondence(1, layer).threshold == 42.0
 
 
 async def test_unmatch_forbids_the_selected_pair(session: Session) -> None:
@@ -240,7 +272,7 @@ async def test_z_keys_move_the_layer_in_the_edited_key(session: Session) -> None
         assert key_layer_on_disk(session, frame_j, layer)["z"] == drawn + 1
         await press(pilot, "z", "z")
         assert key_layer_on_disk(session, frame_j, layer)["z"] == drawn - 1
-        await press(pilot, "k", "Z")
+        await press(pilot, "i", "Z")
         frame_i = session.scene.keys[session.pair_keys(0)[0]].frame
         assert key_layer_on_disk(session, frame_i, layer)["z"] == (
             session.scene.keys[0].layer(layer).z + 1)
@@ -326,10 +358,10 @@ async def test_view_toggles(session: Session) -> None:
         assert screen.fit_canvas
         scene = session.scene
         assert screen.preview.picture.bounds == (0.0, 0.0, scene.width, scene.height)
-        await press(pilot, "k")
+        await press(pilot, "i")
         assert screen.edit_side == "i"
         assert "as drawn" in str(screen.preview.border_title)
-        await press(pilot, "k", "g", "f")
+        await press(pilot, "i", "g", "f")
         assert (screen.edit_side, screen.show_guides, screen.fit_canvas) == ("j", False, False)
         assert saved(session)["fixes"] == [] and session.history == ()
 
@@ -345,13 +377,16 @@ async def test_stepping_and_playback(session: Session) -> None:
         assert screen.frame_position == 2
         frames = session.cached_span_frames(0)
         assert frames is not None
-        assert f"frame {frames[2].number}" in str(screen.preview.border_title)
+        assert f"frame {frames[2].number} (3/{len(frames)})" in str(
+            screen.query_one("#view-info", Static).render())
         await press(pilot, "comma")
         assert screen.frame_position == 1
         await press(pilot, "space")
         assert screen.playing
+        assert screen._timer is not None
+        assert screen._timer._interval == 1.0 / min(session.fps, DEFAULT_MAX_FPS)
         start = screen.frame_position
-        await pilot.pause(3.0 / session.fps)
+        await pilot.pause(3.0 / min(session.fps, DEFAULT_MAX_FPS))
         assert screen.frame_position != start
         await press(pilot, "space")
         assert not screen.playing
@@ -365,15 +400,16 @@ async def test_undo_and_redo_every_edit(session: Session) -> None:
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
         layer = review_screen(app).layer_path
+        span = (layer, *session.pair_frames(0))
         await press(pilot, "minus", "x")
         after = saved(session)
-        assert after["fixes"] and after["layers"][layer]["threshold"] is not None
+        assert after["fixes"] and pair_thresholds_on_disk(session).get(span) is not None
         await press(pilot, "u")
         assert saved(session)["fixes"] == []
         await press(pilot, "ctrl+z")
-        assert layer not in saved(session)["layers"]
+        assert span not in pair_thresholds_on_disk(session)
         await press(pilot, "ctrl+r")
-        assert saved(session)["layers"][layer]["threshold"] is not None
+        assert pair_thresholds_on_disk(session).get(span) is not None
         await press(pilot, "ctrl+y")
         assert saved(session) == after
         await press(pilot, "ctrl+y")
@@ -500,3 +536,137 @@ async def test_edit_that_cannot_be_saved_is_reported(session: Session,
         assert session.project.fixes == ()
         assert any(note.severity == "error" and "No space" in note.message
                    for note in app._notifications)
+
+
+async def test_j_and_k_move_in_the_table_and_the_tree(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        table = screen.match_table
+        assert table.cursor_row == 0
+        await press(pilot, "j", "j")
+        assert table.cursor_row == 2
+        await press(pilot, "k")
+        assert table.cursor_row == 1
+        first_layer = screen.layer_path
+        screen.layer_tree.focus()
+        await press(pilot, "j")
+        assert screen.layer_path != first_layer
+        await press(pilot, "k")
+        assert screen.layer_path == first_layer
+        # i (not k) switches the preview between key i and key j
+        await press(pilot, "i")
+        assert screen.edit_side == "i"
+
+
+def test_playback_rate_is_capped_unless_configured() -> None:
+    assert playback_fps_cap({}) == DEFAULT_MAX_FPS == 12.0
+    assert playback_fps_cap({MAX_FPS_VARIABLE: "30"}) == 30.0
+    for bad in ("fast", "0", "-5", "nan", "inf"):
+        assert playback_fps_cap({MAX_FPS_VARIABLE: bad}) == DEFAULT_MAX_FPS
+
+
+async def test_reopens_at_the_last_pair_and_layer(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        await press(pilot, "right_square_bracket")
+        layer = session.scene.layers[-1].path
+        screen.select_layer(layer)
+        await settle(pilot)
+    assert session.project_path is not None
+    again = make_app([session.project_path], read_user_keymap=False)
+    async with again.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(again)
+        assert (screen.pair_index, screen.layer_path) == (1, layer)
+        assert screen.layer_tree.selected_layer == layer
+
+
+async def test_reviewed_mark_and_accept_above(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        row = screen.match_table.selected
+        assert row is not None and row.a is not None and row.b is not None
+        await press(pilot, "r")
+        assert session.is_reviewed(0, screen.layer_path, row.a, row.b)
+        selected = screen.match_table.selected
+        assert selected is not None and selected.reviewed and selected.a == row.a
+        await press(pilot, "r")
+        assert not session.is_reviewed(0, screen.layer_path, row.a, row.b)
+
+        await press(pilot, "A")
+        assert isinstance(app.screen, ValueDialog)
+        app.screen.query_one("#field-confidence", Input).value = "0.95"
+        await press(pilot, "enter")
+        await settle(pilot)
+        accepted = [item for item in session.doubtful(include_forced=False)
+                    if item.match.confidence >= 0.95]
+        assert accepted and len(saved(session)["reviewed"]) == len(accepted)
+        # n now only visits what was not accepted
+        await press(pilot, "n")
+        selected = screen.match_table.selected
+        assert selected is not None and selected.match is not None
+        assert selected.match.confidence < 0.95 and not selected.reviewed
+
+
+async def test_slash_finds_strokes_across_the_shot(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        target = next(layer.path for layer in session.scene.layers
+                      if layer.path != screen.layer_path
+                      and session.layer_curves(1, layer.path))
+        wanted = session.layer_curves(1, target)[-1].id
+        hits = session.find_strokes(wanted.upper())
+        assert hits and all(wanted.casefold() in hit.curve_id.casefold() for hit in hits)
+        await press(pilot, "slash")
+        assert isinstance(app.screen, ValueDialog)
+        app.screen.query_one("#field-id", Input).value = wanted.upper()
+        await press(pilot, "enter")
+        await settle(pilot)
+        first = hits[0]
+        assert (screen.pair_index, screen.layer_path) == (first.pair_index, first.layer)
+        selected = screen.match_table.selected
+        assert selected is not None and selected.names(first.side, first.curve_id)
+        if len(hits) > 1:
+            await press(pilot, "slash", "enter")
+            await settle(pilot)
+            assert (screen.pair_index, screen.layer_path) == (hits[1].pair_index,
+                                                              hits[1].layer)
+        await press(pilot, "slash")
+        app.screen.query_one("#field-id", Input).value = "no-stroke-has-this-id"
+        await press(pilot, "enter")
+        assert isinstance(app.screen, ValueDialog)
+        assert "no stroke id contains" in str(app.screen.query_one("#dialog-error").render())
+
+
+async def test_fix_list_flags_stale_fixes_and_goes_to_one(session: Session) -> None:
+    layer = session.scene.layers[-1].path
+    curves_i = session.layer_curves(session.pair_keys(1)[0], layer)
+    curves_j = session.layer_curves(session.pair_keys(1)[1], layer)
+    session.force(1, layer, curves_i[0].id, curves_j[-1].id)
+    frame_i, frame_j = session.pair_frames(0)
+    session.edit(session.project.with_fix(Fix(layer, frame_i, frame_j, "forbid", "erased",
+                                               curves_j[0].id)), "stale")
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        await press(pilot, "F")
+        fixes = app.screen
+        assert isinstance(fixes, FixesScreen)
+        options = fixes.query_one(OptionList)
+        prompts = [str(options.get_option_at_index(k).prompt) for k in range(2)]
+        assert not prompts[0].startswith(STALE_MARK) and prompts[1].startswith(STALE_MARK)
+        assert "erased" in prompts[1]
+        await press(pilot, "enter")
+        assert not isinstance(app.screen, FixesScreen)
+        assert (screen.pair_index, screen.layer_path) == (1, layer)
+        selected = screen.match_table.selected
+        assert selected is not None and selected.a == curves_i[0].id

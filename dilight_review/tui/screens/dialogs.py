@@ -19,7 +19,9 @@ from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, OptionList, Static
 from textual.widgets.option_list import Option
 
+from dilight_review.terminal_text import markup_safe
 from dilight_review.tui import keymap
+from dilight_review.tui.widgets.text_input import TextInput
 
 #: Returns an error message, or ``None`` when the values were applied.
 SubmitValues = Callable[[dict[str, str]], str | None]
@@ -94,7 +96,7 @@ class ValueDialog(FormDialog[bool]):
             for field in self.fields:
                 with Horizontal(classes="field"):
                     yield Label(field.label, classes="field-label")
-                    yield Input(field.value, placeholder=field.placeholder,
+                    yield TextInput(field.value, placeholder=field.placeholder,
                                 id=f"field-{field.name}")
             if self.hint:
                 yield Static(self.hint, classes="dialog-hint")
@@ -105,7 +107,7 @@ class ValueDialog(FormDialog[bool]):
 
     def values(self) -> dict[str, str]:
         """The text of every input, by field name."""
-        return {field.name: self.query_one(f"#field-{field.name}", Input).value
+        return {field.name: self.query_one(f"#field-{field.name}", TextInput).value
                 for field in self.fields}
 
     def apply(self) -> None:
@@ -114,7 +116,7 @@ class ValueDialog(FormDialog[bool]):
         if error is None:
             self.dismiss(True)
         else:
-            self.query_one("#dialog-error", Static).update(error)
+            self.query_one("#dialog-error", Static).update(markup_safe(error))
 
 
 class EasingDialog(ModalScreen[bool]):
@@ -137,7 +139,7 @@ class EasingDialog(ModalScreen[bool]):
                              id="easing-presets")
             with Horizontal(classes="field"):
                 yield Label("easing", classes="field-label")
-                yield Input(self.current, placeholder="cubic-bezier(0.4, 0, 0.2, 1)",
+                yield TextInput(self.current, placeholder="cubic-bezier(0.4, 0, 0.2, 1)",
                             id="easing-text")
             yield Static("Enter on a preset applies it; or type a cubic-bezier and press "
                          "Enter.", classes="dialog-hint")
@@ -155,7 +157,7 @@ class EasingDialog(ModalScreen[bool]):
         if error is None:
             self.dismiss(True)
         else:
-            self.query_one("#dialog-error", Static).update(error)
+            self.query_one("#dialog-error", Static).update(markup_safe(error))
 
     def on_option_list_option_highlighted(self, event: OptionList.OptionHighlighted) -> None:
         if event.option.id is not None:

@@ -10,6 +10,11 @@ which saves the project at once.
 
 from __future__ import annotations
 
+import math
+import os
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar, Literal
@@ -22,6 +27,7 @@ from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
 from textual.screen import Screen
 from textual.timer import Timer
+from textual.widget import Widget
 from textual.widgets import DataTable, Label, ProgressBar, Static, Tree
 from textual.worker import Worker, WorkerState, get_current_worker
 
@@ -29,20 +35,32 @@ from dilight_review.engine.easing import PRESETS
 from dilight_review.engine.types import LayerCorrespondence
 from dilight_review.errors import InputError
 from dilight_review.export.sequence import ExportKind, ExportOptions, export_sequence
-from dilight_review.session import DoubtfulMatch, Session, Side
+from dilight_review.scene.project import Project
+from dilight_review.session import (
+    DoubtfulMatch,
+    FixState,
+    MatchChange,
+    Session,
+    Side,
+    StrokeHit,
+)
+from dilight_review.terminal_text import markup_safe, printable
 from dilight_review.tui import keymap
 from dilight_review.tui.messages import (
     DoubtfulFound,
     ExportFinished,
     ExportProgressed,
+    MatchesAccepted,
+    MatchesChanged,
     PivotNudged,
     ViewComputed,
     WorkFailed,
 )
 from dilight_review.tui.screens.dialogs import EasingDialog, Field, ValueDialog
 from dilight_review.tui.screens.export import ExportDialog
+from dilight_review.tui.screens.fixes import FixesScreen
 from dilight_review.tui.screens.picker import PartnerPicker, PickerChoice
-from dilight_review.tui.widgets.canvas import INK_COLOURS, Ink, Picture
+from dilight_review.tui.widgets.canvas import INK_LEGEND, Ink, Picture, ink_colours
 from dilight_review.tui.widgets.key_bar import KeyBar
 from dilight_review.tui.widgets.layer_tree import LayerSummary, LayerTree
 from dilight_review.tui.widgets.match_table import MatchRow, MatchTable, rows_of
@@ -56,6 +74,89 @@ from dilight_review.tui.widgets.preview import (
 )
 
 EditSide = Literal["i", "j"]
+#: What the threshold dialog's pair field says when the pair follows the layer's threshold.
+FOLLOW_LAYER = "layer"
+#: Playback draws at most this many frames a second unless ``$DILIGHT_REVIEW_MAX_FPS`` says
+#: otherwise: each frame repaints the preview, which costs terminal traffic over SSH.
+DEFAULT_MAX_FPS, MAX_FPS_VARIABLE = 12.0, "DILIGHT_REVIEW_MAX_FPS"
+#: The confidence the accept dialog proposes.
+DEFAULT_ACCEPT_CONFIDENCE = 0.9
+#: Sidebar widths the resize keys keep to (columns), and their step.
+MIN_SIDEBAR_WIDTH, MIN_PREVIEW_WIDTH, SIDEBAR_STEP = 24, 20, 4
+#: Pairs named one by one in a threshold change's notice.
+MAX_LISTED_PAIRS = 4
+#: What the reviewer says while the engine's loops compile on a machine's first run.
+COMPILING = "compiling the engine (once, about a minute)"
+#: How often the compilation notice counts its seconds.
+COMPILE_POLL_SECONDS = 1.0
+#: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
+#: the project.
+SessionEdit = Callable[[], bool]
+
+
+def playback_fps_cap(environ: Mapping[str, str] | None = None) -> float:
+    """The highest rate playback draws at: ``$DILIGHT_REVIEW_MAX_FPS`` when it is a positive
+    number, else ``DEFAULT_MAX_FPS`` (a shot at 24 fps plays every frame, each shown for
+    two ticks' worth of time, at half the terminal traffic)."""
+    environ = os.environ if environ is None else environ
+    try:
+        value = float(environ.get(MAX_FPS_VARIABLE, ""))
+    except ValueError:
+        return DEFAULT_MAX_FPS
+    return value if math.isfinite(value) and value > 0 else DEFAULT_MAX_FPS
+
+
+def threshold_text(value: float | None) -> str:
+    """A threshold as typed in the threshold dialog: ``auto`` or the percentage."""
+    return "auto" if value is None else f"{value:g}"
+
+
+def parse_threshold(text: str, field: str) -> float | None:
+    """A typed threshold: a percentage (``35``, ``35%``), or ``auto`` (or nothing) for the
+    automatic threshold.
+
+    Raises:
+        InputError: naming ``field`` when the text is neither.
+    """
+    cleaned = text.strip().rstrip("%").strip().lower()
+    if cleaned in ("", "auto"):
+        return None
+    try:
+        return float(cleaned)
+    except ValueError:
+        raise InputError("", field, f"{text.strip()!r} is not a percentage or auto") from None
+
+
+def describe_match_changes(session: Session, description: str,
+                           changes: Sequence[MatchChange]) -> str:
+    """One line for people: an edit and how many matches it made appear or go, pair by pair
+    (``threshold of arm in keys 1 → 13: 40% · 2 matches appear, 1 goes``)."""
+    def counted(appeared: int, gone: int) -> str:
+        if not appeared and not gone:
+            return "no match changes"
+        parts = []
+        if appeared:
+            parts.append(f"{appeared} match{'es' if appeared > 1 else ''} "
+                         f"appear{'s' if appeared == 1 else ''}")
+        if gone:
+            parts.append(f"{gone} go{'es' if gone == 1 else ''}")
+        return ", ".join(parts)
+
+    if not changes:
+        return f"{description} · no pair follows it"
+    total = counted(sum(change.appeared for change in changes),
+                    sum(change.gone for change in changes))
+    if len(changes) == 1:
+        return f"{description} · {total}"
+    touched = [change for change in changes if change.appeared or change.gone]
+    listed = "; ".join(
+        "keys {} → {}: +{} −{}".format(*session.pair_frames(change.pair_index),
+                                       change.appeared, change.gone)
+        for change in touched[:MAX_LISTED_PAIRS])
+    more = (f"; {len(touched) - MAX_LISTED_PAIRS} more pairs"
+            if len(touched) > MAX_LISTED_PAIRS else "")
+    detail = f" ({listed}{more})" if touched else ""
+    return f"{description} · {len(changes)} pairs: {total}{detail}"
 
 
 def describe_error(error: BaseException) -> str:
@@ -91,10 +192,16 @@ class ReviewScreen(Screen[None]):
     frame_position: reactive[int | None] = reactive[int | None](None, init=False)
     playing: reactive[bool] = reactive(False, init=False)
 
-    def __init__(self, session: Session, shot_name: str) -> None:
+    def __init__(self, session: Session, shot_name: str,
+                 compiling: threading.Thread | None = None) -> None:
         super().__init__()
         self.session = session
         self.shot_name = shot_name
+        self._compiling = compiling
+        self._view_unsaved = False
+        self._last_search = ""
+        self._border_texts: dict[tuple[str, bool], str] = {}
+        self._compile_started = time.monotonic()
         self.last_edit = ""
         self._requested: tuple[ViewRequest, int] | None = None
         self._failure: str | None = None
@@ -123,6 +230,9 @@ class ReviewScreen(Screen[None]):
                 yield preview
                 yield Static(id="legend")
                 yield Static(id="view-info")
+        with Horizontal(id="compile-status"):
+            yield Label(COMPILING, id="compile-label")
+            yield ProgressBar(id="compile-progress", show_eta=False, show_percentage=False)
         with Horizontal(id="export-status"):
             yield Label("exporting", id="export-label")
             yield ProgressBar(id="export-progress", show_eta=False)
@@ -149,10 +259,17 @@ class ReviewScreen(Screen[None]):
                        if any(key.layer(layer.path).curves for key in scene.keys)]
         first = with_curves[0] if with_curves else (scene.layers[0].path if scene.layers
                                                     else "")
+        last = self.session.last_view()
+        if last is not None:
+            self.set_reactive(ReviewScreen.pair_index, last[0])
+            first = last[1]
         self.set_reactive(ReviewScreen.layer_path, first)
         if first:
             self.layer_tree.select_layer(first)
         self.query_one("#export-status").display = False
+        self.query_one("#compile-status").display = self.compiling
+        if self.compiling:
+            self.set_interval(COMPILE_POLL_SECONDS, self.count_compile_seconds)
         self.match_table.focus()
         self.show_keys()
         self.refresh_view()
@@ -205,6 +322,22 @@ class ReviewScreen(Screen[None]):
     # Showing the state ---------------------------------------------------------------------
 
     @property
+    def compiling(self) -> bool:
+        """Whether the engine's loops are being compiled (a machine's first run)."""
+        return self._compiling is not None and self._compiling.is_alive()
+
+    def count_compile_seconds(self) -> None:
+        """Count the seconds of the first-run compilation; clear the notice when done."""
+        if self.compiling:
+            seconds = time.monotonic() - self._compile_started
+            self.query_one("#compile-label", Label).update(f"{COMPILING} · {seconds:.0f} s")
+            return
+        if self._compiling is not None:
+            self._compiling = None
+            self.query_one("#compile-status").display = False
+            self.refresh_view()
+
+    @property
     def has_pairs(self) -> bool:
         """Whether the shot has a key pair to review (two keys or more)."""
         return self.session.pair_count > 0
@@ -219,6 +352,7 @@ class ReviewScreen(Screen[None]):
 
     def refresh_view(self) -> None:
         """Show everything from the session's caches; ask a worker for what is missing."""
+        self.remember_view()
         self.show_bar()
         if not self.has_pairs or not self.layer_path:
             self.match_table.show_message((self.session.scene.first_frame,) * 2,
@@ -233,14 +367,15 @@ class ReviewScreen(Screen[None]):
             if self._failure is None and self._showing == shown:
                 # an edit of what is on screen: keep it until the worker has the new result
                 # (no flash of "matching…" for a re-solve that takes milliseconds)
-                self.match_table.border_title = f"matches · {self.layer_path} · updating…"
+                self.set_border_title(self.match_table, f"matches · "
+                                      f"{markup_safe(self.layer_path)} · updating…")
                 self.request_view()
                 return
             self._showing = None
             summaries: dict[str, LayerSummary | None] = {
                 layer.path: None for layer in self.session.scene.layers}
             self.layer_tree.show_summaries(summaries)
-            message = self._failure or "matching…"
+            message = self._failure or (f"{COMPILING}…" if self.compiling else "matching…")
             self.match_table.show_message(frames, message)
             self.preview.picture = Picture(message=message)
             self.show_info()
@@ -252,29 +387,55 @@ class ReviewScreen(Screen[None]):
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
 
+    def set_border_title(self, widget: Widget, title: str, subtitle: bool = False) -> None:
+        """Set a panel's border title (or subtitle) when it changes: setting one repaints
+        the whole panel."""
+        key = (widget.id or "", subtitle)
+        if self._border_texts.get(key) == title:
+            return
+        self._border_texts[key] = title
+        if subtitle:
+            widget.border_subtitle = title
+        else:
+            widget.border_title = title
+
+    def remember_view(self) -> None:
+        """Save the pair and layer on screen in the project, to reopen there."""
+        if not self.has_pairs or not self.layer_path:
+            return
+        try:
+            self.session.remember_view(self.pair_index, self.layer_path)
+        except OSError as error:
+            if not self._view_unsaved:
+                self._view_unsaved = True
+                self.notify(f"where the review is cannot be saved: {describe_error(error)}",
+                            severity="warning")
+
     def summary(self, result: LayerCorrespondence) -> LayerSummary:
         """What the tree shows for a layer."""
         return LayerSummary(
             matched=len(result.matches),
             unmatched=len(result.unmatched_a) + len(result.unmatched_b),
             threshold=result.threshold,
-            automatic=self.session.project.layer_settings(result.layer).threshold is None,
+            automatic=self.session.project.threshold_for(
+                result.layer, *self.session.pair_frames(self.pair_index)) is None,
             needs_review=self.session.needs_review(result),
+            own_threshold=self.session.has_own_threshold(self.pair_index, result.layer),
         )
 
     def show_bar(self) -> None:
         """The header line: shot, key pair, layer, edited key, last saved edit."""
         bar = Text()
         bar.append(" DiLight Review ", style="bold reverse")
-        bar.append(f" {self.shot_name}  ")
+        bar.append(f" {printable(self.shot_name)}  ")
         if self.has_pairs:
             frame_i, frame_j = self.session.pair_frames(self.pair_index)
             bar.append(f"keys {frame_i} → {frame_j}", style="bold")
             bar.append(f" (pair {self.pair_index + 1}/{self.session.pair_count})")
             key_frame = self.session.scene.keys[self.current_key].frame
-            bar.append(f"  {self.layer_path} · key {key_frame}", style="dim")
+            bar.append(f"  {printable(self.layer_path)} · key {key_frame}", style="dim")
         if self.last_edit:
-            bar.append(f"  ✓ {self.last_edit}", style="green")
+            bar.append(f"  ✓ {printable(self.last_edit)}", style="green")
         self.query_one("#pair-bar", Static).update(bar)
 
     def show_table(self, result: LayerCorrespondence) -> None:
@@ -283,7 +444,10 @@ class ReviewScreen(Screen[None]):
         fixes = self.session.fixes_of(self.pair_index, self.layer_path)
         forbidden = [(fix.a, fix.b) for fix in fixes if fix.kind == "forbid"]
         order = [curve.id for curve in self.session.layer_curves(key_i, self.layer_path)]
-        rows = rows_of(result, forbidden, order)
+        reviewed = {(match.a, match.b) for match in result.matches
+                    if self.session.is_reviewed(self.pair_index, self.layer_path, match.a,
+                                                match.b)}
+        rows = rows_of(result, forbidden, order, reviewed)
         keep = self._keep_cursor
         if keep is None:
             selected = self.match_table.selected
@@ -291,7 +455,7 @@ class ReviewScreen(Screen[None]):
                 keep = ("a", selected.a) if selected.a is not None else ("b", selected.b or "")
         self.match_table.show_rows(self.session.pair_frames(self.pair_index), rows, keep)
         self._keep_cursor = None
-        self.match_table.border_title = f"matches · {self.layer_path}"
+        self.set_border_title(self.match_table, f"matches · {markup_safe(self.layer_path)}")
 
     def show_preview(self) -> None:
         """Draw the light table, key i, or the current frame of the span."""
@@ -311,9 +475,11 @@ class ReviewScreen(Screen[None]):
             bounds = canvas if self.fit_canvas else span_bounds(frames, self.layer_path, canvas)
             preview.picture = frame_picture(frames[position], self.layer_path,
                                             show_guides=self.show_guides, bounds=bounds)
-            preview.border_title = (f"frame {frames[position].number} "
-                                    f"({position + 1}/{len(frames)})")
-            self.show_info(frames[position].alpha)
+            # the frame number goes under the preview: a changing border title would
+            # repaint the whole panel on every frame of the playback
+            self.set_border_title(preview, "playback")
+            self.show_info(frames[position].alpha,
+                           f"frame {frames[position].number} ({position + 1}/{len(frames)})")
             return
         selected = self.match_table.selected
         key_i, key_j = self.session.pair_keys(self.pair_index)
@@ -324,7 +490,7 @@ class ReviewScreen(Screen[None]):
                 self.session.layer_guides(key_i, self.layer_path) if self.show_guides else (),
                 selected=selected.a if selected else None, pivot=pivot, canvas=canvas,
                 fit_canvas=self.fit_canvas)
-            preview.border_title = f"key {scene.keys[key_i].frame} as drawn"
+            self.set_border_title(preview, f"key {scene.keys[key_i].frame} as drawn")
             self.show_info()
             return
         warped = self.session.cached_warped_curves(self.pair_index, self.layer_path)
@@ -345,10 +511,10 @@ class ReviewScreen(Screen[None]):
             selected_b=selected.b if selected else None,
             unmatched_a=result.unmatched_a, unmatched_b=result.unmatched_b,
             pivot=pivot, canvas=canvas, fit_canvas=self.fit_canvas)
-        preview.border_title = "light table"
+        self.set_border_title(preview, "light table")
         self.show_info()
 
-    def show_info(self, alpha: float | None = None) -> None:
+    def show_info(self, alpha: float | None = None, frame: str = "") -> None:
         """The legend and the settings line under the preview."""
         legend = Text()
         if not self.has_pairs:
@@ -357,33 +523,35 @@ class ReviewScreen(Screen[None]):
             return
         frame_i, frame_j = self.session.pair_frames(self.pair_index)
         if self.frame_position is not None:
-            entries = [(Ink.KEY_J, self.layer_path), (Ink.OTHER, "other layers")]
+            entries = [(Ink.KEY_J, printable(self.layer_path)), (Ink.OTHER, "other layers")]
         elif self.edit_side == "i":
             entries = [(Ink.KEY_I, f"key {frame_i}"), (Ink.SELECTED, "selected")]
         else:
             entries = [(Ink.KEY_J, f"key {frame_j}"), (Ink.KEY_I, f"key {frame_i} warped"),
-                       (Ink.SELECTED, "selected"), (Ink.UNMATCHED, "alone")]
+                       (Ink.SELECTED, f"selected in {frame_j}"),
+                       (Ink.SELECTED_I, f"in {frame_i}"), (Ink.UNMATCHED, "alone")]
+        colours = ink_colours(self.app.console.color_system)
         for ink, label in entries:
-            legend.append("━ ", style=INK_COLOURS[ink])
+            legend.append(f"{INK_LEGEND[ink]} ", style=colours[ink])
             legend.append(f"{label}  ")
         if self.frame_position is None:
-            legend.append("+ ", style=INK_COLOURS[Ink.PIVOT])
+            legend.append(f"{INK_LEGEND[Ink.PIVOT]} ", style=colours[Ink.PIVOT])
             legend.append("pivot")
         self.query_one("#legend", Static).update(legend)
         info = Text()
         if alpha is not None:
             info.append("▶ " if self.playing else "❚❚ ", style="bold")
-            info.append(f"α {alpha:.2f}  ")
+            info.append(f"{frame}  α {alpha:.2f}  " if frame else f"α {alpha:.2f}  ")
         pivot = self.session.resolved_pivot(self.current_key, self.layer_path)
         z = self.session.resolved_z(self.current_key, self.layer_path)
         key_frame = self.session.scene.keys[self.current_key].frame
         policy = self.session.project.layer_settings(self.layer_path).unmatched
         info.append(f"key {key_frame} pivot {pivot[0]:.4g},{pivot[1]:.4g} z {z:g}  ")
-        info.append(f"{self.session.easing(self.pair_index)}  {policy}")
+        info.append(f"{printable(self.session.easing(self.pair_index))}  {policy}")
         self.query_one("#view-info", Static).update(info)
         flags = [name for name, on in (("guides", self.show_guides),
                                        ("canvas", self.fit_canvas)) if on]
-        self.preview.border_subtitle = " · ".join(flags)
+        self.set_border_title(self.preview, " · ".join(flags), subtitle=True)
 
     # Background work -----------------------------------------------------------------------
 
@@ -443,10 +611,11 @@ class ReviewScreen(Screen[None]):
 
     # Editing -------------------------------------------------------------------------------
 
-    def apply(self, edit: str, *args: object) -> bool:
-        """Run a session edit method by name, show the result; errors become notices."""
+    def apply(self, edit: SessionEdit) -> bool:
+        """Run a session edit (a call of a typed ``Session`` method), show the result; errors
+        become notices."""
         try:
-            changed = bool(getattr(self.session, edit)(*args))
+            changed = edit()
         except (InputError, ValueError, OSError) as error:
             self.notify(describe_error(error), severity="error")
             return False
@@ -543,11 +712,13 @@ class ReviewScreen(Screen[None]):
                 return
             self._keep_cursor = (side, curve_id)
             if choice.partner is None:
-                if row.a is not None and row.b is not None:
-                    self.apply("forbid", pair_index, layer, row.a, row.b)
+                matched_a, matched_b = row.a, row.b
+                if matched_a is not None and matched_b is not None:
+                    self.apply(lambda: self.session.forbid(pair_index, layer, matched_a,
+                                                           matched_b))
                 return
             a, b = (curve_id, choice.partner) if side == "a" else (choice.partner, curve_id)
-            self.apply("force", pair_index, layer, a, b)
+            self.apply(lambda: self.session.force(pair_index, layer, a, b))
 
         self.app.push_screen(PartnerPicker(self.session, pair_index, layer, side, curve_id,
                                            partner, row.forbidden), chosen)
@@ -566,27 +737,147 @@ class ReviewScreen(Screen[None]):
         row = self.row_or_bell()
         if row is None:
             return
-        if row.a is None or row.b is None:
+        a, b = row.a, row.b
+        if a is None or b is None:
             self.notify("this curve has no partner to unmatch", severity="warning")
             return
-        self._keep_cursor = ("a", row.a)
-        self.apply("forbid", self.pair_index, self.layer_path, row.a, row.b)
+        self._keep_cursor = ("a", a)
+        self.apply(lambda: self.session.forbid(self.pair_index, self.layer_path, a, b))
 
     def action_lock_match(self) -> None:
         """Keep the selected automatic match whatever happens (a force of it)."""
         row = self.row_or_bell()
         if row is None:
             return
-        if row.match is None or row.a is None or row.b is None:
+        a, b = row.a, row.b
+        if row.match is None or a is None or b is None:
             self.notify("only a match can be locked", severity="warning")
             return
         if row.match.source == "forced":
-            self.notify(f"{row.a} → {row.b} is already fixed")
+            self.notify(f"{a} → {b} is already fixed")
             return
         if self.ready_or_notice() is None:
             return
-        self._keep_cursor = ("a", row.a)
-        self.apply("lock", self.pair_index, self.layer_path, row.a, row.b)
+        self._keep_cursor = ("a", a)
+        self.apply(lambda: self.session.lock(self.pair_index, self.layer_path, a, b))
+
+    def action_search(self) -> None:
+        """Find a stroke by id across the shot; the same text again goes to the next one."""
+        if not self.has_pairs:
+            self.app.bell()
+            return
+
+        def submit(values: dict[str, str]) -> str | None:
+            text = values["id"].strip()
+            hits = self.session.find_strokes(text)
+            if not hits:
+                return f"no stroke id contains {text!r}" if text else "type part of an id"
+            here = (self.pair_index, self.layer_path)
+            selected = self.match_table.selected
+            start = 0
+            if text.casefold() == self._last_search.casefold() and selected is not None:
+                # the next hit after the one on screen
+                for index, hit in enumerate(hits):
+                    if (hit.pair_index, hit.layer) == here and selected.names(hit.side,
+                                                                               hit.curve_id):
+                        start = index + 1
+                        break
+            self._last_search = text
+            index = start % len(hits)
+            self.show_stroke(hits[index])
+            frame_i, frame_j = self.session.pair_frames(hits[index].pair_index)
+            self.notify(f"{hits[index].curve_id} in {hits[index].layer}, keys {frame_i} → "
+                        f"{frame_j} ({index + 1} of {len(hits)}; / and enter for the next)",
+                        timeout=4)
+            return None
+
+        self.app.push_screen(ValueDialog(
+            "Find a stroke", [Field("id", "id contains", self._last_search)], submit,
+            hint="Part of a stroke id, any case; the whole shot is searched."))
+
+    def show_stroke(self, hit: StrokeHit) -> None:
+        """Show a stroke's pair and layer with the cursor on its row."""
+        self._keep_cursor = (hit.side, hit.curve_id)
+        if hit.pair_index != self.pair_index:
+            self.set_reactive(ReviewScreen.pair_index, hit.pair_index)
+            self.stop_playback()
+            self.set_reactive(ReviewScreen.frame_position, None)
+        if hit.layer != self.layer_path:
+            self.set_reactive(ReviewScreen.layer_path, hit.layer)
+            self.layer_tree.select_layer(hit.layer)
+        self._failure = None
+        self.refresh_view()
+        self.match_table.focus()
+
+    def action_list_fixes(self) -> None:
+        """List every fix of the shot, flagging those that no longer fit the drawing."""
+        def chosen(state: FixState | None) -> None:
+            if state is None or state.pair_index is None:
+                return
+            fix = state.fix
+            if fix.layer in {layer.path for layer in self.session.scene.layers}:
+                self.show_stroke(StrokeHit(state.pair_index, fix.layer, "a", fix.a))
+
+        self.app.push_screen(FixesScreen(self.session.fix_states()), chosen)
+
+    def action_toggle_reviewed(self) -> None:
+        """Mark the selected automatic match as reviewed (it leaves the doubtful ones), or
+        take the mark off."""
+        row = self.row_or_bell()
+        if row is None:
+            return
+        a, b = row.a, row.b
+        if row.match is None or a is None or b is None:
+            self.notify("only a match can be marked reviewed", severity="warning")
+            return
+        pair_index, layer = self.pair_index, self.layer_path
+        self._keep_cursor = ("a", a)
+        self.apply(lambda: self.session.set_reviewed(pair_index, layer, a, b,
+                                                     not row.reviewed))
+
+    def action_accept_above(self) -> None:
+        """Type a confidence; every automatic match of the shot at or above it is marked
+        reviewed (in the background: every pair is matched)."""
+        if not self.has_pairs:
+            self.app.bell()
+            return
+
+        def submit(values: dict[str, str]) -> str | None:
+            text = values["confidence"].strip()
+            try:
+                confidence = float(text)
+            except ValueError:
+                return f"{text!r} is not a confidence between 0 and 1"
+            if not 0.0 <= confidence <= 1.0:
+                return f"{confidence:g} is not a confidence between 0 and 1"
+            self.accept_matches_above(confidence)
+            return None
+
+        self.app.push_screen(ValueDialog(
+            "Accept the confident matches",
+            [Field("confidence", "confidence", f"{DEFAULT_ACCEPT_CONFIDENCE:g}")], submit,
+            hint="Every automatic match of the shot at this confidence or above is marked "
+                 "reviewed; u undoes it."))
+
+    @work(thread=True, exclusive=True, group="accept", exit_on_error=False)
+    def accept_matches_above(self, confidence: float) -> None:
+        """Match every pair and mark the confident matches (in a worker)."""
+        try:
+            count = self.session.accept_above(confidence)
+        except Exception as error:
+            self.post_message(WorkFailed("accepting matches", describe_error(error)))
+            return
+        self.post_message(MatchesAccepted(confidence, count))
+
+    def on_matches_accepted(self, message: MatchesAccepted) -> None:
+        if not message.count:
+            self.notify(f"no automatic match left at confidence {message.confidence:g} or "
+                        "above")
+            return
+        self.last_edit = self.session.history[-1].description
+        self.notify(self.last_edit, timeout=4)
+        self._remember_cursor()
+        self.after_edit()
 
     def action_clear_curve_fixes(self) -> None:
         """Remove the fixes that name the selected curve(s) in this span."""
@@ -597,14 +888,15 @@ class ReviewScreen(Screen[None]):
             self.notify("no fix names this curve here")
             return
         self._keep_cursor = ("a", row.a) if row.a is not None else ("b", row.b or "")
-        self.apply("clear_fixes", self.pair_index, self.layer_path, row.a, row.b)
+        self.apply(lambda: self.session.clear_fixes(self.pair_index, self.layer_path, row.a,
+                                                    row.b))
 
     def action_clear_layer_fixes(self) -> None:
         """Remove every fix of the layer in this span."""
         if not self.has_pairs or not self.session.fixes_of(self.pair_index, self.layer_path):
             self.notify("no fixes in this layer and span")
             return
-        self.apply("clear_fixes", self.pair_index, self.layer_path)
+        self.apply(lambda: self.session.clear_fixes(self.pair_index, self.layer_path))
 
     def action_next_doubtful(self) -> None:
         """Jump to the next doubtful match (lowest confidence first) of the whole shot."""
@@ -617,7 +909,7 @@ class ReviewScreen(Screen[None]):
     def find_doubtful(self) -> None:
         """Match every pair (in a worker) and rank the automatic matches."""
         try:
-            found = self.session.doubtful(include_forced=False)
+            found = self.session.doubtful(include_forced=False, include_reviewed=False)
         except Exception as error:
             self.post_message(WorkFailed("finding doubtful matches", describe_error(error)))
             return
@@ -654,58 +946,111 @@ class ReviewScreen(Screen[None]):
     # Actions: layer settings ---------------------------------------------------------------
 
     def action_threshold_step(self, steps: int) -> None:
-        """Move the layer's threshold by whole steps (live re-matching follows)."""
+        """Move the layer's threshold in this pair by whole steps (live re-matching follows;
+        a notice says how many matches appear or go)."""
         if self.ready_or_notice() is None:
             return
         self._remember_cursor()
-        self.apply("step_threshold", self.pair_index, self.layer_path, steps)
+        pair_index, layer = self.pair_index, self.layer_path
+        self.apply_threshold(lambda: self.session.step_threshold(pair_index, layer, steps),
+                             layer, [pair_index])
 
     def action_threshold_auto(self) -> None:
-        """Go back to the automatic threshold."""
-        if not self.layer_path:
+        """The automatic threshold in this pair."""
+        if not self.has_pairs or not self.layer_path:
+            self.app.bell()
             return
         self._remember_cursor()
-        self.apply("set_threshold", self.layer_path, None)
+        pair_index, layer = self.pair_index, self.layer_path
+        self.apply_threshold(lambda: self.session.set_pair_threshold(pair_index, layer, None),
+                             layer, [pair_index])
+
+    def apply_threshold(self, edit: SessionEdit, layer: str, pairs: list[int],
+                        raising: bool = False) -> None:
+        """Make a threshold edit, then report (from a worker) how many matches it made
+        appear or go in the pairs it touched."""
+        before = self.session.project
+        if raising:
+            self.apply_or_raise(edit)
+        elif not self.apply(edit):
+            return
+        after = self.session.project
+        if after is not before:
+            self.report_match_changes(before, after, layer, pairs,
+                                      self.session.history[-1].description)
+
+    @work(thread=True, group="threshold-report", exit_on_error=False)
+    def report_match_changes(self, before: Project, after: Project, layer: str,
+                             pairs: list[int], description: str) -> None:
+        """Count the matches that appear or go in each touched pair (in a worker)."""
+        try:
+            changes = self.session.match_changes(before, after, layer, pairs)
+        except Exception as error:
+            self.post_message(WorkFailed("counting the changed matches",
+                                         describe_error(error)))
+            return
+        self.post_message(MatchesChanged(description, changes))
+
+    def on_matches_changed(self, message: MatchesChanged) -> None:
+        self.notify(describe_match_changes(self.session, message.description,
+                                           message.changes), timeout=6)
 
     def action_edit_threshold(self) -> None:
-        """Type the layer's threshold (a percentage, or auto)."""
-        if not self.layer_path:
+        """Type the layer's threshold in this pair and its shot-wide threshold."""
+        if not self.has_pairs or not self.layer_path:
+            self.app.bell()
             return
-        layer = self.layer_path
-        chosen = self.session.project.layer_settings(layer).threshold
-        value = "auto" if chosen is None else f"{chosen:g}"
+        layer, pair_index = self.layer_path, self.pair_index
+        frame_i, frame_j = self.session.pair_frames(pair_index)
+        project = self.session.project
+        shot_wide = project.layer_settings(layer).threshold
+        own_value = (threshold_text(project.threshold_for(layer, frame_i, frame_j))
+                     if self.session.has_own_threshold(pair_index, layer) else FOLLOW_LAYER)
 
         def submit(values: dict[str, str]) -> str | None:
-            text = values["threshold"].strip().rstrip("%").strip().lower()
+            pair_text = values["pair"].strip().lower()
+            follow = pair_text == FOLLOW_LAYER
             try:
-                threshold = None if text in ("", "auto") else float(text)
-                self.apply_or_raise("set_threshold", layer, threshold)
-            except ValueError as error:
-                return (describe_error(error) if isinstance(error, InputError)
-                        else f"{values['threshold']!r} is not a number or auto")
-            except OSError as error:
+                new_shot_wide = parse_threshold(values["layer"], "every pair")
+                new_own = None if follow else parse_threshold(pair_text, "this pair")
+                if new_shot_wide != shot_wide:
+                    self.apply_threshold(
+                        lambda: self.session.set_threshold(layer, new_shot_wide), layer,
+                        self.session.pairs_following_layer(layer), raising=True)
+                if pair_text != own_value:
+                    edit: SessionEdit = (
+                        (lambda: self.session.follow_layer_threshold(pair_index, layer))
+                        if follow else
+                        (lambda: self.session.set_pair_threshold(pair_index, layer, new_own)))
+                    self.apply_threshold(edit, layer, [pair_index], raising=True)
+            except (InputError, OSError) as error:
                 return describe_error(error)
             return None
 
         self.app.push_screen(ValueDialog(
-            f"Threshold of {layer}", [Field("threshold", "percent", value, "auto")], submit,
-            hint="Percent of the layer's largest curve distance, or auto."))
+            f"Threshold of {markup_safe(layer)}",
+            [Field("pair", f"keys {frame_i} → {frame_j}", own_value, FOLLOW_LAYER),
+             Field("layer", "every pair", threshold_text(shot_wide), "auto")],
+            submit,
+            hint="Percent of the layer's largest curve distance, or auto. A pair set to "
+                 f"{FOLLOW_LAYER} uses the layer's threshold for every pair."))
 
-    def apply_or_raise(self, edit: str, *args: object) -> None:
+    def apply_or_raise(self, edit: SessionEdit) -> None:
         """Run a session edit, letting its errors through to the caller (dialogs)."""
-        if getattr(self.session, edit)(*args):
+        if edit():
             self.last_edit = self.session.history[-1].description
             self.after_edit()
 
     def action_toggle_unmatched(self) -> None:
         """Switch the layer's unmatched curves between carry and drop."""
         if self.layer_path:
-            self.apply("toggle_unmatched", self.layer_path)
+            self.apply(lambda: self.session.toggle_unmatched(self.layer_path))
 
     def action_z_step(self, delta: int) -> None:
         """Move the layer's z index in the edited key."""
         if self.has_pairs and self.layer_path:
-            self.apply("step_z", self.current_key, self.layer_path, float(delta))
+            self.apply(lambda: self.session.step_z(self.current_key, self.layer_path,
+                                                   float(delta)))
 
     def action_edit_key_settings(self) -> None:
         """Type the pivot and the z index of the layer in the edited key."""
@@ -728,13 +1073,14 @@ class ReviewScreen(Screen[None]):
             except ValueError:
                 return "pivot and z are numbers (empty: the drawing's value)"
             try:
-                self.apply_or_raise("set_key_settings", key_index, layer, new_pivot, new_z)
+                self.apply_or_raise(lambda: self.session.set_key_settings(
+                    key_index, layer, new_pivot, new_z))
             except (InputError, OSError) as error:
                 return describe_error(error)
             return None
 
         self.app.push_screen(ValueDialog(
-            f"Pivot and z of {layer} in key {frame}",
+            f"Pivot and z of {markup_safe(layer)} in key {frame}",
             [Field("x", "pivot x", f"{pivot[0]:g}"), Field("y", "pivot y", f"{pivot[1]:g}"),
              Field("z", "z index", f"{z:g}")], submit,
             hint="Canvas units. Empty fields take the drawing's value."))
@@ -743,14 +1089,34 @@ class ReviewScreen(Screen[None]):
         if not self.has_pairs or not self.layer_path:
             return
         step = self.preview.pivot_step() * (LARGE_STEP_FACTOR if message.large else 1)
-        self.apply("nudge_pivot", self.current_key, self.layer_path, message.dx * step,
-                   message.dy * step)
+        self.apply(lambda: self.session.nudge_pivot(self.current_key, self.layer_path,
+                                                    message.dx * step, message.dy * step))
 
     # Actions: preview and playback ---------------------------------------------------------
 
     def action_toggle_guides(self) -> None:
         """Show or hide the guidelines in the preview."""
         self.show_guides = not self.show_guides
+
+    def action_toggle_maximise(self) -> None:
+        """Give the preview the whole width, or show the sidebar again."""
+        sidebar = self.query_one("#sidebar")
+        sidebar.display = not sidebar.display
+        if not sidebar.display and self.focused is not self.preview:
+            self.preview.focus()
+
+    def action_resize_sidebar(self, direction: int) -> None:
+        """Make the sidebar (layer tree and match table) narrower or wider by a step."""
+        sidebar = self.query_one("#sidebar")
+        if not sidebar.display:
+            sidebar.display = True
+        widest = max(self.size.width - MIN_PREVIEW_WIDTH, MIN_SIDEBAR_WIDTH)
+        width = sidebar.size.width + direction * SIDEBAR_STEP
+        width = min(max(width, MIN_SIDEBAR_WIDTH), widest)
+        if width == sidebar.size.width:
+            self.app.bell()
+            return
+        sidebar.styles.width = width
 
     def action_toggle_fit(self) -> None:
         """Fit the preview to the layer or to the whole canvas."""
@@ -785,7 +1151,8 @@ class ReviewScreen(Screen[None]):
             self.set_reactive(ReviewScreen.frame_position, 0)
         if self._timer is not None:
             self._timer.stop()
-        self._timer = self.set_interval(1.0 / max(self.session.fps, 1.0), self.advance_frame)
+        rate = min(max(self.session.fps, 1.0), playback_fps_cap())
+        self._timer = self.set_interval(1.0 / rate, self.advance_frame)
         self.playing = True
 
     def stop_playback(self) -> None:

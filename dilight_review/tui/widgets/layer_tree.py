@@ -4,15 +4,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import ClassVar
 
 from rich.text import Text
+from textual.binding import BindingType
 from textual.widgets import Tree
 from textual.widgets.tree import TreeNode
 
 from dilight_review.scene.model import Scene
+from dilight_review.terminal_text import printable
+from dilight_review.tui import keymap
 
 #: Mark shown after a layer that needs review (doubtful matches or unmatched curves).
 REVIEW_MARK = "!"
+#: Mark shown after the threshold of a layer that has its own threshold in this pair.
+OWN_THRESHOLD_MARK = "pair"
 
 
 @dataclass(frozen=True)
@@ -25,6 +31,8 @@ class LayerSummary:
         threshold: the threshold in use, percent.
         automatic: whether the threshold is the automatic one.
         needs_review: whether something needs a look (the review mark).
+        own_threshold: whether the pair has its own threshold (else the layer's shot-wide
+            one applies).
     """
 
     matched: int
@@ -32,11 +40,13 @@ class LayerSummary:
     threshold: float
     automatic: bool
     needs_review: bool
+    own_threshold: bool = False
 
 
 def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
-    """A tree label: ``arm  4↔ 1∅  35% auto !`` (``…`` while the layer is being matched)."""
-    label = Text(name, style="dim" if hidden else "")
+    """A tree label: ``arm  4↔ 1∅  35% auto !``, ``arm  4↔ 1∅  40% pair`` when the pair has
+    its own threshold (``…`` while the layer is being matched)."""
+    label = Text(printable(name), style="dim" if hidden else "")
     if hidden:
         label.append(" (hidden)", style="dim italic")
     if summary is None:
@@ -47,6 +57,8 @@ def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
     threshold = f"{summary.threshold:.3g}%"
     label.append(f"  {threshold} auto" if summary.automatic else f"  {threshold}",
                  style="dim" if summary.automatic else "bold")
+    if summary.own_threshold:
+        label.append(f" {OWN_THRESHOLD_MARK}", style="italic")
     if summary.needs_review:
         label.append(f" {REVIEW_MARK}", style="bold red")
     return label
@@ -54,6 +66,8 @@ def layer_label(name: str, hidden: bool, summary: LayerSummary | None) -> Text:
 
 class LayerTree(Tree[str]):
     """The layers of a scene; each node's data is the layer's path."""
+
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.LIST_KEYS)
 
     DEFAULT_CSS = """
     LayerTree {
@@ -65,6 +79,7 @@ class LayerTree(Tree[str]):
         super().__init__("layers", id=id)
         self.scene = scene
         self.nodes_by_path: dict[str, TreeNode[str]] = {}
+        self._summaries: dict[str, LayerSummary | None] = {}
         self._add_layers()
         self.show_root = False
         self.guide_depth = 2
@@ -78,10 +93,15 @@ class LayerTree(Tree[str]):
             self.nodes_by_path[layer.path] = node
 
     def show_summaries(self, summaries: Mapping[str, LayerSummary | None]) -> None:
-        """Relabel every layer from its summary (``None``: still being matched)."""
+        """Relabel every layer from its summary (``None``: still being matched); labels that
+        did not change are left alone (no repaint)."""
         for layer in self.scene.layers:
+            summary = summaries.get(layer.path)
+            if layer.path in self._summaries and self._summaries[layer.path] == summary:
+                continue
+            self._summaries[layer.path] = summary
             node = self.nodes_by_path[layer.path]
-            node.set_label(layer_label(layer.name, layer.hidden, summaries.get(layer.path)))
+            node.set_label(layer_label(layer.name, layer.hidden, summary))
 
     def select_layer(self, path: str) -> None:
         """Move the cursor to a layer."""

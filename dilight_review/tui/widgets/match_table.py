@@ -3,20 +3,24 @@ curves."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass
+from typing import ClassVar
 
 from rich.text import Text
+from textual.binding import BindingType
 from textual.widgets import DataTable
 from textual.widgets.data_table import CellDoesNotExist
 
 from dilight_review.engine.types import LayerCorrespondence, Match
 from dilight_review.session import DOUBTFUL_CONFIDENCE
+from dilight_review.terminal_text import printable
+from dilight_review.tui import keymap
 
 #: The other side of an unmatched curve.
 NO_PARTNER = "—"
 #: Curve ids get what the table's width leaves them, within these bounds (longer ones are
-#: shortened with an ellipsis).
+#: shortened in the middle, keeping both ends).
 MIN_ID_WIDTH, MAX_ID_WIDTH, DEFAULT_ID_WIDTH = 6, 24, 9
 #: Widths of the number and state columns.
 DISTANCE_WIDTH, CONFIDENCE_WIDTH, STATE_WIDTH = 4, 4, 6
@@ -31,12 +35,14 @@ class MatchRow:
         b: the curve of key j, or ``None`` for an unmatched curve of key i.
         match: the match, for a matched pair.
         forbidden: for an unmatched curve, the partners a user forbade.
+        reviewed: for a match, whether a user marked it as reviewed.
     """
 
     a: str | None
     b: str | None
     match: Match | None = None
     forbidden: tuple[str, ...] = ()
+    reviewed: bool = False
 
     @property
     def key(self) -> str:
@@ -49,8 +55,16 @@ class MatchRow:
 
 
 def short_id(curve_id: str, width: int) -> str:
-    """A curve id cut to ``width`` characters."""
-    return curve_id if len(curve_id) <= width else curve_id[:width - 1] + "…"
+    """A curve id in at most ``width`` characters: cut in the middle, keeping both ends
+    (``eye_near-left-lid`` → ``eye_ne…ft-lid``), since ids that share a start differ at
+    their end."""
+    if len(curve_id) <= width:
+        return curve_id
+    if width <= 1:
+        return "…"[:width]
+    tail = (width - 1) // 2
+    head = width - 1 - tail
+    return curve_id[:head] + "…" + (curve_id[-tail:] if tail else "")
 
 
 def format_distance(distance: float) -> str:
@@ -63,12 +77,14 @@ def format_distance(distance: float) -> str:
 
 
 def rows_of(result: LayerCorrespondence, forbidden: Iterable[tuple[str, str]] = (),
-            order_a: Iterable[str] = ()) -> list[MatchRow]:
+            order_a: Iterable[str] = (),
+            reviewed: Collection[tuple[str, str]] = ()) -> list[MatchRow]:
     """The table's rows: matches and key i's unmatched curves in key i's drawing order, then
-    key j's unmatched curves."""
+    key j's unmatched curves; ``reviewed`` names the ``(a, b)`` matches marked reviewed."""
     forbids = list(forbidden)
     position = {curve_id: index for index, curve_id in enumerate(order_a)}
-    rows = [MatchRow(match.a, match.b, match) for match in result.matches]
+    rows = [MatchRow(match.a, match.b, match, reviewed=(match.a, match.b) in reviewed)
+            for match in result.matches]
     rows += [MatchRow(a, None, forbidden=tuple(b for fa, b in forbids if fa == a))
              for a in result.unmatched_a]
     rows.sort(key=lambda row: position.get(row.a or "", len(position)))
@@ -79,6 +95,8 @@ def rows_of(result: LayerCorrespondence, forbidden: Iterable[tuple[str, str]] = 
 
 class MatchTable(DataTable[Text | str]):
     """Rows of key-i curve, key-j curve, distance, confidence and state."""
+
+    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.LIST_KEYS)
 
     DEFAULT_CSS = """
     MatchTable {
@@ -111,7 +129,7 @@ class MatchTable(DataTable[Text | str]):
         self._shown = None
         self._columns_for(frames, [], first_width=len(message))
         self.rows_by_key = {}
-        self.add_row(Text(message, style="dim", no_wrap=True), "", "", "", "",
+        self.add_row(Text(printable(message), style="dim", no_wrap=True), "", "", "", "",
                      key="\x1fmessage")
 
     def show_rows(self, frames: tuple[int, int], rows: list[MatchRow],
@@ -119,7 +137,16 @@ class MatchTable(DataTable[Text | str]):
         """Show rows, keeping the cursor on the curve ``keep = (side, id)`` when it is
         still there."""
         previous_row = self.cursor_row
-        self._shown = (frames, rows)
+        if self._shown == (frames, rows) and self._id_width == self.id_width():
+            # the same rows: only the cursor may move (no repaint of the whole table)
+            if keep is not None:
+                side, curve_id = keep
+                for index, row in enumerate(rows):
+                    if row.names(side, curve_id) and index != previous_row:
+                        self.move_cursor(row=index, animate=False)
+                        break
+            return
+        self._shown = (frames, list(rows))
         self._id_width = self.id_width()
         self._columns_for(frames, rows)
         self.rows_by_key = {}
@@ -142,8 +169,8 @@ class MatchTable(DataTable[Text | str]):
         label_a, label_b = f"key {frames[0]}", f"key {frames[1]}"
         cap = self._id_width
         width_a = max([len(label_a), first_width,
-                       *(min(len(row.a), cap) for row in rows if row.a)])
-        width_b = max([len(label_b), *(min(len(row.b), cap) for row in rows if row.b)])
+                       *(min(len(printable(row.a)), cap) for row in rows if row.a)])
+        width_b = max([len(label_b), *(min(len(printable(row.b)), cap) for row in rows if row.b)])
         self.clear(columns=True)
         self.add_column(label_a, key="a", width=width_a)
         self.add_column(label_b, key="b", width=width_b)
@@ -153,18 +180,21 @@ class MatchTable(DataTable[Text | str]):
 
     @staticmethod
     def _cells(row: MatchRow, id_width: int) -> tuple[Text | str, ...]:
-        a = short_id(row.a, id_width) if row.a is not None else NO_PARTNER
-        b = short_id(row.b, id_width) if row.b is not None else NO_PARTNER
+        a = Text(short_id(printable(row.a), id_width) if row.a is not None else NO_PARTNER)
+        b = Text(short_id(printable(row.b), id_width) if row.b is not None else NO_PARTNER)
         match = row.match
         if match is None:
             state = Text("forbid" if row.forbidden else "alone", style="red")
             return a, b, "", "", state
         distance = Text(format_distance(match.distance), justify="right")
-        low = match.source == "auto" and match.confidence < DOUBTFUL_CONFIDENCE
+        low = (match.source == "auto" and not row.reviewed
+               and match.confidence < DOUBTFUL_CONFIDENCE)
         confidence = Text(f"{match.confidence:.2f}", justify="right",
                           style="bold yellow" if low else "")
         if match.source == "forced":
             state = Text("fixed", style="bold green")
+        elif row.reviewed:
+            state = Text("ok", style="green")
         else:
             state = Text("auto?" if low else "auto", style="yellow" if low else "dim")
         if match.reversed:
