@@ -30,3 +30,19 @@ def test_a_pipeline_gets_every_frame_with_key_frames_exact(tmp_path: Path) -> No
                        frames=(1, 7))
     assert result.ok and sorted(result.written) == [1, 7]
     assert (tmp_path / "arm.0007.svg").read_text().count("data-dilight-from") > 10
+
+
+def test_a_threshold_set_for_one_span_changes_that_span_only() -> None:
+    """A project's per-span threshold (set in the reviewer) is what ``correspond`` uses for
+    that key pair; the other pairs keep the layer's own."""
+    import dataclasses
+
+    shot = dl.load(ARM)
+    before = dl.correspond(shot.scene, shot.project)
+    layer = next(path for path, found in before[0].layers.items() if found.matches)
+    first, second = shot.scene.keys[0].frame, shot.scene.keys[1].frame
+    strict = dataclasses.replace(shot.project,
+                                 pair_thresholds={(layer, first, second): 1e-6})
+    after = dl.correspond(shot.scene, strict)
+    assert after[0].layers[layer].matches == ()
+    assert after[1].layers[layer].matches == before[1].layers[layer].matches

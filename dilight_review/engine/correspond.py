@@ -206,7 +206,8 @@ def correspond_layer(scene: Scene, layer: str, key_i: int, key_j: int, project: 
         layer: the layer's path.
         key_i: index of key i in ``scene.keys``.
         key_j: index of key j.
-        project: settings (the layer's threshold) and fixes (for this layer and span).
+        project: settings (the layer's threshold in this span) and fixes (for this layer and
+            span).
         parent: the parent layer's correspondence; when ``None`` for a sub-layer it is
             computed here.
         threshold: percent of the layer's largest curve distance; overrides the project's.
@@ -222,7 +223,7 @@ def correspond_layer(scene: Scene, layer: str, key_i: int, key_j: int, project: 
         parent = correspond_layer(scene, parent_path, key_i, key_j, project, cache=cache)
     prepared = prepare_layer_cached(cache, layer, key_i, key_j, parent)
     if threshold is None:
-        threshold = project.layer_settings(layer).threshold
+        threshold = project.threshold_for(layer, prepared.frame_i, prepared.frame_j)
     fixes = project.fixes_for(layer, prepared.frame_i, prepared.frame_j)
     return solve_layer(prepared, threshold, fixes)
 
@@ -278,7 +279,7 @@ def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Project,
         explicit = thresholds.get(path) if thresholds is not None else None
         prepared = prepare_layer_cached(cache, path, key_i, key_j, parent, timings)
         threshold = (explicit if explicit is not None
-                     else project.layer_settings(path).threshold)
+                     else project.threshold_for(path, prepared.frame_i, prepared.frame_j))
         done[path] = solve_layer(prepared, threshold, project.fixes_for(
             path, prepared.frame_i, prepared.frame_j), timings)
     return PairCorrespondence(key_i, key_j, {path: done[path] for path in wanted})

@@ -60,11 +60,14 @@ class MatchInputs:
         thresholds: each layer's threshold in percent, ``None`` for the automatic one, in
             the scene's layer order.
         fixes: the project's fixes, in the order they were made.
+        span_thresholds: the thresholds set for one layer in one span, as
+            ``(layer path, from_frame, to_frame, percent or None for automatic)``, sorted.
     """
 
     keys: tuple[tuple[int, str, str], ...]
     thresholds: tuple[tuple[str, float | None], ...]
     fixes: tuple[Fix, ...]
+    span_thresholds: tuple[tuple[str, int, int, float | None], ...] = ()
 
 
 def match_inputs(scene: Scene, project: Project) -> MatchInputs:
@@ -73,7 +76,9 @@ def match_inputs(scene: Scene, project: Project) -> MatchInputs:
                  for key in scene.keys)
     thresholds = tuple((layer.path, project.layer_settings(layer.path).threshold)
                        for layer in scene.layers)
-    return MatchInputs(keys, thresholds, tuple(project.fixes))
+    span_thresholds = tuple(sorted((layer, first, last, value) for (layer, first, last), value
+                                   in project.pair_thresholds.items()))
+    return MatchInputs(keys, thresholds, tuple(project.fixes), span_thresholds)
 
 
 # Writing ------------------------------------------------------------------------------------
@@ -142,6 +147,9 @@ def frozen_document(inputs: MatchInputs, pairs: Sequence[PairCorrespondence]) ->
         "thresholds": [{"layer": layer, "threshold": threshold}
                        for layer, threshold in inputs.thresholds],
         "fixes": [_fix_document(fix) for fix in inputs.fixes],
+        "span_thresholds": [{"layer": layer, "from_frame": first, "to_frame": last,
+                             "threshold": value}
+                            for layer, first, last, value in inputs.span_thresholds],
         "pairs": [{"key_i": pair.key_i, "key_j": pair.key_j,
                    "layers": [_layer_document(found) for found in pair.layers.values()]}
                   for pair in pairs],
@@ -243,6 +251,14 @@ def _refuse_other_inputs(document: Mapping[str, Any], inputs: MatchInputs,
         if frozen_thresholds[layer] != current[layer]:
             raise InputError(source, "thresholds", f"the threshold of layer {layer} changed "
                                                    f"since the matches were frozen; {again}")
+    span_thresholds = tuple(sorted(
+        (entry["layer"], entry["from_frame"], entry["to_frame"],
+         None if entry["threshold"] is None else _float(entry["threshold"]))
+        for entry in document.get("span_thresholds", [])))
+    if span_thresholds != inputs.span_thresholds:
+        raise InputError(source, "span_thresholds", "the thresholds set for single spans "
+                                                    f"changed since the matches were frozen; "
+                                                    f"{again}")
     fixes = tuple(_fix(fix) for fix in document["fixes"])
     if fixes != inputs.fixes:
         raise InputError(source, "fixes", f"the project's fixes changed since the matches were "

@@ -96,6 +96,16 @@ def test_changed_fixes_or_thresholds_are_refused(project: Path, frozen: Path,
     assert "fixes: the project's fixes changed" in _refusal(project, frozen, tmp_path)
 
 
+def test_a_threshold_set_for_one_span_is_refused(project: Path, frozen: Path,
+                                                 tmp_path: Path) -> None:
+    """A threshold the reviewer set for one key pair changes that pair's matches: a file
+    frozen before it is stale."""
+    session = Session.open([project])
+    session.set_pair_threshold(1, session.scene.layers[0].path, 33.0)
+    assert "span_thresholds: the thresholds set for single spans changed" in _refusal(
+        project, frozen, tmp_path)
+
+
 def test_not_a_frozen_file_is_refused(project: Path, tmp_path: Path) -> None:
     other = tmp_path / "other.json"
     other.write_text(json.dumps({"format": "dilight-project", "version": 1}))
