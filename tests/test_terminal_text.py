@@ -33,4 +33,4 @@ def test_nothing_printable_contains_a_control(text: str) -> None:
     shown = printable(text)
     assert not any(ord(c) < 0x20 or 0x7F <= ord(c) <= 0x9F for c in shown)
     shown.encode("utf-8")
-    assert Text.from_markup(markup_safe(text)).plain == shown
+    assert Text.from_markup(f"[bold]{markup_safe(text)}[/bold]").plain == shown
