@@ -8,6 +8,7 @@ import click
 
 from dilight_review import __version__
 from dilight_review.errors import InputError
+from dilight_review.terminal_text import printable
 
 #: Exit status for bad input (a file, an element or a field the user can fix).
 EXIT_BAD_INPUT = 2
@@ -15,21 +16,33 @@ EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
 
 
+def _error_line(text: str) -> None:
+    """``dilight: TEXT`` on stderr, on one line, with nothing from a file able to steer the
+    terminal."""
+    click.echo(f"dilight: {printable(' '.join(text.split()))}", err=True)
+
+
 class DilightGroup(click.Group):
-    """A click group that turns every ``InputError`` into one line on stderr and status 2."""
+    """A click group that turns every ``InputError`` and every bad option into one line on
+    stderr and status 2, and a refusal of the system (a full disk) into one line naming the
+    file and status 1."""
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
         except InputError as error:
-            click.echo(f"dilight: {error.one_line()}", err=True)
+            _error_line(error.one_line())
+            ctx.exit(EXIT_BAD_INPUT)
+        except click.UsageError as error:
+            option = f"{error.ctx.command_path}: " if error.ctx is not None else ""
+            _error_line(f"{option}{error.format_message()}")
             ctx.exit(EXIT_BAD_INPUT)
         except MemoryError:
-            click.echo("dilight: out of memory while reading the input", err=True)
+            _error_line("out of memory while reading the input")
             ctx.exit(EXIT_BAD_INPUT)
         except OSError as error:
             where = f"{error.filename}: " if error.filename else ""
-            click.echo(f"dilight: {where}{error.strerror or error}", err=True)
+            _error_line(f"{where}{error.strerror or error}")
             ctx.exit(EXIT_FAILED)
 
 

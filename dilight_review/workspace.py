@@ -11,6 +11,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from dilight_review.errors import InputError
+from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.io import load_scene
 from dilight_review.scene.model import Scene
 from dilight_review.scene.project import (
@@ -45,24 +46,15 @@ class Shot:
     project_path: Path | None
     messages: list[str] = field(default_factory=list)
 
-    def input_paths(self) -> set[Path]:
-        """Every file the shot was read from (key files and project), resolved."""
-        paths = {Path(key.source).resolve() for key in self.scene.keys if key.source}
-        if self.project_path is not None:
-            paths.add(Path(self.project_path).resolve())
-        return paths
-
     def refuse_overwrite(self, outputs: Iterable[Path], option: str = "") -> None:
-        """Refuse outputs that would replace a file the shot was read from.
+        """Refuse outputs that would replace a file the shot was read from (see
+        ``output_guard.OutputGuard``).
 
         Raises:
             InputError: naming the output and the option that gave it.
         """
-        inputs = self.input_paths()
-        for output in outputs:
-            if Path(output).resolve() in inputs:
-                raise InputError(output, option, "this is an input of the shot; input files "
-                                                 "are never written")
+        OutputGuard.for_shot(self.scene, self.project, self.project_path).check_all(outputs,
+                                                                                    option)
 
 
 def is_project_path(path: Path) -> bool:

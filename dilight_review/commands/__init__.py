@@ -1,13 +1,85 @@
-"""The `dilight` subcommands, one module each; cli.py registers them."""
+"""The `dilight` subcommands, one module each; cli.py registers them.
+
+Shared here: opening the files a command names, the guard that keeps its outputs off its
+inputs, bounded option types, and printing lines that hold text from files.
+"""
 
 from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 import click
 
 from dilight_review.engine.warmup import prepare_compiled_loops
+from dilight_review.errors import InputError
+from dilight_review.output_guard import OutputGuard
+from dilight_review.terminal_text import printable
+from dilight_review.workspace import Shot, open_shot
 
 
 def engine_ready() -> None:
     """Before a command's first shot: on a machine where the engine's loops are not compiled
     yet, say so on stderr and compile them (once per install)."""
-    prepare_compiled_loops(lambda message: click.echo(f"dilight: {message}", err=True))
+    prepare_compiled_loops(lambda message: say(f"dilight: {message}", err=True))
+
+
+def say(text: str, err: bool = False) -> None:
+    """Print lines for people, each made :func:`~dilight_review.terminal_text.printable`:
+    names from files reach the terminal without escape sequences or control characters."""
+    click.echo("\n".join(printable(line) for line in text.split("\n")), err=err)
+
+
+def refuse_folders(inputs: Sequence[Path]) -> None:
+    """Refuse a folder named where key files or a project file are wanted.
+
+    Raises:
+        InputError: naming the folder.
+    """
+    for path in inputs:
+        if path.is_dir():
+            raise InputError(path, "", "this is a folder; name key files (.svg, .json) or a "
+                                       "project file")
+
+
+def open_inputs(inputs: Sequence[Path]) -> Shot:
+    """Open the shot the command line names (a project file, or key files).
+
+    Raises:
+        InputError: for a folder given as a file, or anything ``open_shot`` refuses.
+    """
+    refuse_folders(inputs)
+    shot = open_shot(list(inputs))
+    for message in shot.messages:
+        say(f"dilight: {message}", err=True)
+    return shot
+
+
+def input_guard(shot: Shot, inputs: Sequence[Path]) -> OutputGuard:
+    """The guard of a shot opened from ``inputs``: its key files, its project and the files
+    named on the command line (a JSON scene among them)."""
+    return OutputGuard.for_shot(shot.scene, shot.project, shot.project_path, inputs)
+
+
+class FiniteFloat(click.FloatRange):
+    """A float option that is a finite number within its range (``nan``, ``inf`` and
+    ``1e999`` are refused)."""
+
+    name = "number"
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        if isinstance(value, str) and len(value) > 64:
+            self.fail(f"{value[:20]}… is not a number of at most 64 characters", param, ctx)
+        number = super().convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
+
+
+#: Paths a user names as outputs: any name; a folder there is refused by the writer in one line.
+OUTPUT_PATH = click.Path(path_type=Path)
+#: Paths a user names as inputs: folders are refused by :func:`open_inputs` in one line.
+INPUT_PATHS = click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))

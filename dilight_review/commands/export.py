@@ -11,18 +11,31 @@ from pathlib import Path
 import click
 
 from dilight_review.api import ShotFrames
-from dilight_review.commands import engine_ready
+from dilight_review.commands import (
+    INPUT_PATHS,
+    OUTPUT_PATH,
+    FiniteFloat,
+    engine_ready,
+    input_guard,
+    open_inputs,
+    say,
+)
 from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
 from dilight_review.export.patterns import (
     format_frames,
     parse_frames,
     parse_pattern,
-    resolve_output,
 )
-from dilight_review.export.preview import PREVIEW_WIDTH, write_contact_sheet, write_preview_gif
-from dilight_review.export.render import output_size, parse_color, renderer_notice
+from dilight_review.export.preview import (
+    PREVIEW_WIDTH,
+    gif_delays,
+    write_contact_sheet,
+    write_preview_gif,
+)
+from dilight_review.export.render import MAX_SIDE, output_size, parse_color, renderer_notice
 from dilight_review.export.sequence import (
+    DEFAULT_MAX_FRAMES,
     ExportKind,
     ExportOptions,
     ExportResult,
@@ -32,10 +45,11 @@ from dilight_review.export.sequence import (
 )
 from dilight_review.export.xdts import timesheet_text
 from dilight_review.fsutil import atomic_write_text
-from dilight_review.workspace import open_shot
 
 #: Exit status when some frames could not be written.
 EXIT_SOME_FAILED = 1
+#: Most worker processes ``--jobs`` may ask for.
+MAX_JOBS = 256
 
 
 @contextmanager
@@ -77,38 +91,39 @@ def _summary(result: ExportResult, kind: str) -> str:
 
 
 @click.command()
-@click.argument("inputs", nargs=-1, required=True,
-                type=click.Path(path_type=Path, dir_okay=False))
+@INPUT_PATHS
 @click.option("--png", "png_pattern", metavar="PATTERN",
               help="write PNG frames: shot.####.png, shot.%04d.png or shot.{frame:04d}.png")
 @click.option("--svg", "svg_pattern", metavar="PATTERN", help="write SVG frames instead")
 @click.option("--frames", "frames_spec", metavar="SPEC",
               help="which frames, such as 1-48,60 (default: all)")
 @click.option("--width", type=int, help="PNG width in pixels (height follows the canvas)")
-@click.option("--scale", type=float, help="PNG size as a factor of the canvas size")
+@click.option("--scale", type=FiniteFloat(0.0, MAX_SIDE, min_open=True),
+              help="PNG size as a factor of the canvas size")
 @click.option("--background", metavar="COLOR",
               help="paint under the frame: #rrggbb, #rrggbbaa, r,g,b[,a] or a name "
                    "(default: transparent)")
 @click.option("--guides", is_flag=True, help="draw the guidelines too")
 @click.option("--depth", type=click.Choice(["8", "16"]), default="8", show_default=True,
               help="PNG bits per channel")
-@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--jobs", type=click.IntRange(1, MAX_JOBS), default=1, show_default=True,
               help="render in this many processes")
+@click.option("--max-frames", type=click.IntRange(min=1), default=DEFAULT_MAX_FRAMES,
+              show_default=True, help="refuse an export of more frames than this")
 @click.option("--renderer", type=click.Choice(["auto", "skia", "resvg"]), default="auto",
               show_default=True, help="rasteriser (auto: skia, else resvg)")
-@click.option("--xdts", "xdts_path", type=click.Path(path_type=Path, dir_okay=False),
+@click.option("--xdts", "xdts_path", type=OUTPUT_PATH,
               help="also write an XDTS timesheet (OpenToonz) for the sequence")
 @click.option("--overwrite", is_flag=True, help="rewrite frames whose files exist")
-@click.option("--contact-sheet", "contact_path", type=click.Path(path_type=Path,
-                                                                 dir_okay=False),
+@click.option("--contact-sheet", "contact_path", type=OUTPUT_PATH,
               help="also write every frame tiled on one PNG")
-@click.option("--preview", "preview_path", type=click.Path(path_type=Path, dir_okay=False),
+@click.option("--preview", "preview_path", type=OUTPUT_PATH,
               help="also write an animated GIF at the scene's frame rate")
 def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_pattern: str | None,
                    frames_spec: str | None, width: int | None, scale: float | None,
-                   background: str | None, guides: bool, depth: str, jobs: int, renderer: str,
-                   xdts_path: Path | None, overwrite: bool, contact_path: Path | None,
-                   preview_path: Path | None) -> None:
+                   background: str | None, guides: bool, depth: str, jobs: int,
+                   max_frames: int, renderer: str, xdts_path: Path | None, overwrite: bool,
+                   contact_path: Path | None, preview_path: Path | None) -> None:
     """Write the frames of the shot (key frames and inbetweens) as PNG or SVG files.
 
     Frames already written are skipped on a rerun (an interrupted export resumes); every
@@ -121,6 +136,8 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     assert pattern is not None
     if width is not None and scale is not None:
         raise click.UsageError("give --width or --scale, not both")
+    if width is not None and width > MAX_SIDE:
+        raise InputError("--width", str(width)[:20], f"the limit is {MAX_SIDE} pixels")
     if kind == "svg":
         for name, given in (("--width", width is not None), ("--scale", scale is not None),
                             ("--depth", depth != "8")):
@@ -130,9 +147,8 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     parse_pattern(pattern)
     fill = parse_color(background) if background is not None else None
 
-    shot = open_shot(inputs)
-    for message in shot.messages:
-        click.echo(f"dilight: {message}", err=True)
+    shot = open_inputs(inputs)
+    guard = input_guard(shot, inputs)
     scene = shot.scene
     if not scene.keys:
         raise InputError(inputs[0], "", "the shot has no key frames")
@@ -144,36 +160,40 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
 
     options = ExportOptions(kind=kind, pattern=pattern, frames=frames, width=width,
                             scale=scale, background=fill, guides=guides, depth=int(depth),
-                            jobs=jobs, renderer=renderer, overwrite=overwrite)
-    wanted = frames if frames is not None else tuple(range(scene.first_frame,
-                                                           scene.last_frame + 1))
-    shot.refuse_overwrite([resolve_output(pattern, frame, Path.cwd()) for frame in wanted],
-                          f"--{kind}")
+                            jobs=jobs, renderer=renderer, overwrite=overwrite, guard=guard,
+                            max_frames=max_frames)
     for option, extra in (("--xdts", xdts_path), ("--contact-sheet", contact_path),
                           ("--preview", preview_path)):
         if extra is not None:
-            shot.refuse_overwrite([extra], option)
+            guard.check(extra, option)
+    if preview_path is not None:
+        try:  # a frame rate a GIF cannot show is refused before any work
+            gif_delays(1, scene.fps)
+        except InputError as error:
+            raise InputError(inputs[0], "fps", f"--preview: {error.problem}") from None
     engine_ready()
     provider = ShotFrames(scene, shot.project)
     with _progress_bar(f"export {kind}") as progress:
         result = export_sequence(scene, provider, options, progress)
     notice = renderer_notice()
     if notice:
-        click.echo(f"dilight: {notice}", err=True)
-    click.echo(_summary(result, kind))
+        say(f"dilight: {notice}", err=True)
+    say(_summary(result, kind))
     for frame, message in result.failed:
-        click.echo(f"dilight: frame {frame} ({result.paths.get(frame, '?')}) failed: {message}",
-                   err=True)
+        say(f"dilight: frame {frame} ({result.paths.get(frame, '?')}) failed: {message}",
+            err=True)
+    wanted = sorted(result.paths)
 
     if xdts_path is not None:
         present = sorted(set(result.written) | set(result.skipped))
         if present:
             name = parse_pattern(pattern).stem
             atomic_write_text(xdts_path, timesheet_text(present, name=name,
-                                                        first_frame=scene.first_frame))
-            click.echo(f"wrote {xdts_path}: timesheet of {len(present)} frames")
+                                                        first_frame=scene.first_frame),
+                              guard=guard, option="--xdts")
+            say(f"wrote {xdts_path}: timesheet of {len(present)} frames")
         else:
-            click.echo("dilight: no frames were written, so no timesheet either", err=True)
+            say("dilight: no frames were written, so no timesheet either", err=True)
 
     if contact_path is not None or preview_path is not None:
         provider.prepare(wanted)
@@ -181,18 +201,18 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
                  if isinstance(frame, Frame)]
         canvas = (float(scene.width), float(scene.height))
         if not shown:
-            click.echo("dilight: no frames to preview", err=True)
+            say("dilight: no frames to preview", err=True)
         else:
             if contact_path is not None:
                 write_contact_sheet(contact_path, shown, canvas, background=fill,
-                                    guides=guides, renderer=renderer)
-                click.echo(f"wrote {contact_path}: contact sheet of {len(shown)} frames")
+                                    guides=guides, renderer=renderer, guard=guard)
+                say(f"wrote {contact_path}: contact sheet of {len(shown)} frames")
             if preview_path is not None:
                 size = output_size(canvas, width=width, scale=scale)
                 write_preview_gif(preview_path, shown, canvas, scene.fps,
                                   width=min(PREVIEW_WIDTH, size[0]), background=fill,
-                                  guides=guides, renderer=renderer)
-                click.echo(f"wrote {preview_path}: {len(shown)} frames at {scene.fps:g} fps")
+                                  guides=guides, renderer=renderer, guard=guard)
+                say(f"wrote {preview_path}: {len(shown)} frames at {scene.fps:g} fps")
 
     if not result.ok:
         click.get_current_context().exit(EXIT_SOME_FAILED)

@@ -4,19 +4,29 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import click
 
-from dilight_review.commands import engine_ready
-from dilight_review.engine.correspond import correspond_pair, warp_curve
+from dilight_review.commands import (
+    INPUT_PATHS,
+    OUTPUT_PATH,
+    FiniteFloat,
+    engine_ready,
+    input_guard,
+    open_inputs,
+    say,
+)
+from dilight_review.engine.correspond import clear_prepared_cache, correspond_pair, warp_curve
 from dilight_review.engine.types import Drawable, Frame, LayerCorrespondence, Match
 from dilight_review.errors import InputError
 from dilight_review.export.svg import frame_to_svg
 from dilight_review.fsutil import atomic_write_text
 from dilight_review.scene.model import Scene
-from dilight_review.workspace import Shot, open_shot
+from dilight_review.terminal_text import printable
+from dilight_review.workspace import Shot
 
 MATCH_JSON_VERSION = 1
 LIGHT_TABLE_COLOR = "#d62728"
@@ -70,8 +80,14 @@ def layer_document(correspondence: LayerCorrespondence) -> dict[str, Any]:
 def match_document(shot: Shot, layers: list[str] | None,
                    threshold: float | None) -> dict[str, Any]:
     """The whole ``dilight match --format json`` document (every key pair)."""
+    return {"version": MATCH_JSON_VERSION, "pairs": list(match_pairs(shot, layers, threshold))}
+
+
+def match_pairs(shot: Shot, layers: list[str] | None,
+                threshold: float | None) -> Iterator[dict[str, Any]]:
+    """The ``pairs`` entries of :func:`match_document`, one key pair at a time: each is
+    computed when asked for, so a caller that prints and drops it keeps one span in memory."""
     scene = shot.scene
-    pairs = []
     for key_i, key_j in scene.pairs:
         thresholds = None
         if threshold is not None:
@@ -79,14 +95,13 @@ def match_document(shot: Shot, layers: list[str] | None,
         pair = correspond_pair(scene, key_i, key_j, shot.project, layers=layers,
                                thresholds=thresholds)
         chosen = [path for path in pair.layers if layers is None or path in layers]
-        pairs.append({
+        yield {
             "from_index": key_i,
             "to_index": key_j,
             "from_frame": scene.keys[key_i].frame,
             "to_frame": scene.keys[key_j].frame,
             "layers": [layer_document(pair.layers[path]) for path in chosen],
-        })
-    return {"version": MATCH_JSON_VERSION, "pairs": pairs}
+        }
 
 
 def match_table(document: dict[str, Any]) -> str:
@@ -94,41 +109,64 @@ def match_table(document: dict[str, Any]) -> str:
     lines: list[str] = []
     for pair in document["pairs"]:
         lines.append(f"keys {pair['from_frame']} -> {pair['to_frame']}")
-        for layer in pair["layers"]:
-            similarity = layer["similarity"]
-            threshold = f"{layer['threshold']:.1f}%" + (" auto" if layer["threshold_auto"]
-                                                          else "")
-            source = "final art as guides" if layer["guides_from_art"] else (
-                f"{len(layer['guides'])} guide pairs")
-            lines.append(
-                f"  layer {layer['layer']}  threshold {threshold}  {source}  "
-                f"scale {similarity['scale']:.3f} angle {similarity['angle_deg']:.1f} "
-                f"move ({similarity['tx']:.1f}, {similarity['ty']:.1f})")
-            if layer["matches"]:
-                width_a = max(len(match["a"]) for match in layer["matches"])
-                width_b = max(len(match["b"]) for match in layer["matches"])
-                lines.append(f"    {'key i':<{width_a}}    {'key j':<{width_b}}  distance  "
-                             "confidence  fixed")
-                for match in layer["matches"]:
-                    fixed = "fixed" if match["source"] == "forced" else "auto"
-                    turn = " (reversed)" if match["reversed"] else ""
-                    lines.append(
-                        f"    {match['a']:<{width_a}} -> {match['b']:<{width_b}}  "
-                        f"{match['distance']:8.2f}  {match['confidence']:10.2f}  {fixed}{turn}")
-            if layer["unmatched_a"]:
-                lines.append(f"    unmatched in key i: {', '.join(layer['unmatched_a'])}")
-            if layer["unmatched_b"]:
-                lines.append(f"    unmatched in key j: {', '.join(layer['unmatched_b'])}")
+        lines.extend(_pair_table(pair))
     if not document["pairs"]:
         lines.append("one key frame only: nothing to match")
     return "\n".join(lines)
 
 
+def _pair_table(pair: dict[str, Any]) -> list[str]:
+    """The lines of one key pair in :func:`match_table`, names made printable."""
+    lines: list[str] = []
+    for layer in pair["layers"]:
+        similarity = layer["similarity"]
+        threshold = f"{layer['threshold']:.1f}%" + (" auto" if layer["threshold_auto"]
+                                                      else "")
+        source = "final art as guides" if layer["guides_from_art"] else (
+            f"{len(layer['guides'])} guide pairs")
+        lines.append(
+            f"  layer {printable(layer['layer'])}  threshold {threshold}  {source}  "
+            f"scale {similarity['scale']:.3f} angle {similarity['angle_deg']:.1f} "
+            f"move ({similarity['tx']:.1f}, {similarity['ty']:.1f})")
+        if layer["matches"]:
+            names = [(printable(match["a"]), printable(match["b"]))
+                     for match in layer["matches"]]
+            width_a = max(len(a) for a, _ in names)
+            width_b = max(len(b) for _, b in names)
+            lines.append(f"    {'key i':<{width_a}}    {'key j':<{width_b}}  distance  "
+                         "confidence  fixed")
+            for match, (name_a, name_b) in zip(layer["matches"], names, strict=True):
+                fixed = "fixed" if match["source"] == "forced" else "auto"
+                turn = " (reversed)" if match["reversed"] else ""
+                lines.append(
+                    f"    {name_a:<{width_a}} -> {name_b:<{width_b}}  "
+                    f"{match['distance']:8.2f}  {match['confidence']:10.2f}  {fixed}{turn}")
+        if layer["unmatched_a"]:
+            lines.append("    unmatched in key i: "
+                         + ", ".join(map(printable, layer["unmatched_a"])))
+        if layer["unmatched_b"]:
+            lines.append("    unmatched in key j: "
+                         + ", ".join(map(printable, layer["unmatched_b"])))
+    return lines
+
+
+def _print_pairs_json(pairs: Iterator[dict[str, Any]]) -> None:
+    """Print ``{"version": …, "pairs": [...]}`` exactly as ``json.dumps(document, indent=2)``
+    would, a pair at a time as each is computed."""
+    click.echo(f'{{\n  "version": {MATCH_JSON_VERSION},\n  "pairs": [', nl=False)
+    count = 0
+    for pair in pairs:
+        text = json.dumps(pair, indent=2).replace("\n", "\n    ")
+        click.echo(("," if count else "") + "\n    " + text, nl=False)
+        count += 1
+        clear_prepared_cache()  # this span's distances are not needed again
+    click.echo("\n  ]\n}" if count else "]\n}")
+
+
 @click.command()
-@click.argument("inputs", nargs=-1, required=True,
-                type=click.Path(path_type=Path, dir_okay=False))
+@INPUT_PATHS
 @click.option("--layer", "layer_name", help="only this layer (its path, or its name)")
-@click.option("--threshold", type=click.FloatRange(0.0, 100.0),
+@click.option("--threshold", type=FiniteFloat(0.0, 100.0),
               help="threshold in percent of the layer's largest curve distance, for every "
                    "layer (default: the project's, else automatic)")
 @click.option("--format", "output_format", type=click.Choice(["table", "json"]),
@@ -136,16 +174,18 @@ def match_table(document: dict[str, Any]) -> str:
 def match_command(inputs: tuple[Path, ...], layer_name: str | None, threshold: float | None,
                   output_format: str) -> None:
     """Show which curve of each key frame matches which curve of the next."""
-    shot = open_shot(inputs)
-    for message in shot.messages:
-        click.echo(f"dilight: {message}", err=True)
+    shot = open_inputs(inputs)
     layers = _layer_filter(shot.scene, layer_name)
     engine_ready()
-    document = match_document(shot, layers, threshold)
+    pairs = match_pairs(shot, layers, threshold)
     if output_format == "json":
-        click.echo(json.dumps(document, indent=2))
-    else:
-        click.echo(match_table(document))
+        _print_pairs_json(pairs)
+        return
+    if not shot.scene.pairs:
+        say(match_table({"pairs": []}))
+    for pair in pairs:
+        say(match_table({"pairs": [pair]}))
+        clear_prepared_cache()  # this span's distances are not needed again
 
 
 def light_table_frame(scene: Scene, correspondences: dict[str, LayerCorrespondence],
@@ -183,10 +223,8 @@ def light_table_frame(scene: Scene, correspondences: dict[str, LayerCorresponden
 
 
 @click.command()
-@click.argument("inputs", nargs=-1, required=True,
-                type=click.Path(path_type=Path, dir_okay=False))
-@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False),
-              required=True, help="the SVG to write")
+@INPUT_PATHS
+@click.option("-o", "--output", type=OUTPUT_PATH, required=True, help="the SVG to write")
 @click.option("--pair", "pair_number", type=click.IntRange(1), default=None,
               help="which key pair of a project (1 = first and second key)")
 def lighttable_command(inputs: tuple[Path, ...], output: Path, pair_number: int | None) -> None:
@@ -194,7 +232,7 @@ def lighttable_command(inputs: tuple[Path, ...], output: Path, pair_number: int 
 
     Give two key files (KEY_I KEY_J), or a project and --pair N.
     """
-    shot = open_shot(inputs)
+    shot = open_inputs(inputs)
     scene = shot.scene
     if len(scene.keys) < 2:
         raise InputError(inputs[0], "", "the light table needs two key frames")
@@ -206,10 +244,11 @@ def lighttable_command(inputs: tuple[Path, ...], output: Path, pair_number: int 
     if pair_number > len(scene.pairs):
         raise InputError(inputs[0], "--pair", f"there are only {len(scene.pairs)} key pairs")
     key_i, key_j = scene.pairs[pair_number - 1]
-    shot.refuse_overwrite([output], "-o")
+    guard = input_guard(shot, inputs)
+    guard.check(output, "-o")
     engine_ready()
     pair = correspond_pair(scene, key_i, key_j, shot.project)
     frame = light_table_frame(scene, dict(pair.layers), key_i, key_j)
-    atomic_write_text(output, frame_to_svg(frame, scene, guides=True))
-    click.echo(f"wrote {output}: key {scene.keys[key_i].frame} warped onto key "
-               f"{scene.keys[key_j].frame}")
+    atomic_write_text(output, frame_to_svg(frame, scene, guides=True), guard=guard, option="-o")
+    say(f"wrote {output}: key {scene.keys[key_i].frame} warped onto key "
+        f"{scene.keys[key_j].frame}")

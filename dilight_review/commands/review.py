@@ -9,7 +9,10 @@ from pathlib import Path
 
 import click
 
+from dilight_review.commands import refuse_folders, say
 from dilight_review.errors import InputError
+from dilight_review.export.sequence import DEFAULT_MAX_FRAMES
+from dilight_review.scene.model import Scene
 from dilight_review.workspace import DEFAULT_SAMPLE, sample_key_files
 
 DATA_FOLDER_NAME = "dilight-review"
@@ -52,11 +55,29 @@ def sample_working_copy(name: str = DEFAULT_SAMPLE,
     return copies, made
 
 
+def check_span_lengths(scene: Scene, limit: int, source: object) -> None:
+    """Refuse a shot with a span (key to key, both included) longer than ``limit`` frames:
+    the reviewer plays a span's frames, and a date read as a frame number (keys at 1 and
+    20240105) would make millions.
+
+    Raises:
+        InputError: naming the span and the limit.
+    """
+    for key_i, key_j in scene.pairs:
+        first, last = scene.keys[key_i].frame, scene.keys[key_j].frame
+        if last - first + 1 > limit:
+            raise InputError(source, f"keys {first} -> {last}",
+                             f"the span runs {last - first + 1:,} frames, more than the limit "
+                             f"of {limit:,}; raise it with --max-frames")
+
+
 @click.command("review")
 @click.argument("paths", nargs=-1, type=click.Path(path_type=Path))
 @click.option("--sample", "sample", default=DEFAULT_SAMPLE, show_default=True,
               help="Bundled sample to open when no file is named.")
-def review_command(paths: tuple[Path, ...], sample: str) -> None:
+@click.option("--max-frames", type=click.IntRange(min=1), default=DEFAULT_MAX_FRAMES,
+              show_default=True, help="refuse a span of more frames than this")
+def review_command(paths: tuple[Path, ...], sample: str, max_frames: int) -> None:
     """Review and fix the stroke matches of a shot in the terminal.
 
     PATHS is a project file (NAME.dilight.json) or key files; key files alone get a
@@ -69,9 +90,11 @@ def review_command(paths: tuple[Path, ...], sample: str) -> None:
     if not paths:
         files, made = sample_working_copy(sample)
         folder = files[0].parent
-        click.echo(f"{'copied' if made else 'using'} the {sample} sample in {folder}")
+        say(f"{'copied' if made else 'using'} the {sample} sample in {folder}")
         paths = tuple(files)
+    refuse_folders(paths)
     session = Session.open(list(paths), create_project=True)
+    check_span_lengths(session.scene, max_frames, session.project_path or paths[0])
     for line in session.messages:
-        click.echo(line)
+        say(line)
     make_app(session).run()

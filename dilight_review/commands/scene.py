@@ -8,14 +8,13 @@ from typing import Any
 
 import click
 
+from dilight_review.commands import INPUT_PATHS, OUTPUT_PATH, input_guard, open_inputs, say
 from dilight_review.errors import InputError
 from dilight_review.scene.io import write_scene_json
 from dilight_review.scene.model import Scene
-from dilight_review.scene.project import PROJECT_SUFFIX, save_project
-from dilight_review.workspace import new_project, open_shot
-
-INPUTS = click.argument("inputs", nargs=-1, required=True,
-                        type=click.Path(path_type=Path, dir_okay=False))
+from dilight_review.scene.project import PROJECT_SUFFIX, key_paths, save_project
+from dilight_review.terminal_text import printable
+from dilight_review.workspace import new_project
 
 
 def scene_summary(scene: Scene) -> dict[str, Any]:
@@ -57,14 +56,14 @@ def _summary_text(summary: dict[str, Any]) -> str:
     lines = [f"canvas {canvas['width']:g} x {canvas['height']:g}, {summary['fps']:g} fps, "
              f"{len(summary['keys'])} key frames"]
     for key in summary["keys"]:
-        lines.append(f"\n{key['file']}  frame {key['frame']}")
+        lines.append(f"\n{printable(key['file'])}  frame {key['frame']}")
         for layer in key["layers"]:
             depth = layer["path"].count("/")
             pivot = ("no pivot" if layer["pivot"] is None
                      else f"pivot ({layer['pivot'][0]:.1f}, {layer['pivot'][1]:.1f})")
             hidden = "  [hidden]" if layer["hidden"] else ""
             lines.append(
-                f"  {'  ' * depth}{layer['name']:<{max(4, 24 - 2 * depth)}} "
+                f"  {'  ' * depth}{printable(layer['name']):<{max(4, 24 - 2 * depth)}} "
                 f"{layer['guides']:>3} guides {layer['curves']:>4} curves "
                 f"{layer['regions']:>3} regions  z {layer['z']:g}  {pivot}{hidden}"
             )
@@ -72,46 +71,48 @@ def _summary_text(summary: dict[str, Any]) -> str:
 
 
 @click.command()
-@INPUTS
+@INPUT_PATHS
 @click.option("--format", "output_format", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="text for people, json for pipelines")
 def info_command(inputs: tuple[Path, ...], output_format: str) -> None:
     """Show the layers, guidelines, curves, regions and pivots of key files or a project."""
-    shot = open_shot(inputs)
-    for message in shot.messages:
-        click.echo(f"dilight: {message}", err=True)
+    shot = open_inputs(inputs)
     summary = scene_summary(shot.scene)
     if output_format == "json":
         click.echo(json.dumps(summary, indent=2))
     else:
-        click.echo(_summary_text(summary))
+        say(_summary_text(summary))
 
 
 @click.command()
-@INPUTS
-@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
+@INPUT_PATHS
+@click.option("-o", "--output", type=OUTPUT_PATH, required=True,
               help=f"the project file to write (NAME{PROJECT_SUFFIX})")
 @click.option("--force", is_flag=True, help="replace an existing project file")
 def init_command(inputs: tuple[Path, ...], output: Path, force: bool) -> None:
-    """Create a project file over key files (their paths relative to it, with checksums)."""
+    """Create a project file over key files (their paths relative to it, with checksums).
+
+    Given a project file, the new project lists that project's key files.
+    """
     if not str(output).endswith(PROJECT_SUFFIX):
-        raise InputError(output, "", f"a project file's name ends in {PROJECT_SUFFIX}")
+        raise InputError(output, "-o", f"a project file's name ends in {PROJECT_SUFFIX}")
+    shot = open_inputs(inputs)
+    input_guard(shot, inputs).check(output, "-o")
     if output.exists() and not force:
-        raise InputError(output, "", "the file exists; pass --force to replace it")
-    shot = open_shot(inputs)
-    project = new_project(inputs, output, shot.scene)
+        raise InputError(output, "-o", "the file exists; pass --force to replace it")
+    files = (key_paths(shot.project, shot.project_path) if shot.project_path is not None
+             else list(inputs))
+    project = new_project(files, output, shot.scene)
     save_project(project, output)
-    click.echo(f"wrote {output}: {len(project.keys)} key frames")
+    say(f"wrote {output}: {len(project.keys)} key frames")
 
 
 @click.command()
-@INPUTS
-@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), required=True,
+@INPUT_PATHS
+@click.option("-o", "--output", type=OUTPUT_PATH, required=True,
               help="the JSON scene file to write")
 def convert_command(inputs: tuple[Path, ...], output: Path) -> None:
     """Convert key files (SVG or JSON) or a project into one JSON scene file."""
-    shot = open_shot(inputs)
-    shot.refuse_overwrite([output], "-o")
-    write_scene_json(shot.scene, output)
-    click.echo(f"wrote {output}: {len(shot.scene.keys)} key frames, "
-               f"{len(shot.scene.layers)} layers")
+    shot = open_inputs(inputs)
+    write_scene_json(shot.scene, output, input_guard(shot, inputs), "-o")
+    say(f"wrote {output}: {len(shot.scene.keys)} key frames, {len(shot.scene.layers)} layers")

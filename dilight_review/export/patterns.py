@@ -25,6 +25,8 @@ from dilight_review.errors import InputError
 
 #: The most frames one selection may name (a typo such as ``1-100000000`` is caught).
 MAX_FRAMES = 1_000_000
+#: The most digits a frame number in a selection may have (frames are within ±1e9).
+MAX_FRAME_DIGITS = 10
 
 _PRINTF = re.compile(r"%(0?)(\d*)d")
 _FORMAT = re.compile(r"\{frame(?::(0?)(\d*)d)?\}")
@@ -164,8 +166,11 @@ def parse_frames(spec: str, *, first: int | None = None, last: int | None = None
             raise InputError(source, spec, "an empty entry between commas")
         match = re.fullmatch(r"(\d+)\s*(?:-\s*(\d+))?", part)
         if not match:
-            raise InputError(source, part, "not a frame number or range; write numbers and "
-                                           "ranges such as 1-48,60")
+            raise InputError(source, part[:40], "not a frame number or range; write numbers "
+                                                "and ranges such as 1-48,60")
+        if any(len(digits or "") > MAX_FRAME_DIGITS for digits in match.groups()):
+            raise InputError(source, part[:40] + ("…" if len(part) > 40 else ""),
+                             f"a frame number of more than {MAX_FRAME_DIGITS} digits")
         start = int(match.group(1))
         stop = int(match.group(2)) if match.group(2) is not None else start
         if stop < start:

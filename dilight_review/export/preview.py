@@ -19,6 +19,7 @@ from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
 from dilight_review.export.render import RGBA, render_frame
 from dilight_review.fsutil import atomic_write_bytes
+from dilight_review.output_guard import OutputGuard
 
 #: Thumbnail width on a contact sheet, in pixels.
 CONTACT_THUMB_WIDTH = 240
@@ -38,6 +39,8 @@ WHITE: RGBA = (255, 255, 255, 255)
 PREVIEW_WIDTH = 480
 #: GIF frame delays are whole centiseconds.
 GIF_TICK_MS = 10
+#: The longest delay a GIF frame can hold: 65,535 centiseconds (a 16-bit field).
+GIF_MAX_DELAY_MS = 65_535 * GIF_TICK_MS
 
 
 def _opaque(background: RGBA | None) -> RGBA:
@@ -114,20 +117,31 @@ def contact_sheet(frames: Sequence[Frame], scene_size: tuple[float, float], *,
 def write_contact_sheet(path: Path, frames: Sequence[Frame], scene_size: tuple[float, float],
                         *, thumb_width: int = CONTACT_THUMB_WIDTH, columns: int | None = None,
                         background: RGBA | None = None, guides: bool = False,
-                        renderer: str = "auto") -> None:
-    """Write :func:`contact_sheet` as a PNG file (atomically). Options as there."""
+                        renderer: str = "auto", guard: OutputGuard | None = None) -> None:
+    """Write :func:`contact_sheet` as a PNG file (atomically), never over an input ``guard``
+    names. Options as there."""
     sheet = contact_sheet(frames, scene_size, thumb_width=thumb_width, columns=columns,
                           background=background, guides=guides, renderer=renderer)
     buffer = io.BytesIO()
     sheet.save(buffer, format="PNG")
-    atomic_write_bytes(Path(path), buffer.getvalue())
+    atomic_write_bytes(Path(path), buffer.getvalue(), guard=guard, option="--contact-sheet")
 
 
 def gif_delays(count: int, fps: float) -> list[int]:
     """Per-frame delays in milliseconds, whole centiseconds, that add up to ``count / fps``
-    seconds as closely as GIF allows (24 fps gives 40, 40, 40, 50, …)."""
-    if not fps > 0:
-        raise InputError("", "fps", f"the frame rate must be positive, got {fps}")
+    seconds as closely as GIF allows (24 fps gives 40, 40, 40, 50, …).
+
+    Raises:
+        InputError: when the frame rate is not positive, or so low that a frame would show
+            longer than a GIF can hold one (:data:`GIF_MAX_DELAY_MS`).
+    """
+    if not fps > 0 or not math.isfinite(fps):
+        raise InputError("--preview", "fps", f"the frame rate must be a positive number, "
+                                             f"got {fps}")
+    if 1000.0 / fps + GIF_TICK_MS > GIF_MAX_DELAY_MS:
+        raise InputError("--preview", "fps", f"at {fps:g} fps a frame shows "
+                                             f"{1 / fps:,.0f} s; a GIF frame shows at most "
+                                             f"{GIF_MAX_DELAY_MS / 1000:g} s")
     delays = []
     elapsed = 0
     for index in range(1, count + 1):
@@ -174,8 +188,11 @@ def preview_gif(frames: Sequence[Frame], scene_size: tuple[float, float], fps: f
 
 def write_preview_gif(path: Path, frames: Sequence[Frame], scene_size: tuple[float, float],
                       fps: float, *, width: int = PREVIEW_WIDTH, background: RGBA | None = None,
-                      guides: bool = False, renderer: str = "auto") -> None:
-    """Write :func:`preview_gif` to ``path`` (atomically). Options as there."""
+                      guides: bool = False, renderer: str = "auto",
+                      guard: OutputGuard | None = None) -> None:
+    """Write :func:`preview_gif` to ``path`` (atomically), never over an input ``guard``
+    names. Options as there."""
     atomic_write_bytes(Path(path), preview_gif(frames, scene_size, fps, width=width,
                                                background=background, guides=guides,
-                                               renderer=renderer))
+                                               renderer=renderer),
+                       guard=guard, option="--preview")

@@ -16,9 +16,13 @@ split of the frames and any number of jobs give byte-identical files.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import multiprocessing
 import os
+import signal
 import stat
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -38,7 +42,8 @@ from dilight_review.export.render import (
     resolve_renderer,
 )
 from dilight_review.export.svg import CanvasLike, build_svg
-from dilight_review.fsutil import atomic_write_bytes
+from dilight_review.fsutil import atomic_write_bytes, make_folder, utf8_bytes
+from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.model import Layer
 
 ExportKind = Literal["png", "svg"]
@@ -50,6 +55,11 @@ Progress = Callable[[int, int], None]
 BATCH_PER_JOB = 4
 #: Rendered-but-unwritten frames in flight per job.
 IN_FLIGHT_PER_JOB = 3
+#: The most frames one export makes unless told otherwise (``--max-frames``): keys at frames
+#: 1 and 20240105 (a date in a file name) would otherwise start twenty million frames.
+DEFAULT_MAX_FRAMES = 10_000
+#: ``prctl`` option asking the kernel to signal a process when its parent exits (Linux).
+PR_SET_PDEATHSIG = 1
 
 
 @dataclass(frozen=True)
@@ -74,6 +84,9 @@ class ExportOptions:
         confine: refuse a pattern that leads out of ``base_dir`` (for patterns read from
             files).
         batch_size: frames per provider call; 0 picks ``BATCH_PER_JOB × jobs``.
+        guard: the shot's inputs, never written (the scene's key files are always
+            protected, with or without it).
+        max_frames: the most frames this export may make; more is refused before any work.
     """
 
     kind: ExportKind
@@ -90,6 +103,8 @@ class ExportOptions:
     base_dir: Path | None = None
     confine: bool = False
     batch_size: int = 0
+    guard: OutputGuard | None = None
+    max_frames: int = DEFAULT_MAX_FRAMES
 
 
 @dataclass
@@ -130,9 +145,12 @@ class _Settings:
     guides: bool
     depth: int
     renderer: str
+    guard: OutputGuard
 
 
 _worker_settings: _Settings | None = None
+#: The export's main process and the worker's parent (the fork server), seen at start.
+_worker_lineage: tuple[int, int] | None = None
 
 
 def frame_bytes(frame: Frame, settings: _Settings) -> bytes:
@@ -140,7 +158,7 @@ def frame_bytes(frame: Frame, settings: _Settings) -> bytes:
     if settings.kind == "svg":
         document = build_svg(frame, settings.scene_size, layers=settings.layers,
                              guides=settings.guides, background=settings.background)
-        return document.encode("utf-8")
+        return utf8_bytes(document)
     width, height = settings.pixel_size
     pixels = render_frame(frame, settings.scene_size, width, height,
                           background=settings.background, guides=settings.guides,
@@ -148,18 +166,59 @@ def frame_bytes(frame: Frame, settings: _Settings) -> bytes:
     return encode_png(pixels)
 
 
-def _write_frame(frame: Frame, path: Path, settings: _Settings) -> None:
-    atomic_write_bytes(path, frame_bytes(frame, settings))
+def _write_frame(frame: Frame, path: Path, settings: _Settings,
+                 still_wanted: Callable[[], bool] = lambda: True) -> bool:
+    """Render ``frame`` and write it, unless ``still_wanted()`` turns false meanwhile.
+
+    Returns:
+        Whether the file was written.
+    """
+    data = frame_bytes(frame, settings)
+    if not still_wanted():
+        return False
+    atomic_write_bytes(path, data, guard=settings.guard)
+    return True
 
 
-def _init_worker(settings: _Settings) -> None:
-    global _worker_settings
+def _die_with_parent() -> None:
+    """Ask the kernel to kill this process when its parent exits (Linux ``prctl``); elsewhere
+    the check before each write (:func:`_main_process_alive`) is what stops a worker."""
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+
+
+def _main_process_alive() -> bool:
+    """Whether the export's main process is still there (and this worker's parent too)."""
+    if _worker_lineage is None:
+        return True
+    main, parent = _worker_lineage
+    if os.getppid() != parent:
+        return False
+    try:
+        os.kill(main, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _init_worker(settings: _Settings, main: int) -> None:
+    global _worker_settings, _worker_lineage
     _worker_settings = settings
+    _die_with_parent()
+    _worker_lineage = (main, os.getppid())
+    if not _main_process_alive():  # the parent went before the signal was asked for
+        os._exit(1)
 
 
 def _worker_write(frame: Frame, path: Path) -> int:
     assert _worker_settings is not None, "worker started without settings"
-    _write_frame(frame, path, _worker_settings)
+    if not _write_frame(frame, path, _worker_settings, _main_process_alive):
+        os._exit(1)  # the export's main process is gone: nobody wants this frame
     return frame.number
 
 
@@ -224,6 +283,7 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
                                               "{frame:04d}) but several frames are exported")
     scene_size = (float(scene.width), float(scene.height))
     base_dir = Path(options.base_dir) if options.base_dir is not None else Path.cwd()
+    guard = OutputGuard.for_shot(scene).joined(options.guard)
 
     result = ExportResult()
     if options.kind == "png":
@@ -233,9 +293,11 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
         kind=options.kind, scene_size=scene_size, layers=tuple(scene.layers),
         pixel_size=result.size or (0, 0), background=options.background,
         guides=options.guides, depth=options.depth, renderer=result.renderer or "auto",
+        guard=guard,
     )
     for frame in frames:
         result.paths[frame] = resolve_output(pattern, frame, base_dir, confine=options.confine)
+    guard.check_all(result.paths.values(), f"--{options.kind}")
 
     total = len(frames)
     done = 0
@@ -257,13 +319,9 @@ def export_sequence(scene: CanvasLike, frames_provider: FramesProvider,
             tick()
         else:
             todo.append(frame)
-    folders = {result.paths[frame].parent for frame in todo}
+    folders = {result.paths[frame].parent: result.paths[frame] for frame in todo}
     for folder in sorted(folders):
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            raise InputError(folder, "", f"cannot create the output folder: "
-                                         f"{error.strerror or error}") from None
+        make_folder(folder, folders[folder])
 
     batch_size = options.batch_size or BATCH_PER_JOB * options.jobs
     prepare = getattr(frames_provider, "prepare", None)
@@ -296,10 +354,20 @@ def _requested_frames(scene: CanvasLike, options: ExportOptions) -> tuple[int, .
     if options.frames is None:
         if first is None or last is None:
             raise InputError("--frames", "", "name the frames to export")
+        count = int(last) - int(first) + 1
+        if count > options.max_frames:
+            raise InputError("--frames", "", f"the shot runs {count:,} frames ({first}-{last}), "
+                                             f"more than the limit of {options.max_frames:,}; "
+                                             "name the frames with --frames, or raise the "
+                                             "limit with --max-frames")
         return scene_frame_numbers(int(first), int(last))
     frames = tuple(sorted(set(int(frame) for frame in options.frames)))
     if not frames:
         raise InputError("--frames", "", "no frames selected")
+    if len(frames) > options.max_frames:
+        raise InputError("--frames", "", f"{len(frames):,} frames selected, more than the "
+                                         f"limit of {options.max_frames:,}; raise it with "
+                                         "--max-frames")
     if first is not None and last is not None:
         outside = [frame for frame in frames if not int(first) <= frame <= int(last)]
         if outside:
@@ -367,7 +435,7 @@ def _export_parallel(provider: FramesProvider, todo: Sequence[int], batch_size: 
             tick()
 
     with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_init_worker,
-                             initargs=(settings,)) as pool:
+                             initargs=(settings, os.getpid())) as pool:
         try:
             for number, frame_or_error in provide_frames(provider, todo, batch_size):
                 if isinstance(frame_or_error, str):

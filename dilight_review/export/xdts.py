@@ -41,6 +41,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from dilight_review.errors import InputError
+from dilight_review.scene.json_format import escape_lone_surrogates
 
 XDTS_IDENTIFIER = "exchangeDigitalTimeSheet Save Data"
 XDTS_VERSION = 5
@@ -111,8 +112,8 @@ def timesheet_text(frames: Iterable[int], *, name: str, first_frame: int | None 
     four-space indented, as OpenToonz writes it). See :func:`timesheet_document`."""
     document = timesheet_document(frames, name=name, first_frame=first_frame, cut=cut,
                                   scene=scene)
-    return (XDTS_IDENTIFIER + "\n" + json.dumps(document, indent=4, sort_keys=True,
-                                                ensure_ascii=False) + "\n")
+    return (XDTS_IDENTIFIER + "\n" + escape_lone_surrogates(
+        json.dumps(document, indent=4, sort_keys=True, ensure_ascii=False)) + "\n")
 
 
 def read_timesheet(text: str) -> dict[str, Any]:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from dilight_review.errors import InputError
 from dilight_review.fsutil import atomic_write_text
+from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.json_format import dumps_scene, loads_scene
 from dilight_review.scene.model import DEFAULT_FPS, Key, Layer, Scene
 from dilight_review.scene.svg import MAX_SVG_BYTES, SvgDrawing, parse_svg
@@ -183,6 +184,12 @@ def load_scene(paths: Sequence[Path], frames: Sequence[int] | None = None,
     return Scene(first.width, first.height, float(fps), _merged_layers(ordered), tuple(keys))
 
 
-def write_scene_json(scene: Scene, path: Path) -> None:
-    """Save ``scene`` as a JSON scene file, atomically (the old file or the new, never half)."""
-    atomic_write_text(Path(path), dumps_scene(scene))
+def write_scene_json(scene: Scene, path: Path, guard: OutputGuard | None = None,
+                     option: str = "") -> None:
+    """Save ``scene`` as a JSON scene file, atomically (the old file or the new, never half).
+
+    Raises:
+        InputError: when ``path`` is a key file of the scene or an input ``guard`` names.
+    """
+    atomic_write_text(Path(path), dumps_scene(scene),
+                      guard=OutputGuard.for_shot(scene).joined(guard), option=option)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Iterable
 from typing import Any
 
@@ -35,6 +36,7 @@ COORDINATE_LIMIT = 1e9
 """Largest absolute coordinate in a scene file (the schema's bound)."""
 
 _POINT_PLACEHOLDER: list[list[float]] = [[0.0, 0.0]]
+_LONE_SURROGATE = re.compile("[\ud800-\udfff]")
 _NUMBER_TYPES = (int, float)
 
 
@@ -131,12 +133,20 @@ def _dump(value: Any, indent: int, out: list[str]) -> None:
     out.append(" " * indent + "]")
 
 
+def escape_lone_surrogates(json_text: str) -> str:
+    """JSON text written with ``ensure_ascii=False``, its lone surrogates (``"\\ud800"`` read
+    from a file: valid JSON, not encodable as UTF-8) written back as ``\\uXXXX`` escapes, so
+    the text encodes as UTF-8 and reads back to the same strings."""
+    return _LONE_SURROGATE.sub(lambda found: f"\\u{ord(found.group()):04x}", json_text)
+
+
 def dumps_scene(scene: Scene) -> str:
-    """``scene`` as JSON text (UTF-8 safe, newline-terminated, floats at ``repr`` precision)."""
+    """``scene`` as JSON text (UTF-8 safe, newline-terminated, floats at ``repr`` precision;
+    every string as it was read, a lone surrogate as its ``\\uXXXX`` escape)."""
     out: list[str] = []
     _dump(scene_to_document(scene), 0, out)
     out.append("\n")
-    return "".join(out)
+    return escape_lone_surrogates("".join(out))
 
 
 # --------------------------------------------------------------------------------------------

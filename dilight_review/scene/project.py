@@ -17,8 +17,10 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal
 
+from dilight_review.engine.timing import parse_easing
 from dilight_review.errors import InputError
 from dilight_review.fsutil import atomic_write_text, sha256_of
+from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.model import Scene
 from dilight_review.scene.validation import parse_json, validate_document
 
@@ -273,10 +275,13 @@ def project_from_dict(document: Any, source: object = "") -> Project:
         )
         for entry in document.get("key_layers", [])
     }
-    spans = {
-        (int(entry["from_frame"]), int(entry["to_frame"])): entry["easing"]
-        for entry in document.get("spans", [])
-    }
+    spans = {}
+    for index, entry in enumerate(document.get("spans", [])):
+        try:
+            parse_easing(entry["easing"])
+        except ValueError as error:
+            raise InputError(source, f"spans[{index}].easing", str(error)) from None
+        spans[(int(entry["from_frame"]), int(entry["to_frame"]))] = entry["easing"]
     fixes = tuple(
         Fix(entry["layer"], int(entry["from_frame"]), int(entry["to_frame"]), entry["kind"],
             entry["a"], entry["b"])
@@ -306,9 +311,16 @@ def read_project(path: Path) -> Project:
 
 
 def save_project(project: Project, path: Path) -> None:
-    """Write a project file atomically (temporary file, fsync, rename)."""
+    """Write a project file atomically (temporary file, fsync, rename).
+
+    The project file is the one input of a shot that is rewritten; its key files never are.
+
+    Raises:
+        InputError: when ``path`` is one of the project's key files (under any name).
+    """
     text = json.dumps(project_to_dict(project), indent=2, allow_nan=False) + "\n"
-    atomic_write_text(Path(path), text)
+    atomic_write_text(Path(path), text, guard=OutputGuard(key_paths(project, path)),
+                      option="project")
 
 
 def project_for_keys(key_paths: Iterable[Path], project_path: Path) -> Project:

@@ -101,6 +101,13 @@ _VIEWPORT_UNITS = ("vw", "vh", "vmin", "vmax")
 _NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
 _LENGTH_RE = re.compile(rf"\s*({_NUMBER})\s*([a-zA-Z]*|%)\s*")
 _NUMBER_RE = re.compile(_NUMBER)
+_PATH_COMMAND_RE = re.compile(r"([MmZzLlHhVvCcSsQqTtAa])")
+_PATH_DATA_CHARACTERS_RE = re.compile(r"[MmZzLlHhVvCcSsQqTtAa0-9eE.+\-\s,]*")
+#: Numbers each drawing command takes per segment it draws (arcs may draw none, so they do
+#: not count; a move-to's pairs after the first are lines).
+_PATH_ARITY = {"m": 2, "l": 2, "h": 1, "v": 1, "c": 6, "s": 4, "q": 4, "t": 2}
+_TRANSFORM_FUNCTION_RE = re.compile(r"([A-Za-z]+)\s*\(([^()]*)\)")
+_TRANSFORM_ARGUMENT_RE = re.compile(rf"{_NUMBER}(?:[a-zA-Z]+|%)?")
 _FRACTION_RE = re.compile(rf"\s*({_NUMBER})\s*(%?)\s*")
 _ILLUSTRATOR_ESCAPE_RE = re.compile(r"_x([0-9A-Fa-f]{2,6})_")
 _ILLUSTRATOR_DUPLICATE_RE = re.compile(r"(?:_\d+_)+$")
@@ -208,9 +215,10 @@ def _parse_xml(data: bytes, source: str) -> _Document:
     roots: list[_Node] = []
     counts: dict[str, int] = {}
     total = 0
+    segments = 0  # a lower bound of the file's path segments, known before any is parsed
 
     def start(name: str, attributes: dict[str, str]) -> None:
-        nonlocal total
+        nonlocal total, segments
         namespace, tag = _split_name(name)
         counts[tag] = counts.get(tag, 0) + 1
         total += 1
@@ -226,6 +234,14 @@ def _parse_xml(data: bytes, source: str) -> _Document:
             raise _Refused(node.name(), f"elements nest deeper than {MAX_NESTING_DEPTH} levels")
         if total > MAX_ELEMENTS:
             raise _Refused("", f"the file has more than {MAX_ELEMENTS:,} elements")
+        if tag == "path" and "d" in attrib:
+            if len(attrib["d"]) > MAX_PATH_DATA_CHARS:
+                raise _Refused(node.name(), f"the path data is longer than "
+                                            f"{MAX_PATH_DATA_CHARS:,} characters")
+            segments += least_segments(attrib["d"])
+            if segments > MAX_SEGMENTS:
+                raise _Refused(node.name(), f"the file has more than {MAX_SEGMENTS:,} curve "
+                                            "segments")
         if parent is None:
             roots.append(node)
         else:
@@ -702,10 +718,18 @@ class _Reader:
                 raise self.error(node, "the transform has unbalanced parentheses")
         if depth:
             raise self.error(node, "the transform has unbalanced parentheses")
+        for function in _TRANSFORM_FUNCTION_RE.finditer(value):
+            for argument in re.split(r"[\s,]+", function.group(2).strip()):
+                if argument and not _TRANSFORM_ARGUMENT_RE.fullmatch(argument):
+                    raise self.error(node, f"{function.group(1)}() has "
+                                           f"{_one_line(argument)[:40]!r} where a number "
+                                           "should be")
         try:
             matrix = svgelements.Matrix(value, ppi=96.0, width=viewport[0], height=viewport[1])
             components: Affine = (float(matrix.a), float(matrix.b), float(matrix.c),
                                   float(matrix.d), float(matrix.e), float(matrix.f))
+        except IndexError:
+            raise self.error(node, "a transform function has too few numbers") from None
         except Exception as error:  # svgelements raises several types on odd input
             raise self.error(node, f"cannot read the transform: {error or type(error).__name__}"
                              ) from None
@@ -1246,6 +1270,24 @@ class _Reader:
             elif isinstance(segment, svgelements.Line):
                 builder.start_at(start)
                 builder.line(end)
+
+
+def least_segments(data: str) -> int:
+    """A lower bound of the cubic segments path data draws, counted without parsing it (a
+    fast pass over the text, so that a file past :data:`MAX_SEGMENTS` is refused in
+    moments). 0 for data with characters path data cannot have (SVG draws it up to the
+    first error; the parser finds where that is)."""
+    if not _PATH_DATA_CHARACTERS_RE.fullmatch(data):
+        return 0
+    pieces = _PATH_COMMAND_RE.split(data)
+    total = 0
+    for command, numbers in zip(pieces[1::2], pieces[2::2], strict=True):
+        arity = _PATH_ARITY.get(command.lower())
+        if arity is None:
+            continue
+        count = len(_NUMBER_RE.findall(numbers)) // arity
+        total += max(count - 1, 0) if command in "Mm" else count
+    return total
 
 
 def _xy(point: Any) -> tuple[float, float]:

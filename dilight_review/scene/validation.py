@@ -21,15 +21,50 @@ def _validator(schema_name: str) -> jsonschema.protocols.Validator:
     return validator_class(schema)
 
 
+#: Deepest nesting of arrays and objects read: a scene needs 6 levels, a project 4. Deeper
+#: documents are refused before any schema check (which would recurse once per level).
+MAX_JSON_DEPTH = 64
+
+
+def nesting_path(document: Any, limit: int = MAX_JSON_DEPTH) -> str | None:
+    """The field path of the first value nested deeper than ``limit`` levels, or ``None``.
+    Iterative: any depth is measured without recursion (paths are only spelled out for a
+    document found too deep)."""
+    containers = (dict, list)
+    stack: list[tuple[Any, int]] = [(document, 0)]
+    while stack:
+        value, depth = stack.pop()
+        if depth > limit:
+            break
+        items = value.values() if type(value) is dict else value if type(value) is list else ()
+        stack.extend((item, depth + 1) for item in items if type(item) in containers)
+    else:
+        return None
+    trail: list[tuple[Any, int, str]] = [(document, 0, "")]
+    while trail:
+        value, depth, where = trail.pop()
+        if depth > limit:
+            return where or "(document)"
+        if type(value) is dict:
+            trail.extend((item, depth + 1, f"{where}.{name}" if where else str(name))
+                         for name, item in value.items() if type(item) in containers)
+        elif type(value) is list:
+            trail.extend((item, depth + 1, f"{where}[{index}]")
+                         for index, item in enumerate(value) if type(item) in containers)
+    return None
+
+
 def _refuse_constant(name: str) -> float:
     raise ValueError(f"{name} is not a number JSON allows")
 
 
 def parse_json(data: bytes | str, source: object = "") -> Any:
-    """Parse JSON text or UTF-8 bytes strictly (no NaN or Infinity, which JSON does not have).
+    """Parse JSON text or UTF-8 bytes strictly (no NaN or Infinity, which JSON does not have),
+    at most :data:`MAX_JSON_DEPTH` levels deep.
 
     Raises:
-        InputError: naming ``source`` when the data is not UTF-8, empty, or not valid JSON.
+        InputError: naming ``source`` when the data is not UTF-8, empty, not valid JSON, or
+            nested too deeply.
     """
     if isinstance(data, bytes):
         try:
@@ -40,14 +75,20 @@ def parse_json(data: bytes | str, source: object = "") -> Any:
     if not data.strip():
         raise InputError(source, "", "the file is empty")
     try:
-        return json.loads(data, parse_constant=_refuse_constant)
+        document = json.loads(data, parse_constant=_refuse_constant)
     except json.JSONDecodeError as error:
         raise InputError(source, f"line {error.lineno}, column {error.colno}",
                          f"not valid JSON: {error.msg}") from None
     except ValueError as error:
         raise InputError(source, "", f"not valid JSON: {error}") from None
     except RecursionError:
-        raise InputError(source, "", "not valid JSON: nested too deeply") from None
+        raise InputError(source, "", f"JSON arrays and objects nest deeper than "
+                                     f"{MAX_JSON_DEPTH} levels") from None
+    deep = nesting_path(document)
+    if deep is not None:
+        raise InputError(source, deep, f"JSON arrays and objects nest deeper than "
+                                       f"{MAX_JSON_DEPTH} levels")
+    return document
 
 
 def field_path(path: Any) -> str:

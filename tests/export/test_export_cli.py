@@ -17,8 +17,8 @@ from export_helpers import line_art_frame
 from PIL import Image
 
 from dilight_review import api
+from dilight_review import commands as commands_module
 from dilight_review.api import ShotFrames
-from dilight_review.commands import export as export_module
 from dilight_review.commands.export import export_command
 from dilight_review.engine.types import Frame, PairCorrespondence
 from dilight_review.errors import InputError
@@ -53,7 +53,7 @@ def shot(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Engine]
                   tuple(keys))
     engine = Engine()
 
-    monkeypatch.setattr(export_module, "open_shot", lambda paths: Shot(
+    monkeypatch.setattr(commands_module, "open_shot", lambda paths: Shot(
         scene, Project(), None,
         messages=["the key walk.0005.svg changed since the project saw it"]))
 

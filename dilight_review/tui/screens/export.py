@@ -1,7 +1,10 @@
 """The export dialog: PNG sequence or SVG frames, name pattern, frame range and size.
 
 The dialog only gathers and checks the options; the review screen runs the export in a
-worker, with a progress bar, while the user goes on reviewing.
+worker, with a progress bar, while the user goes on reviewing. A pattern that would write
+over a file of the shot (a key drawing, the project) is refused in the dialog, and the
+export carries the same guard down to every file it writes. Frames already on disk are kept
+unless "overwrite" is ticked; it starts unticked.
 """
 
 from __future__ import annotations
@@ -14,8 +17,9 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, Checkbox, Input, Label, RadioButton, RadioSet, Static
 
 from dilight_review.errors import InputError
-from dilight_review.export.patterns import parse_frames, parse_pattern
+from dilight_review.export.patterns import parse_frames, parse_pattern, resolve_output
 from dilight_review.export.sequence import ExportKind, ExportOptions
+from dilight_review.output_guard import OutputGuard
 from dilight_review.tui.screens.dialogs import FormDialog
 
 #: Default folder of exported frames, relative to the project file.
@@ -63,7 +67,10 @@ class ExportDialog(FormDialog[ExportOptions | None]):
     """Gathers export options; dismisses with them, or ``None`` on cancel."""
 
     def __init__(self, shot: str, base_dir: Path, first_frame: int, last_frame: int,
-                 canvas: tuple[float, float], kind: ExportKind = "png") -> None:
+                 canvas: tuple[float, float], kind: ExportKind = "png",
+                 guard: OutputGuard | None = None) -> None:
+        """``guard``: the shot's inputs; by default those of the application's session (its
+        key files and project)."""
         super().__init__(None, classes="dialog-screen")
         self.shot = shot
         self.base_dir = base_dir
@@ -71,6 +78,17 @@ class ExportDialog(FormDialog[ExportOptions | None]):
         self.last_frame = last_frame
         self.canvas = canvas
         self.kind: ExportKind = kind
+        self._guard = guard
+
+    @property
+    def guard(self) -> OutputGuard:
+        """The inputs no export from this dialog may write over."""
+        if self._guard is None:
+            session = getattr(self.app, "session", None)
+            self._guard = OutputGuard.for_shot(
+                getattr(session, "scene", None), getattr(session, "project", None),
+                getattr(session, "project_path", None))
+        return self._guard
 
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog", id="export"):
@@ -91,7 +109,7 @@ class ExportDialog(FormDialog[ExportOptions | None]):
                             id="export-size")
             with Horizontal(classes="field"):
                 yield Checkbox("guidelines", id="export-guides")
-                yield Checkbox("overwrite", value=True, id="export-overwrite")
+                yield Checkbox("overwrite", value=False, id="export-overwrite")
             yield Static("Relative patterns start in the project's folder; ####, %04d or "
                          "{frame:04d} is the frame number.", classes="dialog-hint")
             yield Static("", id="dialog-error", classes="dialog-error")
@@ -113,19 +131,24 @@ class ExportDialog(FormDialog[ExportOptions | None]):
         """The options as typed.
 
         Raises:
-            InputError: for a bad pattern, frame range or size.
+            InputError: for a bad pattern, frame range or size, or a pattern naming a file
+                of the shot.
         """
         pattern = self.query_one("#export-pattern", Input).value.strip()
-        parse_pattern(pattern)
+        parsed = parse_pattern(pattern)
         frames = parse_frames(self.query_one("#export-frames", Input).value,
                               first=self.first_frame, last=self.last_frame, source="frames")
         width, scale = parse_size(self.query_one("#export-size", Input).value)
-        return ExportOptions(
+        options = ExportOptions(
             kind=self.kind, pattern=pattern, frames=frames, width=width, scale=scale,
             guides=self.query_one("#export-guides", Checkbox).value,
             overwrite=self.query_one("#export-overwrite", Checkbox).value,
-            base_dir=self.base_dir,
+            base_dir=self.base_dir, guard=self.guard,
         )
+        if len(frames) <= options.max_frames:
+            self.guard.check_all((resolve_output(parsed, frame, self.base_dir)
+                                  for frame in frames), "pattern")
+        return options
 
     def apply(self) -> None:
         """Close with the options, or show what is wrong with them."""
