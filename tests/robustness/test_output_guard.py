@@ -15,6 +15,7 @@ import ast
 import hashlib
 import os
 import shutil
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ from click.testing import CliRunner, Result
 from dilight_review.cli import cli
 from dilight_review.errors import InputError
 from dilight_review.scene.io import load_scene, write_scene_json
-from dilight_review.scene.project import read_project, save_project
+from dilight_review.scene.project import KeyFile, read_project, save_project
 from dilight_review.session import Session
 
 REPO = Path(__file__).resolve().parents[2]
@@ -164,23 +165,34 @@ def test_init_from_a_project_lists_that_projects_key_files(shot: Path) -> None:
     assert [key.path for key in copied.keys] == [f"keys/{key.name}" for key in SAMPLE]
 
 
+def aliases(root: Path) -> list[Path]:
+    """Other names, beside the project, of the project's first key file."""
+    os.link(root / "keys" / "arm.0001.svg", root / "hard.dilight.json")
+    (root / "sym.dilight.json").symlink_to(root / "keys" / "arm.0001.svg")
+    return [root / "hard.dilight.json", root / "sym.dilight.json"]
+
+
 def test_a_project_save_never_replaces_one_of_its_key_files(shot: Path) -> None:
     project = read_project(shot / "arm.dilight.json")
     before = fingerprint(inputs(shot))
-    for target in ("keys/arm.0025.svg", "links/hard-key.dilight.json"):
+    for target in aliases(shot):
         with pytest.raises(InputError, match="input of the shot"):
-            save_project(project, shot / target)
+            save_project(project, target)
+    listing_itself = replace(project, keys=(*project.keys, KeyFile("arm.dilight.json")))
+    with pytest.raises(InputError, match="input of the shot"):
+        save_project(listing_itself, shot / "arm.dilight.json")
     assert fingerprint(inputs(shot)) == before
 
 
-def test_a_reviewer_edit_saved_through_a_hard_link_to_a_key_is_refused(shot: Path) -> None:
+def test_a_reviewer_edit_saved_under_another_name_of_a_key_is_refused(shot: Path) -> None:
     """A session whose project path is (another name of) one of its key files cannot save
     an edit there."""
     session = Session.open([shot / "arm.dilight.json"])
-    session.project_path = shot / "links" / "hard-key.dilight.json"
     before = fingerprint(inputs(shot))
-    with pytest.raises(InputError):
-        session.set_easing(0, "ease-in")
+    for target in aliases(shot):
+        session.project_path = target
+        with pytest.raises(InputError):
+            session.set_easing(0, "ease-in")
     assert fingerprint(inputs(shot)) == before
 
 
