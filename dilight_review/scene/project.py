@@ -319,8 +319,9 @@ def save_project(project: Project, path: Path) -> None:
         InputError: when ``path`` is one of the project's key files (under any name).
     """
     text = json.dumps(project_to_dict(project), indent=2, allow_nan=False) + "\n"
-    atomic_write_text(Path(path), text, guard=OutputGuard(key_paths(project, path)),
-                      option="project")
+    beside = Path(path).absolute().parent  # where the keys are if ``path`` is a link
+    keys = OutputGuard([*key_paths(project, path), *(beside / key.path for key in project.keys)])
+    atomic_write_text(Path(path), text, guard=keys, option="project")
 
 
 def project_for_keys(key_paths: Iterable[Path], project_path: Path) -> Project:
