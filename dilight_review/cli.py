@@ -19,7 +19,8 @@ EXIT_FAILED = 1
 def _error_line(text: str) -> None:
     """``dilight: TEXT`` on stderr, on one line, with nothing from a file able to steer the
     terminal."""
-    click.echo(f"dilight: {printable(' '.join(text.split()))}", err=True)
+    one_line = text.replace("\r\n", " ").replace("\n", " ").replace("\r", " ")
+    click.echo(f"dilight: {printable(one_line)}", err=True)
 
 
 class DilightGroup(click.Group):

@@ -32,4 +32,4 @@ class InputError(ValueError):
     def one_line(self) -> str:
         """``file: element: problem`` with empty parts left out, on a single line."""
         parts = [part for part in (self.source, self.where, self.problem) if part]
-        return " ".join(": ".join(parts).split())
+        return ": ".join(parts).replace("\r\n", " ").replace("\n", " ").replace("\r", " ")

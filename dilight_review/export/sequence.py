@@ -12,6 +12,12 @@ numpy, skia and this package once forks each worker: nothing of the caller's sta
 or locks is inherited, and a worker starts in milliseconds), else by ``spawn``. A frame's
 bytes depend on that frame alone, never on its batch, its worker or the job count: any
 split of the frames and any number of jobs give byte-identical files.
+
+Workers die with the export: each asks the kernel to kill it when its parent (the fork
+server, which exits with the main process) goes, and checks that the main process is still
+there before it writes a frame, so nothing is written after the main process is killed.
+Every file name is checked against the shot's inputs (``OutputGuard``) before any work, and
+again as each file is written.
 """
 
 from __future__ import annotations
