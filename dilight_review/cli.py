@@ -35,7 +35,7 @@ class DilightGroup(click.Group):
             _error_line(error.one_line())
             ctx.exit(EXIT_BAD_INPUT)
         except click.UsageError as error:
-            option = f"{error.ctx.command_path}: " if error.ctx is not None else ""
+            option = f"{error.ctx.info_name}: " if error.ctx is not None else ""
             _error_line(f"{option}{error.format_message()}")
             ctx.exit(EXIT_BAD_INPUT)
         except MemoryError:
