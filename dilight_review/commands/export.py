@@ -11,8 +11,16 @@ from pathlib import Path
 import click
 
 from dilight_review.api import ShotFrames
-from dilight_review.commands import engine_ready
-from dilight_review.commands.scene import CANVAS, open_with_canvas
+from dilight_review.commands import (
+    CANVAS,
+    INPUT_PATHS,
+    OUTPUT_PATH,
+    FiniteFloat,
+    engine_ready,
+    input_guard,
+    open_inputs,
+    say,
+)
 from dilight_review.engine.types import Frame
 from dilight_review.errors import InputError
 from dilight_review.export.exr import channel_prefixes
@@ -23,11 +31,16 @@ from dilight_review.export.patterns import (
     format_frames,
     parse_frames,
     parse_pattern,
-    resolve_output,
 )
-from dilight_review.export.preview import PREVIEW_WIDTH, write_contact_sheet, write_preview_gif
-from dilight_review.export.render import output_size, renderer_notice, resolve_renderer
+from dilight_review.export.preview import (
+    PREVIEW_WIDTH,
+    gif_delays,
+    write_contact_sheet,
+    write_preview_gif,
+)
+from dilight_review.export.render import MAX_SIDE, output_size, renderer_notice, resolve_renderer
 from dilight_review.export.sequence import (
+    DEFAULT_MAX_FRAMES,
     ExportKind,
     ExportOptions,
     ExportResult,
@@ -37,10 +50,13 @@ from dilight_review.export.sequence import (
 )
 from dilight_review.export.xdts import Track, opentoonz_sequence_warnings, timesheet_text
 from dilight_review.fsutil import atomic_write_text
+from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.model import Scene
 
 #: Exit status when some frames could not be written.
 EXIT_SOME_FAILED = 1
+#: Most worker processes ``--jobs`` may ask for.
+MAX_JOBS = 256
 
 
 @contextmanager
@@ -82,8 +98,7 @@ def _summary(result: ExportResult, kind: str) -> str:
 
 
 @click.command()
-@click.argument("inputs", nargs=-1, required=True,
-                type=click.Path(path_type=Path, dir_okay=False))
+@INPUT_PATHS
 @click.option("--png", "png_pattern", metavar="PATTERN",
               help="write PNG frames: shot.####.png, shot.%04d.png or shot.{frame:04d}.png")
 @click.option("--svg", "svg_pattern", metavar="PATTERN", help="write SVG frames instead")
@@ -96,18 +111,21 @@ def _summary(result: ExportResult, kind: str) -> str:
 @click.option("--frames", "frames_spec", metavar="SPEC",
               help="which frames, such as 1-48,60 (default: all)")
 @click.option("--width", type=int, help="PNG width in pixels (height follows the canvas)")
-@click.option("--scale", type=float, help="PNG size as a factor of the canvas size")
+@click.option("--scale", type=FiniteFloat(0.0, MAX_SIDE, min_open=True),
+              help="PNG size as a factor of the canvas size")
 @click.option("--background", metavar="COLOR",
               help="paint under the frame: #rrggbb, #rrggbbaa, r,g,b[,a] or a name "
                    "(default: transparent)")
 @click.option("--guides", is_flag=True, help="draw the guidelines too")
 @click.option("--depth", type=click.Choice(["8", "16"]), default="8", show_default=True,
               help="PNG bits per channel")
-@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--jobs", type=click.IntRange(1, MAX_JOBS), default=1, show_default=True,
               help="render in this many processes")
+@click.option("--max-frames", type=click.IntRange(min=1), default=DEFAULT_MAX_FRAMES,
+              show_default=True, help="refuse an export of more frames than this")
 @click.option("--renderer", type=click.Choice(["auto", "skia", "resvg"]), default="auto",
               show_default=True, help="rasteriser (auto: skia, else resvg)")
-@click.option("--xdts", "xdts_path", type=click.Path(path_type=Path, dir_okay=False),
+@click.option("--xdts", "xdts_path", type=OUTPUT_PATH,
               help="also write an XDTS timesheet (OpenToonz) for the sequence")
 @click.option("--cut", default="1", show_default=True, help="the XDTS cut number (1-4 digits)")
 @click.option("--scene", "scene_number", default="1", show_default=True,
@@ -117,10 +135,9 @@ def _summary(result: ExportResult, kind: str) -> str:
 @click.option("--overwrite", is_flag=True, help="rewrite every frame whose file exists")
 @click.option("--force", is_flag=True,
               help="re-render the frames already there that other settings or keys made")
-@click.option("--contact-sheet", "contact_path", type=click.Path(path_type=Path,
-                                                                 dir_okay=False),
+@click.option("--contact-sheet", "contact_path", type=OUTPUT_PATH,
               help="also write every frame tiled on one PNG")
-@click.option("--preview", "preview_path", type=click.Path(path_type=Path, dir_okay=False),
+@click.option("--preview", "preview_path", type=OUTPUT_PATH,
               help="also write an animated GIF at the scene's frame rate")
 @click.option("--matches", "matches_path", type=click.Path(path_type=Path, dir_okay=False),
               help="use the matches frozen in this file (dilight freeze) instead of "
@@ -129,11 +146,11 @@ def _summary(result: ExportResult, kind: str) -> str:
 def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_pattern: str | None,
                    exr_pattern: str | None, per_layer: str | None,
                    frames_spec: str | None, width: int | None, scale: float | None,
-                   background: str | None, guides: bool, depth: str, jobs: int, renderer: str,
-                   xdts_path: Path | None, cut: str, scene_number: str, xdts_per_layer: bool,
-                   overwrite: bool, force: bool, contact_path: Path | None,
-                   preview_path: Path | None, matches_path: Path | None,
-                   canvas_text: str | None) -> None:
+                   background: str | None, guides: bool, depth: str, jobs: int,
+                   max_frames: int, renderer: str, xdts_path: Path | None, cut: str,
+                   scene_number: str, xdts_per_layer: bool, overwrite: bool, force: bool,
+                   contact_path: Path | None, preview_path: Path | None,
+                   matches_path: Path | None, canvas_text: str | None) -> None:
     """Write the frames of the shot (key frames and inbetweens) as PNG, OpenEXR or SVG files.
 
     Frames already written with the same settings and keys are skipped on a rerun (an
@@ -149,6 +166,8 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     kind, pattern = chosen[0]
     if width is not None and scale is not None:
         raise click.UsageError("give --width or --scale, not both")
+    if width is not None and width > MAX_SIDE:
+        raise InputError("--width", str(width)[:20], f"the limit is {MAX_SIDE} pixels")
     if xdts_per_layer and per_layer is None:
         raise click.UsageError("--xdts-per-layer needs --per-layer")
     if kind == "svg":
@@ -160,7 +179,8 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     parse_pattern(pattern)
     fill = parse_color(background) if background is not None else None
 
-    shot = open_with_canvas(inputs, canvas_text)
+    shot = open_inputs(inputs, canvas_text)
+    guard = input_guard(shot, inputs)
     scene = shot.scene
     if not scene.keys:
         raise InputError(inputs[0], "", "the shot has no key frames")
@@ -178,15 +198,15 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     if per_layer is not None:
         passes += [(layer.path, pass_pattern(pattern, layer.path, per_layer))
                    for layer in scene.layers]
-    wanted = frames if frames is not None else tuple(range(scene.first_frame,
-                                                           scene.last_frame + 1))
-    for _, text in passes:
-        shot.refuse_overwrite([resolve_output(text, frame, Path.cwd()) for frame in wanted],
-                              f"--{kind}")
     for option, extra in (("--xdts", xdts_path), ("--contact-sheet", contact_path),
                           ("--preview", preview_path)):
         if extra is not None:
-            shot.refuse_overwrite([extra], option)
+            guard.check(extra, option)
+    if preview_path is not None:
+        try:  # a frame rate a GIF cannot show is refused before any work
+            gif_delays(1, scene.fps)
+        except InputError as error:
+            raise InputError(inputs[0], "fps", f"--preview: {error.problem}") from None
     keys = key_records(scene)
     project = project_digest(shot.project)
     frozen = read_frozen(matches_path, scene, shot.project) if matches_path else {}
@@ -206,28 +226,28 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
                                 scale=scale, background=fill, guides=guides, depth=int(depth),
                                 jobs=jobs, renderer=renderer, overwrite=overwrite,
                                 recipe=Recipe(settings, keys, project), force=force,
-                                layer_pass=layer)
+                                layer_pass=layer, guard=guard, max_frames=max_frames)
         with _progress_bar(f"export {kind}" + (f" {layer}" if layer else "")) as progress:
             result = export_sequence(scene, provider, options, progress)
         results.append((layer, text, result))
-        click.echo(_summary(result, kind))
+        say(_summary(result, kind))
         for frame, message in result.failed:
-            click.echo(f"dilight: frame {frame} ({result.paths.get(frame, '?')}) failed: "
+            say(f"dilight: frame {frame} ({result.paths.get(frame, '?')}) failed: "
                        f"{message}", err=True)
         if result.rerendered:
-            click.echo(f"dilight: re-rendered {len(result.rerendered)} frames made with other "
+            say(f"dilight: re-rendered {len(result.rerendered)} frames made with other "
                        f"settings or keys ({format_frames(result.rerendered)})", err=True)
         if result.mixed:
-            click.echo(f"dilight: {text}: the sequence mixes settings: frames "
+            say(f"dilight: {text}: the sequence mixes settings: frames "
                        f"{format_frames(result.mixed)} were made with other settings or keys; "
                        "export them again with --force", err=True)
     notice = renderer_notice()
     if notice:
-        click.echo(f"dilight: {notice}", err=True)
-    result = results[0][2]
+        say(f"dilight: {notice}", err=True)
+    wanted = sorted(results[0][2].paths)
 
     if xdts_path is not None:
-        _write_timesheet(xdts_path, scene, results, xdts_per_layer, cut, scene_number)
+        _write_timesheet(xdts_path, scene, results, xdts_per_layer, cut, scene_number, guard)
 
     if contact_path is not None or preview_path is not None:
         provider.prepare(wanted)
@@ -235,18 +255,18 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
                  if isinstance(frame, Frame)]
         canvas = (float(scene.width), float(scene.height))
         if not shown:
-            click.echo("dilight: no frames to preview", err=True)
+            say("dilight: no frames to preview", err=True)
         else:
             if contact_path is not None:
                 write_contact_sheet(contact_path, shown, canvas, background=fill,
-                                    guides=guides, renderer=renderer)
-                click.echo(f"wrote {contact_path}: contact sheet of {len(shown)} frames")
+                                    guides=guides, renderer=renderer, guard=guard)
+                say(f"wrote {contact_path}: contact sheet of {len(shown)} frames")
             if preview_path is not None:
                 size = output_size(canvas, width=width, scale=scale)
                 write_preview_gif(preview_path, shown, canvas, scene.fps,
                                   width=min(PREVIEW_WIDTH, size[0]), background=fill,
-                                  guides=guides, renderer=renderer)
-                click.echo(f"wrote {preview_path}: {len(shown)} frames at {scene.fps:g} fps")
+                                  guides=guides, renderer=renderer, guard=guard)
+                say(f"wrote {preview_path}: {len(shown)} frames at {scene.fps:g} fps")
 
     if not all(item.ok for _, _, item in results):
         click.get_current_context().exit(EXIT_SOME_FAILED)
@@ -270,11 +290,11 @@ def pass_pattern(pattern: str, layer_path: str, style: str) -> str:
 
 def _write_timesheet(xdts_path: Path, scene: Scene,
                      results: list[tuple[str | None, str, ExportResult]], per_layer: bool,
-                     cut: str, scene_number: str) -> None:
+                     cut: str, scene_number: str, guard: OutputGuard) -> None:
     _, pattern, main = results[0]
     present = sorted(set(main.written) | set(main.skipped))
     if not present:
-        click.echo("dilight: no frames were written, so no timesheet either", err=True)
+        say("dilight: no frames were written, so no timesheet either", err=True)
         return
     parsed = parse_pattern(pattern)
     tracks: list[Track] = []
@@ -286,7 +306,8 @@ def _write_timesheet(xdts_path: Path, scene: Scene,
     atomic_write_text(xdts_path, timesheet_text(present, name=parsed.stem,
                                                 first_frame=scene.first_frame, cut=cut,
                                                 scene=scene_number, key_frames=key_frames,
-                                                tracks=tracks))
-    click.echo(f"wrote {xdts_path}: timesheet of {len(present)} frames")
+                                                tracks=tracks),
+                      guard=guard, option="--xdts")
+    say(f"wrote {xdts_path}: timesheet of {len(present)} frames")
     for line in opentoonz_sequence_warnings(parsed, present, scene.first_frame):
-        click.echo(f"dilight: warning: {xdts_path}: {line}", err=True)
+        say(f"dilight: warning: {xdts_path}: {line}", err=True)

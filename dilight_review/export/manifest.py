@@ -30,6 +30,7 @@ from typing import Any
 
 from dilight_review.export.patterns import NamePattern
 from dilight_review.fsutil import atomic_write_text, sha256_of
+from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.model import Scene
 from dilight_review.scene.project import Project, project_to_dict
 
@@ -135,8 +136,8 @@ def read_manifest(path: Path, pattern: str) -> Manifest:
     return Manifest(pattern, recipes, frames)
 
 
-def write_manifest(path: Path, manifest: Manifest) -> None:
-    atomic_write_text(path, manifest.to_text())
+def write_manifest(path: Path, manifest: Manifest, guard: OutputGuard | None = None) -> None:
+    atomic_write_text(path, manifest.to_text(), guard=guard, option="manifest")
 
 
 def png_text(recipe: Recipe, frame: int) -> dict[str, str]:

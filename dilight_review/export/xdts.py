@@ -51,6 +51,7 @@ from typing import Any
 
 from dilight_review.errors import InputError
 from dilight_review.export.patterns import NamePattern
+from dilight_review.scene.json_format import escape_lone_surrogates
 
 XDTS_IDENTIFIER = "exchangeDigitalTimeSheet Save Data"
 XDTS_VERSION = 5
@@ -170,8 +171,8 @@ def timesheet_text(frames: Iterable[int], *, name: str, first_frame: int | None 
     four-space indented, as OpenToonz writes it). See :func:`timesheet_document`."""
     document = timesheet_document(frames, name=name, first_frame=first_frame, cut=cut,
                                   scene=scene, key_frames=key_frames, tracks=tracks)
-    return (XDTS_IDENTIFIER + "\n" + json.dumps(document, indent=4, sort_keys=True,
-                                                ensure_ascii=False) + "\n")
+    return (XDTS_IDENTIFIER + "\n" + escape_lone_surrogates(
+        json.dumps(document, indent=4, sort_keys=True, ensure_ascii=False)) + "\n")
 
 
 def opentoonz_sequence_warnings(pattern: NamePattern, frames: Sequence[int],

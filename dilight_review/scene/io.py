@@ -16,6 +16,7 @@ from pathlib import Path
 
 from dilight_review.errors import InputError
 from dilight_review.fsutil import atomic_write_text
+from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.json_format import dumps_scene, loads_scene
 from dilight_review.scene.kra import read_kra
 from dilight_review.scene.model import DEFAULT_FPS, Key, Layer, Scene
@@ -309,6 +310,12 @@ def _layer_warnings(keys: Sequence[Key]) -> list[str]:
     return lines
 
 
-def write_scene_json(scene: Scene, path: Path) -> None:
-    """Save ``scene`` as a JSON scene file, atomically (the old file or the new, never half)."""
-    atomic_write_text(Path(path), dumps_scene(scene))
+def write_scene_json(scene: Scene, path: Path, guard: OutputGuard | None = None,
+                     option: str = "") -> None:
+    """Save ``scene`` as a JSON scene file, atomically (the old file or the new, never half).
+
+    Raises:
+        InputError: when ``path`` is a key file of the scene or an input ``guard`` names.
+    """
+    atomic_write_text(Path(path), dumps_scene(scene),
+                      guard=OutputGuard.for_shot(scene).joined(guard), option=option)
