@@ -78,7 +78,13 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import _curve_kernels, _match_kernels, _mffd_kernels, _warp_kernels
+from dilight_review.engine import (
+    _curve_kernels,
+    _match_kernels,
+    _mffd_kernels,
+    _warp_kernels,
+    motion,
+)
 from dilight_review.engine.bezier import (
     CurveBatch,
 )
@@ -884,6 +890,13 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     elif art_a and art_b:
         from_art = True
         alignment = _art_alignment(art_a, art_b, drawing_bounds, floor, timings)
+        with timed(timings, STAGE_WARP):
+            starts = motion.start_hypotheses(art_a, art_b)
+            competing = [alignment, *(_Alignment(start, None) for start in starts),
+                         *(_art_iterations(art_a, art_b, drawing_bounds, floor, start)
+                           for start in starts)]
+            alignment = competing[motion.choose_motion(
+                art_a, art_b, [option.similarity for option in competing])]
     with timed(timings, STAGE_ART):
         return _art_stage(scene, layer, key_i, key_j, content_i, content_j,
                           parent_similarity, alignment.similarity, alignment.warp,
