@@ -7,7 +7,7 @@ layer read as one shape turned on its side, a closing eyelid read as a shrink an
 Here the searched motion competes with motions that make no such claim:
 
 * the identity (no motion);
-* a translation, found by trimmed nearest-point alignment of the two drawings
+* a translation, found by trimmed point-to-line alignment of the two drawings
   (:func:`translation_hypothesis`), robust to strokes present in one key only;
 * the matching-and-fitting rounds started from each of those (the caller runs them).
 
@@ -56,6 +56,8 @@ TRANSLATION_ROUNDS = 40
 TRANSLATION_KEEP = 0.7
 #: A round moving less than this (canvas units) ends the alignment.
 TRANSLATION_SETTLED = 1e-4
+#: The weight of the point-to-point term in each alignment step, per pair.
+POINT_TO_POINT_WEIGHT = 0.01
 
 
 def sampling_step(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]) -> float:
@@ -120,13 +122,34 @@ def plausible_scale(similarity: Similarity, size_ratio: float) -> bool:
     return 1.0 / MAX_SCALE_DEPARTURE <= departure <= MAX_SCALE_DEPARTURE
 
 
-def translation_hypothesis(points_a: FloatArray, points_b: FloatArray) -> Similarity:
-    """A translation carrying key i's art ``(K, 2)`` onto key j's ``(L, 2)``.
+def art_normals(curves: Sequence[FloatArray], step: float) -> FloatArray:
+    """Unit normals of the curves at the points of :func:`art_points` (same order), shape
+    ``(K, 2)``; a point whose curve has no direction there gets ``(0, 0)``."""
+    pieces = []
+    for curve in curves:
+        points = art_points([curve], step)
+        if points.shape[0] < 2:
+            pieces.append(np.zeros((points.shape[0], 2)))
+            continue
+        tangents = np.gradient(points, axis=0)
+        lengths = np.hypot(tangents[:, 0], tangents[:, 1])
+        unit = np.divide(tangents, lengths[:, None], out=np.zeros_like(tangents),
+                         where=lengths[:, None] > 0.0)
+        pieces.append(np.stack((-unit[:, 1], unit[:, 0]), axis=1))
+    return np.concatenate(pieces) if pieces else np.zeros((0, 2))
 
-    Trimmed nearest-point alignment (translation only), from no move and from the move of
+
+def translation_hypothesis(points_a: FloatArray, points_b: FloatArray, normals_a: FloatArray,
+                           normals_b: FloatArray) -> Similarity:
+    """A translation carrying key i's art ``(K, 2)`` onto key j's ``(L, 2)`` (with the
+    curves' unit normals at those points, :func:`art_normals`).
+
+    Trimmed point-to-line alignment (translation only), from no move and from the move of
     the means: each round pairs every point of either side with its nearest on the other,
-    keeps the :data:`TRANSLATION_KEEP` closest pairs and moves by their mean offset; the
-    start with the smaller final trimmed cost wins. Identity when a side is empty.
+    keeps the :data:`TRANSLATION_KEEP` closest pairs and moves by the least-squares step
+    along the pairs' normals (a point may slide along its partner's curve; a small
+    point-to-point term keeps the step defined for straight drawings); the start with the
+    smaller final trimmed distance wins. Identity when a side is empty.
     """
     if points_a.shape[0] == 0 or points_b.shape[0] == 0:
         return IDENTITY
@@ -140,9 +163,13 @@ def translation_hypothesis(points_a: FloatArray, points_b: FloatArray) -> Simila
             forward, nearest_b = tree_b.query(moved)
             backward, nearest_a = cKDTree(moved).query(points_b)
             offsets = np.concatenate((points_b[nearest_b] - moved, points_b - moved[nearest_a]))
+            normals = np.concatenate((normals_b[nearest_b], normals_a[nearest_a]))
             distances = np.concatenate((forward, backward))
             kept = distances <= np.quantile(distances, TRANSLATION_KEEP)
-            step = offsets[kept].mean(axis=0)
+            n, d = normals[kept], offsets[kept]
+            system = n.T @ n + POINT_TO_POINT_WEIGHT * np.eye(2) * kept.sum()
+            rhs = n.T @ np.sum(n * d, axis=1) + POINT_TO_POINT_WEIGHT * d.sum(axis=0)
+            step = np.linalg.solve(system, rhs)
             residual = float(np.mean(distances[kept]))
             shift = shift + step
             if float(np.hypot(*step)) < TRANSLATION_SETTLED:
@@ -159,7 +186,9 @@ def start_hypotheses(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArr
     matching-and-fitting rounds: the identity and :func:`translation_hypothesis`."""
     step = sampling_step(curves_a, curves_b)
     return [IDENTITY, translation_hypothesis(art_points(curves_a, step),
-                                             art_points(curves_b, step))]
+                                             art_points(curves_b, step),
+                                             art_normals(curves_a, step),
+                                             art_normals(curves_b, step))]
 
 
 def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],

@@ -49,7 +49,7 @@ def test_a_translated_drawing_gets_its_translation_despite_a_stroke_in_one_key_o
              np.linspace((20.0, 480.0), (120.0, 470.0), 4)]  # a stroke key i does not have
     found = motion.start_hypotheses(art_a, art_b)[1]
     assert found.scale == 1.0 and found.angle == 0.0
-    assert math.hypot(found.tx - dx, found.ty - dy) < 1.0  # within a pixel
+    assert math.hypot(found.tx - dx, found.ty - dy) < 0.5
 
 
 @given(st.integers(0, 10_000), st.floats(0.3, 0.62), st.floats(-180.0, 180.0))
