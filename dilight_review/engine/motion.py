@@ -16,10 +16,9 @@ Each candidate's similarity carries key i's whole final art (points every
 distance to key j's art (:func:`alignment_cost`: a stroke in one key only costs at most the
 cap, whatever the motion), multiplied by a prior against rotation and scale change
 (:func:`motion_prior`), so that a large rotation or scale change wins only when the drawings
-show it clearly. A candidate whose scale departs from the ratio of the drawings' sizes by
-more than :data:`MAX_SCALE_DEPARTURE` is implausible and never chosen
-(:func:`plausible_scale`): when the two drawings differ in size by under 10 %, a scale of
-1.5× or more cannot be the layer's motion.
+show it clearly. When the two drawings differ in size by under 10 % (:data:`SAME_SIZE`), a
+candidate scaling by 1.5× or more either way (:data:`MAX_SCALE_DEPARTURE`) cannot be the
+layer's motion and is never chosen (:func:`plausible_scale`).
 
 All functions take and return plain arrays (canvas units) and :class:`Similarity` values.
 """
@@ -48,8 +47,9 @@ COST_CAP_SHARE = 0.25
 ROTATION_PRIOR = 0.25
 #: The prior's weight of a scale change: the cost is multiplied by ``1 + SCALE_PRIOR·|log2 s|``.
 SCALE_PRIOR = 0.5
-#: The largest factor by which a candidate's scale may depart from the ratio of the
-#: drawings' sizes (the issue's 1.5×).
+#: Drawings whose sizes differ by a factor under this are of one size.
+SAME_SIZE = 1.1
+#: A similarity between drawings of one size scales by less than this factor either way.
 MAX_SCALE_DEPARTURE = 1.5
 #: Trimmed alignment: rounds, and the share of nearest-point pairs kept in each.
 TRANSLATION_ROUNDS = 40
@@ -114,12 +114,15 @@ def motion_prior(similarity: Similarity) -> float:
 
 
 def plausible_scale(similarity: Similarity, size_ratio: float) -> bool:
-    """Whether the candidate's scale lies within :data:`MAX_SCALE_DEPARTURE` of the ratio of
-    the drawings' sizes (always true when a size is unknown)."""
+    """Whether the candidate's scale is possible for drawings whose sizes are in the ratio
+    ``size_ratio`` (key j's over key i's, :func:`drawing_size`): when they differ by under
+    :data:`SAME_SIZE` the scale must lie within :data:`MAX_SCALE_DEPARTURE` of 1; any scale
+    is possible otherwise (or when a size is unknown)."""
     if size_ratio <= 0.0 or not math.isfinite(size_ratio):
         return True
-    departure = similarity.scale / size_ratio
-    return 1.0 / MAX_SCALE_DEPARTURE <= departure <= MAX_SCALE_DEPARTURE
+    if abs(math.log(size_ratio)) >= math.log(SAME_SIZE):
+        return True
+    return 1.0 / MAX_SCALE_DEPARTURE <= similarity.scale <= MAX_SCALE_DEPARTURE
 
 
 def art_normals(curves: Sequence[FloatArray], step: float) -> FloatArray:
