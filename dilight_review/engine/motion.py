@@ -39,7 +39,7 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Points per drawing for the alignment cost: the sampling step is the drawings' total arc
 #: length over this (every curve gets at least two points).
-COST_POINTS = 3000
+COST_POINTS = 1000
 #: The cap of one point's distance in :func:`alignment_cost`, as a share of key j's drawing
 #: size (:func:`drawing_size`): beyond it a point counts as unexplained, whatever the motion.
 COST_CAP_SHARE = 0.25
@@ -52,10 +52,13 @@ SAME_SIZE = 1.1
 #: A similarity between drawings of one size scales by less than this factor either way.
 MAX_SCALE_DEPARTURE = 1.5
 #: Trimmed alignment: rounds, and the share of nearest-point pairs kept in each.
-TRANSLATION_ROUNDS = 40
+TRANSLATION_ROUNDS = 12
+#: Points per drawing for the translation hypothesis (its steps are along the normals, so
+#: it needs fewer points than the cost).
+TRANSLATION_POINTS = 300
 TRANSLATION_KEEP = 0.7
 #: A round moving less than this (canvas units) ends the alignment.
-TRANSLATION_SETTLED = 1e-4
+TRANSLATION_SETTLED = 0.01
 #: The weight of the point-to-point term in each alignment step, per pair.
 POINT_TO_POINT_WEIGHT = 0.01
 
@@ -93,17 +96,20 @@ def drawing_size(points: FloatArray) -> float:
     return float(np.sqrt(np.mean(np.sum((points - points.mean(axis=0)) ** 2, axis=1))))
 
 
-def alignment_cost(moved_a: FloatArray, points_b: FloatArray, tree_b: cKDTree, cap: float,
-                   ) -> float:
-    """Truncated symmetric nearest-point distance between key i's art carried by a motion,
-    ``(K, 2)``, and key j's, ``(L, 2)`` (with ``tree_b`` its k-d tree): the mean of
-    ``min(d, cap)`` from each side to the other, averaged; canvas units."""
-    if moved_a.shape[0] == 0 or points_b.shape[0] == 0:
+def alignment_cost(points_a: FloatArray, tree_a: cKDTree, points_b: FloatArray,
+                   tree_b: cKDTree, similarity: Similarity, cap: float) -> float:
+    """Truncated symmetric nearest-point distance between key i's art ``(K, 2)`` carried by
+    ``similarity`` and key j's ``(L, 2)`` (``tree_a``, ``tree_b``: their k-d trees): the
+    mean of ``min(d, cap)`` from each side to the other, averaged; canvas units. Key j's
+    points are measured against key i's through the inverse similarity (distances scale by
+    ``s``), so no tree is built per candidate."""
+    if points_a.shape[0] == 0 or points_b.shape[0] == 0:
         return cap
-    forward, _ = tree_b.query(moved_a, distance_upper_bound=cap)
-    backward, _ = cKDTree(moved_a).query(points_b, distance_upper_bound=cap)
+    forward, _ = tree_b.query(similarity.apply(points_a), distance_upper_bound=cap)
+    backward, _ = tree_a.query(similarity.inverse().apply(points_b),
+                               distance_upper_bound=cap / similarity.scale)
     return 0.5 * (float(np.mean(np.minimum(forward, cap)))
-                  + float(np.mean(np.minimum(backward, cap))))
+                  + float(np.mean(np.minimum(similarity.scale * backward, cap))))
 
 
 def motion_prior(similarity: Similarity) -> float:
@@ -156,7 +162,7 @@ def translation_hypothesis(points_a: FloatArray, points_b: FloatArray, normals_a
     """
     if points_a.shape[0] == 0 or points_b.shape[0] == 0:
         return IDENTITY
-    tree_b = cKDTree(points_b)
+    tree_a, tree_b = cKDTree(points_a), cKDTree(points_b)
     best: tuple[float, FloatArray] | None = None
     for start in (np.zeros(2), points_b.mean(axis=0) - points_a.mean(axis=0)):
         shift = start.copy()
@@ -164,7 +170,7 @@ def translation_hypothesis(points_a: FloatArray, points_b: FloatArray, normals_a
         for _ in range(TRANSLATION_ROUNDS):
             moved = points_a + shift
             forward, nearest_b = tree_b.query(moved)
-            backward, nearest_a = cKDTree(moved).query(points_b)
+            backward, nearest_a = tree_a.query(points_b - shift)
             offsets = np.concatenate((points_b[nearest_b] - moved, points_b - moved[nearest_a]))
             normals = np.concatenate((normals_b[nearest_b], normals_a[nearest_a]))
             distances = np.concatenate((forward, backward))
@@ -187,7 +193,7 @@ def start_hypotheses(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArr
                      ) -> list[Similarity]:
     """The motions that compete with the searched one as they are and as starts of the
     matching-and-fitting rounds: the identity and :func:`translation_hypothesis`."""
-    step = sampling_step(curves_a, curves_b)
+    step = sampling_step(curves_a, curves_b) * COST_POINTS / TRANSLATION_POINTS
     return [IDENTITY, translation_hypothesis(art_points(curves_a, step),
                                              art_points(curves_b, step),
                                              art_normals(curves_a, step),
@@ -212,7 +218,7 @@ def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     size_a, size_b = drawing_size(points_a), drawing_size(points_b)
     size_ratio = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 0.0
     cap = max(COST_CAP_SHARE * size_b, step)
-    tree_b = cKDTree(points_b)
+    tree_a, tree_b = cKDTree(points_a), cKDTree(points_b)
     allowed = [plausible_scale(similarity, size_ratio) for similarity in candidates]
     if not any(allowed):
         allowed = [True] * len(candidates)
@@ -220,10 +226,12 @@ def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     for index, similarity in enumerate(candidates):
         if not allowed[index]:
             continue
-        moved = similarity.apply(points_a)
-        if not np.all(np.isfinite(moved)):
+        if not (math.isfinite(similarity.scale) and similarity.scale > 0.0
+                and math.isfinite(similarity.angle) and math.isfinite(similarity.tx)
+                and math.isfinite(similarity.ty)):
             continue
-        cost = alignment_cost(moved, points_b, tree_b, cap) * motion_prior(similarity)
+        cost = (alignment_cost(points_a, tree_a, points_b, tree_b, similarity, cap)
+                * motion_prior(similarity))
         if cost < best_cost:
             best_index, best_cost = index, cost
     return best_index
