@@ -11,8 +11,8 @@ Here the searched motion competes with motions that make no such claim:
   (:func:`translation_hypothesis`), robust to strokes present in one key only;
 * the matching-and-fitting rounds started from each of those (the caller runs them).
 
-Each candidate's similarity carries key i's whole final art (points every
-:func:`sampling_step` of arc length); its cost is the truncated symmetric nearest-point
+Each candidate's similarity carries key i's whole final art (points at equal steps along
+every curve, :func:`art_samples`); its cost is the truncated symmetric nearest-point
 distance to key j's art (:func:`alignment_cost`: a stroke in one key only costs at most the
 cap, whatever the motion), multiplied by a prior against rotation and scale change
 (:func:`motion_prior`), so that a large rotation or scale change wins only when the drawings
@@ -27,19 +27,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from dilight_review.engine.bezier import sample_uniform, segment_lengths
+from dilight_review.engine.bezier import CurveBatch
 from dilight_review.engine.types import IDENTITY, Similarity
 
 FloatArray = npt.NDArray[np.float64]
 
-#: Points per drawing for the alignment cost: the sampling step is the drawings' total arc
-#: length over this (every curve gets at least two points).
-COST_POINTS = 1000
+#: Samples per curve (equal steps of arc length along each; each weighs its share of the
+#: curve's length).
+SAMPLES_PER_CURVE = 16
+#: At most this many curves per side are sampled (spread evenly over the document).
+MAX_SAMPLED_CURVES = 1000
 #: The cap of one point's distance in :func:`alignment_cost`, as a share of key j's drawing
 #: size (:func:`drawing_size`): beyond it a point counts as unexplained, whatever the motion.
 COST_CAP_SHARE = 0.25
@@ -51,65 +54,79 @@ SCALE_PRIOR = 0.5
 SAME_SIZE = 1.1
 #: A similarity between drawings of one size scales by less than this factor either way.
 MAX_SCALE_DEPARTURE = 1.5
-#: Trimmed alignment: rounds, and the share of nearest-point pairs kept in each.
-TRANSLATION_ROUNDS = 12
-#: Points per drawing for the translation hypothesis (its steps are along the normals, so
-#: it needs fewer points than the cost).
-TRANSLATION_POINTS = 300
+#: Trimmed alignment: at most this many rounds ...
+TRANSLATION_ROUNDS = 10
+#: ... keeping this share of the nearest-point pairs in each ...
 TRANSLATION_KEEP = 0.7
-#: A round moving less than this (canvas units) ends the alignment.
+#: ... until a round moves less than this (canvas units).
 TRANSLATION_SETTLED = 0.01
 #: The weight of the point-to-point term in each alignment step, per pair.
 POINT_TO_POINT_WEIGHT = 0.01
 
 
-def sampling_step(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]) -> float:
-    """The arc-length step (canvas units) giving about :data:`COST_POINTS` points to the
-    longer of the two drawings."""
-    total = max(_total_length(curves_a), _total_length(curves_b))
-    return total / COST_POINTS if total > 0.0 else 1.0
+@dataclass(frozen=True)
+class ArtSamples:
+    """Points along a drawing's curves.
+
+    Attributes:
+        points: ``(K, 2)`` canvas units, :data:`SAMPLES_PER_CURVE` per curve.
+        weights: ``(K,)`` each point's share of its curve's arc length, canvas units (all 1
+            for a drawing of no length).
+        normals: ``(K, 2)`` unit normals of the curves there (``(0, 0)`` where a curve has
+            no direction).
+    """
+
+    points: FloatArray
+    weights: FloatArray
+    normals: FloatArray
 
 
-def _total_length(curves: Sequence[FloatArray]) -> float:
-    return float(sum(segment_lengths(curve).sum() for curve in curves if curve.shape[0] > 1))
+def art_samples(curves: Sequence[FloatArray]) -> ArtSamples:
+    """:class:`ArtSamples` of curves given as control points ``(3n+1, 2)`` each (at most
+    :data:`MAX_SAMPLED_CURVES` of them, spread evenly over the list)."""
+    chosen = [np.asarray(curve, dtype=np.float64) for curve in curves]
+    if len(chosen) > MAX_SAMPLED_CURVES:
+        keep = np.unique(np.linspace(0, len(chosen) - 1, MAX_SAMPLED_CURVES).round())
+        chosen = [chosen[int(k)] for k in keep]
+    if not chosen:
+        return ArtSamples(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
+    batch = CurveBatch(chosen)
+    samples = batch.sample(SAMPLES_PER_CURVE)  # (N, n, 2)
+    tangents = np.gradient(samples, axis=1)
+    lengths = np.hypot(tangents[..., 0], tangents[..., 1])[..., None]
+    unit = np.divide(tangents, lengths, out=np.zeros_like(tangents), where=lengths > 0.0)
+    normals = np.stack((-unit[..., 1], unit[..., 0]), axis=-1)
+    weights = np.repeat(batch.lengths / SAMPLES_PER_CURVE, SAMPLES_PER_CURVE)
+    if not weights.sum() > 0.0:
+        weights = np.ones_like(weights)
+    return ArtSamples(samples.reshape(-1, 2), weights, normals.reshape(-1, 2))
 
 
-def art_points(curves: Sequence[FloatArray], step: float) -> FloatArray:
-    """Points along every curve (control points ``(3n+1, 2)`` each) about ``step`` apart in
-    arc length, at least two per curve (one for a single-point curve); shape ``(K, 2)``."""
-    pieces = []
-    for curve in curves:
-        if curve.shape[0] == 1:
-            pieces.append(curve)
-            continue
-        length = float(segment_lengths(curve).sum())
-        count = int(min(max(math.ceil(length / step) + 1, 2), COST_POINTS))
-        pieces.append(sample_uniform(curve, count))
-    return np.concatenate(pieces) if pieces else np.zeros((0, 2))
-
-
-def drawing_size(points: FloatArray) -> float:
-    """The size of a drawing: the RMS distance of its points ``(K, 2)`` to their mean
-    (invariant under rotation, proportional to scale), canvas units."""
-    if points.shape[0] == 0:
+def drawing_size(samples: ArtSamples) -> float:
+    """The size of a drawing: the length-weighted RMS distance of its points to their
+    weighted mean (invariant under rotation, proportional to scale), canvas units."""
+    if samples.points.shape[0] == 0:
         return 0.0
-    return float(np.sqrt(np.mean(np.sum((points - points.mean(axis=0)) ** 2, axis=1))))
+    centre = np.average(samples.points, axis=0, weights=samples.weights)
+    spread = np.sum((samples.points - centre) ** 2, axis=1)
+    return float(np.sqrt(np.average(spread, weights=samples.weights)))
 
 
-def alignment_cost(points_a: FloatArray, tree_a: cKDTree, points_b: FloatArray,
+def alignment_cost(samples_a: ArtSamples, tree_a: cKDTree, samples_b: ArtSamples,
                    tree_b: cKDTree, similarity: Similarity, cap: float) -> float:
-    """Truncated symmetric nearest-point distance between key i's art ``(K, 2)`` carried by
-    ``similarity`` and key j's ``(L, 2)`` (``tree_a``, ``tree_b``: their k-d trees): the
-    mean of ``min(d, cap)`` from each side to the other, averaged; canvas units. Key j's
-    points are measured against key i's through the inverse similarity (distances scale by
-    ``s``), so no tree is built per candidate."""
-    if points_a.shape[0] == 0 or points_b.shape[0] == 0:
+    """Truncated symmetric nearest-point distance between key i's art carried by
+    ``similarity`` and key j's (``tree_a``, ``tree_b``: k-d trees of their points): the
+    length-weighted mean of ``min(d, cap)`` from each side to the other, averaged; canvas
+    units. Key j's points are measured against key i's through the inverse similarity
+    (distances scale by ``s``), so no tree is built per candidate."""
+    if samples_a.points.shape[0] == 0 or samples_b.points.shape[0] == 0:
         return cap
-    forward, _ = tree_b.query(similarity.apply(points_a), distance_upper_bound=cap)
-    backward, _ = tree_a.query(similarity.inverse().apply(points_b),
+    forward, _ = tree_b.query(similarity.apply(samples_a.points), distance_upper_bound=cap)
+    backward, _ = tree_a.query(similarity.inverse().apply(samples_b.points),
                                distance_upper_bound=cap / similarity.scale)
-    return 0.5 * (float(np.mean(np.minimum(forward, cap)))
-                  + float(np.mean(np.minimum(similarity.scale * backward, cap))))
+    return 0.5 * (float(np.average(np.minimum(forward, cap), weights=samples_a.weights))
+                  + float(np.average(np.minimum(similarity.scale * backward, cap),
+                                     weights=samples_b.weights)))
 
 
 def motion_prior(similarity: Similarity) -> float:
@@ -131,58 +148,46 @@ def plausible_scale(similarity: Similarity, size_ratio: float) -> bool:
     return 1.0 / MAX_SCALE_DEPARTURE <= similarity.scale <= MAX_SCALE_DEPARTURE
 
 
-def art_normals(curves: Sequence[FloatArray], step: float) -> FloatArray:
-    """Unit normals of the curves at the points of :func:`art_points` (same order), shape
-    ``(K, 2)``; a point whose curve has no direction there gets ``(0, 0)``."""
-    pieces = []
-    for curve in curves:
-        points = art_points([curve], step)
-        if points.shape[0] < 2:
-            pieces.append(np.zeros((points.shape[0], 2)))
-            continue
-        tangents = np.gradient(points, axis=0)
-        lengths = np.hypot(tangents[:, 0], tangents[:, 1])
-        unit = np.divide(tangents, lengths[:, None], out=np.zeros_like(tangents),
-                         where=lengths[:, None] > 0.0)
-        pieces.append(np.stack((-unit[:, 1], unit[:, 0]), axis=1))
-    return np.concatenate(pieces) if pieces else np.zeros((0, 2))
-
-
-def translation_hypothesis(points_a: FloatArray, points_b: FloatArray, normals_a: FloatArray,
-                           normals_b: FloatArray) -> Similarity:
-    """A translation carrying key i's art ``(K, 2)`` onto key j's ``(L, 2)`` (with the
-    curves' unit normals at those points, :func:`art_normals`).
+def translation_hypothesis(samples_a: ArtSamples, samples_b: ArtSamples) -> Similarity:
+    """A translation carrying key i's art onto key j's.
 
     Trimmed point-to-line alignment (translation only), from no move and from the move of
-    the means: each round pairs every point of either side with its nearest on the other,
-    keeps the :data:`TRANSLATION_KEEP` closest pairs and moves by the least-squares step
-    along the pairs' normals (a point may slide along its partner's curve; a small
-    point-to-point term keeps the step defined for straight drawings); the start with the
-    smaller final trimmed distance wins. Identity when a side is empty.
+    the means (the one ending closer wins): each round pairs every point of either side with
+    its nearest on the other, keeps the :data:`TRANSLATION_KEEP` closest pairs and moves by
+    the least-squares step along the pairs' normals (a point may slide along its partner's
+    curve; a small point-to-point term keeps the step defined for straight drawings).
+    Identity when a side is empty.
     """
+    points_a, points_b = samples_a.points, samples_b.points
+    normals_a, normals_b = samples_a.normals, samples_b.normals
     if points_a.shape[0] == 0 or points_b.shape[0] == 0:
         return IDENTITY
     tree_a, tree_b = cKDTree(points_a), cKDTree(points_b)
+
+    def trimmed(shift: FloatArray) -> tuple[float, FloatArray, FloatArray, FloatArray]:
+        """The trimmed mean distance under ``shift``, and the kept pairs' offsets and
+        normals."""
+        moved = points_a + shift
+        forward, nearest_b = tree_b.query(moved)
+        backward, nearest_a = tree_a.query(points_b - shift)
+        offsets = np.concatenate((points_b[nearest_b] - moved, points_b - moved[nearest_a]))
+        normals = np.concatenate((normals_b[nearest_b], normals_a[nearest_a]))
+        distances = np.concatenate((forward, backward))
+        kept = distances <= np.quantile(distances, TRANSLATION_KEEP)
+        return float(np.mean(distances[kept])), offsets[kept], normals[kept], kept
+
     best: tuple[float, FloatArray] | None = None
     for start in (np.zeros(2), points_b.mean(axis=0) - points_a.mean(axis=0)):
         shift = start.copy()
-        residual = math.inf
         for _ in range(TRANSLATION_ROUNDS):
-            moved = points_a + shift
-            forward, nearest_b = tree_b.query(moved)
-            backward, nearest_a = tree_a.query(points_b - shift)
-            offsets = np.concatenate((points_b[nearest_b] - moved, points_b - moved[nearest_a]))
-            normals = np.concatenate((normals_b[nearest_b], normals_a[nearest_a]))
-            distances = np.concatenate((forward, backward))
-            kept = distances <= np.quantile(distances, TRANSLATION_KEEP)
-            n, d = normals[kept], offsets[kept]
+            _, d, n, kept = trimmed(shift)
             system = n.T @ n + POINT_TO_POINT_WEIGHT * np.eye(2) * kept.sum()
             rhs = n.T @ np.sum(n * d, axis=1) + POINT_TO_POINT_WEIGHT * d.sum(axis=0)
             step = np.linalg.solve(system, rhs)
-            residual = float(np.mean(distances[kept]))
             shift = shift + step
             if float(np.hypot(*step)) < TRANSLATION_SETTLED:
                 break
+        residual = trimmed(shift)[0]
         if best is None or residual < best[0]:
             best = (residual, shift)
     assert best is not None
@@ -193,11 +198,7 @@ def start_hypotheses(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArr
                      ) -> list[Similarity]:
     """The motions that compete with the searched one as they are and as starts of the
     matching-and-fitting rounds: the identity and :func:`translation_hypothesis`."""
-    step = sampling_step(curves_a, curves_b) * COST_POINTS / TRANSLATION_POINTS
-    return [IDENTITY, translation_hypothesis(art_points(curves_a, step),
-                                             art_points(curves_b, step),
-                                             art_normals(curves_a, step),
-                                             art_normals(curves_b, step))]
+    return [IDENTITY, translation_hypothesis(art_samples(curves_a), art_samples(curves_b))]
 
 
 def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
@@ -213,12 +214,11 @@ def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     """
     if len(candidates) <= 1 or not curves_a or not curves_b:
         return 0
-    step = sampling_step(curves_a, curves_b)
-    points_a, points_b = art_points(curves_a, step), art_points(curves_b, step)
-    size_a, size_b = drawing_size(points_a), drawing_size(points_b)
+    samples_a, samples_b = art_samples(curves_a), art_samples(curves_b)
+    size_a, size_b = drawing_size(samples_a), drawing_size(samples_b)
     size_ratio = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 0.0
-    cap = max(COST_CAP_SHARE * size_b, step)
-    tree_a, tree_b = cKDTree(points_a), cKDTree(points_b)
+    cap = COST_CAP_SHARE * size_b if size_b > 0.0 else 1.0
+    tree_a, tree_b = cKDTree(samples_a.points), cKDTree(samples_b.points)
     allowed = [plausible_scale(similarity, size_ratio) for similarity in candidates]
     if not any(allowed):
         allowed = [True] * len(candidates)
@@ -230,7 +230,7 @@ def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
                 and math.isfinite(similarity.angle) and math.isfinite(similarity.tx)
                 and math.isfinite(similarity.ty)):
             continue
-        cost = (alignment_cost(points_a, tree_a, points_b, tree_b, similarity, cap)
+        cost = (alignment_cost(samples_a, tree_a, samples_b, tree_b, similarity, cap)
                 * motion_prior(similarity))
         if cost < best_cost:
             best_index, best_cost = index, cost
