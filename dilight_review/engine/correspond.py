@@ -891,7 +891,8 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
         from_art = True
         alignment = _art_alignment(art_a, art_b, drawing_bounds, floor, timings)
         with timed(timings, STAGE_WARP):
-            starts = motion.start_hypotheses(art_a, art_b)
+            starts = ([] if motion.decisive(art_a, art_b, alignment.similarity)
+                      else motion.start_hypotheses(art_a, art_b))
             competing = [alignment, *(_Alignment(start, None) for start in starts),
                          *(_art_iterations(art_a, art_b, drawing_bounds, floor, start)
                            for start in starts)]

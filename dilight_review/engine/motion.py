@@ -11,6 +11,8 @@ Here the searched motion competes with motions that make no such claim:
   (:func:`translation_hypothesis`), robust to strokes present in one key only;
 * the matching-and-fitting rounds started from each of those (the caller runs them).
 
+When the searched motion beats no motion outright (:func:`decisive`) the others are not built.
+
 Each candidate's similarity carries key i's whole final art (points at equal steps along
 every curve, :func:`art_samples`); its cost is the truncated symmetric nearest-point
 distance to key j's art (:func:`alignment_cost`: a stroke in one key only costs at most the
@@ -54,6 +56,9 @@ SCALE_PRIOR = 0.5
 SAME_SIZE = 1.1
 #: A similarity between drawings of one size scales by less than this factor either way.
 MAX_SCALE_DEPARTURE = 1.5
+#: The searched motion wins outright, without the other hypotheses being built, when its
+#: cost (prior included) is under this share of no motion's.
+DECISIVE_SHARE = 0.5
 #: Trimmed alignment: at most this many rounds ...
 TRANSLATION_ROUNDS = 10
 #: ... keeping this share of the nearest-point pairs in each ...
@@ -201,19 +206,23 @@ def start_hypotheses(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArr
     return [IDENTITY, translation_hypothesis(art_samples(curves_a), art_samples(curves_b))]
 
 
-def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
-                  candidates: Sequence[Similarity]) -> int:
-    """The index of the candidate similarity ``A`` that best carries key i's art
-    (``curves_a``, after the parent's similarity) onto key j's (``curves_b``).
+def decisive(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
+             searched: Similarity) -> bool:
+    """Whether the searched similarity beats no motion so clearly (its penalised cost under
+    :data:`DECISIVE_SHARE` of the identity's, its scale plausible) that no other hypothesis
+    need be built: a layer that turns or travels far as a whole."""
+    if not curves_a or not curves_b:
+        return True
+    searched_cost, identity_cost = penalised_costs(curves_a, curves_b, [searched, IDENTITY])
+    return searched_cost < DECISIVE_SHARE * identity_cost
 
-    The cost is :func:`alignment_cost` of the whole art carried by ``A`` alone, times
-    :func:`motion_prior` of ``A``: the similarity is what the inbetweens move the layer by
-    (turns on arcs, growth), and a warp fitted after a wrong similarity can hide it at the
-    keys but not between them. Candidates failing :func:`plausible_scale` are left out
-    (unless all fail, then the prior alone judges). Ties go to the earlier candidate.
-    """
-    if len(candidates) <= 1 or not curves_a or not curves_b:
-        return 0
+
+def penalised_costs(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
+                    candidates: Sequence[Similarity]) -> list[float]:
+    """For each candidate similarity ``A``: :func:`alignment_cost` of key i's whole art
+    (``curves_a``, after the parent's similarity, non-empty) carried by ``A`` onto key j's
+    (``curves_b``, non-empty), times :func:`motion_prior` of ``A``; infinite for a
+    candidate failing :func:`plausible_scale` (unless all fail) or not finite."""
     samples_a, samples_b = art_samples(curves_a), art_samples(curves_b)
     size_a, size_b = drawing_size(samples_a), drawing_size(samples_b)
     size_ratio = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 0.0
@@ -222,16 +231,27 @@ def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     allowed = [plausible_scale(similarity, size_ratio) for similarity in candidates]
     if not any(allowed):
         allowed = [True] * len(candidates)
-    best_index, best_cost = 0, math.inf
-    for index, similarity in enumerate(candidates):
-        if not allowed[index]:
-            continue
-        if not (math.isfinite(similarity.scale) and similarity.scale > 0.0
-                and math.isfinite(similarity.angle) and math.isfinite(similarity.tx)
-                and math.isfinite(similarity.ty)):
-            continue
-        cost = (alignment_cost(samples_a, tree_a, samples_b, tree_b, similarity, cap)
-                * motion_prior(similarity))
-        if cost < best_cost:
-            best_index, best_cost = index, cost
-    return best_index
+    costs = []
+    for similarity, possible in zip(candidates, allowed, strict=True):
+        finite = (math.isfinite(similarity.scale) and similarity.scale > 0.0
+                  and math.isfinite(similarity.angle) and math.isfinite(similarity.tx)
+                  and math.isfinite(similarity.ty))
+        costs.append(alignment_cost(samples_a, tree_a, samples_b, tree_b, similarity, cap)
+                     * motion_prior(similarity) if possible and finite else math.inf)
+    return costs
+
+
+def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
+                  candidates: Sequence[Similarity]) -> int:
+    """The index of the candidate similarity ``A`` that best carries key i's art
+    (``curves_a``, after the parent's similarity) onto key j's (``curves_b``): the smallest
+    of :func:`penalised_costs`, ties to the earlier candidate.
+
+    The cost measures the art carried by ``A`` alone: the similarity is what the inbetweens
+    move the layer by (turns on arcs, growth), and a warp fitted after a wrong similarity can
+    hide it at the keys but not between them.
+    """
+    if len(candidates) <= 1 or not curves_a or not curves_b:
+        return 0
+    costs = penalised_costs(curves_a, curves_b, candidates)
+    return min(range(len(candidates)), key=lambda index: (costs[index], index))
