@@ -891,13 +891,12 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
         from_art = True
         alignment = _art_alignment(art_a, art_b, drawing_bounds, floor, timings)
         with timed(timings, STAGE_WARP):
-            starts = ([] if motion.decisive(art_a, art_b, alignment.similarity)
-                      else motion.start_hypotheses(art_a, art_b))
+            judge = motion.MotionJudge(art_a, art_b)
+            starts = [] if judge.decisive(alignment.similarity) else judge.hypotheses()
             competing = [alignment, *(_Alignment(start, None) for start in starts),
                          *(_art_iterations(art_a, art_b, drawing_bounds, floor, start)
                            for start in starts)]
-            alignment = competing[motion.choose_motion(
-                art_a, art_b, [option.similarity for option in competing])]
+            alignment = competing[judge.choose([option.similarity for option in competing])]
     with timed(timings, STAGE_ART):
         return _art_stage(scene, layer, key_i, key_j, content_i, content_j,
                           parent_similarity, alignment.similarity, alignment.warp,

@@ -11,7 +11,8 @@ Here the searched motion competes with motions that make no such claim:
   (:func:`translation_hypothesis`), robust to strokes present in one key only;
 * the matching-and-fitting rounds started from each of those (the caller runs them).
 
-When the searched motion beats no motion outright (:func:`decisive`) the others are not built.
+When the searched motion beats no motion outright (:meth:`MotionJudge.decisive`) the others
+are not built.
 
 Each candidate's similarity carries key i's whole final art (points at equal steps along
 every curve, :func:`art_samples`); its cost is the truncated symmetric nearest-point
@@ -153,8 +154,10 @@ def plausible_scale(similarity: Similarity, size_ratio: float) -> bool:
     return 1.0 / MAX_SCALE_DEPARTURE <= similarity.scale <= MAX_SCALE_DEPARTURE
 
 
-def translation_hypothesis(samples_a: ArtSamples, samples_b: ArtSamples) -> Similarity:
-    """A translation carrying key i's art onto key j's.
+def translation_hypothesis(samples_a: ArtSamples, tree_a: cKDTree, samples_b: ArtSamples,
+                           tree_b: cKDTree) -> Similarity:
+    """A translation carrying key i's art onto key j's (``tree_a``, ``tree_b``: k-d trees
+    of their points).
 
     Trimmed point-to-line alignment (translation only), from no move and from the move of
     the means (the one ending closer wins): each round pairs every point of either side with
@@ -167,7 +170,6 @@ def translation_hypothesis(samples_a: ArtSamples, samples_b: ArtSamples) -> Simi
     normals_a, normals_b = samples_a.normals, samples_b.normals
     if points_a.shape[0] == 0 or points_b.shape[0] == 0:
         return IDENTITY
-    tree_a, tree_b = cKDTree(points_a), cKDTree(points_b)
 
     def trimmed(shift: FloatArray) -> tuple[float, FloatArray, FloatArray, FloatArray]:
         """The trimmed mean distance under ``shift``, and the kept pairs' offsets and
@@ -178,7 +180,9 @@ def translation_hypothesis(samples_a: ArtSamples, samples_b: ArtSamples) -> Simi
         offsets = np.concatenate((points_b[nearest_b] - moved, points_b - moved[nearest_a]))
         normals = np.concatenate((normals_b[nearest_b], normals_a[nearest_a]))
         distances = np.concatenate((forward, backward))
-        kept = distances <= np.quantile(distances, TRANSLATION_KEEP)
+        limit = np.partition(distances, int(TRANSLATION_KEEP * (distances.shape[0] - 1)))[
+            int(TRANSLATION_KEEP * (distances.shape[0] - 1))]
+        kept = distances <= limit
         return float(np.mean(distances[kept])), offsets[kept], normals[kept], kept
 
     best: tuple[float, FloatArray] | None = None
@@ -199,59 +203,61 @@ def translation_hypothesis(samples_a: ArtSamples, samples_b: ArtSamples) -> Simi
     return Similarity(1.0, 0.0, float(best[1][0]), float(best[1][1]))
 
 
-def start_hypotheses(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
-                     ) -> list[Similarity]:
-    """The motions that compete with the searched one as they are and as starts of the
-    matching-and-fitting rounds: the identity and :func:`translation_hypothesis`."""
-    return [IDENTITY, translation_hypothesis(art_samples(curves_a), art_samples(curves_b))]
+class MotionJudge:
+    """The competition of motions for one layer and key pair: both drawings sampled once.
 
-
-def decisive(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
-             searched: Similarity) -> bool:
-    """Whether the searched similarity beats no motion so clearly (its penalised cost under
-    :data:`DECISIVE_SHARE` of the identity's, its scale plausible) that no other hypothesis
-    need be built: a layer that turns or travels far as a whole."""
-    if not curves_a or not curves_b:
-        return True
-    searched_cost, identity_cost = penalised_costs(curves_a, curves_b, [searched, IDENTITY])
-    return searched_cost < DECISIVE_SHARE * identity_cost
-
-
-def penalised_costs(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
-                    candidates: Sequence[Similarity]) -> list[float]:
-    """For each candidate similarity ``A``: :func:`alignment_cost` of key i's whole art
-    (``curves_a``, after the parent's similarity, non-empty) carried by ``A`` onto key j's
-    (``curves_b``, non-empty), times :func:`motion_prior` of ``A``; infinite for a
-    candidate failing :func:`plausible_scale` (unless all fail) or not finite."""
-    samples_a, samples_b = art_samples(curves_a), art_samples(curves_b)
-    size_a, size_b = drawing_size(samples_a), drawing_size(samples_b)
-    size_ratio = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 0.0
-    cap = COST_CAP_SHARE * size_b if size_b > 0.0 else 1.0
-    tree_a, tree_b = cKDTree(samples_a.points), cKDTree(samples_b.points)
-    allowed = [plausible_scale(similarity, size_ratio) for similarity in candidates]
-    if not any(allowed):
-        allowed = [True] * len(candidates)
-    costs = []
-    for similarity, possible in zip(candidates, allowed, strict=True):
-        finite = (math.isfinite(similarity.scale) and similarity.scale > 0.0
-                  and math.isfinite(similarity.angle) and math.isfinite(similarity.tx)
-                  and math.isfinite(similarity.ty))
-        costs.append(alignment_cost(samples_a, tree_a, samples_b, tree_b, similarity, cap)
-                     * motion_prior(similarity) if possible and finite else math.inf)
-    return costs
-
-
-def choose_motion(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
-                  candidates: Sequence[Similarity]) -> int:
-    """The index of the candidate similarity ``A`` that best carries key i's art
-    (``curves_a``, after the parent's similarity) onto key j's (``curves_b``): the smallest
-    of :func:`penalised_costs`, ties to the earlier candidate.
-
-    The cost measures the art carried by ``A`` alone: the similarity is what the inbetweens
-    move the layer by (turns on arcs, growth), and a warp fitted after a wrong similarity can
-    hide it at the keys but not between them.
+    Args:
+        curves_a: key i's final art (control points ``(3n+1, 2)`` each), after the parent's
+            similarity; non-empty.
+        curves_b: key j's final art; non-empty.
     """
-    if len(candidates) <= 1 or not curves_a or not curves_b:
-        return 0
-    costs = penalised_costs(curves_a, curves_b, candidates)
-    return min(range(len(candidates)), key=lambda index: (costs[index], index))
+
+    def __init__(self, curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]) -> None:
+        self.samples_a, self.samples_b = art_samples(curves_a), art_samples(curves_b)
+        size_a, size_b = drawing_size(self.samples_a), drawing_size(self.samples_b)
+        self.size_ratio = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 0.0
+        self.cap = COST_CAP_SHARE * size_b if size_b > 0.0 else 1.0
+        self.tree_a = cKDTree(self.samples_a.points)
+        self.tree_b = cKDTree(self.samples_b.points)
+
+    def hypotheses(self) -> list[Similarity]:
+        """The motions that compete with the searched one as they are and as starts of the
+        matching-and-fitting rounds: the identity and :func:`translation_hypothesis`."""
+        return [IDENTITY, translation_hypothesis(self.samples_a, self.tree_a, self.samples_b,
+                                                 self.tree_b)]
+
+    def costs(self, candidates: Sequence[Similarity]) -> list[float]:
+        """For each candidate similarity ``A``: :func:`alignment_cost` of key i's whole art
+        carried by ``A``, times :func:`motion_prior` of ``A``; infinite for a candidate
+        failing :func:`plausible_scale` (unless all fail) or not finite."""
+        allowed = [plausible_scale(similarity, self.size_ratio) for similarity in candidates]
+        if not any(allowed):
+            allowed = [True] * len(candidates)
+        costs = []
+        for similarity, possible in zip(candidates, allowed, strict=True):
+            finite = (math.isfinite(similarity.scale) and similarity.scale > 0.0
+                      and math.isfinite(similarity.angle) and math.isfinite(similarity.tx)
+                      and math.isfinite(similarity.ty))
+            costs.append(alignment_cost(self.samples_a, self.tree_a, self.samples_b,
+                                        self.tree_b, similarity, self.cap)
+                         * motion_prior(similarity) if possible and finite else math.inf)
+        return costs
+
+    def decisive(self, searched: Similarity) -> bool:
+        """Whether the searched similarity beats no motion so clearly (its cost under
+        :data:`DECISIVE_SHARE` of the identity's, its scale plausible) that no other
+        hypothesis need be built: a layer that turns or travels far as a whole."""
+        searched_cost, identity_cost = self.costs([searched, IDENTITY])
+        return searched_cost < DECISIVE_SHARE * identity_cost
+
+    def choose(self, candidates: Sequence[Similarity]) -> int:
+        """The index of the candidate with the smallest :meth:`costs`, ties to the earlier.
+
+        The cost measures the art carried by ``A`` alone: the similarity is what the
+        inbetweens move the layer by (turns on arcs, growth), and a warp fitted after a
+        wrong similarity can hide it at the keys but not between them.
+        """
+        if len(candidates) <= 1:
+            return 0
+        costs = self.costs(candidates)
+        return min(range(len(candidates)), key=lambda index: (costs[index], index))

@@ -47,7 +47,7 @@ def test_a_translated_drawing_gets_its_translation_despite_a_stroke_in_one_key_o
     art_a = drawing(seed)
     art_b = [*moved(art_a, Similarity(1.0, 0.0, dx, dy)),
              np.linspace((20.0, 480.0), (120.0, 470.0), 4)]  # a stroke key i does not have
-    found = motion.start_hypotheses(art_a, art_b)[1]
+    found = motion.MotionJudge(art_a, art_b).hypotheses()[1]
     assert found.scale == 1.0 and found.angle == 0.0
     assert math.hypot(found.tx - dx, found.ty - dy) < 0.5
 
@@ -62,7 +62,7 @@ def test_a_large_scale_change_is_never_chosen_for_drawings_of_one_size(
     art_b[0] = art_b[0][0] + 1.05 * (art_b[0] - art_b[0][0])
     wild = about_centre(art_a, scale, degrees)
     for candidates in ([wild, IDENTITY], [IDENTITY, wild]):
-        chosen = candidates[motion.choose_motion(art_a, art_b, candidates)]
+        chosen = candidates[motion.MotionJudge(art_a, art_b).choose(candidates)]
         assert chosen == IDENTITY
 
 
@@ -73,7 +73,7 @@ def test_a_clear_rotation_beats_no_motion(seed: int, degrees: float) -> None:
     turn = about_centre(art_a, 1.0, degrees)
     art_b = moved(art_a, turn)
     candidates = [IDENTITY, turn]
-    assert motion.choose_motion(art_a, art_b, candidates) == 1
+    assert motion.MotionJudge(art_a, art_b).choose(candidates) == 1
 
 
 def circle(cx: float, cy: float, radius: float) -> np.ndarray:
@@ -90,7 +90,7 @@ def test_a_symmetric_drawing_does_not_turn() -> None:
            for a in np.radians([0, 90, 180, 270])]
     turn = about_centre(art, 1.0, 90.0)
     for candidates in ([turn, IDENTITY], [IDENTITY, turn]):
-        assert candidates[motion.choose_motion(art, art, candidates)] == IDENTITY
+        assert candidates[motion.MotionJudge(art, art).choose(candidates)] == IDENTITY
 
 
 def scene_of(art_a: list[np.ndarray], art_b: list[np.ndarray]) -> Scene:
