@@ -31,13 +31,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
 from dilight_review.engine.bezier import CurveBatch
 from dilight_review.engine.types import IDENTITY, Similarity
+
+if TYPE_CHECKING:  # scipy loads only when a layer without guidelines is corresponded
+    from scipy.spatial import cKDTree
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -160,7 +163,7 @@ def translation_hypothesis(samples_a: ArtSamples, tree_a: cKDTree, samples_b: Ar
     of their points).
 
     Trimmed point-to-line alignment (translation only), from no move and from the move of
-    the means (the one ending closer wins): each round pairs every point of either side with
+    the medians (the one ending closer wins): each round pairs every point of either side with
     its nearest on the other, keeps the :data:`TRANSLATION_KEEP` closest pairs and moves by
     the least-squares step along the pairs' normals (a point may slide along its partner's
     curve; a small point-to-point term keeps the step defined for straight drawings).
@@ -186,7 +189,7 @@ def translation_hypothesis(samples_a: ArtSamples, tree_a: cKDTree, samples_b: Ar
         return float(np.mean(distances[kept])), offsets[kept], normals[kept], kept
 
     best: tuple[float, FloatArray] | None = None
-    for start in (np.zeros(2), points_b.mean(axis=0) - points_a.mean(axis=0)):
+    for start in (np.zeros(2), np.median(points_b, axis=0) - np.median(points_a, axis=0)):
         shift = start.copy()
         for _ in range(TRANSLATION_ROUNDS):
             _, d, n, kept = trimmed(shift)
@@ -213,6 +216,8 @@ class MotionJudge:
     """
 
     def __init__(self, curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]) -> None:
+        from scipy.spatial import cKDTree
+
         self.samples_a, self.samples_b = art_samples(curves_a), art_samples(curves_b)
         size_a, size_b = drawing_size(self.samples_a), drawing_size(self.samples_b)
         self.size_ratio = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 0.0
