@@ -60,7 +60,7 @@ class OutputGuard:
                 self._inodes.add(found.inode)
 
     @classmethod
-    def for_shot(cls, scene: object = None, project: object = None,
+    def for_shot(cls, scene: object = None, project_keys: Iterable[Path | str] = (),
                  project_path: Path | None = None,
                  given: Iterable[Path | str] = ()) -> OutputGuard:
         """The guard of a shot: each key's source file, the project file and the key files
@@ -69,8 +69,7 @@ class OutputGuard:
         Args:
             scene: the loaded :class:`~dilight_review.scene.model.Scene` (its keys'
                 ``source`` files), or ``None``.
-            project: the :class:`~dilight_review.scene.project.Project` (its key paths are
-                relative to ``project_path``).
+            project_keys: the key files the project lists (``scene.project.key_paths``).
             project_path: where the project file is, or ``None``.
             given: the paths the user named as inputs.
         """
@@ -81,11 +80,7 @@ class OutputGuard:
                 inputs.append(source)
         if project_path is not None:
             inputs.append(project_path)
-            if project is not None:
-                from dilight_review.scene.project import Project, key_paths
-
-                if isinstance(project, Project):
-                    inputs += key_paths(project, project_path)
+        inputs += project_keys
         return cls(inputs)
 
     def joined(self, other: OutputGuard | None) -> OutputGuard:

@@ -56,8 +56,14 @@ class Shot:
         Raises:
             InputError: naming the output and the option that gave it.
         """
-        OutputGuard.for_shot(self.scene, self.project, self.project_path).check_all(outputs,
-                                                                                    option)
+        self.guard().check_all(outputs, option)
+
+    def guard(self, given: Iterable[Path | str] = ()) -> OutputGuard:
+        """The shot's inputs, which no output may replace: its key files, the project file
+        and the key files it lists, and ``given`` (the paths named on the command line)."""
+        project_keys = (key_paths(self.project, self.project_path)
+                        if self.project_path is not None else [])
+        return OutputGuard.for_shot(self.scene, project_keys, self.project_path, given)
 
 
 def is_project_path(path: Path) -> bool:

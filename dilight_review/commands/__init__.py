@@ -69,7 +69,7 @@ def open_inputs(inputs: Sequence[Path], canvas_text: str | None = None) -> Shot:
 def input_guard(shot: Shot, inputs: Sequence[Path]) -> OutputGuard:
     """The guard of a shot opened from ``inputs``: its key files, its project and the files
     named on the command line (a JSON scene among them)."""
-    return OutputGuard.for_shot(shot.scene, shot.project, shot.project_path, inputs)
+    return shot.guard(inputs)
 
 
 class FiniteFloat(click.FloatRange):

@@ -196,7 +196,7 @@ def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: F
 
 def art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray], flat_a: Flat,
                   flat_b: Flat, bounds: Box | None, floor: float,
-                  timings: Timings | None = None) -> Alignment:
+                  timings: Timings | None = None, start: Similarity | None = None) -> Alignment:
     """A and M from the final art alone (no guidelines): alternate matching and fitting.
 
     ``art_a`` (and ``flat_a``, the same flattened) is key i's art after the parent's
@@ -204,11 +204,16 @@ def art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray], flat
     the first A (the guideline search); then the sure pairs refit A, and once they stop
     changing A and M, until they stop changing again or after :data:`ART_ITERATIONS` rounds
     (the last two always fit M). On a big layer the probe stands for key i's strokes.
+    ``start``, when given, is the first A instead of the guideline search's (a motion
+    hypothesis of :mod:`.motion`).
     """
-    dense = max(len(art_a), len(art_b)) <= DENSE_LIMIT
-    with timed(timings, STAGE_GUIDES):
-        first = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES,
-                             match_all=dense).similarity
+    if start is not None:
+        first = start
+    else:
+        dense = max(len(art_a), len(art_b)) <= DENSE_LIMIT
+        with timed(timings, STAGE_GUIDES):
+            first = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES,
+                                 match_all=dense).similarity
     with timed(timings, STAGE_WARP):
         probed, whole = _probe(flat_a)
         (scale, angle, tx, ty, has_warp, origin_x, origin_y, spacing, control, levels,

@@ -29,7 +29,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 
 import numpy as np
+import numpy.typing as npt
 
+from dilight_review.engine import motion
 from dilight_review.engine.alignment import (
     MIN_GUIDES,
     Alignment,
@@ -39,6 +41,8 @@ from dilight_review.engine.alignment import (
 )
 from dilight_review.engine.art_matching import art_stage, solve_layer
 from dilight_review.engine.prepared import (
+    Box,
+    Flat,
     PreparedKey,
     PreparedLayer,
     PreparedLayers,
@@ -61,6 +65,8 @@ from dilight_review.engine.types import (
 )
 from dilight_review.scene.model import Curve, LayerKey, Scene
 from dilight_review.scene.project import Project
+
+FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["STAGE_ART", "STAGE_GUIDES", "STAGE_WARP", "PreparedLayer", "PreparedLayers",
            "candidates", "correspond_layer", "correspond_pair", "prepare_layer",
@@ -134,15 +140,34 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
                                    curves_j.art_flat, drawing_bounds, floor)
     elif content_i.curves and content_j.curves:
         from_art = True
-        alignment = art_alignment(
-            move_curves([curve.points for curve in content_i.curves], parent_similarity),
-            [curve.points for curve in content_j.curves], art_a, curves_j.art_flat,
-            drawing_bounds, floor, timings)
+        moved_a = move_curves([curve.points for curve in content_i.curves], parent_similarity)
+        points_b = [curve.points for curve in content_j.curves]
+        alignment = art_alignment(moved_a, points_b, art_a, curves_j.art_flat,
+                                  drawing_bounds, floor, timings)
+        with timed(timings, STAGE_WARP):
+            alignment = _judged_motion(alignment, moved_a, points_b, art_a, curves_j.art_flat,
+                                       drawing_bounds, floor)
     with timed(timings, STAGE_ART):
         return art_stage(scene, layer, key_i, key_j, content_i, content_j,
                          parent_similarity, alignment.similarity, alignment.warp,
                          guide_matches, from_art, floor, alignment.carried,
                          alignment.sampler_b)
+
+
+def _judged_motion(searched: Alignment, art_a: list[FloatArray], art_b: list[FloatArray],
+                   flat_a: Flat, flat_b: Flat, bounds: Box | None,
+                   floor: float) -> Alignment:
+    """The alignment of a layer without guidelines that explains the whole final art best:
+    the searched one, or no motion or a translation (:mod:`.motion`), each as it is and as
+    the start of the fitting rounds; the searched one stands when it is decisive."""
+    judge = motion.MotionJudge(art_a, art_b)
+    if judge.decisive(searched.similarity):
+        return searched
+    starts = judge.hypotheses()
+    competing = [searched, *(Alignment(start, None) for start in starts),
+                 *(art_alignment(art_a, art_b, flat_a, flat_b, bounds, floor, start=start)
+                   for start in starts)]
+    return competing[judge.choose([option.similarity for option in competing])]
 
 
 def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,

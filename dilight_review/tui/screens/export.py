@@ -20,6 +20,7 @@ from dilight_review.errors import InputError
 from dilight_review.export.patterns import parse_frames, parse_pattern, resolve_output
 from dilight_review.export.sequence import ExportKind, ExportOptions
 from dilight_review.output_guard import OutputGuard
+from dilight_review.scene.project import key_paths
 from dilight_review.tui.screens.dialogs import FormDialog
 
 #: Default folder of exported frames, relative to the project file.
@@ -85,9 +86,12 @@ class ExportDialog(FormDialog[ExportOptions | None]):
         """The inputs no export from this dialog may write over."""
         if self._guard is None:
             session = getattr(self.app, "session", None)
+            project_path = getattr(session, "project_path", None)
+            project = getattr(session, "project", None)
             self._guard = OutputGuard.for_shot(
-                getattr(session, "scene", None), getattr(session, "project", None),
-                getattr(session, "project_path", None))
+                getattr(session, "scene", None),
+                key_paths(project, project_path) if project_path and project else (),
+                project_path)
         return self._guard
 
     def compose(self) -> ComposeResult:
