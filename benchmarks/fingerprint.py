@@ -31,7 +31,7 @@ from dilight_review import api
 from dilight_review.scene.model import Scene
 from dilight_review.scene.project import Project
 
-SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+SAMPLES = Path(__file__).resolve().parent.parent / "dilight_review" / "samples"
 
 
 def scenes() -> list[tuple[str, Scene]]:

@@ -1,6 +1,7 @@
 """Start-up of the ``dilight`` command as a user meets it, in CPU seconds of the process.
 
-Run ``python -m benchmarks.startup [--runs N] [--no-cold]`` from the repository root. Each
+Run ``python -m benchmarks.startup [--runs N] [--no-cold] [--phases]`` from the repository
+root. Each
 figure is the user + system CPU time of one ``dilight`` process and everything it starts
 (``resource.getrusage(RUSAGE_CHILDREN)`` around the run), with its wall time beside it:
 
@@ -10,6 +11,12 @@ figure is the user + system CPU time of one ``dilight`` process and everything i
 - warm (median of ``--runs`` runs after one untimed run): ``dilight --version``, ``dilight
   --help`` and ``dilight match`` on each bundled sample, the compiled loops in their usual
   cache.
+
+With ``--phases``, a warm ``dilight match`` on the largest sample is also timed phase by
+phase in one process (median CPU seconds of ``--runs`` processes): importing numba, defining
+the engine's compiled functions (importing the kernel modules), numba's code generator set-up
+before the first cached function can run, loading the compiled loops the shot calls from the
+cache (how many), and the rest (interpreter, click, numpy, reading the keys, matching).
 
 The goal of each figure is printed beside it. The processes run this checkout's code (its
 root is put first on ``PYTHONPATH``) through the ``dilight`` script next to this Python, or
@@ -102,6 +109,58 @@ def cold(arguments: Sequence[str]) -> Run:
         shutil.rmtree(cache, ignore_errors=True)
 
 
+_PHASES_CHILD = """
+import json, sys, time
+from dilight_review.cli import cli
+clock = time.process_time
+started = clock()
+import numba
+from numba.core import dispatcher
+numba_imported = clock()
+import dilight_review.engine.kernels.curves, dilight_review.engine.kernels.equalise
+import dilight_review.engine.kernels.frames, dilight_review.engine.kernels.guides
+import dilight_review.engine.kernels.matching, dilight_review.engine.kernels.mffd
+import dilight_review.engine.kernels.warp
+defined = clock()
+from numba.core.registry import cpu_target
+cpu_target.target_context.refresh()
+cpu_target.typing_context.refresh()
+cpu_target.target_context.codegen()
+set_up = clock()
+loads = [0.0, 0]
+compile_cached = dispatcher.Dispatcher.compile
+def timed_compile(self, sig):
+    before = clock()
+    try:
+        return compile_cached(self, sig)
+    finally:
+        loads[0] += clock() - before
+        loads[1] += 1
+dispatcher.Dispatcher.compile = timed_compile
+cli.main(args=["match", *sys.argv[1:]], prog_name="dilight", standalone_mode=False)
+total = clock()
+print(json.dumps({"import numba": numba_imported - started,
+                  "define the compiled functions": defined - numba_imported,
+                  "numba code generator set-up": set_up - defined,
+                  "load the cached loops": loads[0], "loops loaded": loads[1],
+                  "whole process": total + 0.0}), file=sys.stderr)
+"""
+
+
+def phases(keys: Sequence[str], runs: int) -> dict[str, float]:
+    """Median CPU seconds of each phase of a warm ``dilight match KEYS`` (one process per
+    run, after an untimed one), the count of loops loaded and the whole process."""
+    import json
+
+    environment = checkout_environment()
+    measured: list[dict[str, float]] = []
+    for _ in range(runs + 1):
+        done = subprocess.run([sys.executable, "-c", _PHASES_CHILD, *keys], capture_output=True,
+                              text=True, env=environment, cwd=REPO, check=True)
+        measured.append(json.loads(done.stderr.strip().splitlines()[-1]))
+    return {name: statistics.median(run[name] for run in measured[1:]) for name in measured[0]}
+
+
 def sample_keys() -> dict[str, list[str]]:
     """Each bundled sample's key files, largest sample (most bytes) first."""
     samples = {folder.name: sorted(str(path) for path in folder.glob("*.svg"))
@@ -119,6 +178,8 @@ def line(label: str, run: Run, goal: float) -> str:
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="warm runs per figure (median)")
+    parser.add_argument("--phases", action="store_true",
+                        help="also time a warm match on the largest sample phase by phase")
     parser.add_argument("--no-cold", action="store_true",
                         help="skip the cold run (it compiles the engine: a minute or more)")
     arguments = parser.parse_args(argv)
@@ -141,6 +202,16 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(line(f"dilight match {name} ({len(keys)} keys)", warm(["match", *keys],
                                                                     arguments.runs),
                    WARM_MATCH_GOAL), flush=True)
+    if arguments.phases:
+        print(f"warm dilight match {largest}, phase by phase (median of {arguments.runs}):")
+        timed = phases(samples[largest], arguments.runs)
+        whole, loaded = timed.pop("whole process"), timed.pop("loops loaded")
+        for name, value in timed.items():
+            extra = f" ({loaded:.0f} loops)" if name.startswith("load") else ""
+            print(f"  {name:<44} {value:7.2f} s CPU{extra}")
+        print(f"  {'the rest (interpreter, click, numpy, keys, ...)':<44} "
+              f"{whole - sum(timed.values()):7.2f} s CPU")
+        print(f"  {'whole process':<44} {whole:7.2f} s CPU")
     load = os.getloadavg()
     print(f"load average after: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
 

@@ -5,9 +5,11 @@ from __future__ import annotations
 import click
 
 
-def engine_ready() -> None:
-    """Before a command's first shot: on a machine where the engine's loops are not compiled
+def engine_ready(*, inbetweening: bool = False) -> None:
+    """Before a command's first shot: on a machine where the engine's loops for what the
+    command runs (correspondence; and inbetweening, when ``inbetweening``) are not compiled
     yet, say so on stderr and compile them (once per install)."""
-    from dilight_review.engine.warmup import prepare_compiled_loops
+    from dilight_review.engine.warmup import CORRESPONDENCE, INBETWEENING, prepare_compiled_loops
 
-    prepare_compiled_loops(lambda message: click.echo(f"dilight: {message}", err=True))
+    stages = (CORRESPONDENCE, INBETWEENING) if inbetweening else (CORRESPONDENCE,)
+    prepare_compiled_loops(lambda message: click.echo(f"dilight: {message}", err=True), stages)

@@ -190,7 +190,7 @@ def export_command(inputs: tuple[Path, ...], png_pattern: str | None, svg_patter
     keys = key_records(scene)
     project = project_digest(shot.project)
     frozen = read_frozen(matches_path, scene, shot.project) if matches_path else {}
-    engine_ready()
+    engine_ready(inbetweening=True)
     provider = ShotFrames(scene, shot.project)
     provider.pairs.update(frozen)
     results: list[tuple[str | None, str, ExportResult]] = []

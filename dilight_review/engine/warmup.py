@@ -4,9 +4,11 @@ The loops are compiled on a machine's first run and cached; later processes stil
 each one on its first call (a fraction of a second in all). :func:`start_warm_up` does that
 in a background thread on a tiny made-up shot, so that an interactive program can build
 its screen meanwhile instead of waiting for the loads after it. A command-line program calls
-:func:`prepare_compiled_loops` first: on a machine where the loops are not compiled yet it
-says so and compiles them all at once (about a minute), instead of stalling silently inside
-its first shot.
+:func:`prepare_compiled_loops` first with the stages it runs (:data:`CORRESPONDENCE` only,
+for a command that only matches; :data:`INBETWEENING` too, for one that builds frames): on a
+machine where those stages' loops are not compiled yet it says so and compiles them at once,
+instead of stalling silently inside its first shot. A stage's loops that a command does not
+run are not compiled for it.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +24,12 @@ import numpy as np
 from dilight_review.engine.types import PairCorrespondence
 from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Region, Scene
 from dilight_review.scene.project import Project
+
+#: The stage that finds which curve of a key becomes which of the next.
+CORRESPONDENCE = "correspondence"
+#: The stage that builds the frames between two corresponded keys.
+INBETWEENING = "inbetweening"
+STAGES = (CORRESPONDENCE, INBETWEENING)
 
 
 def _stroke(identifier: str, centre: tuple[float, float], radius: float, turn: float,
@@ -45,26 +53,35 @@ def _key(frame: int, turn: float) -> Key:
     return Key(frame, f"warm-up key {frame}", {"guided": guided, "plain": plain})
 
 
-def warm_up() -> PairCorrespondence:
-    """Correspond and inbetween a tiny made-up shot, which loads (or, on a machine's first
-    run, compiles) every compiled loop that shots of any size use; returns the shot's
-    correspondence (its second key is its first turned by 0.4 rad)."""
-    from dilight_review.engine.correspond import correspond_pair
-    from dilight_review.engine.inbetween import scene_frames
+def _warm_up_scene() -> Scene:
+    """The made-up shot: two keys, the second the first turned by 0.4 rad."""
+    return Scene(200.0, 150.0, layers=(Layer("guided", "guided"), Layer("plain", "plain")),
+                 keys=(_key(1, 0.0), _key(5, 0.4)))
 
-    scene = Scene(200.0, 150.0, layers=(Layer("guided", "guided"), Layer("plain", "plain")),
-                  keys=(_key(1, 0.0), _key(5, 0.4)))
+
+def warm_up(stages: Collection[str] = STAGES) -> PairCorrespondence:
+    """Correspond (and, when ``stages`` holds :data:`INBETWEENING`, inbetween) a tiny
+    made-up shot, which loads (or, on a machine's first run, compiles) the compiled loops
+    those stages use in shots of any size; returns the shot's correspondence (its second
+    key is its first turned by 0.4 rad)."""
+    from dilight_review.engine.correspond import correspond_pair
+
+    scene = _warm_up_scene()
     project = Project()
     pairs = [correspond_pair(scene, 0, 1, project)]
-    scene_frames(scene, project, pairs)
-    _mark_ready()
+    _mark_ready(CORRESPONDENCE)
+    if INBETWEENING in stages:
+        from dilight_review.engine.inbetween import scene_frames
+
+        scene_frames(scene, project, pairs)
+        _mark_ready(INBETWEENING)
     return pairs[0]
 
 
-def _ready_marker() -> Path | None:
-    """The empty file recording that :func:`warm_up` ran with this version of the kernels
-    and of numba, in the folder numba caches the kernels in (``None`` when that folder
-    cannot be told)."""
+def _ready_marker(stage: str) -> Path | None:
+    """The empty file recording that :func:`warm_up` ran ``stage`` with this version of
+    the kernels and of numba, in the folder numba caches the kernels in (``None`` when that
+    folder cannot be told)."""
     import numba
 
     from dilight_review.engine.kernels import cache as kernel_cache
@@ -74,32 +91,34 @@ def _ready_marker() -> Path | None:
                      None)
     if not isinstance(folder, str):
         return None
-    return Path(folder) / (f"dilight-review-ready-{kernel_cache.current_digest()[:16]}"
-                           f"-numba-{numba.__version__}")
+    return Path(folder) / (f"dilight-review-ready-{stage}-"
+                           f"{kernel_cache.current_digest()[:16]}-numba-{numba.__version__}")
 
 
-def _mark_ready() -> None:
-    marker = _ready_marker()
+def _mark_ready(stage: str) -> None:
+    marker = _ready_marker(stage)
     if marker is not None:
         # a folder it cannot be written in is one numba could not cache in either
         with contextlib.suppress(OSError):
             marker.touch()
 
 
-def compiled_loops_ready() -> bool:
-    """Whether the compiled loops of this version are cached on this machine (a warm-up
-    ran with them)."""
-    marker = _ready_marker()
-    return marker is not None and marker.exists()
+def compiled_loops_ready(stages: Collection[str] = STAGES) -> bool:
+    """Whether the compiled loops of ``stages``, of this version, are cached on this
+    machine (a warm-up ran them)."""
+    markers = [_ready_marker(stage) for stage in stages]
+    return all(marker is not None and marker.exists() for marker in markers)
 
 
-def prepare_compiled_loops(notice: Callable[[str], None]) -> None:
-    """Compile every loop now, telling ``notice`` first, when this machine has not cached
-    them yet; otherwise do nothing (they load as they are first called)."""
-    if compiled_loops_ready():
+def prepare_compiled_loops(notice: Callable[[str], None],
+                           stages: Collection[str] = STAGES) -> None:
+    """Compile the loops of ``stages`` now, telling ``notice`` first, when this machine
+    has not cached them yet; otherwise do nothing (they load as they are first called)."""
+    if compiled_loops_ready(stages):
         return
-    notice("compiling the engine's loops for this machine, once (about a minute)")
-    warm_up()
+    notice(f"compiling the engine's {' and '.join(s for s in STAGES if s in stages)} loops "
+           "for this machine, once")
+    warm_up(stages)
 
 
 def start_warm_up() -> threading.Thread:

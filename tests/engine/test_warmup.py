@@ -28,23 +28,37 @@ def test_the_warm_up_runs_in_a_background_thread() -> None:
 
 def test_a_machine_without_the_compiled_loops_is_told_once_and_prepared(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    marker = tmp_path / "ready"
-    monkeypatch.setattr(warmup, "_ready_marker", lambda: marker)
+    monkeypatch.setattr(warmup, "_ready_marker", lambda stage: tmp_path / stage)
     told: list[str] = []
     assert not warmup.compiled_loops_ready()
     warmup.prepare_compiled_loops(told.append)
     assert len(told) == 1 and "once" in told[0]
-    assert marker.exists() and warmup.compiled_loops_ready()
+    assert warmup.compiled_loops_ready()
     warmup.prepare_compiled_loops(told.append)
     assert len(told) == 1  # ready now: nothing said, nothing done
 
 
+def test_a_matching_command_prepares_only_the_correspondence_loops(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(warmup, "_ready_marker", lambda stage: tmp_path / stage)
+    told: list[str] = []
+    warmup.prepare_compiled_loops(told.append, [warmup.CORRESPONDENCE])
+    assert len(told) == 1 and "correspondence" in told[0] and "inbetween" not in told[0]
+    assert warmup.compiled_loops_ready([warmup.CORRESPONDENCE])
+    assert not warmup.compiled_loops_ready([warmup.CORRESPONDENCE, warmup.INBETWEENING])
+    # an exporting command after it is told about the inbetweening loops it still needs
+    warmup.prepare_compiled_loops(told.append, warmup.STAGES)
+    assert len(told) == 2 and "inbetweening" in told[1]
+    assert warmup.compiled_loops_ready(warmup.STAGES)
+
+
 def test_the_ready_mark_sits_with_the_cached_loops_and_names_their_version() -> None:
-    marker = warmup._ready_marker()
+    marker = warmup._ready_marker(warmup.INBETWEENING)
     assert marker is not None
     cached = {path.suffix for path in marker.parent.iterdir()}
     assert ".nbi" in cached  # numba's index files of the cached kernels
     assert kernel_cache.current_digest()[:16] in marker.name
+    assert warmup.INBETWEENING in marker.name
     warm_up()
     assert warmup.compiled_loops_ready()
 
