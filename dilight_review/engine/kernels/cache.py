@@ -4,8 +4,7 @@ numba caches each compiled function with a stamp of its own source file only, bu
 kernels call one another across modules (``matching`` calls ``curves``, ``warp`` calls
 both): a change to one module would leave the others' cached machine code running the old
 version of what they call. The locators here stamp every kernel with a digest of all the
-kernel modules and the optimisation level (:mod:`.optimisation`) instead, so any change to
-any of them, or to the level, recompiles them all. They are tried
+kernel modules instead, so any change to any of them recompiles them all. They are tried
 before numba's own, for this package's files only; every other library's functions are
 cached as numba always does.
 """
@@ -18,8 +17,6 @@ from pathlib import Path
 from typing import Any
 
 from numba.core import caching
-
-from dilight_review.engine.kernels.optimisation import current_level
 
 KERNELS_FOLDER = Path(__file__).resolve().parent
 
@@ -52,7 +49,7 @@ class _EngineStamp:
     _py_file: str
 
     def get_source_stamp(self) -> Any:
-        return ("dilight-review kernels", _DIGEST, current_level())
+        return ("dilight-review kernels", _DIGEST)
 
     @classmethod
     def from_function(cls, py_func: Any, py_file: str) -> Any:
