@@ -209,7 +209,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         for name, value in timed.items():
             extra = f" ({loaded:.0f} loops)" if name.startswith("load") else ""
             print(f"  {name:<44} {value:7.2f} s CPU{extra}")
-        print(f"  {'the rest (interpreter, click, numpy, keys, ...)':<44} "
+        print(f"  {'the rest (interpreter, click, numpy, keys)':<44} "
               f"{whole - sum(timed.values()):7.2f} s CPU")
         print(f"  {'whole process':<44} {whole:7.2f} s CPU")
     load = os.getloadavg()
