@@ -19,12 +19,14 @@ from dilight_review.terminal_text import printable
 from dilight_review.workspace import Shot, open_shot
 
 
-def engine_ready() -> None:
-    """Before a command's first shot: on a machine where the engine's loops are not compiled
+def engine_ready(*, inbetweening: bool = False) -> None:
+    """Before a command's first shot: on a machine where the engine's loops for what the
+    command runs (correspondence; and inbetweening, when ``inbetweening``) are not compiled
     yet, say so on stderr and compile them (once per install)."""
-    from dilight_review.engine.warmup import prepare_compiled_loops
+    from dilight_review.engine.warmup import CORRESPONDENCE, INBETWEENING, prepare_compiled_loops
 
-    prepare_compiled_loops(lambda message: say(f"dilight: {message}", err=True))
+    stages = (CORRESPONDENCE, INBETWEENING) if inbetweening else (CORRESPONDENCE,)
+    prepare_compiled_loops(lambda message: say(f"dilight: {message}", err=True), stages)
 
 
 def say(text: str, err: bool = False) -> None:
@@ -90,8 +92,9 @@ class FiniteFloat(click.FloatRange):
 
 #: Paths a user names as outputs: any name; a folder there is refused by the writer in one line.
 OUTPUT_PATH = click.Path(path_type=Path)
-#: Paths a user names as inputs: folders are refused by :func:`open_inputs` in one line.
+#: ``--canvas WxH``, for files that give no size.
 CANVAS = click.option("--canvas", "canvas_text", metavar="WxH",
                       help="the canvas size in canvas units, such as 1920x1080 (for files "
                            "that give none, as OpenToonz writes them)")
+#: Paths a user names as inputs: folders are refused by :func:`open_inputs` in one line.
 INPUT_PATHS = click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
