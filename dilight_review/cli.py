@@ -35,8 +35,8 @@ COMMANDS: dict[str, Subcommand] = {
                           "Convert key files (SVG or JSON) or a project into one JSON scene "
                           "file."),
     "export": Subcommand("dilight_review.commands.export", "export_command",
-                         "Write the frames of the shot (key frames and inbetweens) as PNG or "
-                         "SVG files."),
+                         "Write the frames of the shot (key frames and inbetweens) as PNG, "
+                         "OpenEXR or SVG files."),
     "farm-job": Subcommand("dilight_review.commands.farm", "farm_job_command",
                            "Write the shot's export as an Open Job Description job for a render "
                            "farm."),

@@ -23,8 +23,9 @@ from dilight_review.commands import engine_ready
 from dilight_review.commands.export import export_command
 from dilight_review.errors import InputError
 from dilight_review.export.frozen import freeze_matches, frozen_is_current, write_frozen
+from dilight_review.export.paint import parse_color
 from dilight_review.export.patterns import format_frames, parse_frames, parse_pattern
-from dilight_review.export.render import output_size, parse_color
+from dilight_review.export.render import output_size
 from dilight_review.fsutil import atomic_write_text
 from dilight_review.scene.project import PROJECT_SUFFIX
 from dilight_review.workspace import is_project_path, open_shot
@@ -49,8 +50,8 @@ class OutputKind:
 
     Attributes:
         name: the export option without dashes (``png`` writes ``--png PATTERN``).
-        own_options: the export options (by parameter name) that apply to this kind only;
-            each is refused with the other kinds.
+        own_options: the export options (by parameter name) that apply to this kind and
+            not to every kind; one that another kind has and this one lacks is refused.
     """
 
     name: str
@@ -61,6 +62,7 @@ class OutputKind:
 OUTPUT_KINDS = (
     OutputKind("png", frozenset({"width", "scale", "depth"})),
     OutputKind("svg"),
+    OutputKind("exr", frozenset({"width", "scale"})),
 )
 #: Export options passed through to every render task when given (by parameter name).
 RENDER_OPTIONS = ("width", "scale", "background", "guides", "depth", "renderer", "jobs",

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from farm_helpers import dilight
 
-SAMPLE = Path(__file__).resolve().parents[2] / "samples" / "limb-swing"
+SAMPLE = Path(__file__).resolve().parents[2] / "dilight_review" / "samples" / "limb-swing"
 
 
 @pytest.fixture
