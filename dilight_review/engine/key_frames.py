@@ -64,6 +64,15 @@ def hidden_in_key(scene: Scene, key_index: int, path: str) -> bool:
         current = layer.parent
     return False
 
+def element_group(element_id: str, element_opacity: float,
+                  guide: bool) -> dict[str, object]:
+    """``Drawable.group`` and ``group_opacity`` of the fill or strokes of an element: its id
+    and opacity when it is drawn with an opacity below 1 (composited as a group), else
+    ``None`` and 1 (each painted alone). Guidelines are never grouped."""
+    if element_opacity < 1.0 and not guide:
+        return {"group": element_id, "group_opacity": float(element_opacity)}
+    return {"group": None, "group_opacity": 1.0}
+
 def _stroke_from_curve(path: str, curve: Curve, points: FloatArray, z: float, side: Side,
                        guide: bool) -> Drawable:
     return filled(Drawable, {
@@ -71,7 +80,10 @@ def _stroke_from_curve(path: str, curve: Curve, points: FloatArray, z: float, si
         "opacity": float(curve.opacity), "stroke_width": float(curve.stroke_width),
         "closed": curve.closed, "fill_rule": "nonzero",
         "source_a": curve.id if side == "a" else None,
-        "source_b": curve.id if side == "b" else None, "z": z, "guide": guide})
+        "source_b": curve.id if side == "b" else None, "z": z, "guide": guide,
+        "linecap": curve.linecap, "linejoin": curve.linejoin,
+        "miterlimit": float(curve.miterlimit),
+        **element_group(curve.element_id, curve.element_opacity, guide)})
 
 def _fill_from_region(path: str, region: Region, loops: Sequence[FloatArray], z: float,
                       side: Side) -> Drawable:
@@ -79,7 +91,9 @@ def _fill_from_region(path: str, region: Region, loops: Sequence[FloatArray], z:
         "layer": path, "kind": "fill", "paths": tuple(loops), "color": region.fill,
         "opacity": float(region.opacity), "stroke_width": 0.0, "closed": True,
         "fill_rule": region.fill_rule, "source_a": region.id if side == "a" else None,
-        "source_b": region.id if side == "b" else None, "z": z, "guide": False})
+        "source_b": region.id if side == "b" else None, "z": z, "guide": False,
+        "linecap": "round", "linejoin": "round", "miterlimit": 4.0,
+        **element_group(region.id, region.element_opacity, False)})
 
 def _key_layer_drawables(path: str, layer_key: LayerKey, z: float, side: Side) -> list[Drawable]:
     """A layer's drawing in one key, in paint order: fills, strokes, guidelines."""

@@ -36,7 +36,7 @@ from dilight_review.engine.easing import parse_easing, span_alphas
 from dilight_review.engine.equalise import EqualisedPair, equalise_many
 from dilight_review.engine.interpolate import BlendBatch
 from dilight_review.engine.kernels.frames import placed_points
-from dilight_review.engine.key_frames import hidden_in_key, unit_interval
+from dilight_review.engine.key_frames import element_group, hidden_in_key, unit_interval
 from dilight_review.engine.pivots_and_depth import span_pivots, span_z
 from dilight_review.engine.placement import (
     LayerMotion,
@@ -112,7 +112,9 @@ class _Style:
     ``fields_a`` and ``fields_b`` are the drawable's fields that do not change with α in the
     first and the second half of the span; colour, opacity and width blend from ``*_start``
     (α = 0) to ``*_end`` (α = 1); ``colour`` is set when both ends have the same colour.
-    ``width_start`` is ``None`` for a fill (no width).
+    ``width_start`` is ``None`` for a fill (no width). The group's opacity blends from
+    ``group_start`` to ``group_end`` and a stroke's miter limit from ``miter_start`` to
+    ``miter_end``; a matched pair keeps key i's caps, joins and group throughout the span.
     """
 
     fields_a: dict[str, object]
@@ -124,6 +126,10 @@ class _Style:
     opacity_end: float
     width_start: float | None
     width_end: float
+    group_start: float = 1.0
+    group_end: float = 1.0
+    miter_start: float = 4.0
+    miter_end: float = 4.0
 
 def _item_style(path: str, item: _Item) -> _Style:
     """The :class:`_Style` of an item: colours, opacities and widths of its two ends.
@@ -141,11 +147,13 @@ def _item_style(path: str, item: _Item) -> _Style:
             "stroke_width": 0.0, "closed": True, "fill_rule": first.fill_rule,
             "source_a": region_a.id if region_a is not None else None,
             "source_b": region_b.id if region_b is not None else None, "z": 0.0,
-            "guide": False}
+            "guide": False, "linecap": "round", "linejoin": "round", "miterlimit": 4.0,
+            **_span_group(first.id, first.element_opacity, last.element_opacity, False)}
         second = dict(common, fill_rule=last.fill_rule)
         return _Style(common, second, first.fill, last.fill,
                       first.fill if first.fill == last.fill else None,
-                      first.opacity, last.opacity, None, 0.0)
+                      first.opacity, last.opacity, None, 0.0,
+                      first.element_opacity, last.element_opacity)
     curve_a, curve_b = item.curve_a, item.curve_b
     first_curve = curve_a if curve_a is not None else curve_b
     last_curve = curve_b if curve_b is not None else curve_a
@@ -158,12 +166,22 @@ def _item_style(path: str, item: _Item) -> _Style:
         "stroke_width": 0.0, "closed": first_curve.closed, "fill_rule": "nonzero",
         "source_a": curve_a.id if curve_a is not None else None,
         "source_b": curve_b.id if curve_b is not None else None, "z": 0.0,
-        "guide": item.kind == "guide"}
+        "guide": item.kind == "guide", "linecap": first_curve.linecap,
+        "linejoin": first_curve.linejoin, "miterlimit": float(first_curve.miterlimit),
+        **_span_group(first_curve.element_id, first_curve.element_opacity,
+                      last_curve.element_opacity, item.kind == "guide")}
     second = dict(common, closed=last_curve.closed)
     return _Style(common, second, start, end, start if start == end else None,
                   first_curve.opacity if colour_a is not None else 0.0,
                   last_curve.opacity if colour_b is not None else 0.0,
-                  first_curve.stroke_width, last_curve.stroke_width)
+                  first_curve.stroke_width, last_curve.stroke_width,
+                  first_curve.element_opacity, last_curve.element_opacity,
+                  first_curve.miterlimit, last_curve.miterlimit)
+
+def _span_group(element_id: str, start: float, end: float, guide: bool) -> dict[str, object]:
+    """The group fields of an item's drawables over a span: key i's element (key j's when
+    key i has none) when either end is drawn with an element opacity below 1."""
+    return element_group(element_id, min(start, end), guide)
 
 #: The frame loop builds Drawables by filling their ``__dict__`` as ``types.filled`` does.
 _FAST_DRAWABLES = fillable(Drawable)
@@ -610,7 +628,7 @@ class SpanPlan:
             blended = self._blend.blended_many(alpha_array, self._blend_groups, placement)
             carried = {source: placed_points(points, self._carried_groups[source], placement)
                        for source, points in self._carried.items()}
-            widths, opacities, colours = self._item_values(alpha_array)
+            widths, opacities, colours, groups, miters = self._item_values(alpha_array)
             new_object, set_attribute, fast = _new_object, _set_attribute, _FAST_DRAWABLES
             frames = []
             for f, (alpha, number) in enumerate(zip(alphas, numbers, strict=True)):
@@ -618,6 +636,7 @@ class SpanPlan:
                 sources = (blended[f], carried["carry_b" if second_half else "carry_a"][f])
                 frame_widths, frame_opacities, frame_colours = widths[f], opacities[f], \
                     colours[f]
+                frame_groups, frame_miters = groups[f], miters[f]
                 painted = []
                 for plan in layers:
                     if not plan.visible(alpha):
@@ -629,24 +648,29 @@ class SpanPlan:
                     first = drawing.first
                     middle = first + len(drawing.fills)
                     last = middle + len(drawing.strokes)
-                    for (fields_template, source, rows), colour, opacity in zip(
+                    for (fields_template, source, rows), colour, opacity, group in zip(
                             drawing.fills, frame_colours[first:middle],
-                            frame_opacities[first:middle], strict=True):
+                            frame_opacities[first:middle], frame_groups[first:middle],
+                            strict=True):
                         data = sources[source]
                         fields = fields_template.copy()
                         fields["paths"] = tuple([data[start:stop] for start, stop in rows])
                         fields["color"] = colour
                         fields["opacity"] = opacity
                         fields["z"] = z
+                        if fields["group"] is not None:
+                            fields["group_opacity"] = group
                         if fast:
                             drawable: Drawable = new_object(Drawable)
                             set_attribute(drawable, "__dict__", fields)
                         else:
                             drawable = Drawable(**fields)  # type: ignore[arg-type]
                         append(drawable)
-                    for (fields_template, source, start, stop), width, colour, opacity in zip(
+                    for (fields_template, source, start, stop), width, colour, opacity, \
+                            group, miter in zip(
                             drawing.strokes, frame_widths[middle:last],
                             frame_colours[middle:last], frame_opacities[middle:last],
+                            frame_groups[middle:last], frame_miters[middle:last],
                             strict=True):
                         fields = fields_template.copy()
                         fields["paths"] = (sources[source][start:stop],)
@@ -654,11 +678,14 @@ class SpanPlan:
                         fields["color"] = colour
                         fields["opacity"] = opacity
                         fields["z"] = z
+                        fields["miterlimit"] = miter
+                        if fields["group"] is not None:
+                            fields["group_opacity"] = group
                         if fast:
                             drawable = new_object(Drawable)
                             set_attribute(drawable, "__dict__", fields)
                         else:
-                            drawable = Drawable(**fields)  # type: ignore[arg-type]
+                            drawable = Drawable(**fields)
                         append(drawable)
                     painted.append((z, plan.order, plan.path, drawables))
                 painted.sort(key=lambda entry: (entry[0], entry[1]))
@@ -670,9 +697,11 @@ class SpanPlan:
                     layer_order=tuple((path, z) for z, _, path, _ in painted)))
             return frames
 
-    def _item_values(self, alphas: FloatArray) -> tuple[list[list[float]], list[list[float]],
-                                                         list[list[str]]]:
-        """Width, opacity and colour of every drawn item at every α, ``[frame][item]``.
+    def _item_values(self, alphas: FloatArray) -> tuple[
+            list[list[float]], list[list[float]], list[list[str]], list[list[float]],
+            list[list[float]]]:
+        """Width, opacity, colour, group opacity and miter limit of every drawn item at every
+        α, ``[frame][item]``.
 
         Between the keys ``(1 − α)·start + α·end`` (widths and opacities clamped as
         ``unit_interval`` does); at α = 0 and 1 exactly the end's values.
@@ -693,6 +722,12 @@ class SpanPlan:
         opacity = np.where(opacity > 0.0, opacity, 0.0)
         opacity = np.where(opacity < 1.0, opacity, 1.0)
         widths, opacities = width.tolist(), opacity.tolist()
+        group_start = np.array([style.group_start for style in styles], dtype=np.float64)
+        group_end = np.array([style.group_end for style in styles], dtype=np.float64)
+        miter_start = np.array([style.miter_start for style in styles], dtype=np.float64)
+        miter_end = np.array([style.miter_end for style in styles], dtype=np.float64)
+        groups = np.clip(rest * group_start + alpha * group_end, 0.0, 1.0).tolist()
+        miters = np.maximum(rest * miter_start + alpha * miter_end, 1.0).tolist()
         fixed = [style.colour or "" for style in styles]
         varying = [k for k, style in enumerate(styles) if style.colour is None]
         colours = []
@@ -715,7 +750,7 @@ class SpanPlan:
                     mixed[ends] = blend_colour(*ends, value)
                 row[k] = mixed[ends]
             colours.append(row)
-        return widths, opacities, colours
+        return widths, opacities, colours, groups, miters
 
 def _end_value(start: float, end: float, alpha: float) -> float:
     """A width or opacity at a key (α = 0 or 1), non-negative."""

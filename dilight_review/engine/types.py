@@ -223,6 +223,15 @@ class Drawable:
         z: the interpolated z index of its layer.
         guide: true for a guideline (drawn only when asked: ``--guides``, the reviewer's
             guide view); false for final art.
+        linecap: a stroke's ends: ``"butt"``, ``"round"`` or ``"square"``.
+        linejoin: a stroke's corners: ``"miter"``, ``"round"`` or ``"bevel"``.
+        miterlimit: the miter limit of ``"miter"`` joins, in stroke widths (≥ 1).
+        group: drawables of one layer with the same group (the fill and strokes of one
+            element drawn with an ``opacity``) are composited together: painted at
+            ``opacity / group_opacity`` into a layer of their own that is then laid down at
+            ``group_opacity``, where the first of them is painted. ``None``: painted alone.
+        group_opacity: the group's opacity in [0, 1], the part of ``opacity`` shared by the
+            group (1 when ``group`` is ``None``).
     """
 
     layer: str
@@ -237,6 +246,11 @@ class Drawable:
     source_b: str | None = None
     z: float = 0.0
     guide: bool = False
+    linecap: Literal["butt", "round", "square"] = "round"
+    linejoin: Literal["miter", "round", "bevel"] = "round"
+    miterlimit: float = 4.0
+    group: str | None = None
+    group_opacity: float = 1.0
 
 
 @dataclass(frozen=True)

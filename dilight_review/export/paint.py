@@ -1,9 +1,12 @@
-"""What both back ends paint, and in which colours: the colours users and drawings write, and
-the drawables of a frame that are painted (shared by the PNG and the SVG export)."""
+"""What both back ends paint, and in which colours: the colours users and drawings write, the
+drawables of a frame that are painted and the groups they are composited in (shared by the
+PNG and the SVG export)."""
 
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 from dilight_review.engine.types import Drawable, Frame
 from dilight_review.errors import InputError
@@ -78,3 +81,47 @@ def visible_drawables(frame: Frame, guides: bool) -> list[Drawable]:
             continue
         chosen.append(drawable)
     return chosen
+
+
+@dataclass(frozen=True, eq=False)
+class Composite:
+    """Drawables of one group (``Drawable.group``: the fill and strokes of one element drawn
+    with an opacity) painted together: each at :meth:`member_opacity` into a layer of their
+    own, which is then laid down at ``opacity``, as SVG composites an element's ``opacity``.
+
+    Attributes:
+        layer: the members' layer path.
+        z: the members' z index.
+        opacity: the group's opacity in (0, 1].
+        members: the drawables, in paint order.
+    """
+
+    layer: str
+    z: float
+    opacity: float
+    members: tuple[Drawable, ...]
+
+    def member_opacity(self, drawable: Drawable) -> float:
+        """The opacity ``drawable`` is painted with inside the group: its own opacity without
+        the group's share, in [0, 1]."""
+        return min(1.0, max(0.0, float(drawable.opacity) / self.opacity))
+
+
+def paint_items(drawables: Sequence[Drawable]) -> list[Drawable | Composite]:
+    """``drawables`` as they are painted: the members of a group with more than one
+    drawable gathered into a :class:`Composite` where its first member is, every other
+    drawable as it is (a group of one is that drawable, already at its full opacity)."""
+    members: dict[tuple[str, str], list[Drawable]] = {}
+    for drawable in drawables:
+        if drawable.group is not None and drawable.group_opacity > 0:
+            members.setdefault((drawable.layer, drawable.group), []).append(drawable)
+    items: list[Drawable | Composite] = []
+    for drawable in drawables:
+        key = (drawable.layer, drawable.group) if drawable.group is not None else None
+        group = members.get(key) if key is not None else None
+        if group is None or len(group) == 1:
+            items.append(drawable)
+        elif group[0] is drawable:
+            items.append(Composite(drawable.layer, float(drawable.z),
+                                   min(1.0, float(drawable.group_opacity)), tuple(group)))
+    return items

@@ -3,7 +3,9 @@
 ``render_frame`` paints a :class:`~dilight_review.engine.types.Frame` into an RGBA pixel
 array. The main back end is skia-python; where ``import skia`` fails (a minimal Linux without
 libEGL/libGL, say) the SVG export of the same frame is rendered by resvg-py instead. Both
-paint the drawables in the frame's order, with round caps and joins, both fill rules,
+paint the drawables in the frame's order, with their caps, joins and miter limits, the
+drawables of one group (an element's fill and strokes under its ``opacity``) composited
+together in a layer of their own (``paint.Composite``), both fill rules,
 anti-aliasing and blending in sRGB-encoded values (no colour management, as browsers and
 Inkscape do), and they agree to within a mean absolute error of 1/255 per channel.
 
@@ -33,7 +35,13 @@ import numpy.typing as npt
 
 from dilight_review.engine.types import Drawable, Frame
 from dilight_review.errors import InputError
-from dilight_review.export.paint import RGBA, hex_rgb, visible_drawables
+from dilight_review.export.paint import (
+    RGBA,
+    Composite,
+    hex_rgb,
+    paint_items,
+    visible_drawables,
+)
 
 RendererName = Literal["auto", "skia", "resvg"]
 RENDERERS: tuple[str, ...] = ("auto", "skia", "resvg")
@@ -219,23 +227,42 @@ def _render_skia(drawables: Sequence[Drawable], scene_size: tuple[float, float],
         canvas.clear(skia.Color4f(background[0] / 255.0, background[1] / 255.0,
                                   background[2] / 255.0, background[3] / 255.0))
     canvas.scale(width / float(scene_size[0]), height / float(scene_size[1]))
-    for drawable in drawables:
-        path = _skia_path(skia, drawable)
-        r, g, b = hex_rgb(drawable.color)
-        paint = skia.Paint()
-        paint.setAntiAlias(True)
-        paint.setColor4f(skia.Color4f(r / 255.0, g / 255.0, b / 255.0,
-                                      min(1.0, float(drawable.opacity))))
-        if drawable.kind == "stroke":
-            paint.setStyle(skia.Paint.kStroke_Style)
-            paint.setStrokeWidth(float(drawable.stroke_width))
-            paint.setStrokeCap(skia.Paint.kRound_Cap)
-            paint.setStrokeJoin(skia.Paint.kRound_Join)
+    for item in paint_items(drawables):
+        if isinstance(item, Composite):
+            layer_paint = skia.Paint()
+            layer_paint.setAlphaf(item.opacity)
+            canvas.saveLayer(None, layer_paint)
+            for member in item.members:
+                _draw_skia(skia, canvas, member, item.member_opacity(member))
+            canvas.restore()
         else:
-            paint.setStyle(skia.Paint.kFill_Style)
-        canvas.drawPath(path, paint)
+            _draw_skia(skia, canvas, item, min(1.0, float(item.opacity)))
     del canvas, surface
     return unpremultiply(pixels)
+
+
+_SKIA_CAPS = {"butt": "kButt_Cap", "round": "kRound_Cap", "square": "kSquare_Cap"}
+_SKIA_JOINS = {"miter": "kMiter_Join", "round": "kRound_Join", "bevel": "kBevel_Join"}
+
+
+def _draw_skia(skia: Any, canvas: Any, drawable: Drawable, opacity: float) -> None:
+    """Paint one drawable at ``opacity`` (its caps, joins and miter limit as given)."""
+    path = _skia_path(skia, drawable)
+    r, g, b = hex_rgb(drawable.color)
+    paint = skia.Paint()
+    paint.setAntiAlias(True)
+    paint.setColor4f(skia.Color4f(r / 255.0, g / 255.0, b / 255.0, opacity))
+    if drawable.kind == "stroke":
+        paint.setStyle(skia.Paint.kStroke_Style)
+        paint.setStrokeWidth(float(drawable.stroke_width))
+        paint.setStrokeCap(getattr(skia.Paint, _SKIA_CAPS.get(drawable.linecap, "kRound_Cap")))
+        join = _SKIA_JOINS.get(drawable.linejoin, "kRound_Join")
+        paint.setStrokeJoin(getattr(skia.Paint, join))
+        if join == "kMiter_Join":
+            paint.setStrokeMiter(float(drawable.miterlimit))
+    else:
+        paint.setStyle(skia.Paint.kFill_Style)
+    canvas.drawPath(path, paint)
 
 
 def _skia_path(skia: Any, drawable: Drawable) -> Any:

@@ -4,7 +4,7 @@ Each layer of the scene becomes an Inkscape layer, ``<g inkscape:groupmode="laye
 inkscape:label=NAME>``, nested as the scene's layer hierarchy nests them. Every painted
 curve or region is one ``<path>`` with its geometry written exactly (shortest round-trip
 ``repr`` of each float64 control point: an export of a key frame reproduces the key's
-control points bit for bit), round caps and joins, its fill rule and opacity, and:
+control points bit for bit), its caps, joins and miter limit, its fill rule and opacity, and:
 
 - ``data-dilight-from``: the id in key i of the curve or region it comes from (empty when it
   comes from key j alone);
@@ -24,6 +24,11 @@ further group with the same label and ``data-dilight-layer`` (ids ``layer-NAME``
 ``layer-NAME-2``, …), rather than changing what is painted. Layers with nothing to paint in
 the frame are kept as empty groups in their place (by z among their siblings), hidden ones
 with ``display:none``.
+
+An element drawn with an ``opacity`` whose fill and strokes are several drawables (a
+``paint.Composite``) is written as ``<g opacity=…>`` around their paths, each path carrying
+only its own ``fill-opacity`` or ``stroke-opacity``: SVG renderers then composite the
+element's fill and strokes together, as the PNG export does.
 """
 
 from __future__ import annotations
@@ -38,7 +43,13 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from dilight_review.engine.types import Drawable, Frame
-from dilight_review.export.paint import RGBA, hex_rgb, visible_drawables
+from dilight_review.export.paint import (
+    RGBA,
+    Composite,
+    hex_rgb,
+    paint_items,
+    visible_drawables,
+)
 from dilight_review.scene.model import Layer
 
 SVG_NAMESPACE = "http://www.w3.org/2000/svg"
@@ -69,7 +80,7 @@ class _Group:
     path: str
     z: float
     hidden: bool = False
-    children: list[_Group | Drawable] = field(default_factory=list)
+    children: list[_Group | Drawable | Composite] = field(default_factory=list)
 
 
 def number(value: float) -> str:
@@ -132,7 +143,7 @@ def build_svg(frame: Frame, scene_size: tuple[float, float], *,
     """
     scene_width, scene_height = float(scene_size[0]), float(scene_size[1])
     layer_table = {layer.path: layer for layer in layers}
-    drawables = visible_drawables(frame, guides)
+    drawables = paint_items(visible_drawables(frame, guides))
     tree = _layer_tree(frame, drawables, layer_table)
 
     if pixel_size is None:
@@ -184,8 +195,8 @@ def _ancestry(path: str, layer_table: dict[str, Layer]) -> list[str]:
     return chain
 
 
-def _layer_tree(frame: Frame, drawables: Sequence[Drawable],
-                layer_table: dict[str, Layer]) -> list[_Group | Drawable]:
+def _layer_tree(frame: Frame, drawables: Sequence[Drawable | Composite],
+                layer_table: dict[str, Layer]) -> list[_Group | Drawable | Composite]:
     """Groups and drawables nested by layer, in paint order (the rule in the module doc)."""
     z_of: dict[str, float] = {path: float(z) for path, z in frame.layer_order}
     for drawable in drawables:
@@ -198,7 +209,7 @@ def _layer_tree(frame: Frame, drawables: Sequence[Drawable],
         layer = layer_table.get(path)
         return bool(layer is not None and layer.hidden)
 
-    root: list[_Group | Drawable] = []
+    root: list[_Group | Drawable | Composite] = []
     stack: list[_Group] = []
     last_group: dict[str, _Group] = {}
     for drawable in drawables:
@@ -282,8 +293,16 @@ class _Writer:
         self.used_ids.add(candidate)
         return candidate
 
-    def write(self, node: _Group | Drawable, depth: int) -> None:
+    def write(self, node: _Group | Drawable | Composite, depth: int) -> None:
         indent = "  " * depth
+        if isinstance(node, Composite):
+            self.lines.append(f'{indent}<g opacity="{number(node.opacity)}" '
+                              f"data-dilight-layer={quoteattr(node.layer)}>")
+            for member in node.members:
+                self.lines.append("  " * (depth + 1)
+                                  + self._path_element(member, node.member_opacity(member)))
+            self.lines.append(f"{indent}</g>")
+            return
         if isinstance(node, _Group):
             layer = self.layer_table.get(node.path)
             name = layer.name if layer is not None else node.path.rsplit("/", 1)[-1]
@@ -304,7 +323,8 @@ class _Writer:
             return
         self.lines.append(indent + self._path_element(node))
 
-    def _path_element(self, drawable: Drawable) -> str:
+    def _path_element(self, drawable: Drawable, opacity: float | None = None) -> str:
+        """The ``<path>`` of a drawable, painted at ``opacity`` (its own by default)."""
         parts = ["<path"]
         element_id = self.key_ids.get(id(drawable))
         if element_id is not None and element_id not in self.used_ids:
@@ -312,13 +332,18 @@ class _Writer:
             parts.append(f"id={quoteattr(element_id)}")
         r, g, b = hex_rgb(drawable.color)
         color = f"#{r:02x}{g:02x}{b:02x}"
-        opacity = min(1.0, max(0.0, float(drawable.opacity)))
+        if opacity is None:
+            opacity = drawable.opacity
+        opacity = min(1.0, max(0.0, float(opacity)))
         if drawable.kind == "stroke":
             data = " ".join(path_data(points, drawable.closed) for points in drawable.paths)
             parts.append(f'd="{data}"')
             parts.append(f'fill="none" stroke="{color}" '
                          f'stroke-width="{number(drawable.stroke_width)}" '
-                         'stroke-linecap="round" stroke-linejoin="round"')
+                         f'stroke-linecap="{drawable.linecap}" '
+                         f'stroke-linejoin="{drawable.linejoin}"')
+            if drawable.linejoin == "miter":
+                parts.append(f'stroke-miterlimit="{number(drawable.miterlimit)}"')
             if opacity < 1.0:
                 parts.append(f'stroke-opacity="{number(opacity)}"')
         else:

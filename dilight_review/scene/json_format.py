@@ -25,7 +25,16 @@ import numpy as np
 import numpy.typing as npt
 
 from dilight_review.errors import InputError
-from dilight_review.scene.model import DEFAULT_FPS, Curve, Key, Layer, LayerKey, Region, Scene
+from dilight_review.scene.model import (
+    DEFAULT_FPS,
+    DEFAULT_MITER_LIMIT,
+    Curve,
+    Key,
+    Layer,
+    LayerKey,
+    Region,
+    Scene,
+)
 from dilight_review.scene.validation import parse_json, validate_document
 
 SCENE_FORMAT = "dilight-scene"
@@ -50,7 +59,26 @@ def _curve_document(curve: Curve) -> dict[str, Any]:
         "stroke_width": float(curve.stroke_width),
         "opacity": float(curve.opacity),
         "closed": bool(curve.closed),
+        **_curve_style_document(curve),
     }
+
+
+def _curve_style_document(curve: Curve) -> dict[str, Any]:
+    """The stroke style fields that differ from the format's defaults (round caps and joins,
+    miter limit 4, the curve's own element at opacity 1), so that scenes drawn as before
+    write the same files as before."""
+    document: dict[str, Any] = {}
+    if curve.linecap != "round":
+        document["linecap"] = curve.linecap
+    if curve.linejoin != "round":
+        document["linejoin"] = curve.linejoin
+    if curve.miterlimit != DEFAULT_MITER_LIMIT:
+        document["miterlimit"] = float(curve.miterlimit)
+    if curve.element and curve.element != curve.id:
+        document["element"] = curve.element
+    if curve.element_opacity != 1.0:
+        document["element_opacity"] = float(curve.element_opacity)
+    return document
 
 
 def _region_document(region: Region) -> dict[str, Any]:
@@ -60,6 +88,8 @@ def _region_document(region: Region) -> dict[str, Any]:
         "fill": region.fill,
         "opacity": float(region.opacity),
         "fill_rule": region.fill_rule,
+        **({"element_opacity": float(region.element_opacity)}
+           if region.element_opacity != 1.0 else {}),
     }
 
 
@@ -243,7 +273,9 @@ def _curves(items: Iterable[dict[str, Any]], where: str, source: object,
         curves.append(Curve(
             item["id"], points, None if stroke is None else stroke.lower(),
             float(item.get("stroke_width", 1.0)), float(item.get("opacity", 1.0)),
-            bool(item.get("closed", False)),
+            bool(item.get("closed", False)), item.get("linecap", "round"),
+            item.get("linejoin", "round"), float(item.get("miterlimit", DEFAULT_MITER_LIMIT)),
+            item.get("element", ""), float(item.get("element_opacity", 1.0)),
         ))
     return tuple(curves)
 
@@ -263,7 +295,8 @@ def _regions(items: Iterable[dict[str, Any]], curve_ids: set[str], where: str,
                                  f"no curve of this layer and key has the id {curve_id!r}")
         regions.append(Region(item["id"], tuple(item["contour"]),
                               item.get("fill", "#808080").lower(),
-                              float(item.get("opacity", 1.0)), item.get("fill_rule", "nonzero")))
+                              float(item.get("opacity", 1.0)), item.get("fill_rule", "nonzero"),
+                              float(item.get("element_opacity", 1.0))))
     return tuple(regions)
 
 

@@ -24,6 +24,12 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 FillRule = Literal["nonzero", "evenodd"]
+LineCap = Literal["butt", "round", "square"]
+LineJoin = Literal["miter", "round", "bevel"]
+LINE_CAPS: tuple[LineCap, ...] = ("butt", "round", "square")
+LINE_JOINS: tuple[LineJoin, ...] = ("miter", "round", "bevel")
+DEFAULT_MITER_LIMIT = 4.0
+"""SVG's initial ``stroke-miterlimit``: a miter longer than 4 stroke widths is bevelled."""
 
 DEFAULT_FPS = 24.0
 
@@ -58,6 +64,15 @@ class Curve:
         stroke_width: stroke width in canvas units.
         opacity: stroke opacity in [0, 1] (element opacity times stroke-opacity).
         closed: whether the last control point joins the first (a closed subpath).
+        linecap: ``"butt"``, ``"round"`` or ``"square"`` (SVG ``stroke-linecap``).
+        linejoin: ``"miter"``, ``"round"`` or ``"bevel"`` (SVG ``stroke-linejoin``).
+        miterlimit: SVG ``stroke-miterlimit`` (≥ 1): a miter join longer than this many
+            stroke widths is bevelled.
+        element: the id of the element that drew the curve, shared by every subpath of the
+            element and by its region (``""``: the curve's own id).
+        element_opacity: the element's ``opacity`` times its groups' (in [0, 1]), the part
+            of ``opacity`` that applies to the element's fill and strokes painted together
+            (composited as a group, as SVG does), not to each separately.
     """
 
     id: str
@@ -66,6 +81,11 @@ class Curve:
     stroke_width: float = 1.0
     opacity: float = 1.0
     closed: bool = False
+    linecap: LineCap = "round"
+    linejoin: LineJoin = "round"
+    miterlimit: float = DEFAULT_MITER_LIMIT
+    element: str = ""
+    element_opacity: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "points", frozen_points(self.points))
@@ -78,7 +98,13 @@ class Curve:
     def with_points(self, points: npt.ArrayLike) -> Curve:
         """A copy of this curve with other control points (same id and style)."""
         return Curve(self.id, frozen_points(points), self.stroke, self.stroke_width,
-                     self.opacity, self.closed)
+                     self.opacity, self.closed, self.linecap, self.linejoin, self.miterlimit,
+                     self.element, self.element_opacity)
+
+    @property
+    def element_id(self) -> str:
+        """The id of the element that drew the curve (``element``, else the curve's id)."""
+        return self.element or self.id
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Curve):
@@ -89,6 +115,11 @@ class Curve:
             and self.stroke_width == other.stroke_width
             and self.opacity == other.opacity
             and self.closed == other.closed
+            and self.linecap == other.linecap
+            and self.linejoin == other.linejoin
+            and self.miterlimit == other.miterlimit
+            and self.element == other.element
+            and self.element_opacity == other.element_opacity
             and self.points.shape == other.points.shape
             and bool(np.array_equal(self.points, other.points))
         )
@@ -111,6 +142,8 @@ class Region:
         fill: fill colour ``"#rrggbb"``.
         opacity: fill opacity in [0, 1] (element opacity times fill-opacity).
         fill_rule: ``"nonzero"`` or ``"evenodd"``.
+        element_opacity: the filled element's ``opacity`` times its groups' (the part of
+            ``opacity`` shared with the element's strokes; see ``Curve.element_opacity``).
     """
 
     id: str
@@ -118,6 +151,7 @@ class Region:
     fill: str = "#808080"
     opacity: float = 1.0
     fill_rule: FillRule = "nonzero"
+    element_opacity: float = 1.0
 
 
 @dataclass(frozen=True)

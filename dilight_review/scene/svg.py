@@ -31,7 +31,16 @@ import numpy.typing as npt
 import svgelements
 
 from dilight_review.errors import InputError
-from dilight_review.scene.model import Curve, FillRule, Layer, LayerKey, Region
+from dilight_review.scene.model import (
+    LINE_CAPS,
+    Curve,
+    FillRule,
+    Layer,
+    LayerKey,
+    LineCap,
+    LineJoin,
+    Region,
+)
 
 FloatArray = npt.NDArray[np.float64]
 Affine = tuple[float, float, float, float, float, float]
@@ -93,7 +102,13 @@ _CONTAINER_TAGS = frozenset({"g", "a", "switch", "svg"})
 _PROPERTIES = frozenset({
     "fill", "fill-opacity", "fill-rule", "stroke", "stroke-opacity", "stroke-width", "opacity",
     "display", "visibility", "color", "vector-effect", "transform", "stop-color", "stop-opacity",
+    "stroke-linecap", "stroke-linejoin", "stroke-miterlimit",
 })
+_LINEJOIN_READ: dict[str, LineJoin] = {
+    "miter": "miter", "round": "round", "bevel": "bevel",
+    # SVG 2's joins that fall back to a miter where they are not drawn (as resvg does)
+    "miter-clip": "miter", "arcs": "miter",
+}
 _LENGTH_UNITS = {
     "": 1.0, "px": 1.0, "pt": 96.0 / 72.0, "pc": 16.0, "in": 96.0, "cm": 96.0 / 2.54,
     "mm": 96.0 / 25.4, "q": 96.0 / 101.6, "em": 16.0, "rem": 16.0, "ex": 8.0, "ch": 8.0,
@@ -576,6 +591,9 @@ class _Inherited:
     stroke: str = "none"
     stroke_opacity: str = "1"
     stroke_width: str = "1"
+    stroke_linecap: str = "butt"
+    stroke_linejoin: str = "miter"
+    stroke_miterlimit: str = "4"
     visibility: str = "visible"
     color: str = "black"
 
@@ -583,7 +601,8 @@ class _Inherited:
 _INHERITED_FIELDS = {
     "fill": "fill", "fill-opacity": "fill_opacity", "fill-rule": "fill_rule",
     "stroke": "stroke", "stroke-opacity": "stroke_opacity", "stroke-width": "stroke_width",
-    "visibility": "visibility", "color": "color",
+    "stroke-linecap": "stroke_linecap", "stroke-linejoin": "stroke_linejoin",
+    "stroke-miterlimit": "stroke_miterlimit", "visibility": "visibility", "color": "color",
 }
 
 
@@ -1129,6 +1148,7 @@ class _Reader:
         width = self.stroke_width(node, context, ctm, inherited, declared)
         stroke_opacity = opacity * stroke_alpha * self.fraction(
             node, "stroke-opacity", inherited.stroke_opacity) if stroke is not None else opacity
+        linecap, linejoin, miterlimit = self.stroke_ends(node, inherited)
         base, ids = self.curve_ids(node, len(subpaths))
         curves = []
         for curve_id, subpath in zip(ids, subpaths, strict=True):
@@ -1137,7 +1157,8 @@ class _Reader:
             self.segments += (points.shape[0] - 1) // 3
             if self.segments > MAX_SEGMENTS:
                 raise self.error(node, f"the drawing has more than {MAX_SEGMENTS:,} curve segments")
-            curves.append(Curve(curve_id, points, stroke, width, stroke_opacity, subpath.closed))
+            curves.append(Curve(curve_id, points, stroke, width, stroke_opacity, subpath.closed,
+                                linecap, linejoin, miterlimit, base, opacity))
         if as_guide:
             layer.guides.extend(curves)
             return
@@ -1147,7 +1168,8 @@ class _Reader:
                 else "nonzero"
             fill_opacity = opacity * fill_alpha * self.fraction(node, "fill-opacity",
                                                                 inherited.fill_opacity)
-            layer.regions.append(Region(base, tuple(ids), fill, fill_opacity, fill_rule))
+            layer.regions.append(Region(base, tuple(ids), fill, fill_opacity, fill_rule,
+                                        opacity))
 
     def pivot(self, node: _Node, context: _Context, ctm: Affine) -> None:
         width, height = context.viewport
@@ -1204,6 +1226,29 @@ class _Reader:
         if not math.isfinite(scaled) or scaled > MAX_COORDINATE:
             raise self.error(node, "the stroke width is not finite or is too large")
         return scaled
+
+    def stroke_ends(self, node: _Node,
+                    inherited: _Inherited) -> tuple[LineCap, LineJoin, float]:
+        """``stroke-linecap``, ``stroke-linejoin`` and ``stroke-miterlimit`` as drawn (SVG's
+        initial values ``butt``, ``miter`` and 4 where the file gives none)."""
+        cap_text = inherited.stroke_linecap.strip().lower()
+        if cap_text not in LINE_CAPS:
+            raise self.error(node, f'stroke-linecap="{_one_line(cap_text)[:40]}" is not one of '
+                                   f"{', '.join(LINE_CAPS)}")
+        join_text = inherited.stroke_linejoin.strip().lower()
+        join = _LINEJOIN_READ.get(join_text)
+        if join is None:
+            raise self.error(node, f'stroke-linejoin="{_one_line(join_text)[:40]}" is not one '
+                                   f"of {', '.join(_LINEJOIN_READ)}")
+        limit_text = inherited.stroke_miterlimit.strip()
+        match = _NUMBER_RE.fullmatch(limit_text)
+        limit = float(match.group(0)) if match else math.nan
+        if not (1.0 <= limit <= MAX_COORDINATE):
+            raise self.error(node, f'stroke-miterlimit="{_one_line(limit_text)[:40]}" is not a '
+                                   "number of at least 1")
+        cap: LineCap = "butt" if cap_text == "butt" else (
+            "round" if cap_text == "round" else "square")
+        return cap, join, limit
 
     def paint(self, node: _Node, value: str, color: str,
               depth: int = 0) -> tuple[str | None, float]:
@@ -1433,7 +1478,7 @@ def _inherited_changes(declared: dict[str, str]) -> dict[str, str]:
             continue
         if keyword == "initial":
             changes[attribute] = getattr(_Inherited, attribute)
-        elif name in ("visibility", "fill-rule"):
+        elif name in ("visibility", "fill-rule", "stroke-linecap", "stroke-linejoin"):
             changes[attribute] = keyword
         else:
             changes[attribute] = value
