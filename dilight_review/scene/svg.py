@@ -1158,7 +1158,8 @@ class _Reader:
             if self.segments > MAX_SEGMENTS:
                 raise self.error(node, f"the drawing has more than {MAX_SEGMENTS:,} curve segments")
             curves.append(Curve(curve_id, points, stroke, width, stroke_opacity, subpath.closed,
-                                linecap, linejoin, miterlimit, base, opacity))
+                                linecap, linejoin, miterlimit,
+                                base if base != curve_id else "", opacity))
         if as_guide:
             layer.guides.extend(curves)
             return

@@ -53,7 +53,7 @@ def test_element_opacity_is_kept_for_the_fill_and_strokes_together():
     region = layer.regions[0]
     assert region.element_opacity == pytest.approx(0.4)
     assert region.opacity == pytest.approx(0.2)  # still the whole opacity of the fill
-    assert [curve.element for curve in layer.curves] == ["blob", "blob"]
+    assert [curve.element_id for curve in layer.curves] == ["blob", "blob"]
     assert all(curve.element_opacity == pytest.approx(0.4) for curve in layer.curves)
     assert all(curve.opacity == pytest.approx(0.4) for curve in layer.curves)
 
