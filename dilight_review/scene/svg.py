@@ -32,7 +32,6 @@ import svgelements
 
 from dilight_review.errors import InputError
 from dilight_review.scene.model import (
-    LINE_CAPS,
     Curve,
     FillRule,
     Layer,
@@ -1231,24 +1230,16 @@ class _Reader:
     def stroke_ends(self, node: _Node,
                     inherited: _Inherited) -> tuple[LineCap, LineJoin, float]:
         """``stroke-linecap``, ``stroke-linejoin`` and ``stroke-miterlimit`` as drawn (SVG's
-        initial values ``butt``, ``miter`` and 4 where the file gives none)."""
+        initial values ``butt``, ``miter`` and 4 where the file gives none or a value SVG
+        renderers ignore)."""
         cap_text = inherited.stroke_linecap.strip().lower()
-        if cap_text not in LINE_CAPS:
-            raise self.error(node, f'stroke-linecap="{_one_line(cap_text)[:40]}" is not one of '
-                                   f"{', '.join(LINE_CAPS)}")
-        join_text = inherited.stroke_linejoin.strip().lower()
-        join = _LINEJOIN_READ.get(join_text)
-        if join is None:
-            raise self.error(node, f'stroke-linejoin="{_one_line(join_text)[:40]}" is not one '
-                                   f"of {', '.join(_LINEJOIN_READ)}")
-        limit_text = inherited.stroke_miterlimit.strip()
-        match = _NUMBER_RE.fullmatch(limit_text)
-        limit = float(match.group(0)) if match else math.nan
+        join = _LINEJOIN_READ.get(inherited.stroke_linejoin.strip().lower(), "miter")
+        match = _NUMBER_RE.fullmatch(inherited.stroke_miterlimit.strip())
+        limit = float(match.group(0)) if match else 4.0
         if not (1.0 <= limit <= MAX_COORDINATE):
-            raise self.error(node, f'stroke-miterlimit="{_one_line(limit_text)[:40]}" is not a '
-                                   "number of at least 1")
-        cap: LineCap = "butt" if cap_text == "butt" else (
-            "round" if cap_text == "round" else "square")
+            limit = 4.0
+        cap: LineCap = "round" if cap_text == "round" else (
+            "square" if cap_text == "square" else "butt")
         return cap, join, limit
 
     def paint(self, node: _Node, value: str, color: str,

@@ -34,15 +34,12 @@ def test_caps_joins_and_miter_limits_are_read_and_inherited():
     assert curves["clip"].linejoin == "miter"
 
 
-@pytest.mark.parametrize(("attribute", "problem"), [
-    ('stroke-linecap="pointy"', 'stroke-linecap="pointy" is not one of butt, round, square'),
-    ('stroke-linejoin="sharp"', 'stroke-linejoin="sharp" is not one of'),
-    ('stroke-miterlimit="0.5"', 'stroke-miterlimit="0.5" is not a number of at least 1'),
-])
-def test_a_bad_stroke_style_names_the_element(attribute: str, problem: str):
-    with pytest.raises(InputError) as caught:
-        drawing(f'<path id="p" d="M0,0 L10,10" stroke="black" {attribute}/>')
-    assert "path#p" in str(caught.value) and problem in str(caught.value)
+def test_values_svg_ignores_fall_back_to_the_initial_ones():
+    curves = curves_by_id(
+        '<path id="p" d="M0,0 L10,10" stroke="black" stroke-linecap="miter"'
+        ' stroke-linejoin="sharp" stroke-miterlimit="0.5"/>')
+    assert (curves["p"].linecap, curves["p"].linejoin, curves["p"].miterlimit) == (
+        "butt", "miter", 4.0)
 
 
 def test_element_opacity_is_kept_for_the_fill_and_strokes_together():
