@@ -19,7 +19,7 @@ from typing import Any
 import click
 from click.core import ParameterSource
 
-from dilight_review.commands import engine_ready
+from dilight_review.commands import engine_ready, open_inputs
 from dilight_review.commands.export import export_command
 from dilight_review.errors import InputError
 from dilight_review.export.frozen import freeze_matches, frozen_is_current, write_frozen
@@ -28,7 +28,7 @@ from dilight_review.export.patterns import format_frames, parse_frames, parse_pa
 from dilight_review.export.render import output_size
 from dilight_review.fsutil import atomic_write_text
 from dilight_review.scene.project import PROJECT_SUFFIX
-from dilight_review.workspace import is_project_path, open_shot
+from dilight_review.workspace import is_project_path
 
 #: The job template format written.
 TEMPLATE_VERSION = "jobtemplate-2023-09"
@@ -103,18 +103,17 @@ def freeze_command(inputs: tuple[Path, ...], output: Path, force: bool) -> None:
     kept (a rerun of a farm job keeps the matches its frames were rendered with), unless
     ``--force``.
     """
-    shot = open_shot(inputs)
-    for message in shot.messages:
-        click.echo(f"dilight: {message}", err=True)
+    shot = open_inputs(inputs)
     if not shot.scene.keys:
         raise InputError(inputs[0], "", "the shot has no key frames")
-    shot.refuse_overwrite([output], "--output")
+    guard = shot.guard(inputs)
+    guard.check(output, "--output")
     if not force and output.is_file() and frozen_is_current(output, shot.scene, shot.project):
         click.echo(f"kept {output}: its matches are still those of the shot")
         return
     engine_ready()
     document = freeze_matches(shot.scene, shot.project)
-    write_frozen(output, document)
+    write_frozen(output, document, guard)
     count = len(document["pairs"])
     click.echo(f"wrote {output}: the matches of {count} key pair{'' if count == 1 else 's'}")
 
@@ -251,9 +250,7 @@ def _farm_job(project_input: Path, kind: OutputKind, pattern: str, frames_spec: 
     if {"width", "scale"} <= given:
         raise click.UsageError("give --width or --scale, not both")
     parse_pattern(pattern)
-    shot = open_shot([project_input])
-    for message in shot.messages:
-        click.echo(f"dilight: {message}", err=True)
+    shot = open_inputs([project_input])
     scene = shot.scene
     if not scene.keys:
         raise InputError(project_input, "", "the shot has no key frames")
@@ -319,7 +316,8 @@ def _farm_job(project_input: Path, kind: OutputKind, pattern: str, frames_spec: 
         finish_files={option: (parameter, _inside(base, path, option))
                       for option, (parameter, path) in finish_files.items()})
     written.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(written, json.dumps(template, indent=2, ensure_ascii=False) + "\n")
+    atomic_write_text(written, json.dumps(template, indent=2, ensure_ascii=False) + "\n",
+                      guard=shot.guard([project_input]), option="--output")
     tasks = -(-len(frames) // chunk)
     click.echo(f"wrote {written}: {len(frames)} frames in about {tasks} render "
                f"task{'' if tasks == 1 else 's'} of up to {chunk} frames")

@@ -36,6 +36,7 @@ from dilight_review.engine.types import (
 )
 from dilight_review.errors import InputError
 from dilight_review.fsutil import atomic_write_text, sha256_of
+from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.model import Scene
 from dilight_review.scene.project import Fix, Project
 from dilight_review.scene.validation import parse_json, validate_document
@@ -163,10 +164,13 @@ def freeze_matches(scene: Scene, project: Project) -> dict[str, Any]:
     return frozen_document(inputs, pairs)
 
 
-def write_frozen(path: Path, document: Mapping[str, Any]) -> None:
-    """Write a frozen-matches document to ``path`` atomically (a temporary file renamed)."""
+def write_frozen(path: Path, document: Mapping[str, Any],
+                 guard: OutputGuard | None = None) -> None:
+    """Write a frozen-matches document to ``path`` atomically (a temporary file renamed),
+    never over one of ``guard``'s inputs."""
     atomic_write_text(Path(path), json.dumps(document, ensure_ascii=False, allow_nan=False,
-                                             separators=(",", ":")) + "\n")
+                                             separators=(",", ":")) + "\n",
+                      guard=guard, option="--output")
 
 
 # Reading ------------------------------------------------------------------------------------

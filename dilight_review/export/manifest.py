@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from dilight_review.export.patterns import NamePattern
-from dilight_review.fsutil import atomic_write_text, sha256_of
+from dilight_review.fsutil import NAME_MAX_BYTES, atomic_write_text, sha256_of
 from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.model import Scene
 from dilight_review.scene.project import Project, project_to_dict
@@ -92,8 +92,17 @@ def project_digest(project: Project) -> str:
 
 
 def manifest_path(pattern: NamePattern, first_path: Path) -> Path:
-    """Where a sequence's manifest lives: beside its first frame, named after its stem."""
-    return Path(first_path).parent / f"{pattern.stem}{MANIFEST_SUFFIX}"
+    """Where a sequence's manifest lives: beside its first frame, named after its stem.
+
+    A stem too long for a file name once the suffix is added is cut, and a digest of the
+    whole stem keeps sequences that share the cut part apart."""
+    name = f"{pattern.stem}{MANIFEST_SUFFIX}"
+    if len(name.encode("utf-8")) > NAME_MAX_BYTES:
+        digest = hashlib.sha256(pattern.stem.encode("utf-8", "surrogatepass")).hexdigest()[:12]
+        room = NAME_MAX_BYTES - len(MANIFEST_SUFFIX.encode("utf-8")) - len(digest) - 1
+        cut = pattern.stem.encode("utf-8")[:room].decode("utf-8", "ignore")
+        name = f"{cut}-{digest}{MANIFEST_SUFFIX}"
+    return Path(first_path).parent / name
 
 
 @dataclass

@@ -38,7 +38,13 @@ WRITE_SITES = {
     "export/sequence.py:_write_frame": "export --png/--svg, the reviewer's export dialog",
     "export/preview.py:write_contact_sheet": "export --contact-sheet",
     "export/preview.py:write_preview_gif": "export --preview",
-    "commands/export.py:export_command": "export --xdts",
+    "commands/export.py:_write_timesheet": "export --xdts",
+    "export/manifest.py:write_manifest": "export (the manifest beside the frames: guarded as "
+                                         "the frames are)",
+    "export/frozen.py:write_frozen": "freeze -o",
+    "commands/farm.py:_farm_job": "farm-job -o",
+    "commands/review.py:sample_working_copy": "review with no file: a copy of a bundled "
+                                              "sample in the user's data folder, no shot's input",
     "commands/match.py:lighttable_command": "lighttable -o",
     "scene/io.py:write_scene_json": "convert -o, write_scene_json",
     "scene/project.py:save_project": "init -o, review edits (project saves)",
@@ -128,6 +134,7 @@ CLI_WRITERS = {
     "lighttable -o": lambda shot, target: ["lighttable", *shot, "--pair", "1", "-o", target],
     "convert -o": lambda shot, target: ["convert", *shot, "-o", target],
     "init -o": lambda shot, target: ["init", *shot, "-o", target, "--force"],
+    "freeze -o": lambda shot, target: ["freeze", *shot, "-o", target, "--force"],
 }
 
 
@@ -149,6 +156,15 @@ def test_no_command_line_writer_replaces_an_input(shot: Path, writer: str,
         assert lines[-1].startswith("dilight: ") and "input of the shot" in lines[-1], lines
         assert "Traceback" not in result.output
         assert fingerprint(inputs(shot)) == before, (writer, target)
+
+
+def test_a_farm_job_never_replaces_an_input(shot: Path) -> None:
+    before = fingerprint(inputs(shot))
+    for target in [name for name in TARGETS["project"] if name.endswith(".json")]:
+        result = run(["farm-job", "arm.dilight.json", "--svg", "out/f.####.svg", "-o", target])
+        assert result.exit_code == 2, (target, result.output)
+        assert "input of the shot" in result.output.strip().splitlines()[-1]
+    assert fingerprint(inputs(shot)) == before
 
 
 def test_init_over_its_own_project_is_refused_even_with_force(shot: Path) -> None:
@@ -252,4 +268,9 @@ async def test_the_export_dialog_refuses_every_input_and_starts_without_overwrit
                 assert "input of the shot" in str(dialog.query_one("#dialog-error").render())
                 await press(pilot, "escape")
                 await settle(pilot)
-    assert fingerprint(inputs(shot)) == before
+    project = shot / "arm.dilight.json"
+    others = [path for path in inputs(shot) if path != project]
+    assert fingerprint(others) == {name: value for name, value in before.items()
+                                   if name != str(project)}
+    # the reviewer saves its own view into the project; what it holds must still be the shot
+    assert read_project(project).keys == session.project.keys
