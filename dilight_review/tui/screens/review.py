@@ -797,15 +797,20 @@ class ReviewScreen(Screen[None]):
 
     def show_stroke(self, hit: StrokeHit) -> None:
         """Show a stroke's pair and layer with the cursor on its row."""
-        self._keep_cursor = (hit.side, hit.curve_id)
-        if hit.pair_index != self.pair_index:
-            self.set_reactive(ReviewScreen.pair_index, hit.pair_index)
+        self._failure = None
+        self._go_to(hit.pair_index, hit.layer, (hit.side, hit.curve_id))
+
+    def _go_to(self, pair_index: int, layer: str, cursor: tuple[str, str]) -> None:
+        """Show ``layer`` of pair ``pair_index`` with the table's cursor on ``cursor``
+        (side, curve id)."""
+        self._keep_cursor = cursor
+        if pair_index != self.pair_index:
+            self.set_reactive(ReviewScreen.pair_index, pair_index)
             self.stop_playback()
             self.set_reactive(ReviewScreen.frame_position, None)
-        if hit.layer != self.layer_path:
-            self.set_reactive(ReviewScreen.layer_path, hit.layer)
-            self.layer_tree.select_layer(hit.layer)
-        self._failure = None
+        if layer != self.layer_path:
+            self.set_reactive(ReviewScreen.layer_path, layer)
+            self.layer_tree.select_layer(layer)
         self.refresh_view()
         self.match_table.focus()
 
@@ -930,16 +935,7 @@ class ReviewScreen(Screen[None]):
         later = [item for item in found if mark is None or order(item) > mark]
         target = later[0] if later else found[0]
         self._review_mark = order(target)
-        self._keep_cursor = ("a", target.match.a)
-        if target.pair_index != self.pair_index:
-            self.set_reactive(ReviewScreen.pair_index, target.pair_index)
-            self.stop_playback()
-            self.set_reactive(ReviewScreen.frame_position, None)
-        if target.layer != self.layer_path:
-            self.set_reactive(ReviewScreen.layer_path, target.layer)
-            self.layer_tree.select_layer(target.layer)
-        self.refresh_view()
-        self.match_table.focus()
+        self._go_to(target.pair_index, target.layer, ("a", target.match.a))
         self.notify(f"{target.match.a} → {target.match.b} in {target.layer}: confidence "
                     f"{target.match.confidence:.2f}", timeout=3)
 
