@@ -61,7 +61,7 @@ from dilight_review.engine.types import (
     Match,
     PairCorrespondence,
     Similarity,
-    fillable,
+    filled,
 )
 from dilight_review.scene.model import Curve, LayerKey, Region, Scene
 from dilight_review.scene.project import Project
@@ -182,13 +182,6 @@ def _span_group(element_id: str, start: float, end: float, guide: bool) -> dict[
     """The group fields of an item's drawables over a span: key i's element (key j's when
     key i has none) when either end is drawn with an element opacity below 1."""
     return element_group(element_id, min(start, end), guide)
-
-#: The frame loop builds Drawables by filling their ``__dict__`` as ``types.filled`` does.
-_FAST_DRAWABLES = fillable(Drawable)
-
-_new_object = object.__new__
-
-_set_attribute = object.__setattr__
 
 class _Stack:
     """Arrays of shape ``(k_i, 2)`` stacked into one, to transform them in one call."""
@@ -629,7 +622,6 @@ class SpanPlan:
             carried = {source: placed_points(points, self._carried_groups[source], placement)
                        for source, points in self._carried.items()}
             widths, opacities, colours, groups, miters = self._item_values(alpha_array)
-            new_object, set_attribute, fast = _new_object, _set_attribute, _FAST_DRAWABLES
             frames = []
             for f, (alpha, number) in enumerate(zip(alphas, numbers, strict=True)):
                 second_half = alpha >= SWITCH_ALPHA
@@ -660,12 +652,7 @@ class SpanPlan:
                         fields["z"] = z
                         if fields["group"] is not None:
                             fields["group_opacity"] = group
-                        if fast:
-                            drawable: Drawable = new_object(Drawable)
-                            set_attribute(drawable, "__dict__", fields)
-                        else:
-                            drawable = Drawable(**fields)  # type: ignore[arg-type]
-                        append(drawable)
+                        append(filled(Drawable, fields))
                     for (fields_template, source, start, stop), width, colour, opacity, \
                             group, miter in zip(
                             drawing.strokes, frame_widths[middle:last],
@@ -681,12 +668,7 @@ class SpanPlan:
                         fields["miterlimit"] = miter
                         if fields["group"] is not None:
                             fields["group_opacity"] = group
-                        if fast:
-                            drawable = new_object(Drawable)
-                            set_attribute(drawable, "__dict__", fields)
-                        else:
-                            drawable = Drawable(**fields)
-                        append(drawable)
+                        append(filled(Drawable, fields))
                     painted.append((z, plan.order, plan.path, drawables))
                 painted.sort(key=lambda entry: (entry[0], entry[1]))
                 frames.append(Frame(

@@ -744,16 +744,25 @@ class ReviewScreen(Screen[None]):
         self._keep_cursor = ("a", a)
         self.apply(lambda: self.session.forbid(self.pair_index, self.layer_path, a, b))
 
-    def action_lock_match(self) -> None:
-        """Keep the selected automatic match whatever happens (a force of it)."""
+    def _selected_match(self, action: str) -> tuple[MatchRow, str, str] | None:
+        """The selected row and its two curve ids when it is a match; else a bell or a
+        warning that only a match can be ``action`` (``None``)."""
         row = self.row_or_bell()
         if row is None:
-            return
+            return None
         a, b = row.a, row.b
         if row.match is None or a is None or b is None:
-            self.notify("only a match can be locked", severity="warning")
+            self.notify(f"only a match can be {action}", severity="warning")
+            return None
+        return row, a, b
+
+    def action_lock_match(self) -> None:
+        """Keep the selected automatic match whatever happens (a force of it)."""
+        selected = self._selected_match("locked")
+        if selected is None:
             return
-        if row.match.source == "forced":
+        row, a, b = selected
+        if row.match is not None and row.match.source == "forced":
             self.notify(f"{a} → {b} is already fixed")
             return
         if self.ready_or_notice() is None:
@@ -828,13 +837,10 @@ class ReviewScreen(Screen[None]):
     def action_toggle_reviewed(self) -> None:
         """Mark the selected automatic match as reviewed (it leaves the doubtful ones), or
         take the mark off."""
-        row = self.row_or_bell()
-        if row is None:
+        selected = self._selected_match("marked reviewed")
+        if selected is None:
             return
-        a, b = row.a, row.b
-        if row.match is None or a is None or b is None:
-            self.notify("only a match can be marked reviewed", severity="warning")
-            return
+        row, a, b = selected
         pair_index, layer = self.pair_index, self.layer_path
         self._keep_cursor = ("a", a)
         self.apply(lambda: self.session.set_reviewed(pair_index, layer, a, b,
