@@ -12,9 +12,10 @@ sample means ``p̄_a``, ``p̄_b``::
 Distances are in canvas units (the mean distance between corresponding samples). The
 orientation is returned with the distance: interpolation needs it.
 
-Pairs are grouped by their ``n``: each curve is sampled once per distinct ``n`` it takes part
-in (:class:`CurveSampler` caches those), and every group is one call of a compiled loop
-(``curve_kernels``) that makes no temporary array.
+A whole matrix is one compiled pass (``curve_kernels.distance_matrix_mixed``): each curve is
+sampled once per distinct ``n`` it takes part in, all counts in one table when it fits
+:data:`MIXED_TABLE_ELEMENTS`, one count at a time otherwise; chosen pairs are sampled pair by
+pair (``curve_kernels.distance_pairs_mixed``).
 
 Degenerate curves are fine: a one-point curve (no segment) is sampled as ``n`` copies of its
 point, a zero-length curve likewise; nothing divides by a length, so no NaN can appear.
@@ -23,7 +24,7 @@ point, a zero-length curve likewise; nothing divides by a length, so no NaN can 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -45,18 +46,15 @@ ComplexArray = npt.NDArray[np.complex128]
 #: segment fairly well" (section 3).
 SAMPLES_PER_SEGMENT = 5
 
-#: Largest number of samples (complex numbers) that one compiled distance-matrix pass takes
-#: of both sides at every count they need (32 MiB); larger problems are grouped by count.
+#: Largest number of samples (complex numbers) that one compiled distance-matrix pass holds
+#: of both sides at every count they need (32 MiB); larger problems are sampled one count at
+#: a time.
 MIXED_TABLE_ELEMENTS = 1 << 21
 
 #: Centroids are sample means over at most this many samples per curve (enough for a
 #: k-d tree's candidates; Eq. (1) itself always uses its own count).
 MAX_CENTROID_SAMPLES = 64
 
-#: Up to this many pairs a distance matrix is built with one block per sample count
-#: (some pairs computed more than once, fewer array operations); above, pairs are grouped
-#: exactly by their count.
-SMALL_MATRIX = 128
 
 
 def segment_count(points: FloatArray) -> int:
@@ -230,59 +228,6 @@ def _block(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
     return curve_kernels.distance_block(np.ascontiguousarray(za), np.ascontiguousarray(zb))
 
 
-def _pairs(za: ComplexArray, zb: ComplexArray) -> tuple[FloatArray, BoolArray]:
-    """Eq. (1) for aligned pairs: ``za[k]`` against ``zb[k]``, both ``(P, n)``.
-
-    Returns distances ``(P,)`` and reversed flags ``(P,)``.
-    """
-    return curve_kernels.distance_pairs(np.ascontiguousarray(za), np.ascontiguousarray(zb))
-
-
-def _matrix(samples_a: Callable[[int], ComplexArray], seg_a: IntArray,
-            samples_b: Callable[[int], ComplexArray], seg_b: IntArray,
-            ) -> tuple[FloatArray, BoolArray]:
-    """Eq. (1) between every row of ``a`` and every row of ``b``, given each side's samples
-    at a count (``samples_a(n)`` is ``(Na, n)``) and segment counts (at least 1)."""
-    count_a, count_b = seg_a.shape[0], seg_b.shape[0]
-    distance = np.zeros((count_a, count_b))
-    flipped = np.zeros((count_a, count_b), dtype=bool)
-    if count_a * count_b <= SMALL_MATRIX:
-        # few pairs: one block per count, largest first; each later (smaller) count rewrites
-        # exactly the pairs whose larger segment count it is, fewer array calls in all
-        for largest in np.union1d(seg_a, seg_b)[::-1]:
-            count = sample_count(int(largest), int(largest))
-            rows = np.flatnonzero(seg_a <= largest)
-            columns = np.flatnonzero(seg_b <= largest)
-            if len(rows) == 0 or len(columns) == 0:
-                continue
-            block, back = _block(samples_a(count)[rows], samples_b(count)[columns])
-            if len(rows) == count_a and len(columns) == count_b:
-                distance, flipped = block, back
-            else:
-                distance[np.ix_(rows, columns)] = block
-                flipped[np.ix_(rows, columns)] = back
-        return distance, flipped
-    for largest in np.union1d(seg_a, seg_b):
-        count = sample_count(int(largest), int(largest))
-        za = samples_a(count)
-        zb = samples_b(count)
-        # rows with exactly `largest` segments against columns with at most that many ...
-        rows = np.flatnonzero(seg_a == largest)
-        columns = np.flatnonzero(seg_b <= largest)
-        if len(rows) and len(columns):
-            block, back = _block(za[rows], zb[columns])
-            distance[np.ix_(rows, columns)] = block
-            flipped[np.ix_(rows, columns)] = back
-        # ... and rows with fewer against columns with exactly that many
-        rows = np.flatnonzero(seg_a < largest)
-        columns = np.flatnonzero(seg_b == largest)
-        if len(rows) and len(columns):
-            block, back = _block(za[rows], zb[columns])
-            distance[np.ix_(rows, columns)] = block
-            flipped[np.ix_(rows, columns)] = back
-    return distance, flipped
-
-
 def distance_matrix(curves_a: Sequence[FloatArray] | CurveSampler,
                     curves_b: Sequence[FloatArray] | CurveSampler,
                     ) -> tuple[FloatArray, BoolArray]:
@@ -298,50 +243,22 @@ def distance_matrix(curves_a: Sequence[FloatArray] | CurveSampler,
     """
     sampler_a = curves_a if isinstance(curves_a, CurveSampler) else CurveSampler(curves_a)
     sampler_b = curves_b if isinstance(curves_b, CurveSampler) else CurveSampler(curves_b)
-    count_a, count_b = len(sampler_a), len(sampler_b)
-    if count_a == 0 or count_b == 0:
-        return np.zeros((count_a, count_b)), np.zeros((count_a, count_b), dtype=bool)
-    mixed = _mixed_matrices(sampler_a, [IDENTITY], sampler_b)
-    if mixed is not None:
-        return mixed[0][0], mixed[1][0]
-    return _matrix(sampler_a.complex_samples, np.maximum(sampler_a.segment_counts, 1),
-                   sampler_b.complex_samples, np.maximum(sampler_b.segment_counts, 1))
+    distance, flipped = moved_distance_matrices(sampler_a, [IDENTITY], sampler_b)
+    return distance[0], flipped[0]
 
 
-def fits_one_pass(sampler_a: CurveSampler, sampler_b: CurveSampler) -> bool:
-    """Whether both sides' samples at every count they take part in fit
-    :data:`MIXED_TABLE_ELEMENTS`, so that one compiled pass can compute their distances."""
-    levels = {count if count > 1 else 1
-              for counts in (sampler_a.segment_counts, sampler_b.segment_counts)
-              for count in counts.tolist()}
-    table = (len(sampler_a) + len(sampler_b)) * len(levels) * max(levels, default=1)
-    return SAMPLES_PER_SEGMENT * table <= MIXED_TABLE_ELEMENTS
-
-
-def _mixed_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity],
-                    sampler_b: CurveSampler) -> tuple[FloatArray, BoolArray] | None:
-    """:func:`moved_distance_matrices` in one compiled pass, sampling each curve at every
-    count it takes part in; ``None`` when those samples would exceed
-    :data:`MIXED_TABLE_ELEMENTS` (the caller then groups pairs by count)."""
-    if not fits_one_pass(sampler_a, sampler_b):
-        return None
-    batch_a, _, _ = sampler_a.placed_batch()
-    batch_b, factor_b, shift_b = sampler_b.placed_batch()
-    if factor_b != 1.0 or shift_b != 0.0:
-        return None
-    factors = np.empty(len(moves), dtype=np.complex128)
-    shifts = np.empty(len(moves), dtype=np.complex128)
-    for index, move in enumerate(moves):
-        placed = sampler_a if move is IDENTITY else sampler_a.moved(move)
-        _, factors[index], shifts[index] = placed.placed_batch()
-    return curve_kernels.distance_matrix_mixed(*batch_a.flattened(), factors, shifts,
-                                                *batch_b.flattened(), SAMPLES_PER_SEGMENT)
+def _own_batch(sampler: CurveSampler) -> CurveBatch:
+    """The batch of a sampler's curves as they stand (a moved sampler's curves are made)."""
+    batch, factor, shift = sampler.placed_batch()
+    if factor == 1.0 and shift == 0.0:
+        return batch
+    return CurveSampler(sampler.curves).placed_batch()[0]
 
 
 def moved_distance_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity],
                             sampler_b: CurveSampler) -> tuple[FloatArray, BoolArray]:
     """:func:`distance_matrix` of ``sampler_a.moved(move)`` against ``sampler_b`` for several
-    similarities at once (the moved samples stacked; every value as the single call gives).
+    similarities at once, in one compiled pass.
 
     Returns:
         distances and reversed flags, ``(H, Na, Nb)`` each for ``H`` moves.
@@ -350,20 +267,15 @@ def moved_distance_matrices(sampler_a: CurveSampler, moves: Sequence[Similarity]
     if count_a == 0 or count_b == 0 or count_h == 0:
         return (np.zeros((count_h, count_a, count_b)),
                 np.zeros((count_h, count_a, count_b), dtype=bool))
-    mixed = _mixed_matrices(sampler_a, moves, sampler_b)
-    if mixed is not None:
-        return mixed
-    movers = [sampler_a.moved(move) for move in moves]
-
-    def stacked(count: int) -> ComplexArray:
-        return np.concatenate([mover.complex_samples(count) for mover in movers])
-
-    distance, flipped = _matrix(stacked, np.tile(np.maximum(sampler_a.segment_counts, 1),
-                                                 count_h),
-                                sampler_b.complex_samples,
-                                np.maximum(sampler_b.segment_counts, 1))
-    return (distance.reshape(count_h, count_a, count_b),
-            flipped.reshape(count_h, count_a, count_b))
+    batch_a, _, _ = sampler_a.placed_batch()
+    factors = np.empty(count_h, dtype=np.complex128)
+    shifts = np.empty(count_h, dtype=np.complex128)
+    for index, move in enumerate(moves):
+        placed = sampler_a if move is IDENTITY else sampler_a.moved(move)
+        _, factors[index], shifts[index] = placed.placed_batch()
+    return curve_kernels.distance_matrix_mixed(*batch_a.flattened(), factors, shifts,
+                                                *_own_batch(sampler_b).flattened(),
+                                                SAMPLES_PER_SEGMENT, MIXED_TABLE_ELEMENTS)
 
 
 def pair_distances(curves_a: Sequence[FloatArray] | CurveSampler,
@@ -390,21 +302,9 @@ def pair_distances(curves_a: Sequence[FloatArray] | CurveSampler,
     if row_index.shape[0] == 0:
         return distance, flipped
     batch_a, factor_a, shift_a = sampler_a.placed_batch()
-    batch_b, factor_b, shift_b = sampler_b.placed_batch()
-    if factor_b == 1.0 and shift_b == 0.0:
-        # one compiled pass that samples each pair's curves at its count
-        return curve_kernels.distance_pairs_mixed(
-            *batch_a.flattened(), factor_a, shift_a, *batch_b.flattened(), row_index,
-            column_index, SAMPLES_PER_SEGMENT)
-    largest = np.maximum(np.maximum(sampler_a.segment_counts[row_index],
-                                    sampler_b.segment_counts[column_index]), 1)
-    for value in np.unique(largest):
-        count = sample_count(int(value), int(value))
-        chosen = np.flatnonzero(largest == value)
-        za = sampler_a.complex_samples(count)[row_index[chosen]]
-        zb = sampler_b.complex_samples(count)[column_index[chosen]]
-        distance[chosen], flipped[chosen] = _pairs(za, zb)
-    return distance, flipped
+    return curve_kernels.distance_pairs_mixed(
+        *batch_a.flattened(), factor_a, shift_a, *_own_batch(sampler_b).flattened(),
+        row_index, column_index, SAMPLES_PER_SEGMENT)
 
 
 def distance_matrix_fixed(samples_a: FloatArray, samples_b: FloatArray,

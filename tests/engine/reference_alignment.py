@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
+from reference_guides import paired_samples
 
 from dilight_review.engine.alignment import (
     _COUNT_STEP,
@@ -32,7 +33,7 @@ from dilight_review.engine.distance import SAMPLES_PER_SEGMENT, CurveSampler
 from dilight_review.engine.kernels import curves as curve_kernels
 from dilight_review.engine.mffd import MFFDWarp, fit_mffd
 from dilight_review.engine.prepared import Box, curve_bounds, union_bounds
-from dilight_review.engine.similarity import GuideMatching, fit_similarity, paired_samples
+from dilight_review.engine.similarity import GuideMatching, fit_similarity
 from dilight_review.engine.thresholds import automatic_threshold
 from dilight_review.engine.types import Similarity
 

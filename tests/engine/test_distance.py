@@ -182,9 +182,9 @@ def test_empty_sides_give_empty_matrices() -> None:
 @given(st.lists(curves(max_segments=6), min_size=1, max_size=6),
        st.lists(curves(max_segments=6), min_size=1, max_size=6),
        st.floats(0.2, 5.0), st.floats(-3.2, 3.2))
-def test_one_pass_and_grouped_distances_agree(left: list[np.ndarray], right: list[np.ndarray],
+def test_tabled_and_count_by_count_distances_agree(left: list[np.ndarray], right: list[np.ndarray],
                                               scale: float, angle: float) -> None:
-    """The compiled pass over every count and the grouping by count (taken when the samples
+    """The tables of every count and the sampling one count at a time (taken when the samples
     would not fit :data:`MIXED_TABLE_ELEMENTS`) give the same distances and orientations."""
     moves = [Similarity(), Similarity(scale, angle, 40.0, -7.0)]
     sampler_a = CurveSampler(left).moved(Similarity(1.3, 0.4, 2.0, 5.0))

@@ -1,9 +1,10 @@
-"""The compiled guideline search against the numpy one (which searches layers beyond the
-compiled search's reach), within :data:`TOLERANCE`: whole ``match_guides`` searches on
-random small guideline sets (1–3 and up to 20 curves per side, unequal counts, one-point
-and zero-length curves, trial rotations and single-pair hypotheses winning), and the inputs
-left to numpy. The compiled loops add sums in order where numpy adds pairwise; the pairs
-found are the same and every distance and parameter agrees to the tolerance."""
+"""The compiled guideline search (``match_guides``) against the numpy reference of the same
+steps (``reference_guides``), within :data:`TOLERANCE`: random guideline sets (1–3 and up to
+20 curves per side, unequal counts, one-point and zero-length curves, trial rotations and
+single-pair hypotheses winning), layers beyond the search limit (with and without the final
+matching on every curve) and curves whose samples exceed one distance table. The compiled
+loops add sums in order where numpy adds pairwise; the pairs found are the same and every
+distance and parameter agrees to the tolerance."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import math
 import numpy as np
 import pytest
 from random_strokes import random_curve
+from reference_guides import best_placements, longest_first, pair_hypotheses, search_in_python
 
 from dilight_review.engine import similarity
 from dilight_review.engine.distance import CurveSampler
@@ -86,12 +88,12 @@ def assert_same_matching(compiled: GuideMatching | None, python: GuideMatching,
 
 def both_searches(guides_a: list[np.ndarray], guides_b: list[np.ndarray],
                   step_deg: float = similarity.DEFAULT_ROTATION_STEP_DEG,
-                  ) -> tuple[GuideMatching | None, GuideMatching, list[np.ndarray],
-                             list[np.ndarray]]:
-    """The compiled search and the Python one of the same guidelines, and the guidelines."""
-    limit = similarity.MAX_SEARCH_CURVES
-    return (similarity._search_compiled(guides_a, guides_b, step_deg, limit),
-            similarity._search_in_python(guides_a, guides_b, step_deg, limit, True),
+                  limit: int = similarity.MAX_SEARCH_CURVES, match_all: bool = True,
+                  ) -> tuple[GuideMatching, GuideMatching, list[np.ndarray], list[np.ndarray]]:
+    """The compiled search and the reference of the same guidelines, and the guidelines."""
+    return (match_guides(guides_a, guides_b, rotation_step_deg=step_deg, search_limit=limit,
+                         match_all=match_all),
+            search_in_python(guides_a, guides_b, step_deg, limit, match_all),
             guides_a, guides_b)
 
 
@@ -137,23 +139,43 @@ def test_degenerate_guides_match_the_python_search() -> None:
         assert_same_matching(*both_searches(guides_a, guides_b))
 
 
-def test_uncovered_inputs_are_left_to_python() -> None:
+def test_control_points_that_are_not_finite_are_refused() -> None:
     guides_a, guides_b = random_guides(5, 3, 3)
-    limit = similarity.MAX_SEARCH_CURVES
-    many = [guides_a[0] + k for k in range(limit + 1)]
-    assert similarity._search_compiled(many, guides_b, 45.0, limit) is None
     not_finite = [guides_a[0].copy(), *guides_a[1:]]
     not_finite[0][0, 0] = math.nan
-    assert similarity._search_compiled(not_finite, guides_b, 45.0, limit) is None
-    assert similarity._search_compiled(guides_a, guides_b, 45.0, 2) is None
+    with pytest.raises(ValueError, match="finite"):
+        match_guides(not_finite, guides_b)
 
 
-def test_match_guides_takes_the_python_path_beyond_the_search_limit() -> None:
-    guides_a, guides_b = random_guides(21, 6, 6)
-    for match_all in (True, False):
-        found = match_guides(guides_a, guides_b, search_limit=4, match_all=match_all)
-        expected = similarity._search_in_python(guides_a, guides_b, 45.0, 4, match_all)
-        assert_same_matching(found, expected)
+@pytest.mark.parametrize("match_all", [True, False])
+@pytest.mark.parametrize("seed", range(8))
+def test_layers_beyond_the_search_limit_match_the_reference(seed: int,
+                                                            match_all: bool) -> None:
+    guides_a, guides_b = random_guides(21 + seed, 6, 12)
+    found, expected, _, _ = both_searches(guides_a, guides_b, limit=4, match_all=match_all)
+    assert_same_matching(found, expected)
+    searched = len(found.search_a), len(found.search_b)
+    assert searched == ((len(guides_a), len(guides_b)) if match_all
+                        else (min(4, len(guides_a)), min(4, len(guides_b))))
+
+
+def test_curves_beyond_one_distance_table_match_the_reference() -> None:
+    """Curves of many segments whose samples at every count would not fit one table: the
+    search samples them level by level and finds what the reference finds."""
+    rng = np.random.default_rng(77)
+    guides_a = []
+    for segments in [*rng.choice(np.arange(150, 400), 30, replace=False).tolist(), 1, 2]:
+        steps = rng.normal(0.0, 3.0, (3 * segments, 2)).cumsum(axis=0)
+        guides_a.append(np.vstack(([0.0, 0.0], steps)) + rng.uniform(0.0, 300.0, 2))
+    move = Similarity(1.1, 0.4, 20.0, -10.0)
+    guides_b = [move.apply(points) for points in guides_a[::-1]]
+    counts = [(len(points) - 1) // 3 for points in guides_a + guides_b]
+    levels = len({max(count, 1) for count in counts})
+    assert (similarity.SAMPLES_PER_SEGMENT * len(counts) * levels * max(counts)
+            > similarity.MIXED_TABLE_ELEMENTS)
+    found, expected, _, _ = both_searches(guides_a, guides_b)
+    assert_same_matching(found, expected)
+    assert found.pairs == tuple((k, len(guides_a) - 1 - k) for k in range(len(guides_a)))
 
 
 @pytest.mark.parametrize("seed", range(20))
@@ -161,13 +183,13 @@ def test_pair_hypotheses_are_the_numpy_ones(seed: int) -> None:
     guides_a, guides_b = random_guides(4000 + seed, 1, 9)
     sampler_a, sampler_b = CurveSampler(guides_a), CurveSampler(guides_b)
     za = sampler_a.complex_samples(similarity.HYPOTHESIS_SAMPLES)[
-        similarity._longest_first(sampler_a, similarity.SCORING_CURVES)]
+        longest_first(sampler_a, similarity.SCORING_CURVES)]
     zb = sampler_b.complex_samples(similarity.HYPOTHESIS_SAMPLES)[
-        similarity._longest_first(sampler_b, similarity.SCORING_CURVES)]
+        longest_first(sampler_b, similarity.SCORING_CURVES)]
     factors, shifts = guide_kernels.pair_hypotheses(
         za, zb, similarity.HYPOTHESIS_CURVES, similarity.DEGENERATE_SPREAD,
         similarity.MIN_SCALE)
-    # numpy's steps of similarity._pair_hypotheses
+    # numpy's steps of the reference's pair_hypotheses
     proposers_a = za[:similarity.HYPOTHESIS_CURVES]
     proposers_b = zb[:similarity.HYPOTHESIS_CURVES]
     sources = np.repeat(proposers_a, 2 * proposers_b.shape[0], axis=0)
@@ -185,10 +207,10 @@ def test_pair_hypotheses_are_the_numpy_ones(seed: int) -> None:
                        - expected * sources.mean(axis=1)[usable])
     np.testing.assert_allclose(factors, expected, rtol=TOLERANCE, atol=TOLERANCE)
     np.testing.assert_allclose(shifts, expected_shifts, rtol=TOLERANCE, atol=TOLERANCE)
-    best = similarity._best_placements(za, zb, factors, shifts, similarity.REFINED_TRIALS)
+    best = best_placements(za, zb, factors, shifts, similarity.REFINED_TRIALS)
     found = [Similarity(float(abs(factors[k])), math.atan2(factors[k].imag, factors[k].real),
                         float(shifts[k].real), float(shifts[k].imag)) for k in best]
-    ranked = similarity._pair_hypotheses(sampler_a, sampler_b)
+    ranked = pair_hypotheses(sampler_a, sampler_b)
     assert len(found) == len(ranked)
     for mine, theirs in zip(found, ranked, strict=True):
         np.testing.assert_allclose([mine.scale, mine.angle, mine.tx, mine.ty],

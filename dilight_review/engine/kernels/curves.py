@@ -251,6 +251,29 @@ def _level_table(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarr
 
 
 @njit(cache=True, nogil=True)
+def count_levels(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray,
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The segment counts (at least 1) that occur on either side, increasing ``(L,)``, and
+    the level of each count ``(max + 1,)`` (0 where a count does not occur); at least one
+    curve in all."""
+    largest = 1
+    for k in range(segment_counts_a.shape[0]):
+        largest = max(largest, segment_counts_a[k])
+    for k in range(segment_counts_b.shape[0]):
+        largest = max(largest, segment_counts_b[k])
+    present = np.zeros(largest + 1, dtype=np.bool_)
+    for k in range(segment_counts_a.shape[0]):
+        present[max(segment_counts_a[k], 1)] = True
+    for k in range(segment_counts_b.shape[0]):
+        present[max(segment_counts_b[k], 1)] = True
+    levels = np.flatnonzero(present).astype(np.int64)
+    level_of = np.zeros(present.shape[0], dtype=np.int64)
+    for level in range(levels.shape[0]):
+        level_of[levels[level]] = level
+    return levels, level_of
+
+
+@njit(cache=True, nogil=True)
 def level_tables(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.ndarray,
                  segment_counts_a: np.ndarray, first_points_a: np.ndarray,
                  segments_b: np.ndarray, ends_b: np.ndarray, first_segment_b: np.ndarray,
@@ -262,17 +285,8 @@ def level_tables(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np
     ``(max + 1,)``, both sides' curves at every level at or above their own (``(Na, L, n)``
     and ``(Nb, L, n)``, ``n`` the largest level's count) and ``b``'s sample means at those
     levels ``(Nb, L)``."""
-    own_a = np.maximum(segment_counts_a, 1)
     own_b = np.maximum(segment_counts_b, 1)
-    present = np.zeros(max(own_a.max(), own_b.max()) + 1, dtype=np.bool_)
-    for k in range(own_a.shape[0]):
-        present[own_a[k]] = True
-    for k in range(own_b.shape[0]):
-        present[own_b[k]] = True
-    levels = np.flatnonzero(present)
-    level_of = np.zeros(present.shape[0], dtype=np.int64)
-    for level in range(levels.shape[0]):
-        level_of[levels[level]] = level
+    levels, level_of = count_levels(segment_counts_a, segment_counts_b)
     table_a = _level_table(segments_a, ends_a, first_segment_a, segment_counts_a,
                            first_points_a, levels, samples_per_segment)
     table_b = _level_table(segments_b, ends_b, first_segment_b, segment_counts_b,
@@ -290,25 +304,45 @@ def level_tables(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np
 
 
 @njit(cache=True, nogil=True)
+def fits_tables(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray,
+                samples_per_segment: int, table_limit: int) -> bool:
+    """Whether both sides' samples at every count they take part in (``samples_per_segment``
+    per segment; :func:`level_tables`) fit ``table_limit`` complex numbers."""
+    levels, _ = count_levels(segment_counts_a, segment_counts_b)
+    curves = segment_counts_a.shape[0] + segment_counts_b.shape[0]
+    return samples_per_segment * curves * levels.shape[0] * levels[-1] <= table_limit
+
+
+@njit(cache=True, nogil=True)
 def distance_matrix_mixed(segments_a: np.ndarray, ends_a: np.ndarray,
                           first_segment_a: np.ndarray, segment_counts_a: np.ndarray,
                           first_points_a: np.ndarray, factors: np.ndarray, shifts: np.ndarray,
                           segments_b: np.ndarray, ends_b: np.ndarray,
                           first_segment_b: np.ndarray, segment_counts_b: np.ndarray,
                           first_points_b: np.ndarray, samples_per_segment: int,
-                          ) -> tuple[np.ndarray, np.ndarray]:
+                          table_limit: int) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (1) between every curve of ``a`` placed by ``z ↦ factors[h]·z + shifts[h]`` and
-    every curve of ``b``, each pair at its own count ``samples_per_segment·max(n_a, n_b)``.
+    every curve of ``b`` (at least one curve on each side), each pair at its own count
+    ``samples_per_segment·max(n_a, n_b)``: from :func:`level_tables` when they fit
+    ``table_limit`` complex numbers, level by level otherwise (the same values).
 
     Returns distances and reversed flags, ``(H, Na, Nb)`` each.
     """
     count_a, count_b = segment_counts_a.shape[0], segment_counts_b.shape[0]
     placements = factors.shape[0]
+    distance = np.empty((placements, count_a, count_b))
+    flipped = np.empty((placements, count_a, count_b), dtype=np.bool_)
+    if not fits_tables(segment_counts_a, segment_counts_b, samples_per_segment, table_limit):
+        levels, _ = count_levels(segment_counts_a, segment_counts_b)
+        for h in range(placements):
+            placed_level_distances(segments_a, ends_a, first_segment_a, segment_counts_a,
+                                   first_points_a, segments_b, ends_b, first_segment_b,
+                                   segment_counts_b, first_points_b, levels, factors[h],
+                                   shifts[h], samples_per_segment, distance[h], flipped[h])
+        return distance, flipped
     levels, level_of, table_a, table_b, means_b = level_tables(
         segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a, segments_b,
         ends_b, first_segment_b, segment_counts_b, first_points_b, samples_per_segment)
-    distance = np.empty((placements, count_a, count_b))
-    flipped = np.empty((placements, count_a, count_b), dtype=np.bool_)
     for h in range(placements):
         placed_table_distances(segment_counts_a, segment_counts_b, levels, level_of, table_a,
                                table_b, means_b, factors[h], shifts[h], samples_per_segment,
@@ -343,6 +377,70 @@ def placed_table_distances(segment_counts_a: np.ndarray, segment_counts_b: np.nd
             distance[r, c], flipped[r, c] = _pair_distance_rows(
                 moved[level], table_b[c, level], samples_per_segment * levels[level],
                 means_a[level], means_b[c, level])
+
+
+@njit(cache=True, nogil=True)
+def placed_level_distances(segments_a: np.ndarray, ends_a: np.ndarray,
+                           first_segment_a: np.ndarray, segment_counts_a: np.ndarray,
+                           first_points_a: np.ndarray, segments_b: np.ndarray,
+                           ends_b: np.ndarray, first_segment_b: np.ndarray,
+                           segment_counts_b: np.ndarray, first_points_b: np.ndarray,
+                           levels: np.ndarray, factor: complex, shift: complex,
+                           samples_per_segment: int, distance: np.ndarray,
+                           flipped: np.ndarray) -> None:
+    """:func:`placed_table_distances` without the tables: level by level (``levels``
+    ``(L,)``, the segment counts that occur, at least 1), both sides' curves that take part
+    in a pair at that level sampled at ``samples_per_segment · level`` points, so that at
+    most one level's samples ``(Na + Nb, samples_per_segment · level)`` are held at a time.
+    The same samples, sums and values as the tables give, into ``distance`` and ``flipped``
+    ``(Na, Nb)``."""
+    own_a = np.maximum(segment_counts_a, 1)
+    own_b = np.maximum(segment_counts_b, 1)
+    count_a, count_b = own_a.shape[0], own_b.shape[0]
+    for level in range(levels.shape[0]):
+        value = levels[level]
+        count = samples_per_segment * value
+        # a's curves at this level and below against b's exactly at it, and a's exactly at
+        # it against b's below it
+        rows_here = np.zeros(count_a, dtype=np.bool_)
+        columns_here = np.zeros(count_b, dtype=np.bool_)
+        any_top_a, any_top_b = False, False
+        for r in range(count_a):
+            any_top_a = any_top_a or own_a[r] == value
+        for c in range(count_b):
+            any_top_b = any_top_b or own_b[c] == value
+        for r in range(count_a):
+            rows_here[r] = own_a[r] == value or (own_a[r] < value and any_top_b)
+        for c in range(count_b):
+            columns_here[c] = own_b[c] == value or (own_b[c] < value and any_top_a)
+        moved = np.empty((count_a, count), dtype=np.complex128)
+        means_a = np.zeros(count_a, dtype=np.complex128)
+        for r in range(count_a):
+            if rows_here[r]:
+                _sample_curve(segments_a, ends_a, first_segment_a, segment_counts_a,
+                              first_points_a, r, count, moved[r])
+                total = 0.0 + 0.0j
+                for m in range(count):
+                    moved[r, m] = factor * moved[r, m] + shift
+                    total += moved[r, m]
+                means_a[r] = total / count
+        partner = np.empty((count_b, count), dtype=np.complex128)
+        means_b = np.zeros(count_b, dtype=np.complex128)
+        for c in range(count_b):
+            if columns_here[c]:
+                _sample_curve(segments_b, ends_b, first_segment_b, segment_counts_b,
+                              first_points_b, c, count, partner[c])
+                total = 0.0 + 0.0j
+                for m in range(count):
+                    total += partner[c, m]
+                means_b[c] = total / count
+        for r in range(count_a):
+            if not rows_here[r]:
+                continue
+            for c in range(count_b):
+                if columns_here[c] and max(own_a[r], own_b[c]) == value:
+                    distance[r, c], flipped[r, c] = _pair_distance_rows(
+                        moved[r], partner[c], count, means_a[r], means_b[c])
 
 
 @njit(cache=True, nogil=True)

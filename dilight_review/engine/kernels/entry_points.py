@@ -17,7 +17,7 @@ ENTRY_POINTS: dict[str, str] = {
     "curves.distance_block": "c16[:,::1] c16[:,::1]",
     "curves.distance_matrix_mixed": (
         "f8[:,:,::1] f8[::1] i8[::1] i8[::1] f8[:,::1] c16[::1] c16[::1] f8[:,:,::1] f8[::1] "
-        "i8[::1] i8[::1] f8[:,::1] i8"),
+        "i8[::1] i8[::1] f8[:,::1] i8 i8"),
     "curves.distance_pairs": "c16[:,::1] c16[:,::1]",
     "curves.distance_pairs_mixed": (
         "f8[:,:,::1] f8[::1] i8[::1] i8[::1] f8[:,::1] c16 c16 f8[:,:,::1] f8[::1] i8[::1] "
@@ -43,17 +43,12 @@ ENTRY_POINTS: dict[str, str] = {
     "frames.placed_points": "f8[:,::1] i8[::1] f8[:,:,::1]",
     "frames.placements": "f8[:,::1] i8[::1] f8[::1]",
     "frames.shared_g1_joints": "f8[:,::1] f8[:,::1] i8[::1] b1[::1] f8 f8",
-    "guides.search_guides": "f8[:,::1] i8[::1] f8[:,::1] i8[::1] i8 f8 i8 i8 i8 i8 i8 i8 i8 f8 f8",
+    "guides.search_guides": (
+        "f8[:,::1] i8[::1] f8[:,::1] i8[::1] i8 b1 i8 f8 i8 i8 i8 i8 i8 i8 i8 f8 f8"),
     "matching.best_placements": "c16[:,::1] c16[:,::1] c16[::1] c16[::1] i8",
     "matching.confidences": "f8[::1] f8[::1] f8",
-    "matching.fit_pairs": (
-        "f8[:,:,::1] f8[::1] i8[::1] i8[::1] f8[:,::1] c16 c16 f8[:,:,::1] f8[::1] i8[::1] "
-        "i8[::1] f8[:,::1] i8[::1] i8[::1] b1[::1] i8"),
     "matching.match_allowed": "f8[:,::1] b1[:,::1]",
     "matching.nearest_rivals": "f8[:,::1] i8[::1] i8[::1]",
-    "matching.solve_placements": (
-        "f8[:,:,::1] f8[::1] i8[::1] i8[::1] f8[:,::1] c16[::1] c16[::1] f8[:,:,::1] f8[::1] "
-        "i8[::1] i8[::1] f8[:,::1] i8"),
     "mffd.bounding_box": "f8[:,::1] f8[:,::1] f8[:,::1]",
     "mffd.displace": "f8[:,::1] f8 f8 f8 f8[:,:,::1] b1",
     "mffd.fit_levels": "f8[:,::1] f8[:,::1] f8 f8 f8 i8 i8 i8 f8 f8 f8[::1] f8 i8",

@@ -1,16 +1,15 @@
-"""The guideline search of ``similarity.match_guides`` (section 4.1) in one compiled call,
-for layers whose curves all take part in the search.
+"""The guideline search of ``similarity.match_guides`` (section 4.1) in one compiled call.
 
 From both keys' flattened curves it normalises them, ranks the trial rotations and the
 single-pair hypotheses (:func:`match_kernels.best_placements`), matches the best few,
 refits A on their pairs and matches again, keeps the best candidate and refines it for the
-given number of rounds: the similarity, the pairs and the whole distance and orientation
-matrices under it, as the Python steps give them.
+given number of rounds (on every curve when only the longest were searched): the
+similarity, the pairs and the whole distance and orientation matrices under it.
 
 Similarities are composed and inverted as ``Similarity`` does it and placed as
-``CurveSampler.placed_batch`` places them; sums are added in order, so values agree with
-the numpy search of ``similarity`` to rounding (the tests compare the two within a stated
-tolerance).
+``CurveSampler.placed_batch`` places them; sums are added in order. The tests compare the
+search with a numpy reference of the same steps (``tests/engine/reference_guides.py``)
+within a stated tolerance.
 
 Curves are passed as ``flat`` ``(P, 2)`` control points, curve ``k`` being the next
 ``3·segment_counts[k] + 1`` rows (``warp.flatten``).
@@ -140,37 +139,79 @@ def pair_hypotheses(za: np.ndarray, zb: np.ndarray, proposers: int, degenerate_s
     return factors[:found], shifts[:found]
 
 
-@njit(cache=True, nogil=True)
-def _level_tables(batch_a: warp_kernels.Batch, batch_b: warp_kernels.Batch,
-                  samples_per_segment: int,
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The samples ``curve_kernels.distance_matrix_mixed`` takes of both sides, once for
-    every placement: the segment counts that occur (at least 1) ``(L,)``, the level of each
-    count ``(max + 1,)``, both sides' curves at every level at or above their own
-    (``(Na, L, n)``, ``(Nb, L, n)``, ``n`` the largest level's count) and ``b``'s sample
-    means at those levels ``(Nb, L)``."""
-    return curve_kernels.level_tables(batch_a[0], batch_a[1], batch_a[2], batch_a[3],
-                                       batch_a[4], batch_b[0], batch_b[1], batch_b[2],
-                                       batch_b[3], batch_b[4], samples_per_segment)
+class _Sides(NamedTuple):
+    """Two curve sets as the distance passes of the search take them.
+
+    The batches (segments, parameter ends, first segments, segment counts and first points,
+    as ``CurveBatch.flattened``) of ``a`` and ``b``; the segment counts that occur (at least
+    1) ``(L,)`` and the level of each count; and, when ``tabled``, every sample of both sides
+    at every level they take part in (:func:`curve_kernels.level_tables`: ``(Na, L, n)``,
+    ``(Nb, L, n)`` and ``b``'s means ``(Nb, L)``), empty otherwise (the samples are then
+    taken level by level at each use, for sets whose tables would exceed the limit).
+    """
+
+    segments_a: np.ndarray
+    ends_a: np.ndarray
+    first_segment_a: np.ndarray
+    segment_counts_a: np.ndarray
+    first_points_a: np.ndarray
+    segments_b: np.ndarray
+    ends_b: np.ndarray
+    first_segment_b: np.ndarray
+    segment_counts_b: np.ndarray
+    first_points_b: np.ndarray
+    levels: np.ndarray
+    level_of: np.ndarray
+    table_a: np.ndarray
+    table_b: np.ndarray
+    means_b: np.ndarray
+    tabled: bool
 
 
 @njit(cache=True, nogil=True)
-def _solve(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, levels: np.ndarray,
-           level_of: np.ndarray, table_a: np.ndarray, table_b: np.ndarray,
-           means_b: np.ndarray, transform: np.ndarray, samples_per_segment: int,
+def _sides(batch_a: warp_kernels.Batch, batch_b: warp_kernels.Batch, samples_per_segment: int,
+           table_limit: int) -> _Sides:
+    """:class:`_Sides` of two batches, tabled when both sides' samples at every count they
+    take part in fit ``table_limit`` complex numbers."""
+    if curve_kernels.fits_tables(batch_a[3], batch_b[3], samples_per_segment, table_limit):
+        levels, level_of, table_a, table_b, means_b = curve_kernels.level_tables(
+            batch_a[0], batch_a[1], batch_a[2], batch_a[3], batch_a[4], batch_b[0],
+            batch_b[1], batch_b[2], batch_b[3], batch_b[4], samples_per_segment)
+        tabled = True
+    else:
+        levels, level_of = curve_kernels.count_levels(batch_a[3], batch_b[3])
+        table_a = np.empty((0, 0, 0), dtype=np.complex128)
+        table_b = np.empty((0, 0, 0), dtype=np.complex128)
+        means_b = np.empty((0, 0), dtype=np.complex128)
+        tabled = False
+    return _Sides(batch_a[0], batch_a[1], batch_a[2], batch_a[3], batch_a[4], batch_b[0],
+                  batch_b[1], batch_b[2], batch_b[3], batch_b[4], levels, level_of, table_a,
+                  table_b, means_b, tabled)
+
+
+@njit(cache=True, nogil=True)
+def _solve(sides: _Sides, transform: np.ndarray, samples_per_segment: int,
            ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
-    """``_Solver.solve`` of the similarity ``transform`` ``(4,)`` (scale, angle, tx, ty) as
-    ``match_kernels.solve_placements`` computes it, from :func:`_level_tables`: whether
-    every distance is finite, the distances and reversed flags ``(Na, Nb)``, the assigned
-    rows and columns ``(min(Na, Nb),)`` by row and their total."""
+    """The unthresholded matching of ``a`` moved by the similarity ``transform`` ``(4,)``
+    (scale, angle, tx, ty) against ``b``, each pair's Eq. (1) at its own count: whether every
+    distance is finite, the distances and reversed flags ``(Na, Nb)``, the assigned rows and
+    columns ``(min(Na, Nb),)`` by row and their total."""
     factor, shift = warp_kernels._placement(transform[0], transform[1], transform[2],
                                              transform[3])
-    count_a, count_b = segment_counts_a.shape[0], segment_counts_b.shape[0]
+    count_a, count_b = sides.segment_counts_a.shape[0], sides.segment_counts_b.shape[0]
     distance = np.empty((count_a, count_b))
     flipped = np.empty((count_a, count_b), dtype=np.bool_)
-    curve_kernels.placed_table_distances(segment_counts_a, segment_counts_b, levels,
-                                          level_of, table_a, table_b, means_b, factor, shift,
-                                          samples_per_segment, distance, flipped)
+    if sides.tabled:
+        curve_kernels.placed_table_distances(
+            sides.segment_counts_a, sides.segment_counts_b, sides.levels, sides.level_of,
+            sides.table_a, sides.table_b, sides.means_b, factor, shift, samples_per_segment,
+            distance, flipped)
+    else:
+        curve_kernels.placed_level_distances(
+            sides.segments_a, sides.ends_a, sides.first_segment_a, sides.segment_counts_a,
+            sides.first_points_a, sides.segments_b, sides.ends_b, sides.first_segment_b,
+            sides.segment_counts_b, sides.first_points_b, sides.levels, factor, shift,
+            samples_per_segment, distance, flipped)
     finite = True
     for r in range(count_a):
         for c in range(count_b):
@@ -186,58 +227,46 @@ def _solve(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, levels: n
 
 
 @njit(cache=True, nogil=True)
-def _refit(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray, level_of: np.ndarray,
-           table_a: np.ndarray, table_b: np.ndarray, rows: np.ndarray, columns: np.ndarray,
-           flipped: np.ndarray, samples_per_segment: int, degenerate_spread: float,
-           min_scale: float) -> np.ndarray:
-    """``_Solver.refit`` as ``match_kernels.fit_pairs`` computes it, from the samples of
-    :func:`_level_tables`: A fitted on the Eq. (1) samples of the pairs ``(rows[p],
-    columns[p])`` ``(P,)``, ``flipped`` ``(Na, Nb)`` saying which run the other way:
-    ``(scale, angle, tx, ty)``."""
-    factor_a, shift_a = 1.0 + 0.0j, 0.0j
+def _refit(sides: _Sides, rows: np.ndarray, columns: np.ndarray, flipped: np.ndarray,
+           samples_per_segment: int, degenerate_spread: float, min_scale: float,
+           ) -> np.ndarray:
+    """A fitted (Eq. 2) on the Eq. (1) samples of the pairs ``(rows[p], columns[p])``
+    ``(P,)``, ``flipped`` ``(Na, Nb)`` saying which run the other way: ``(scale, angle, tx,
+    ty)``."""
+    counts_a, counts_b = sides.segment_counts_a, sides.segment_counts_b
     total = 0
+    largest = 1
     for p in range(rows.shape[0]):
-        total += samples_per_segment * max(segment_counts_a[rows[p]],
-                                           segment_counts_b[columns[p]], 1)
+        count = samples_per_segment * max(counts_a[rows[p]], counts_b[columns[p]], 1)
+        total += count
+        largest = max(largest, count)
     result = np.array([1.0, 0.0, 0.0, 0.0])
     if total == 0:
         return result
     source = np.empty(total, dtype=np.complex128)
     target = np.empty(total, dtype=np.complex128)
+    sampled_a = np.empty(largest, dtype=np.complex128)
+    sampled_b = np.empty(largest, dtype=np.complex128)
     at = 0
     for p in range(rows.shape[0]):
         r, c = rows[p], columns[p]
-        count = samples_per_segment * max(segment_counts_a[r], segment_counts_b[c], 1)
-        level = level_of[max(segment_counts_a[r], segment_counts_b[c], 1)]
+        count = samples_per_segment * max(counts_a[r], counts_b[c], 1)
+        if sides.tabled:
+            level = sides.level_of[max(counts_a[r], counts_b[c], 1)]
+            for m in range(count):
+                sampled_a[m] = sides.table_a[r, level, m]
+                sampled_b[m] = sides.table_b[c, level, m]
+        else:
+            curve_kernels._sample_curve(sides.segments_a, sides.ends_a, sides.first_segment_a,
+                                         counts_a, sides.first_points_a, r, count, sampled_a)
+            curve_kernels._sample_curve(sides.segments_b, sides.ends_b, sides.first_segment_b,
+                                         counts_b, sides.first_points_b, c, count, sampled_b)
         back = flipped[r, c]
         for m in range(count):
-            source[at + m] = factor_a * table_a[r, level, m] + shift_a
-            target[at + m] = table_b[c, level, count - 1 - m] if back else table_b[c, level, m]
+            source[at + m] = sampled_a[m]
+            target[at + m] = sampled_b[count - 1 - m] if back else sampled_b[m]
         at += count
     return match_kernels.similarity_of_samples(source, target, degenerate_spread, min_scale)
-
-
-@njit(cache=True, nogil=True)
-def _small(segment_counts_a: np.ndarray, segment_counts_b: np.ndarray,
-           samples_per_segment: int, table_limit: int) -> bool:
-    """``_Solver._small``: whether both sides' samples at every count they take part in
-    (``samples_per_segment`` per segment) fit ``table_limit`` complex numbers."""
-    largest = 1
-    for k in range(segment_counts_a.shape[0]):
-        largest = max(largest, segment_counts_a[k])
-    for k in range(segment_counts_b.shape[0]):
-        largest = max(largest, segment_counts_b[k])
-    present = np.zeros(largest + 1, dtype=np.bool_)
-    for k in range(segment_counts_a.shape[0]):
-        present[max(segment_counts_a[k], 1)] = True
-    for k in range(segment_counts_b.shape[0]):
-        present[max(segment_counts_b[k], 1)] = True
-    levels = 0
-    for level in range(present.shape[0]):
-        if present[level]:
-            levels += 1
-    curves = segment_counts_a.shape[0] + segment_counts_b.shape[0]
-    return samples_per_segment * curves * levels * largest <= table_limit
 
 
 class _Solutions(NamedTuple):
@@ -275,10 +304,25 @@ class _Fits(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
-def _solved(solutions: _Solutions, tables: tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                 np.ndarray, np.ndarray, np.ndarray,
-                                                 np.ndarray],
-            transform: np.ndarray, samples_per_segment: int) -> int:
+def _stores(sides: _Sides, capacity: int) -> tuple[_Solutions, _Fits]:
+    """Empty :class:`_Solutions` and :class:`_Fits` for ``capacity`` matchings of ``sides``."""
+    count_a, count_b = sides.segment_counts_a.shape[0], sides.segment_counts_b.shape[0]
+    size = min(count_a, count_b)
+    solved = _Solutions(np.empty((capacity, 4)), np.empty((capacity, count_a, count_b)),
+                        np.empty((capacity, count_a, count_b), dtype=np.bool_),
+                        np.empty((capacity, size), dtype=np.int64),
+                        np.empty((capacity, size), dtype=np.int64), np.empty(capacity),
+                        np.zeros(1, dtype=np.int64))
+    fits = _Fits(np.empty((capacity, size), dtype=np.int64),
+                 np.empty((capacity, size), dtype=np.int64),
+                 np.empty((capacity, size), dtype=np.bool_), np.empty((capacity, 4)),
+                 np.zeros(1, dtype=np.int64))
+    return solved, fits
+
+
+@njit(cache=True, nogil=True)
+def _solved(solutions: _Solutions, sides: _Sides, transform: np.ndarray,
+            samples_per_segment: int) -> int:
     """The index in ``solutions`` of the matching under ``transform`` ``(4,)`` (equal
     similarities as ``Similarity`` compares them), solved and added when new; −1 when a
     distance or the total is not finite."""
@@ -288,9 +332,8 @@ def _solved(solutions: _Solutions, tables: tuple[np.ndarray, np.ndarray, np.ndar
             same = same and solutions.transforms[k, j] == transform[j]
         if same:
             return k
-    finite, distance, flipped, rows, columns, total = _solve(
-        tables[0], tables[1], tables[2], tables[3], tables[4], tables[5], tables[6],
-        transform, samples_per_segment)
+    finite, distance, flipped, rows, columns, total = _solve(sides, transform,
+                                                             samples_per_segment)
     if not finite:
         return -1
     k = solutions.kept[0]
@@ -305,9 +348,7 @@ def _solved(solutions: _Solutions, tables: tuple[np.ndarray, np.ndarray, np.ndar
 
 
 @njit(cache=True, nogil=True)
-def _fitted(fits: _Fits, solutions: _Solutions, solution: int,
-            tables: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                          np.ndarray, np.ndarray],
+def _fitted(fits: _Fits, solutions: _Solutions, solution: int, sides: _Sides,
             samples_per_segment: int, degenerate_spread: float, min_scale: float,
             ) -> np.ndarray:
     """A fitted on the pairs of matching ``solution`` of ``solutions`` (:func:`_refit`),
@@ -322,8 +363,8 @@ def _fitted(fits: _Fits, solutions: _Solutions, solution: int,
                              and fits.flipped[k, p] == flipped[rows[p], columns[p]])
         if same:
             return fits.transforms[k].copy()
-    transform = _refit(tables[0], tables[1], tables[3], tables[4], tables[5], rows, columns,
-                       flipped, samples_per_segment, degenerate_spread, min_scale)
+    transform = _refit(sides, rows, columns, flipped, samples_per_segment, degenerate_spread,
+                       min_scale)
     k = fits.kept[0]
     for p in range(rows.shape[0]):
         fits.rows[k, p], fits.columns[k, p] = rows[p], columns[p]
@@ -349,19 +390,77 @@ def _same_matching(solutions: _Solutions, first: int, second: int) -> bool:
 
 
 @njit(cache=True, nogil=True)
+def _refined(solved: _Solutions, fits: _Fits, sides: _Sides, transform: np.ndarray,
+             rounds: int, samples_per_segment: int, degenerate_spread: float,
+             min_scale: float) -> tuple[int, np.ndarray]:
+    """From ``transform``: match, refit A on the pairs, at most ``rounds`` times, until the
+    matching stops changing. Returns the index in ``solved`` of the last matching (−1 when a
+    distance was not finite) and the similarity it is under ``(4,)``."""
+    current = _solved(solved, sides, transform, samples_per_segment)
+    if current < 0:
+        return -1, transform
+    for _ in range(rounds):
+        transform = _fitted(fits, solved, current, sides, samples_per_segment,
+                            degenerate_spread, min_scale)
+        found = _solved(solved, sides, transform, samples_per_segment)
+        if found < 0:
+            return -1, transform
+        unchanged = _same_matching(solved, found, current)
+        current = found
+        if unchanged:
+            break
+    return current, transform
+
+
+@njit(cache=True, nogil=True)
+def _longest_in_order(lengths: np.ndarray, limit: int) -> np.ndarray:
+    """Indices of at most ``limit`` longest curves (arc lengths ``(N,)``), in index order."""
+    return np.sort(_longest_first(lengths, limit))
+
+
+@njit(cache=True, nogil=True)
+def _subset(flat: np.ndarray, segment_counts: np.ndarray, members: np.ndarray,
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """The flattened curves ``members`` ``(M,)`` of flattened curves (``(P, 2)``,
+    ``(N,)``): their control points ``(P', 2)`` and segment counts ``(M,)``."""
+    starts = np.empty(segment_counts.shape[0] + 1, dtype=np.int64)
+    starts[0] = 0
+    for k in range(segment_counts.shape[0]):
+        starts[k + 1] = starts[k] + 3 * segment_counts[k] + 1
+    rows = 0
+    for k in range(members.shape[0]):
+        rows += 3 * segment_counts[members[k]] + 1
+    points = np.empty((rows, 2))
+    counts = np.empty(members.shape[0], dtype=np.int64)
+    at = 0
+    for k in range(members.shape[0]):
+        member = members[k]
+        counts[k] = segment_counts[member]
+        for p in range(starts[member], starts[member + 1]):
+            points[at, 0], points[at, 1] = flat[p, 0], flat[p, 1]
+            at += 1
+    return points, counts
+
+
+@njit(cache=True, nogil=True)
 def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.ndarray,
-                  segment_counts_b: np.ndarray, trials: int, step_deg: float,
-                  hypothesis_curves: int, hypothesis_samples: int, scoring_curves: int,
-                  refined: int, rounds: int, samples_per_segment: int, table_limit: int,
-                  degenerate_spread: float, min_scale: float,
+                  segment_counts_b: np.ndarray, search_limit: int, match_all: bool,
+                  trials: int, step_deg: float, hypothesis_curves: int,
+                  hypothesis_samples: int, scoring_curves: int, refined: int, rounds: int,
+                  samples_per_segment: int, table_limit: int, degenerate_spread: float,
+                  min_scale: float,
                   ) -> tuple[int, np.ndarray, float, np.ndarray, np.ndarray, np.ndarray,
-                             np.ndarray]:
-    """``similarity.match_guides`` of every curve of ``a`` against every curve of ``b`` (at
-    least one each), from the normalisation to the refined winner.
+                             np.ndarray, np.ndarray, np.ndarray]:
+    """``similarity.match_guides``: which guideline of ``a`` goes with which of ``b`` (at least
+    one each) and the similarity A between them, from the normalisation to the refined
+    winner.
 
     Args:
         flat_a, segment_counts_a: key i's guidelines, flattened (``(P, 2)``, ``(Na,)``).
         flat_b, segment_counts_b: key j's, the same.
+        search_limit: at most this many longest curves per side are searched.
+        match_all: whether the winner is refined and matched on every curve (otherwise on
+            the searched curves only).
         trials: trial rotations ``k·step_deg`` (degrees), ``k < trials``.
         hypothesis_curves: longest curves per side proposing single-pair hypotheses.
         hypothesis_samples: samples per curve scoring trials and hypotheses.
@@ -369,40 +468,56 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
         refined: best trials, and best hypotheses, refined and compared.
         rounds: most match → fit rounds of the winner.
         samples_per_segment: Eq. (1)'s samples per cubic segment.
-        table_limit: most complex samples one distance pass may take.
+        table_limit: most complex samples held in tables for the distance passes; beyond
+            it the curves are sampled level by level at each pass (the same values).
         degenerate_spread, min_scale: the similarity fit's constants.
 
     Returns:
-        the status (:data:`SEARCHED` or :data:`NOT_COVERED`; the rest is meaningless for
-        the latter), A as ``(scale, angle, tx, ty)`` ``(4,)``, the winning trial angle in
-        degrees (NaN for a single-pair hypothesis), the pairs' rows and columns
-        ``(min(Na, Nb),)`` by row, and Eq. (1) distances (canvas units) and reversed flags
-        ``(Na, Nb)`` under A.
+        the status (:data:`SEARCHED`, or :data:`NOT_COVERED` when a control point or a
+        distance is not finite; the rest is then meaningless), A as ``(scale, angle, tx,
+        ty)`` ``(4,)``, the winning trial angle in degrees (NaN for a single-pair
+        hypothesis), the indices of the curves of ``a`` and of ``b`` the final matching is
+        over (``(Ma,)``, ``(Mb,)``, increasing), the pairs' rows and columns into those
+        ``(min(Ma, Mb),)`` by row, and Eq. (1) distances (canvas units) and reversed flags
+        ``(Ma, Mb)`` under A.
     """
     nothing = np.zeros(0, dtype=np.int64)
-    failed = (NOT_COVERED, np.zeros(4), 0.0, nothing, nothing, np.zeros((0, 0)),
-              np.zeros((0, 0), dtype=np.bool_))
+    failed = (NOT_COVERED, np.zeros(4), 0.0, nothing, nothing, nothing, nothing,
+              np.zeros((0, 0)), np.zeros((0, 0), dtype=np.bool_))
     for p in range(flat_a.shape[0]):
         if not (math.isfinite(flat_a[p, 0]) and math.isfinite(flat_a[p, 1])):
             return failed
     for p in range(flat_b.shape[0]):
         if not (math.isfinite(flat_b[p, 0]) and math.isfinite(flat_b[p, 1])):
             return failed
-    if not _small(segment_counts_a, segment_counts_b, samples_per_segment, table_limit):
-        return failed
     batch_a, lengths_a = warp_kernels._batch(flat_a, segment_counts_a)
     batch_b, lengths_b = warp_kernels._batch(flat_b, segment_counts_b)
+    chosen_a = _longest_in_order(lengths_a, search_limit)
+    chosen_b = _longest_in_order(lengths_b, search_limit)
+    whole_a = chosen_a.shape[0] == segment_counts_a.shape[0]
+    whole_b = chosen_b.shape[0] == segment_counts_b.shape[0]
+    if whole_a:
+        search_a, search_lengths_a = batch_a, lengths_a
+    else:
+        subset_flat_a, subset_counts_a = _subset(flat_a, segment_counts_a, chosen_a)
+        search_a, search_lengths_a = warp_kernels._batch(subset_flat_a, subset_counts_a)
+    if whole_b:
+        search_b, search_lengths_b = batch_b, lengths_b
+    else:
+        subset_flat_b, subset_counts_b = _subset(flat_b, segment_counts_b, chosen_b)
+        search_b, search_lengths_b = warp_kernels._batch(subset_flat_b, subset_counts_b)
+    # the normalisation reads every curve's control points
     centre_ax, centre_ay, size_a = _centre_and_size(flat_a)
     centre_bx, centre_by, size_b = _centre_and_size(flat_b)
     scale = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 1.0
     normalise_a = (scale, 0.0, -scale * centre_ax, -scale * centre_ay)
     back_from_b = _inverse((1.0, 0.0, -centre_bx, -centre_by))
-    everything_a = np.arange(segment_counts_a.shape[0])
-    everything_b = np.arange(segment_counts_b.shape[0])
-    za = curve_kernels.sample_curves(batch_a[0], batch_a[1], batch_a[2], batch_a[3],
-                                      batch_a[4], everything_a, hypothesis_samples)
-    zb = curve_kernels.sample_curves(batch_b[0], batch_b[1], batch_b[2], batch_b[3],
-                                      batch_b[4], everything_b, hypothesis_samples)
+    za = curve_kernels.sample_curves(search_a[0], search_a[1], search_a[2], search_a[3],
+                                      search_a[4], np.arange(search_a[3].shape[0]),
+                                      hypothesis_samples)
+    zb = curve_kernels.sample_curves(search_b[0], search_b[1], search_b[2], search_b[3],
+                                      search_b[4], np.arange(search_b[3].shape[0]),
+                                      hypothesis_samples)
     # the trial rotations
     starts = np.empty((trials, 4))
     factors = np.empty(trials, dtype=np.complex128)
@@ -415,8 +530,8 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
                                                          start[3])
     best_trials = match_kernels.best_placements(za, zb, factors, shifts, refined)
     # the single-pair hypotheses
-    scored_a = _rows(za, _longest_first(lengths_a, scoring_curves))
-    scored_b = _rows(zb, _longest_first(lengths_b, scoring_curves))
+    scored_a = _rows(za, _longest_first(search_lengths_a, scoring_curves))
+    scored_b = _rows(zb, _longest_first(search_lengths_b, scoring_curves))
     pair_factors, pair_shifts = pair_hypotheses(scored_a, scored_b, hypothesis_curves,
                                                 degenerate_spread, min_scale)
     if pair_factors.shape[0] > 0:
@@ -440,34 +555,18 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
         angles[at] = math.nan
     # every candidate matched, refitted once and matched again; the same similarity
     # always gives the same matching and the same pairs the same fit, so both are kept
-    levels, level_of, table_a, table_b, means_b = _level_tables(batch_a, batch_b,
-                                                                samples_per_segment)
-    size = min(segment_counts_a.shape[0], segment_counts_b.shape[0])
-    capacity = 2 * candidates + rounds + 1
-    solved = _Solutions(np.empty((capacity, 4)),
-                        np.empty((capacity, segment_counts_a.shape[0],
-                                  segment_counts_b.shape[0])),
-                        np.empty((capacity, segment_counts_a.shape[0],
-                                  segment_counts_b.shape[0]), dtype=np.bool_),
-                        np.empty((capacity, size), dtype=np.int64),
-                        np.empty((capacity, size), dtype=np.int64), np.empty(capacity),
-                        np.zeros(1, dtype=np.int64))
-    fits = _Fits(np.empty((capacity, size), dtype=np.int64),
-                 np.empty((capacity, size), dtype=np.int64),
-                 np.empty((capacity, size), dtype=np.bool_), np.empty((capacity, 4)),
-                 np.zeros(1, dtype=np.int64))
-    tables = (segment_counts_a, segment_counts_b, levels, level_of, table_a, table_b,
-              means_b)
+    searched = _sides(search_a, search_b, samples_per_segment, table_limit)
+    solved, fits = _stores(searched, 2 * candidates + rounds + 1)
     first = np.empty(candidates, dtype=np.int64)
     for c in range(candidates):
-        first[c] = _solved(solved, tables, transforms[c], samples_per_segment)
+        first[c] = _solved(solved, searched, transforms[c], samples_per_segment)
         if first[c] < 0:
             return failed
     second = np.empty(candidates, dtype=np.int64)
     for c in range(candidates):
-        refitted = _fitted(fits, solved, first[c], tables, samples_per_segment,
+        refitted = _fitted(fits, solved, first[c], searched, samples_per_segment,
                            degenerate_spread, min_scale)
-        second[c] = _solved(solved, tables, refitted, samples_per_segment)
+        second[c] = _solved(solved, searched, refitted, samples_per_segment)
         if second[c] < 0:
             return failed
     winner = -1
@@ -480,20 +579,18 @@ def search_guides(flat_a: np.ndarray, segment_counts_a: np.ndarray, flat_b: np.n
     else:
         transform = solved.transforms[second[winner]].copy()
         best_angle = angles[winner]
-    # the winner refined
-    current = _solved(solved, tables, transform, samples_per_segment)
+    # the winner refined, on every curve when asked and some were left out of the search
+    if match_all and not (whole_a and whole_b):
+        final = _sides(batch_a, batch_b, samples_per_segment, table_limit)
+        solved, fits = _stores(final, rounds + 2)
+        chosen_a = np.arange(segment_counts_a.shape[0])
+        chosen_b = np.arange(segment_counts_b.shape[0])
+    else:
+        final = searched
+    current, transform = _refined(solved, fits, final, transform, rounds,
+                                  samples_per_segment, degenerate_spread, min_scale)
     if current < 0:
         return failed
-    for _ in range(rounds):
-        transform = _fitted(fits, solved, current, tables, samples_per_segment,
-                            degenerate_spread, min_scale)
-        found = _solved(solved, tables, transform, samples_per_segment)
-        if found < 0:
-            return failed
-        unchanged = _same_matching(solved, found, current)
-        current = found
-        if unchanged:
-            break
-    return (SEARCHED, transform, best_angle, solved.rows[current].copy(),
+    return (SEARCHED, transform, best_angle, chosen_a, chosen_b, solved.rows[current].copy(),
             solved.columns[current].copy(), solved.distances[current].copy(),
             solved.flipped[current].copy())

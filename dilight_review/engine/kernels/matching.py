@@ -1,5 +1,5 @@
-"""Compiled loops behind guideline matching: the assignment problem, the scoring of trial
-placements, and the match → fit rounds of section 4.1.
+"""Compiled loops behind matching: the assignment problem, the scoring of trial placements
+(section 4.1) and the least-squares similarity of paired samples (Eq. 2).
 
 The assignment is the shortest augmenting path method for rectangular problems (D. F.
 Crouse, "On implementing 2D rectangular assignment algorithms", IEEE TAES 52(4), 2016),
@@ -21,14 +21,10 @@ from dilight_review.engine.kernels import cache
 from dilight_review.engine.kernels.curves import (
     _means,
     _pair_distance_rows,
-    _sample_curve,
-    distance_matrix_mixed,
     placement_distances,
 )
-from dilight_review.engine.kernels.interface import DEGENERATE_SPREAD, MIN_SCALE
 
 cache.install()
-
 
 
 @njit(cache=True, nogil=True)
@@ -245,48 +241,6 @@ def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts:
 
 
 @njit(cache=True, nogil=True)
-def solve_placements(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.ndarray,
-                     segment_counts_a: np.ndarray, first_points_a: np.ndarray,
-                     factors: np.ndarray, shifts: np.ndarray, segments_b: np.ndarray,
-                     ends_b: np.ndarray, first_segment_b: np.ndarray,
-                     segment_counts_b: np.ndarray, first_points_b: np.ndarray,
-                     samples_per_segment: int,
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """For each placement ``z ↦ factors[h]·z + shifts[h]`` of ``a``: Eq. (1) against every
-    curve of ``b`` and the minimum-cost assignment of the smaller side.
-
-    Returns distances and reversed flags ``(H, Na, Nb)``, the assigned rows and columns
-    ``(H, min(Na, Nb))`` (by row) and each assignment's total ``(H,)``. Non-finite
-    distances cannot be assigned: the totals are then NaN and the caller solves those
-    placements itself.
-    """
-    distance, flipped = distance_matrix_mixed(
-        segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a, factors,
-        shifts, segments_b, ends_b, first_segment_b, segment_counts_b, first_points_b,
-        samples_per_segment)
-    placements, count_a, count_b = distance.shape
-    size = min(count_a, count_b)
-    rows = np.zeros((placements, size), dtype=np.int64)
-    columns = np.zeros((placements, size), dtype=np.int64)
-    totals = np.zeros(placements)
-    for h in range(placements):
-        finite = True
-        for r in range(count_a):
-            for c in range(count_b):
-                finite = finite and math.isfinite(distance[h, r, c])
-        if not finite:
-            totals[h] = np.nan
-            continue
-        chosen_rows, chosen_columns = assignment(distance[h])
-        total = 0.0
-        for k in range(size):
-            rows[h, k], columns[h, k] = chosen_rows[k], chosen_columns[k]
-            total += distance[h, chosen_rows[k], chosen_columns[k]]
-        totals[h] = total
-    return distance, flipped, rows, columns, totals
-
-
-@njit(cache=True, nogil=True)
 def similarity_of_samples(source: np.ndarray, target: np.ndarray, degenerate_spread: float,
                           min_scale: float) -> np.ndarray:
     """The least-squares similarity (Umeyama, in complex form) carrying the points
@@ -313,49 +267,6 @@ def similarity_of_samples(source: np.ndarray, target: np.ndarray, degenerate_spr
     result[0], result[1] = abs(factor), math.atan2(factor.imag, factor.real)
     result[2], result[3] = shift.real, shift.imag
     return result
-
-
-@njit(cache=True, nogil=True)
-def fit_pairs(segments_a: np.ndarray, ends_a: np.ndarray, first_segment_a: np.ndarray,
-              segment_counts_a: np.ndarray, first_points_a: np.ndarray, factor_a: complex,
-              shift_a: complex, segments_b: np.ndarray, ends_b: np.ndarray,
-              first_segment_b: np.ndarray, segment_counts_b: np.ndarray,
-              first_points_b: np.ndarray, rows: np.ndarray, columns: np.ndarray,
-              flipped: np.ndarray, samples_per_segment: int) -> np.ndarray:
-    """The least-squares similarity (Umeyama, in complex form) carrying the Eq. (1) samples
-    of ``a[rows[p]]`` (placed by ``z ↦ factor_a·z + shift_a``) onto those of
-    ``b[columns[p]]`` (reversed where ``flipped[p]``), ``P`` pairs.
-
-    Returns ``(scale, angle, tx, ty)``, ``(4,)``: the identity with no pair, a translation
-    when the source samples all coincide.
-    """
-    total = 0
-    largest = 1
-    for p in range(rows.shape[0]):
-        count = samples_per_segment * max(segment_counts_a[rows[p]],
-                                          segment_counts_b[columns[p]], 1)
-        total += count
-        largest = max(largest, count)
-    result = np.array([1.0, 0.0, 0.0, 0.0])
-    if total == 0:
-        return result
-    source = np.empty(total, dtype=np.complex128)
-    target = np.empty(total, dtype=np.complex128)
-    za = np.empty(largest, dtype=np.complex128)
-    zb = np.empty(largest, dtype=np.complex128)
-    at = 0
-    for p in range(rows.shape[0]):
-        count = samples_per_segment * max(segment_counts_a[rows[p]],
-                                          segment_counts_b[columns[p]], 1)
-        _sample_curve(segments_a, ends_a, first_segment_a, segment_counts_a, first_points_a,
-                      rows[p], count, za)
-        _sample_curve(segments_b, ends_b, first_segment_b, segment_counts_b, first_points_b,
-                      columns[p], count, zb)
-        for m in range(count):
-            source[at + m] = factor_a * za[m] + shift_a
-            target[at + m] = zb[count - 1 - m] if flipped[p] else zb[m]
-        at += count
-    return similarity_of_samples(source, target, DEGENERATE_SPREAD, MIN_SCALE)
 
 
 @njit(cache=True, nogil=True)
