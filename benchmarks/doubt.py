@@ -204,7 +204,7 @@ def _swapped(prepared: PreparedLayer, rows: npt.NDArray[np.intp],
              rng: np.random.Generator) -> npt.NDArray[np.intp]:
     """``columns`` with ``share`` of the matches' partners swapped with their nearest
     match's (by the carried centroids of key i's curves)."""
-    centroids = prepared.sampler_a.centroids()[rows]
+    centroids = prepared.art_a.centroids()[rows]
     columns = columns.copy()
     count = max(1, round(share * rows.shape[0]))
     for k in rng.choice(rows.shape[0], size=count, replace=False):

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import distance, mffd, refit
-from dilight_review.engine.distance import CurveSampler
+from dilight_review.engine import curves, mffd, refit
+from dilight_review.engine.curves import Curves
 from dilight_review.engine.kernels.compiled import warp as warp_kernels
 from dilight_review.engine.kernels.interface import DEGENERATE_SPREAD, MIN_SCALE, RoundSettings
 from dilight_review.engine.mffd import MFFDWarp
@@ -38,7 +38,6 @@ from dilight_review.engine.prepared import (
     DENSE_LIMIT,
     NEIGHBOURS,
     Box,
-    Flat,
     union_bounds,
 )
 from dilight_review.engine.refit import transform_curves
@@ -87,8 +86,8 @@ def round_settings(rounds: int) -> RoundSettings:
     """The compiled loops' settings: ``rounds`` rounds at most, and the correspondence's,
     sampling's, MFFD's, refit's and similarity fit's constants."""
     return RoundSettings(
-        samples_per_segment=distance.SAMPLES_PER_SEGMENT,
-        max_centroid_samples=distance.MAX_CENTROID_SAMPLES, neighbours=NEIGHBOURS,
+        samples_per_segment=curves.SAMPLES_PER_SEGMENT,
+        max_centroid_samples=curves.MAX_CENTROID_SAMPLES, neighbours=NEIGHBOURS,
         median_factor=AUTO_MEDIAN_FACTOR, min_cut_floors=MIN_CUT_FLOORS, min_pairs=MIN_GUIDES,
         rounds=rounds, levels=MFFD_LEVELS, margin=mffd.MARGIN_FRACTION,
         relative_tolerance=mffd.RELATIVE_TOLERANCE, check_local=mffd.CHECK_LOCAL,
@@ -121,15 +120,15 @@ class Alignment:
     Attributes:
         similarity: A.
         warp: M, or ``None``.
-        carried: a sampler over all of key i's final art carried by exactly this M∘A∘A_p
-            (the last refinement probe, when it covered the whole layer), else ``None``.
-        sampler_b: a sampler over key j's final art, when one was made.
+        carried: all of key i's final art carried by exactly this M∘A∘A_p (the last
+            refinement probe, when it covered the whole layer), else ``None``.
+        art_b: key j's final art, when the alignment read it.
     """
 
     similarity: Similarity
     warp: MFFDWarp | None
-    carried: CurveSampler | None = None
-    sampler_b: CurveSampler | None = None
+    carried: Curves | None = None
+    art_b: Curves | None = None
 
 def probe_subset(count: int) -> IntArray:
     """Indices of at most :data:`MAX_PROBE_CURVES` curves spread evenly over ``count``."""
@@ -138,13 +137,13 @@ def probe_subset(count: int) -> IntArray:
     return np.unique(np.linspace(0, count - 1, MAX_PROBE_CURVES).round().astype(np.intp))
 
 
-def _probe(art: Flat) -> tuple[Flat, bool]:
-    """The probed strokes of a layer's art (:func:`probe_subset`), flattened, and whether
-    they are all of them."""
-    flat, counts = art
+def _probe(art: Curves) -> tuple[tuple[FloatArray, npt.NDArray[np.int64]], bool]:
+    """The probed strokes of a layer's art (:func:`probe_subset`) as the compiled loops take
+    them (``Curves.flat``), and whether they are all of them."""
+    flat, counts = art.flat
     probe = probe_subset(counts.shape[0])
     if probe.shape[0] == counts.shape[0]:
-        return art, True
+        return art.flat, True
     ends = np.cumsum(3 * counts + 1)
     starts = ends - (3 * counts + 1)
     rows = np.concatenate([np.arange(starts[k], ends[k]) for k in probe])
@@ -157,11 +156,11 @@ def _warp(has_warp: bool, origin_x: float, origin_y: float, spacing: float,
         else None
 
 
-def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: Flat,
-               art_b: Flat, drawing_bounds: Box | None, floor: float) -> Alignment:
+def guide_warp(matching: GuideMatching, guides_a: Curves, guides_b: Curves, art_a: Curves,
+               art_b: Curves, drawing_bounds: Box | None, floor: float) -> Alignment:
     """M from the matched guidelines, then refined with the sure final-art pairs.
 
-    ``guides_a`` and ``art_a`` are key i's, flattened, after the parent's similarity. The
+    ``guides_a`` and ``art_a`` are key i's after the parent's similarity. The
     guideline pairs are sampled about one finest-lattice cell apart (section 4.2) and M
     fitted on them; each refinement round carries the probed art by M∘A, takes the sure
     pairs and fits M again on the guidelines plus those pairs' Eq. (1) samples, until the
@@ -169,7 +168,7 @@ def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: F
     j's drawing and key i's art after A.
     """
     similarity_a = matching.similarity
-    moved_art = similarity_a.apply(art_a[0]) if art_a[0].shape[0] else _NO_POINTS
+    moved_art = similarity_a.apply(art_a.points) if len(art_a) else _NO_POINTS
     art_box = (warp_kernels.point_bounds(moved_art) if moved_art.shape[0] else None)
     domain = union_bounds(drawing_bounds, art_box)
     assert domain is not None  # key j has guidelines: its drawing has a box
@@ -178,33 +177,33 @@ def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: F
     guide_flipped = np.asarray(matching.reversed, dtype=np.bool_)
     placement = (similarity_a.scale, similarity_a.angle, similarity_a.tx, similarity_a.ty)
     box = np.asarray(domain, dtype=np.float64)
-    if not art_a[1].shape[0] or not art_b[1].shape[0]:
-        fitted = warp_kernels.guide_fit(*guides_a, *guides_b, guide_rows, guide_columns,
+    if not len(art_a) or not len(art_b):
+        fitted = warp_kernels.guide_fit(*guides_a.flat, *guides_b.flat, guide_rows, guide_columns,
                                         guide_flipped, box, *placement, round_settings(0),
                                         _COUNT_STEP, MAX_MFFD_SAMPLES_PER_CURVE)
         return Alignment(similarity_a, _warp(*fitted[:7]))
     probed, whole = _probe(art_a)
     (has_warp, origin_x, origin_y, spacing, control, levels, residual, settled, carried,
      carried_counts) = warp_kernels.guide_rounds(
-        *guides_a, *guides_b, guide_rows, guide_columns, guide_flipped, *probed, *art_b,
+        *guides_a.flat, *guides_b.flat, guide_rows, guide_columns, guide_flipped, *probed,
+        *art_b.flat,
         whole, box, *placement, floor, round_settings(ART_REFINE_ROUNDS), _COUNT_STEP,
         MAX_MFFD_SAMPLES_PER_CURVE)
     return Alignment(similarity_a,
                      _warp(has_warp, origin_x, origin_y, spacing, control, levels, residual),
-                     CurveSampler.from_flat(carried, carried_counts) if settled and whole
-                     else None, CurveSampler.from_flat(*art_b))
+                     Curves.stacked(carried, carried_counts) if settled and whole else None,
+                     art_b)
 
 
-def art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray], flat_a: Flat,
-                  flat_b: Flat, bounds: Box | None, floor: float,
+def art_alignment(art_a: Curves, art_b: Curves, bounds: Box | None, floor: float,
                   timings: Timings | None = None, start: Similarity | None = None) -> Alignment:
     """A and M from the final art alone (no guidelines): alternate matching and fitting.
 
-    ``art_a`` (and ``flat_a``, the same flattened) is key i's art after the parent's
-    similarity, non-empty, as is key j's; returns A and M for it. The longest strokes give
-    the first A (the guideline search); then the sure pairs refit A, and once they stop
-    changing A and M, until they stop changing again or after :data:`ART_ITERATIONS` rounds
-    (the last two always fit M). On a big layer the probe stands for key i's strokes.
+    ``art_a`` is key i's art after the parent's similarity, non-empty, as is key j's;
+    returns A and M for it. The longest strokes give the first A (the guideline search);
+    then the sure pairs refit A, and once they stop changing A and M, until they stop
+    changing again or after :data:`ART_ITERATIONS` rounds (the last two always fit M). On a
+    big layer the probe stands for key i's strokes.
     ``start``, when given, is the first A instead of the guideline search's (a motion
     hypothesis of :mod:`.motion`).
     """
@@ -216,10 +215,10 @@ def art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray], flat
             first = match_guides(art_a, art_b, search_limit=MAX_SEARCH_CURVES,
                                  match_all=dense).similarity
     with timed(timings, STAGE_WARP):
-        probed, whole = _probe(flat_a)
+        probed, whole = _probe(art_a)
         (scale, angle, tx, ty, has_warp, origin_x, origin_y, spacing, control, levels,
          residual, settled, carried, carried_counts) = warp_kernels.art_rounds(
-            *probed, *flat_b, whole, bounds is not None,
+            *probed, *art_b.flat, whole, bounds is not None,
             np.asarray(bounds, dtype=np.float64) if bounds is not None else _NO_BOX,
             first.scale, first.angle, first.tx, first.ty, floor,
             round_settings(ART_ITERATIONS))
@@ -227,5 +226,4 @@ def art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray], flat
         return Alignment(
             first if fitted == first else fitted,
             _warp(has_warp, origin_x, origin_y, spacing, control, levels, residual),
-            CurveSampler.from_flat(carried, carried_counts) if settled and whole else None,
-            CurveSampler.from_flat(*flat_b))
+            Curves.stacked(carried, carried_counts) if settled and whole else None, art_b)

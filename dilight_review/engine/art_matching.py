@@ -26,7 +26,8 @@ import numpy.typing as npt
 from dilight_review.engine import motion
 from dilight_review.engine.alignment import carry
 from dilight_review.engine.confidence import match_confidences
-from dilight_review.engine.distance import CurveSampler, distance_matrix, pair_distances
+from dilight_review.engine.curves import Curves
+from dilight_review.engine.distance import distance_matrix, pair_distances
 from dilight_review.engine.kernels.compiled import curves as curve_kernels
 from dilight_review.engine.matching import Assignment, match_dense, match_sparse
 from dilight_review.engine.prepared import (
@@ -91,27 +92,27 @@ def mutual_nearest(rows: IntArray, columns: IntArray, distances: FloatArray,
     return curve_kernels.mutual_nearest(rows, columns, distances, shape[0],
                                          shape[1]).astype(np.intp)
 
-def knn_candidates(sampler_a: CurveSampler, sampler_b: CurveSampler, both_ways: bool = True,
+def knn_candidates(art_a: Curves, art_b: Curves, both_ways: bool = True,
                     ) -> tuple[IntArray, IntArray, FloatArray, BoolArray]:
     """Sparse edges: each curve's :data:`NEIGHBOURS` nearest by centroid (from ``a`` to
     ``b``, and from ``b`` to ``a`` too when ``both_ways``), with Eq. (1) for each."""
-    centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
-    count_a, count_b = len(sampler_a), len(sampler_b)
+    centroids_a, centroids_b = art_a.centroids(), art_b.centroids()
+    count_a, count_b = len(art_a), len(art_b)
     if count_a and count_b and count_a * count_b <= BRUTE_FORCE_PAIRS:
         rows, columns = curve_kernels.nearest_pairs(
             centroids_a, centroids_b, min(NEIGHBOURS, count_b),
             min(NEIGHBOURS, count_a) if both_ways else 0)
-        distances, flipped = pair_distances(sampler_a, sampler_b, rows, columns)
+        distances, flipped = pair_distances(art_a, art_b, rows, columns)
         return rows.astype(np.intp), columns.astype(np.intp), distances, flipped
     rows_list, columns_list = [], []
     if count_a and count_b:
         k = min(NEIGHBOURS, count_b)
-        _, near_b = sampler_b.tree().query(centroids_a, k=k)
+        _, near_b = art_b.tree().query(centroids_a, k=k)
         rows_list.append(np.repeat(np.arange(count_a), k))
         columns_list.append(np.asarray(near_b).reshape(-1))
         if both_ways:
             k = min(NEIGHBOURS, count_a)
-            _, near_a = sampler_a.tree().query(centroids_b, k=k)
+            _, near_a = art_a.tree().query(centroids_b, k=k)
             rows_list.append(np.asarray(near_a).reshape(-1))
             columns_list.append(np.repeat(np.arange(count_b), k))
     if not rows_list:
@@ -120,7 +121,7 @@ def knn_candidates(sampler_a: CurveSampler, sampler_b: CurveSampler, both_ways: 
     width = max(count_b, 1)
     codes = np.unique(np.concatenate(rows_list) * width + np.concatenate(columns_list))
     rows, columns = codes // width, codes % width
-    distances, flipped = pair_distances(sampler_a, sampler_b, rows, columns)
+    distances, flipped = pair_distances(art_a, art_b, rows, columns)
     return rows, columns, distances, flipped
 
 def _farthest_centroids(centroids_a: FloatArray, centroids_b: FloatArray) -> float:
@@ -137,21 +138,21 @@ def _farthest_centroids(centroids_a: FloatArray, centroids_b: FloatArray) -> flo
 def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: LayerKey,
                content_j: LayerKey, parent_similarity: Similarity, similarity: Similarity,
                warp: PointMap | None, guide_matches: tuple[Match, ...], from_art: bool,
-               floor: float, carried: CurveSampler | None = None,
-               sampler_b: CurveSampler | None = None) -> PreparedLayer:
+               floor: float, carried: Curves | None = None,
+               art_b: Curves | None = None) -> PreparedLayer:
     """Warp key i's art, compute distances (dense or sparse) and the automatic threshold.
 
     ``carried``, when given, already holds key i's art carried by ``warp ∘ similarity ∘
-    parent_similarity``; ``sampler_b``, when given, key j's art.
+    parent_similarity``; ``art_b``, when given, key j's art.
     """
     if carried is None:
         full = similarity.compose(parent_similarity)
         art = [curve.points for curve in content_i.curves]
-        carried = (CurveSampler(art).moved(full) if warp is None
-                   else CurveSampler(carry(art, full, warp)))
-    sampler_a = carried
-    if sampler_b is None:
-        sampler_b = CurveSampler([curve.points for curve in content_j.curves])
+        carried = (Curves(art).moved(full) if warp is None
+                   else Curves(carry(art, full, warp)))
+    art_a = carried
+    if art_b is None:
+        art_b = Curves([curve.points for curve in content_j.curves])
     prepared = PreparedLayer(
         layer=layer, key_i=key_i, key_j=key_j,
         frame_i=scene.keys[key_i].frame, frame_j=scene.keys[key_j].frame,
@@ -160,8 +161,8 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
         regions_a=content_i.regions, regions_b=content_j.regions,
         similarity=similarity, parent_similarity=parent_similarity, warp=warp,
         guides=guide_matches, guides_from_art=from_art,
-        sampler_a=sampler_a, sampler_b=sampler_b, floor=floor)
-    count_a, count_b = len(sampler_a), len(sampler_b)
+        art_a=art_a, art_b=art_b, floor=floor)
+    count_a, count_b = len(art_a), len(art_b)
     if count_a == 0 or count_b == 0:
         prepared.distance = np.zeros((count_a, count_b))
         prepared.reversed = np.zeros((count_a, count_b), dtype=bool)
@@ -173,21 +174,21 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
                    else _grouped(prepared, cut, mutual_rows, mutual_columns))
         if grouped is not None and cut is not None:
             # the groups stand when they leave more strokes paired under the automatic cut
-            ungrouped = (sampler_a, prepared.distance, prepared.reversed,
+            ungrouped = (art_a, prepared.distance, prepared.reversed,
                          prepared.max_distance, best)
-            prepared.sampler_a = grouped
+            prepared.art_a = grouped
             regrouped = _dense_distances(prepared)[0]
             new_cut = automatic_threshold(regrouped, floor)
             if new_cut is not None and (regrouped <= new_cut).sum() > (best <= cut).sum():
                 best = regrouped
             else:
-                (prepared.sampler_a, prepared.distance, prepared.reversed,
+                (prepared.art_a, prepared.distance, prepared.reversed,
                  prepared.max_distance, best) = ungrouped
     else:
-        rows, columns, distances, back = knn_candidates(sampler_a, sampler_b)
-        centroids_a, centroids_b = sampler_a.centroids(), sampler_b.centroids()
+        rows, columns, distances, back = knn_candidates(art_a, art_b)
+        centroids_a, centroids_b = art_a.centroids(), art_b.centroids()
         prepared.candidates = CandidateEdges(rows, columns, distances, back, 0.0,
-                                          sampler_b.tree(), centroids_a)
+                                          art_b.tree(), centroids_a)
         prepared.max_distance = _farthest_centroids(centroids_a, centroids_b)
         best = distances[mutual_nearest(rows, columns, distances, (count_a, count_b))]
     cut = automatic_threshold(best, floor)
@@ -283,7 +284,7 @@ def _dense_distances(prepared: PreparedLayer) -> tuple[FloatArray, IntArray, Int
     """Dense path: set the prepared layer's Eq. (1) matrix, orientations and largest
     distance from its samplers; returns the distances ``(P,)`` of the mutual nearest pairs
     and their rows and columns ``(P,)`` each."""
-    distance, flipped = distance_matrix(prepared.sampler_a, prepared.sampler_b)
+    distance, flipped = distance_matrix(prepared.art_a, prepared.art_b)
     prepared.distance, prepared.reversed = distance, flipped
     prepared.max_distance = float(distance.max())
     nearest_b = np.argmin(distance, axis=1)
@@ -293,7 +294,7 @@ def _dense_distances(prepared: PreparedLayer) -> tuple[FloatArray, IntArray, Int
 
 
 def _grouped(prepared: PreparedLayer, cut: float, mutual_rows: IntArray,
-             mutual_columns: IntArray) -> CurveSampler | None:
+             mutual_columns: IntArray) -> Curves | None:
     """Key i's carried art with each group of strokes that moves as a whole on its own
     (``motion.group_motions``) carried on by the group's own map, so that a shape that
     grows, shrinks or turns inside a layer is measured after its own motion; ``None`` when
@@ -311,7 +312,7 @@ def _grouped(prepared: PreparedLayer, cut: float, mutual_rows: IntArray,
     tight = mutual <= LOOSE_SHARE * cut
     loose_a = np.setdiff1d(np.arange(count_a), mutual_rows[tight])
     loose_b = np.setdiff1d(np.arange(count_b), mutual_columns[tight])
-    curves_a, curves_b = prepared.sampler_a.curves, prepared.sampler_b.curves
+    curves_a, curves_b = prepared.art_a.curves, prepared.art_b.curves
     groups = motion.group_motions(curves_a, curves_b, cut, loose_a, loose_b,
                                   prepared.distance.min(axis=1))
     if not groups:
@@ -320,7 +321,7 @@ def _grouped(prepared: PreparedLayer, cut: float, mutual_rows: IntArray,
     for group in groups:
         for member in group.members:
             moved[member] = group.apply(curves_a[member])
-    return CurveSampler(moved)
+    return Curves(moved)
 
 
 def _fix_pairs(prepared: PreparedLayer, fixes: Iterable[Fix],

@@ -77,8 +77,8 @@ def match_evidence(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
     known = np.where(finite, rival, 0.0)
     evidence[:, 0] = np.where(finite, (known - distance) / (np.maximum(known, distance) + floor),
                               1.0)
-    length_a = prepared.sampler_a.lengths()[rows]
-    length_b = prepared.sampler_b.lengths()[columns]
+    length_a = prepared.art_a.lengths()[rows]
+    length_b = prepared.art_b.lengths()[columns]
     evidence[:, 1] = np.abs(np.log((length_b + floor) / (length_a + floor)))
     evidence[:, 2] = np.log((distance + floor) / (0.5 * (length_a + length_b) + floor))
     return evidence

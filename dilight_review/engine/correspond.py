@@ -37,18 +37,16 @@ from dilight_review.engine.alignment import (
     Alignment,
     art_alignment,
     guide_warp,
-    move_curves,
 )
 from dilight_review.engine.art_matching import art_stage, ids_trusted, solve_layer
+from dilight_review.engine.curves import Curves
 from dilight_review.engine.prepared import (
     Box,
-    Flat,
     PreparedKey,
     PreparedLayer,
     PreparedLayers,
     Side,
     key_curves,
-    moved_flat,
     union_bounds,
 )
 from dilight_review.engine.refit import transform_curves
@@ -124,49 +122,41 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     parent_similarity = parent.full_similarity if parent is not None else IDENTITY
     drawing_bounds = union_bounds(curves_j.art_box, curves_j.guides_box)
     floor = distance_floor(curves_i, curves_j)
-    art_a = moved_flat(curves_i.art_flat, parent_similarity)
+    art_a = curves_i.art.moved(parent_similarity)
     alignment = Alignment(IDENTITY, None)
     guide_matches: tuple[Match, ...] = ()
     from_art = False
     if len(content_i.guides) >= MIN_GUIDES and len(content_j.guides) >= MIN_GUIDES:
-        guides_a = moved_flat(curves_i.guides_flat, parent_similarity)
+        guides_a = curves_i.guides.moved(parent_similarity)
         with timed(timings, STAGE_GUIDES):
-            matching = match_guides(
-                move_curves([guide.points for guide in content_i.guides], parent_similarity),
-                [guide.points for guide in content_j.guides],
-                flattened=(guides_a, curves_j.guides_flat))
+            matching = match_guides(guides_a, curves_j.guides)
             guide_matches = _guide_matches(content_i, content_j, matching, floor)
         with timed(timings, STAGE_WARP):
-            alignment = guide_warp(matching, guides_a, curves_j.guides_flat, art_a,
-                                   curves_j.art_flat, drawing_bounds, floor)
+            alignment = guide_warp(matching, guides_a, curves_j.guides, art_a, curves_j.art,
+                                   drawing_bounds, floor)
     elif content_i.curves and content_j.curves:
         from_art = True
-        moved_a = move_curves([curve.points for curve in content_i.curves], parent_similarity)
-        points_b = [curve.points for curve in content_j.curves]
-        alignment = art_alignment(moved_a, points_b, art_a, curves_j.art_flat,
-                                  drawing_bounds, floor, timings)
+        alignment = art_alignment(art_a, curves_j.art, drawing_bounds, floor, timings)
         with timed(timings, STAGE_WARP):
-            alignment = _judged_motion(alignment, moved_a, points_b, art_a, curves_j.art_flat,
-                                       drawing_bounds, floor)
+            alignment = _judged_motion(alignment, art_a, curves_j.art, drawing_bounds, floor)
     with timed(timings, STAGE_ART):
         return art_stage(scene, layer, key_i, key_j, content_i, content_j,
                          parent_similarity, alignment.similarity, alignment.warp,
                          guide_matches, from_art, floor, alignment.carried,
-                         alignment.sampler_b)
+                         alignment.art_b)
 
 
-def _judged_motion(searched: Alignment, art_a: list[FloatArray], art_b: list[FloatArray],
-                   flat_a: Flat, flat_b: Flat, bounds: Box | None,
+def _judged_motion(searched: Alignment, art_a: Curves, art_b: Curves, bounds: Box | None,
                    floor: float) -> Alignment:
     """The alignment of a layer without guidelines that explains the whole final art best:
     the searched one, or no motion or a translation (:mod:`.motion`), each as it is and as
     the start of the fitting rounds; the searched one stands when it is decisive."""
-    judge = motion.MotionJudge(art_a, art_b)
+    judge = motion.MotionJudge(art_a.curves, art_b.curves)
     if judge.decisive(searched.similarity):
         return searched
     starts = judge.hypotheses()
     competing = [searched, *(Alignment(start, None) for start in starts),
-                 *(art_alignment(art_a, art_b, flat_a, flat_b, bounds, floor, start=start)
+                 *(art_alignment(art_a, art_b, bounds, floor, start=start)
                    for start in starts)]
     return competing[judge.choose([option.similarity for option in competing])]
 

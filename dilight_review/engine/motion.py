@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine.bezier import CurveBatch
+from dilight_review.engine.curves import Curves
 from dilight_review.engine.types import IDENTITY, Similarity
 
 if TYPE_CHECKING:  # scipy loads only when a layer without guidelines is corresponded
@@ -106,13 +106,13 @@ def art_samples(curves: Sequence[FloatArray]) -> ArtSamples:
         chosen = [chosen[int(k)] for k in keep]
     if not chosen:
         return ArtSamples(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
-    batch = CurveBatch(chosen)
-    samples = batch.sample(SAMPLES_PER_CURVE)  # (N, n, 2)
+    stacked = Curves(chosen)
+    samples = stacked.samples(SAMPLES_PER_CURVE)  # (N, n, 2)
     tangents = np.gradient(samples, axis=1)
     lengths = np.hypot(tangents[..., 0], tangents[..., 1])[..., None]
     unit = np.divide(tangents, lengths, out=np.zeros_like(tangents), where=lengths > 0.0)
     normals = np.stack((-unit[..., 1], unit[..., 0]), axis=-1)
-    weights = np.repeat(batch.lengths / SAMPLES_PER_CURVE, SAMPLES_PER_CURVE)
+    weights = np.repeat(stacked.lengths() / SAMPLES_PER_CURVE, SAMPLES_PER_CURVE)
     if not weights.sum() > 0.0:
         weights = np.ones_like(weights)
     return ArtSamples(samples.reshape(-1, 2), weights, normals.reshape(-1, 2))
@@ -437,17 +437,17 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     if (lone_rows.shape[0] < MIN_GROUP_STROKES or lone_columns.shape[0] < MIN_GROUP_STROKES
             or not cut > 0.0):
         return []
-    batch_a, batch_b = CurveBatch(list(curves_a)), CurveBatch(list(curves_b))
+    stacked_a, stacked_b = Curves(curves_a), Curves(curves_b)
     remaining = np.asarray(current, dtype=np.float64).copy()
     scored = np.sort(np.argsort(-remaining, kind="stable")[:MAX_SCORED_STROKES])
-    samples = batch_a.sample_complex(GROUP_SAMPLES)
-    forward = batch_b.sample_complex(GROUP_SAMPLES)
+    samples = stacked_a.complex_samples(GROUP_SAMPLES)
+    forward = stacked_b.complex_samples(GROUP_SAMPLES)
     columns_scored = np.sort(np.union1d(
         lone_columns, np.arange(forward.shape[0])[:MAX_SCORED_STROKES]))
     ways = np.concatenate((forward[columns_scored], forward[columns_scored][:, ::-1]))
-    live_a = lone_rows[np.argsort(-batch_a.lengths[lone_rows],
+    live_a = lone_rows[np.argsort(-stacked_a.lengths()[lone_rows],
                                   kind="stable")[:MAX_GROUP_STROKES]]
-    live_b = lone_columns[np.argsort(-batch_b.lengths[lone_columns],
+    live_b = lone_columns[np.argsort(-stacked_b.lengths()[lone_columns],
                                      kind="stable")[:MAX_GROUP_STROKES]]
     groups: list[GroupMotion] = []
     while (len(groups) < MAX_GROUPS and live_a.shape[0] >= MIN_GROUP_STROKES

@@ -19,10 +19,9 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine.distance import CurveSampler, pair_distances
-from dilight_review.engine.kernels.compiled import mffd as mffd_kernels
-from dilight_review.engine.kernels.interface import flatten
-from dilight_review.engine.types import IDENTITY, Match, PointMap, Similarity
+from dilight_review.engine.curves import Box, Curves
+from dilight_review.engine.distance import pair_distances
+from dilight_review.engine.types import Match, PointMap, Similarity
 from dilight_review.scene.model import LayerKey, Region, Scene
 
 if TYPE_CHECKING:  # scipy loads only for layers that need a k-d tree
@@ -89,9 +88,9 @@ class PreparedLayer:
         guides: the guideline matches (distances after A).
         guides_from_art: whether the final art stood in for guidelines.
         warped_a: key i's final art carried by M∘A∘A_p, control points ``(3m+1, 2)``
-            (read from ``sampler_a``).
-        sampler_a: samples of ``warped_a``.
-        sampler_b: samples of key j's final art.
+            (read from ``art_a``).
+        art_a: key i's final art carried by M∘A∘A_p.
+        art_b: key j's final art.
         floor: the distance floor ``f``, canvas units.
         max_distance: the 100 % mark of the threshold, canvas units.
         auto_threshold: the automatic threshold, percent of ``max_distance``.
@@ -116,8 +115,8 @@ class PreparedLayer:
     warp: PointMap | None
     guides: tuple[Match, ...]
     guides_from_art: bool
-    sampler_a: CurveSampler
-    sampler_b: CurveSampler
+    art_a: Curves
+    art_b: Curves
     floor: float
     max_distance: float = 0.0
     auto_threshold: float = 100.0
@@ -136,7 +135,7 @@ class PreparedLayer:
     @property
     def warped_a(self) -> list[FloatArray]:
         """Key i's final art carried by M∘A∘A_p, control points ``(3m+1, 2)`` per curve."""
-        return self.sampler_a.curves
+        return self.art_a.curves
 
     @property
     def sparse(self) -> bool:
@@ -171,7 +170,7 @@ class PreparedLayer:
             flipped[found] = candidates.reversed[edges]
         if (~found).any():  # forced pairs that are not candidates
             distances[~found], flipped[~found] = pair_distances(
-                self.sampler_a, self.sampler_b, rows[~found], columns[~found])
+                self.art_a, self.art_b, rows[~found], columns[~found])
         return distances, flipped
 
     def row(self, side: Side, index: int) -> tuple[FloatArray, BoolArray]:
@@ -182,10 +181,10 @@ class PreparedLayer:
             return self.distance[:, index], self.reversed[:, index]
         if side == "a":
             others = np.arange(len(self.ids_b))
-            return pair_distances(self.sampler_a, self.sampler_b,
+            return pair_distances(self.art_a, self.art_b,
                                   np.full(others.shape, index), others)
         others = np.arange(len(self.ids_a))
-        return pair_distances(self.sampler_a, self.sampler_b, others,
+        return pair_distances(self.art_a, self.art_b, others,
                               np.full(others.shape, index))
 
     def ensure_radius(self, radius: float) -> None:
@@ -226,7 +225,7 @@ def _with_edges(prepared: PreparedLayer, candidates: CandidateEdges, rows: IntAr
     if codes.shape[0] == 0:
         return candidates
     new_rows, new_columns = codes // width, codes % width
-    distances, flipped = pair_distances(prepared.sampler_a, prepared.sampler_b,
+    distances, flipped = pair_distances(prepared.art_a, prepared.art_b,
                                         new_rows, new_columns)
     return replace(candidates,
                    rows=np.concatenate((candidates.rows, new_rows)),
@@ -234,10 +233,6 @@ def _with_edges(prepared: PreparedLayer, candidates: CandidateEdges, rows: IntAr
                    distances=np.concatenate((candidates.distances, distances)),
                    reversed=np.concatenate((candidates.reversed, flipped)))
 
-
-Box = tuple[float, float, float, float]
-
-Flat = tuple[FloatArray, IntArray]
 
 
 def curve_bounds(curves: Sequence[FloatArray]) -> Box | None:
@@ -265,42 +260,21 @@ class KeyCurves:
     content (each key is the second of one pair and the first of the next).
 
     Attributes:
-        art_box, guides_box: the control points' bounding boxes of the final art and of the
-            guidelines (``None`` for no curve).
-        art_flat, guides_flat: the curves stacked as the compiled passes take them
-            (``kernels.warp.flatten``).
+        art, guides: the final art and the guidelines.
+        art_box, guides_box: their control points' bounding boxes (``None`` for no curve).
     """
 
+    art: Curves
+    guides: Curves
     art_box: Box | None
     guides_box: Box | None
-    art_flat: Flat
-    guides_flat: Flat
-
-
-_NO_POINTS = np.zeros((0, 2))
 
 
 def key_curves(content: LayerKey) -> KeyCurves:
     """:class:`KeyCurves` of a layer's content in one key."""
-    art = [curve.points for curve in content.curves]
-    guides = [guide.points for guide in content.guides]
-    art_flat, guides_flat = flatten(art), flatten(guides)
-    return KeyCurves(_flat_bounds(art, art_flat), _flat_bounds(guides, guides_flat), art_flat,
-                     guides_flat)
-
-
-def _flat_bounds(curves: Sequence[FloatArray], flat: Flat) -> Box | None:
-    """:func:`curve_bounds` of curves, read from their stacked points."""
-    if not curves:
-        return None
-    return mffd_kernels.bounding_box(flat[0], _NO_POINTS, _NO_POINTS)
-
-
-def moved_flat(flat: Flat, similarity: Similarity) -> Flat:
-    """Stacked curves moved by a similarity (the same values as stacking the moved curves)."""
-    if similarity == IDENTITY:
-        return flat
-    return similarity.apply(flat[0]), flat[1]
+    art = Curves([curve.points for curve in content.curves])
+    guides = Curves([guide.points for guide in content.guides])
+    return KeyCurves(art, guides, art.bounds(), guides.bounds())
 
 
 #: Budget of the prepared-layer cache, bytes (distance matrices, candidates and samples).
@@ -318,9 +292,9 @@ def _prepared_size(prepared: PreparedLayer) -> int:
         total += sum(a.nbytes for a in (candidates.rows, candidates.columns,
                                         candidates.distances, candidates.reversed,
                                         candidates.centroids_a))
-    for sampler in (prepared.sampler_a, prepared.sampler_b):
-        total += sampler.nbytes()
-    total += prepared.sampler_a.points_nbytes()
+    for curves in (prepared.art_a, prepared.art_b):
+        total += curves.nbytes()
+    total += prepared.art_a.points_nbytes()
     return total
 
 

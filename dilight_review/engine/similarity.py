@@ -42,16 +42,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine.distance import (
-    MIXED_TABLE_ELEMENTS,
-    SAMPLES_PER_SEGMENT,
-)
+from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves
+from dilight_review.engine.distance import MIXED_TABLE_ELEMENTS
 from dilight_review.engine.kernels.compiled import guides as guide_kernels
+from dilight_review.engine.kernels.compiled import matching as match_kernels
 from dilight_review.engine.kernels.interface import (
     DEGENERATE_SPREAD,
     MIN_SCALE,
     SEARCHED,
-    flatten,
 )
 from dilight_review.engine.types import IDENTITY, Similarity
 
@@ -88,18 +86,17 @@ MAX_SEARCH_CURVES = 48
 
 
 
-def fit_similarity(source: npt.ArrayLike, target: npt.ArrayLike,
-                   weights: npt.ArrayLike | None = None) -> Similarity:
-    """The similarity ``A`` minimising ``Σ w_k |A(source_k) − target_k|²``.
+def fit_similarity(source: npt.ArrayLike, target: npt.ArrayLike) -> Similarity:
+    """The similarity ``A`` minimising ``Σ |A(source_k) − target_k|²`` (Eq. 2), computed by
+    the compiled loop every fit of A goes through (``matching.similarity_of_samples``).
 
     Args:
         source: points ``(N, 2)``.
         target: points ``(N, 2)``, paired with ``source`` row by row.
-        weights: non-negative weights ``(N,)``; all ones when ``None``.
 
     Returns:
         ``A``. With no points, the identity; with all source points at one place, the
-        translation between the (weighted) means.
+        translation between the means.
     """
     x = np.asarray(source, dtype=np.float64).reshape(-1, 2)
     y = np.asarray(target, dtype=np.float64).reshape(-1, 2)
@@ -107,24 +104,10 @@ def fit_similarity(source: npt.ArrayLike, target: npt.ArrayLike,
         raise ValueError(f"source and target differ in shape: {x.shape} vs {y.shape}")
     if x.shape[0] == 0:
         return IDENTITY
-    w = np.ones(x.shape[0]) if weights is None else np.asarray(weights, dtype=np.float64)
-    total = float(w.sum())
-    if total <= 0.0:
-        return IDENTITY
-    zx = x[:, 0] + 1j * x[:, 1]
-    zy = y[:, 0] + 1j * y[:, 1]
-    mean_x = complex((w * zx).sum() / total)
-    mean_y = complex((w * zy).sum() / total)
-    cx, cy = zx - mean_x, zy - mean_y
-    spread = float((w * (cx.real**2 + cx.imag**2)).sum())
-    if spread <= DEGENERATE_SPREAD * max(1.0, abs(mean_x) ** 2) * total:
-        a = 1.0 + 0.0j
-    else:
-        a = complex((w * np.conj(cx) * cy).sum() / spread)
-        if abs(a) < MIN_SCALE:
-            a = MIN_SCALE + 0.0j
-    shift = mean_y - a * mean_x
-    return Similarity(abs(a), math.atan2(a.imag, a.real), shift.real, shift.imag)
+    scale, angle, tx, ty = match_kernels.similarity_of_samples(
+        np.ascontiguousarray(x[:, 0] + 1j * x[:, 1]), np.ascontiguousarray(y[:, 0] + 1j * y[:, 1]),
+        DEGENERATE_SPREAD, MIN_SCALE).tolist()
+    return Similarity(scale, angle, tx, ty)
 
 
 @dataclass(frozen=True)
@@ -161,26 +144,22 @@ def _trial_count(step_deg: float) -> int:
     return max(1, math.ceil(360.0 / step_deg - 1e-9))
 
 
-def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray], *,
+def match_guides(guides_a: Sequence[FloatArray] | Curves,
+                 guides_b: Sequence[FloatArray] | Curves, *,
                  rotation_step_deg: float = DEFAULT_ROTATION_STEP_DEG,
                  search_limit: int = MAX_SEARCH_CURVES,
-                 match_all: bool = True,
-                 flattened: tuple[tuple[FloatArray, npt.NDArray[np.int64]],
-                                  tuple[FloatArray, npt.NDArray[np.int64]]]
-                 | None = None) -> GuideMatching:
+                 match_all: bool = True) -> GuideMatching:
     """Match key i's guidelines to key j's and fit the similarity A between them, in one
     compiled call (:func:`guide_kernels.search_guides`).
 
     Args:
-        guides_a: key i's guidelines (control points ``(3n+1, 2)``), already carried by the
-            parent's similarity for a sub-layer (Eq. 4).
+        guides_a: key i's guidelines (or control points ``(3n+1, 2)`` of each), already
+            carried by the parent's similarity for a sub-layer (Eq. 4).
         guides_b: key j's guidelines.
         rotation_step_deg: the trial rotation step; ``360/step`` trials (rounded up).
         search_limit: at most this many longest curves per side score the trials.
         match_all: whether the final matching and fit use every curve (dense ``Na × Nb``);
             when false they use the searched curves only (for thousands of curves).
-        flattened: both sides already stacked as ``interface.flatten`` stacks them,
-            when the caller has them.
 
     Returns:
         the matching and ``A``; pair indices are into ``guides_a`` and ``guides_b``. With no
@@ -189,15 +168,15 @@ def match_guides(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
     Raises:
         ValueError: a control point is not finite.
     """
-    if not guides_a or not guides_b:
+    curves_a = guides_a if isinstance(guides_a, Curves) else Curves(guides_a)
+    curves_b = guides_b if isinstance(guides_b, Curves) else Curves(guides_b)
+    if not len(curves_a) or not len(curves_b):
         return GuideMatching((), np.zeros(0), np.zeros(0, dtype=bool), IDENTITY, 0.0)
-    flat_a, flat_b = flattened if flattened is not None else (
-        flatten([np.asarray(c, dtype=np.float64) for c in guides_a]),
-        flatten([np.asarray(c, dtype=np.float64) for c in guides_b]))
     (status, fitted, angle, chosen_a, chosen_b, rows, columns, distance,
      flipped) = guide_kernels.search_guides(
-        *flat_a, *flat_b, int(search_limit), bool(match_all), _trial_count(rotation_step_deg),
-        float(rotation_step_deg), HYPOTHESIS_CURVES, HYPOTHESIS_SAMPLES, SCORING_CURVES,
+        *curves_a.flat, *curves_b.flat, int(search_limit), bool(match_all),
+        _trial_count(rotation_step_deg), float(rotation_step_deg), HYPOTHESIS_CURVES,
+        HYPOTHESIS_SAMPLES, SCORING_CURVES,
         REFINED_TRIALS, REFINE_ROUNDS, SAMPLES_PER_SEGMENT, MIXED_TABLE_ELEMENTS,
         DEGENERATE_SPREAD, MIN_SCALE)
     if status != SEARCHED:

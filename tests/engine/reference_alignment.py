@@ -28,8 +28,7 @@ from dilight_review.engine.alignment import (
     probe_subset,
 )
 from dilight_review.engine.art_matching import knn_candidates, mutual_nearest
-from dilight_review.engine.bezier import CurveBatch
-from dilight_review.engine.distance import SAMPLES_PER_SEGMENT, CurveSampler
+from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves
 from dilight_review.engine.kernels import curves as curve_kernels
 from dilight_review.engine.mffd import MFFDWarp, fit_mffd
 from dilight_review.engine.prepared import Box, curve_bounds, union_bounds
@@ -56,18 +55,18 @@ def _dense_pair_samples(curves_a: Sequence[FloatArray], curves_b: Sequence[Float
     rows = np.array([r for r, _ in pairs], dtype=np.intp)
     columns = np.array([c for _, c in pairs], dtype=np.intp)
     back = np.asarray(flipped, dtype=bool)
-    batch_a, batch_b = CurveBatch(list(curves_a)), CurveBatch(list(curves_b))
+    batch_a, batch_b = Curves(curves_a), Curves(curves_b)
     counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(batch_a.segment_counts[rows],
                                                          batch_b.segment_counts[columns]), 1)
     if spacing > 0.0:
-        lengths = np.maximum(batch_a.lengths[rows], batch_b.lengths[columns])
+        lengths = np.maximum(batch_a.lengths()[rows], batch_b.lengths()[columns])
         wanted = np.ceil(lengths / spacing).astype(np.intp) + 1
         wanted = _COUNT_STEP * np.ceil(wanted / _COUNT_STEP).astype(np.intp)
         counts = np.clip(np.maximum(counts, wanted), 1, MAX_MFFD_SAMPLES_PER_CURVE)
     # grouped by count, pairs in order within a group
     order = np.argsort(counts, kind="stable")
-    return curve_kernels.paired_samples(*batch_a.flattened(), 1.0 + 0.0j, 0.0j,
-                                         *batch_b.flattened(), 1.0 + 0.0j, 0.0j, rows[order],
+    return curve_kernels.paired_samples(*batch_a.batch(), 1.0 + 0.0j, 0.0j,
+                                         *batch_b.batch(), 1.0 + 0.0j, 0.0j, rows[order],
                                          columns[order], counts[order].astype(np.intp),
                                          back[order])
 
@@ -98,7 +97,7 @@ def _mffd_spacing(domain: Box | None) -> float:
     side = max(domain[2] - domain[0], domain[3] - domain[1])
     return side / 2 ** (MFFD_LEVELS - 1) if side > 0.0 else 0.0
 
-def _inlier_pairs(sampler_a: CurveSampler, sampler_b: CurveSampler, floor: float,
+def _inlier_pairs(sampler_a: Curves, sampler_b: Curves, floor: float,
                   both_ways: bool = True) -> tuple[list[tuple[int, int]], list[bool]]:
     """Pairs a transform can be fitted on: mutual nearest neighbours under the automatic cut.
 
@@ -142,11 +141,11 @@ def guide_warp(guides_a: Sequence[FloatArray], guides_b: Sequence[FloatArray],
     probe = probe_subset(len(art_a))
     whole = len(probe) == len(art_a)
     probe_a = [art_a[k] for k in probe]
-    moved_sampler = CurveSampler(probe_a).moved(similarity)
-    sampler_b = CurveSampler(art_b)
+    moved_sampler = Curves(probe_a).moved(similarity)
+    sampler_b = Curves(art_b)
     previous: list[tuple[int, int]] | None = None
     for _ in range(ART_REFINE_ROUNDS):
-        carried = CurveSampler(carry(probe_a, similarity, warp))
+        carried = Curves(carry(probe_a, similarity, warp))
         pairs, flips = _inlier_pairs(carried, sampler_b, floor, both_ways=whole)
         if len(pairs) < MIN_GUIDES or pairs == previous:
             # settled (or nothing to fit): the last probe was under the final M
@@ -166,13 +165,13 @@ def art_iterations(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray],
     probe = probe_subset(len(art_a))
     whole = len(probe) == len(art_a)
     probe_a = [art_a[k] for k in probe]
-    sampler_a, sampler_b = CurveSampler(probe_a), CurveSampler(art_b)
+    sampler_a, sampler_b = Curves(probe_a), Curves(art_b)
     previous: list[tuple[int, int]] | None = None
     with_warp = False
     for iteration in range(ART_ITERATIONS):
         # under A alone the samples are key i's, moved (sampling commutes with similarities)
         carried = (sampler_a.moved(similarity) if warp is None
-                   else CurveSampler(carry(probe_a, similarity, warp)))
+                   else Curves(carry(probe_a, similarity, warp)))
         pairs, flipped = _inlier_pairs(carried, sampler_b, floor, both_ways=whole)
         if not pairs:
             break

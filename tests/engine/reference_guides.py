@@ -18,11 +18,8 @@ import numpy as np
 import numpy.typing as npt
 
 from dilight_review.engine.bezier import segment_lengths
-from dilight_review.engine.distance import (
-    SAMPLES_PER_SEGMENT,
-    CurveSampler,
-    moved_distance_matrices,
-)
+from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves
+from dilight_review.engine.distance import moved_distance_matrices
 from dilight_review.engine.kernels.compiled import curves as curve_kernels
 from dilight_review.engine.kernels.compiled import matching as match_kernels
 from dilight_review.engine.kernels.interface import DEGENERATE_SPREAD, MIN_SCALE
@@ -51,8 +48,8 @@ def _points_bounds(curves: Sequence[FloatArray]) -> tuple[FloatArray, float]:
     return points.mean(axis=0), size
 
 
-def paired_samples(curves_a: Sequence[FloatArray] | CurveSampler,
-                   curves_b: Sequence[FloatArray] | CurveSampler,
+def paired_samples(curves_a: Sequence[FloatArray] | Curves,
+                   curves_b: Sequence[FloatArray] | Curves,
                    pairs: Sequence[tuple[int, int]], flipped: Sequence[bool],
                    ) -> tuple[FloatArray, FloatArray]:
     """The Eq. (1) samples of matched pairs, stacked: ``(P, 2)`` from ``a``, ``(P, 2)`` from ``b``.
@@ -60,8 +57,8 @@ def paired_samples(curves_a: Sequence[FloatArray] | CurveSampler,
     Each pair contributes ``n = 5·max(n_a, n_b)`` samples per side, ``b``'s in reverse where
     ``flipped`` says the pair runs the other way.
     """
-    sampler_a = curves_a if isinstance(curves_a, CurveSampler) else CurveSampler(curves_a)
-    sampler_b = curves_b if isinstance(curves_b, CurveSampler) else CurveSampler(curves_b)
+    sampler_a = curves_a if isinstance(curves_a, Curves) else Curves(curves_a)
+    sampler_b = curves_b if isinstance(curves_b, Curves) else Curves(curves_b)
     if not pairs:
         return np.zeros((0, 2)), np.zeros((0, 2))
     rows = np.array([r for r, _ in pairs], dtype=np.intp)
@@ -73,8 +70,8 @@ def paired_samples(curves_a: Sequence[FloatArray] | CurveSampler,
     order = np.argsort(counts, kind="stable")
     batch_a, factor_a, shift_a = sampler_a.placed_batch()
     batch_b, factor_b, shift_b = sampler_b.placed_batch()
-    return curve_kernels.paired_samples(*batch_a.flattened(), factor_a, shift_a,
-                                         *batch_b.flattened(), factor_b, shift_b, rows[order],
+    return curve_kernels.paired_samples(*batch_a, factor_a, shift_a,
+                                         *batch_b, factor_b, shift_b, rows[order],
                                          columns[order], counts[order], back[order])
 
 
@@ -97,7 +94,7 @@ class _Solver:
     computed with one batched distance computation.
     """
 
-    def __init__(self, base_a: CurveSampler, sampler_b: CurveSampler) -> None:
+    def __init__(self, base_a: Curves, sampler_b: Curves) -> None:
         self.base_a, self.sampler_b = base_a, sampler_b
         self._solutions: dict[Similarity, _Solution] = {}
         self._fits: dict[tuple[tuple[tuple[int, int], ...], bytes], Similarity] = {}
@@ -152,7 +149,7 @@ def _fit_and_solve(solver: _Solver, transform: Similarity, rounds: int,
     return transform, pairs, flipped, total
 
 
-def longest_first(sampler: CurveSampler, limit: int) -> IntArray:
+def longest_first(sampler: Curves, limit: int) -> IntArray:
     """Indices of at most ``limit`` longest curves of a sampler, longest first."""
     return np.argsort(-sampler.lengths(), kind="stable")[:limit].astype(np.intp)
 
@@ -171,7 +168,7 @@ def best_placements(za: npt.NDArray[np.complex128], zb: npt.NDArray[np.complex12
         np.ascontiguousarray(shifts, dtype=np.complex128), keep).astype(np.intp)
 
 
-def _rotation_starts(sampler_a: CurveSampler, sampler_b: CurveSampler,
+def _rotation_starts(sampler_a: Curves, sampler_b: Curves,
                      normalise_a: Similarity, normalise_b: Similarity,
                      step_deg: float) -> list[tuple[Similarity, float]]:
     """The paper's search: the :data:`REFINED_TRIALS` best trial rotations ``k·step`` of the
@@ -189,7 +186,7 @@ def _rotation_starts(sampler_a: CurveSampler, sampler_b: CurveSampler,
     return [(starts[k], float(step_deg * k)) for k in best]
 
 
-def pair_hypotheses(sampler_a: CurveSampler, sampler_b: CurveSampler) -> list[Similarity]:
+def pair_hypotheses(sampler_a: Curves, sampler_b: Curves) -> list[Similarity]:
     """Similarities that carry one curve of ``a`` exactly onto one of ``b``, best first.
 
     For the :data:`HYPOTHESIS_CURVES` longest curves of each side, every pair and both
@@ -234,8 +231,8 @@ def search_in_python(guides_a: list[FloatArray], guides_b: list[FloatArray],
     normalise_b = Similarity(1.0, 0.0, -centre_b[0], -centre_b[1])
     chosen_a = _longest(guides_a, search_limit)
     chosen_b = _longest(guides_b, search_limit)
-    search_a = CurveSampler([guides_a[k] for k in chosen_a])
-    search_b = CurveSampler([guides_b[k] for k in chosen_b])
+    search_a = Curves([guides_a[k] for k in chosen_a])
+    search_b = Curves([guides_b[k] for k in chosen_b])
     # the paper's rotation trials and the single-pair hypotheses: the best few of each are
     # refitted once and compared on the exact Eq. (1) total
     candidates = _rotation_starts(search_a, search_b, normalise_a, normalise_b,
@@ -258,7 +255,7 @@ def search_in_python(guides_a: list[FloatArray], guides_b: list[FloatArray],
     if match_all and (len(chosen_a) < len(guides_a) or len(chosen_b) < len(guides_b)):
         chosen_a = np.arange(len(guides_a), dtype=np.intp)
         chosen_b = np.arange(len(guides_b), dtype=np.intp)
-        solver = _Solver(CurveSampler(guides_a), CurveSampler(guides_b))
+        solver = _Solver(Curves(guides_a), Curves(guides_b))
     # (otherwise the searched curves are all the curves, in order: the search's matchings
     # are the final ones)
     similarity, pairs, _, _ = _fit_and_solve(solver, best_transform, REFINE_ROUNDS)

@@ -20,8 +20,7 @@ from random_strokes import random_curve
 
 from dilight_review.engine import alignment, thresholds
 from dilight_review.engine.alignment import Alignment
-from dilight_review.engine.bezier import CurveBatch
-from dilight_review.engine.distance import CurveSampler
+from dilight_review.engine.curves import Curves
 from dilight_review.engine.kernels import curves as curve_kernels
 from dilight_review.engine.kernels import warp as warp_kernels
 from dilight_review.engine.kernels.interface import flatten
@@ -77,21 +76,21 @@ def assert_same_alignment(engine: Alignment, reference: Alignment) -> None:
         for points, expected in zip(engine.carried.curves, reference.carried.curves,
                                     strict=True):
             np.testing.assert_allclose(points, expected, rtol=0.0, atol=TOLERANCE)
-    assert engine.sampler_b is not None and reference.sampler_b is not None
-    assert len(engine.sampler_b) == len(reference.sampler_b)
+    assert engine.art_b is not None and reference.art_b is not None
+    assert len(engine.art_b) == len(reference.art_b)
 
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(1, 25))
 def test_centroids_are_the_samplers(seed: int, count: int) -> None:
     art, _ = random_layer(seed, count)
-    batch = CurveBatch(art)
-    mine = warp_kernels.centroids(*batch.flattened(), 5, 64)
-    np.testing.assert_allclose(mine, CurveSampler(art).centroids(), rtol=0.0, atol=1e-9)
+    batch = Curves(art)
+    mine = warp_kernels.centroids(*batch.batch(), 5, 64)
+    np.testing.assert_allclose(mine, Curves(art).centroids(), rtol=0.0, atol=1e-9)
 
 
 def test_centroids_of_nothing() -> None:
-    assert warp_kernels.centroids(*CurveBatch([]).flattened(), 5, 64).shape == (0, 2)
+    assert warp_kernels.centroids(*Curves([]).batch(), 5, 64).shape == (0, 2)
 
 
 @settings(max_examples=120, deadline=None)
@@ -104,28 +103,46 @@ def test_mutual_nearest_pairs_leave_out_only_distances_that_cannot_matter(
     if with_copies:  # exact ties: copies of curves on both sides
         art_a = [*art_a, art_b[0].copy(), art_b[0].copy()]
         art_b = [*art_b, art_b[-1].copy()]
-    batch_a, batch_b = CurveBatch(art_a), CurveBatch(art_b)
+    batch_a, batch_b = Curves(art_a), Curves(art_b)
     factor, shift = ((1.0 + 0.0j, 0.0j) if with_copies and rng.random() < 0.5 else
                      (complex(*rng.normal(1.0, 0.1, 2)), complex(*rng.normal(0.0, 20.0, 2))))
-    centroids_a = warp_kernels.centroids(*batch_a.flattened(), 5, 64)
+    centroids_a = warp_kernels.centroids(*batch_a.batch(), 5, 64)
     centroids_a = np.stack((factor.real * centroids_a[:, 0] - factor.imag * centroids_a[:, 1]
                             + shift.real, factor.imag * centroids_a[:, 0]
                             + factor.real * centroids_a[:, 1] + shift.imag), axis=1)
-    centroids_b = warp_kernels.centroids(*batch_b.flattened(), 5, 64)
+    centroids_b = warp_kernels.centroids(*batch_b.batch(), 5, 64)
     rows, columns = curve_kernels.nearest_pairs(centroids_a, centroids_b,
                                                  min(neighbours, len(art_b)),
                                                  min(neighbours, len(art_a)))
     full, full_flipped = curve_kernels.distance_pairs_mixed(
-        *batch_a.flattened(), factor, shift, *batch_b.flattened(), rows, columns, 5)
+        *batch_a.batch(), factor, shift, *batch_b.batch(), rows, columns, 5)
     expected = curve_kernels.mutual_nearest(rows, columns, full, len(art_a), len(art_b))
     chosen, distance, flipped = warp_kernels.mutual_nearest_pairs(
-        batch_a.flattened(), factor, shift, batch_b.flattened(), rows, columns, 5)
+        batch_a.batch(), factor, shift, batch_b.batch(), rows, columns, 5)
     np.testing.assert_array_equal(chosen, expected)
     known = np.isfinite(distance)
     np.testing.assert_array_equal(distance[known], full[known])
     np.testing.assert_array_equal(flipped[known], full_flipped[known])
     assert known[chosen].all()
     assert np.all(full[~known] > 0.0)  # only pairs apart were left out
+
+
+def least_squares_similarity(source: np.ndarray, target: np.ndarray) -> Similarity:
+    """Eq. (2) by numpy's linear least squares on ``[x −y 1 0; y x 0 1]·(a, b, tx, ty)``: the
+    similarity ``z ↦ (a + ib)·z + t`` nearest in the sum of squares (the translation between
+    the means for points all at one place, the identity for none)."""
+    if source.shape[0] == 0:
+        return Similarity()
+    if np.ptp(source, axis=0).max() == 0.0:
+        shift = target.mean(axis=0) - source.mean(axis=0)
+        return Similarity(1.0, 0.0, float(shift[0]), float(shift[1]))
+    x, y = source[:, 0], source[:, 1]
+    ones, zeros = np.ones_like(x), np.zeros_like(x)
+    system = np.concatenate((np.stack((x, -y, ones, zeros), axis=1),
+                             np.stack((y, x, zeros, ones), axis=1)))
+    (a, b, tx, ty), *_ = np.linalg.lstsq(system, np.concatenate((target[:, 0], target[:, 1])),
+                                         rcond=None)
+    return Similarity(math.hypot(a, b), math.atan2(b, a), float(tx), float(ty))
 
 
 @settings(max_examples=60, deadline=None)
@@ -139,8 +156,10 @@ def test_similarity_fit_is_the_least_squares_one(seed: int, count: int) -> None:
     target += rng.normal(0.0, 2.0, target.shape)
     if count and rng.random() < 0.2:
         source[:] = source[0]  # degenerate: one place
-    expected = fit_similarity(source, target)
+    expected = least_squares_similarity(source, target)
     scale, turn, tx, ty = warp_kernels.fit_similarity(source, target, 1e-24, 1e-9)
+    found = fit_similarity(source, target)
+    assert (found.scale, found.angle, found.tx, found.ty) == (scale, turn, tx, ty)
     assert math.isclose(scale, expected.scale, rel_tol=1e-9)
     assert abs(math.remainder(turn - expected.angle, 2 * math.pi)) <= 1e-9
     assert abs(tx - expected.tx) <= 1e-6 and abs(ty - expected.ty) <= 1e-6
@@ -184,9 +203,8 @@ def guide_layer(seed: int, count: int) -> tuple:
 @pytest.mark.parametrize("count", [0, 3, 12, 20])
 def test_guide_warp_is_the_reference(seed: int, count: int) -> None:
     guides_a, guides_b, matching, art_a, art_b, bounds = guide_layer(seed, count)
-    engine = alignment.guide_warp(matching, flatten(guides_a),
-                                  flatten(guides_b), flatten(art_a),
-                                  flatten(art_b), bounds, 0.75)
+    engine = alignment.guide_warp(matching, Curves(guides_a), Curves(guides_b),
+                                  Curves(art_a), Curves(art_b), bounds, 0.75)
     expected = reference_alignment.guide_warp(guides_a, guides_b, matching, art_a, art_b,
                                               bounds, 0.75)
     if art_a and art_b:
@@ -213,8 +231,7 @@ def test_art_alignment_is_the_reference(seed: int, count: int, bounded: bool,
     start = Similarity(1.05, 0.1, 3.0, -2.0)
     monkeypatch.setattr(alignment, "match_guides", lambda *args, **kwargs: type(
         "Found", (), {"similarity": start})())
-    engine = alignment.art_alignment(art_a, art_b, flatten(art_a),
-                                     flatten(art_b), bounds, 0.75)
+    engine = alignment.art_alignment(Curves(art_a), Curves(art_b), bounds, 0.75)
     expected = reference_alignment.art_iterations(art_a, art_b, bounds, 0.75, start)
     assert_same_alignment(engine, expected)
 
@@ -227,8 +244,7 @@ def test_tiny_layers(count_a: int, count_b: int, monkeypatch: pytest.MonkeyPatch
              for k in range(count_b)]
     monkeypatch.setattr(alignment, "match_guides", lambda *args, **kwargs: type(
         "Found", (), {"similarity": Similarity()})())
-    engine = alignment.art_alignment(art_a, art_b, flatten(art_a),
-                                     flatten(art_b), None, 0.5)
+    engine = alignment.art_alignment(Curves(art_a), Curves(art_b), None, 0.5)
     expected = reference_alignment.art_iterations(art_a, art_b, None, 0.5, Similarity())
     assert_same_alignment(engine, expected)
 
@@ -238,9 +254,8 @@ def test_a_big_layer_is_probed_by_a_spread_subset(seed: int,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(alignment, "MAX_PROBE_CURVES", 7)
     guides_a, guides_b, matching, art_a, art_b, bounds = guide_layer(seed, 20)
-    engine = alignment.guide_warp(matching, flatten(guides_a),
-                                  flatten(guides_b), flatten(art_a),
-                                  flatten(art_b), bounds, 0.75)
+    engine = alignment.guide_warp(matching, Curves(guides_a), Curves(guides_b),
+                                  Curves(art_a), Curves(art_b), bounds, 0.75)
     expected = reference_alignment.guide_warp(guides_a, guides_b, matching, art_a, art_b,
                                               bounds, 0.75)
     assert engine.carried is None  # the probe did not cover the layer

@@ -7,13 +7,14 @@ from unittest.mock import patch
 
 import numpy as np
 import pytest
+import reference_sampling
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dilight_review.engine import art_matching, bezier
+from dilight_review.engine import art_matching
 from dilight_review.engine import distance as distance_module
+from dilight_review.engine.curves import Curves
 from dilight_review.engine.distance import (
-    CurveSampler,
     curve_distance,
     distance_matrix,
     distance_matrix_fixed,
@@ -44,7 +45,7 @@ def curves(draw: st.DrawFn, max_segments: int = 4) -> np.ndarray:
 def reference_distance(a: np.ndarray, b: np.ndarray) -> tuple[float, bool]:
     """Eq. (1) read literally, one pair, with the bezier module's own sampling."""
     n = sample_count((len(a) - 1) // 3, (len(b) - 1) // 3)
-    pa, pb = bezier.sample_uniform(a, n), bezier.sample_uniform(b, n)
+    pa, pb = reference_sampling.sample_uniform(a, n), reference_sampling.sample_uniform(b, n)
     ca, cb = pa - pa.mean(axis=0), pb - pb.mean(axis=0)
     dfw = np.linalg.norm(ca - cb, axis=1).sum()
     dbw = np.linalg.norm(ca - cb[::-1], axis=1).sum()
@@ -117,16 +118,13 @@ def test_large_matrices_are_exact_too() -> None:
 @given(st.lists(curves(max_segments=6), min_size=1, max_size=8), st.integers(2, 40))
 def test_batched_sampling_equals_one_curve_at_a_time(batch: list[np.ndarray],
                                                      count: int) -> None:
-    expected = np.stack([bezier.sample_uniform(points, count) for points in batch])
-    np.testing.assert_allclose(bezier.CurveBatch(batch).sample(count), expected,
+    expected = np.stack([reference_sampling.sample_uniform(points, count) for points in batch])
+    np.testing.assert_allclose(Curves(batch).samples(count), expected,
                                rtol=0, atol=1e-9)
-    members = np.arange(len(batch))[::2]
-    np.testing.assert_allclose(bezier.CurveBatch(batch).sample(count, members),
-                               expected[members], rtol=0, atol=1e-9)
     same = [points for points in batch if len(points) == len(batch[0])]
-    np.testing.assert_allclose(bezier.sample_uniform_batch(np.stack(same), count),
-                               np.stack([bezier.sample_uniform(p, count) for p in same]),
-                               rtol=0, atol=1e-9)
+    one_at_a_time = [reference_sampling.sample_uniform(p, count) for p in same]
+    np.testing.assert_allclose(reference_sampling.sample_uniform_batch(np.stack(same), count),
+                               np.stack(one_at_a_time), rtol=0, atol=1e-9)
 
 
 @settings(max_examples=60, deadline=None)
@@ -135,7 +133,7 @@ def test_a_sampler_of_stacked_curves_is_the_sampler_of_the_list(
         batch: list[np.ndarray], others: list[np.ndarray]) -> None:
     counts = np.array([(len(points) - 1) // 3 for points in batch], dtype=np.intp)
     flat = np.concatenate(batch) if batch else np.zeros((0, 2))
-    stacked, listed = CurveSampler.from_flat(flat, counts), CurveSampler(batch)
+    stacked, listed = Curves.stacked(flat, counts), Curves(batch)
     assert len(stacked) == len(batch)
     assert all(np.array_equal(a, b) for a, b in zip(stacked.curves, batch, strict=True))
     assert stacked.points_nbytes() == listed.points_nbytes()
@@ -153,8 +151,8 @@ def test_a_moved_sampler_samples_the_moved_curves() -> None:
     rng = np.random.default_rng(6)
     batch = [rng.normal(size=(3 * k + 1, 2)) * 40 for k in (1, 2, 5)]
     move = Similarity(1.7, 2.0, 30.0, -8.0)
-    moved = CurveSampler(batch).moved(move)
-    direct = CurveSampler([move.apply(points) for points in batch])
+    moved = Curves(batch).moved(move)
+    direct = Curves([move.apply(points) for points in batch])
     np.testing.assert_allclose(moved.samples(13), direct.samples(13), atol=1e-9)
     np.testing.assert_allclose(moved.centroids(), direct.centroids(), atol=1e-9)
 
@@ -163,8 +161,8 @@ def test_the_fixed_count_version_uses_the_same_formula() -> None:
     rng = np.random.default_rng(7)
     batch_a = [rng.normal(size=(7, 2)) * 30 for _ in range(3)]
     batch_b = [rng.normal(size=(7, 2)) * 30 for _ in range(4)]
-    samples_a = np.stack([bezier.sample_uniform(p, 10) for p in batch_a])
-    samples_b = np.stack([bezier.sample_uniform(p, 10) for p in batch_b])
+    samples_a = np.stack([reference_sampling.sample_uniform(p, 10) for p in batch_a])
+    samples_b = np.stack([reference_sampling.sample_uniform(p, 10) for p in batch_b])
     fixed, _ = distance_matrix_fixed(samples_a, samples_b)
     exact, _ = distance_matrix(batch_a, batch_b)  # two segments each: n = 10 as well
     np.testing.assert_allclose(fixed, exact, rtol=1e-12)
@@ -187,8 +185,8 @@ def test_tabled_and_count_by_count_distances_agree(left: list[np.ndarray], right
     """The tables of every count and the sampling one count at a time (taken when the samples
     would not fit :data:`MIXED_TABLE_ELEMENTS`) give the same distances and orientations."""
     moves = [Similarity(), Similarity(scale, angle, 40.0, -7.0)]
-    sampler_a = CurveSampler(left).moved(Similarity(1.3, 0.4, 2.0, 5.0))
-    sampler_b = CurveSampler(right)
+    sampler_a = Curves(left).moved(Similarity(1.3, 0.4, 2.0, 5.0))
+    sampler_b = Curves(right)
     one_pass = moved_distance_matrices(sampler_a, moves, sampler_b)
     with patch.object(distance_module, "MIXED_TABLE_ELEMENTS", 0):
         grouped = moved_distance_matrices(sampler_a, moves, sampler_b)
@@ -211,9 +209,9 @@ def test_nearest_curves_found_pair_by_pair_are_the_k_d_tree_s(seed: int, count_a
     """Small layers compare every pair of centroids; the candidates are those of the k-d
     trees that large layers use."""
     rng = np.random.default_rng(seed)
-    left = CurveSampler([rng.normal(size=(3 * int(rng.integers(0, 4)) + 1, 2)) * 60
+    left = Curves([rng.normal(size=(3 * int(rng.integers(0, 4)) + 1, 2)) * 60
                          for _ in range(count_a)])
-    right = CurveSampler([rng.normal(size=(3 * int(rng.integers(0, 4)) + 1, 2)) * 60
+    right = Curves([rng.normal(size=(3 * int(rng.integers(0, 4)) + 1, 2)) * 60
                           for _ in range(count_b)])
     brute = art_matching.knn_candidates(left, right, both_ways)
     with patch.object(art_matching, "BRUTE_FORCE_PAIRS", 0):

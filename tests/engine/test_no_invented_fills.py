@@ -13,10 +13,10 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from reference_sampling import sample_uniform
 from scipy.spatial import cKDTree
 
 from dilight_review import api
-from dilight_review.engine.bezier import sample_uniform
 from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Region, Scene
 from dilight_review.scene.project import Project
 

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
+import reference_sampling
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
-from dilight_review.engine import bezier
 from dilight_review.engine.mffd import fit_mffd
 from dilight_review.engine.refit import (
     DEFAULT_TOLERANCE,
@@ -46,8 +46,8 @@ def deviation(original: np.ndarray, refitted: np.ndarray) -> float:
     """Largest distance from the mapped original to the refitted curve (dense samples)."""
     if original.shape[0] == 1:
         return float(np.linalg.norm(refitted[0] - bend(original)[0]))
-    mapped = bend(bezier.sample_uniform(original, 200))
-    fitted = bezier.sample_uniform(refitted, 400 * max((refitted.shape[0] - 1) // 3, 1))
+    mapped = bend(reference_sampling.sample_uniform(original, 200))
+    fitted = reference_sampling.sample_uniform(refitted, 400 * max((refitted.shape[0] - 1) // 3, 1))
     return float(cKDTree(fitted).query(mapped)[0].max())
 
 
@@ -112,8 +112,8 @@ def test_an_mffd_warp_is_carried_like_any_map() -> None:
     warp = fit_mffd(source, bend(source))
     curve = np.array([[20, 20], [60, 90], [120, 90], [180, 20.0]])
     refitted = transform_curve(curve, warp)
-    mapped = warp(bezier.sample_uniform(curve, 200))
-    fitted = bezier.sample_uniform(refitted, 2000)
+    mapped = warp(reference_sampling.sample_uniform(curve, 200))
+    fitted = reference_sampling.sample_uniform(refitted, 2000)
     gaps = np.linalg.norm(mapped[:, None, :] - fitted[None, :, :], axis=2).min(axis=1)
     assert gaps.max() <= 2.0 * DEFAULT_TOLERANCE
     assert transform_curves([], warp) == []

@@ -104,9 +104,3 @@ def test_degenerate_input_gives_a_usable_similarity() -> None:
     assert all(math.isfinite(value) for value in values) and result.similarity.scale > 0
 
 
-def test_weights_count_in_the_fit() -> None:
-    source = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [5.0, 5.0]])
-    target = source.copy()
-    target[3] = [50.0, -50.0]  # an outlier
-    weighted = fit_similarity(source, target, weights=[1, 1, 1, 0])
-    assert_same(weighted, IDENTITY, 1e-9)

@@ -49,6 +49,7 @@ ENTRY_POINTS: dict[str, str] = {
     "matching.confidences": "f8[::1] f8[::1] f8",
     "matching.match_allowed": "f8[:,::1] b1[:,::1]",
     "matching.nearest_rivals": "f8[:,::1] i8[::1] i8[::1]",
+    "matching.similarity_of_samples": "c16[::1] c16[::1] f8 f8",
     "mffd.bounding_box": "f8[:,::1] f8[:,::1] f8[:,::1]",
     "mffd.displace": "f8[:,::1] f8 f8 f8 f8[:,:,::1] b1",
     "mffd.fit_levels": "f8[:,::1] f8[:,::1] f8 f8 f8 i8 i8 i8 f8 f8 f8[::1] f8 i8",

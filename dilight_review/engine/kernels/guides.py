@@ -7,7 +7,7 @@ given number of rounds (on every curve when only the longest were searched): the
 similarity, the pairs and the whole distance and orientation matrices under it.
 
 Similarities are composed and inverted as ``Similarity`` does it and placed as
-``CurveSampler.placed_batch`` places them; sums are added in order. The tests compare the
+``Curves.placed_batch`` places them; sums are added in order. The tests compare the
 search with a numpy reference of the same steps (``tests/engine/reference_guides.py``)
 within a stated tolerance.
 
@@ -143,7 +143,7 @@ class _Sides(NamedTuple):
     """Two curve sets as the distance passes of the search take them.
 
     The batches (segments, parameter ends, first segments, segment counts and first points,
-    as ``CurveBatch.flattened``) of ``a`` and ``b``; the segment counts that occur (at least
+    as ``Curves.batch``) of ``a`` and ``b``; the segment counts that occur (at least
     1) ``(L,)`` and the level of each count; and, when ``tabled``, every sample of both sides
     at every level they take part in (:func:`curve_kernels.level_tables`: ``(Na, L, n)``,
     ``(Nb, L, n)`` and ``b``'s means ``(Nb, L)``), empty otherwise (the samples are then

@@ -243,12 +243,15 @@ def best_placements(za: np.ndarray, zb: np.ndarray, factors: np.ndarray, shifts:
 @njit(cache=True, nogil=True)
 def similarity_of_samples(source: np.ndarray, target: np.ndarray, degenerate_spread: float,
                           min_scale: float) -> np.ndarray:
-    """The least-squares similarity (Umeyama, in complex form) carrying the points
+    """The least-squares similarity of Eq. (2) (Umeyama, in complex form) carrying the points
     ``source`` onto ``target`` (``(K,)`` complex each, paired by index): ``(scale, angle,
-    tx, ty)``, ``(4,)``. A spread under ``degenerate_spread`` (all source points at one
-    place) gives the translation between the means; the scale is at least ``min_scale``."""
+    tx, ty)``, ``(4,)``; the identity for no points. A spread under ``degenerate_spread``
+    (all source points at one place) gives the translation between the means; the scale is
+    at least ``min_scale``."""
     total = source.shape[0]
     result = np.array([1.0, 0.0, 0.0, 0.0])
+    if total == 0:
+        return result
     mean_x = source.sum() / total
     mean_y = target.sum() / total
     spread = 0.0

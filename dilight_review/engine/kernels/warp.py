@@ -110,7 +110,7 @@ def median_cut(distances: np.ndarray, floor: float, median_factor: float,
 @njit(cache=True, nogil=True)
 def _placement(scale: float, angle: float, tx: float, ty: float) -> tuple[complex, complex]:
     """The sampler placement ``z ↦ factor·z + shift`` of a similarity (as
-    ``CurveSampler.placed_batch``: ``scale · complex(cos, sin)`` multiplied out as Python
+    ``Curves.placed_batch``: ``scale · complex(cos, sin)`` multiplied out as Python
     multiplies a float by a complex number)."""
     cosine, sine = math.cos(angle), math.sin(angle)
     return (complex(scale * cosine - 0.0 * sine, scale * sine + 0.0 * cosine),
@@ -154,7 +154,7 @@ def _union(box: np.ndarray, low_x: float, low_y: float, high_x: float, high_y: f
 
 @njit(cache=True, nogil=True)
 def _batch(flat: np.ndarray, segment_counts: np.ndarray) -> tuple[Batch, np.ndarray]:
-    """``CurveBatch`` of flattened curves: (segments, ends, first segment, segment counts,
+    """``Curves.batch`` of flattened curves: (segments, ends, first segment, segment counts,
     first points) and the arc lengths ``(N,)``."""
     segments, ends, first_segment, first_points, lengths = curve_kernels.flatten_curves(
         flat, segment_counts)
@@ -195,31 +195,13 @@ def fit_similarity(source: np.ndarray, target: np.ndarray, degenerate_spread: fl
     count = source.shape[0]
     if count == 0:
         return 1.0, 0.0, 0.0, 0.0
-    total = float(count)
     zx = np.empty(count, dtype=np.complex128)
     zy = np.empty(count, dtype=np.complex128)
     for p in range(count):
         zx[p] = complex(source[p, 0], source[p, 1])
         zy[p] = complex(target[p, 0], target[p, 1])
-    mean_x = zx.sum() / total
-    mean_y = zy.sum() / total
-    squares = np.empty(count)
-    crossed = np.empty(count, dtype=np.complex128)
-    for p in range(count):
-        cx = zx[p] - mean_x
-        cy = zy[p] - mean_y
-        squares[p] = cx.real * cx.real + cx.imag * cx.imag
-        crossed[p] = cx.conjugate() * cy
-    spread = squares.sum()
-    if spread <= degenerate_spread * _first_max(1.0, math.pow(abs(mean_x), 2.0)) * total:
-        factor = 1.0 + 0.0j
-    else:
-        factor = crossed.sum() / spread
-        if abs(factor) < min_scale:
-            factor = min_scale + 0.0j
-    shift_x = mean_y.real - (factor.real * mean_x.real - factor.imag * mean_x.imag)
-    shift_y = mean_y.imag - (factor.real * mean_x.imag + factor.imag * mean_x.real)
-    return abs(factor), math.atan2(factor.imag, factor.real), shift_x, shift_y
+    fitted = match_kernels.similarity_of_samples(zx, zy, degenerate_spread, min_scale)
+    return fitted[0], fitted[1], fitted[2], fitted[3]
 
 
 @njit(cache=True, nogil=True)
