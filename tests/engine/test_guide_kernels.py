@@ -16,7 +16,7 @@ from random_strokes import random_curve
 from reference_guides import best_placements, longest_first, pair_hypotheses, search_in_python
 
 from dilight_review.engine import similarity
-from dilight_review.engine.distance import CurveSampler
+from dilight_review.engine.curves import Curves
 from dilight_review.engine.kernels import guides as guide_kernels
 from dilight_review.engine.similarity import GuideMatching, match_guides
 from dilight_review.engine.types import Similarity
@@ -153,7 +153,7 @@ def test_layers_beyond_the_search_limit_match_the_reference(seed: int,
                                                             match_all: bool) -> None:
     guides_a, guides_b = random_guides(21 + seed, 6, 12)
     found, expected, _, _ = both_searches(guides_a, guides_b, limit=4, match_all=match_all)
-    assert_same_matching(found, expected)
+    assert_same_matching(found, expected, guides_a, guides_b)
     searched = len(found.search_a), len(found.search_b)
     assert searched == ((len(guides_a), len(guides_b)) if match_all
                         else (min(4, len(guides_a)), min(4, len(guides_b))))
@@ -181,7 +181,7 @@ def test_curves_beyond_one_distance_table_match_the_reference() -> None:
 @pytest.mark.parametrize("seed", range(20))
 def test_pair_hypotheses_are_the_numpy_ones(seed: int) -> None:
     guides_a, guides_b = random_guides(4000 + seed, 1, 9)
-    sampler_a, sampler_b = CurveSampler(guides_a), CurveSampler(guides_b)
+    sampler_a, sampler_b = Curves(guides_a), Curves(guides_b)
     za = sampler_a.complex_samples(similarity.HYPOTHESIS_SAMPLES)[
         longest_first(sampler_a, similarity.SCORING_CURVES)]
     zb = sampler_b.complex_samples(similarity.HYPOTHESIS_SAMPLES)[

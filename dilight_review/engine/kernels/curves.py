@@ -380,6 +380,27 @@ def placed_table_distances(segment_counts_a: np.ndarray, segment_counts_b: np.nd
 
 
 @njit(cache=True, nogil=True)
+def _placed_samples(segments: np.ndarray, ends: np.ndarray, first_segment: np.ndarray,
+                    segment_counts: np.ndarray, first_points: np.ndarray, wanted: np.ndarray,
+                    count: int, factor: complex, shift: complex,
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The curves ``wanted`` ``(N,)`` (bool) at ``count`` points, placed by ``z ↦ factor·z +
+    shift``, and their means: ``(N, count)`` and ``(N,)`` complex (other rows unset)."""
+    samples = np.empty((segment_counts.shape[0], count), dtype=np.complex128)
+    means = np.zeros(segment_counts.shape[0], dtype=np.complex128)
+    for k in range(segment_counts.shape[0]):
+        if wanted[k]:
+            _sample_curve(segments, ends, first_segment, segment_counts, first_points, k,
+                          count, samples[k])
+            total = 0.0 + 0.0j
+            for m in range(count):
+                samples[k, m] = factor * samples[k, m] + shift
+                total += samples[k, m]
+            means[k] = total / count
+    return samples, means
+
+
+@njit(cache=True, nogil=True)
 def placed_level_distances(segments_a: np.ndarray, ends_a: np.ndarray,
                            first_segment_a: np.ndarray, segment_counts_a: np.ndarray,
                            first_points_a: np.ndarray, segments_b: np.ndarray,
@@ -413,27 +434,12 @@ def placed_level_distances(segments_a: np.ndarray, ends_a: np.ndarray,
             rows_here[r] = own_a[r] == value or (own_a[r] < value and any_top_b)
         for c in range(count_b):
             columns_here[c] = own_b[c] == value or (own_b[c] < value and any_top_a)
-        moved = np.empty((count_a, count), dtype=np.complex128)
-        means_a = np.zeros(count_a, dtype=np.complex128)
-        for r in range(count_a):
-            if rows_here[r]:
-                _sample_curve(segments_a, ends_a, first_segment_a, segment_counts_a,
-                              first_points_a, r, count, moved[r])
-                total = 0.0 + 0.0j
-                for m in range(count):
-                    moved[r, m] = factor * moved[r, m] + shift
-                    total += moved[r, m]
-                means_a[r] = total / count
-        partner = np.empty((count_b, count), dtype=np.complex128)
-        means_b = np.zeros(count_b, dtype=np.complex128)
-        for c in range(count_b):
-            if columns_here[c]:
-                _sample_curve(segments_b, ends_b, first_segment_b, segment_counts_b,
-                              first_points_b, c, count, partner[c])
-                total = 0.0 + 0.0j
-                for m in range(count):
-                    total += partner[c, m]
-                means_b[c] = total / count
+        moved, means_a = _placed_samples(segments_a, ends_a, first_segment_a,
+                                         segment_counts_a, first_points_a, rows_here, count,
+                                         factor, shift)
+        partner, means_b = _placed_samples(segments_b, ends_b, first_segment_b,
+                                           segment_counts_b, first_points_b, columns_here,
+                                           count, 1.0 + 0.0j, 0.0j)
         for r in range(count_a):
             if not rows_here[r]:
                 continue
