@@ -626,8 +626,8 @@ class Session:
         return states
 
     def find_strokes(self, text: str) -> list[StrokeHit]:
-        """The strokes of the shot whose id contains ``text`` (any case), in the shot's
-        order: pair, layer, key i's strokes then the last key's."""
+        """The strokes of the shot whose id or label contains ``text`` (any case), in the
+        shot's order: pair, layer, key i's strokes then the last key's."""
         wanted = text.strip().casefold()
         if not wanted:
             return []
@@ -641,7 +641,8 @@ class Session:
                 for side, key_index in sides:
                     hits += [StrokeHit(pair_index, layer.path, side, curve.id)
                              for curve in self.layer_curves(key_index, layer.path)
-                             if wanted in curve.id.casefold()]
+                             if wanted in curve.id.casefold()
+                             or wanted in curve.label.casefold()]
         return hits
 
     def needs_review(self, result: LayerCorrespondence) -> bool:

@@ -401,3 +401,23 @@ def test_fixes_that_no_longer_fit_the_drawing_are_flagged(session: Session) -> N
     assert [(state.pair_index, bool(state.problem)) for state in states] == [
         (0, False), (0, True), (None, True)]
     assert "erased" in states[1].problem and "999" in states[2].problem
+
+
+def test_strokes_are_found_by_label_as_by_id(tmp_path: Path) -> None:
+    body = ('<path id="path1" inkscape:label="Left Brow" d="M 0 0 L 40 10" stroke="black"/>'
+            '<path id="path2" d="M 0 30 L 40 40" stroke="black"/>')
+    files = []
+    for frame, shift in ((1, 0), (5, 4)):
+        target = tmp_path / f"face.{frame:04d}.svg"
+        target.write_text(
+            '<svg xmlns="http://www.w3.org/2000/svg" '
+            'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" width="100" '
+            f'height="60"><g transform="translate({shift} 0)">{body}</g></svg>',
+            encoding="utf-8")
+        files.append(target)
+    session = Session.open(files, create_project=False)
+    hits = session.find_strokes("left brow")
+    assert [(hit.pair_index, hit.side, hit.curve_id) for hit in hits] == [
+        (0, "a", "path1"), (0, "b", "path1")]
+    assert [hit.curve_id for hit in session.find_strokes("PATH2")] == ["path2", "path2"]
+    assert session.find_strokes("eyebrow") == []

@@ -80,6 +80,8 @@ def _curve_style_document(curve: Curve) -> dict[str, Any]:
         document["element"] = curve.element
     if curve.element_opacity != 1.0:
         document["element_opacity"] = float(curve.element_opacity)
+    if curve.label:
+        document["label"] = curve.label
     return document
 
 
@@ -288,6 +290,7 @@ def _curves(items: Iterable[dict[str, Any]], where: str, source: object,
             bool(item.get("closed", False)), item.get("linecap", "round"),
             item.get("linejoin", "round"), float(item.get("miterlimit", DEFAULT_MITER_LIMIT)),
             item.get("element", ""), float(item.get("element_opacity", 1.0)),
+            item.get("label", ""),
         ))
     return tuple(curves)
 

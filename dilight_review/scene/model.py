@@ -75,6 +75,9 @@ class Curve:
         element_opacity: the ``opacity`` of that element or group times its ancestors' (in
             [0, 1]), the part of ``opacity`` that applies to everything composited with the
             curve painted together (as SVG composites a group), not to each separately.
+        label: the name the drawing program gave the element (Inkscape's or Krita's label,
+            Affinity's name, ``data-name``), when it is not its id; ``""`` otherwise. For
+            people (search, display) only, like the id.
     """
 
     id: str
@@ -88,6 +91,7 @@ class Curve:
     miterlimit: float = DEFAULT_MITER_LIMIT
     element: str = ""
     element_opacity: float = 1.0
+    label: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "points", frozen_points(self.points))
@@ -101,7 +105,7 @@ class Curve:
         """A copy of this curve with other control points (same id and style)."""
         return Curve(self.id, frozen_points(points), self.stroke, self.stroke_width,
                      self.opacity, self.closed, self.linecap, self.linejoin, self.miterlimit,
-                     self.element, self.element_opacity)
+                     self.element, self.element_opacity, self.label)
 
     @property
     def element_id(self) -> str:

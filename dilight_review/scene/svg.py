@@ -59,6 +59,9 @@ MAX_DRAWN_ELEMENTS = 100_000
 MAX_SEGMENTS = 1_000_000
 """Most cubic segments a file may produce, all curves together."""
 MAX_PATH_DATA_CHARS = 2 * 1024 * 1024
+
+#: Longest label kept of an element's name (the project's scene format's limit).
+MAX_LABEL_CHARS = 1024
 """Longest ``d`` or ``points`` attribute read, in characters."""
 MAX_TRANSFORM_CHARS = 4096
 """Longest ``transform`` value read, in characters."""
@@ -579,6 +582,14 @@ def _names(node: _Node) -> list[str]:
     if element_id:
         names.append(decode_illustrator_id(element_id))
     return [name for name in (_clean_name(name) for name in names) if name]
+
+
+def _label(node: _Node) -> str:
+    """The name a drawing program gave an element (:func:`_names`' first) when it says more
+    than the element's id; ``""`` otherwise."""
+    names = _names(node)
+    element_id = _clean_name(node.attrib.get("id"))
+    return names[0][:MAX_LABEL_CHARS] if names and names[0] != element_id else ""
 
 
 def _has_word(text: str, word: str) -> bool:
@@ -1255,6 +1266,7 @@ class _Reader:
             element = context.scope.id
             self.scoped.setdefault(element, []).append(
                 (context.scope.down(visit, opacity).way, base))
+        label = _label(node)
         curves = []
         for curve_id, subpath in zip(ids, subpaths, strict=True):
             points = apply_affine(ctm, subpath.points)
@@ -1264,7 +1276,8 @@ class _Reader:
                 raise self.error(node, f"the drawing has more than {MAX_SEGMENTS:,} curve segments")
             curves.append(Curve(curve_id, points, stroke, width, stroke_opacity, subpath.closed,
                                 linecap, linejoin, miterlimit,
-                                element if element != curve_id else "", element_opacity))
+                                element if element != curve_id else "", element_opacity,
+                                label))
         if as_guide:
             layer.guides.extend(curves)
             return

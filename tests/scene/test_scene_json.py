@@ -33,7 +33,8 @@ KEY_BODY = """
     <path id="spine" d="M 10.1 10.7 Q 33.3 1e-3 10 90.123456789" stroke="red" fill="none"/>
   </g>
   <ellipse id="pivot" cx="10.3" cy="50.9" rx="2" ry="1"/>
-  <path id="torso" d="M 0 0 C 10 0 20 10 20 20 A 7 3 11 0 1 40 41 Z M 5 5 L 6 6"
+  <path id="torso" inkscape:label="Torso (front)"
+        d="M 0 0 C 10 0 20 10 20 20 A 7 3 11 0 1 40 41 Z M 5 5 L 6 6"
         stroke="#123456" stroke-width="0.7" stroke-opacity="0.3" fill="#fedcba"
         fill-rule="evenodd"/>
   <g inkscape:groupmode="layer" inkscape:label="arm" style="display:none">
@@ -71,6 +72,7 @@ def test_svg_to_json_to_scene_is_lossless(tmp_path: Path):
     write_scene_json(scene, target)
     back = read_scene_json(target)
     assert_bit_identical(scene, back)
+    assert {curve.label for curve in back.keys[0].layer("body").curves} == {"Torso (front)"}
     assert back.layer("body/arm").hidden
     assert load_scene([target]) == scene
 
@@ -83,7 +85,12 @@ def test_written_json_is_valid_readable_text(tmp_path: Path):
     assert document == scene_to_document(scene)
     assert text.endswith("\n") and "NaN" not in text
     # points stay on one line each curve: the file grows with the curves, not their numbers
-    assert len(text.splitlines()) < 200
+    curves = sum(len(content.curves) + len(content.guides) for key in scene.keys
+                 for content in key.layers.values())
+    point_lines = [line for line in text.splitlines() if '"points"' in line]
+    assert len(point_lines) == curves
+    assert all(line.rstrip().endswith("]],") or line.rstrip().endswith("]]")
+               for line in point_lines)
 
 
 def test_write_is_atomic_and_replaces_the_file(tmp_path: Path):

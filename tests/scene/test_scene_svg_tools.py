@@ -177,3 +177,16 @@ def test_physical_canvas_units_are_warned_about():
     assert key.width == pytest.approx(614.4)
     assert len(key.warnings) == 1 and "pt" in key.warnings[0]
     assert drawing("", 'width="200" height="100"').warnings == ()
+
+
+@pytest.mark.parametrize("attributes, label", [
+    ('id="path812" inkscape:label="left eyebrow"', "left eyebrow"),
+    ('id="path812" krita:label="brow"', "brow"),
+    ('id="brow_x5F_L" data-name="brow L"', "brow L"),
+    ('id="path812"', ""),
+    ('id="brow" inkscape:label="brow"', ""),
+])
+def test_strokes_keep_the_name_their_program_gave_them(attributes, label):
+    found = drawing(f'<path {attributes} d="M 0 0 L 10 10 M 20 0 L 30 5" stroke="black"/>')
+    curves = [curve for content in found.layer_keys.values() for curve in content.curves]
+    assert len(curves) == 2 and {curve.label for curve in curves} == {label}
