@@ -59,10 +59,9 @@ MAX_DRAWN_ELEMENTS = 100_000
 MAX_SEGMENTS = 1_000_000
 """Most cubic segments a file may produce, all curves together."""
 MAX_PATH_DATA_CHARS = 2 * 1024 * 1024
-
-#: Longest label kept of an element's name (the project's scene format's limit).
-MAX_LABEL_CHARS = 1024
 """Longest ``d`` or ``points`` attribute read, in characters."""
+MAX_LABEL_CHARS = 1024
+"""Longest label kept of an element's name (the scene format's limit)."""
 MAX_TRANSFORM_CHARS = 4096
 """Longest ``transform`` value read, in characters."""
 MAX_CSS_RULES = 10_000
