@@ -20,7 +20,8 @@ from dilight_review.output_guard import OutputGuard
 from dilight_review.scene.json_format import dumps_scene, loads_scene
 from dilight_review.scene.kra import read_kra
 from dilight_review.scene.model import DEFAULT_FPS, Key, Layer, Scene
-from dilight_review.scene.svg import MAX_SVG_BYTES, SvgDrawing, parse_svg
+from dilight_review.scene.svg import SvgDrawing, parse_svg
+from dilight_review.scene.svg_xml import MAX_SVG_BYTES
 
 MAX_SCENE_BYTES = 64 * 1024 * 1024
 """Largest JSON scene file read, in bytes."""
@@ -58,7 +59,7 @@ def read_limited(path: Path, limit: int) -> bytes:
 
 
 def read_svg(path: Path) -> SvgDrawing:
-    """One key-frame SVG file (at most :data:`~dilight_review.scene.svg.MAX_SVG_BYTES`).
+    """One key-frame SVG file (at most :data:`~dilight_review.scene.svg_xml.MAX_SVG_BYTES`).
 
     Raises:
         InputError: when the file cannot be read or is not a drawing this program accepts.

@@ -44,12 +44,11 @@ from dilight_review.errors import InputError
 from dilight_review.scene.model import Curve, Layer, LayerKey
 from dilight_review.scene.svg import (
     LAYER_PATH_SEPARATOR,
-    MAX_SVG_BYTES,
     SEPARATOR_REPLACEMENT,
     SvgDrawing,
-    parse_guarded_xml,
     parse_svg,
 )
+from dilight_review.scene.svg_xml import MAX_SVG_BYTES, parse_guarded_xml
 
 KRA_MIMETYPE = "application/x-kra"
 KRITA_DOC_NS = "http://www.calligra.org/DTD/krita"

@@ -20,11 +20,10 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any, TypeVar
-from xml.parsers import expat
 
 import numpy as np
 import numpy.typing as npt
@@ -40,6 +39,33 @@ from dilight_review.scene.model import (
     LineJoin,
     Region,
 )
+from dilight_review.scene.svg_css import (
+    MAX_CSS_RULES,
+    PROPERTIES,
+    StyleSheet,
+    parse_declarations,
+    parse_stylesheet,
+)
+from dilight_review.scene.svg_geometry import (
+    Subpath,
+    SubpathBuilder,
+    add_arc,
+    add_ellipse,
+    add_rounded_rectangle,
+    point_xy,
+)
+from dilight_review.scene.svg_xml import (
+    MAX_NESTING_DEPTH,
+    MAX_PATH_DATA_CHARS,
+    MAX_SEGMENTS,
+    NUMBER,
+    NUMBER_RE,
+    Document,
+    Node,
+    iter_tree,
+    one_line,
+    parse_document,
+)
 
 FloatArray = npt.NDArray[np.float64]
 Affine = tuple[float, float, float, float, float, float]
@@ -48,24 +74,12 @@ Affine = tuple[float, float, float, float, float, float]
 #: A curve or a region: what a group composites.
 _Scoped = TypeVar("_Scoped", Curve, Region)
 
-MAX_SVG_BYTES = 64 * 1024 * 1024
-"""Largest key-frame file read, in bytes (a key frame is a drawing, not an archive)."""
-MAX_NESTING_DEPTH = 256
-"""Deepest element nesting accepted, counting ``<use>`` references as a level each."""
-MAX_ELEMENTS = 200_000
-"""Most elements a file may contain."""
 MAX_DRAWN_ELEMENTS = 100_000
 """Most elements visited once ``<use>`` references are expanded (bounds "use bombs")."""
-MAX_SEGMENTS = 1_000_000
-"""Most cubic segments a file may produce, all curves together."""
-MAX_PATH_DATA_CHARS = 2 * 1024 * 1024
-"""Longest ``d`` or ``points`` attribute read, in characters."""
 MAX_LABEL_CHARS = 1024
 """Longest label kept of an element's name (the scene format's limit)."""
 MAX_TRANSFORM_CHARS = 4096
 """Longest ``transform`` value read, in characters."""
-MAX_CSS_RULES = 10_000
-"""Most stylesheet rules read (drawing programs write a few hundred at most)."""
 MAX_CSS_WORK = 5_000_000
 """Most rule-against-element checks the stylesheet may cost in a file."""
 MAX_COORDINATE = 1e9
@@ -78,12 +92,10 @@ LAYER_PATH_SEPARATOR = "/"
 SEPARATOR_REPLACEMENT = "\u2215"
 """A ``/`` inside a layer's own name becomes U+2215 DIVISION SLASH, which looks the same."""
 
-SVG_NS = "http://www.w3.org/2000/svg"
 XLINK_NS = "http://www.w3.org/1999/xlink"
 INKSCAPE_NS = "http://www.inkscape.org/namespaces/inkscape"
 KRITA_NS = "http://krita.org/namespaces/svg/krita"
 SERIF_NS = "http://www.serif.com/"
-XINCLUDE_NS = "http://www.w3.org/2001/XInclude"
 _INKSCAPE_LABEL = f"{{{INKSCAPE_NS}}}label"
 _INKSCAPE_GROUPMODE = f"{{{INKSCAPE_NS}}}groupmode"
 _KRITA_LABEL = f"{{{KRITA_NS}}}label"
@@ -94,20 +106,11 @@ ROLE_ATTRIBUTE = "data-dilight-role"
 Z_ATTRIBUTE = "data-dilight-z"
 ROLES = ("guide", "pivot")
 
-_CIRCLE_ARC_PIECES_PER_TURN = 4
-"""Arcs are cut into pieces of at most 90° before each piece becomes one cubic."""
-_QUARTER_ARC_HANDLE = 4.0 / 3.0 * math.tan(math.pi / 8.0)
-"""Handle length, relative to the radius, of the cubic closest to a quarter circle."""
 
 _SHAPE_TAGS = frozenset({"path", "rect", "circle", "ellipse", "line", "polyline", "polygon"})
 _FILLABLE_TAGS = _SHAPE_TAGS - {"line"}
 _CONTAINER_TAGS = frozenset({"g", "a", "switch", "svg"})
 
-_PROPERTIES = frozenset({
-    "fill", "fill-opacity", "fill-rule", "stroke", "stroke-opacity", "stroke-width", "opacity",
-    "display", "visibility", "color", "vector-effect", "transform", "stop-color", "stop-opacity",
-    "stroke-linecap", "stroke-linejoin", "stroke-miterlimit",
-})
 _LINEJOIN_READ: dict[str, LineJoin] = {
     "miter": "miter", "round": "round", "bevel": "bevel",
     # SVG 2's joins that fall back to a miter where they are not drawn (as resvg does)
@@ -119,26 +122,15 @@ _LENGTH_UNITS = {
 }
 """Canvas units per unit; font-relative units assume the 16 px default font."""
 _VIEWPORT_UNITS = ("vw", "vh", "vmin", "vmax")
-_NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
-_LENGTH_RE = re.compile(rf"\s*({_NUMBER})\s*([a-zA-Z]*|%)\s*")
-_NUMBER_RE = re.compile(_NUMBER)
-_PATH_COMMAND_RE = re.compile(r"([MmZzLlHhVvCcSsQqTtAa])")
-_PATH_DATA_CHARACTERS_RE = re.compile(r"[MmZzLlHhVvCcSsQqTtAa0-9eE.+\-\s,]*")
-#: Numbers each drawing command takes per segment it draws (arcs may draw none, so they do
-#: not count; a move-to's pairs after the first are lines).
-_PATH_ARITY = {"m": 2, "l": 2, "h": 1, "v": 1, "c": 6, "s": 4, "q": 4, "t": 2}
+_LENGTH_RE = re.compile(rf"\s*({NUMBER})\s*([a-zA-Z]*|%)\s*")
 _TRANSFORM_FUNCTION_RE = re.compile(r"([A-Za-z]+)\s*\(([^()]*)\)")
-_TRANSFORM_ARGUMENT_RE = re.compile(rf"{_NUMBER}(?:[a-zA-Z]+|%)?")
-_FRACTION_RE = re.compile(rf"\s*({_NUMBER})\s*(%?)\s*")
+_TRANSFORM_ARGUMENT_RE = re.compile(rf"{NUMBER}(?:[a-zA-Z]+|%)?")
+_FRACTION_RE = re.compile(rf"\s*({NUMBER})\s*(%?)\s*")
 _ILLUSTRATOR_ESCAPE_RE = re.compile(r"_x([0-9A-Fa-f]{2,6})_")
 _ILLUSTRATOR_DUPLICATE_RE = re.compile(r"(?:_\d+_)+$")
 _NAME_WORD_RE = re.compile(r"[A-Z]?[a-z]+|[A-Z]+(?![a-z])")
 _GENERATED_ROOT_ID_RE = re.compile(r"svg(?:root)?\d*", re.IGNORECASE)
 _PHYSICAL_UNITS = frozenset({"pt", "pc", "mm", "cm", "in", "q"})
-_SELECTOR_RE = re.compile(r"(\*|[A-Za-z_][\w-]*)?((?:[.#][\w-]+)*)")
-_SELECTOR_PART_RE = re.compile(r"([.#])([\w-]+)")
-_BRACE_RE = re.compile(r"[{}]")
-_CSS_GAP_RE = re.compile(r"[\s;}]*")
 
 
 @dataclass(frozen=True)
@@ -182,342 +174,12 @@ def parse_svg(data: bytes, source: str = "", layer_name: str | None = None) -> S
     Raises:
         InputError: for anything that is not a well-formed, safe SVG drawing within the limits.
     """
-    document = _parse_xml(data, source)
+    document = parse_document(data, source)
     return _Reader(document, source, layer_name).read()
 
 
 # --------------------------------------------------------------------------------------------
-# XML with guards
-
-
-class _Node:
-    """An element of the parsed document (a light tree with parent links)."""
-
-    __slots__ = ("attrib", "children", "index", "namespace", "parent", "tag", "text")
-
-    def __init__(self, namespace: str, tag: str, attrib: dict[str, str], parent: _Node | None,
-                 index: int) -> None:
-        self.namespace = namespace
-        self.tag = tag
-        self.attrib = attrib
-        self.parent = parent
-        self.index = index
-        self.children: list[_Node] = []
-        self.text: list[str] = []
-
-    @property
-    def is_svg(self) -> bool:
-        return self.namespace in (SVG_NS, "")
-
-    def name(self) -> str:
-        """The element as messages name it: ``tag#id``, or ``tag[n]`` for the n-th such tag."""
-        element_id = self.attrib.get("id")
-        if element_id:
-            return f"{self.tag}#{_one_line(element_id)[:80]}"
-        return f"{self.tag}[{self.index}]"
-
-
-@dataclass
-class _Document:
-    root: _Node
-    by_id: dict[str, _Node]
-    stylesheet: str
-
-
-class _Refused(Exception):
-    """Raised inside expat handlers to stop parsing with a message."""
-
-    def __init__(self, where: str, problem: str) -> None:
-        super().__init__(problem)
-        self.where = where
-        self.problem = problem
-
-
-def _split_name(name: str) -> tuple[str, str]:
-    namespace, separator, local = name.rpartition("}")
-    return (namespace, local) if separator else ("", name)
-
-
-def parse_guarded_xml(data: bytes, source: str) -> _Node:
-    """The root element of an XML document, parsed with this module's guards (no entity
-    declarations, no external entities, no XInclude, nesting and element-count limits).
-
-    Raises:
-        InputError: for anything that is not well-formed, safe XML within the limits.
-    """
-    if len(data) > MAX_SVG_BYTES:
-        raise InputError(source, "", f"the file is larger than the limit of {MAX_SVG_BYTES:,} "
-                                     "bytes")
-    if not data.strip():
-        raise InputError(source, "", "the file is empty")
-
-    parser = expat.ParserCreate(namespace_separator="}")
-    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
-    stack: list[_Node] = []
-    roots: list[_Node] = []
-    counts: dict[str, int] = {}
-    total = 0
-    segments = 0  # a lower bound of the file's path segments, known before any is parsed
-
-    def start(name: str, attributes: dict[str, str]) -> None:
-        nonlocal total, segments
-        namespace, tag = _split_name(name)
-        counts[tag] = counts.get(tag, 0) + 1
-        total += 1
-        attrib = {}
-        for key, value in attributes.items():
-            key_namespace, key_local = _split_name(key)
-            attrib[f"{{{key_namespace}}}{key_local}" if key_namespace else key_local] = value
-        parent = stack[-1] if stack else None
-        node = _Node(namespace, tag, attrib, parent, counts[tag])
-        if namespace == XINCLUDE_NS:
-            raise _Refused(node.name(), "XInclude is refused (the file would pull in others)")
-        if len(stack) >= MAX_NESTING_DEPTH:
-            raise _Refused(node.name(), f"elements nest deeper than {MAX_NESTING_DEPTH} levels")
-        if total > MAX_ELEMENTS:
-            raise _Refused("", f"the file has more than {MAX_ELEMENTS:,} elements")
-        if tag == "path" and "d" in attrib:
-            if len(attrib["d"]) > MAX_PATH_DATA_CHARS:
-                raise _Refused(node.name(), f"the path data is longer than "
-                                            f"{MAX_PATH_DATA_CHARS:,} characters")
-            segments += least_segments(attrib["d"])
-            if segments > MAX_SEGMENTS:
-                raise _Refused(node.name(), f"the file has more than {MAX_SEGMENTS:,} curve "
-                                            "segments")
-        if parent is None:
-            roots.append(node)
-        else:
-            parent.children.append(node)
-        stack.append(node)
-
-    def end(name: str) -> None:
-        stack.pop()
-
-    def characters(text: str) -> None:
-        if stack and stack[-1].tag == "style":
-            stack[-1].text.append(text)
-
-    def entity_declaration(name: str, is_parameter: bool, *rest: object) -> None:
-        kind = "parameter entity" if is_parameter else "entity"
-        raise _Refused("DOCTYPE", f"the file declares an XML {kind} ({name}); entity "
-                                  "declarations are refused (they can expand without bound or "
-                                  "read other files)")
-
-    def external_entity(*args: object) -> int:
-        raise _Refused("DOCTYPE", "the file refers to an external entity, which is refused")
-
-    def skipped_entity(name: str, is_parameter: bool) -> None:
-        raise _Refused("", f"the file uses the undefined entity &{name};")
-
-    parser.StartElementHandler = start
-    parser.EndElementHandler = end
-    parser.CharacterDataHandler = characters
-    parser.EntityDeclHandler = entity_declaration
-    parser.UnparsedEntityDeclHandler = lambda *args: entity_declaration(str(args[0]), False)
-    parser.ExternalEntityRefHandler = external_entity
-    parser.SkippedEntityHandler = skipped_entity
-    parser.buffer_text = True
-    try:
-        parser.Parse(data, True)
-    except _Refused as refusal:
-        raise InputError(source, refusal.where, refusal.problem) from None
-    except expat.ExpatError as error:
-        problem = expat.ErrorString(error.code) if error.code else str(error)
-        where = f"line {error.lineno}, column {error.offset + 1}"
-        if problem == "no element found":
-            problem = "the XML ends before the document does (truncated or not XML)"
-        raise InputError(source, where, f"not well-formed XML: {problem}") from None
-    except (ValueError, LookupError) as error:  # unknown or inconsistent declared encoding
-        raise InputError(source, "", f"cannot decode the file: {error}") from None
-    if not roots:
-        raise InputError(source, "", "the file has no root element")
-    return roots[0]
-
-
-def _parse_xml(data: bytes, source: str) -> _Document:
-    root = parse_guarded_xml(data, source)
-    if root.tag != "svg" or not root.is_svg:
-        raise InputError(source, root.name(), "not an SVG drawing: the root element is "
-                                              f"<{root.tag}>, not <svg>")
-    by_id: dict[str, _Node] = {}
-    sheets: list[str] = []
-    for node in _iter_tree(root):
-        element_id = node.attrib.get("id")
-        if element_id and element_id not in by_id:
-            by_id[element_id] = node
-        if node.tag == "style" and node.is_svg:
-            style_type = node.attrib.get("type", "text/css").strip().lower()
-            if style_type in ("", "text/css"):
-                sheets.append("".join(node.text))
-    return _Document(root, by_id, "\n".join(sheets))
-
-
-def _iter_tree(root: _Node) -> Iterator[_Node]:
-    """Every element under ``root`` (inclusive) in document order, without recursion."""
-    pending = [root]
-    while pending:
-        node = pending.pop()
-        yield node
-        pending.extend(reversed(node.children))
-
-
-# --------------------------------------------------------------------------------------------
-# CSS: a small, linear-time reader for the stylesheets drawing programs write
-
-
-@dataclass(frozen=True)
-class _Rule:
-    tag: str | None
-    ids: tuple[str, ...]
-    classes: tuple[str, ...]
-    specificity: tuple[int, int, int]
-    order: int
-    declarations: tuple[tuple[str, str, bool], ...]
-
-
-def _strip_css_comments(text: str) -> str:
-    parts = []
-    position = 0
-    while True:
-        start = text.find("/*", position)
-        if start < 0:
-            parts.append(text[position:])
-            break
-        parts.append(text[position:start])
-        end = text.find("*/", start + 2)
-        if end < 0:
-            break
-        position = end + 2
-    return "".join(parts)
-
-
-def _parse_declarations(text: str) -> list[tuple[str, str, bool]]:
-    """``property: value [!important]`` pairs of the properties this reader uses."""
-    declarations = []
-    for item in _strip_css_comments(text).split(";"):
-        name, colon, value = item.partition(":")
-        if not colon:
-            continue
-        name = name.strip().lower()
-        if name not in _PROPERTIES:
-            continue
-        value = value.strip()
-        important = False
-        if value.lower().endswith("!important"):
-            value = value[: -len("!important")].rstrip()
-            important = True
-        if value:
-            declarations.append((name, value, important))
-    return declarations
-
-
-def _block_end(text: str, brace: int) -> int:
-    """Index after the ``}`` that closes the block opened at ``brace`` (``len(text)`` if none)."""
-    depth = 0
-    for match in _BRACE_RE.finditer(text, brace):
-        depth += 1 if match.group() == "{" else -1
-        if depth == 0:
-            return match.end()
-    return len(text)
-
-
-def _parse_stylesheet(text: str, limit: int = MAX_CSS_RULES) -> list[_Rule]:
-    """Rules with simple selectors (``*``, ``tag``, ``.class``, ``#id`` and their compounds).
-
-    Other selectors never match; at-rules (``@media`` …) are skipped; an unclosed last rule
-    is ignored. Reading stops after ``limit + 1`` rules.
-    """
-    text = _strip_css_comments(text)
-    rules: list[_Rule] = []
-    position = 0
-    length = len(text)
-    while position < length:
-        gap = _CSS_GAP_RE.match(text, position)
-        position = gap.end() if gap else position
-        if position >= length:
-            break
-        brace = text.find("{", position)
-        if text[position] == "@":
-            semicolon = text.find(";", position)
-            if brace < 0 or 0 <= semicolon < brace:
-                position = length if semicolon < 0 else semicolon + 1
-            else:
-                position = _block_end(text, brace)
-            continue
-        if brace < 0:
-            break
-        close = text.find("}", brace)
-        if close < 0:
-            break
-        body = text[brace + 1 : close]
-        if "{" in body:
-            position = _block_end(text, brace)
-            continue
-        declarations = tuple(_parse_declarations(body))
-        for selector in text[position:brace].split(","):
-            match = _SELECTOR_RE.fullmatch(selector.strip())
-            if not declarations or match is None or not selector.strip():
-                continue
-            tag = match.group(1)
-            parts = _SELECTOR_PART_RE.findall(match.group(2))
-            ids = tuple(name for kind, name in parts if kind == "#")
-            classes = tuple(name for kind, name in parts if kind == ".")
-            specificity = (len(ids), len(classes), 1 if tag and tag != "*" else 0)
-            rules.append(_Rule(None if tag in (None, "*") else tag, ids, classes, specificity,
-                               len(rules), declarations))
-        if len(rules) > limit:
-            break
-        position = close + 1
-    return rules
-
-
-class _StyleSheet:
-    """The document's rules, indexed for matching."""
-
-    def __init__(self, rules: list[_Rule]) -> None:
-        self._by_id: dict[str, list[_Rule]] = {}
-        self._by_class: dict[str, list[_Rule]] = {}
-        self._by_tag: dict[str, list[_Rule]] = {}
-        self._universal: list[_Rule] = []
-        for rule in rules:
-            if rule.ids:
-                self._by_id.setdefault(rule.ids[0], []).append(rule)
-            elif rule.classes:
-                self._by_class.setdefault(rule.classes[0], []).append(rule)
-            elif rule.tag:
-                self._by_tag.setdefault(rule.tag, []).append(rule)
-            else:
-                self._universal.append(rule)
-
-    def candidates(self, node: _Node) -> list[_Rule]:
-        """The rules that may match ``node`` (a superset of the matching ones)."""
-        element_id = node.attrib.get("id", "")
-        candidates = list(self._universal)
-        candidates += self._by_tag.get(node.tag, [])
-        if element_id:
-            candidates += self._by_id.get(element_id, [])
-        for name in set(node.attrib.get("class", "").split()):
-            candidates += self._by_class.get(name, [])
-        return candidates
-
-    @staticmethod
-    def matching(node: _Node, candidates: list[_Rule]) -> list[_Rule]:
-        element_id = node.attrib.get("id", "")
-        classes = set(node.attrib.get("class", "").split())
-        return [
-            rule for rule in candidates
-            if (rule.tag is None or rule.tag == node.tag)
-            and all(name == element_id for name in rule.ids)
-            and all(name in classes for name in rule.classes)
-        ]
-
-
-# --------------------------------------------------------------------------------------------
 # Values
-
-
-def _one_line(text: str) -> str:
-    return " ".join(text.split())
 
 
 def _length_unit(value: str) -> str:
@@ -569,10 +231,10 @@ def decode_illustrator_id(text: str) -> str:
 def _clean_name(text: str | None) -> str:
     if not text:
         return ""
-    return _one_line(text).replace(LAYER_PATH_SEPARATOR, SEPARATOR_REPLACEMENT)
+    return one_line(text).replace(LAYER_PATH_SEPARATOR, SEPARATOR_REPLACEMENT)
 
 
-def _names(node: _Node) -> list[str]:
+def _names(node: Node) -> list[str]:
     """The names a drawing program may have given an element, most specific first."""
     attrib = node.attrib
     names = [attrib.get(_INKSCAPE_LABEL), attrib.get(_KRITA_LABEL), attrib.get(_SERIF_ID),
@@ -583,7 +245,7 @@ def _names(node: _Node) -> list[str]:
     return [name for name in (_clean_name(name) for name in names) if name]
 
 
-def _label(node: _Node) -> str:
+def _label(node: Node) -> str:
     """The name a drawing program gave an element (:func:`_names`' first) when it says more
     than the element's id; ``""`` otherwise."""
     names = _names(node)
@@ -598,13 +260,13 @@ def _has_word(text: str, word: str) -> bool:
     return any(part.lower() == word for part in _NAME_WORD_RE.findall(text))
 
 
-def _is_pivot_named(node: _Node) -> bool:
+def _is_pivot_named(node: Node) -> bool:
     """Whether the element's name, id or one of its classes contains the word ``pivot``."""
     candidates = _names(node) + node.attrib.get("class", "").split()
     return any(_has_word(name, "pivot") for name in candidates)
 
 
-def _is_guide_group(node: _Node) -> bool:
+def _is_guide_group(node: Node) -> bool:
     """A ``<g>`` named as a guide group (label, ``data-name`` or id containing ``guide``)."""
     return node.tag == "g" and any("guide" in name.lower() for name in _names(node))
 
@@ -726,29 +388,23 @@ def composited_at(ways: list[tuple[_Way, str]]) -> tuple[str, float]:
     return element, first[common - 1][1]
 
 
-@dataclass(frozen=True)
-class _Subpath:
-    points: FloatArray
-    closed: bool
-
-
 class _Reader:
     """Walks a parsed document and collects layers, curves, regions and pivots."""
 
-    def __init__(self, document: _Document, source: str,
+    def __init__(self, document: Document, source: str,
                  layer_name: str | None = None) -> None:
         self.document = document
         self.source = source
-        rules = _parse_stylesheet(document.stylesheet)
+        rules = parse_stylesheet(document.stylesheet)
         if len(rules) > MAX_CSS_RULES:
             raise InputError(source, "style", f"the stylesheet has more than {MAX_CSS_RULES:,} "
                                               "rules")
-        self.stylesheet = _StyleSheet(rules)
+        self.stylesheet = StyleSheet(rules)
         self.css_work = 0
         self.inkscape_mode = any(
             node.tag == "g" and node.is_svg
             and node.attrib.get(_INKSCAPE_GROUPMODE, "").strip() == "layer"
-            for node in _iter_tree(document.root)
+            for node in iter_tree(document.root)
         )
         self.layers: list[_LayerState] = []
         self.top_level = _Siblings()
@@ -778,20 +434,20 @@ class _Reader:
         self._changes_cache: dict[int, dict[str, str]] = {}
         self._measures: dict[int, tuple[int, int]] = {}
         self._measuring: set[int] = set()
-        self._local_cache: dict[tuple[int, tuple[float, float]], list[_Subpath]] = {}
+        self._local_cache: dict[tuple[int, tuple[float, float]], list[Subpath]] = {}
 
     # ---- errors and values
 
-    def error(self, node: _Node | None, problem: str) -> InputError:
+    def error(self, node: Node | None, problem: str) -> InputError:
         return InputError(self.source, node.name() if node is not None else "", problem)
 
-    def declared(self, node: _Node) -> dict[str, str]:
+    def declared(self, node: Node) -> dict[str, str]:
         """Specified values of the properties this reader uses, after the CSS cascade."""
         cached = self._declared_cache.get(id(node))
         if cached is not None:
             return cached
         ranked: list[tuple[tuple[int, int, int, int, int], str, str]] = []
-        for name in _PROPERTIES:
+        for name in PROPERTIES:
             value = node.attrib.get(name)
             if value is not None and value.strip():
                 ranked.append(((0, 0, 0, 0, 0), name, value.strip()))
@@ -805,14 +461,14 @@ class _Reader:
                 ranked.append(((3 if important else 1, *rule.specificity, rule.order), name, value))
         style = node.attrib.get("style")
         if style:
-            for order, (name, value, important) in enumerate(_parse_declarations(style)):
+            for order, (name, value, important) in enumerate(parse_declarations(style)):
                 ranked.append(((4 if important else 2, 0, 0, 0, order), name, value))
         ranked.sort(key=lambda item: item[0])
         declared = {name: value for _, name, value in ranked}
         self._declared_cache[id(node)] = declared
         return declared
 
-    def length(self, node: _Node, attribute: str, value: str | None, reference: float,
+    def length(self, node: Node, attribute: str, value: str | None, reference: float,
                default: float = 0.0) -> float:
         """A length in user units; percentages of ``reference``."""
         if value is None or not value.strip():
@@ -820,7 +476,7 @@ class _Reader:
         match = _LENGTH_RE.fullmatch(value)
         unit = match.group(2).lower() if match else ""
         if match is None or not (unit == "%" or unit in _LENGTH_UNITS or unit in _VIEWPORT_UNITS):
-            raise self.error(node, f'{attribute}="{_one_line(value)[:40]}" is not a length')
+            raise self.error(node, f'{attribute}="{one_line(value)[:40]}" is not a length')
         amount = float(match.group(1))
         if unit == "%":
             result = amount * reference / 100.0
@@ -832,20 +488,20 @@ class _Reader:
         else:
             result = amount * _LENGTH_UNITS[unit]
         if not math.isfinite(result) or abs(result) > MAX_COORDINATE:
-            raise self.error(node, f"{attribute}={_one_line(value)[:40]} is out of range "
+            raise self.error(node, f"{attribute}={one_line(value)[:40]} is out of range "
                                    f"(beyond ±{MAX_COORDINATE:g})")
         return result
 
-    def fraction(self, node: _Node, attribute: str, value: str | None) -> float:
+    def fraction(self, node: Node, attribute: str, value: str | None) -> float:
         """An opacity-like number or percentage, clamped to [0, 1]."""
         if value is None:
             return 1.0
         amount = _fraction(value)
         if amount is None:
-            raise self.error(node, f'{attribute}="{_one_line(value)[:40]}" is not a number')
+            raise self.error(node, f'{attribute}="{one_line(value)[:40]}" is not a number')
         return amount
 
-    def transform(self, node: _Node, value: str | None, viewport: tuple[float, float]) -> Affine:
+    def transform(self, node: Node, value: str | None, viewport: tuple[float, float]) -> Affine:
         if value is None or not value.strip() or value.strip().lower() == "none":
             return IDENTITY
         if len(value) > MAX_TRANSFORM_CHARS:
@@ -864,7 +520,7 @@ class _Reader:
             for argument in re.split(r"[\s,]+", function.group(2).strip()):
                 if argument and not _TRANSFORM_ARGUMENT_RE.fullmatch(argument):
                     raise self.error(node, f"{function.group(1)}() has "
-                                           f"{_one_line(argument)[:40]!r} where a number "
+                                           f"{one_line(argument)[:40]!r} where a number "
                                            "should be")
         try:
             matrix = svgelements.Matrix(value, ppi=96.0, width=viewport[0], height=viewport[1])
@@ -880,23 +536,23 @@ class _Reader:
             raise self.error(node, "the transform has a number that is not finite or is too large")
         return components
 
-    def number(self, node: _Node, attribute: str, value: str) -> float:
+    def number(self, node: Node, attribute: str, value: str) -> float:
         """A plain finite number within ±:data:`MAX_COORDINATE`."""
         text = value.strip()
-        if not _NUMBER_RE.fullmatch(text):
-            raise self.error(node, f'{attribute}="{_one_line(value)[:40]}" is not a number')
+        if not NUMBER_RE.fullmatch(text):
+            raise self.error(node, f'{attribute}="{one_line(value)[:40]}" is not a number')
         amount = float(text)
         if not math.isfinite(amount) or abs(amount) > MAX_COORDINATE:
             raise self.error(node, f"{attribute}={text[:40]} is out of range")
         return amount
 
-    def viewbox(self, node: _Node) -> tuple[float, float, float, float] | None:
+    def viewbox(self, node: Node) -> tuple[float, float, float, float] | None:
         value = node.attrib.get("viewBox")
         if value is None or not value.strip():
             return None
         parts = value.replace(",", " ").split()
-        if len(parts) != 4 or not all(_NUMBER_RE.fullmatch(part) for part in parts):
-            raise self.error(node, f'viewBox="{_one_line(value)[:60]}" is not four numbers')
+        if len(parts) != 4 or not all(NUMBER_RE.fullmatch(part) for part in parts):
+            raise self.error(node, f'viewBox="{one_line(value)[:60]}" is not four numbers')
         x, y, width, height = (float(part) for part in parts)
         if not all(math.isfinite(number) and abs(number) <= MAX_COORDINATE
                    for number in (x, y, width, height)):
@@ -968,7 +624,7 @@ class _Reader:
         low, high = stacked.min(axis=0), stacked.max(axis=0)
         return float(low[0]), float(low[1]), float(high[0]), float(high[1])
 
-    def canvas_size(self, root: _Node,
+    def canvas_size(self, root: Node,
                     viewbox: tuple[float, float, float, float] | None) -> tuple[float, float]:
         """The root viewport in CSS pixels: width/height, else the viewBox, else 100 × 100."""
 
@@ -985,8 +641,8 @@ class _Reader:
         if units and not self.embedded:
             self.warnings.append(
                 f"{root.name()}: the canvas size is given in {' and '.join(units)} "
-                f"({_one_line(root.attrib.get('width', ''))} × "
-                f"{_one_line(root.attrib.get('height', ''))}), read at 96 per inch; the "
+                f"({one_line(root.attrib.get('width', ''))} × "
+                f"{one_line(root.attrib.get('height', ''))}), read at 96 per inch; the "
                 "program that wrote it may have meant another resolution (Krita writes its "
                 "own into these units), which gives another size in pixels")
         if viewbox is not None:
@@ -1006,7 +662,7 @@ class _Reader:
                 raise self.error(root, f"the canvas {name} {size:g} is too large")
         return width, height
 
-    def visit(self, node: _Node, context: _Context,
+    def visit(self, node: Node, context: _Context,
               size_override: tuple[str | None, str | None] = (None, None),
               referenced: bool = False) -> None:
         """Read ``node`` (any element) drawn in ``context``; ``referenced`` when a ``<use>``
@@ -1100,7 +756,7 @@ class _Reader:
         finally:
             self.active.discard(id(node))
 
-    def is_layer(self, node: _Node, context: _Context) -> bool:
+    def is_layer(self, node: Node, context: _Context) -> bool:
         if node.tag != "g" or context.via_use or context.in_guides:
             return False
         if self.inkscape_mode:
@@ -1111,7 +767,7 @@ class _Reader:
         return self.holds_own_guides_or_pivot(node)
 
     @staticmethod
-    def holds_own_guides_or_pivot(node: _Node) -> bool:
+    def holds_own_guides_or_pivot(node: Node) -> bool:
         """A group with a guide group, a guideline or a pivot among its children: a sub-layer
         as Illustrator and Affinity write them (named groups, no Inkscape layers)."""
         for child in node.children:
@@ -1124,7 +780,7 @@ class _Reader:
                 return True
         return False
 
-    def viewport(self, node: _Node, context: _Context,
+    def viewport(self, node: Node, context: _Context,
                  size_override: tuple[str | None, str | None]
                  ) -> tuple[Affine, tuple[float, float]] | None:
         """The map from a ``<svg>``'s or ``<symbol>``'s content to its parent's user space and
@@ -1152,7 +808,7 @@ class _Reader:
                                     0.0, 0.0, width, height)
         return _affine_compose(local, mapping), (viewbox[2], viewbox[3])
 
-    def use_target(self, node: _Node, active: set[int]) -> _Node | None:
+    def use_target(self, node: Node, active: set[int]) -> Node | None:
         """The element a ``<use>`` draws (``None`` for none), refusing reference cycles."""
         reference = (node.attrib.get("href") or node.attrib.get(_XLINK_HREF) or "").strip()
         if not reference.startswith("#"):
@@ -1163,13 +819,13 @@ class _Reader:
                                    "(a reference cycle)")
         return target
 
-    def use(self, node: _Node, context: _Context) -> None:
+    def use(self, node: Node, context: _Context) -> None:
         target = self.use_target(node, self.active)
         if target is not None:
             self.visit(target, context, (node.attrib.get("width"), node.attrib.get("height")),
                        referenced=True)
 
-    def measure(self, node: _Node, referenced: bool = False) -> tuple[int, int]:
+    def measure(self, node: Node, referenced: bool = False) -> tuple[int, int]:
         """How many elements drawing ``node`` visits and how deep it nests, ``<use>``
         expanded, computed once per element: a "use bomb" or a cycle is refused before any
         drawing work is done."""
@@ -1205,7 +861,7 @@ class _Reader:
         self._measures[id(node)] = (count, height)
         return count, height
 
-    def new_layer(self, node: _Node, parent: _LayerState | None, hidden: bool) -> _LayerState:
+    def new_layer(self, node: Node, parent: _LayerState | None, hidden: bool) -> _LayerState:
         siblings = parent.children if parent is not None else self.top_level
         names = _names(node)
         name = names[0] if names else f"layer {siblings.count + 1}"
@@ -1229,7 +885,7 @@ class _Reader:
 
     # ---- shapes
 
-    def shape(self, node: _Node, context: _Context, ctm: Affine, inherited: _Inherited,
+    def shape(self, node: Node, context: _Context, ctm: Affine, inherited: _Inherited,
               declared: dict[str, str], opacity: float, drawn: bool, role: str,
               visit: int) -> None:
         tag = node.tag
@@ -1289,7 +945,7 @@ class _Reader:
             layer.regions.append(Region(base, tuple(ids), fill, fill_opacity, fill_rule,
                                         element_opacity, element if element != base else ""))
 
-    def pivot(self, node: _Node, context: _Context, ctm: Affine) -> None:
+    def pivot(self, node: Node, context: _Context, ctm: Affine) -> None:
         width, height = context.viewport
         centre = np.array([[self.length(node, "cx", node.attrib.get("cx"), width),
                             self.length(node, "cy", node.attrib.get("cy"), height)]])
@@ -1302,7 +958,7 @@ class _Reader:
         if layer.pivot is None:
             layer.pivot = point
 
-    def path_pivot(self, node: _Node, context: _Context, ctm: Affine) -> bool:
+    def path_pivot(self, node: Node, context: _Context, ctm: Affine) -> bool:
         """A closed shape named pivot (a pivot circle turned into a path) gives the pivot: the
         centre of its box after all transforms, with a warning. False when it is open (it is
         then drawn as art, with a warning)."""
@@ -1323,7 +979,7 @@ class _Reader:
                              "circles to be exact")
         return True
 
-    def check_points(self, node: _Node, points: FloatArray) -> None:
+    def check_points(self, node: Node, points: FloatArray) -> None:
         largest = float(np.max(np.abs(points))) if points.size else 0.0
         if not largest <= MAX_COORDINATE:  # also true for NaN
             if not np.all(np.isfinite(points)):
@@ -1331,7 +987,7 @@ class _Reader:
                                        "beyond the range of a float)")
             raise self.error(node, f"a coordinate is beyond ±{MAX_COORDINATE:g} canvas units")
 
-    def stroke_width(self, node: _Node, context: _Context, ctm: Affine, inherited: _Inherited,
+    def stroke_width(self, node: Node, context: _Context, ctm: Affine, inherited: _Inherited,
                      declared: dict[str, str]) -> float:
         width, height = context.viewport
         diagonal = math.sqrt((width * width + height * height) / 2.0)
@@ -1345,14 +1001,14 @@ class _Reader:
             raise self.error(node, "the stroke width is not finite or is too large")
         return scaled
 
-    def stroke_ends(self, node: _Node,
+    def stroke_ends(self, node: Node,
                     inherited: _Inherited) -> tuple[LineCap, LineJoin, float]:
         """``stroke-linecap``, ``stroke-linejoin`` and ``stroke-miterlimit`` as drawn (SVG's
         initial values ``butt``, ``miter`` and 4 where the file gives none or a value SVG
         renderers ignore)."""
         cap_text = inherited.stroke_linecap.strip().lower()
         join = _LINEJOIN_READ.get(inherited.stroke_linejoin.strip().lower(), "miter")
-        match = _NUMBER_RE.fullmatch(inherited.stroke_miterlimit.strip())
+        match = NUMBER_RE.fullmatch(inherited.stroke_miterlimit.strip())
         limit = float(match.group(0)) if match else 4.0
         if not (1.0 <= limit <= MAX_COORDINATE):
             limit = 4.0
@@ -1360,7 +1016,7 @@ class _Reader:
             "square" if cap_text == "square" else "butt")
         return cap, join, limit
 
-    def paint(self, node: _Node, value: str, color: str,
+    def paint(self, node: Node, value: str, color: str,
               depth: int = 0) -> tuple[str | None, float]:
         """A paint as ``("#rrggbb", alpha)``, or ``(None, 0.0)`` for ``none``."""
         text = value.strip()
@@ -1395,12 +1051,12 @@ class _Reader:
             target = self.document.by_id.get(href[1:]) if href.startswith("#") else None
         return "#000000", 1.0
 
-    def group_id(self, node: _Node) -> str:
+    def group_id(self, node: Node) -> str:
         """The id of a group composited as a whole, unique in the file by the rule of curve
         ids (docs/format.md): a group drawn twice through ``<use>`` is two groups."""
         return self.curve_ids(node, 1)[0]
 
-    def curve_ids(self, node: _Node, count: int) -> tuple[str, list[str]]:
+    def curve_ids(self, node: Node, count: int) -> tuple[str, list[str]]:
         """The element's id and its curves' ids, unique in the file (docs/format.md)."""
         element_id = node.attrib.get("id", "").strip()
         base = element_id or f"{node.tag}{node.index}"
@@ -1419,7 +1075,7 @@ class _Reader:
         self.assigned_ids.update(ids)
         return candidate, ids
 
-    def local_subpaths(self, node: _Node, viewport: tuple[float, float]) -> list[_Subpath]:
+    def local_subpaths(self, node: Node, viewport: tuple[float, float]) -> list[Subpath]:
         """The element's subpaths in its own user space (before its transform)."""
         key = (id(node), viewport)
         cached = self._local_cache.get(key)
@@ -1428,11 +1084,11 @@ class _Reader:
             self._local_cache[key] = cached
         return cached
 
-    def _build_subpaths(self, node: _Node, viewport: tuple[float, float]) -> list[_Subpath]:
+    def _build_subpaths(self, node: Node, viewport: tuple[float, float]) -> list[Subpath]:
         tag = node.tag
         attrib = node.attrib
         width, height = viewport
-        builder = _SubpathBuilder()
+        builder = SubpathBuilder()
         if tag == "path":
             self.path_data(node, attrib.get("d", ""), builder)
         elif tag == "rect":
@@ -1445,7 +1101,7 @@ class _Reader:
             rx = self.optional_radius(node, "rx", attrib.get("rx"), width)
             ry = self.optional_radius(node, "ry", attrib.get("ry"), height)
             rx, ry = (rx if rx is not None else ry or 0.0), (ry if ry is not None else rx or 0.0)
-            _rounded_rectangle(builder, x, y, w, h, min(rx, w / 2.0), min(ry, h / 2.0))
+            add_rounded_rectangle(builder, x, y, w, h, min(rx, w / 2.0), min(ry, h / 2.0))
         elif tag in ("circle", "ellipse"):
             cx = self.length(node, "cx", attrib.get("cx"), width)
             cy = self.length(node, "cy", attrib.get("cy"), height)
@@ -1459,7 +1115,7 @@ class _Reader:
                 ry = ry_value if ry_value is not None else rx_value or 0.0
             if rx <= 0 or ry <= 0:
                 return []
-            _ellipse(builder, cx, cy, rx, ry)
+            add_ellipse(builder, cx, cy, rx, ry)
         elif tag == "line":
             start = (self.length(node, "x1", attrib.get("x1"), width),
                      self.length(node, "y1", attrib.get("y1"), height))
@@ -1471,7 +1127,7 @@ class _Reader:
             text = attrib.get("points", "")
             if len(text) > MAX_PATH_DATA_CHARS:
                 raise self.error(node, f"points is longer than {MAX_PATH_DATA_CHARS:,} characters")
-            numbers = [float(number) for number in _NUMBER_RE.findall(text)]
+            numbers = [float(number) for number in NUMBER_RE.findall(text)]
             pairs = list(zip(numbers[0::2], numbers[1::2], strict=False))
             if pairs:
                 builder.move(pairs[0])
@@ -1482,14 +1138,14 @@ class _Reader:
         builder.finish()
         return builder.subpaths
 
-    def optional_radius(self, node: _Node, attribute: str, value: str | None,
+    def optional_radius(self, node: Node, attribute: str, value: str | None,
                         reference: float) -> float | None:
         if value is None or not value.strip() or value.strip().lower() == "auto":
             return None
         radius = self.length(node, attribute, value, reference)
         return radius if radius >= 0 else None
 
-    def path_data(self, node: _Node, data: str, builder: _SubpathBuilder) -> None:
+    def path_data(self, node: Node, data: str, builder: SubpathBuilder) -> None:
         if len(data) > MAX_PATH_DATA_CHARS:
             raise self.error(node, f"the path data is longer than {MAX_PATH_DATA_CHARS:,} "
                                    "characters")
@@ -1510,64 +1166,35 @@ class _Reader:
                 break  # an incomplete last command: what comes before it is drawn
 
     @staticmethod
-    def path_segment(segment: Any, builder: _SubpathBuilder) -> None:
+    def path_segment(segment: Any, builder: SubpathBuilder) -> None:
         """Add one svgelements path segment to ``builder``.
 
         Raises:
             ValueError: when the segment lacks a coordinate (an incomplete command); nothing is
                 added then.
         """
-        end = _xy(segment.end)
+        end = point_xy(segment.end)
         if isinstance(segment, svgelements.Move):
             builder.move(end)
         elif isinstance(segment, svgelements.Close):
-            builder.start_at(_xy(segment.start))
+            builder.start_at(point_xy(segment.start))
             builder.close()
         else:
-            start = _xy(segment.start)
+            start = point_xy(segment.start)
             if isinstance(segment, svgelements.QuadraticBezier):
-                control = _xy(segment.control)
+                control = point_xy(segment.control)
                 builder.start_at(start)
                 builder.quadratic(control, end)
             elif isinstance(segment, svgelements.CubicBezier):
-                control1, control2 = _xy(segment.control1), _xy(segment.control2)
+                control1, control2 = point_xy(segment.control1), point_xy(segment.control2)
                 builder.start_at(start)
                 builder.cubic(control1, control2, end)
             elif isinstance(segment, svgelements.Arc):
                 builder.start_at(start)
-                _arc(builder, segment, end)
+                add_arc(builder, segment, end)
             elif isinstance(segment, svgelements.Line):
                 builder.start_at(start)
                 builder.line(end)
-
-
-def least_segments(data: str) -> int:
-    """A lower bound of the cubic segments path data draws, counted without parsing it (a
-    fast pass over the text, so that a file past :data:`MAX_SEGMENTS` is refused in
-    moments). 0 for data with characters path data cannot have (SVG draws it up to the
-    first error; the parser finds where that is)."""
-    if not _PATH_DATA_CHARACTERS_RE.fullmatch(data):
-        return 0
-    pieces = _PATH_COMMAND_RE.split(data)
-    total = 0
-    for command, numbers in zip(pieces[1::2], pieces[2::2], strict=True):
-        arity = _PATH_ARITY.get(command.lower())
-        if arity is None:
-            continue
-        count = len(_NUMBER_RE.findall(numbers)) // arity
-        total += max(count - 1, 0) if command in "Mm" else count
-    return total
-
-
-def _xy(point: Any) -> tuple[float, float]:
-    """``(x, y)`` of an svgelements point.
-
-    Raises:
-        ValueError: when the point lacks a coordinate.
-    """
-    if point is None or point.x is None or point.y is None:
-        raise ValueError("incomplete point")
-    return float(point.x), float(point.y)
 
 
 @lru_cache(maxsize=4096)
@@ -1626,7 +1253,7 @@ def _inherit(parent: _Inherited, changes: dict[str, str]) -> _Inherited:
     return _Inherited(**values)
 
 
-def _drawn_children(node: _Node) -> list[_Node]:
+def _drawn_children(node: Node) -> list[Node]:
     """The children a container draws: all of them, or for ``<switch>`` the first that needs
     no extension."""
     if node.tag != "switch":
@@ -1667,162 +1294,3 @@ def viewbox_transform(viewbox: tuple[float, float, float, float], preserve: str 
     return (scale_x, 0.0, 0.0, scale_y, translate_x, translate_y)
 
 
-# --------------------------------------------------------------------------------------------
-# Geometry: everything becomes cubic Bézier segments
-
-
-class _SubpathBuilder:
-    """Collects subpaths as control points ``p0, (c1, c2, p3)*`` of consecutive cubics.
-
-    A subpath with no drawing command (a lone move-to) is dropped; one whose drawing commands
-    add no segment (``M x y Z``, a zero-length arc) is kept as one degenerate segment of four
-    equal points.
-    """
-
-    def __init__(self) -> None:
-        self.subpaths: list[_Subpath] = []
-        self.points: list[tuple[float, float]] | None = None
-        self.drawn = False
-
-    @property
-    def current(self) -> tuple[float, float]:
-        assert self.points is not None
-        return self.points[-1]
-
-    def move(self, point: tuple[float, float]) -> None:
-        self.finish()
-        self.points = [point]
-        self.drawn = False
-
-    def start_at(self, point: tuple[float, float]) -> None:
-        """Begin a subpath at ``point`` when drawing resumes without a move-to."""
-        if self.points is None:
-            self.points = [point]
-            self.drawn = False
-
-    def cubic(self, control1: tuple[float, float], control2: tuple[float, float],
-              end: tuple[float, float]) -> None:
-        assert self.points is not None
-        self.points += [control1, control2, end]
-        self.drawn = True
-
-    def line(self, end: tuple[float, float]) -> None:
-        """A straight segment, elevated exactly: inner points at 1/3 and 2/3."""
-        x0, y0 = self.current
-        x1, y1 = end
-        self.cubic((x0 + (x1 - x0) / 3.0, y0 + (y1 - y0) / 3.0),
-                   (x0 + 2.0 * (x1 - x0) / 3.0, y0 + 2.0 * (y1 - y0) / 3.0), end)
-
-    def quadratic(self, control: tuple[float, float], end: tuple[float, float]) -> None:
-        """A quadratic segment, elevated exactly: ``c1 = p0 + 2/3 (q − p0)``, ``c2 = p2 +
-        2/3 (q − p2)``."""
-        x0, y0 = self.current
-        qx, qy = control
-        x2, y2 = end
-        self.cubic((x0 + 2.0 * (qx - x0) / 3.0, y0 + 2.0 * (qy - y0) / 3.0),
-                   (x2 + 2.0 * (qx - x2) / 3.0, y2 + 2.0 * (qy - y2) / 3.0), end)
-
-    def mark_drawn(self) -> None:
-        self.drawn = True
-
-    def close(self) -> None:
-        """Close the subpath: a straight segment back to its start unless already there."""
-        assert self.points is not None
-        start = self.points[0]
-        if self.current != start:
-            self.line(start)
-        self.drawn = True
-        self.finish(closed=True)
-
-    def finish(self, closed: bool = False) -> None:
-        if self.points is not None and self.drawn:
-            points = self.points if len(self.points) > 1 else self.points * 4
-            self.subpaths.append(_Subpath(np.array(points, dtype=np.float64), closed))
-        self.points = None
-        self.drawn = False
-
-
-def _arc(builder: _SubpathBuilder, arc: Any, end: tuple[float, float]) -> None:
-    """An elliptical arc as cubics of at most 90° each (SVG's out-of-range radii rules are
-    applied by svgelements); a zero radius is a straight line, equal end points omit it."""
-    start = builder.current
-    if start == end:
-        builder.mark_drawn()
-        return
-    rx, ry = float(arc.rx), float(arc.ry)
-    sweep = float(arc.sweep)
-    centre_x, centre_y = _xy(arc.center)
-    rotation = float(arc.get_rotation())
-    start_t = float(arc.get_start_t())
-    if not (rx > 0 and ry > 0 and sweep != 0
-            and all(math.isfinite(value) for value in (rx, ry, sweep, rotation, start_t))):
-        builder.line(end)
-        return
-    cos_r, sin_r = math.cos(rotation), math.sin(rotation)
-    pieces = max(1, math.ceil(abs(sweep) / (2.0 * math.pi / _CIRCLE_ARC_PIECES_PER_TURN) - 1e-9))
-    step = sweep / pieces
-    handle = 4.0 / 3.0 * math.tan(step / 4.0)
-
-    def point(t: float) -> tuple[float, float]:
-        x, y = rx * math.cos(t), ry * math.sin(t)
-        return centre_x + x * cos_r - y * sin_r, centre_y + x * sin_r + y * cos_r
-
-    def tangent(t: float) -> tuple[float, float]:
-        x, y = -rx * math.sin(t), ry * math.cos(t)
-        return x * cos_r - y * sin_r, x * sin_r + y * cos_r
-
-    for piece in range(pieces):
-        t0 = start_t + step * piece
-        t1 = start_t + step * (piece + 1)
-        p0 = builder.current
-        p3 = end if piece == pieces - 1 else point(t1)
-        d0, d1 = tangent(t0), tangent(t1)
-        builder.cubic((p0[0] + handle * d0[0], p0[1] + handle * d0[1]),
-                      (p3[0] - handle * d1[0], p3[1] - handle * d1[1]), p3)
-
-
-def _quarter(builder: _SubpathBuilder, corner: tuple[float, float],
-             end: tuple[float, float]) -> None:
-    """A quarter ellipse from the current point to ``end`` whose tangents meet at ``corner``."""
-    x0, y0 = builder.current
-    k = _QUARTER_ARC_HANDLE
-    builder.cubic((x0 + k * (corner[0] - x0), y0 + k * (corner[1] - y0)),
-                  (end[0] + k * (corner[0] - end[0]), end[1] + k * (corner[1] - end[1])), end)
-
-
-def _ellipse(builder: _SubpathBuilder, cx: float, cy: float, rx: float, ry: float) -> None:
-    """Four quarter arcs from ``(cx + rx, cy)`` in the direction of increasing angle."""
-    builder.move((cx + rx, cy))
-    _quarter(builder, (cx + rx, cy + ry), (cx, cy + ry))
-    _quarter(builder, (cx - rx, cy + ry), (cx - rx, cy))
-    _quarter(builder, (cx - rx, cy - ry), (cx, cy - ry))
-    _quarter(builder, (cx + rx, cy - ry), (cx + rx, cy))
-    builder.close()
-
-
-def _rounded_rectangle(builder: _SubpathBuilder, x: float, y: float, w: float, h: float,
-                       rx: float, ry: float) -> None:
-    """SVG 2's equivalent path of ``<rect>``: clockwise from the top edge, quarter-ellipse
-    corners when both radii are positive; zero-length edges are left out."""
-    if rx <= 0 or ry <= 0:
-        builder.move((x, y))
-        builder.line((x + w, y))
-        builder.line((x + w, y + h))
-        builder.line((x, y + h))
-        builder.close()
-        return
-    right, bottom = x + w, y + h
-    builder.move((x + rx, y))
-    if right - rx != x + rx:
-        builder.line((right - rx, y))
-    _quarter(builder, (right, y), (right, y + ry))
-    if bottom - ry != y + ry:
-        builder.line((right, bottom - ry))
-    _quarter(builder, (right, bottom), (right - rx, bottom))
-    if right - rx != x + rx:
-        builder.line((x + rx, bottom))
-    _quarter(builder, (x, bottom), (x, bottom - ry))
-    if bottom - ry != y + ry:
-        builder.line((x, y + ry))
-    _quarter(builder, (x, y), (x + rx, y))
-    builder.close()

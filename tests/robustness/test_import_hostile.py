@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from dilight_review.errors import InputError
-from dilight_review.scene import svg as svg_module
+from dilight_review.scene import svg_css, svg_xml
 from dilight_review.scene.io import load_scene
 
 SVG = 'xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink"'
@@ -78,7 +78,7 @@ def test_ten_thousand_nested_groups_give_a_clear_error(tmp_path: Path):
     depth = 10_000
     text = f"<svg {SVG}>" + "<g>" * depth + '<path d="M0 0 L1 1"/>' + "</g>" * depth + "</svg>"
     error = refused(tmp_path, "deep.svg", text)
-    assert f"deeper than {svg_module.MAX_NESTING_DEPTH} levels" in error.problem
+    assert f"deeper than {svg_xml.MAX_NESTING_DEPTH} levels" in error.problem
 
 
 def test_use_chains_deeper_than_the_limit_are_refused(tmp_path: Path):
@@ -124,7 +124,7 @@ def test_non_finite_and_huge_numbers_name_the_element(tmp_path: Path, element: s
 def test_file_over_the_size_limit_is_refused_before_reading(tmp_path: Path):
     path = tmp_path / "huge.svg"
     with open(path, "wb") as handle:  # sparse: no time or disk spent
-        handle.truncate(svg_module.MAX_SVG_BYTES + 1)
+        handle.truncate(svg_xml.MAX_SVG_BYTES + 1)
     started = time.perf_counter()
     with pytest.raises(InputError, match="the limit is"):
         load_scene([path])
@@ -132,7 +132,7 @@ def test_file_over_the_size_limit_is_refused_before_reading(tmp_path: Path):
 
 
 def test_path_data_over_its_limit_is_refused(tmp_path: Path):
-    data = "M0 0" + " L1 1" * (svg_module.MAX_PATH_DATA_CHARS // 5 + 1)
+    data = "M0 0" + " L1 1" * (svg_xml.MAX_PATH_DATA_CHARS // 5 + 1)
     error = refused(tmp_path, "long.svg", f'<svg {SVG}><path id="p" d="{data}"/></svg>')
     assert error.where == "path#p" and "longer than" in error.problem
 
@@ -180,7 +180,7 @@ def test_pathological_stylesheets_are_read_in_linear_time(tmp_path: Path, style:
 
 
 def test_too_many_css_rules_are_refused(tmp_path: Path):
-    rules = "".join(f".c{i}{{fill:red}}" for i in range(svg_module.MAX_CSS_RULES + 1))
+    rules = "".join(f".c{i}{{fill:red}}" for i in range(svg_css.MAX_CSS_RULES + 1))
     error = refused(tmp_path, "rules.svg", f"<svg {SVG}><style>{rules}</style></svg>")
     assert "rules" in error.problem
 

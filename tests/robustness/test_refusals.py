@@ -18,7 +18,8 @@ from dilight_review.cli import cli
 from dilight_review.errors import InputError
 from dilight_review.scene import svg as svg_module
 from dilight_review.scene.io import load_scene
-from dilight_review.scene.svg import MAX_SEGMENTS, least_segments, parse_svg
+from dilight_review.scene.svg import parse_svg
+from dilight_review.scene.svg_xml import MAX_SEGMENTS, least_segments
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE = sorted((REPO / "dilight_review" / "samples" / "limb-swing").glob("arm.*.svg"))
