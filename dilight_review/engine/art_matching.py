@@ -25,6 +25,7 @@ import numpy.typing as npt
 
 from dilight_review.engine import motion
 from dilight_review.engine.alignment import carry
+from dilight_review.engine.articulation import MAX_PAIRS, MIN_GROUP_PAIRS, articulated_groups
 from dilight_review.engine.confidence import match_confidences
 from dilight_review.engine.distance import CurveSampler, distance_matrix, pair_distances
 from dilight_review.engine.kernels.compiled import curves as curve_kernels
@@ -44,6 +45,7 @@ from dilight_review.engine.thresholds import (
     nearest_rivals_sparse,
 )
 from dilight_review.engine.types import (
+    ArticulatedGroup,
     LayerCorrespondence,
     Match,
     PointMap,
@@ -160,7 +162,8 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
         regions_a=content_i.regions, regions_b=content_j.regions,
         similarity=similarity, parent_similarity=parent_similarity, warp=warp,
         guides=guide_matches, guides_from_art=from_art,
-        sampler_a=sampler_a, sampler_b=sampler_b, floor=floor)
+        sampler_a=sampler_a, sampler_b=sampler_b, floor=floor,
+        art_a=tuple(curve.points for curve in content_i.curves))
     count_a, count_b = len(sampler_a), len(sampler_b)
     if count_a == 0 or count_b == 0:
         prepared.distance = np.zeros((count_a, count_b))
@@ -440,5 +443,21 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
         unmatched_b=tuple(i for k, i in enumerate(prepared.ids_b) if k not in matched_b),
         regions=_region_matches(prepared, matches), threshold=percent,
         threshold_auto=automatic, max_distance=prepared.max_distance,
-        guides_from_art=prepared.guides_from_art)
+        guides_from_art=prepared.guides_from_art,
+        groups=_articulated_groups(prepared, assignment.rows, assignment.columns, orientation))
     return result
+
+
+def _articulated_groups(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
+                        orientation: BoolArray) -> tuple[ArticulatedGroup, ...]:
+    """The layer's articulated groups (``articulation.articulated_groups``) for its matched
+    pairs; none on the sparse path."""
+    if (prepared.sparse or len(prepared.art_a) != len(prepared.ids_a)
+            or not MIN_GROUP_PAIRS <= len(rows) <= MAX_PAIRS):
+        return ()
+    curves_a = [prepared.parent_similarity.apply(points) for points in prepared.art_a]
+    return articulated_groups(curves_a, prepared.sampler_b.curves, prepared.ids_b,
+                              prepared.ids_a, np.asarray(rows, dtype=np.intp),
+                              np.asarray(columns, dtype=np.intp),
+                              np.asarray(orientation, dtype=bool), prepared.similarity,
+                              prepared.floor)

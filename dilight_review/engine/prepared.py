@@ -100,6 +100,8 @@ class PreparedLayer:
         candidates: sparse path: the candidate edges.
         auto_cut: the automatic threshold in canvas units, ``None`` when there was nothing
             to base it on (everything is kept).
+        art_a: key i's final art as drawn (before any similarity), control points
+            ``(3m+1, 2)`` per curve, document order (the articulated groups are fitted on it).
     """
 
     layer: str
@@ -125,6 +127,7 @@ class PreparedLayer:
     reversed: BoolArray | None = None
     candidates: CandidateEdges | None = None
     auto_cut: float | None = None
+    art_a: tuple[FloatArray, ...] = ()
     _index_a: dict[str, int] = field(default_factory=dict)
     _index_b: dict[str, int] = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)

@@ -323,21 +323,32 @@ class PendingRegions:
         layer_key_j: the layer in key j.
         carry: the layer's ``A∘A_p`` (key i's space to key j's).
         anchors: the equalised matched curves by ``(id in key i, id in key j)``.
+        carries: per region pair, the similarity carrying its key-i loops into key j's
+            space (the one its anchors were carried by: an articulated group's); ``carry``
+            for every pair when ``None``.
 
     ``requests`` and ``closed`` list the curve pairs to equalise (joined runs, anchorless
-    loops, vanishing loops); :meth:`finish` takes their equalised results, in order. Several
-    layers' requests can go to one ``equalise_many`` call.
+    loops, vanishing loops), ``owners`` the region pair each is for; :meth:`finish` takes
+    their equalised results, in order. Several layers' requests can go to one
+    ``equalise_many`` call.
     """
 
     def __init__(self, region_pairs: Sequence[tuple[Region, Region]], layer_key_i: LayerKey,
                  layer_key_j: LayerKey, carry: Similarity,
-                 anchors: Mapping[tuple[str, str], AnchorPair]) -> None:
+                 anchors: Mapping[tuple[str, str], AnchorPair],
+                 carries: Sequence[Similarity] | None = None) -> None:
         self.requests: list[tuple[FloatArray, FloatArray]] = []
         self.closed: list[bool] = []
+        self.owners: list[int] = []
+        self._owner = 0
         self._plans: list[tuple[RegionBlend, list[_LoopPlan | int]]] = []
         partner = {a_id: b_id for a_id, b_id in anchors}
-        for region_a, region_b in region_pairs:
-            loops_a = [[piece.moved(carry) for piece in loop]
+        if carries is not None and len(carries) != len(region_pairs):
+            raise ValueError(f"{len(region_pairs)} region pairs but {len(carries)} carries")
+        for owner, (region_a, region_b) in enumerate(region_pairs):
+            self._owner = owner
+            moving = carry if carries is None else carries[owner]
+            loops_a = [[piece.moved(moving) for piece in loop]
                        for loop in contour_loops(layer_key_i, region_a)]
             loops_b = contour_loops(layer_key_j, region_b)
             pairs, free_a, free_b = _pair_loops(loops_a, loops_b, partner)
@@ -355,6 +366,7 @@ class PendingRegions:
     def _request(self, first: FloatArray, second: FloatArray, closed: bool) -> int:
         self.requests.append((first, second))
         self.closed.append(closed)
+        self.owners.append(self._owner)
         return len(self.requests) - 1
 
     def finish(self, equalised: Sequence[EqualisedPair]) -> list[RegionBlend]:

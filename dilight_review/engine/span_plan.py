@@ -60,6 +60,7 @@ from dilight_review.engine.regions import (
 from dilight_review.engine.stopwatch import Timings, timed
 from dilight_review.engine.types import (
     IDENTITY,
+    ArticulatedGroup,
     Drawable,
     Frame,
     LayerCorrespondence,
@@ -257,6 +258,8 @@ class _LayerPlan:
     present: bool
     items: list[_Item] = field(default_factory=list)
     blend_pairs: list[tuple[FloatArray, FloatArray, bool]] = field(default_factory=list)
+    group_motions: list[LayerMotion] = field(default_factory=list)
+    blend_motions: list[int] = field(default_factory=list)
     carried_a: _Stack = field(default_factory=_Stack)
     carried_b: _Stack = field(default_factory=_Stack)
     order_a: list[_Item] = field(default_factory=list)
@@ -281,6 +284,11 @@ class _Content:
     requests: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)
     closed: list[bool] = field(default_factory=list)
     blend_pairs: list[tuple[FloatArray, FloatArray, bool]] = field(default_factory=list)
+    blend_motions: list[int] = field(default_factory=list)
+    carries: list[Similarity] = field(default_factory=list)
+    request_motions: list[int] = field(default_factory=list)
+    curve_motions: dict[str, int] = field(default_factory=dict)
+    region_motions: list[int] = field(default_factory=list)
     region_pairs: list[tuple[int, int]] = field(default_factory=list)
     regions_a: set[int] = field(default_factory=set)
     regions_b: set[int] = field(default_factory=set)
@@ -388,44 +396,64 @@ class SpanPlan:
             self.layers[path] = plan
         if present:
             self._plan_content(plan, correspondence, key_i.layer(path), key_j.layer(path),
-                               carry)
+                               carry, parent_motion)
         return plan
 
     def _plan_content(self, plan: _LayerPlan, correspondence: LayerCorrespondence,
-                      layer_i: LayerKey, layer_j: LayerKey, carry: Similarity) -> None:
-        """Queue a layer's matched curves and guidelines for equalisation."""
+                      layer_i: LayerKey, layer_j: LayerKey, carry: Similarity,
+                      parent_motion: LayerMotion | None) -> None:
+        """Queue a layer's matched curves and guidelines for equalisation, each carried into
+        key j's space by its articulated group's similarity or the layer's."""
         path = plan.path
         with timed(self.timings, STAGE_PREPARATION):
             content = _Content(plan, correspondence, layer_i, layer_j, carry)
+            content.carries = [carry]
+            group_of: dict[tuple[str, str], int] = {}
+            for group in correspondence.groups:
+                full, motion = group_motion(group, correspondence.parent_similarity,
+                                            plan.motion, parent_motion)
+                content.carries.append(full)
+                plan.group_motions.append(motion)
+                for member, partner in zip(group.members, group.partners, strict=True):
+                    group_of[(member, partner)] = len(content.carries) - 1
+                    content.curve_motions[member] = len(content.carries) - 1
             content.curve_pairs = _matched_pairs(correspondence.matches, layer_i.curves,
                                                  layer_j.curves, path, "curve", self.frames)
             content.guide_pairs = _matched_pairs(correspondence.guides, layer_i.guides,
                                                  layer_j.guides, path, "guideline", self.frames)
             firsts: list[FloatArray] = []
-            for group, curves_i, curves_j in (
-                    (content.curve_pairs, layer_i.curves, layer_j.curves),
-                    (content.guide_pairs, layer_i.guides, layer_j.guides)):
-                for index_i, index_j, match in group:
+            for pairs, curves_i, curves_j, art in (
+                    (content.curve_pairs, layer_i.curves, layer_j.curves, True),
+                    (content.guide_pairs, layer_i.guides, layer_j.guides, False)):
+                for index_i, index_j, match in pairs:
                     a, b = curves_i[index_i], curves_j[index_j]
                     firsts.append(a.points)
                     content.requests.append((a.points, b.points[::-1] if match.reversed
                                              else b.points))
                     content.closed.append(a.closed and b.closed)
-            if firsts:  # key i's curves carried into key j's space in one transform
-                carried = carry.apply(np.concatenate(firsts))
-                stops = np.cumsum([points.shape[0] for points in firsts]).tolist()
-                content.requests = [
-                    (carried[stop - points.shape[0]:stop], b_points)
-                    for stop, points, (_, b_points) in zip(stops, firsts, content.requests,
-                                                           strict=True)]
+                    content.request_motions.append(group_of.get((a.id, b.id), 0) if art else 0)
+            if firsts:  # key i's curves carried into key j's space, one transform per motion
+                moved: list[FloatArray] = list(firsts)
+                motions = np.asarray(content.request_motions, dtype=np.intp)
+                for index, transform in enumerate(content.carries):
+                    chosen = np.flatnonzero(motions == index)
+                    if chosen.shape[0] == 0:
+                        continue
+                    carried = transform.apply(np.concatenate([firsts[k] for k in chosen]))
+                    stops = np.cumsum([firsts[k].shape[0] for k in chosen]).tolist()
+                    for k, stop in zip(chosen.tolist(), stops, strict=True):
+                        moved[k] = carried[stop - firsts[k].shape[0]:stop]
+                content.requests = [(points, b_points) for points, (_, b_points)
+                                    in zip(moved, content.requests, strict=True)]
             self._contents.append(content)
 
     def _equalise_curves(self) -> None:
         """Equalise every layer's matched curves and guidelines in one call."""
         requests = [request for content in self._contents for request in content.requests]
         closed = [flag for content in self._contents for flag in content.closed]
-        warps = [content.correspondence.warp for content in self._contents
-                 for _ in content.requests]
+        # the warp was fitted after the layer's similarity: it steers only pairs carried by it
+        warps = [content.correspondence.warp if motion == 0 else None
+                 for content in self._contents for motion in content.request_motions]
         with timed(self.timings, STAGE_EQUALISATION):
             equalised = equalise_many(requests, closed, warps=warps) if requests else []
         results = iter(equalised)
@@ -440,14 +468,14 @@ class SpanPlan:
             content.correspondence, layer_i, layer_j)
         anchors: dict[tuple[str, str], AnchorPair] = {}
         with_anchors = bool(content.region_pairs)  # only matched regions are built on them
-        results = iter(zip(equalised, content.closed, strict=True))
+        results = iter(zip(equalised, content.closed, content.request_motions, strict=True))
         kinds: tuple[tuple[ItemKind, list[tuple[int, int, Match]], tuple[Curve, ...],
                            tuple[Curve, ...]], ...] = (
             ("stroke", content.curve_pairs, layer_i.curves, layer_j.curves),
             ("guide", content.guide_pairs, layer_i.guides, layer_j.guides))
         for kind, group, curves_i, curves_j in kinds:
             for index_i, index_j, match in group:
-                result, is_closed = next(results)
+                result, is_closed, motion = next(results)
                 a, b = curves_i[index_i], curves_j[index_j]
                 if kind == "stroke":
                     if with_anchors:
@@ -456,11 +484,16 @@ class SpanPlan:
                     if a.stroke is None and b.stroke is None:
                         continue
                 content.blend_pairs.append((result.a, result.b, is_closed))
+                content.blend_motions.append(motion)
                 plan.items.append(_Item(kind, "blend", (len(content.blend_pairs) - 1,),
                                         index_i, index_j, curve_a=a, curve_b=b))
+        region_pairs = [(layer_i.regions[x], layer_j.regions[y])
+                        for x, y in content.region_pairs]
+        content.region_motions = [_region_motion(region, content.curve_motions)
+                                  for region, _ in region_pairs]
         content.pending = PendingRegions(
-            [(layer_i.regions[x], layer_j.regions[y]) for x, y in content.region_pairs],
-            layer_i, layer_j, content.carry, anchors)
+            region_pairs, layer_i, layer_j, content.carry, anchors,
+            carries=[content.carries[motion] for motion in content.region_motions])
 
     def _equalise_regions(self) -> None:
         """Equalise every layer's region runs in one call."""
@@ -468,8 +501,10 @@ class SpanPlan:
                     if content.pending is not None]
         requests = [request for pending in pendings for request in pending.requests]
         closed = [flag for pending in pendings for flag in pending.closed]
-        warps = [content.correspondence.warp for content in self._contents
-                 if content.pending is not None for _ in content.pending.requests]
+        warps = [content.correspondence.warp if motion == 0 else None
+                 for content in self._contents if content.pending is not None
+                 for motion in (content.region_motions[owner]
+                                for owner in content.pending.owners)]
         with timed(self.timings, STAGE_EQUALISATION):
             equalised = equalise_many(requests, closed, warps=warps) if requests else []
             results = iter(equalised)
@@ -483,16 +518,19 @@ class SpanPlan:
         are the layer's own until :meth:`_assemble` stacks the span)."""
         plan = content.plan
         with timed(self.timings, STAGE_PREPARATION):
-            for (index_i, index_j), region_blend in zip(content.region_pairs,
-                                                        content.region_blends, strict=True):
+            for (index_i, index_j), region_blend, motion in zip(
+                    content.region_pairs, content.region_blends, content.region_motions,
+                    strict=True):
                 slots = []
                 for loop_a, loop_b in region_blend.loops:
                     content.blend_pairs.append((loop_a, loop_b, True))
+                    content.blend_motions.append(motion)
                     slots.append(len(content.blend_pairs) - 1)
                 plan.items.append(_Item("fill", "blend", tuple(slots), index_i, index_j,
                                         region_a=region_blend.region_a,
                                         region_b=region_blend.region_b))
             plan.blend_pairs = content.blend_pairs
+            plan.blend_motions = content.blend_motions
             policy = self.project.layer_settings(plan.path).unmatched
             if policy in ("carry", "grow"):
                 self._plan_carried(plan, content.layer_i, content.layer_j,
@@ -579,6 +617,7 @@ class SpanPlan:
             stack_groups: dict[str, list[IntArray]] = {"carry_a": [], "carry_b": []}
             offsets = {"blend": 0, "carry_a": 0, "carry_b": 0}
             items: list[_Item] = []
+            motions = [plan.motion for plan in self.paint_layers]
             for column, plan in enumerate(self.paint_layers):
                 sizes = {"blend": sum(first.shape[0] for first, _, _ in plan.blend_pairs),
                          "carry_a": int(plan.carried_a.data.shape[0]),
@@ -587,7 +626,15 @@ class SpanPlan:
                     shift = offsets[item.source]
                     item.rows = tuple((start + shift, stop + shift) for start, stop in item.rows)
                 pairs.extend(plan.blend_pairs)
-                blend_groups.append(np.full(sizes["blend"], column, dtype=np.intp))
+                # each blend pair placed by its layer's motion or its articulated group's
+                columns = [column]
+                for group in plan.group_motions:
+                    columns.append(len(motions))
+                    motions.append(group)
+                blend_groups.append(np.repeat(
+                    np.asarray([columns[motion] for motion in plan.blend_motions],
+                               dtype=np.intp),
+                    [first.shape[0] for first, _, _ in plan.blend_pairs]))
                 for source, stack in (("carry_a", plan.carried_a), ("carry_b", plan.carried_b)):
                     if stack.parts:
                         stacks[source].append(stack.data)
@@ -614,6 +661,7 @@ class SpanPlan:
                                                     geometry if item.grows else 0))
                         items.append(item)
             self._items = items
+            self._motions = motions
             self._blend = BlendBatch(pairs)
             self._blend_groups = _joined(blend_groups)
             self._carried = {source: np.concatenate(parts) if parts else np.zeros((0, 2))
@@ -640,7 +688,7 @@ class SpanPlan:
         with timed(self.timings, STAGE_INTERPOLATION):
             alpha_array = np.asarray(alphas, dtype=np.float64)
             layers = self.paint_layers
-            placement = placement_rows([plan.motion for plan in layers], alpha_array)
+            placement = placement_rows(self._motions, alpha_array)
             blended = self._blend.blended_many(alpha_array, self._blend_groups, placement)
             carried = {source: frame_kernels.placed_points(points, self._carried_groups[source],
                                                            placement)
@@ -768,6 +816,40 @@ class SpanPlan:
 
 #: Where an item's geometry is in a frame's sources: the blend, key i's carried stack, key j's.
 _GEOMETRY = {"blend": 0, "carry_a": 1, "carry_b": 2}
+
+
+def group_motion(group: ArticulatedGroup, parent_similarity: Similarity, layer: LayerMotion,
+                 parent: LayerMotion | None) -> tuple[Similarity, LayerMotion]:
+    """An articulated group's full similarity ``G∘A_p`` (key i's space to key j's) and its
+    motion over the span: turning and scaling about the group's centre ``c`` (key j's space).
+
+    An attached group hangs from its layer's motion (its own similarity relative to the
+    layer's, ``G∘A⁻¹``, about the joint ``c``, which travels with the layer); a free one
+    moves from the layer's parent like a layer of its own, about ``c`` carried back by ``G``
+    at key i. Either way the keys are exact: ``A_k = (G∘A_p)⁻¹`` at α = 0 and the identity at
+    α = 1 (``placement``).
+    """
+    full = group.similarity.compose(parent_similarity)
+    above = layer if group.attached else parent
+    carrier = layer.full_similarity if group.attached else full
+    centre = np.asarray(group.centre, dtype=np.float64)
+    back = carrier.inverse().apply(centre)
+    return full, layer_motion(full, (float(back[0]), float(back[1])),
+                              (float(centre[0]), float(centre[1])), above)
+
+
+def _region_motion(region: Region, curve_motions: dict[str, int]) -> int:
+    """The motion a matched region follows: the articulated group holding most of its key-i
+    contour curves, when they are at least half of them; else the layer's (0)."""
+    contour = list(dict.fromkeys(region.contour))
+    if not contour or not curve_motions:
+        return 0
+    counts: dict[int, int] = {}
+    for curve_id in contour:
+        motion = curve_motions.get(curve_id, 0)
+        counts[motion] = counts.get(motion, 0) + 1
+    motion, count = max(counts.items(), key=lambda entry: (entry[1], -entry[0]))
+    return motion if 2 * count >= len(contour) else 0
 
 
 def leading_part(points: FloatArray, share: float) -> FloatArray:

@@ -140,6 +140,35 @@ class RegionMatch:
 
 
 @dataclass(frozen=True)
+class ArticulatedGroup:
+    """Matched strokes of one layer that move together on a motion of their own (a leg, an
+    arm drawn with the body; ``engine.articulation``).
+
+    Attributes:
+        members: ids of the member curves in key i (each matched).
+        partners: ids of their partners in key j, in the same order.
+        similarity: the group's own similarity ``G``: key i's space after the parent's
+            similarity to key j's (as the layer's ``A``).
+        centre: the centre the group turns and scales about, in key j's space, canvas
+            units.
+        attached: true when the group hangs from the layer's motion (its centre is the
+            joint with the rest of the layer, the fixed point of ``G∘A⁻¹``); false when it
+            moves on its own (the fixed point of ``G``; no stroke of the layer follows ``A``).
+        cost: the members' summed residual after ``G`` (mean distance of corresponding
+            samples per pair), canvas units.
+        layer_cost: the same after the layer's ``A``.
+    """
+
+    members: tuple[str, ...]
+    partners: tuple[str, ...]
+    similarity: Similarity
+    centre: tuple[float, float]
+    attached: bool
+    cost: float
+    layer_cost: float
+
+
+@dataclass(frozen=True)
 class LayerCorrespondence:
     """What the correspondence engine found for one layer between keys i and j.
 
@@ -161,6 +190,8 @@ class LayerCorrespondence:
         threshold_auto: true when the threshold was chosen automatically.
         max_distance: the largest distance among the layer's curve pairs (the 100% mark).
         guides_from_art: true when the layer had no guidelines and its final art stood in.
+        groups: groups of matched strokes that move on motions of their own (empty when
+            one similarity explains the layer).
     """
 
     layer: str
@@ -178,6 +209,7 @@ class LayerCorrespondence:
     threshold_auto: bool = True
     max_distance: float = 0.0
     guides_from_art: bool = False
+    groups: tuple[ArticulatedGroup, ...] = ()
 
     @property
     def full_similarity(self) -> Similarity:
