@@ -442,6 +442,17 @@ class Session:
             cached = self._correspondences.get((pair_index, layer), fingerprint)
         return cached if isinstance(cached, LayerCorrespondence) else None
 
+    def groups_note(self, pair_index: int, layer: str) -> str:
+        """A short note of the layer's articulated groups for the reviewer's info line
+        (``"2 moving parts: 4+3 strokes"``), from a correspondence already computed; empty
+        when it is not computed yet or the layer moves as one."""
+        found = self.cached_layer_correspondence(pair_index, layer)
+        if found is None or not found.groups:
+            return ""
+        sizes = "+".join(str(len(group.members)) for group in found.groups)
+        parts = "moving part" if len(found.groups) == 1 else "moving parts"
+        return f"{len(found.groups)} {parts}: {sizes} strokes"
+
     def cached_correspondence(self, pair_index: int) -> PairCorrespondence | None:
         """The pair's correspondence for the current project when every layer is computed."""
         if not 0 <= pair_index < self.pair_count:

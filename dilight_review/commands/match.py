@@ -27,7 +27,7 @@ from dilight_review.terminal_text import printable
 from dilight_review.workspace import Shot
 
 if TYPE_CHECKING:
-    from dilight_review.engine.types import Frame, LayerCorrespondence, Match
+    from dilight_review.engine.types import ArticulatedGroup, Frame, LayerCorrespondence, Match
 
 MATCH_JSON_VERSION = 1
 LIGHT_TABLE_COLOR = "#d62728"
@@ -60,6 +60,16 @@ def _match_dict(match: Match, with_confidence: bool) -> dict[str, Any]:
     return entry
 
 
+def group_document(group: ArticulatedGroup) -> dict[str, Any]:
+    """One articulated group of a layer in ``dilight match --format json``."""
+    similarity = group.similarity
+    return {"members": list(group.members), "partners": list(group.partners),
+            "similarity": {"scale": similarity.scale, "angle_deg": similarity.angle_deg,
+                           "tx": similarity.tx, "ty": similarity.ty},
+            "centre": [group.centre[0], group.centre[1]], "attached": group.attached,
+            "cost": group.cost, "layer_cost": group.layer_cost}
+
+
 def layer_document(correspondence: LayerCorrespondence) -> dict[str, Any]:
     """One layer of ``dilight match --format json``."""
     similarity = correspondence.similarity
@@ -75,6 +85,7 @@ def layer_document(correspondence: LayerCorrespondence) -> dict[str, Any]:
         "unmatched_a": list(correspondence.unmatched_a),
         "unmatched_b": list(correspondence.unmatched_b),
         "regions": [{"a": region.a, "b": region.b} for region in correspondence.regions],
+        "groups": [group_document(group) for group in correspondence.groups],
     }
 
 
@@ -145,6 +156,8 @@ def _pair_table(pair: dict[str, Any]) -> list[str]:
                 lines.append(
                     f"    {name_a:<{width_a}} -> {name_b:<{width_b}}  "
                     f"{match['distance']:8.2f}  {match['confidence']:10.2f}  {fixed}{turn}")
+        for number, group in enumerate(layer.get("groups", ()), start=1):
+            lines.append(f"    {_group_line(number, group)}")
         if layer["unmatched_a"]:
             lines.append("    unmatched in key i: "
                          + ", ".join(map(printable, layer["unmatched_a"])))
@@ -152,6 +165,18 @@ def _pair_table(pair: dict[str, Any]) -> list[str]:
             lines.append("    unmatched in key j: "
                          + ", ".join(map(printable, layer["unmatched_b"])))
     return lines
+
+
+def _group_line(number: int, group: dict[str, Any]) -> str:
+    """One articulated group of a layer in :func:`match_table`, names made printable."""
+    similarity = group["similarity"]
+    centre_x, centre_y = group["centre"]
+    how = "hangs from the layer" if group["attached"] else "moves on its own"
+    strokes = ", ".join(map(printable, group["members"]))
+    return (f"group {number} ({len(group['members'])} strokes: {strokes}): "
+            f"scale {similarity['scale']:.3f} angle {similarity['angle_deg']:.1f} "
+            f"about ({centre_x:.1f}, {centre_y:.1f}), {how}; residual "
+            f"{group['cost']:.2f} (the layer's similarity: {group['layer_cost']:.2f})")
 
 
 def _print_pairs_json(warnings: Sequence[str], pairs: Iterator[dict[str, Any]]) -> None:

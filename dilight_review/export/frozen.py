@@ -28,6 +28,7 @@ import numpy as np
 from dilight_review.engine.correspond import correspond_pair
 from dilight_review.engine.mffd import MFFDWarp
 from dilight_review.engine.types import (
+    ArticulatedGroup,
     LayerCorrespondence,
     Match,
     PairCorrespondence,
@@ -130,7 +131,16 @@ def _layer_document(found: LayerCorrespondence) -> dict[str, Any]:
         "threshold_auto": found.threshold_auto,
         "max_distance": _number(found.max_distance),
         "guides_from_art": found.guides_from_art,
+        "groups": [_group_document(group) for group in found.groups],
     }
+
+
+def _group_document(group: ArticulatedGroup) -> dict[str, Any]:
+    return {"members": list(group.members), "partners": list(group.partners),
+            "similarity": _similarity_document(group.similarity),
+            "centre": [_number(group.centre[0]), _number(group.centre[1])],
+            "attached": group.attached, "cost": _number(group.cost),
+            "layer_cost": _number(group.layer_cost)}
 
 
 def _fix_document(fix: Fix) -> dict[str, Any]:
@@ -221,7 +231,20 @@ def _layer(document: Mapping[str, Any], key_i: int, key_j: int, source: Path,
         threshold_auto=bool(document["threshold_auto"]),
         max_distance=_float(document["max_distance"]),
         guides_from_art=bool(document["guides_from_art"]),
+        groups=tuple(_group(group, source, f"{where}.groups[{k}]")
+                     for k, group in enumerate(document.get("groups", ()))),
     )
+
+
+def _group(document: Mapping[str, Any], source: Path, where: str) -> ArticulatedGroup:
+    members, partners = tuple(document["members"]), tuple(document["partners"])
+    if len(members) != len(partners):
+        raise InputError(source, where, f"{len(members)} members but {len(partners)} "
+                                        "partners")
+    return ArticulatedGroup(members, partners, _similarity(document["similarity"]),
+                            (_float(document["centre"][0]), _float(document["centre"][1])),
+                            bool(document["attached"]), _float(document["cost"]),
+                            _float(document["layer_cost"]))
 
 
 def _fix(document: Mapping[str, Any]) -> Fix:

@@ -640,6 +640,9 @@ class ReviewScreen(Screen[None]):
         policy = self.session.project.layer_settings(self.layer_path).unmatched
         info.append(f"key {key_frame} pivot {pivot[0]:.4g},{pivot[1]:.4g} z {z:g}  ")
         info.append(f"{printable(self.session.easing(self.pair_index))}  {policy}")
+        groups = self.session.groups_note(self.pair_index, self.layer_path)
+        if groups:
+            info.append(f"  {groups}")
         self.update_line("view-info", info)
         flags = [name for name, on in (("guides", self.show_guides),
                                        ("canvas", self.fit_canvas),
