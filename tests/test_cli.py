@@ -81,6 +81,22 @@ def test_match_table_is_readable_and_names_the_layers() -> None:
     assert "keys 1 -> 13" in out and "layer upper_arm/forearm" in out and "->" in out
 
 
+def test_match_lists_the_hand_bending_inside_the_forearm_layer_as_a_group() -> None:
+    code, out, _ = run("match", *map(str, ARM), "--layer", "forearm", "--format", "json")
+    assert code == 0
+    layer = json.loads(out)["pairs"][1]["layers"][0]
+    hand = next(group for group in layer["groups"] if "hand-outline" in group["members"])
+    assert set(hand) == {"members", "partners", "similarity", "centre", "attached", "cost",
+                         "layer_cost"}
+    assert len(hand["members"]) == len(hand["partners"]) >= 2
+    assert hand["cost"] < 0.5 * hand["layer_cost"]
+    matched = {(match["a"], match["b"]) for match in layer["matches"]}
+    assert set(zip(hand["members"], hand["partners"], strict=True)) <= matched
+    code, out, _ = run("match", *map(str, ARM), "--layer", "forearm")
+    assert code == 0
+    assert "group 1 (" in out and "hand-outline" in out
+
+
 def test_convert_gives_back_the_same_scene(tmp_path: Path) -> None:
     output = tmp_path / "arm.json"
     code, _, _ = run("convert", *map(str, ARM), "-o", str(output))

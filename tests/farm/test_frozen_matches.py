@@ -45,6 +45,9 @@ def test_frames_from_frozen_matches_are_the_computed_frames(project: Path,
     forced = [match for pair in from_file.pairs.values() for layer in pair.layers.values()
               for match in layer.matches if match.source == "forced"]
     assert len(forced) == len(session.project.fixes) == 1
+    # the hand bends at the wrist inside the forearm's layer: its group is frozen too
+    assert any(layer.groups for pair in from_file.pairs.values()
+               for layer in pair.layers.values())
 
 
 def _refusal(project: Path, frozen: Path, tmp_path: Path) -> str:
