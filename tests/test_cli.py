@@ -15,7 +15,7 @@ from click.testing import CliRunner
 
 from dilight_review.cli import COMMANDS, cli
 from dilight_review.errors import InputError
-from dilight_review.scene.io import load_scene
+from dilight_review.scene.io import load_scene, write_scene_json
 from dilight_review.scene.project import Fix, read_project, save_project
 from dilight_review.workspace import sample_key_files
 
@@ -81,20 +81,27 @@ def test_match_table_is_readable_and_names_the_layers() -> None:
     assert "keys 1 -> 13" in out and "layer upper_arm/forearm" in out and "->" in out
 
 
-def test_match_lists_the_hand_bending_inside_the_forearm_layer_as_a_group() -> None:
-    code, out, _ = run("match", *map(str, ARM), "--layer", "forearm", "--format", "json")
+def test_match_lists_the_legs_that_turn_about_their_hips_as_groups(tmp_path: Path) -> None:
+    from tests.engine.articulated_figure import posed, scene_of
+
+    figure = tmp_path / "figure.json"
+    write_scene_json(scene_of(posed(0.0, 0.0), posed(35.0, -30.0)), figure)
+    code, out, _ = run("match", str(figure), "--format", "json")
     assert code == 0
-    layer = json.loads(out)["pairs"][1]["layers"][0]
-    hand = next(group for group in layer["groups"] if "hand-outline" in group["members"])
-    assert set(hand) == {"members", "partners", "similarity", "centre", "attached", "cost",
-                         "layer_cost"}
-    assert len(hand["members"]) == len(hand["partners"]) >= 2
-    assert hand["cost"] < 0.5 * hand["layer_cost"]
-    matched = {(match["a"], match["b"]) for match in layer["matches"]}
-    assert set(zip(hand["members"], hand["partners"], strict=True)) <= matched
-    code, out, _ = run("match", *map(str, ARM), "--layer", "forearm")
+    layer = json.loads(out)["pairs"][0]["layers"][0]
+    assert [group["members"] for group in layer["groups"]] == [
+        [f"s{k}" for k in range(4, 8)], [f"s{k}" for k in range(8, 12)]]
+    left = layer["groups"][0]
+    assert set(left) == {"members", "partners", "similarity", "centre", "attached", "parent",
+                         "cost", "layer_cost"}
+    assert left["partners"] == left["members"] and left["attached"] and left["parent"] is None
+    assert abs(left["similarity"]["angle_deg"] - 35.0) < 0.01
+    assert abs(left["centre"][0] - 225.0) < 0.5 and abs(left["centre"][1] - 262.0) < 0.5
+    assert left["cost"] < 0.5 * left["layer_cost"]
+    code, out, _ = run("match", str(figure))
     assert code == 0
-    assert "group 1 (" in out and "hand-outline" in out
+    assert "group 1 (4 strokes: s4, s5, s6, s7): scale 1.000 angle 35.0 about (225.0, 262.0)" \
+        in out and "hangs from the layer" in out
 
 
 def test_convert_gives_back_the_same_scene(tmp_path: Path) -> None:

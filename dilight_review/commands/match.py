@@ -67,7 +67,7 @@ def group_document(group: ArticulatedGroup) -> dict[str, Any]:
             "similarity": {"scale": similarity.scale, "angle_deg": similarity.angle_deg,
                            "tx": similarity.tx, "ty": similarity.ty},
             "centre": [group.centre[0], group.centre[1]], "attached": group.attached,
-            "cost": group.cost, "layer_cost": group.layer_cost}
+            "parent": group.parent, "cost": group.cost, "layer_cost": group.layer_cost}
 
 
 def layer_document(correspondence: LayerCorrespondence) -> dict[str, Any]:
@@ -171,7 +171,9 @@ def _group_line(number: int, group: dict[str, Any]) -> str:
     """One articulated group of a layer in :func:`match_table`, names made printable."""
     similarity = group["similarity"]
     centre_x, centre_y = group["centre"]
-    how = "hangs from the layer" if group["attached"] else "moves on its own"
+    parent = group.get("parent")
+    how = ("moves on its own" if not group["attached"] else "hangs from the layer"
+           if parent is None else f"hangs from group {parent + 1}")
     strokes = ", ".join(map(printable, group["members"]))
     return (f"group {number} ({len(group['members'])} strokes: {strokes}): "
             f"scale {similarity['scale']:.3f} angle {similarity['angle_deg']:.1f} "

@@ -14,13 +14,18 @@ groups that move rigidly together (:func:`articulated_groups`):
 2. a pair disagrees with ``A`` when its residual exceeds the layer's tolerance
    (:func:`_tolerance`: the distance floor plus :data:`TOLERANCE_SHARE` of the drawing's size);
 3. each disagreeing pair's own least-squares similarity is a hypothesis (RANSAC over pairs);
-   its members are the disagreeing pairs it carries to within the tolerance and to under
+   its members are the pairs it carries to within the tolerance and to under
    :data:`BETTER_SHARE` of their residual under ``A``; it is refitted on all its members
    (:data:`REFIT_ROUNDS` times) and its members are cut to the largest set of strokes of
    key i that touch one another (:func:`_touching`), so a group is one contiguous part;
 4. the hypothesis that lowers the members' summed residual the most is a group when it has
    at least :data:`MIN_GROUP_PAIRS` members; its pairs leave the search and the next group is
-   sought, up to :data:`MAX_GROUPS`.
+   sought, up to :data:`MAX_GROUPS`;
+5. the groups stay only when some group turns enough against what it hangs from (below;
+   a group that hangs from nothing, against the layer's similarity) for its arc to differ
+   from the straight path of the per-stroke blend by more than the distance floor
+   (:func:`_bends`): otherwise the blend already moves the layer so (a drawing warped
+   smoothly is explained piecewise by similarities that barely turn).
 
 The groups stand only when the evidence is clear: the layer's matching cost (the summed
 residual of all its pairs) with each group's pairs measured after the group's similarity is
@@ -66,7 +71,7 @@ MIN_GROUP_PAIRS = 2
 MAX_GROUPS = 4
 #: Layers with more matched pairs than this are not searched (a drawing of that many
 #: strokes is not one articulated figure in one layer).
-MAX_PAIRS = 256
+MAX_PAIRS = 128
 #: At most this many disagreeing pairs seed hypotheses (the longest of key j's strokes).
 MAX_SEEDS = 64
 #: The tolerance of a pair's residual: the distance floor plus this share of the drawing's
@@ -124,9 +129,10 @@ def _similarity(factor: complex, shift: complex) -> Similarity:
 
 def _touching(source: ComplexArray, reach: float) -> BoolArray:
     """Whether each two strokes ``(P, n)`` come within ``reach`` of each other: ``(P, P)``."""
+    points = source
     result = np.zeros((source.shape[0], source.shape[0]), dtype=bool)
-    for k in range(source.shape[0]):
-        gaps = np.abs(source[k][None, :, None] - source[:, None, :]).min(axis=(1, 2))
+    for k in range(points.shape[0]):
+        gaps = np.abs(points[k][None, :, None] - points[:, None, :]).min(axis=(1, 2))
         result[k] = gaps <= reach
     return result
 
@@ -150,6 +156,20 @@ def _largest_connected(members: IntArray, touching: BoolArray) -> IntArray:
         if len(part) > len(best):
             best = sorted(part)
     return np.asarray(best, dtype=np.intp)
+
+
+def _bends(factor: complex, shift: complex, points: ComplexArray, floor: float) -> bool:
+    """Whether a group whose motion relative to the layer's is ``z ↦ λ·z + t`` moves its
+    ``points`` (where they end, key j's space) off the straight path by more than the
+    layer's distance ``floor`` halfway: turning by ``φ`` about the motion's fixed point
+    ``c``, a point at ``r`` from ``c`` strays ``r·(1 − cos(φ/2))`` from the chord of its
+    arc. A group that bends less is moved as the per-stroke blend already moves it
+    (translation and scale blend linearly)."""
+    if abs(1.0 - factor) <= 1e-12 or points.size == 0:
+        return False
+    centre = shift / (1.0 - factor)
+    reach = float(np.abs(points - centre).max())
+    return reach * (1.0 - math.cos(0.5 * abs(cmath.phase(factor)))) > floor
 
 
 def _tolerance(target: ComplexArray, floor: float) -> tuple[float, float]:
@@ -213,11 +233,7 @@ def articulated_groups(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatA
         return ()
     lengths = np.abs(np.diff(target, axis=1)).sum(axis=1)
     seeds = disagreeing[np.argsort(-lengths[disagreeing], kind="stable")[:MAX_SEEDS]]
-    touching = np.zeros((count, count), dtype=bool)
-    touching[np.ix_(disagreeing, disagreeing)] = _touching(source[disagreeing],
-                                                           tolerance + TOUCH_SHARE * size)
-    candidate = np.zeros(count, dtype=bool)
-    candidate[disagreeing] = True
+    touching = _touching(source, tolerance + TOUCH_SHARE * size)
     free = np.ones(count, dtype=bool)
     found: list[tuple[IntArray, complex, complex, FloatArray]] = []
     while len(found) < MAX_GROUPS:
@@ -230,7 +246,7 @@ def articulated_groups(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatA
             for _ in range(REFIT_ROUNDS + 1):
                 residual = _residuals(np.array([factor]), np.array([shift]), source,
                                       target)[0]
-                inside = np.flatnonzero(free & candidate & (residual <= tolerance)
+                inside = np.flatnonzero(free & (residual <= tolerance)
                                         & (residual < BETTER_SHARE * layer_residual))
                 members = _largest_connected(inside, touching)
                 if members.shape[0] < MIN_GROUP_PAIRS:
@@ -239,7 +255,7 @@ def articulated_groups(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatA
             else:
                 residual = _residuals(np.array([factor]), np.array([shift]), source,
                                       target)[0]
-                inside = np.flatnonzero(free & candidate & (residual <= tolerance)
+                inside = np.flatnonzero(free & (residual <= tolerance)
                                         & (residual < BETTER_SHARE * layer_residual))
                 members = _largest_connected(inside, touching)
                 if members.shape[0] < MIN_GROUP_PAIRS:
@@ -254,27 +270,85 @@ def articulated_groups(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatA
         free[members] = False
     if not found:
         return ()
-    grouped = ~free
     single_cost = float(layer_residual.sum())
     cost = float(layer_residual[free].sum()) + sum(
         float(residual[members].sum()) for members, _, _, residual in found)
     base = np.flatnonzero(free & (layer_residual <= tolerance))
-    attached = base.shape[0] > 0
-    if not cost < LAYER_MARGIN * single_cost or (len(found) < 2 and not attached) \
-            or not grouped.any():
+    if not cost < LAYER_MARGIN * single_cost or (len(found) < 2 and base.shape[0] == 0):
         return ()
-    groups = []
-    for members, factor, shift, residual in found:
-        if attached:  # the part's motion relative to the layer's, in key j's space
-            relative_factor = factor / own
-            centre = _centre(relative_factor, shift - relative_factor * shift_a,
-                             target[members].ravel())
-        else:
+    reach = tolerance + TOUCH_SHARE * size
+    # with no base, the root is the group the layer's similarity explains best (a body)
+    root = min(range(len(found)), key=lambda k: (float(layer_residual[found[k][0]].mean()), k))
+    order, parents = _hierarchy([members for members, _, _, _ in found], base, source, reach,
+                                root)
+    motions = [(own, shift_a)] + [(factor, shift) for _, factor, shift, _ in found]
+    groups: list[ArticulatedGroup] = []
+    position = {index: k for k, index in enumerate(order)}
+    bending = False
+    for index in order:
+        members, factor, shift, residual = found[index]
+        above = parents[index]
+        if above is None:  # the root of a layer whose every stroke belongs to a group
             centre = _centre(factor, shift, target[members].ravel())
+            bending = bending or _bends(factor / own, shift - factor / own * shift_a,
+                                        target[members].ravel(), floor)
+        else:  # the part's motion relative to what it hangs from, in key j's space
+            parent_factor, parent_shift = motions[0 if above < 0 else above + 1]
+            relative = factor / parent_factor
+            relative_shift = shift - relative * parent_shift
+            centre = _centre(relative, relative_shift, target[members].ravel())
+            bending = bending or _bends(relative, relative_shift, target[members].ravel(),
+                                        floor)
         groups.append(ArticulatedGroup(
             members=tuple(ids_a[int(rows[k])] for k in members),
             partners=tuple(ids_b[int(columns[k])] for k in members),
             similarity=_similarity(factor, shift), centre=(centre.real, centre.imag),
-            attached=attached, cost=float(residual[members].sum()),
-            layer_cost=float(layer_residual[members].sum())))
-    return tuple(groups)
+            attached=above is not None, cost=float(residual[members].sum()),
+            layer_cost=float(layer_residual[members].sum()),
+            parent=None if above is None or above < 0 else position[above]))
+    return tuple(groups) if bending else ()
+
+
+def _hierarchy(groups: Sequence[IntArray], base: IntArray, source: ComplexArray,
+               reach: float, root: int) -> tuple[list[int], list[int | None]]:
+    """Which group hangs from what: a tree grown from the pairs that follow the layer's
+    similarity (the base) when there are any, else from group ``root``, along strokes of
+    key i that touch (``reach``): a group hangs from
+    the first group or base it touches, reached in breadth-first order; one that touches
+    none hangs from the base (or is a root of its own when there is no base).
+
+    Returns:
+        the groups' indices in the order parents first, and each group's parent: ``-1`` the
+        base, an index into ``groups``, or ``None`` for a root.
+    """
+    def touches(first: IntArray, second: IntArray) -> bool:
+        if first.shape[0] == 0 or second.shape[0] == 0:
+            return False
+        gaps = np.abs(source[first].ravel()[:, None] - source[second].ravel()[None, :])
+        return bool(gaps.min() <= reach)
+
+    parents: list[int | None] = [None] * len(groups)
+    order: list[int] = []
+    waiting = list(range(len(groups)))
+    frontier: list[int] = []
+    if base.shape[0] == 0:
+        waiting.remove(root)
+        order.append(root)
+        frontier.append(root)
+    else:
+        for index in [k for k in waiting if touches(groups[k], base)]:
+            parents[index] = -1
+            order.append(index)
+            frontier.append(index)
+            waiting.remove(index)
+    while frontier and waiting:
+        current = frontier.pop(0)
+        for index in [k for k in waiting if touches(groups[k], groups[current])]:
+            parents[index] = current
+            order.append(index)
+            frontier.append(index)
+            waiting.remove(index)
+    for index in waiting:  # touching nothing that moves: from the base, else on its own
+        parents[index] = -1 if base.shape[0] else None
+        order.append(index)
+    return order, parents

@@ -409,9 +409,11 @@ class SpanPlan:
             content = _Content(plan, correspondence, layer_i, layer_j, carry)
             content.carries = [carry]
             group_of: dict[tuple[str, str], int] = {}
+            placed: list[tuple[Similarity, LayerMotion]] = []
             for group in correspondence.groups:
                 full, motion = group_motion(group, correspondence.parent_similarity,
-                                            plan.motion, parent_motion)
+                                            plan.motion, parent_motion, placed)
+                placed.append((full, motion))
                 content.carries.append(full)
                 plan.group_motions.append(motion)
                 for member, partner in zip(group.members, group.partners, strict=True):
@@ -819,19 +821,27 @@ _GEOMETRY = {"blend": 0, "carry_a": 1, "carry_b": 2}
 
 
 def group_motion(group: ArticulatedGroup, parent_similarity: Similarity, layer: LayerMotion,
-                 parent: LayerMotion | None) -> tuple[Similarity, LayerMotion]:
+                 parent: LayerMotion | None,
+                 groups: Sequence[tuple[Similarity, LayerMotion]] = ()
+                 ) -> tuple[Similarity, LayerMotion]:
     """An articulated group's full similarity ``G∘A_p`` (key i's space to key j's) and its
     motion over the span: turning and scaling about the group's centre ``c`` (key j's space).
 
-    An attached group hangs from its layer's motion (its own similarity relative to the
-    layer's, ``G∘A⁻¹``, about the joint ``c``, which travels with the layer); a free one
-    moves from the layer's parent like a layer of its own, about ``c`` carried back by ``G``
-    at key i. Either way the keys are exact: ``A_k = (G∘A_p)⁻¹`` at α = 0 and the identity at
-    α = 1 (``placement``).
+    An attached group hangs from its layer's motion, or from the motion of the group it
+    names as its parent (``groups``: the full similarities and motions of the layer's
+    groups before it): its own similarity relative to that one, about the joint ``c``,
+    which travels with what it hangs from. A free one moves from the layer's parent like a
+    layer of its own, about ``c`` carried back by ``G`` at key i. Either way the keys are
+    exact: ``A_k = (G∘A_p)⁻¹`` at α = 0 and the identity at α = 1 (``placement``).
     """
     full = group.similarity.compose(parent_similarity)
-    above = layer if group.attached else parent
-    carrier = layer.full_similarity if group.attached else full
+    above: LayerMotion | None
+    if group.parent is not None:
+        carrier, above = groups[group.parent]
+    elif group.attached:
+        carrier, above = layer.full_similarity, layer
+    else:
+        carrier, above = full, parent
     centre = np.asarray(group.centre, dtype=np.float64)
     back = carrier.inverse().apply(centre)
     return full, layer_motion(full, (float(back[0]), float(back[1])),

@@ -151,12 +151,17 @@ class ArticulatedGroup:
             similarity to key j's (as the layer's ``A``).
         centre: the centre the group turns and scales about, in key j's space, canvas
             units.
-        attached: true when the group hangs from the layer's motion (its centre is the
-            joint with the rest of the layer, the fixed point of ``G∘A⁻¹``); false when it
-            moves on its own (the fixed point of ``G``; no stroke of the layer follows ``A``).
+        attached: true when the group hangs from the layer's motion or from another group
+            (``parent``): its centre is the joint, the fixed point of its motion relative
+            to what it hangs from (``G∘A⁻¹``, or ``G∘P⁻¹`` with ``P`` the parent group's
+            similarity); false when it moves on its own about the fixed point of ``G``
+            (no stroke of the layer follows ``A`` and the group is the root of the others).
         cost: the members' summed residual after ``G`` (mean distance of corresponding
             samples per pair), canvas units.
         layer_cost: the same after the layer's ``A``.
+        parent: the index, among the layer's groups, of the group this one hangs from
+            (groups are listed parents first); ``None`` when it hangs from the layer's
+            motion (``attached``) or from nothing.
     """
 
     members: tuple[str, ...]
@@ -166,6 +171,7 @@ class ArticulatedGroup:
     attached: bool
     cost: float
     layer_cost: float
+    parent: int | None = None
 
 
 @dataclass(frozen=True)

@@ -139,8 +139,8 @@ def _group_document(group: ArticulatedGroup) -> dict[str, Any]:
     return {"members": list(group.members), "partners": list(group.partners),
             "similarity": _similarity_document(group.similarity),
             "centre": [_number(group.centre[0]), _number(group.centre[1])],
-            "attached": group.attached, "cost": _number(group.cost),
-            "layer_cost": _number(group.layer_cost)}
+            "attached": group.attached, "parent": group.parent,
+            "cost": _number(group.cost), "layer_cost": _number(group.layer_cost)}
 
 
 def _fix_document(fix: Fix) -> dict[str, Any]:
@@ -231,20 +231,26 @@ def _layer(document: Mapping[str, Any], key_i: int, key_j: int, source: Path,
         threshold_auto=bool(document["threshold_auto"]),
         max_distance=_float(document["max_distance"]),
         guides_from_art=bool(document["guides_from_art"]),
-        groups=tuple(_group(group, source, f"{where}.groups[{k}]")
+        groups=tuple(_group(group, k, source, f"{where}.groups[{k}]")
                      for k, group in enumerate(document.get("groups", ()))),
     )
 
 
-def _group(document: Mapping[str, Any], source: Path, where: str) -> ArticulatedGroup:
+def _group(document: Mapping[str, Any], index: int, source: Path,
+           where: str) -> ArticulatedGroup:
     members, partners = tuple(document["members"]), tuple(document["partners"])
     if len(members) != len(partners):
         raise InputError(source, where, f"{len(members)} members but {len(partners)} "
                                         "partners")
+    parent = document.get("parent")
+    if parent is not None and not 0 <= parent < index:
+        raise InputError(source, f"{where}.parent", f"group {parent} is not one of the "
+                                                    "groups listed before this one")
     return ArticulatedGroup(members, partners, _similarity(document["similarity"]),
                             (_float(document["centre"][0]), _float(document["centre"][1])),
                             bool(document["attached"]), _float(document["cost"]),
-                            _float(document["layer_cost"]))
+                            _float(document["layer_cost"]),
+                            None if parent is None else int(parent))
 
 
 def _fix(document: Mapping[str, Any]) -> Fix:

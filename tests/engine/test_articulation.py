@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
+from articulated_figure import BODY, HIP_LEFT, HIP_RIGHT, posed, scene_of, stroke, turn_about
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -13,55 +15,8 @@ from dilight_review.engine.bezier import sample_uniform
 from dilight_review.engine.correspond import correspond_pair
 from dilight_review.engine.span_plan import plan_span
 from dilight_review.engine.types import Frame, PairCorrespondence, Similarity
-from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Region, Scene
+from dilight_review.scene.model import Region
 from dilight_review.scene.project import Project
-
-HIP_LEFT = (225.0, 262.0)
-HIP_RIGHT = (287.0, 262.0)
-
-
-def stroke(start: tuple[float, float], end: tuple[float, float], bend: float) -> np.ndarray:
-    """One cubic from ``start`` to ``end``, its handles pushed sideways by ``bend``."""
-    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    d = b - a
-    side = np.array([-d[1], d[0]]) * bend
-    return np.array([a, a + d / 3 + side, a + 2 * d / 3 + side, b])
-
-
-def turn_about(centre: tuple[float, float], degrees: float) -> Similarity:
-    turn = Similarity(1.0, math.radians(degrees))
-    shift = np.asarray(centre) - turn.apply(np.asarray(centre))
-    return Similarity(1.0, math.radians(degrees), float(shift[0]), float(shift[1]))
-
-
-def leg(hip: tuple[float, float], side: float) -> list[np.ndarray]:
-    """A leg hanging from ``hip``: two sides of a shin and two of a foot (four strokes)."""
-    x, y = hip
-    return [stroke((x - 8, y), (x - 8 + 4 * side, y + 80), 0.05),
-            stroke((x + 8, y), (x + 8 + 4 * side, y + 80), -0.05),
-            stroke((x - 8 + 4 * side, y + 80), (x + 25 * side, y + 92), 0.1),
-            stroke((x + 8 + 4 * side, y + 80), (x + 25 * side, y + 92), -0.1)]
-
-
-BODY = [stroke((200, 150), (312, 150), 0.1), stroke((200, 150), (200, 260), -0.1),
-        stroke((312, 150), (312, 260), 0.1), stroke((200, 260), (312, 260), -0.1)]
-
-
-def posed(left: float, right: float, body: bool = True) -> list[np.ndarray]:
-    """The figure with the left leg turned by ``left`` degrees about its hip, the right by
-    ``right`` about its own."""
-    return ([*BODY] if body else []) + [
-        *(turn_about(HIP_LEFT, left).apply(curve) for curve in leg(HIP_LEFT, -1.0)),
-        *(turn_about(HIP_RIGHT, right).apply(curve) for curve in leg(HIP_RIGHT, 1.0))]
-
-
-def scene_of(art_a: list[np.ndarray], art_b: list[np.ndarray],
-             regions: tuple[Region, ...] = ()) -> Scene:
-    def key(frame: int, art: list[np.ndarray]) -> Key:
-        curves = tuple(Curve(f"s{k}", points) for k, points in enumerate(art))
-        return Key(frame, "", {"figure": LayerKey(curves=curves, regions=regions)})
-    return Scene(512.0, 512.0, 24.0, (Layer("figure", "figure"),),
-                 (key(1, art_a), key(9, art_b)))
 
 
 def stroke_error(frame: Frame, truth: list[np.ndarray]) -> float:
@@ -121,6 +76,53 @@ def test_legs_without_a_body_each_turn_about_their_own_fixed_point() -> None:
     assert math.dist(centres[0], HIP_LEFT) < 0.5 and math.dist(centres[1], HIP_RIGHT) < 0.5
     plan = plan_span(scene, Project(), pair)
     assert stroke_error(plan.frame(0.5, 5), posed(10.0, -7.5, body=False)) < 0.5
+
+
+KNEE = (225.0, 330.0)
+
+
+def bent_leg(hip_turn: float, knee_turn: float) -> list[np.ndarray]:
+    """The body, a thigh turned by ``hip_turn`` about the hip and a shin turned by that and
+    then by ``knee_turn`` about the knee (a shin hangs from its thigh)."""
+    x, y = HIP_LEFT
+    thigh = [stroke((x - 8, y), (x - 8, KNEE[1]), 0.05),
+             stroke((x + 8, y), (x + 8, KNEE[1]), -0.05),
+             stroke((x - 8, y + 12), (x + 8, KNEE[1] - 12), 0.1)]  # a crease across it
+    shin = [stroke((x - 8, KNEE[1]), (x - 6, KNEE[1] + 70), -0.05),
+            stroke((x + 8, KNEE[1]), (x + 6, KNEE[1] + 70), 0.05),
+            stroke((x - 6, KNEE[1] + 70), (x + 20, KNEE[1] + 80), 0.1)]
+    hip = turn_about(HIP_LEFT, hip_turn)
+    knee = turn_about(KNEE, knee_turn)
+    return [*BODY, *(hip.apply(curve) for curve in thigh),
+            *(hip.compose(knee).apply(curve) for curve in shin)]
+
+
+@pytest.mark.parametrize(("hip", "knee"), [(20.0, -25.0), (25.0, -30.0), (30.0, -35.0),
+                                           (35.0, -25.0), (40.0, -30.0)])
+def test_a_shin_hangs_from_its_thigh_and_bends_at_the_knee(hip: float, knee: float) -> None:
+    art_a, art_b = bent_leg(0.0, 0.0), bent_leg(hip, knee)
+    scene = scene_of(art_a, art_b)
+    pair = correspond_pair(scene, 0, 1, Project())
+    assert {(m.a, m.b) for m in pair.layers["figure"].matches} == {
+        (f"s{k}", f"s{k}") for k in range(10)}
+    groups = pair.layers["figure"].groups
+    index = {group.members: k for k, group in enumerate(groups)}
+    thigh = groups[index[("s4", "s5", "s6")]]
+    shin = groups[index[("s7", "s8", "s9")]]
+    # thigh and body are joined at the hip, whichever of them the other hangs from
+    body = index.get(("s0", "s1", "s2", "s3"))
+    if thigh.attached:
+        assert thigh.parent == body
+        assert math.dist(thigh.centre, HIP_LEFT) < 0.5
+    else:
+        assert body is not None and groups[body].parent == index[thigh.members]
+        assert math.dist(groups[body].centre, HIP_LEFT) < 0.5
+    assert shin.parent == index[thigh.members]  # from the thigh, at the knee
+    knee_in_j = turn_about(HIP_LEFT, hip).apply(np.asarray(KNEE))
+    assert math.dist(shin.centre, (float(knee_in_j[0]), float(knee_in_j[1]))) < 0.5
+    plan = plan_span(scene, Project(), pair)
+    assert stroke_error(plan.frame(0.5, 5), bent_leg(hip / 2, knee / 2)) < 0.5
+    assert stroke_error(plan.frame(0.0, 1), art_a) < 1e-9
 
 
 def test_a_filled_leg_follows_its_outline() -> None:

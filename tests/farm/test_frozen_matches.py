@@ -6,12 +6,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from farm_helpers import dilight
 
 from dilight_review import api
 from dilight_review.export.frozen import freeze_matches, read_frozen, write_frozen
 from dilight_review.export.svg import build_svg
+from dilight_review.scene.io import write_scene_json
 from dilight_review.session import Session
 
 
@@ -45,9 +47,26 @@ def test_frames_from_frozen_matches_are_the_computed_frames(project: Path,
     forced = [match for pair in from_file.pairs.values() for layer in pair.layers.values()
               for match in layer.matches if match.source == "forced"]
     assert len(forced) == len(session.project.fixes) == 1
-    # the hand bends at the wrist inside the forearm's layer: its group is frozen too
-    assert any(layer.groups for pair in from_file.pairs.values()
-               for layer in pair.layers.values())
+
+
+def test_frames_from_frozen_matches_keep_the_articulated_groups(tmp_path: Path) -> None:
+    from tests.engine.articulated_figure import posed, scene_of
+
+    figure, drawing = tmp_path / "figure.json", tmp_path / "figure.drawing"
+    drawing.write_text("the keys' drawing\n")  # what the keys say they were read from
+    write_scene_json(scene_of(posed(0.0, 0.0), posed(35.0, -30.0), source=str(drawing)),
+                     figure)
+    shot = api.load([figure])
+    frozen = tmp_path / "figure.matches.json"
+    write_frozen(frozen, freeze_matches(shot.scene, shot.project))
+    from_file = api.ShotFrames(shot.scene, shot.project)
+    from_file.pairs.update(read_frozen(frozen, shot.scene, shot.project))
+    computed = api.ShotFrames(shot.scene, shot.project)
+    assert [len(pair.layers["figure"].groups) for pair in from_file.pairs.values()] == [2]
+    numbers = list(range(shot.scene.first_frame, shot.scene.last_frame + 1))
+    for mine, theirs in zip(computed(numbers), from_file(numbers), strict=True):
+        for first, second in zip(mine.drawables, theirs.drawables, strict=True):
+            assert np.array_equal(first.paths[0], second.paths[0])
 
 
 def _refusal(project: Path, frozen: Path, tmp_path: Path) -> str:
