@@ -401,3 +401,15 @@ def test_fixes_that_no_longer_fit_the_drawing_are_flagged(session: Session) -> N
     assert [(state.pair_index, bool(state.problem)) for state in states] == [
         (0, False), (0, True), (None, True)]
     assert "erased" in states[1].problem and "999" in states[2].problem
+
+
+def test_the_info_note_names_a_layers_moving_parts(tmp_path: Path) -> None:
+    from dilight_review.scene.io import write_scene_json
+    from tests.engine.articulated_figure import posed, scene_of
+
+    figure = tmp_path / "figure.json"
+    write_scene_json(scene_of(posed(0.0, 0.0), posed(35.0, -30.0)), figure)
+    session = Session.open([figure])
+    assert session.groups_note(0, "figure") == ""  # nothing computed yet: nothing said
+    session.layer_correspondence(0, "figure")
+    assert session.groups_note(0, "figure") == "2 moving parts: 4+4 strokes"
