@@ -73,14 +73,16 @@ MAX_GROUPS = 4
 #: strokes is not one articulated figure in one layer).
 MAX_PAIRS = 128
 #: At most this many disagreeing pairs seed hypotheses (the longest of key j's strokes).
-MAX_SEEDS = 64
+MAX_SEEDS = 24
 #: The tolerance of a pair's residual: the distance floor plus this share of the drawing's
 #: size (the RMS distance of key j's matched samples to their mean).
 TOLERANCE_SHARE = 0.03
 #: A member's residual under its group's similarity is under this share of its residual
 #: under the layer's.
 BETTER_SHARE = 0.5
-#: A hypothesis is refitted on its members this many times.
+#: The hypotheses that lower the residual most before refitting are refitted ...
+REFINED_HYPOTHESES = 4
+#: ... on their members this many times.
 REFIT_ROUNDS = 2
 #: The groups stand when the layer's cost with them is under this share of the cost
 #: without.
@@ -128,34 +130,37 @@ def _similarity(factor: complex, shift: complex) -> Similarity:
 
 
 def _touching(source: ComplexArray, reach: float) -> BoolArray:
-    """Whether each two strokes ``(P, n)`` come within ``reach`` of each other: ``(P, P)``."""
-    points = source
-    result = np.zeros((source.shape[0], source.shape[0]), dtype=bool)
-    for k in range(points.shape[0]):
-        gaps = np.abs(points[k][None, :, None] - points[:, None, :]).min(axis=(1, 2))
-        result[k] = gaps <= reach
+    """Whether each two strokes ``(P, n)`` come within ``reach`` of each other (some
+    samples of theirs do): ``(P, P)``, true on the diagonal."""
+    from scipy.spatial import cKDTree
+
+    count, samples = source.shape
+    points = np.stack((source.real.ravel(), source.imag.ravel()), axis=1)
+    close = cKDTree(points).query_pairs(reach, output_type="ndarray")
+    result = np.eye(count, dtype=bool)
+    owners = close // samples
+    result[owners[:, 0], owners[:, 1]] = True
+    result[owners[:, 1], owners[:, 0]] = True
     return result
 
 
 def _largest_connected(members: IntArray, touching: BoolArray) -> IntArray:
     """The largest set of ``members`` joined through ``touching`` (ties: the one holding the
     earliest member), increasing."""
-    left = set(members.tolist())
-    best: list[int] = []
-    for start in members.tolist():
-        if start not in left:
-            continue
-        part, frontier = {start}, [start]
-        left.discard(start)
-        while frontier:
-            current = frontier.pop()
-            for other in [k for k in left if touching[current, k]]:
-                left.discard(other)
-                part.add(other)
-                frontier.append(other)
-        if len(part) > len(best):
-            best = sorted(part)
-    return np.asarray(best, dtype=np.intp)
+    graph = touching[np.ix_(members, members)]
+    unseen = np.ones(members.shape[0], dtype=bool)
+    best = np.zeros(members.shape[0], dtype=bool)
+    while unseen.any():
+        part = np.zeros(members.shape[0], dtype=bool)
+        frontier = part.copy()
+        frontier[int(np.argmax(unseen))] = True
+        while frontier.any():
+            part |= frontier
+            frontier = graph[frontier].any(axis=0) & ~part
+        unseen &= ~part
+        if part.sum() > best.sum():
+            best = part
+    return members[best]
 
 
 def _bends(factor: complex, shift: complex, points: ComplexArray, floor: float) -> bool:
@@ -241,8 +246,15 @@ def articulated_groups(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatA
         if live.shape[0] < MIN_GROUP_PAIRS:
             break
         factors, shifts = _pair_fits(source[live], target[live])
+        residuals = _residuals(factors, shifts, source, target)
+        inside_all = free & (residuals <= tolerance) & (residuals < BETTER_SHARE
+                                                         * layer_residual)
+        first_gains = np.where(inside_all, layer_residual - residuals, 0.0).sum(axis=1)
+        picked = [h for h in np.argsort(-first_gains, kind="stable")[:REFINED_HYPOTHESES]
+                  if first_gains[h] > 0.0]
         best: tuple[float, IntArray, complex, complex, FloatArray] | None = None
-        for factor, shift in zip(factors.tolist(), shifts.tolist(), strict=True):
+        for h in picked:
+            factor, shift = complex(factors[h]), complex(shifts[h])
             for _ in range(REFIT_ROUNDS + 1):
                 residual = _residuals(np.array([factor]), np.array([shift]), source,
                                       target)[0]
