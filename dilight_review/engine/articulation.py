@@ -132,15 +132,10 @@ def _similarity(factor: complex, shift: complex) -> Similarity:
 def _touching(source: ComplexArray, reach: float) -> BoolArray:
     """Whether each two strokes ``(P, n)`` come within ``reach`` of each other (some
     samples of theirs do): ``(P, P)``, true on the diagonal."""
-    from scipy.spatial import cKDTree
-
-    count, samples = source.shape
-    points = np.stack((source.real.ravel(), source.imag.ravel()), axis=1)
-    close = cKDTree(points).query_pairs(reach, output_type="ndarray")
-    result = np.eye(count, dtype=bool)
-    owners = close // samples
-    result[owners[:, 0], owners[:, 1]] = True
-    result[owners[:, 1], owners[:, 0]] = True
+    result = np.zeros((source.shape[0], source.shape[0]), dtype=bool)
+    for k in range(source.shape[0]):
+        gaps = np.abs(source[k][None, :, None] - source[:, None, :]).min(axis=(1, 2))
+        result[k] = gaps <= reach
     return result
 
 
