@@ -421,3 +421,15 @@ def test_strokes_are_found_by_label_as_by_id(tmp_path: Path) -> None:
         (0, "a", "path1"), (0, "b", "path1")]
     assert [hit.curve_id for hit in session.find_strokes("PATH2")] == ["path2", "path2"]
     assert session.find_strokes("eyebrow") == []
+
+
+def test_the_info_note_names_a_layers_moving_parts(tmp_path: Path) -> None:
+    from dilight_review.scene.io import write_scene_json
+    from tests.engine.articulated_figure import posed, scene_of
+
+    figure = tmp_path / "figure.json"
+    write_scene_json(scene_of(posed(0.0, 0.0), posed(35.0, -30.0)), figure)
+    session = Session.open([figure])
+    assert session.groups_note(0, "figure") == ""  # nothing computed yet: nothing said
+    session.layer_correspondence(0, "figure")
+    assert session.groups_note(0, "figure") == "2 moving parts: 4+4 strokes"

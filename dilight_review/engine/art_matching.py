@@ -25,6 +25,7 @@ import numpy.typing as npt
 
 from dilight_review.engine import motion
 from dilight_review.engine.alignment import carry
+from dilight_review.engine.articulation import MAX_PAIRS, MIN_GROUP_PAIRS, articulated_groups
 from dilight_review.engine.confidence import match_confidences
 from dilight_review.engine.curves import Curves
 from dilight_review.engine.distance import distance_matrix, pair_distances
@@ -45,6 +46,7 @@ from dilight_review.engine.thresholds import (
     nearest_rivals_sparse,
 )
 from dilight_review.engine.types import (
+    ArticulatedGroup,
     LayerCorrespondence,
     Match,
     PointMap,
@@ -145,11 +147,11 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
     ``carried``, when given, already holds key i's art carried by ``warp ∘ similarity ∘
     parent_similarity``; ``art_b``, when given, key j's art.
     """
+    drawn_a = Curves([curve.points for curve in content_i.curves])
     if carried is None:
         full = similarity.compose(parent_similarity)
-        art = [curve.points for curve in content_i.curves]
-        carried = (Curves(art).moved(full) if warp is None
-                   else Curves(carry(art, full, warp)))
+        carried = (drawn_a.moved(full) if warp is None
+                   else Curves(carry(drawn_a.curves, full, warp)))
     art_a = carried
     if art_b is None:
         art_b = Curves([curve.points for curve in content_j.curves])
@@ -161,7 +163,7 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
         regions_a=content_i.regions, regions_b=content_j.regions,
         similarity=similarity, parent_similarity=parent_similarity, warp=warp,
         guides=guide_matches, guides_from_art=from_art,
-        art_a=art_a, art_b=art_b, floor=floor)
+        art_a=art_a, art_b=art_b, floor=floor, drawn_a=drawn_a)
     count_a, count_b = len(art_a), len(art_b)
     if count_a == 0 or count_b == 0:
         prepared.distance = np.zeros((count_a, count_b))
@@ -441,5 +443,25 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
         unmatched_b=tuple(i for k, i in enumerate(prepared.ids_b) if k not in matched_b),
         regions=_region_matches(prepared, matches), threshold=percent,
         threshold_auto=automatic, max_distance=prepared.max_distance,
-        guides_from_art=prepared.guides_from_art)
+        guides_from_art=prepared.guides_from_art,
+        groups=_articulated_groups(prepared, assignment.rows, assignment.columns, orientation))
     return result
+
+
+
+def _articulated_groups(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
+                        orientation: BoolArray) -> tuple[ArticulatedGroup, ...]:
+    """The layer's articulated groups (``articulation.articulated_groups``) for its matched
+    pairs; none on the sparse path."""
+    drawn_a = prepared.drawn_a
+    if (prepared.sparse or drawn_a is None or len(drawn_a) != len(prepared.ids_a)
+            or not MIN_GROUP_PAIRS <= len(rows) <= MAX_PAIRS):
+        return ()
+    rows = np.asarray(rows, dtype=np.intp)
+    columns = np.asarray(columns, dtype=np.intp)
+    orientation = np.asarray(orientation, dtype=bool)
+    return prepared.groups_for(
+        rows.tobytes() + columns.tobytes() + orientation.tobytes(),
+        lambda: articulated_groups(drawn_a.moved(prepared.parent_similarity), prepared.art_b,
+                                   prepared.ids_b, prepared.ids_a, rows, columns, orientation,
+                                   prepared.similarity, prepared.floor))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal
 
@@ -21,7 +21,7 @@ import numpy.typing as npt
 
 from dilight_review.engine.curves import Box, Curves
 from dilight_review.engine.distance import pair_distances
-from dilight_review.engine.types import Match, PointMap, Similarity
+from dilight_review.engine.types import ArticulatedGroup, Match, PointMap, Similarity
 from dilight_review.scene.model import LayerKey, Region, Scene
 
 if TYPE_CHECKING:  # scipy loads only for layers that need a k-d tree
@@ -35,6 +35,9 @@ BoolArray = npt.NDArray[np.bool_]
 #: matches under a threshold; measured here the sparse one is as fast at 100 curves per
 #: side, twice as fast at 200 (25 against 55 ms) and fifteen times at 800.
 DENSE_LIMIT = 200
+
+#: Matchings of a prepared layer whose articulated groups are remembered (the latest).
+GROUPS_REMEMBERED = 8
 
 #: Sparse path: nearest candidates per curve, found both ways.
 NEIGHBOURS = 8
@@ -99,6 +102,8 @@ class PreparedLayer:
         candidates: sparse path: the candidate edges.
         auto_cut: the automatic threshold in canvas units, ``None`` when there was nothing
             to base it on (everything is kept).
+        drawn_a: key i's final art as drawn (before any similarity; the articulated groups
+            are fitted on it), ``None`` when not given.
     """
 
     layer: str
@@ -124,9 +129,12 @@ class PreparedLayer:
     reversed: BoolArray | None = None
     candidates: CandidateEdges | None = None
     auto_cut: float | None = None
+    drawn_a: Curves | None = None
     _index_a: dict[str, int] = field(default_factory=dict)
     _index_b: dict[str, int] = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
+    _groups: OrderedDict[bytes, tuple[ArticulatedGroup, ...]] = field(
+        default_factory=OrderedDict)
 
     def __post_init__(self) -> None:
         self._index_a = {curve_id: k for k, curve_id in enumerate(self.ids_a)}
@@ -136,6 +144,22 @@ class PreparedLayer:
     def warped_a(self) -> list[FloatArray]:
         """Key i's final art carried by M∘A∘A_p, control points ``(3m+1, 2)`` per curve."""
         return self.art_a.curves
+
+    def groups_for(self, matching: bytes,
+                   search: Callable[[], tuple[ArticulatedGroup, ...]],
+                   ) -> tuple[ArticulatedGroup, ...]:
+        """The articulated groups of a matching (its rows, columns and orientations as
+        bytes): ``search()``'s, remembered for the :data:`GROUPS_REMEMBERED` latest
+        matchings, so that a solve that pairs the same strokes does not search again."""
+        with self._lock:
+            found = self._groups.get(matching)
+        if found is None:
+            found = search()
+            with self._lock:
+                self._groups[matching] = found
+                while len(self._groups) > GROUPS_REMEMBERED:
+                    self._groups.popitem(last=False)
+        return found
 
     @property
     def sparse(self) -> bool:
