@@ -28,7 +28,7 @@ from textual.reactive import reactive
 from textual.screen import Screen
 from textual.timer import Timer
 from textual.widget import Widget
-from textual.widgets import DataTable, Input, Label, ProgressBar, Static, Tree
+from textual.widgets import Input, Label, ProgressBar, Static, Tree
 from textual.worker import Worker, WorkerState, get_current_worker
 
 from dilight_review.engine.easing import PRESETS
@@ -935,11 +935,11 @@ class ReviewScreen(Screen[None]):
         if self.query_one("#sidebar").display:
             self.match_table.focus()
 
-    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+    def on_match_table_row_selected(self, event: MatchTable.RowSelected) -> None:
         event.stop()
         self.action_assign_partner()
 
-    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+    def on_match_table_row_highlighted(self, event: MatchTable.RowHighlighted) -> None:
         event.stop()
         picker = self.picker
         row = self.match_table.selected

@@ -1,5 +1,10 @@
 """The match table: the selected layer's matches in the current pair, and its unmatched
-curves, sorted and filtered as the user chose (the border's subtitle says how)."""
+curves, sorted and filtered as the user chose (the border's subtitle says how).
+
+The table draws its rows itself, one kept line per row (Textual's line API): a cursor move
+repaints the two rows it leaves and reaches, and new rows after an edit repaint only the
+lines that show something new, instead of the whole panel.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +12,15 @@ from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
+from rich.segment import Segment
+from rich.style import Style
 from rich.text import Text
-from textual.binding import BindingType
-from textual.widgets import DataTable
-from textual.widgets.data_table import CellDoesNotExist
+from textual import events
+from textual.binding import Binding, BindingType
+from textual.geometry import Region, Size
+from textual.message import Message
+from textual.scroll_view import ScrollView
+from textual.strip import Strip
 
 from dilight_review.engine.types import LayerCorrespondence, Match
 from dilight_review.session import DOUBTFUL_CONFIDENCE
@@ -170,31 +180,144 @@ def rows_of(result: LayerCorrespondence, forbidden: Iterable[tuple[str, str]] = 
     return rows
 
 
-class MatchTable(DataTable[Text | str]):
+#: Blank cells either side of every cell's text.
+CELL_PADDING = 1
+#: A row's lines kept drawn (per content, column widths, stripe, cursor and hover).
+STRIP_CACHE_SIZE = 1024
+#: What a line of the table is drawn from: the row (or the message shown instead of rows),
+#: its stripe, whether the cursor is on it and whether the mouse is over it.
+LineKey = tuple[object, int, bool, bool]
+
+
+class MatchTable(ScrollView, can_focus=True):
     """Rows of key-i curve, key-j curve, distance, confidence and state, in the sort and
     filter chosen (kept across pairs and layers); the cursor stays on its curve when either
-    changes."""
+    changes. A header line above the rows stays in place when they scroll.
 
-    BINDINGS: ClassVar[list[BindingType]] = keymap.bindings(keymap.LIST_KEYS)
+    Each line is drawn once and kept (``Strip`` per row content, column widths, stripe and
+    cursor state); a change repaints only the lines it changes.
+    """
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("enter", "select_cursor", "Select", show=False),
+        Binding("up", "cursor_up", "Cursor up", show=False),
+        Binding("down", "cursor_down", "Cursor down", show=False),
+        Binding("left", "scroll_left", "Scroll left", show=False),
+        Binding("right", "scroll_right", "Scroll right", show=False),
+        Binding("pageup", "page_up", "Page up", show=False),
+        Binding("pagedown", "page_down", "Page down", show=False),
+        Binding("ctrl+home", "first_row", "Top", show=False),
+        Binding("ctrl+end", "last_row", "Bottom", show=False),
+        Binding("home", "scroll_home", "Home", show=False),
+        Binding("end", "scroll_end", "End", show=False),
+        *keymap.bindings(keymap.LIST_KEYS),
+    ]
+
+    COMPONENT_CLASSES: ClassVar[set[str]] = {
+        "match-table--header",
+        "match-table--cursor",
+        "match-table--hover",
+        "match-table--even-row",
+        "match-table--odd-row",
+    }
 
     DEFAULT_CSS = """
     MatchTable {
         height: 1fr;
+        background: $surface;
+        color: $foreground;
+        &:focus {
+            background-tint: $foreground 5%;
+            & > .match-table--cursor {
+                background: $block-cursor-background;
+                color: $block-cursor-foreground;
+                text-style: $block-cursor-text-style;
+            }
+            & > .match-table--header {
+                background-tint: $foreground 5%;
+            }
+        }
+        &:dark {
+            & > .match-table--even-row {
+                background: $surface-darken-1 40%;
+            }
+        }
+        & > .match-table--header {
+            text-style: bold;
+            background: $panel;
+            color: $foreground;
+        }
+        &:ansi > .match-table--header {
+            background: ansi_bright_blue;
+            color: ansi_default;
+        }
+        & > .match-table--odd-row {
+        }
+        & > .match-table--even-row {
+            background: $surface-lighten-1 50%;
+        }
+        & > .match-table--cursor {
+            background: $block-cursor-blurred-background;
+            color: $block-cursor-blurred-foreground;
+            text-style: $block-cursor-blurred-text-style;
+        }
+        & > .match-table--hover {
+            background: $block-hover-background;
+        }
     }
     """
 
+    class RowHighlighted(Message):
+        """The cursor reached another row (or the row under it became another)."""
+
+        def __init__(self, table: MatchTable, row: MatchRow | None, cursor_row: int) -> None:
+            super().__init__()
+            self.table = table
+            self.row = row
+            self.cursor_row = cursor_row
+
+        @property
+        def control(self) -> MatchTable:
+            return self.table
+
+    class RowSelected(Message):
+        """Enter on the cursor's row, or a click on it."""
+
+        def __init__(self, table: MatchTable, row: MatchRow | None, cursor_row: int) -> None:
+            super().__init__()
+            self.table = table
+            self.row = row
+            self.cursor_row = cursor_row
+
+        @property
+        def control(self) -> MatchTable:
+            return self.table
+
     def __init__(self, *, id: str | None = None) -> None:
-        super().__init__(id=id, cursor_type="row", zebra_stripes=True)
+        super().__init__(id=id)
         self.rows_by_key: dict[str, MatchRow] = {}
         self.sort_key: SortKey = "drawing"
         self.descending = False
         self.row_filter: RowFilter = "all"
+        #: The row under the cursor, counted from the first row shown (0 when empty).
+        self.cursor_row = 0
         self._all_rows: list[MatchRow] = []
         self._frames: tuple[int, int] | None = None
         self._visible: list[MatchRow] = []
         self._shown: tuple[object, ...] | None = None
         self._id_width = DEFAULT_ID_WIDTH
         self._subtitle = ""
+        #: The line shown instead of rows (``matching…``, ``no doubtful row here``).
+        self._message: Text | None = None
+        self._labels: tuple[str, ...] = ()
+        self._widths: tuple[int, ...] = ()
+        self._cells_of: dict[tuple[MatchRow, int], tuple[Text, ...]] = {}
+        self._strips: dict[tuple[object, ...], Strip] = {}
+        self._style_state: object = None
+        self._hover_row: int | None = None
+        self._announced: tuple[str | None, int] | None = None
+
+    # What the table shows --------------------------------------------------------------
 
     def id_width(self) -> int:
         """What the width leaves each curve-id column (two ids, three fixed columns, the
@@ -202,17 +325,36 @@ class MatchTable(DataTable[Text | str]):
         width = self.size.width
         if width <= 0:
             return DEFAULT_ID_WIDTH
-        fixed = DISTANCE_WIDTH + CONFIDENCE_WIDTH + STATE_WIDTH + 10 * self.cell_padding + 2
+        fixed = DISTANCE_WIDTH + CONFIDENCE_WIDTH + STATE_WIDTH + 10 * CELL_PADDING + 2
         return max(MIN_ID_WIDTH, min(MAX_ID_WIDTH, (width - fixed) // 2))
 
     def on_resize(self) -> None:
         if self._frames is not None and self.id_width() != self._id_width:
             self.show_rows(self._frames, self._all_rows)
+        self._scroll_to_cursor()
 
     @property
     def visible_rows(self) -> list[MatchRow]:
         """The rows on screen, in their order (the filter's, sorted)."""
         return list(self._visible)
+
+    @property
+    def row_count(self) -> int:
+        """Lines below the header: the rows shown, or one for a message."""
+        return len(self._visible) if self._message is None else 1
+
+    def get_row_at(self, index: int) -> tuple[Text, ...]:
+        """The cells of the ``index``-th line below the header (a message is one line, its
+        text in the first cell).
+
+        Raises:
+            IndexError: when the table has no such line.
+        """
+        if not 0 <= index < self.row_count:
+            raise IndexError(f"the table has no row {index}")
+        if self._message is not None:
+            return (self._message, Text(), Text(), Text(), Text())
+        return self._row_cells(self._visible[index])
 
     def view_text(self) -> str:
         """The sort and filter in force and how many rows they show
@@ -236,11 +378,9 @@ class MatchTable(DataTable[Text | str]):
         """Empty the table and show a message in it (while matching, or on an error)."""
         self._shown = None
         self._frames = None
-        self._all_rows, self._visible = [], []
-        self._columns_for(frames, [], first_width=len(message))
+        self._all_rows = []
         self.rows_by_key = {}
-        self.add_row(Text(printable(message), style="dim", no_wrap=True), "", "", "", "",
-                     key="\x1fmessage")
+        self._replace(frames, [], Text(printable(message), style="dim", no_wrap=True), 0)
         self._show_view_text()
 
     def show_rows(self, frames: tuple[int, int], rows: list[MatchRow],
@@ -261,37 +401,29 @@ class MatchTable(DataTable[Text | str]):
         self._frames, self._all_rows = frames, list(rows)
         visible = sorted_rows([row for row in rows if shows(row, self.row_filter)],
                               self.sort_key, self.descending)
-        self._visible = visible
-        shown = (frames, visible, self.sort_key, self.descending, self.row_filter)
-        if self._shown == shown and self._id_width == self.id_width():
-            # the same rows: only the cursor may move (no repaint of the whole table)
-            if keep is not None:
-                for index, row in enumerate(visible):
-                    if row.names(*keep) and index != previous_row:
-                        self.move_cursor(row=index, animate=False)
-                        break
-            self._show_view_text()
-            return revealed
-        self._shown = shown
-        self._id_width = self.id_width()
-        self._columns_for(frames, visible)
-        self.rows_by_key = {}
-        for row in visible:
-            self.rows_by_key[row.key] = row
-            self.add_row(*self._cells(row, self._id_width), key=row.key)
-        if not visible:
-            hidden = len(rows)
-            self.add_row(Text(f"no {FILTER_NAMES[self.row_filter]} row here"
-                              + (f" ({hidden} hidden)" if hidden else ""),
-                              style="dim", no_wrap=True), "", "", "", "", key="\x1fmessage")
         target = previous_row
         if keep is not None:
             for index, row in enumerate(visible):
                 if row.names(*keep):
                     target = index
                     break
-        if visible:
-            self.move_cursor(row=min(max(target, 0), len(visible) - 1), animate=False)
+        shown = (frames, visible, self.sort_key, self.descending, self.row_filter)
+        if self._shown == shown and self._id_width == self.id_width():
+            # the same rows: only the cursor may move
+            if keep is not None and target != previous_row:
+                self.move_cursor(row=target)
+            self._show_view_text()
+            return revealed
+        self._shown = shown
+        self._id_width = self.id_width()
+        self.rows_by_key = {row.key: row for row in visible}
+        message = None
+        if not visible:
+            hidden = len(rows)
+            message = Text(f"no {FILTER_NAMES[self.row_filter]} row here"
+                           + (f" ({hidden} hidden)" if hidden else ""), style="dim",
+                           no_wrap=True)
+        self._replace(frames, visible, message, min(max(target, 0), max(len(visible) - 1, 0)))
         self._show_view_text()
         return revealed
 
@@ -319,7 +451,7 @@ class MatchTable(DataTable[Text | str]):
             keep = near.cursor if near is not None else None
         self.show_rows(self._frames, self._all_rows, keep)
         if keep is None and self._visible:
-            self.move_cursor(row=0, animate=False)
+            self.move_cursor(row=0)
 
     def select_curve(self, side: str, curve_id: str) -> bool:
         """Put the cursor on the row of a curve, turning the filter off when it hides the
@@ -330,29 +462,264 @@ class MatchTable(DataTable[Text | str]):
         self.show_rows(self._frames, self._all_rows, (side, curve_id), reveal=True)
         return True
 
-    def _columns_for(self, frames: tuple[int, int], rows: list[MatchRow],
-                     first_width: int = 0) -> None:
-        """Empty the table and set its columns, as wide as the rows need (ids capped)."""
+    @property
+    def selected(self) -> MatchRow | None:
+        """The row under the cursor, if it is a curve row."""
+        if self._message is not None or not 0 <= self.cursor_row < len(self._visible):
+            return None
+        return self._visible[self.cursor_row]
+
+    # The cursor ------------------------------------------------------------------------
+
+    def move_cursor(self, *, row: int, animate: bool = False, scroll: bool = True) -> None:
+        """Put the cursor on the ``row``-th row shown (kept within the rows); ``animate``
+        is accepted for callers of a data table's cursor and ignored (the table jumps)."""
+        count = self.row_count
+        target = min(max(row, 0), count - 1) if count else 0
+        if target != self.cursor_row:
+            before = self.cursor_row
+            self.cursor_row = target
+            self._refresh_row(before)
+            self._refresh_row(target)
+        if scroll:
+            self._scroll_to_cursor()
+        self._announce()
+
+    def action_cursor_down(self) -> None:
+        """Down a row."""
+        self._keyboard()
+        self.move_cursor(row=self.cursor_row + 1)
+
+    def action_cursor_up(self) -> None:
+        """Up a row."""
+        self._keyboard()
+        self.move_cursor(row=self.cursor_row - 1)
+
+    def action_page_down(self) -> None:
+        """Down a page of rows."""
+        self._keyboard()
+        self.move_cursor(row=self.cursor_row + max(self._body_height(), 1))
+
+    def action_page_up(self) -> None:
+        """Up a page of rows."""
+        self._keyboard()
+        self.move_cursor(row=self.cursor_row - max(self._body_height(), 1))
+
+    def action_first_row(self) -> None:
+        """The first row."""
+        self._keyboard()
+        self.move_cursor(row=0)
+
+    def action_last_row(self) -> None:
+        """The last row."""
+        self._keyboard()
+        self.move_cursor(row=self.row_count - 1)
+
+    def action_select_cursor(self) -> None:
+        """Say that the cursor's row was chosen (enter)."""
+        self._keyboard()
+        if self.row_count:
+            self.post_message(self.RowSelected(self, self.selected, self.cursor_row))
+
+    def _keyboard(self) -> None:
+        """Keys move the cursor: the mouse's highlight goes."""
+        self._set_hover(None)
+
+    def _announce(self) -> None:
+        """Post ``RowHighlighted`` when the cursor's row is another than last said."""
+        row = self.selected
+        now = (row.key if row is not None else None, self.cursor_row)
+        if now != self._announced:
+            self._announced = now
+            self.post_message(self.RowHighlighted(self, row, self.cursor_row))
+
+    def _body_height(self) -> int:
+        """Rows that fit below the header."""
+        return max(self.scrollable_content_region.height - 1, 0)
+
+    def _scroll_to_cursor(self) -> None:
+        body = self._body_height()
+        if not body:
+            return
+        top = round(self.scroll_y)
+        if self.cursor_row < top:
+            self.scroll_to(y=self.cursor_row, animate=False)
+        elif self.cursor_row >= top + body:
+            self.scroll_to(y=self.cursor_row - body + 1, animate=False)
+
+    # The mouse -------------------------------------------------------------------------
+
+    def _row_at(self, event: events.MouseEvent) -> int | None:
+        """The row under the mouse (``None`` on the header or below the rows)."""
+        offset = event.get_content_offset(self)
+        if offset is None or offset.y < 1:
+            return None
+        index = offset.y - 1 + round(self.scroll_y)
+        return index if 0 <= index < self.row_count else None
+
+    def on_click(self, event: events.Click) -> None:
+        index = self._row_at(event)
+        if index is None:
+            return
+        event.stop()
+        self._set_hover(index)
+        if index == self.cursor_row:
+            self.post_message(self.RowSelected(self, self.selected, index))
+        else:
+            self.move_cursor(row=index)
+
+    def on_mouse_move(self, event: events.MouseMove) -> None:
+        self._set_hover(self._row_at(event))
+
+    def on_leave(self, event: events.Leave) -> None:
+        self._set_hover(None)
+
+    def _set_hover(self, index: int | None) -> None:
+        if index != self._hover_row:
+            before, self._hover_row = self._hover_row, index
+            if before is not None:
+                self._refresh_row(before)
+            if index is not None:
+                self._refresh_row(index)
+
+    # Drawing ---------------------------------------------------------------------------
+
+    def _replace(self, frames: tuple[int, int], visible: list[MatchRow],
+                 message: Text | None, cursor_row: int) -> None:
+        """Show new rows (or a message) with the cursor on ``cursor_row``: the columns are
+        as wide as the rows need (ids capped); only the lines that now show something else
+        are repainted, unless the columns or the number of lines changed."""
+        top, body = round(self.scroll_y), self._body_height()
+        lines_before = [self._line_key(index) for index in range(top, top + body)]
         label_a, label_b = f"key {frames[0]}", f"key {frames[1]}"
         cap = self._id_width
-        width_a = max([len(label_a), first_width,
-                       *(min(len(printable(row.a)), cap) for row in rows if row.a)])
-        width_b = max([len(label_b), *(min(len(printable(row.b)), cap) for row in rows if row.b)])
-        self.clear(columns=True)
-        self.add_column(label_a, key="a", width=width_a)
-        self.add_column(label_b, key="b", width=width_b)
-        self.add_column("dist", key="distance", width=DISTANCE_WIDTH)
-        self.add_column("conf", key="confidence", width=CONFIDENCE_WIDTH)
-        self.add_column("state", key="state", width=STATE_WIDTH)
+        width_a = max([len(label_a), message.cell_len if message is not None else 0,
+                       *(min(len(printable(row.a)), cap) for row in visible if row.a)])
+        width_b = max([len(label_b), *(min(len(printable(row.b)), cap)
+                                       for row in visible if row.b)])
+        labels = (label_a, label_b, "dist", "conf", "state")
+        widths = (width_a, width_b, DISTANCE_WIDTH, CONFIDENCE_WIDTH, STATE_WIDTH)
+        columns_changed = (labels, widths) != (self._labels, self._widths)
+        self._labels, self._widths = labels, widths
+        self._visible, self._message = visible, message
+        self._hover_row = None
+        self.cursor_row = cursor_row
+        lines = len(visible) if message is None else 1
+        size = Size(sum(widths) + 2 * CELL_PADDING * len(widths), lines + 1)
+        resized = size != self.virtual_size
+        self.virtual_size = size
+        self._scroll_to_cursor()
+        if columns_changed or resized or round(self.scroll_y) != top:
+            self.refresh()
+        else:
+            for index, before in enumerate(lines_before, start=top):
+                if self._line_key(index) != before:
+                    self._refresh_row(index)
+        self._announce()
+
+    def _refresh_row(self, index: int) -> None:
+        """Repaint the line of the ``index``-th row, if on screen."""
+        y = index + 1 - round(self.scroll_y)
+        if 1 <= y < self.size.height:
+            self.refresh(Region(0, y, self.size.width, 1))
+
+    def _line_key(self, index: int) -> LineKey | None:
+        """What the ``index``-th line below the header shows (``None``: nothing)."""
+        if self._message is not None:
+            content: object = ("message", self._message.plain) if index == 0 else None
+        else:
+            content = self._visible[index] if 0 <= index < len(self._visible) else None
+        if content is None:
+            return None
+        return (content, index % 2, index == self.cursor_row, index == self._hover_row)
+
+    def _row_cells(self, row: MatchRow) -> tuple[Text, ...]:
+        key = (row, self._id_width)
+        cells = self._cells_of.get(key)
+        if cells is None:
+            if len(self._cells_of) > STRIP_CACHE_SIZE:
+                self._cells_of.clear()
+            cells = self._cells_of[key] = self._cells(row, self._id_width)
+        return cells
+
+    def notify_style_update(self) -> None:
+        super().notify_style_update()
+        self._strips.clear()
+
+    def render_line(self, y: int) -> Strip:
+        state = (self.get_pseudo_class_state(), self.app.current_theme.name)
+        if state != self._style_state:
+            self._style_state = state
+            self._strips.clear()
+        width = self.size.width
+        scroll_x = round(self.scroll_x)
+        if y == 0:
+            strip = self._strip(None, self._labels)
+        else:
+            index = y - 1 + round(self.scroll_y)
+            key = self._line_key(index)
+            if key is None:
+                return Strip.blank(width, self.rich_style)
+            cells = (self.get_row_at(index) if self._message is not None
+                     else self._row_cells(self._visible[index]))
+            strip = self._strip(key, cells)
+        return strip.crop(scroll_x, scroll_x + width)
+
+    def _strip(self, key: LineKey | None, cells: Sequence[Text | str]) -> Strip:
+        """The whole line of the header (``key`` ``None``) or of a row, drawn once per
+        content, column widths, stripe and cursor state."""
+        line_width = max(self.virtual_size.width, self.size.width)
+        cache_key = (key, self._widths, line_width)
+        strip = self._strips.get(cache_key)
+        if strip is not None:
+            return strip
+        if key is None:
+            row_style = self.get_component_rich_style("match-table--header")
+            component = Style()
+        else:
+            _, stripe, cursor, hover = key
+            row_style = self.get_component_rich_style(
+                "match-table--odd-row" if stripe else "match-table--even-row")
+            component = Style()
+            if hover:
+                component += self.get_component_rich_style("match-table--hover")
+            if cursor:
+                component += self.get_component_rich_style("match-table--cursor")
+        pre = row_style + component
+        # the cursor's colours win over a cell's own (the confidence's yellow)
+        post = Style.from_color(component.color, component.bgcolor)
+        console = self.app.console
+        segments: list[Segment] = []
+        for cell, width in zip(cells, self._widths, strict=True):
+            text = cell.copy() if isinstance(cell, Text) else Text(cell)
+            if text.cell_len > width:
+                text.truncate(width)
+            if text.justify == "right":
+                text.pad_left(width - text.cell_len)
+            else:
+                text.truncate(width, pad=True)
+            text.pad(CELL_PADDING)
+            # ``render`` leaves out the text's own style (``dim``, ``bold yellow``)
+            base = pre + console.get_style(text.style) if text.style else pre
+            segments.extend(Segment(part.text, base + part.style + post)
+                            for part in text.render(console))
+        used = sum(width + 2 * CELL_PADDING for width in self._widths)
+        if line_width > used:
+            segments.append(Segment(" " * (line_width - used), pre))
+        strip = Strip(segments).adjust_cell_length(line_width, self.rich_style).simplify()
+        if len(self._strips) > STRIP_CACHE_SIZE:
+            self._strips.clear()
+        self._strips[cache_key] = strip
+        return strip
 
     @staticmethod
-    def _cells(row: MatchRow, id_width: int) -> tuple[Text | str, ...]:
+    def _cells(row: MatchRow, id_width: int) -> tuple[Text, ...]:
         a = Text(short_id(printable(row.a), id_width) if row.a is not None else NO_PARTNER)
         b = Text(short_id(printable(row.b), id_width) if row.b is not None else NO_PARTNER)
         match = row.match
         state = row.state
         if match is None:
-            return a, b, "", "", Text(state, style="red")
+            return a, b, Text(), Text(), Text(state, style="red")
         distance = Text(format_distance(match.distance), justify="right")
         low = state == "doubtful"
         confidence = Text(f"{match.confidence:.2f}", justify="right",
@@ -366,14 +733,3 @@ class MatchTable(DataTable[Text | str]):
         if match.reversed:
             shown.append("↺", style="dim")
         return a, b, distance, confidence, shown
-
-    @property
-    def selected(self) -> MatchRow | None:
-        """The row under the cursor, if it is a curve row."""
-        if not self.row_count:
-            return None
-        try:
-            key = self.coordinate_to_cell_key(self.cursor_coordinate).row_key.value
-        except CellDoesNotExist:
-            return None
-        return self.rows_by_key.get(key or "")
