@@ -177,6 +177,15 @@ class Terminal:
                 self.text += data[-4096:]
                 del self.text[:-65536]
 
+    def cpu_seconds(self) -> float:
+        """CPU seconds the reviewer has used so far, all its threads (ended ones too)."""
+        try:
+            fields = Path(f"/proc/{self.process.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            return float("nan")
+        # utime and stime, fields 14 and 15 of proc(5), in clock ticks
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
     def send(self, key: bytes) -> float:
         """Type a key; returns when it was sent."""
         sent = time.perf_counter()
@@ -220,11 +229,15 @@ class Terminal:
 
 
 def measure_terminal(sample: str, size: tuple[int, int],
-                     presses: int) -> dict[str, list[tuple[float, int]]]:
-    """(latency seconds, bytes) per press of each action, through a real pseudo-terminal;
-    ``"playback frame"`` holds (seconds per frame, bytes per frame) and ``"idle"`` (seconds
-    watched, bytes)."""
-    figures: dict[str, list[tuple[float, int]]] = {}
+                     presses: int) -> dict[str, list[tuple[float, int, float]]]:
+    """(latency seconds, bytes, CPU seconds) per press of each action, through a real
+    pseudo-terminal; ``"playback frame"`` holds (seconds per frame, bytes per frame, CPU
+    seconds per frame) and ``"idle"`` (seconds watched, bytes, CPU seconds).
+
+    The CPU seconds are the reviewer's (every thread) from the key to the settled screen:
+    unlike the latency they do not grow when other programs share the machine's cores.
+    """
+    figures: dict[str, list[tuple[float, int, float]]] = {}
     with tempfile.TemporaryDirectory() as folder:
         names = []
         for path in sample_key_files(sample):
@@ -244,13 +257,16 @@ def measure_terminal(sample: str, size: tuple[int, int],
 
             def timed(name: str, keys: list[str]) -> None:
                 for key in keys:
+                    cpu = terminal.cpu_seconds()
+                    latency, written = terminal.settle(terminal.send(KEYS[key]))
                     figures.setdefault(name, []).append(
-                        terminal.settle(terminal.send(KEYS[key])))
+                        (latency, written, terminal.cpu_seconds() - cpu))
 
-            idle_start = time.perf_counter()
+            idle_start, idle_cpu = time.perf_counter(), terminal.cpu_seconds()
             time.sleep(IDLE_SECONDS)
             figures["idle"] = [(IDLE_SECONDS,
-                                terminal.written_between(idle_start, time.perf_counter()))]
+                                terminal.written_between(idle_start, time.perf_counter()),
+                                terminal.cpu_seconds() - idle_cpu)]
             timed("+ / - (threshold)", ["plus" if k % 2 == 0 else "minus"
                                         for k in range(presses)])
             timed("] / [ (pair)", ["next_pair" if k % 2 == 0 else "previous_pair"
@@ -262,9 +278,9 @@ def measure_terminal(sample: str, size: tuple[int, int],
             # playback loops over the span and never goes quiet: give it a moment to start
             terminal.send(KEYS["space"])
             time.sleep(1.0)
-            play_start = time.perf_counter()
+            play_start, play_cpu = time.perf_counter(), terminal.cpu_seconds()
             time.sleep(PLAYBACK_SECONDS)
-            play_end = time.perf_counter()
+            play_end, play_cpu = time.perf_counter(), terminal.cpu_seconds() - play_cpu
             with terminal._lock:
                 stamps = [stamp for stamp, _ in terminal.chunks
                           if play_start <= stamp < play_end]
@@ -275,31 +291,46 @@ def measure_terminal(sample: str, size: tuple[int, int],
             repaints = len(FRAME_COUNTER.findall(shown)) or 1 + sum(
                 1 for first, second in itertools.pairwise(stamps) if second - first > 0.02)
             written = terminal.written_between(play_start, play_end)
-            figures["playback frame"] = [(PLAYBACK_SECONDS / repaints, written // repaints)]
+            figures["playback frame"] = [(PLAYBACK_SECONDS / repaints, written // repaints,
+                                          play_cpu / repaints)]
             terminal.send(KEYS["space"])
         finally:
             terminal.close()
     return figures
 
 
+def load_average() -> str:
+    """The machine's load averages over 1, 5 and 15 minutes (``?`` where unknown)."""
+    try:
+        return " ".join(f"{value:.2f}" for value in os.getloadavg())
+    except OSError:
+        return "?"
+
+
 def print_terminal_figures(sample: str, curves: int, size: tuple[int, int],
                            presses: int) -> None:
     """Measure through a pseudo-terminal and print bytes and latency per action."""
+    load_before = load_average()
     figures = measure_terminal(sample, size, presses)
     print(f"sample: {sample} ({curves} curves and guidelines over all keys), "
           f"pseudo-terminal {size[0]}x{size[1]}")
-    idle_seconds, idle_bytes = figures.pop("idle")[0]
-    print(f"idle: {idle_bytes} bytes in {idle_seconds:.0f} s")
-    seconds, written = figures.pop("playback frame")[0]
+    idle_seconds, idle_bytes, idle_cpu = figures.pop("idle")[0]
+    print(f"idle: {idle_bytes} bytes and {idle_cpu * 1000:.0f} ms of CPU in "
+          f"{idle_seconds:.0f} s")
+    seconds, written, frame_cpu = figures.pop("playback frame")[0]
     print(f"playback: {written / 1024:.1f} KB per frame, a frame every "
-          f"{seconds * 1000:.0f} ms ({1 / seconds:.1f} fps)")
+          f"{seconds * 1000:.0f} ms ({1 / seconds:.1f} fps), {frame_cpu * 1000:.0f} ms of "
+          "CPU per frame")
     for name, samples in figures.items():
-        latencies = [latency for latency, _ in samples]
-        sizes = [size for _, size in samples]
+        latencies = [latency for latency, _, _ in samples]
+        sizes = [size for _, size, _ in samples]
+        # the CPU clock counts whole ticks (10 ms): the mean over the presses says more
+        cpu = statistics.fmean(seconds for _, _, seconds in samples)
         print(f"{name}: key to settled screen median {statistics.median(latencies) * 1000:.0f}"
-              f" ms, worst {max(latencies) * 1000:.0f} ms; written median "
-              f"{statistics.median(sizes) / 1024:.1f} KB, worst {max(sizes) / 1024:.1f} KB "
-              f"over {len(samples)} presses")
+              f" ms, worst {max(latencies) * 1000:.0f} ms; CPU {cpu * 1000:.0f} ms per press "
+              f"(mean); written median {statistics.median(sizes) / 1024:.1f} KB, worst "
+              f"{max(sizes) / 1024:.1f} KB over {len(samples)} presses")
+    print(f"load average (1, 5, 15 min) before: {load_before}, after: {load_average()}")
 
 
 def main() -> None:

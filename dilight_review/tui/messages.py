@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from textual.message import Message
 
+from dilight_review.scene.project import Project
 from dilight_review.session import DoubtfulMatch, MatchChange
 
 
@@ -30,9 +31,11 @@ class DoubtfulFound(Message):
 
     Attributes:
         matches: the matches and where they are.
+        project: the project they were ranked for (the order holds until an edit).
     """
 
     matches: list[DoubtfulMatch]
+    project: Project | None = None
 
 
 @dataclass

@@ -228,6 +228,7 @@ class ReviewScreen(Screen[None]):
         self._last_search = ""
         self._border_texts: dict[tuple[str, bool], str] = {}
         self._line_texts: dict[str, Text] = {}
+        self._line_heights: dict[str, int | None] = {}
         self._keys_shown: tuple[str, tuple[tuple[str, str], ...]] | None = None
         self._remember_timer: Timer | None = None
         self._view_remembered = False
@@ -245,6 +246,9 @@ class ReviewScreen(Screen[None]):
         self._candidate: str | None = None
         self._picker: PartnerPicker | None = None
         self._sidebar_hidden_for_picker = False
+        #: The doubt order ``n`` follows and the project it was ranked for (an edit
+        #: makes the order stale).
+        self._doubt_order: tuple[Project, list[DoubtfulMatch]] | None = None
 
     # Layout --------------------------------------------------------------------------------
 
@@ -509,7 +513,8 @@ class ReviewScreen(Screen[None]):
             bar.append(f"  {printable(self.layer_path)} · key {key_frame}", style="dim")
         if self.last_edit:
             bar.append(f"  ✓ {printable(self.last_edit)}", style="green")
-        self.query_one("#pair-bar", Static).update(bar)
+        # one line whatever it says: no layout of the screen for a new text
+        self.query_one("#pair-bar", Static).update(bar, layout=False)
 
     def show_table(self, result: LayerCorrespondence) -> None:
         """Fill the match table from a layer's correspondence."""
@@ -654,7 +659,13 @@ class ReviewScreen(Screen[None]):
         if self._line_texts.get(widget_id) == text:
             return
         self._line_texts[widget_id] = text
-        self.query_one(f"#{widget_id}", Static).update(text)
+        line = self.query_one(f"#{widget_id}", Static)
+        # the screen is laid out again only when the text needs another number of lines
+        width = line.content_size.width
+        lines = len(text.wrap(self.app.console, width)) if width > 0 else None
+        same_height = lines is not None and self._line_heights.get(widget_id) == lines
+        self._line_heights[widget_id] = lines
+        line.update(text, layout=not same_height)
 
     # Background work -----------------------------------------------------------------------
 
@@ -1155,20 +1166,38 @@ class ReviewScreen(Screen[None]):
         if not self.has_pairs:
             self.app.bell()
             return
+        ranked = self._doubt_order
+        if ranked is not None and self.ranked_for_current_project(ranked[0]):
+            # no edit since the shot was ranked: the order holds
+            self.go_to_next_doubtful(ranked[1])
+            return
         self.find_doubtful()
+
+    def ranked_for_current_project(self, project: Project) -> bool:
+        """Whether the doubt order ranked for ``project`` holds now: no edit since (where
+        the reviewer is, saved to reopen there, changes no match)."""
+        current = self.session.project
+        return project is current or project.with_last_view(current.last_view) == current
 
     @work(thread=True, exclusive=True, group="doubtful", exit_on_error=False)
     def find_doubtful(self) -> None:
         """Match every pair (in a worker) and rank the automatic matches."""
+        project = self.session.project
         try:
             found = self.session.doubtful(include_forced=False, include_reviewed=False)
         except Exception as error:
             self.post_message(WorkFailed("finding doubtful matches", describe_error(error)))
             return
-        self.post_message(DoubtfulFound(found))
+        self.post_message(DoubtfulFound(found, project))
 
     def on_doubtful_found(self, message: DoubtfulFound) -> None:
-        found: list[DoubtfulMatch] = message.matches
+        if message.project is not None and self.ranked_for_current_project(message.project):
+            self._doubt_order = (message.project, message.matches)
+        self.go_to_next_doubtful(message.matches)
+
+    def go_to_next_doubtful(self, found: list[DoubtfulMatch]) -> None:
+        """Show the first match of the doubt order after the last one shown (the first
+        when none is left)."""
         if not found:
             self.notify("no automatic match left to review")
             return

@@ -314,6 +314,7 @@ class MatchTable(ScrollView, can_focus=True):
         self._cells_of: dict[tuple[MatchRow, int], tuple[Text, ...]] = {}
         self._strips: dict[tuple[object, ...], Strip] = {}
         self._style_state: object = None
+        self._base_style = Style()
         self._hover_row: int | None = None
         self._announced: tuple[str | None, int] | None = None
 
@@ -599,7 +600,8 @@ class MatchTable(ScrollView, can_focus=True):
                                        for row in visible if row.b)])
         labels = (label_a, label_b, "dist", "conf", "state")
         widths = (width_a, width_b, DISTANCE_WIDTH, CONFIDENCE_WIDTH, STATE_WIDTH)
-        columns_changed = (labels, widths) != (self._labels, self._widths)
+        widths_changed = widths != self._widths
+        labels_changed = labels != self._labels
         self._labels, self._widths = labels, widths
         self._visible, self._message = visible, message
         self._hover_row = None
@@ -609,9 +611,11 @@ class MatchTable(ScrollView, can_focus=True):
         resized = size != self.virtual_size
         self.virtual_size = size
         self._scroll_to_cursor()
-        if columns_changed or resized or round(self.scroll_y) != top:
+        if widths_changed or resized or round(self.scroll_y) != top:
             self.refresh()
         else:
+            if labels_changed:
+                self.refresh(Region(0, 0, self.size.width, 1))
             for index, before in enumerate(lines_before, start=top):
                 if self._line_key(index) != before:
                     self._refresh_row(index)
@@ -645,12 +649,14 @@ class MatchTable(ScrollView, can_focus=True):
     def notify_style_update(self) -> None:
         super().notify_style_update()
         self._strips.clear()
+        self._style_state = None
 
     def render_line(self, y: int) -> Strip:
         state = (self.get_pseudo_class_state(), self.app.current_theme.name)
         if state != self._style_state:
             self._style_state = state
             self._strips.clear()
+            self._base_style = self.rich_style
         width = self.size.width
         scroll_x = round(self.scroll_x)
         if y == 0:
@@ -659,7 +665,7 @@ class MatchTable(ScrollView, can_focus=True):
             index = y - 1 + round(self.scroll_y)
             key = self._line_key(index)
             if key is None:
-                return Strip.blank(width, self.rich_style)
+                return Strip.blank(width, self._base_style)
             cells = (self.get_row_at(index) if self._message is not None
                      else self._row_cells(self._visible[index]))
             strip = self._strip(key, cells)
@@ -706,7 +712,7 @@ class MatchTable(ScrollView, can_focus=True):
         used = sum(width + 2 * CELL_PADDING for width in self._widths)
         if line_width > used:
             segments.append(Segment(" " * (line_width - used), pre))
-        strip = Strip(segments).adjust_cell_length(line_width, self.rich_style).simplify()
+        strip = Strip(segments).adjust_cell_length(line_width, self._base_style).simplify()
         if len(self._strips) > STRIP_CACHE_SIZE:
             self._strips.clear()
         self._strips[cache_key] = strip
