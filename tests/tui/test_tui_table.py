@@ -1,21 +1,26 @@
 """Sorting and filtering the match table: the order and the rows each choice gives, the
-cursor staying on its curve, what the table says it shows, and ``n`` whatever the order."""
+cursor staying on its curve, what the table says it shows, and ``n`` whatever the order;
+what the table repaints and shows as the cursor moves, and ``n`` ranking the shot once
+until an edit."""
 
 from __future__ import annotations
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from textual.strip import Strip
 from tui_helpers import press, review_screen, settle
 
 from dilight_review.engine.types import Match
-from dilight_review.session import DOUBTFUL_CONFIDENCE, Session
+from dilight_review.session import DOUBTFUL_CONFIDENCE, DoubtfulMatch, Session
 from dilight_review.tui.app import make_app
 from dilight_review.tui.widgets import match_table as match_table_module
 from dilight_review.tui.widgets.match_table import (
     FILTERS,
     STATE_ORDER,
     MatchRow,
+    MatchTable,
+    short_id,
     shows,
     sorted_rows,
 )
@@ -169,3 +174,109 @@ async def test_next_doubtful_works_whatever_the_sort_and_filter(session: Session
                                                               expected.layer)
             assert row is not None and (row.a, row.b) == (expected.match.a, expected.match.b)
         assert table.row_filter == "all" and table.sort_key == "id" and table.descending
+
+
+def line_text(table: MatchTable, y: int) -> str:
+    """What line ``y`` of the table shows, as plain text."""
+    return "".join(segment.text for segment in table.render_line(y))
+
+
+def count_drawn_lines(table: MatchTable, monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The lines the screen asks the table for from now on, in order."""
+    drawn: list[int] = []
+    draw = table.render_line
+
+    def counting(y: int) -> Strip:
+        drawn.append(y)
+        return draw(y)
+
+    monkeypatch.setattr(table, "render_line", counting)
+    return drawn
+
+
+async def test_a_cursor_move_repaints_only_the_rows_it_leaves_and_reaches(
+        session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        screen.select_layer(HEAD)
+        await settle(pilot)
+        table = screen.match_table
+        await pilot.pause(0.1)
+        drawn = count_drawn_lines(table, monkeypatch)
+        await press(pilot, "j")
+        await pilot.pause(0.1)
+        # the header is line 0: rows 0 and 1 are lines 1 and 2
+        assert table.cursor_row == 1
+        assert sorted(set(drawn)) == [1, 2]
+        selected = table.selected
+        assert selected is not None and selected.a is not None
+        assert short_id(selected.a, table.id_width()) in line_text(table, 2)
+
+        # marking the row reviewed changes its state column: only its line is drawn again
+        drawn.clear()
+        await press(pilot, "r")
+        await pilot.pause(0.1)
+        assert table.selected is not None and table.selected.reviewed
+        assert sorted(set(drawn)) == [2]
+        assert " ok" in line_text(table, 2)
+
+
+async def test_the_cursor_scrolls_into_view_under_the_header(session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        screen.select_layer(HEAD)
+        await settle(pilot)
+        table = screen.match_table
+        rows = table.visible_rows
+        assert len(rows) > table.size.height  # more rows than lines: the table scrolls
+        for _ in range(len(rows) + 2):
+            await press(pilot, "j")
+        assert table.cursor_row == len(rows) - 1 and table.scroll_y > 0
+        last = rows[-1].a or rows[-1].b or ""
+        assert "key" in line_text(table, 0)  # the header stays on top
+        assert short_id(last, table.id_width()) in line_text(table, table.size.height - 1)
+        await press(pilot, "ctrl+home")
+        assert table.cursor_row == 0 and table.scroll_y == 0
+        first = rows[0].a or rows[0].b or ""
+        assert short_id(first, table.id_width()) in line_text(table, 1)
+
+
+async def test_next_doubtful_ranks_the_shot_again_only_after_an_edit(
+        session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
+    rankings: list[int] = []
+    rank = session.doubtful
+
+    def counted(include_forced: bool = True, include_reviewed: bool = True) -> list[DoubtfulMatch]:
+        rankings.append(1)
+        return rank(include_forced, include_reviewed)
+
+    monkeypatch.setattr(session, "doubtful", counted)
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        table = screen.match_table
+        ranked = rank(include_forced=False, include_reviewed=False)
+        shown = []
+        for _ in range(3):
+            await press(pilot, "n")
+            row = table.selected
+            assert row is not None
+            shown.append((screen.pair_index, screen.layer_path, row.a, row.b))
+        assert shown == [(item.pair_index, item.layer, item.match.a, item.match.b)
+                         for item in ranked[:3]]
+        # moving between pairs and layers (saved as where to reopen) keeps the order
+        await press(pilot, "right_square_bracket", "left_square_bracket")
+        await pilot.pause(0.6)
+        await press(pilot, "n")
+        assert len(rankings) == 1
+        # marking the match reviewed is an edit: the next n ranks again, without it
+        await press(pilot, "r")
+        await press(pilot, "n")
+        assert len(rankings) == 2
+        row = table.selected
+        assert row is not None and (row.a, row.b) != shown[-1][2:]
