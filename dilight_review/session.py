@@ -30,7 +30,7 @@ import bisect
 import math
 import threading
 from collections import OrderedDict
-from collections.abc import Hashable, Iterable, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
@@ -286,6 +286,12 @@ class Session:
         self._warped = _BoundedCache(CACHE_DEPTH)
         self._frames = _BoundedCache(CACHE_DEPTH)
         self._threshold_steps: list[_ThresholdStep] = []
+        #: The project the project file holds (what an edit that cannot be saved goes back
+        #: to), and the writer of :meth:`save_in_background` with whether it is running.
+        self._saved_project = project
+        self._start_writer: Callable[[], None] | None = None
+        self._writing = False
+        self._write_lock = threading.Lock()
 
     @classmethod
     def open(cls, paths: Sequence[Path], *, create_project: bool = False) -> Session:
@@ -761,8 +767,63 @@ class Session:
             return last
 
     def _save(self, project: Project) -> None:
-        if self.project_path is not None:
+        """Save ``project``, about to become the current one (the lock held): at once, or
+        with :meth:`save_in_background`, by starting the writer unless it is running."""
+        if self.project_path is None:
+            return
+        if self._start_writer is None:
             save_project(project, self.project_path)
+            self._saved_project = project
+        elif not self._writing:
+            self._writing = True
+            self._start_writer()
+
+    def save_in_background(self, start_writer: Callable[[], None] | None) -> None:
+        """Keep edits in memory when they are made and save them from another thread: each
+        edit calls ``start_writer`` (with the session's lock held, from the thread making
+        the edit) unless the writer is already running; it must arrange for
+        :meth:`write_pending` to run soon in another thread without waiting for it (the
+        reviewer's edits then never wait for the disk). ``None``: save each edit at once
+        again (what is pending is written by the next :meth:`write_pending`)."""
+        with self._lock:
+            self._start_writer = start_writer
+            self._writing = False
+
+    def write_pending(self) -> None:
+        """Write the project file until it holds the current project (the writer's loop:
+        edits made while it writes are written next).
+
+        Raises:
+            OSError, InputError: when the file cannot be written; the edits made since the
+                file was last written are taken back first (as when an edit saved at once
+                cannot be saved, the project stays as the file has it).
+        """
+        if self.project_path is None:
+            return
+        with self._write_lock:
+            while True:
+                with self._lock:
+                    project = self._project
+                    if project is self._saved_project:
+                        self._writing = False
+                        return
+                try:
+                    save_project(project, self.project_path)
+                except (OSError, InputError):
+                    with self._lock:
+                        self._take_back_unsaved()
+                        self._writing = False
+                    raise
+                with self._lock:
+                    self._saved_project = project
+
+    def _take_back_unsaved(self) -> None:
+        """Go back to the project the file holds, the unsaved edits off the undo stack."""
+        while (self._undo and self._project is not self._saved_project
+               and self._undo[-1].after is self._project):
+            self._project = self._undo.pop().before
+        self._project = self._saved_project
+        self._redo.clear()
 
     # Convenience edits ---------------------------------------------------------------------
 

@@ -78,6 +78,22 @@ class WorkFailed(Message):
 
 
 @dataclass
+class ProjectWriteRequested(Message):
+    """An edit was made: the project file is to be written (in a worker)."""
+
+
+@dataclass
+class ProjectNotSaved(Message):
+    """The project file could not be written; the unsaved edits were taken back.
+
+    Attributes:
+        problem: the one-line error.
+    """
+
+    problem: str
+
+
+@dataclass
 class ExportProgressed(Message):
     """An export wrote another frame.
 

@@ -3,6 +3,7 @@ file the way it says."""
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,7 @@ from textual.widgets import Input, OptionList, Static
 from textual.widgets._toast import Toast
 from tui_helpers import press, review_screen, saved, settle
 
-from dilight_review.scene.project import UNMATCHED_POLICIES, Fix
+from dilight_review.scene.project import UNMATCHED_POLICIES, Fix, Project
 from dilight_review.session import Session
 from dilight_review.tui.app import make_app
 from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
@@ -543,6 +544,43 @@ async def test_edit_that_cannot_be_saved_is_reported(session: Session,
         assert session.project.fixes == ()
         assert any(note.severity == "error" and "No space" in note.message
                    for note in app._notifications)
+
+
+async def test_edits_are_written_by_a_worker_and_a_failed_write_takes_them_back(
+        session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
+    import dilight_review.session as session_module
+
+    write = session_module.save_project
+    writers: list[str] = []
+    full = False
+
+    def recorded(project: Project, path: Path) -> None:
+        writers.append(threading.current_thread().name)
+        if full:
+            raise OSError(28, "No space left on device")
+        write(project, path)
+
+    monkeypatch.setattr(session_module, "save_project", recorded)
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        writers.clear()
+        await press(pilot, "x")
+        # on disk once the key's work is done, written off the interface thread
+        assert len(session.project.fixes) == 1
+        assert fixes_on_disk(session) == [(fix.layer, fix.kind, fix.a, fix.b)
+                                          for fix in session.project.fixes]
+        assert writers and threading.main_thread().name not in writers
+        kept = session.project
+        full = True
+        await press(pilot, "j", "x")
+        # the second fix could not be written: the reviewer goes back to the first
+        assert session.project is kept and len(fixes_on_disk(session)) == 1
+        assert any(note.severity == "error" and "No space" in note.message
+                   for note in app._notifications)
+        full = False
+        await press(pilot, "x")
+        assert len(session.project.fixes) == 2 and len(fixes_on_disk(session)) == 2
 
 
 async def test_j_and_k_move_in_the_table_and_the_tree(session: Session) -> None:

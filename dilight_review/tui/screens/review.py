@@ -5,7 +5,8 @@ key is edited, which frame is shown, playing) and the widgets only display what 
 them. Heavy work (correspondence, the light-table warp, inbetweening, finding doubtful
 matches, export) runs in thread workers that fill the session's caches and post a message;
 the handlers read the caches on the interface thread. Every edit goes through the session,
-which saves the project at once.
+which saves the project: a worker writes the file right after each edit (a key press never
+waits for the disk), and an edit that cannot be written is taken back with a notice.
 """
 
 from __future__ import annotations
@@ -56,6 +57,8 @@ from dilight_review.tui.messages import (
     MatchesAccepted,
     MatchesChanged,
     PivotNudged,
+    ProjectNotSaved,
+    ProjectWriteRequested,
     ViewComputed,
     WorkFailed,
 )
@@ -315,6 +318,8 @@ class ReviewScreen(Screen[None]):
             self.set_interval(COMPILE_POLL_SECONDS, self.count_compile_seconds)
         self.match_table.focus()
         self.show_keys()
+        # edits are written by a worker: a key press never waits for the disk
+        self.session.save_in_background(self.request_project_write)
         self.refresh_view()
 
     # Watchers ------------------------------------------------------------------------------
@@ -474,6 +479,33 @@ class ReviewScreen(Screen[None]):
         if self._remember_timer is not None:
             self._remember_timer.stop()
             self.save_view()
+        # what the worker has not written yet is written before the reviewer closes
+        self.session.save_in_background(None)
+        try:
+            self.session.write_pending()
+        except (InputError, OSError) as error:
+            self.log.error(f"the project could not be saved: {describe_error(error)}")
+
+    def request_project_write(self) -> None:
+        """Ask for the writer (from any thread: an edit may come from a worker)."""
+        self.post_message(ProjectWriteRequested())
+
+    def on_project_write_requested(self, message: ProjectWriteRequested) -> None:
+        self.write_project_file()
+
+    @work(thread=True, group="save", exit_on_error=False)
+    def write_project_file(self) -> None:
+        """Write the project file until it holds the last edit (in a worker)."""
+        try:
+            self.session.write_pending()
+        except (InputError, OSError) as error:
+            self.post_message(ProjectNotSaved(describe_error(error)))
+
+    def on_project_not_saved(self, message: ProjectNotSaved) -> None:
+        self.notify(f"the project cannot be saved, the edits since it was last saved are "
+                    f"taken back: {message.problem}", severity="error", timeout=10)
+        self.last_edit = ""
+        self.after_edit()
 
     def save_view(self) -> None:
         """Save the pair and layer on screen in the project now."""
