@@ -12,11 +12,16 @@ from textual.widgets._toast import Toast
 from tui_helpers import press, review_screen, saved, settle
 
 from dilight_review.scene.project import UNMATCHED_POLICIES, Fix, Project
-from dilight_review.session import Session
+from dilight_review.session import MatchChange, Session
 from dilight_review.tui.app import make_app
 from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
 from dilight_review.tui.screens.fixes import STALE_MARK, FixesScreen
-from dilight_review.tui.screens.review import DEFAULT_MAX_FPS, MAX_FPS_VARIABLE, playback_fps_cap
+from dilight_review.tui.screens.review import (
+    DEFAULT_MAX_FPS,
+    MAX_FPS_VARIABLE,
+    describe_match_changes,
+    playback_fps_cap,
+)
 from dilight_review.tui.widgets.picker import UNMATCH_OPTION, PartnerPicker
 from dilight_review.workspace import open_shot
 
@@ -100,6 +105,26 @@ async def test_threshold_keys_rematch_this_pair_and_save(session: Session) -> No
         await press(pilot, "0")
         assert pair_thresholds_on_disk(session).get(span) is None
         assert "threshold" in str(screen.query_one("#pair-bar").render())
+
+
+async def test_threshold_notice_counts_the_matches_that_appear_and_go(
+        session: Session) -> None:
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE, notifications=True) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        layer = screen.layer_path
+        for key in ("minus", "minus", "plus", "plus", "plus"):
+            before = {(match.a, match.b)
+                      for match in session.layer_correspondence(0, layer).matches}
+            await press(pilot, key)
+            after = {(match.a, match.b)
+                     for match in session.layer_correspondence(0, layer).matches}
+            expected = describe_match_changes(
+                session, session.history[-1].description,
+                [MatchChange(0, len(after - before), len(before - after))])
+            notices = [note.message for note in app._notifications]
+            assert notices[-1] == expected
 
 
 async def test_typed_threshold_is_checked_before_saving(session: Session) -> None:

@@ -110,6 +110,8 @@ MAX_LISTED_PAIRS = 4
 COMPILING = "compiling the engine (once, about a minute)"
 #: How often the compilation notice counts its seconds.
 COMPILE_POLL_SECONDS = 1.0
+#: Seconds an edit's new matches may take before the table's title says "updating…".
+UPDATING_NOTICE_SECONDS = 0.3
 #: Seconds the screen stays on a pair and layer before they are saved as where to reopen.
 REMEMBER_VIEW_SECONDS = 0.5
 #: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
@@ -191,6 +193,28 @@ def describe_error(error: BaseException) -> str:
 
 
 @dataclass(frozen=True)
+class PendingReport:
+    """A threshold edit of the pair and layer on screen, to report once the pair's new
+    matches are in.
+
+    Attributes:
+        before: the project before the edit.
+        after: the project the edit made.
+        layer: the layer edited.
+        pair_index: the pair edited (the one on screen).
+        matches: the ``(a, b)`` matches the table showed before the edit.
+        description: the edit, for people.
+    """
+
+    before: Project
+    after: Project
+    layer: str
+    pair_index: int
+    matches: frozenset[tuple[str, str]]
+    description: str
+
+
+@dataclass(frozen=True)
 class ViewRequest:
     """What a view worker computes: a pair's correspondence and what the preview needs."""
 
@@ -252,6 +276,8 @@ class ReviewScreen(Screen[None]):
         #: The doubt order ``n`` follows and the project it was ranked for (an edit
         #: makes the order stale).
         self._doubt_order: tuple[Project, list[DoubtfulMatch]] | None = None
+        self._pending_report: PendingReport | None = None
+        self._updating_timer: Timer | None = None
 
     # Layout --------------------------------------------------------------------------------
 
@@ -429,9 +455,11 @@ class ReviewScreen(Screen[None]):
             shown = (self.pair_index, self.layer_path)
             if self._failure is None and self._showing == shown:
                 # an edit of what is on screen: keep it until the worker has the new result
-                # (no flash of "matching…" for a re-solve that takes milliseconds)
-                self.set_border_title(self.match_table, f"matches · "
-                                      f"{markup_safe(self.layer_path)} · updating…")
+                # (no flash of "matching…" for a re-solve that takes milliseconds; the
+                # title says "updating…" only when the result is slow to come)
+                if self._updating_timer is None:
+                    self._updating_timer = self.set_timer(UPDATING_NOTICE_SECONDS,
+                                                          self.show_updating)
                 self.request_view()
                 return
             self._showing = None
@@ -445,10 +473,23 @@ class ReviewScreen(Screen[None]):
             self.request_view()
             return
         self._showing = (self.pair_index, self.layer_path)
+        if self._updating_timer is not None:
+            self._updating_timer.stop()
+            self._updating_timer = None
         self.layer_tree.show_summaries({path: self.summary(result)
                                         for path, result in pair.layers.items()})
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
+        self.report_shown_changes()
+
+    def show_updating(self) -> None:
+        """Say in the table's title that its rows are being recomputed (when that is slow)."""
+        self._updating_timer = None
+        if (self.has_pairs and self.layer_path
+                and self.session.cached_correspondence(self.pair_index) is None
+                and self._showing == (self.pair_index, self.layer_path)):
+            self.set_border_title(self.match_table, f"matches · "
+                                  f"{markup_safe(self.layer_path)} · updating…")
 
     def set_border_title(self, widget: Widget, title: str, subtitle: bool = False) -> None:
         """Set a panel's border title (or subtitle) when it changes: setting one repaints
@@ -745,6 +786,7 @@ class ReviewScreen(Screen[None]):
 
     def on_work_failed(self, message: WorkFailed) -> None:
         self._requested = None
+        self._pending_report = None
         self._failure = f"{message.task} failed: {message.problem}"
         self._play_when_ready = False
         self.notify(self._failure, severity="error", timeout=10)
@@ -1271,17 +1313,55 @@ class ReviewScreen(Screen[None]):
 
     def apply_threshold(self, edit: SessionEdit, layer: str, pairs: list[int],
                         raising: bool = False) -> None:
-        """Make a threshold edit, then report (from a worker) how many matches it made
-        appear or go in the pairs it touched."""
+        """Make a threshold edit, then report how many matches it made appear or go in the
+        pairs it touched: for the pair and layer on screen, against the matches the table
+        showed, with the table's new rows; else from a worker."""
         before = self.session.project
+        shown = (self.session.cached_layer_correspondence(self.pair_index, layer)
+                 if pairs == [self.pair_index] and layer == self.layer_path else None)
+        self.report_pending_from_worker()
         if raising:
             self.apply_or_raise(edit)
         elif not self.apply(edit):
             return
         after = self.session.project
-        if after is not before:
-            self.report_match_changes(before, after, layer, pairs,
-                                      self.session.history[-1].description)
+        if after is before:
+            return
+        description = self.session.history[-1].description
+        if shown is None:
+            self.report_match_changes(before, after, layer, pairs, description)
+            return
+        self._pending_report = PendingReport(
+            before, after, layer, self.pair_index,
+            frozenset((match.a, match.b) for match in shown.matches), description)
+        self.report_shown_changes()
+
+    def report_shown_changes(self) -> None:
+        """Say what the last threshold edit changed once its pair's new matches are in
+        (with them on screen)."""
+        pending = self._pending_report
+        if pending is None:
+            return
+        if self.session.project is not pending.after:
+            # another edit came first: counted in the background
+            self.report_pending_from_worker()
+            return
+        result = self.session.cached_layer_correspondence(pending.pair_index, pending.layer)
+        if result is None:
+            return
+        self._pending_report = None
+        new = {(match.a, match.b) for match in result.matches}
+        change = MatchChange(pending.pair_index, len(new - pending.matches),
+                             len(pending.matches - new))
+        self.notify(describe_match_changes(self.session, pending.description, [change]),
+                    timeout=6)
+
+    def report_pending_from_worker(self) -> None:
+        """Hand a report still waiting for its pair's matches to a worker."""
+        pending, self._pending_report = self._pending_report, None
+        if pending is not None:
+            self.report_match_changes(pending.before, pending.after, pending.layer,
+                                      [pending.pair_index], pending.description)
 
     @work(thread=True, group="threshold-report", exit_on_error=False)
     def report_match_changes(self, before: Project, after: Project, layer: str,
