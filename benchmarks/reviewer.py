@@ -13,7 +13,10 @@ every chunk the reviewer writes. After a key press the screen is settled once no
 been written for ``SETTLE_SECONDS``; the latency is the time from the key to the last byte
 before that quiet, and the bytes are all the bytes in between. Playback is measured as
 bytes per frame shown over a few seconds (the frames counted by the frame numbers the
-reviewer writes under the preview); idle as bytes written while nothing is pressed.
+reviewer writes under the preview); idle as bytes written while nothing is pressed. Each
+figure comes with the reviewer's CPU time over the same span (all its threads, from
+``/proc``), which, unlike the latency, does not grow when other programs share the cores;
+the load average before and after is printed with them.
 
 "The first full screen" is the moment the layer tree, the match table and the light table
 all show the first pair's correspondence (not "matching…"). A press is timed from the key
