@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -194,3 +195,38 @@ async def test_pixel_frame_is_the_exported_png(session: Session, tmp_path: Path)
     zoomed = picture_image(picture, View(2.0, (scene.width / 2, scene.height / 2)), width,
                            height, (0, 0, 0, 255))
     assert not np.array_equal(np.asarray(zoomed), np.asarray(shown_pixels))
+
+
+async def test_a_slow_light_table_keeps_the_drawing_then_says_so(
+        session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
+    release = threading.Event()
+    warp = session.warped_curves
+
+    def slow(pair_index: int, layer: str, guides: bool = False) -> object:
+        release.wait(30)
+        return warp(pair_index, layer, guides)
+
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await settle(pilot)
+        screen = review_screen(app)
+        shown_before = screen.preview.picture
+        assert shown_before.strokes
+        monkeypatch.setattr(session, "warped_curves", slow)
+        other = next(layer.path for layer in session.scene.layers
+                     if layer.path != screen.layer_path
+                     and session.layer_curves(session.pair_keys(0)[1], layer.path))
+        screen.select_layer(other)
+        await pilot.pause()
+        # the drawing stays while the new layer's light table is warped
+        assert screen.preview.picture is shown_before
+        for _ in range(200):
+            if screen.preview.picture.message:
+                break
+            await pilot.pause(0.05)
+        # a slow warp says so
+        assert screen.preview.picture.message == "warping…"
+        release.set()
+        await settle(pilot)
+        picture = screen.preview.picture
+        assert not picture.message and picture.strokes and picture is not shown_before

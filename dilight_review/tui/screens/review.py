@@ -110,7 +110,8 @@ MAX_LISTED_PAIRS = 4
 COMPILING = "compiling the engine (once, about a minute)"
 #: How often the compilation notice counts its seconds.
 COMPILE_POLL_SECONDS = 1.0
-#: Seconds an edit's new matches may take before the table's title says "updating…".
+#: Seconds an edit's new matches (or a layer's light table) may take before the table's
+#: title says "updating…" (the preview "warping…").
 UPDATING_NOTICE_SECONDS = 0.3
 #: Seconds the screen stays on a pair and layer before they are saved as where to reopen.
 REMEMBER_VIEW_SECONDS = 0.5
@@ -278,6 +279,7 @@ class ReviewScreen(Screen[None]):
         self._doubt_order: tuple[Project, list[DoubtfulMatch]] | None = None
         self._pending_report: PendingReport | None = None
         self._updating_timer: Timer | None = None
+        self._warping_timer: Timer | None = None
 
     # Layout --------------------------------------------------------------------------------
 
@@ -661,10 +663,21 @@ class ReviewScreen(Screen[None]):
                          if self.show_guides else ())
         result = self.session.cached_layer_correspondence(self.pair_index, self.layer_path)
         if warped is None or warped_guides is None or result is None:
-            preview.picture = Picture(message=self._failure or "warping…")
+            if self._failure is None and preview.picture.strokes:
+                # a drawing stays until the new one is ready (usually milliseconds: no
+                # flash of "warping…" and no repaint of the whole preview twice); the
+                # message shows only when it is slow to come
+                if self._warping_timer is None:
+                    self._warping_timer = self.set_timer(UPDATING_NOTICE_SECONDS,
+                                                         self.show_warping)
+            else:
+                preview.picture = Picture(message=self._failure or "warping…")
             self.request_view()
             self.show_info()
             return
+        if self._warping_timer is not None:
+            self._warping_timer.stop()
+            self._warping_timer = None
         preview.picture = light_table_picture(
             self.session.layer_curves(key_j, self.layer_path), warped,
             key_j_guides=self.session.layer_guides(key_j, self.layer_path) if self.show_guides
@@ -678,6 +691,15 @@ class ReviewScreen(Screen[None]):
             pivot=pivot, canvas=canvas, fit_canvas=self.fit_canvas)
         self.set_border_title(preview, "light table")
         self.show_info()
+
+    def show_warping(self) -> None:
+        """Say in the preview that the light table is being warped (when that is slow)."""
+        self._warping_timer = None
+        if (self.has_pairs and self.layer_path and self.frame_position is None
+                and (self.edit_side == "j" or self.picker is not None)
+                and self.session.cached_warped_curves(self.pair_index, self.layer_path)
+                is None):
+            self.preview.picture = Picture(message=self._failure or "warping…")
 
     def show_info(self, alpha: float | None = None, frame: str = "") -> None:
         """The legend and the settings line under the preview."""
