@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from textual.strip import Strip
+from textual.widgets import Static
 from tui_helpers import press, review_screen, settle
 
 from dilight_review.engine.types import Match
@@ -265,8 +266,11 @@ async def test_next_doubtful_ranks_the_shot_again_only_after_an_edit(
         for _ in range(3):
             await press(pilot, "n")
             row = table.selected
-            assert row is not None
+            assert row is not None and row.match is not None
             shown.append((screen.pair_index, screen.layer_path, row.a, row.b))
+            # the header line names the match found
+            assert (f"n: {row.a} → {row.b} {row.match.confidence:.2f}"
+                    in str(screen.query_one("#pair-bar", Static).render()))
         assert shown == [(item.pair_index, item.layer, item.match.a, item.match.b)
                          for item in ranked[:3]]
         # moving between pairs and layers (saved as where to reopen) keeps the order

@@ -278,6 +278,7 @@ class ReviewScreen(Screen[None]):
         #: makes the order stale).
         self._doubt_order: tuple[Project, list[DoubtfulMatch]] | None = None
         self._pending_report: PendingReport | None = None
+        self._doubt_found: DoubtfulMatch | None = None
         self._updating_timer: Timer | None = None
         self._warping_timer: Timer | None = None
 
@@ -576,7 +577,8 @@ class ReviewScreen(Screen[None]):
         )
 
     def show_bar(self) -> None:
-        """The header line: shot, key pair, layer, edited key, last saved edit."""
+        """The header line: shot, key pair, layer, edited key, the match ``n`` found here,
+        last saved edit."""
         bar = Text()
         bar.append(" DiLight Review ", style="bold reverse")
         bar.append(f" {printable(self.shot_name)}  ")
@@ -586,6 +588,11 @@ class ReviewScreen(Screen[None]):
             bar.append(f" (pair {self.pair_index + 1}/{self.session.pair_count})")
             key_frame = self.session.scene.keys[self.current_key].frame
             bar.append(f"  {printable(self.layer_path)} · key {key_frame}", style="dim")
+            found = self._doubt_found
+            if found is not None and (found.pair_index, found.layer) == (self.pair_index,
+                                                                         self.layer_path):
+                bar.append(f"  n: {printable(found.match.a)} → {printable(found.match.b)} "
+                           f"{found.match.confidence:.2f}", style="bold yellow")
         if self.last_edit:
             bar.append(f"  ✓ {printable(self.last_edit)}", style="green")
         # one line whatever it says: no layout of the screen for a new text
@@ -1307,9 +1314,10 @@ class ReviewScreen(Screen[None]):
         later = [item for item in found if mark is None or order(item) > mark]
         target = later[0] if later else found[0]
         self._review_mark = order(target)
+        # the header line names the match found (it changes with the pair and layer
+        # anyway: no notice to lay out and take away again)
+        self._doubt_found = target
         self._go_to(target.pair_index, target.layer, ("a", target.match.a))
-        self.notify(f"{target.match.a} → {target.match.b} in {target.layer}: confidence "
-                    f"{target.match.confidence:.2f}", timeout=3)
 
     # Actions: layer settings ---------------------------------------------------------------
 
