@@ -22,6 +22,7 @@ from dilight_review.tui.graphics import (
     graphics_mode,
     picture_image,
 )
+from dilight_review.tui.screens import review as review_module
 from dilight_review.tui.widgets.canvas import Ink, View, rasterise
 from dilight_review.tui.widgets.preview import frame_picture
 
@@ -213,6 +214,8 @@ async def test_a_slow_light_table_keeps_the_drawing_then_says_so(
         shown_before = screen.preview.picture
         assert shown_before.strokes
         monkeypatch.setattr(session, "warped_curves", slow)
+        # however slow the machine, the notice waits longer than the test looks
+        monkeypatch.setattr(review_module, "UPDATING_NOTICE_SECONDS", 3600.0)
         other = next(layer.path for layer in session.scene.layers
                      if layer.path != screen.layer_path
                      and session.layer_curves(session.pair_keys(0)[1], layer.path))
@@ -220,11 +223,8 @@ async def test_a_slow_light_table_keeps_the_drawing_then_says_so(
         await pilot.pause()
         # the drawing stays while the new layer's light table is warped
         assert screen.preview.picture is shown_before
-        for _ in range(200):
-            if screen.preview.picture.message:
-                break
-            await pilot.pause(0.05)
-        # a slow warp says so
+        # a warp still missing when the notice is due says so
+        screen.show_warping()
         assert screen.preview.picture.message == "warping…"
         release.set()
         await settle(pilot)

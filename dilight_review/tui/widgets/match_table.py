@@ -516,6 +516,14 @@ class MatchTable(ScrollView, can_focus=True):
         self._keyboard()
         self.move_cursor(row=self.row_count - 1)
 
+    def action_scroll_home(self) -> None:
+        """Back to the left edge of the rows (the cursor stays)."""
+        self.scroll_to(x=0, animate=False)
+
+    def action_scroll_end(self) -> None:
+        """To the right edge of the rows (the cursor stays)."""
+        self.scroll_to(x=self.max_scroll_x, animate=False)
+
     def action_select_cursor(self) -> None:
         """Say that the cursor's row was chosen (enter)."""
         self._keyboard()
