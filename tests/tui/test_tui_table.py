@@ -5,9 +5,12 @@ until an edit."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from textual.pilot import Pilot
 from textual.strip import Strip
 from textual.widgets import Static
 from tui_helpers import press, review_screen, settle
@@ -195,6 +198,29 @@ def count_drawn_lines(table: MatchTable, monkeypatch: pytest.MonkeyPatch) -> lis
     return drawn
 
 
+async def until_quiet(pilot: Pilot[Any], drawn: list[int]) -> None:
+    """Wait until the table is not drawn for a while, then forget what was drawn."""
+    for _ in range(200):
+        drawn.clear()
+        await pilot.pause(0.05)
+        if not drawn:
+            return
+    raise AssertionError("the table never stopped being drawn")
+
+
+async def drawn_after(pilot: Pilot[Any], drawn: list[int], *keys: str) -> list[int]:
+    """The lines drawn after pressing ``keys`` once the screen is quiet again."""
+    await until_quiet(pilot, drawn)
+    await press(pilot, *keys)
+    for _ in range(200):
+        if drawn:
+            break
+        await pilot.pause(0.05)
+    lines = list(drawn)
+    await until_quiet(pilot, drawn)
+    return sorted(set(lines))
+
+
 async def test_a_cursor_move_repaints_only_the_rows_it_leaves_and_reaches(
         session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
     app = make_app(session, read_user_keymap=False)
@@ -204,23 +230,17 @@ async def test_a_cursor_move_repaints_only_the_rows_it_leaves_and_reaches(
         screen.select_layer(HEAD)
         await settle(pilot)
         table = screen.match_table
-        await pilot.pause(0.1)
         drawn = count_drawn_lines(table, monkeypatch)
-        await press(pilot, "j")
-        await pilot.pause(0.1)
         # the header is line 0: rows 0 and 1 are lines 1 and 2
+        assert await drawn_after(pilot, drawn, "j") == [1, 2]
         assert table.cursor_row == 1
-        assert sorted(set(drawn)) == [1, 2]
         selected = table.selected
         assert selected is not None and selected.a is not None
         assert short_id(selected.a, table.id_width()) in line_text(table, 2)
 
         # marking the row reviewed changes its state column: only its line is drawn again
-        drawn.clear()
-        await press(pilot, "r")
-        await pilot.pause(0.1)
+        assert await drawn_after(pilot, drawn, "r") == [2]
         assert table.selected is not None and table.selected.reviewed
-        assert sorted(set(drawn)) == [2]
         assert " ok" in line_text(table, 2)
 
 
