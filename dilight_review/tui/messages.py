@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from textual.message import Message
 
+from dilight_review.scene.project import Project
 from dilight_review.session import DoubtfulMatch, MatchChange
 
 
@@ -30,9 +31,11 @@ class DoubtfulFound(Message):
 
     Attributes:
         matches: the matches and where they are.
+        project: the project they were ranked for (the order holds until an edit).
     """
 
     matches: list[DoubtfulMatch]
+    project: Project | None = None
 
 
 @dataclass
@@ -71,6 +74,22 @@ class WorkFailed(Message):
     """
 
     task: str
+    problem: str
+
+
+@dataclass
+class ProjectWriteRequested(Message):
+    """An edit was made: the project file is to be written (in a worker)."""
+
+
+@dataclass
+class ProjectNotSaved(Message):
+    """The project file could not be written; the unsaved edits were taken back.
+
+    Attributes:
+        problem: the one-line error.
+    """
+
     problem: str
 
 

@@ -5,7 +5,8 @@ key is edited, which frame is shown, playing) and the widgets only display what 
 them. Heavy work (correspondence, the light-table warp, inbetweening, finding doubtful
 matches, export) runs in thread workers that fill the session's caches and post a message;
 the handlers read the caches on the interface thread. Every edit goes through the session,
-which saves the project at once.
+which saves the project: a worker writes the file right after each edit (a key press never
+waits for the disk), and an edit that cannot be written is taken back with a notice.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from textual.reactive import reactive
 from textual.screen import Screen
 from textual.timer import Timer
 from textual.widget import Widget
-from textual.widgets import DataTable, Input, Label, ProgressBar, Static, Tree
+from textual.widgets import Input, Label, ProgressBar, Static, Tree
 from textual.worker import Worker, WorkerState, get_current_worker
 
 from dilight_review.engine.easing import PRESETS
@@ -56,6 +57,8 @@ from dilight_review.tui.messages import (
     MatchesAccepted,
     MatchesChanged,
     PivotNudged,
+    ProjectNotSaved,
+    ProjectWriteRequested,
     ViewComputed,
     WorkFailed,
 )
@@ -107,6 +110,9 @@ MAX_LISTED_PAIRS = 4
 COMPILING = "compiling the engine (once, about a minute)"
 #: How often the compilation notice counts its seconds.
 COMPILE_POLL_SECONDS = 1.0
+#: Seconds an edit's new matches (or a layer's light table) may take before the table's
+#: title says "updating…" (the preview "warping…").
+UPDATING_NOTICE_SECONDS = 0.3
 #: Seconds the screen stays on a pair and layer before they are saved as where to reopen.
 REMEMBER_VIEW_SECONDS = 0.5
 #: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
@@ -188,6 +194,28 @@ def describe_error(error: BaseException) -> str:
 
 
 @dataclass(frozen=True)
+class PendingReport:
+    """A threshold edit of the pair and layer on screen, to report once the pair's new
+    matches are in.
+
+    Attributes:
+        before: the project before the edit.
+        after: the project the edit made.
+        layer: the layer edited.
+        pair_index: the pair edited (the one on screen).
+        matches: the ``(a, b)`` matches the table showed before the edit.
+        description: the edit, for people.
+    """
+
+    before: Project
+    after: Project
+    layer: str
+    pair_index: int
+    matches: frozenset[tuple[str, str]]
+    description: str
+
+
+@dataclass(frozen=True)
 class ViewRequest:
     """What a view worker computes: a pair's correspondence and what the preview needs."""
 
@@ -228,6 +256,7 @@ class ReviewScreen(Screen[None]):
         self._last_search = ""
         self._border_texts: dict[tuple[str, bool], str] = {}
         self._line_texts: dict[str, Text] = {}
+        self._line_heights: dict[str, int | None] = {}
         self._keys_shown: tuple[str, tuple[tuple[str, str], ...]] | None = None
         self._remember_timer: Timer | None = None
         self._view_remembered = False
@@ -245,6 +274,13 @@ class ReviewScreen(Screen[None]):
         self._candidate: str | None = None
         self._picker: PartnerPicker | None = None
         self._sidebar_hidden_for_picker = False
+        #: The doubt order ``n`` follows and the project it was ranked for (an edit
+        #: makes the order stale).
+        self._doubt_order: tuple[Project, list[DoubtfulMatch]] | None = None
+        self._pending_report: PendingReport | None = None
+        self._doubt_found: DoubtfulMatch | None = None
+        self._updating_timer: Timer | None = None
+        self._warping_timer: Timer | None = None
 
     # Layout --------------------------------------------------------------------------------
 
@@ -311,6 +347,8 @@ class ReviewScreen(Screen[None]):
             self.set_interval(COMPILE_POLL_SECONDS, self.count_compile_seconds)
         self.match_table.focus()
         self.show_keys()
+        # edits are written by a worker: a key press never waits for the disk
+        self.session.save_in_background(self.request_project_write)
         self.refresh_view()
 
     # Watchers ------------------------------------------------------------------------------
@@ -420,9 +458,11 @@ class ReviewScreen(Screen[None]):
             shown = (self.pair_index, self.layer_path)
             if self._failure is None and self._showing == shown:
                 # an edit of what is on screen: keep it until the worker has the new result
-                # (no flash of "matching…" for a re-solve that takes milliseconds)
-                self.set_border_title(self.match_table, f"matches · "
-                                      f"{markup_safe(self.layer_path)} · updating…")
+                # (no flash of "matching…" for a re-solve that takes milliseconds; the
+                # title says "updating…" only when the result is slow to come)
+                if self._updating_timer is None:
+                    self._updating_timer = self.set_timer(UPDATING_NOTICE_SECONDS,
+                                                          self.show_updating)
                 self.request_view()
                 return
             self._showing = None
@@ -436,10 +476,23 @@ class ReviewScreen(Screen[None]):
             self.request_view()
             return
         self._showing = (self.pair_index, self.layer_path)
+        if self._updating_timer is not None:
+            self._updating_timer.stop()
+            self._updating_timer = None
         self.layer_tree.show_summaries({path: self.summary(result)
                                         for path, result in pair.layers.items()})
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
+        self.report_shown_changes()
+
+    def show_updating(self) -> None:
+        """Say in the table's title that its rows are being recomputed (when that is slow)."""
+        self._updating_timer = None
+        if (self.has_pairs and self.layer_path
+                and self.session.cached_correspondence(self.pair_index) is None
+                and self._showing == (self.pair_index, self.layer_path)):
+            self.set_border_title(self.match_table, f"matches · "
+                                  f"{markup_safe(self.layer_path)} · updating…")
 
     def set_border_title(self, widget: Widget, title: str, subtitle: bool = False) -> None:
         """Set a panel's border title (or subtitle) when it changes: setting one repaints
@@ -470,6 +523,33 @@ class ReviewScreen(Screen[None]):
         if self._remember_timer is not None:
             self._remember_timer.stop()
             self.save_view()
+        # what the worker has not written yet is written before the reviewer closes
+        self.session.save_in_background(None)
+        try:
+            self.session.write_pending()
+        except (InputError, OSError) as error:
+            self.log.error(f"the project could not be saved: {describe_error(error)}")
+
+    def request_project_write(self) -> None:
+        """Ask for the writer (from any thread: an edit may come from a worker)."""
+        self.post_message(ProjectWriteRequested())
+
+    def on_project_write_requested(self, message: ProjectWriteRequested) -> None:
+        self.write_project_file()
+
+    @work(thread=True, group="save", exit_on_error=False)
+    def write_project_file(self) -> None:
+        """Write the project file until it holds the last edit (in a worker)."""
+        try:
+            self.session.write_pending()
+        except (InputError, OSError) as error:
+            self.post_message(ProjectNotSaved(describe_error(error)))
+
+    def on_project_not_saved(self, message: ProjectNotSaved) -> None:
+        self.notify(f"the project cannot be saved, the edits since it was last saved are "
+                    f"taken back: {message.problem}", severity="error", timeout=10)
+        self.last_edit = ""
+        self.after_edit()
 
     def save_view(self) -> None:
         """Save the pair and layer on screen in the project now."""
@@ -497,7 +577,8 @@ class ReviewScreen(Screen[None]):
         )
 
     def show_bar(self) -> None:
-        """The header line: shot, key pair, layer, edited key, last saved edit."""
+        """The header line: shot, key pair, layer, edited key, the match ``n`` found here,
+        last saved edit."""
         bar = Text()
         bar.append(" DiLight Review ", style="bold reverse")
         bar.append(f" {printable(self.shot_name)}  ")
@@ -507,9 +588,15 @@ class ReviewScreen(Screen[None]):
             bar.append(f" (pair {self.pair_index + 1}/{self.session.pair_count})")
             key_frame = self.session.scene.keys[self.current_key].frame
             bar.append(f"  {printable(self.layer_path)} · key {key_frame}", style="dim")
+            found = self._doubt_found
+            if found is not None and (found.pair_index, found.layer) == (self.pair_index,
+                                                                         self.layer_path):
+                bar.append(f"  n: {printable(found.match.a)} → {printable(found.match.b)} "
+                           f"{found.match.confidence:.2f}", style="bold yellow")
         if self.last_edit:
             bar.append(f"  ✓ {printable(self.last_edit)}", style="green")
-        self.query_one("#pair-bar", Static).update(bar)
+        # one line whatever it says: no layout of the screen for a new text
+        self.query_one("#pair-bar", Static).update(bar, layout=False)
 
     def show_table(self, result: LayerCorrespondence) -> None:
         """Fill the match table from a layer's correspondence."""
@@ -583,10 +670,21 @@ class ReviewScreen(Screen[None]):
                          if self.show_guides else ())
         result = self.session.cached_layer_correspondence(self.pair_index, self.layer_path)
         if warped is None or warped_guides is None or result is None:
-            preview.picture = Picture(message=self._failure or "warping…")
+            if self._failure is None and preview.picture.strokes:
+                # a drawing stays until the new one is ready (usually milliseconds: no
+                # flash of "warping…" and no repaint of the whole preview twice); the
+                # message shows only when it is slow to come
+                if self._warping_timer is None:
+                    self._warping_timer = self.set_timer(UPDATING_NOTICE_SECONDS,
+                                                         self.show_warping)
+            else:
+                preview.picture = Picture(message=self._failure or "warping…")
             self.request_view()
             self.show_info()
             return
+        if self._warping_timer is not None:
+            self._warping_timer.stop()
+            self._warping_timer = None
         preview.picture = light_table_picture(
             self.session.layer_curves(key_j, self.layer_path), warped,
             key_j_guides=self.session.layer_guides(key_j, self.layer_path) if self.show_guides
@@ -600,6 +698,15 @@ class ReviewScreen(Screen[None]):
             pivot=pivot, canvas=canvas, fit_canvas=self.fit_canvas)
         self.set_border_title(preview, "light table")
         self.show_info()
+
+    def show_warping(self) -> None:
+        """Say in the preview that the light table is being warped (when that is slow)."""
+        self._warping_timer = None
+        if (self.has_pairs and self.layer_path and self.frame_position is None
+                and (self.edit_side == "j" or self.picker is not None)
+                and self.session.cached_warped_curves(self.pair_index, self.layer_path)
+                is None):
+            self.preview.picture = Picture(message=self._failure or "warping…")
 
     def show_info(self, alpha: float | None = None, frame: str = "") -> None:
         """The legend and the settings line under the preview."""
@@ -657,7 +764,13 @@ class ReviewScreen(Screen[None]):
         if self._line_texts.get(widget_id) == text:
             return
         self._line_texts[widget_id] = text
-        self.query_one(f"#{widget_id}", Static).update(text)
+        line = self.query_one(f"#{widget_id}", Static)
+        # the screen is laid out again only when the text needs another number of lines
+        width = line.content_size.width
+        lines = len(text.wrap(self.app.console, width)) if width > 0 else None
+        same_height = lines is not None and self._line_heights.get(widget_id) == lines
+        self._line_heights[widget_id] = lines
+        line.update(text, layout=not same_height)
 
     # Background work -----------------------------------------------------------------------
 
@@ -705,6 +818,7 @@ class ReviewScreen(Screen[None]):
 
     def on_work_failed(self, message: WorkFailed) -> None:
         self._requested = None
+        self._pending_report = None
         self._failure = f"{message.task} failed: {message.problem}"
         self._play_when_ready = False
         self.notify(self._failure, severity="error", timeout=10)
@@ -938,11 +1052,11 @@ class ReviewScreen(Screen[None]):
         if self.query_one("#sidebar").display:
             self.match_table.focus()
 
-    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+    def on_match_table_row_selected(self, event: MatchTable.RowSelected) -> None:
         event.stop()
         self.action_assign_partner()
 
-    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+    def on_match_table_row_highlighted(self, event: MatchTable.RowHighlighted) -> None:
         event.stop()
         picker = self.picker
         row = self.match_table.selected
@@ -1158,20 +1272,38 @@ class ReviewScreen(Screen[None]):
         if not self.has_pairs:
             self.app.bell()
             return
+        ranked = self._doubt_order
+        if ranked is not None and self.ranked_for_current_project(ranked[0]):
+            # no edit since the shot was ranked: the order holds
+            self.go_to_next_doubtful(ranked[1])
+            return
         self.find_doubtful()
+
+    def ranked_for_current_project(self, project: Project) -> bool:
+        """Whether the doubt order ranked for ``project`` holds now: no edit since (where
+        the reviewer is, saved to reopen there, changes no match)."""
+        current = self.session.project
+        return project is current or project.with_last_view(current.last_view) == current
 
     @work(thread=True, exclusive=True, group="doubtful", exit_on_error=False)
     def find_doubtful(self) -> None:
         """Match every pair (in a worker) and rank the automatic matches."""
+        project = self.session.project
         try:
             found = self.session.doubtful(include_forced=False, include_reviewed=False)
         except Exception as error:
             self.post_message(WorkFailed("finding doubtful matches", describe_error(error)))
             return
-        self.post_message(DoubtfulFound(found))
+        self.post_message(DoubtfulFound(found, project))
 
     def on_doubtful_found(self, message: DoubtfulFound) -> None:
-        found: list[DoubtfulMatch] = message.matches
+        if message.project is not None and self.ranked_for_current_project(message.project):
+            self._doubt_order = (message.project, message.matches)
+        self.go_to_next_doubtful(message.matches)
+
+    def go_to_next_doubtful(self, found: list[DoubtfulMatch]) -> None:
+        """Show the first match of the doubt order after the last one shown (the first
+        when none is left)."""
         if not found:
             self.notify("no automatic match left to review")
             return
@@ -1185,9 +1317,10 @@ class ReviewScreen(Screen[None]):
         later = [item for item in found if mark is None or order(item) > mark]
         target = later[0] if later else found[0]
         self._review_mark = order(target)
+        # the header line names the match found (it changes with the pair and layer
+        # anyway: no notice to lay out and take away again)
+        self._doubt_found = target
         self._go_to(target.pair_index, target.layer, ("a", target.match.a))
-        self.notify(f"{target.match.a} → {target.match.b} in {target.layer}: confidence "
-                    f"{target.match.confidence:.2f}", timeout=3)
 
     # Actions: layer settings ---------------------------------------------------------------
 
@@ -1213,17 +1346,55 @@ class ReviewScreen(Screen[None]):
 
     def apply_threshold(self, edit: SessionEdit, layer: str, pairs: list[int],
                         raising: bool = False) -> None:
-        """Make a threshold edit, then report (from a worker) how many matches it made
-        appear or go in the pairs it touched."""
+        """Make a threshold edit, then report how many matches it made appear or go in the
+        pairs it touched: for the pair and layer on screen, against the matches the table
+        showed, with the table's new rows; else from a worker."""
         before = self.session.project
+        shown = (self.session.cached_layer_correspondence(self.pair_index, layer)
+                 if pairs == [self.pair_index] and layer == self.layer_path else None)
+        self.report_pending_from_worker()
         if raising:
             self.apply_or_raise(edit)
         elif not self.apply(edit):
             return
         after = self.session.project
-        if after is not before:
-            self.report_match_changes(before, after, layer, pairs,
-                                      self.session.history[-1].description)
+        if after is before:
+            return
+        description = self.session.history[-1].description
+        if shown is None:
+            self.report_match_changes(before, after, layer, pairs, description)
+            return
+        self._pending_report = PendingReport(
+            before, after, layer, self.pair_index,
+            frozenset((match.a, match.b) for match in shown.matches), description)
+        self.report_shown_changes()
+
+    def report_shown_changes(self) -> None:
+        """Say what the last threshold edit changed once its pair's new matches are in
+        (with them on screen)."""
+        pending = self._pending_report
+        if pending is None:
+            return
+        if self.session.project is not pending.after:
+            # another edit came first: counted in the background
+            self.report_pending_from_worker()
+            return
+        result = self.session.cached_layer_correspondence(pending.pair_index, pending.layer)
+        if result is None:
+            return
+        self._pending_report = None
+        new = {(match.a, match.b) for match in result.matches}
+        change = MatchChange(pending.pair_index, len(new - pending.matches),
+                             len(pending.matches - new))
+        self.notify(describe_match_changes(self.session, pending.description, [change]),
+                    timeout=6)
+
+    def report_pending_from_worker(self) -> None:
+        """Hand a report still waiting for its pair's matches to a worker."""
+        pending, self._pending_report = self._pending_report, None
+        if pending is not None:
+            self.report_match_changes(pending.before, pending.after, pending.layer,
+                                      [pending.pair_index], pending.description)
 
     @work(thread=True, group="threshold-report", exit_on_error=False)
     def report_match_changes(self, before: Project, after: Project, layer: str,
