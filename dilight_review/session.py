@@ -174,11 +174,13 @@ class Candidate:
         curve_id: the partner's id in the other key.
         distance: curve distance (Eq. 1) after the light-table warp, canvas units.
         reversed: whether the partner runs the other way.
+        label: the partner's label in its file (``Curve.label``), ``""`` when it has none.
     """
 
     curve_id: str
     distance: float
     reversed: bool
+    label: str = ""
 
 
 def next_threshold(current: float, up: bool) -> float:
@@ -517,7 +519,10 @@ class Session:
         if layer not in self._layers:
             raise InputError("", "layer", f"the shot has no layer {layer!r}")
         prepared = self._prepared_layer(pair_index, layer, self._project)
-        return [Candidate(str(other), float(distance), bool(reverse))
+        key_i, key_j = self.pair_keys(pair_index)
+        labels = {curve.id: curve.label
+                  for curve in self.layer_curves(key_j if side == "a" else key_i, layer)}
+        return [Candidate(str(other), float(distance), bool(reverse), labels.get(other, ""))
                 for other, distance, reverse
                 in correspond.candidates(prepared, side, curve_id, limit=limit)]
 

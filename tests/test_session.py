@@ -421,6 +421,10 @@ def test_strokes_are_found_by_label_as_by_id(tmp_path: Path) -> None:
         (0, "a", "path1"), (0, "b", "path1")]
     assert [hit.curve_id for hit in session.find_strokes("PATH2")] == ["path2", "path2"]
     assert session.find_strokes("eyebrow") == []
+    layer = session.scene.layers[0].path
+    partners = {candidate.curve_id: candidate.label
+                for candidate in session.candidates(0, layer, "b", "path2")}
+    assert partners == {"path1": "Left Brow", "path2": ""}
 
 
 def test_the_info_note_names_a_layers_moving_parts(tmp_path: Path) -> None:

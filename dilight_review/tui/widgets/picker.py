@@ -1,7 +1,7 @@
 """The partner picker: a panel beside the light table listing the candidates for a curve's
 partner in the other key, nearest first.
 
-Typing filters the candidates by id; the arrow keys move through them and the preview
+Typing filters the candidates by id or label; the arrow keys move through them and the preview
 draws the one under the cursor; Enter makes it the partner, Escape closes the panel. The
 panel only says what the user did (``PartnerPicker.Highlighted``, ``Chosen``, ``Closed``):
 the review screen draws the candidate and makes the edit.
@@ -145,7 +145,7 @@ class PartnerPicker(Vertical):
         own, other = (frame_i, frame_j) if self.side == "a" else (frame_j, frame_i)
         yield Label(Text(f"Partner of {printable(self.curve_id)} (key {own}) in key {other}"),
                     id="picker-title")
-        yield TextInput(placeholder="type to filter by id", id="picker-filter")
+        yield TextInput(placeholder="type to filter by id or label", id="picker-filter")
         yield CandidateList(Option(Text("finding candidates…", style="dim"), disabled=True),
                             id="candidates")
         yield Static(id="picker-count")
@@ -199,10 +199,12 @@ class PartnerPicker(Vertical):
         self.post_message(self.Closed())
 
     def matching(self) -> list[Candidate]:
-        """The candidates whose id contains the typed text (any case), nearest first."""
+        """The candidates whose id or label contains the typed text (any case), nearest
+        first."""
         wanted = self.filter_field.value.strip().casefold()
         return [candidate for candidate in self.candidates or ()
-                if wanted in candidate.curve_id.casefold()]
+                if wanted in candidate.curve_id.casefold()
+                or wanted in candidate.label.casefold()]
 
     def show_candidates(self) -> None:
         """List the nearest candidates the filter keeps, the cursor staying on its
@@ -218,7 +220,8 @@ class PartnerPicker(Vertical):
                                     id=candidate.curve_id) for candidate in shown])
         if not shown:
             typed = self.filter_field.value.strip()
-            options.add_option(Option(Text(f"no stroke id contains {printable(typed)!r}"
+            options.add_option(Option(Text(f"no stroke id or label contains "
+                                           f"{printable(typed)!r}"
                                            if typed else "no curve in the other key",
                                            style="dim"), disabled=True))
         if self.partner is not None:
