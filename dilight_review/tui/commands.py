@@ -43,7 +43,7 @@ NAMES: dict[str, str] = {
     "match.clear-layer": "match: clear every fix of the layer in this span",
     "match.next-doubtful": "match: next doubtful match",
     "match.fixes": "match: list every fix, the stale ones flagged…",
-    "match.search": "match: find a stroke by id…",
+    "match.search": "match: find a stroke by id or label…",
     "match.reviewed": "match: mark the selected match reviewed, or not",
     "match.accept-above": "match: accept every match above a confidence…",
     "table.sort": "match: sort the table by the next key",

@@ -88,7 +88,7 @@ MAIN_KEYS: tuple[KeySpec, ...] = (
             "Clear every fix of the layer in the span", "Matches"),
     KeySpec("match.fixes", "F", "list_fixes", "List every fix, the stale ones flagged…",
             "Matches"),
-    KeySpec("match.search", "slash", "search", "Find a stroke by id…", "Matches",
+    KeySpec("match.search", "slash", "search", "Find a stroke by id or label…", "Matches",
             key_display="/"),
     KeySpec("match.reviewed", "r", "toggle_reviewed", "Mark the match reviewed (or not)",
             "Matches", short="reviewed"),

@@ -713,7 +713,7 @@ async def test_slash_finds_strokes_across_the_shot(session: Session) -> None:
         app.screen.query_one("#field-id", Input).value = "no-stroke-has-this-id"
         await press(pilot, "enter")
         assert isinstance(app.screen, ValueDialog)
-        assert "no stroke id contains" in str(app.screen.query_one("#dialog-error").render())
+        assert "no stroke id or label contains" in str(app.screen.query_one("#dialog-error").render())
 
 
 async def test_fix_list_flags_stale_fixes_and_goes_to_one(session: Session) -> None:

@@ -1127,7 +1127,8 @@ class ReviewScreen(Screen[None]):
         self.apply(lambda: self.session.lock(self.pair_index, self.layer_path, a, b))
 
     def action_search(self) -> None:
-        """Find a stroke by id across the shot; the same text again goes to the next one."""
+        """Find a stroke by id or label across the shot; the same text again goes to the next
+        one."""
         if not self.has_pairs:
             self.app.bell()
             return
@@ -1136,7 +1137,8 @@ class ReviewScreen(Screen[None]):
             text = values["id"].strip()
             hits = self.session.find_strokes(text)
             if not hits:
-                return f"no stroke id contains {text!r}" if text else "type part of an id"
+                return (f"no stroke id or label contains {text!r}" if text
+                        else "type part of an id or label")
             here = (self.pair_index, self.layer_path)
             selected = self.match_table.selected
             start = 0
@@ -1158,7 +1160,7 @@ class ReviewScreen(Screen[None]):
 
         self.app.push_screen(ValueDialog(
             "Find a stroke", [Field("id", "id contains", self._last_search)], submit,
-            hint="Part of a stroke id, any case; the whole shot is searched."))
+            hint="Part of a stroke id or label, any case; the whole shot is searched."))
 
     def show_stroke(self, hit: StrokeHit) -> None:
         """Show a stroke's pair and layer with the cursor on its row."""
