@@ -23,6 +23,7 @@ its sure pairs with key j's art found and the fit redone on them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -49,6 +50,7 @@ from dilight_review.engine.types import IDENTITY, PointMap, Similarity
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
 
 #: Fewer guidelines than this on a side: the final art stands in (one guideline gives a
 #: similarity but cannot tell a rotation of a symmetric stroke from its mirror).
@@ -77,6 +79,22 @@ MAX_MFFD_SAMPLES_PER_CURVE = 400
 #: Sample counts for the MFFD are rounded up to a multiple of this, so that pairs share
 #: counts and are sampled together.
 _COUNT_STEP = 8
+
+#: Big layers' coarse field (:func:`coarse_field`): raster cells across a block (one
+#: finest-lattice cell of the drawing), ...
+FIELD_CELLS_PER_BLOCK = 32
+#: ... and a block is looked for up to this many blocks from where M∘A puts it.
+FIELD_REACH_BLOCKS = 1.0
+
+#: Samples per curve drawn into the field's rasters.
+FIELD_SAMPLES_PER_CURVE = 24
+
+#: A block is measured when key i's art covers at least this many of its raster cells (a
+#: stroke across it).
+FIELD_MIN_CELLS = FIELD_CELLS_PER_BLOCK
+
+#: Points per measured block the first M is fitted on (key i's samples there, spread).
+FIELD_POINTS_PER_BLOCK = 32
 
 
 _NO_POINTS = np.zeros((0, 2))
@@ -157,6 +175,106 @@ def _warp(has_warp: bool, origin_x: float, origin_y: float, spacing: float,
         else None
 
 
+_BLUR = (1 / 16, 4 / 16, 6 / 16, 4 / 16, 1 / 16)
+
+
+def _raster(points: FloatArray, origin: FloatArray, cell: float,
+            shape: tuple[int, int]) -> FloatArray:
+    """Occupancy of points ``(P, 2)`` (all inside) in cells ``cell`` wide from ``origin``,
+    blurred by the binomial kernel (1, 4, 6, 4, 1)/16 along each axis (about a Gaussian of
+    one cell): ``(rows, columns)``, rows along y."""
+    index = np.floor((points - origin) / cell).astype(np.intp)
+    image = np.zeros(shape)
+    image[index[:, 1], index[:, 0]] = 1.0
+    for axis in (0, 1):
+        padded = np.pad(image, [(2, 2) if a == axis else (0, 0) for a in (0, 1)])
+        length = image.shape[axis]
+        blurred = np.zeros(image.shape)
+        for offset, weight in enumerate(_BLUR):
+            blurred += weight * np.take(padded, np.arange(offset, offset + length), axis=axis)
+        image = blurred
+    return image
+
+
+def coarse_field(points_a: FloatArray, points_b: FloatArray, block: float,
+                 ) -> tuple[FloatArray, BoolArray, IntArray]:
+    """How far key i's drawing (points ``(P, 2)`` after M∘A) lies from key j's (``(Q, 2)``),
+    block by block: each block ``block`` canvas units wide that key i's art covers
+    (:data:`FIELD_MIN_CELLS`) is looked for in key j's drawing, up to
+    :data:`FIELD_REACH_BLOCKS` blocks around, by correlating their occupancies in cells of
+    ``block`` / :data:`FIELD_CELLS_PER_BLOCK` blurred by one cell (one batch of FFTs);
+    each block's shift is then the median of its own and its measured neighbours' (a block
+    of repeated strokes can find the wrong copy; its neighbours do not all).
+
+    Returns each point's displacement ``(P, 2)`` (its block's), whether its block was
+    measured ``(P,)`` and its block's number ``(P,)``.
+    """
+    cell = block / FIELD_CELLS_PER_BLOCK
+    size = FIELD_CELLS_PER_BLOCK
+    reach = math.ceil(FIELD_REACH_BLOCKS * size)
+    low = np.minimum(points_a.min(axis=0), points_b.min(axis=0))
+    high = np.maximum(points_a.max(axis=0), points_b.max(axis=0))
+    blocks = np.maximum(np.ceil((high - low) / block).astype(np.intp), 1)  # (x, y)
+    origin = low - reach * cell
+    shape = (int(blocks[1]) * size + 2 * reach, int(blocks[0]) * size + 2 * reach)
+    raster_a, raster_b = _raster(points_a, origin, cell, shape), _raster(points_b, origin,
+                                                                         cell, shape)
+    cells = np.floor((points_a - origin) / cell).astype(np.intp)
+    covered = np.zeros(shape, dtype=np.intp)
+    covered[cells[:, 1], cells[:, 0]] = 1
+    counts = covered[reach:reach + int(blocks[1]) * size, reach:reach + int(blocks[0]) * size]
+    counts = counts.reshape(int(blocks[1]), size, int(blocks[0]), size).sum(axis=(1, 3))
+    measured = counts >= FIELD_MIN_CELLS
+    rows, columns = np.nonzero(measured)
+    shifts = np.zeros((int(blocks[1]), int(blocks[0]), 2))
+    if rows.shape[0]:
+        side = size + 2 * reach
+        windows = np.stack([raster_b[r * size:r * size + side, c * size:c * size + side]
+                            for r, c in zip(rows.tolist(), columns.tolist(), strict=True)])
+        pieces = np.zeros_like(windows)
+        for k, (r, c) in enumerate(zip(rows.tolist(), columns.tolist(), strict=True)):
+            piece = raster_a[reach + r * size:reach + (r + 1) * size,
+                             reach + c * size:reach + (c + 1) * size]
+            pieces[k, :size, :size] = piece - piece.mean()
+        # circular correlation; shifts 0..2·reach never wrap (the window is that much larger)
+        score = np.fft.irfft2(np.fft.rfft2(windows) * np.conj(np.fft.rfft2(pieces)),
+                              s=(side, side))[:, :2 * reach + 1, :2 * reach + 1]
+        best = score.reshape(rows.shape[0], -1).argmax(axis=1)
+        dy, dx = np.unravel_index(best, (2 * reach + 1, 2 * reach + 1))
+        shifts[rows, columns, 0] = (dx - reach) * cell
+        shifts[rows, columns, 1] = (dy - reach) * cell
+    smoothed = shifts.copy()
+    for row, column in zip(rows.tolist(), columns.tolist(), strict=True):
+        around = measured[max(row - 1, 0):row + 2, max(column - 1, 0):column + 2]
+        values = shifts[max(row - 1, 0):row + 2, max(column - 1, 0):column + 2][around]
+        smoothed[row, column] = np.median(values, axis=0)
+    place = np.clip(np.floor((points_a - low) / block).astype(np.intp), 0, blocks - 1)
+    return (smoothed[place[:, 1], place[:, 0]], measured[place[:, 1], place[:, 0]],
+            place[:, 1] * blocks[0] + place[:, 0])
+
+
+def _field_start(moved_art: Flat, warp: MFFDWarp | None, sampler_b: CurveSampler,
+                 block: float) -> tuple[FloatArray, FloatArray]:
+    """Point pairs for the first M of a big layer: key i's art after A (``moved_art``) and
+    where M∘A plus the :func:`coarse_field` puts it, :data:`FIELD_POINTS_PER_BLOCK` per
+    measured block at most; ``(S, 2)`` each."""
+    source = CurveSampler.from_flat(*moved_art).samples(FIELD_SAMPLES_PER_CURVE).reshape(-1, 2)
+    placed = warp(source) if warp is not None else source
+    target_points = sampler_b.samples(FIELD_SAMPLES_PER_CURVE).reshape(-1, 2)
+    shift, measured, codes = coarse_field(placed, target_points, block)
+    chosen = np.zeros(source.shape[0], dtype=bool)
+    order = np.argsort(codes, kind="stable")
+    starts = np.searchsorted(codes[order], np.unique(codes))
+    ends = np.append(starts[1:], order.shape[0])
+    for start, end in zip(starts.tolist(), ends.tolist(), strict=True):
+        members = order[start:end]
+        step = max(1, members.shape[0] // FIELD_POINTS_PER_BLOCK)
+        chosen[members[::step][:FIELD_POINTS_PER_BLOCK]] = True
+    chosen &= measured
+    return (np.ascontiguousarray(source[chosen]),
+            np.ascontiguousarray(placed[chosen] + shift[chosen]))
+
+
 def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: Flat,
                art_b: Flat, drawing_bounds: Box | None, floor: float) -> Alignment:
     """M from the matched guidelines, then refined with the sure final-art pairs.
@@ -183,16 +301,25 @@ def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: F
                                         guide_flipped, box, *placement, round_settings(0),
                                         _COUNT_STEP, MAX_MFFD_SAMPLES_PER_CURVE)
         return Alignment(similarity_a, _warp(*fitted[:7]))
+    sampler_b = CurveSampler.from_flat(*art_b)
+    start_source, start_target = _NO_POINTS, _NO_POINTS
+    if max(art_a[1].shape[0], art_b[1].shape[0]) > DENSE_LIMIT:
+        first = warp_kernels.guide_fit(*guides_a, *guides_b, guide_rows, guide_columns,
+                                       guide_flipped, box, *placement, round_settings(0),
+                                       _COUNT_STEP, MAX_MFFD_SAMPLES_PER_CURVE)
+        block = max(box[2] - box[0], box[3] - box[1]) / 2 ** (MFFD_LEVELS - 1)
+        start_source, start_target = _field_start((moved_art, art_a[1]), _warp(*first[:7]),
+                                                  sampler_b, block)
     probed, whole = _probe(art_a)
     (has_warp, origin_x, origin_y, spacing, control, levels, residual, settled, carried,
      carried_counts) = warp_kernels.guide_rounds(
         *guides_a, *guides_b, guide_rows, guide_columns, guide_flipped, *probed, *art_b,
         whole, box, *placement, floor, round_settings(ART_REFINE_ROUNDS), _COUNT_STEP,
-        MAX_MFFD_SAMPLES_PER_CURVE)
+        MAX_MFFD_SAMPLES_PER_CURVE, start_source, start_target)
     return Alignment(similarity_a,
                      _warp(has_warp, origin_x, origin_y, spacing, control, levels, residual),
                      CurveSampler.from_flat(carried, carried_counts) if settled and whole
-                     else None, CurveSampler.from_flat(*art_b))
+                     else None, sampler_b)
 
 
 def art_alignment(art_a: Sequence[FloatArray], art_b: Sequence[FloatArray], flat_a: Flat,

@@ -40,8 +40,10 @@ from dilight_review.engine.stopwatch import STAGE_ART, Timings, timed
 from dilight_review.engine.thresholds import (
     MIN_CUT_FLOORS,
     automatic_threshold,
+    mutual_rivals,
     nearest_rivals_dense,
     nearest_rivals_sparse,
+    rival_cap,
 )
 from dilight_review.engine.types import (
     LayerCorrespondence,
@@ -166,6 +168,7 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
         prepared.distance = np.zeros((count_a, count_b))
         prepared.reversed = np.zeros((count_a, count_b), dtype=bool)
         return prepared
+    cap: float | None = None  # the big layers' rival cap (``thresholds``)
     if max(count_a, count_b) <= DENSE_LIMIT:
         best, mutual_rows, mutual_columns = _dense_distances(prepared)
         cut = automatic_threshold(best, floor)
@@ -189,8 +192,12 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
         prepared.candidates = CandidateEdges(rows, columns, distances, back, 0.0,
                                           sampler_b.tree(), centroids_a)
         prepared.max_distance = _farthest_centroids(centroids_a, centroids_b)
-        best = distances[mutual_nearest(rows, columns, distances, (count_a, count_b))]
+        mutual = mutual_nearest(rows, columns, distances, (count_a, count_b))
+        best = distances[mutual]
+        cap = rival_cap(mutual_rivals(rows, columns, distances, mutual, (count_a, count_b)))
     cut = automatic_threshold(best, floor)
+    if cut is not None and cap is not None:
+        cut = min(cut, cap)
     prepared.auto_cut = cut
     if cut is None or prepared.max_distance <= 0.0:
         prepared.auto_threshold = 100.0
@@ -221,14 +228,7 @@ def sure_pairs(prepared: PreparedLayer) -> list[tuple[int, int]]:
         return []
     mutual = mutual_nearest(rows, columns, distances, (count_a, count_b))
     cut = math.inf if prepared.auto_cut is None else prepared.auto_cut
-    # a mutual pair is its row's and its column's nearest: every other edge is a rival
-    others = np.ones(rows.shape[0], dtype=bool)
-    others[mutual] = False
-    rival_row = np.full(count_a, np.inf)
-    np.minimum.at(rival_row, rows[others], distances[others])
-    rival_column = np.full(count_b, np.inf)
-    np.minimum.at(rival_column, columns[others], distances[others])
-    rivals = np.minimum(rival_row[rows[mutual]], rival_column[columns[mutual]])
+    rivals = mutual_rivals(rows, columns, distances, mutual, (count_a, count_b))
     sure = ((distances[mutual] <= cut)
             & (rivals >= SURE_RIVAL_RATIO * distances[mutual] + prepared.floor))
     return list(zip(rows[mutual][sure].tolist(), columns[mutual][sure].tolist(), strict=True))

@@ -13,6 +13,12 @@ argument first, then the project's layer setting, else automatic:
   geometric middle of the largest ratio between neighbours, when at least 2.5) was tried
   first: stray pairs' distances spread without a clear gap, and the benchmark's broad
   motion came out at 90.6 % of curves right against 99.2 % with the median rule.
+  On a big layer (the sparse path) the floors, a share of the layer's size, can exceed the
+  gap between neighbouring strokes, whose density does not grow with the drawing; there the
+  cut is at most the median distance from a mutual nearest pair's curves to their nearest
+  rival (:func:`rival_cap`): a pair farther apart than that is as near to a neighbour's
+  partner, and the maximum-cardinality matching would chain such pairs through the layer
+  (at 10,000 strokes per key the floors alone put the cut at 2.6 times that median).
 
 Confidence of a guideline match ``(a, b)`` at distance ``d`` (the final art's is
 :mod:`.confidence`'s, built on the same nearest rivals): with ``alt`` the smallest distance of
@@ -79,6 +85,28 @@ def automatic_threshold(matched: npt.ArrayLike, floor: float) -> float | None:
         return None
     return float(warp_kernels.median_cut(distances, float(floor), AUTO_MEDIAN_FACTOR,
                                           MIN_CUT_FLOORS)[1])
+
+def mutual_rivals(rows: IntArray, columns: IntArray, distances: FloatArray, mutual: IntArray,
+                  shape: tuple[int, int]) -> FloatArray:
+    """For each mutual nearest pair (edges ``mutual`` of the edges ``(rows, columns,
+    distances)`` ``(E,)``, each its row's and its column's nearest), the distance of the
+    nearest other edge of its row or its column ``(M,)`` (∞ when there is none)."""
+    others = np.ones(rows.shape[0], dtype=bool)
+    others[mutual] = False
+    rival_row = np.full(shape[0], np.inf)
+    np.minimum.at(rival_row, rows[others], distances[others])
+    rival_column = np.full(shape[1], np.inf)
+    np.minimum.at(rival_column, columns[others], distances[others])
+    return np.minimum(rival_row[rows[mutual]], rival_column[columns[mutual]])
+
+
+def rival_cap(rivals: FloatArray) -> float | None:
+    """The largest automatic cut of a big layer (module docstring): the median of the mutual
+    nearest pairs' nearest rival distances ``(M,)`` (those with a rival), ``None`` when
+    none has one."""
+    finite = rivals[np.isfinite(rivals)]
+    return float(np.median(finite)) if finite.shape[0] else None
+
 
 def confidences(distances: FloatArray, alternatives: FloatArray, floor: float) -> FloatArray:
     """Confidence of each pair ``(P,)`` from its distance and its nearest rival's (module

@@ -67,7 +67,8 @@ ENTRY_POINTS: dict[str, str] = {
         "RoundSettings i8 i8"),
     "warp.guide_rounds": (
         "f8[:,::1] i8[::1] f8[:,::1] i8[::1] i8[::1] i8[::1] b1[::1] f8[:,::1] i8[::1] "
-        "f8[:,::1] i8[::1] b1 f8[::1] f8 f8 f8 f8 f8 RoundSettings i8 i8"),
+        "f8[:,::1] i8[::1] b1 f8[::1] f8 f8 f8 f8 f8 RoundSettings i8 i8 f8[:,::1] "
+        "f8[:,::1]"),
     "warp.median_cut": "f8[::1] f8 f8 f8",
     "warp.point_bounds": "f8[:,::1]",
 }

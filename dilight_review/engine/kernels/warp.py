@@ -605,7 +605,8 @@ def guide_rounds(guides_a: np.ndarray, guide_counts_a: np.ndarray,
                  segment_counts_a: np.ndarray, art_b: np.ndarray, segment_counts_b: np.ndarray,
                  both_ways: bool, domain: np.ndarray, scale: float, angle: float,
                  tx: float, ty: float, floor: float, settings: RoundSettings,
-                 count_step: int, max_guide_samples: int):
+                 count_step: int, max_guide_samples: int, start_source: np.ndarray,
+                 start_target: np.ndarray):
     """M from the matched guidelines (:func:`guide_fit`), then refitted with the sure
     final-art pairs until they settle (``settings.rounds`` at most).
 
@@ -618,6 +619,9 @@ def guide_rounds(guides_a: np.ndarray, guide_counts_a: np.ndarray,
         both_ways: whether key j's curves look for their nearest of key i's too (true when
             every curve of key i is probed).
         floor: the distance floor, canvas units.
+        start_source, start_target: point pairs ``(S, 2)`` (after A, and where M should
+            carry them) that the first M is fitted on besides the guidelines, not the
+            rounds' (``S`` may be 0).
 
     Returns:
         ``(has_warp, origin_x, origin_y, spacing, control, levels, residual, settled,
@@ -628,6 +632,11 @@ def guide_rounds(guides_a: np.ndarray, guide_counts_a: np.ndarray,
      guide_target) = guide_fit(guides_a, guide_counts_a, guides_b, guide_counts_b,
                                guide_rows, guide_columns, guide_flipped, domain, scale, angle,
                                tx, ty, settings, count_step, max_guide_samples)
+    if start_source.shape[0] > 0:
+        origin_x, origin_y, spacing, control, levels, residual = _fit_warp(
+            np.concatenate((guide_source, start_source)),
+            np.concatenate((guide_target, start_target)), True, domain, settings)
+        has_warp = True
     moved = _move(art_a, scale, angle, tx, ty)
     factor, shift = _placement(scale, angle, tx, ty)
     batch_a, _ = _batch(art_a, segment_counts_a)
