@@ -5,6 +5,7 @@ Run from the repository root::
     python -m benchmarks.run            # a table per section
     python -m benchmarks.run --json     # the same figures as one JSON document
     python -m benchmarks.run --quick    # fewer repeats, no export section
+    python -m benchmarks.run --quick --scale-sizes 3000 10000   # the scale section alone
 
 What is measured (``benchmarks/README.md`` explains each figure):
 
@@ -350,11 +351,11 @@ def _growth(sizes: Sequence[dict[str, Any]], key: str) -> list[float | None]:
     return result
 
 
-def run_scale(traced: bool) -> list[dict[str, Any]]:
+def run_scale(traced: bool, sizes: Sequence[int] = SCALE_SIZES) -> list[dict[str, Any]]:
     """Each size in its own subprocess (``--scale-child``), so peak memory is its own."""
     results = []
     root = Path(__file__).resolve().parent.parent
-    for curves in SCALE_SIZES:
+    for curves in sizes:
         command = [sys.executable, "-m", "benchmarks.run", "--scale-child", str(curves)]
         if traced:
             command.append("--traced")
@@ -555,11 +556,20 @@ def main(argv: Sequence[str] | None = None) -> None:
                         help="3 runs per figure, no traced-memory pass, no export section")
     parser.add_argument("--repeat", type=int, default=None,
                         help="timed runs per Table 1 row (default 15, 3 with --quick)")
+    parser.add_argument("--scale-sizes", type=int, nargs="+", default=None, metavar="CURVES",
+                        help="run only the scale section, at these curves per key")
     parser.add_argument("--scale-child", type=int, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--traced", action="store_true", help=argparse.SUPPRESS)
     arguments = parser.parse_args(argv)
     if arguments.scale_child is not None:
         print(json.dumps(scale_child(arguments.scale_child, arguments.traced)))
+        return
+    if arguments.scale_sizes is not None:
+        sizes = run_scale(traced=not arguments.quick, sizes=arguments.scale_sizes)
+        if arguments.json:
+            print(json.dumps({"scale": sizes}, indent=2))
+        else:
+            _print_scale(sizes)
         return
     repeat = arguments.repeat or (3 if arguments.quick else 15)
     load_before = os.getloadavg()

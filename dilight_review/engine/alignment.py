@@ -10,6 +10,13 @@ this adds little for layers of 60 strokes (99.0 → 99.2 % of curves handled rig
 motion) and a great deal for big ones (80 → 97 % on a 2,000-stroke layer, where the strokes
 are close together and the guidelines far apart).
 
+Big layers (above ``DENSE_LIMIT`` curves): their art reaches far beyond the guidelines,
+where M fitted on the guidelines only extrapolates, at 10,000 strokes per key by up to 400
+canvas units against some 23 between neighbouring strokes, so no sure pair forms there and
+the rounds never reach it (recall 0.76). The first M is then fitted on the guidelines plus
+a coarse field of the art's displacement (:func:`coarse_field`: each finest-lattice block
+of key i's art found in key j's drawing by correlation); the rounds go on from there.
+
 Layers without guidelines (fewer than :data:`MIN_GUIDES` on either side): the final art
 stands in. Its longest strokes find the rotation and A as guidelines would; then matching
 and fitting alternate (first the similarity alone, then the similarity and M) on the sure
