@@ -291,7 +291,9 @@ def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: F
     fitted on them; each refinement round carries the probed art by M∘A, takes the sure
     pairs and fits M again on the guidelines plus those pairs' Eq. (1) samples, until the
     pairs stop changing or after :data:`ART_REFINE_ROUNDS` rounds. The lattice covers key
-    j's drawing and key i's art after A.
+    j's drawing and key i's art after A. On a big layer (above ``DENSE_LIMIT`` curves) the
+    first M is fitted on the guidelines plus the pairs of :func:`_field_start` (the
+    guidelines' M corrected by the :func:`coarse_field`).
     """
     similarity_a = matching.similarity
     moved_art = similarity_a.apply(art_a[0]) if art_a[0].shape[0] else _NO_POINTS
@@ -315,8 +317,9 @@ def guide_warp(matching: GuideMatching, guides_a: Flat, guides_b: Flat, art_a: F
                                        guide_flipped, box, *placement, round_settings(0),
                                        _COUNT_STEP, MAX_MFFD_SAMPLES_PER_CURVE)
         block = max(box[2] - box[0], box[3] - box[1]) / 2 ** (MFFD_LEVELS - 1)
-        start_source, start_target = _field_start((moved_art, art_a[1]), _warp(*first[:7]),
-                                                  sampler_b, block)
+        if block > 0.0:
+            start_source, start_target = _field_start((moved_art, art_a[1]),
+                                                      _warp(*first[:7]), sampler_b, block)
     probed, whole = _probe(art_a)
     (has_warp, origin_x, origin_y, spacing, control, levels, residual, settled, carried,
      carried_counts) = warp_kernels.guide_rounds(
