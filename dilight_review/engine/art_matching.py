@@ -23,7 +23,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine import motion
+from dilight_review.engine import motion, stroke_runs
 from dilight_review.engine.alignment import carry
 from dilight_review.engine.confidence import match_confidences
 from dilight_review.engine.distance import CurveSampler, distance_matrix, pair_distances
@@ -424,14 +424,22 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
     confidence = match_confidences(prepared, assignment.rows, assignment.columns, values,
                                    np.asarray(rivals), assignment.forced)
     ids_a, ids_b = prepared.ids_a, prepared.ids_b
+    runs = stroke_runs.find_runs(prepared, assignment.rows, assignment.columns, values,
+                                 assignment.forced, limit, forbidden)
+    in_runs_a = {row for run in runs for row in run.rows()}
+    in_runs_b = {column for run in runs for column in run.columns()}
     rows, columns = assignment.rows.tolist(), assignment.columns.tolist()
     matches = [filled(Match, {"a": ids_a[row], "b": ids_b[column], "distance": value,
                               "confidence": confidence, "reversed": back,
                               "source": "forced" if is_forced else "auto"})
                for row, column, value, confidence, back, is_forced in zip(
                    rows, columns, values.tolist(), confidence.tolist(),
-                   orientation.tolist(), assignment.forced.tolist(), strict=True)]
-    matched_a, matched_b = set(rows), set(columns)
+                   orientation.tolist(), assignment.forced.tolist(), strict=True)
+               if row not in in_runs_a and column not in in_runs_b]
+    kept = [(row, column) for row, column in zip(rows, columns, strict=True)
+            if row not in in_runs_a and column not in in_runs_b]
+    matched_a = {row for row, _ in kept} | in_runs_a
+    matched_b = {column for _, column in kept} | in_runs_b
     result = LayerCorrespondence(
         layer=prepared.layer, key_i=prepared.key_i, key_j=prepared.key_j,
         similarity=prepared.similarity, parent_similarity=prepared.parent_similarity,
@@ -440,5 +448,6 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
         unmatched_b=tuple(i for k, i in enumerate(prepared.ids_b) if k not in matched_b),
         regions=_region_matches(prepared, matches), threshold=percent,
         threshold_auto=automatic, max_distance=prepared.max_distance,
-        guides_from_art=prepared.guides_from_art)
+        guides_from_art=prepared.guides_from_art,
+        runs=stroke_runs.run_matches(prepared, runs))
     return result

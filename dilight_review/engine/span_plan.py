@@ -11,6 +11,9 @@ per layer and α (``placement``), then the drawables' styles.
 What a frame holds, per layer:
 
 * matched curves and guidelines, interpolated (``source_a`` and ``source_b`` set);
+* each stroke matched to a run of strokes (``LayerCorrespondence.runs``) cut into one piece
+  per member at the run's arc-length fractions, each piece interpolated with its member as
+  a matched pair (one drawable per member, open);
 * unmatched curves, guidelines and regions by the layer's policy: ``"carry"`` moves them with
   the layer's interpolated transform, key i's shown for α < 0.5 and key j's for α ≥ 0.5, each
   exactly in place at its own key; ``"grow"`` moves them alike but shows strokes and
@@ -38,7 +41,7 @@ import numpy.typing as npt
 
 from dilight_review.engine.bezier import locate, split_segment
 from dilight_review.engine.easing import parse_easing, span_alphas
-from dilight_review.engine.equalise import EqualisedPair, equalise_many
+from dilight_review.engine.equalise import EqualisedPair, close_loop, equalise_many
 from dilight_review.engine.interpolate import BlendBatch
 from dilight_review.engine.kernels.compiled import frames as frame_kernels
 from dilight_review.engine.key_frames import element_group, hidden_in_key, unit_interval
@@ -58,6 +61,7 @@ from dilight_review.engine.regions import (
     region_loops,
 )
 from dilight_review.engine.stopwatch import Timings, timed
+from dilight_review.engine.stroke_runs import run_pieces
 from dilight_review.engine.types import (
     IDENTITY,
     Drawable,
@@ -65,6 +69,7 @@ from dilight_review.engine.types import (
     LayerCorrespondence,
     Match,
     PairCorrespondence,
+    RunMatch,
     Similarity,
     filled,
 )
@@ -110,6 +115,7 @@ class _Item:
     rows: tuple[tuple[int, int], ...] = ()
     style: _Style | None = None
     grows: bool = False
+    piece: bool = False
 
 @dataclass
 class _Style:
@@ -170,13 +176,14 @@ def _item_style(path: str, item: _Item) -> _Style:
     end = colour_b or colour_a or "#000000"
     common = {
         "layer": path, "kind": "stroke", "paths": (), "color": "", "opacity": 0.0,
-        "stroke_width": 0.0, "closed": first_curve.closed, "fill_rule": "nonzero",
+        "stroke_width": 0.0, "closed": first_curve.closed and not item.piece,
+        "fill_rule": "nonzero",
         "source_a": curve_a.id if curve_a is not None else None,
         "source_b": curve_b.id if curve_b is not None else None, "z": 0.0,
         "guide": item.kind == "guide", "linecap": first_curve.linecap,
         "linejoin": first_curve.linejoin, "miterlimit": float(first_curve.miterlimit),
         **_span_group(first_curve, last_curve, item.kind == "guide")}
-    second = dict(common, closed=last_curve.closed)
+    second = dict(common, closed=last_curve.closed and not item.piece)
     return _Style(common, second, start, end, start if start == end else None,
                   first_curve.opacity if colour_a is not None else 0.0,
                   last_curve.opacity if colour_b is not None else 0.0,
@@ -278,6 +285,7 @@ class _Content:
     carry: Similarity
     curve_pairs: list[tuple[int, int, Match]] = field(default_factory=list)
     guide_pairs: list[tuple[int, int, Match]] = field(default_factory=list)
+    run_pairs: list[tuple[int, int, FloatArray, FloatArray]] = field(default_factory=list)
     requests: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)
     closed: list[bool] = field(default_factory=list)
     blend_pairs: list[tuple[FloatArray, FloatArray, bool]] = field(default_factory=list)
@@ -303,6 +311,37 @@ def _matched_pairs(matches: Sequence[Match], curves_i: Sequence[Curve],
             raise ValueError(f"layer {path}: the correspondence names {what} {match.b!r}, "
                              f"which key {frames[1]} does not have")
         found.append((index_i[match.a], index_j[match.b], match))
+    return found
+
+def _run_pairs(runs: Sequence[RunMatch], curves_i: Sequence[Curve], curves_j: Sequence[Curve],
+               path: str, frames: tuple[int, int],
+               ) -> list[tuple[int, int, FloatArray, FloatArray]]:
+    """Each run's members with their pieces of its single stroke: ``(index in key i, index
+    in key j, key i's points, key j's points oriented like them)`` per member (a closed
+    stroke is cut as its explicit loop)."""
+    index_i, index_j = _index_by_id(curves_i), _index_by_id(curves_j)
+    found = []
+    for run in runs:
+        for ids, index, frame in ((run.a, index_i, frames[0]), (run.b, index_j, frames[1])):
+            for curve_id in ids:
+                if curve_id not in index:
+                    raise ValueError(f"layer {path}: the correspondence names curve "
+                                     f"{curve_id!r} in a run, which key {frame} does not have")
+        single_curves = curves_i if run.kind == "split" else curves_j
+        single = single_curves[(index_i if run.kind == "split" else index_j)[run.single]]
+        pieces = run_pieces(close_loop(single.points) if single.closed else single.points,
+                            run)
+        for member, piece, back in zip(run.members, pieces, run.reversed, strict=True):
+            if run.kind == "split":
+                other = curves_j[index_j[member]]
+                points = close_loop(other.points) if other.closed else other.points
+                found.append((index_i[run.single], index_j[member], piece,
+                              points[::-1] if back else points))
+            else:
+                other = curves_i[index_i[member]]
+                points = close_loop(other.points) if other.closed else other.points
+                found.append((index_i[member], index_j[run.single], points,
+                              piece[::-1] if back else piece))
     return found
 
 class SpanPlan:
@@ -401,6 +440,8 @@ class SpanPlan:
                                                  layer_j.curves, path, "curve", self.frames)
             content.guide_pairs = _matched_pairs(correspondence.guides, layer_i.guides,
                                                  layer_j.guides, path, "guideline", self.frames)
+            content.run_pairs = _run_pairs(correspondence.runs, layer_i.curves,
+                                           layer_j.curves, path, self.frames)
             firsts: list[FloatArray] = []
             for group, curves_i, curves_j in (
                     (content.curve_pairs, layer_i.curves, layer_j.curves),
@@ -411,6 +452,10 @@ class SpanPlan:
                     content.requests.append((a.points, b.points[::-1] if match.reversed
                                              else b.points))
                     content.closed.append(a.closed and b.closed)
+            for _, _, piece_a, piece_b in content.run_pairs:
+                firsts.append(piece_a)
+                content.requests.append((piece_a, piece_b))
+                content.closed.append(False)
             if firsts:  # key i's curves carried into key j's space in one transform
                 carried = carry.apply(np.concatenate(firsts))
                 stops = np.cumsum([points.shape[0] for points in firsts]).tolist()
@@ -458,6 +503,14 @@ class SpanPlan:
                 content.blend_pairs.append((result.a, result.b, is_closed))
                 plan.items.append(_Item(kind, "blend", (len(content.blend_pairs) - 1,),
                                         index_i, index_j, curve_a=a, curve_b=b))
+        for index_i, index_j, _, _ in content.run_pairs:  # each member with its piece
+            result, is_closed = next(results)
+            a, b = layer_i.curves[index_i], layer_j.curves[index_j]
+            if a.stroke is None and b.stroke is None:
+                continue
+            content.blend_pairs.append((result.a, result.b, is_closed))
+            plan.items.append(_Item("stroke", "blend", (len(content.blend_pairs) - 1,),
+                                    index_i, index_j, curve_a=a, curve_b=b, piece=True))
         content.pending = PendingRegions(
             [(layer_i.regions[x], layer_j.regions[y]) for x, y in content.region_pairs],
             layer_i, layer_j, content.carry, anchors)
@@ -495,8 +548,9 @@ class SpanPlan:
             plan.blend_pairs = content.blend_pairs
             policy = self.project.layer_settings(plan.path).unmatched
             if policy in ("carry", "grow"):
+                in_runs = [(x, y, None) for x, y, _, _ in content.run_pairs]
                 self._plan_carried(plan, content.layer_i, content.layer_j,
-                                   content.curve_pairs, content.guide_pairs,
+                                   [*content.curve_pairs, *in_runs], content.guide_pairs,
                                    content.regions_a, content.regions_b, policy == "grow")
             plan.carried_a.freeze(content.carry)  # key i's material into key j's space
             plan.carried_b.freeze()
@@ -532,7 +586,7 @@ class SpanPlan:
         return pairs, {x for x, _ in pairs}, {y for _, y in pairs}
 
     def _plan_carried(self, plan: _LayerPlan, layer_i: LayerKey, layer_j: LayerKey,
-                      curve_pairs: list[tuple[int, int, Match]],
+                      curve_pairs: Sequence[tuple[int, int, Match | None]],
                       guide_pairs: list[tuple[int, int, Match]], regions_a: set[int],
                       regions_b: set[int], grow: bool = False) -> None:
         """Unmatched material queued on each side's stack as drawn (key i's stack is carried

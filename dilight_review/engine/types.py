@@ -130,6 +130,48 @@ class Match:
     source: MatchSource = "auto"
 
 
+RunKind = Literal["split", "merge"]
+
+
+@dataclass(frozen=True)
+class RunMatch:
+    """One stroke of one key matched to a run of strokes of the other, drawn end to end.
+
+    ``"split"``: one stroke of key i (``a``, one id) is drawn as the strokes ``b`` in key j;
+    ``"merge"``: the strokes ``a`` of key i are drawn as one stroke ``b`` in key j. The
+    members (the side with several ids) are listed in order along the single stroke; member
+    ``k`` becomes the piece of the single stroke between arc-length fractions
+    ``cuts[k - 1]`` and ``cuts[k]`` (0 and 1 at the ends).
+
+    Attributes:
+        kind: ``"split"`` or ``"merge"``.
+        a: the curve ids in key i (one for a split).
+        b: the curve ids in key j (one for a merge).
+        distance: Eq. (1) between the single stroke and the members joined end to end, key
+            i's side carried by M∘A∘A_p, canvas units.
+        cuts: arc-length fractions of the single stroke in (0, 1), increasing, one fewer
+            than the members: where it is cut into the members' pieces.
+        reversed: per member, true when it runs against the single stroke.
+    """
+
+    kind: RunKind
+    a: tuple[str, ...]
+    b: tuple[str, ...]
+    distance: float
+    cuts: tuple[float, ...]
+    reversed: tuple[bool, ...]
+
+    @property
+    def single(self) -> str:
+        """The id of the single stroke."""
+        return self.a[0] if self.kind == "split" else self.b[0]
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        """The ids of the run's strokes, in order along the single stroke."""
+        return self.b if self.kind == "split" else self.a
+
+
 @dataclass(frozen=True)
 class RegionMatch:
     """A pair of corresponding regions (section 5.2), ids in key i and key j."""
@@ -154,6 +196,8 @@ class LayerCorrespondence:
         warp: M, the MFFD warp fitted after A; a function of points ``(N, 2) → (N, 2)``.
         guides: the guideline matches (ids of guidelines).
         matches: the final-art matches.
+        runs: strokes matched to runs of strokes of the other key (their curves are in no
+            one-to-one match and not unmatched).
         unmatched_a: final-art curve ids of key i left unmatched.
         unmatched_b: final-art curve ids of key j left unmatched.
         regions: region matches.
@@ -178,6 +222,7 @@ class LayerCorrespondence:
     threshold_auto: bool = True
     max_distance: float = 0.0
     guides_from_art: bool = False
+    runs: tuple[RunMatch, ...] = ()
 
     @property
     def full_similarity(self) -> Similarity:

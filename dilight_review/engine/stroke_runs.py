@@ -1,0 +1,332 @@
+"""Strokes that split or merge between keys: one stroke of one key drawn as a run of 2 to
+:data:`MAX_RUN` strokes of the other, end to end (the usual case in art redrawn frame by
+frame). See ``docs/architecture.md``.
+
+After the one-to-one matching of a layer (section 4.3), each open stroke of either key whose
+best one-to-one partner is poor is compared with runs of the other key's strokes that lie
+along it: strokes whose samples are near it, ordered by where they lie along it and turned
+to run its way, each one's end within :data:`JOIN_SHARE` of the single stroke's length (plus
+the distance floor) of the next one's start. A run's strokes are joined end to end (a
+straight segment bridges each gap) and the join is measured against the single stroke by
+Eq. (1), key i's side carried by the layer's fitted motion M∘A∘A_p (the prepared layer's
+carried art). A run is taken when it is within the layer's threshold and clearly better
+than every one-to-one match it would replace: each of those (the single stroke's own
+match and every member's) and the single stroke's best one-to-one distance to any stroke
+are at least :data:`RUN_ADVANTAGE` times the run's distance plus the floor; a forced match
+or a forbidden pair is never part of one. Runs are taken best first, a stroke in one run
+at most. Only the dense path (layers of at most ``prepared.DENSE_LIMIT`` curves a side)
+searches for runs.
+
+Interpolation cuts the single stroke into one piece per member at arc-length fractions
+given by the members' lengths (:func:`split_by_length`); each piece is then a matched pair
+with its member (``span_plan``).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from dilight_review.engine.bezier import evaluate, line_to_cubic, locate, split_segment
+from dilight_review.engine.distance import curve_distance
+from dilight_review.engine.prepared import PreparedLayer, Side
+from dilight_review.engine.types import RunMatch
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Most strokes in one run.
+MAX_RUN = 4
+#: Largest gap between consecutive members of a run, as a share of the single stroke's
+#: length (plus the distance floor).
+JOIN_SHARE = 0.15
+#: A run replaces one-to-one matches only when each is at least this many times as far as
+#: the run (plus the distance floor), and the single stroke has no one-to-one partner as
+#: near as that.
+RUN_ADVANTAGE = 2.0
+#: A member's length is at most this share of the single stroke's.
+MEMBER_LENGTH_SHARE = 1.05
+#: Nearest strokes along a single stroke considered as members.
+MEMBER_CANDIDATES = 8
+#: Samples of a single stroke along which members are placed.
+TRACE_SAMPLES = 128
+#: Samples of each candidate member.
+MEMBER_SAMPLES = 16
+#: A stroke whose ends are closer than this share of its length is a loop (no runs).
+LOOP_SHARE = 1e-6
+
+
+@dataclass(frozen=True)
+class Run:
+    """A run found in a prepared layer, by curve index.
+
+    Attributes:
+        side: the side of the single stroke: ``"a"`` (key i, a split) or ``"b"`` (a merge).
+        single: its index on that side.
+        members: the run's indices on the other side, in order along the single stroke.
+        reversed: per member, whether it runs against the single stroke.
+        cuts: arc-length fractions in (0, 1) where the single stroke is cut, ``(k − 1)``.
+        distance: Eq. (1) between the single stroke and the joined run, canvas units.
+    """
+
+    side: Side
+    single: int
+    members: tuple[int, ...]
+    reversed: tuple[bool, ...]
+    cuts: tuple[float, ...]
+    distance: float
+
+    def rows(self) -> tuple[int, ...]:
+        """Its curves of key i."""
+        return (self.single,) if self.side == "a" else self.members
+
+    def columns(self) -> tuple[int, ...]:
+        """Its curves of key j."""
+        return self.members if self.side == "a" else (self.single,)
+
+
+def join_run(curves: Sequence[FloatArray], reversed_flags: Sequence[bool]) -> FloatArray:
+    """Curves ``(3n+1, 2)`` joined end to end into one, each turned when its flag is set, a
+    straight segment bridging each gap: ``(3m+1, 2)``."""
+    parts: list[FloatArray] = []
+    end: FloatArray | None = None
+    for points, back in zip(curves, reversed_flags, strict=True):
+        oriented = points[::-1] if back else points
+        if end is None:
+            parts.append(oriented)
+        else:
+            if float(np.hypot(*(oriented[0] - end))) > 0.0:
+                parts.append(line_to_cubic(end, oriented[0])[1:])
+            parts.append(oriented[1:])
+        end = oriented[-1]
+    return np.concatenate(parts)
+
+
+def arc_parameters(points: FloatArray, fractions: npt.ArrayLike) -> FloatArray:
+    """Global curve parameters (``bezier.parameter_breaks``) at arc-length fractions
+    ``(m,)`` of a curve ``(3n+1, 2)``: ``(m,)``."""
+    t = np.linspace(0.0, 1.0, TRACE_SAMPLES * max((points.shape[0] - 1) // 3, 1) + 1)
+    trace = evaluate(points, t)
+    along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(trace, axis=0).T))))
+    if along[-1] <= 0.0:
+        return np.clip(np.asarray(fractions, dtype=np.float64), 0.0, 1.0)
+    return np.interp(np.asarray(fractions, dtype=np.float64) * along[-1], along, t)
+
+
+def split_at(points: FloatArray, params: npt.ArrayLike) -> list[FloatArray]:
+    """A curve ``(3n+1, 2)`` cut at increasing global parameters ``params`` in (0, 1) into
+    ``len(params) + 1`` pieces, each ``(3m+1, 2)``, tracing it exactly end to end (De
+    Casteljau splits)."""
+    if points.shape[0] < 4:
+        return [points.copy() for _ in range(np.size(params) + 1)]
+    index, local = locate(points, params)
+    cuts = sorted(zip(index.tolist(), local.tolist(), strict=True))
+    pieces: list[FloatArray] = []
+    current: list[FloatArray] = [points[:1]]
+
+    def close_piece() -> None:
+        pieces.append(np.concatenate(current))
+        current[:] = [current[-1][-1:]]
+
+    position = 0
+    for segment in range((points.shape[0] - 1) // 3):
+        remaining, start, at_end = points[3 * segment:3 * segment + 4], 0.0, 0
+        while position < len(cuts) and cuts[position][0] == segment:
+            u = cuts[position][1]
+            position += 1
+            if u >= 1.0 - 1e-12:
+                at_end += 1
+            elif u - start <= 1e-12:
+                close_piece()
+            else:
+                left, remaining = split_segment(remaining, (u - start) / (1.0 - start))
+                start = u
+                current.append(left[1:])
+                close_piece()
+        current.append(remaining[1:])
+        for _ in range(at_end):
+            close_piece()
+    pieces.append(np.concatenate(current))
+    return pieces
+
+
+def split_by_length(points: FloatArray, cuts: Sequence[float]) -> list[FloatArray]:
+    """A curve ``(3n+1, 2)`` cut at arc-length fractions ``cuts`` into its pieces."""
+    return split_at(points, arc_parameters(points, cuts))
+
+
+def run_pieces(single: FloatArray, run: RunMatch) -> list[FloatArray]:
+    """The pieces of a run's single stroke ``(3n+1, 2)``, one per member in order."""
+    return split_by_length(single, run.cuts)
+
+
+def _loops(curves: Sequence[FloatArray], lengths: FloatArray) -> BoolArray:
+    """Whether each curve's ends meet (a loop)."""
+    ends = np.array([np.hypot(*(points[-1] - points[0])) for points in curves])
+    return np.asarray(ends <= LOOP_SHARE * np.maximum(lengths, 1e-300), dtype=bool)
+
+
+@dataclass
+class _Side:
+    """One side's curves as the search reads them."""
+
+    curves: list[FloatArray]
+    lengths: FloatArray
+    centroids: FloatArray
+    trace: FloatArray
+    members: FloatArray
+    partner: IntArray
+    match_distance: FloatArray
+    forced: BoolArray
+    loops: BoolArray
+
+
+def _side(prepared: PreparedLayer, side: Side, rows: IntArray, columns: IntArray,
+          distances: FloatArray, forced: BoolArray) -> _Side:
+    sampler = prepared.sampler_a if side == "a" else prepared.sampler_b
+    count = len(sampler)
+    mine, theirs = (rows, columns) if side == "a" else (columns, rows)
+    partner = np.full(count, -1, dtype=np.intp)
+    partner[mine] = theirs
+    match_distance = np.full(count, np.inf)
+    match_distance[mine] = distances
+    is_forced = np.zeros(count, dtype=bool)
+    is_forced[mine] = forced
+    lengths = np.asarray(sampler.lengths(), dtype=np.float64)
+    return _Side(sampler.curves, lengths, sampler.centroids(), sampler.samples(TRACE_SAMPLES),
+                 sampler.samples(MEMBER_SAMPLES), partner, match_distance, is_forced,
+                 _loops(sampler.curves, lengths))
+
+
+def _candidates_along(single: int, mine: _Side, theirs: _Side, bound: float,
+                      ) -> list[tuple[float, int, bool]]:
+    """The other side's strokes lying along stroke ``single``: ``(position along it, index,
+    reversed)``, by position."""
+    length = float(mine.lengths[single])
+    gaps = np.hypot(*(theirs.centroids - mine.centroids[single]).T)
+    near = np.flatnonzero((gaps <= 0.5 * length + bound)
+                          & (theirs.lengths <= MEMBER_LENGTH_SHARE * length)
+                          & (theirs.lengths > 0.0) & ~theirs.loops & ~theirs.forced)
+    if near.shape[0] < 2:
+        return []
+    trace = mine.trace[single]  # (T, 2)
+    samples = theirs.members[near]  # (K, S, 2)
+    offsets = np.hypot(*(samples[:, :, None, :] - trace[None, None, :, :]).transpose(3, 0, 1, 2))
+    nearest = offsets.argmin(axis=2)  # (K, S)
+    spread = offsets.min(axis=2).mean(axis=1)  # (K,)
+    keep = np.flatnonzero(spread <= 2.0 * bound)
+    keep = keep[np.argsort(spread[keep], kind="stable")][:MEMBER_CANDIDATES]
+    found = []
+    for k in keep.tolist():
+        start, end = int(nearest[k, 0]), int(nearest[k, -1])
+        found.append((float(min(start, end)), int(near[k]), start > end))
+    found.sort()
+    return found
+
+
+def _runs_of(single: int, side: Side, mine: _Side, theirs: _Side, prepared: PreparedLayer,
+             limit: float, banned: set[tuple[int, int]]) -> list[Run]:
+    """The acceptable runs of one single stroke, each window of its candidates."""
+    floor = prepared.floor
+    assert prepared.distance is not None
+    row = prepared.distance[single] if side == "a" else prepared.distance[:, single]
+    best_one = float(row.min()) if row.shape[0] else np.inf
+    bound = min(limit, (best_one - floor) / RUN_ADVANTAGE)
+    if bound <= 0.0:
+        return []
+    if mine.partner[single] >= 0 and (mine.forced[single] or mine.match_distance[single]
+                                      <= floor):
+        return []
+    candidates = _candidates_along(single, mine, theirs, bound)
+    if len(candidates) < 2:
+        return []
+    single_points = mine.curves[single]
+    tolerance = JOIN_SHARE * float(mine.lengths[single]) + floor
+    found: list[Run] = []
+    for first in range(len(candidates)):
+        for stop in range(first + 2, min(first + MAX_RUN, len(candidates)) + 1):
+            window = candidates[first:stop]
+            members = tuple(index for _, index, _ in window)
+            flags = tuple(back for _, _, back in window)
+            if any((single, m) in banned if side == "a" else (m, single) in banned
+                   for m in members):
+                break
+            oriented = [theirs.curves[m][::-1] if back else theirs.curves[m]
+                        for m, back in zip(members, flags, strict=True)]
+            if any(float(np.hypot(*(after[0] - before[-1]))) > tolerance
+                   for before, after in itertools.pairwise(oriented)):
+                break
+            joined = join_run([theirs.curves[m] for m in members], flags)
+            distance, turned = curve_distance(single_points, joined)
+            if turned or distance > limit:
+                continue
+            needed = RUN_ADVANTAGE * distance + floor
+            replaced = [float(mine.match_distance[single])] if mine.partner[single] >= 0 \
+                else []
+            replaced += [float(theirs.match_distance[m]) for m in members
+                         if theirs.partner[m] >= 0]
+            if best_one < needed or any(value < needed for value in replaced):
+                continue
+            lengths = theirs.lengths[list(members)]
+            cuts = np.cumsum(lengths)[:-1] / lengths.sum()
+            found.append(Run(side, single, members, flags,
+                             tuple(float(c) for c in cuts), float(distance)))
+    return found
+
+
+def find_runs(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
+              distances: FloatArray, forced: BoolArray, limit: float,
+              forbidden: Iterable[tuple[int, int]] = ()) -> list[Run]:
+    """The runs of a solved layer (see the module notes).
+
+    Args:
+        prepared: the prepared layer (dense path; no runs on the sparse one).
+        rows, columns: the one-to-one matches, ``(P,)`` each.
+        distances: their Eq. (1) distances ``(P,)``.
+        forced: whether each was forced ``(P,)``.
+        limit: the layer's threshold in canvas units.
+        forbidden: pairs ``(row, column)`` the user forbade.
+
+    Returns:
+        the runs taken, best first; no curve is in two.
+    """
+    if prepared.distance is None or prepared.distance.size == 0:
+        return []
+    side_a = _side(prepared, "a", rows, columns, distances, forced)
+    side_b = _side(prepared, "b", rows, columns, distances, forced)
+    banned = set(forbidden)
+    offers: list[Run] = []
+    directions: tuple[tuple[Side, _Side, _Side], ...] = (("a", side_a, side_b),
+                                                         ("b", side_b, side_a))
+    for side, mine, theirs in directions:
+        for single in range(len(mine.curves)):
+            if mine.loops[single] or mine.lengths[single] <= 0.0:
+                continue
+            offers.extend(_runs_of(single, side, mine, theirs, prepared, limit, banned))
+    offers.sort(key=lambda run: (run.distance, run.side, run.single, run.members))
+    used_a: set[int] = set()
+    used_b: set[int] = set()
+    taken = []
+    for run in offers:
+        if used_a.intersection(run.rows()) or used_b.intersection(run.columns()):
+            continue
+        used_a.update(run.rows())
+        used_b.update(run.columns())
+        taken.append(run)
+    return taken
+
+
+def run_matches(prepared: PreparedLayer, runs: Sequence[Run]) -> tuple[RunMatch, ...]:
+    """The runs as the correspondence reports them (curve ids)."""
+    found = []
+    for run in runs:
+        ids_a = tuple(prepared.ids_a[k] for k in run.rows())
+        ids_b = tuple(prepared.ids_b[k] for k in run.columns())
+        found.append(RunMatch("split" if run.side == "a" else "merge", ids_a, ids_b,
+                              run.distance, run.cuts, run.reversed))
+    return tuple(found)
