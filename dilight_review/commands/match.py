@@ -72,6 +72,9 @@ def layer_document(correspondence: LayerCorrespondence) -> dict[str, Any]:
                        "tx": similarity.tx, "ty": similarity.ty},
         "guides": [_match_dict(match, False) for match in correspondence.guides],
         "matches": [_match_dict(match, True) for match in correspondence.matches],
+        "runs": [{"kind": run.kind, "a": list(run.a), "b": list(run.b),
+                  "distance": run.distance, "cuts": list(run.cuts),
+                  "reversed": list(run.reversed)} for run in correspondence.runs],
         "unmatched_a": list(correspondence.unmatched_a),
         "unmatched_b": list(correspondence.unmatched_b),
         "regions": [{"a": region.a, "b": region.b} for region in correspondence.regions],
@@ -145,6 +148,14 @@ def _pair_table(pair: dict[str, Any]) -> list[str]:
                 lines.append(
                     f"    {name_a:<{width_a}} -> {name_b:<{width_b}}  "
                     f"{match['distance']:8.2f}  {match['confidence']:10.2f}  {fixed}{turn}")
+        for run in layer.get("runs", []):
+            joined_a = " + ".join(map(printable, run["a"]))
+            joined_b = " + ".join(map(printable, run["b"]))
+            what = (f"split: drawn as {len(run['b'])} strokes in key j"
+                    if run["kind"] == "split"
+                    else f"merge: {len(run['a'])} strokes drawn as one in key j")
+            lines.append(f"    {joined_a} -> {joined_b}  distance {run['distance']:.2f}  "
+                         f"{what}")
         if layer["unmatched_a"]:
             lines.append("    unmatched in key i: "
                          + ", ".join(map(printable, layer["unmatched_a"])))

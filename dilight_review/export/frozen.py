@@ -32,6 +32,7 @@ from dilight_review.engine.types import (
     Match,
     PairCorrespondence,
     RegionMatch,
+    RunMatch,
     Similarity,
 )
 from dilight_review.errors import InputError
@@ -114,6 +115,12 @@ def _match_document(match: Match) -> dict[str, Any]:
             "source": match.source}
 
 
+def _run_document(run: RunMatch) -> dict[str, Any]:
+    return {"kind": run.kind, "a": list(run.a), "b": list(run.b),
+            "distance": _number(run.distance), "cuts": [_number(cut) for cut in run.cuts],
+            "reversed": list(run.reversed)}
+
+
 def _layer_document(found: LayerCorrespondence) -> dict[str, Any]:
     return {
         "layer": found.layer,
@@ -122,6 +129,7 @@ def _layer_document(found: LayerCorrespondence) -> dict[str, Any]:
         "warp": _warp_document(found.warp),
         "guides": [_match_document(match) for match in found.guides],
         "matches": [_match_document(match) for match in found.matches],
+        "runs": [_run_document(run) for run in found.runs],
         "unmatched_a": list(found.unmatched_a),
         "unmatched_b": list(found.unmatched_b),
         "regions": [{"a": region.a, "b": region.b, "distance": _number(region.distance)}
@@ -204,6 +212,21 @@ def _match(document: Mapping[str, Any]) -> Match:
                  document["source"])
 
 
+def _run(document: Mapping[str, Any], source: Path, where: str) -> RunMatch:
+    run = RunMatch(document["kind"], tuple(document["a"]), tuple(document["b"]),
+                   _float(document["distance"]),
+                   tuple(float(cut) for cut in document["cuts"]),
+                   tuple(bool(flag) for flag in document["reversed"]))
+    single, members = (run.a, run.b) if run.kind == "split" else (run.b, run.a)
+    if len(single) != 1 or len(members) < 2:
+        raise InputError(source, where, f"a {run.kind} joins one stroke to two or more, "
+                                        f"not {len(run.a)} to {len(run.b)}")
+    if len(run.cuts) != len(members) - 1 or len(run.reversed) != len(members):
+        raise InputError(source, where, f"{len(members)} strokes need {len(members) - 1} "
+                                        f"cuts and {len(members)} reversed flags")
+    return run
+
+
 def _layer(document: Mapping[str, Any], key_i: int, key_j: int, source: Path,
            where: str) -> LayerCorrespondence:
     return LayerCorrespondence(
@@ -213,6 +236,8 @@ def _layer(document: Mapping[str, Any], key_i: int, key_j: int, source: Path,
         warp=_warp(document["warp"], source, f"{where}.warp"),
         guides=tuple(_match(match) for match in document["guides"]),
         matches=tuple(_match(match) for match in document["matches"]),
+        runs=tuple(_run(run, source, f"{where}.runs[{number}]")
+                   for number, run in enumerate(document.get("runs", []))),
         unmatched_a=tuple(document["unmatched_a"]),
         unmatched_b=tuple(document["unmatched_b"]),
         regions=tuple(RegionMatch(region["a"], region["b"], _float(region["distance"]))
@@ -290,6 +315,16 @@ def _refuse_unknown_ids(scene: Scene, found: LayerCorrespondence, source: Path,
                                          ("b", b, ids_j, found.key_j)):
                 if name not in ids:
                     raise InputError(source, f"{where}.{field}[{number}].{side}",
+                                     f"layer {found.layer} has no {name!r} in key "
+                                     f"{scene.keys[key].frame}")
+    curves_i = {item.id for item in content_i.curves}
+    curves_j = {item.id for item in content_j.curves}
+    for number, run in enumerate(found.runs):
+        for side, names, ids, key in (("a", run.a, curves_i, found.key_i),
+                                      ("b", run.b, curves_j, found.key_j)):
+            for name in names:
+                if name not in ids:
+                    raise InputError(source, f"{where}.runs[{number}].{side}",
                                      f"layer {found.layer} has no {name!r} in key "
                                      f"{scene.keys[key].frame}")
 
