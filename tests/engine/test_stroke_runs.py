@@ -290,3 +290,21 @@ def test_match_reports_runs_in_json_and_text_and_frozen_files_keep_them(
                          span_frames(loaded, Project(), pair), strict=True):
         same_drawing(got, want)
     assert math.isfinite(again.layers["art"].runs[0].distance)
+
+
+def test_the_review_session_works_with_runs_and_a_fix_undoes_one() -> None:
+    from dilight_review.session import Session
+
+    scene, _, names = split_scene(7, [0.45], [True, False], [0, 1])
+    session = Session(scene, Project())
+    assert len(session.layer_correspondence(0, "art").runs) == 1
+    assert all(found.match.a != "s0" for found in session.doubtful())
+    assert not session.needs_review(session.layer_correspondence(0, "art"))
+    assert len(session.span_frames(0)) == 9
+    session.forbid(0, "art", "s0", names[0])
+    result = session.layer_correspondence(0, "art")
+    assert result.runs == ()
+    assert session.project.fixes == (Fix("art", 1, 9, "forbid", "s0", names[0]),)
+    assert len(session.span_frames(0)) == 9
+    session.undo()
+    assert len(session.layer_correspondence(0, "art").runs) == 1
