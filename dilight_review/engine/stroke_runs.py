@@ -203,15 +203,18 @@ def _side(prepared: PreparedLayer, side: Side, rows: IntArray, columns: IntArray
                  _loops(sampler.curves, lengths))
 
 
-def _candidates_along(single: int, mine: _Side, theirs: _Side, bound: float,
+def _candidates_along(single: int, mine: _Side, theirs: _Side, bound: float, floor: float,
                       ) -> list[tuple[float, int, bool]]:
-    """The other side's strokes lying along stroke ``single``: ``(position along it, index,
-    reversed)``, by position."""
+    """The other side's strokes that may join a run along stroke ``single``: ``(position
+    along it, index, reversed)``, by position."""
     length = float(mine.lengths[single])
     gaps = np.hypot(*(theirs.centroids - mine.centroids[single]).T)
+    # a stroke matched within the floor (or forced) is never taken from its match
+    free = ~theirs.forced & ((theirs.partner < 0) | (theirs.partner == single)
+                             | (theirs.match_distance > floor))
     near = np.flatnonzero((gaps <= 0.5 * length + bound)
                           & (theirs.lengths <= MEMBER_LENGTH_SHARE * length)
-                          & (theirs.lengths > 0.0) & ~theirs.loops & ~theirs.forced)
+                          & (theirs.lengths > 0.0) & ~theirs.loops & free)
     if near.shape[0] < 2:
         return []
     trace = mine.trace[single]  # (T, 2)
@@ -242,7 +245,7 @@ def _runs_of(single: int, side: Side, mine: _Side, theirs: _Side, prepared: Prep
     if mine.partner[single] >= 0 and (mine.forced[single] or mine.match_distance[single]
                                       <= floor):
         return []
-    candidates = _candidates_along(single, mine, theirs, bound)
+    candidates = _candidates_along(single, mine, theirs, bound, floor)
     if len(candidates) < 2:
         return []
     single_points = mine.curves[single]

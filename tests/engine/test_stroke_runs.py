@@ -308,3 +308,20 @@ def test_the_review_session_works_with_runs_and_a_fix_undoes_one() -> None:
     assert len(session.span_frames(0)) == 9
     session.undo()
     assert len(session.layer_correspondence(0, "art").runs) == 1
+
+
+@given(st.integers(0, 10_000), st.floats(0.3, 0.7), st.floats(0.0, 0.05))
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_a_split_redrawn_with_a_gap_is_still_a_run(seed: int, share: float,
+                                                   gap: float) -> None:
+    # the two strokes of key j leave a gap of up to 5 % of the stroke between them
+    art = drawing(seed, 6)
+    move = about_centre(art, 1.05, -8.0)
+    moved = [move.apply(points) for points in art]
+    pieces = split_by_length(moved[0], [share - gap / 2, share + gap / 2])
+    art_j = [("s0-0", pieces[0]), ("s0-1", pieces[2])] + [
+        (f"s{k}", moved[k]) for k in range(1, 6)]
+    layer = layer_of(scene_of([(f"s{k}", c) for k, c in enumerate(art)], art_j, art, moved))
+    assert [(run.kind, run.a, run.b) for run in layer.runs] == [
+        ("split", ("s0",), ("s0-0", "s0-1"))]
+    assert abs(layer.runs[0].cuts[0] - share) < gap / 2 + 0.01
