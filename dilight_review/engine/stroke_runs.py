@@ -2,8 +2,10 @@
 :data:`MAX_RUN` strokes of the other, end to end (the usual case in art redrawn frame by
 frame). See ``docs/architecture.md``.
 
-After the one-to-one matching of a layer (section 4.3), each open stroke of either key whose
-best one-to-one partner is poor is compared with runs of the other key's strokes that lie
+After the one-to-one matching of a layer (section 4.3), each open stroke of either key left
+unmatched or poorly matched (its match neither forced nor within :data:`CONFIDENT_SHARE` of
+the automatic cut: such a match is confident and never replaced) is compared with runs of
+the other key's strokes, themselves unmatched, poorly matched or matched to it, that lie
 along it: strokes whose samples are near it, ordered by where they lie along it and turned
 to run its way, each one's end within :data:`JOIN_SHARE` of the single stroke's length (plus
 the distance floor) of the next one's start. A run's strokes are joined end to end (a
@@ -40,6 +42,11 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
 
+#: A one-to-one match is confident (never replaced by a run) when forced or within this
+#: share of the layer's automatic cut (of :data:`CONFIDENT_FLOORS` distance floors when the
+#: layer has none); only strokes left unmatched or matched farther are run candidates.
+CONFIDENT_SHARE = 0.5
+CONFIDENT_FLOORS = 4.0
 #: Most strokes in one run.
 MAX_RUN = 4
 #: Largest gap between consecutive members of a run, as a share of the single stroke's
@@ -165,15 +172,11 @@ def run_pieces(single: FloatArray, run: RunMatch) -> list[FloatArray]:
     return split_by_length(single, run.cuts)
 
 
-def _loops(curves: Sequence[FloatArray], lengths: FloatArray) -> BoolArray:
-    """Whether each curve's ends meet (a loop)."""
-    ends = np.array([np.hypot(*(points[-1] - points[0])) for points in curves])
-    return np.asarray(ends <= LOOP_SHARE * np.maximum(lengths, 1e-300), dtype=bool)
-
-
 @dataclass
 class _Side:
-    """One side's curves as the search reads them."""
+    """One side's curves as the search reads them: their current matches, and for the
+    strokes that may take part in a run their samples (``trace`` ``(N, TRACE_SAMPLES, 2)``,
+    ``members`` ``(N, MEMBER_SAMPLES, 2)``)."""
 
     curves: list[FloatArray]
     lengths: FloatArray
@@ -182,12 +185,12 @@ class _Side:
     members: FloatArray
     partner: IntArray
     match_distance: FloatArray
-    forced: BoolArray
-    loops: BoolArray
+    confident: BoolArray
+    usable: BoolArray
 
 
 def _side(prepared: PreparedLayer, side: Side, rows: IntArray, columns: IntArray,
-          distances: FloatArray, forced: BoolArray) -> _Side:
+          distances: FloatArray, confident: BoolArray) -> _Side:
     sampler = prepared.sampler_a if side == "a" else prepared.sampler_b
     count = len(sampler)
     mine, theirs = (rows, columns) if side == "a" else (columns, rows)
@@ -195,26 +198,24 @@ def _side(prepared: PreparedLayer, side: Side, rows: IntArray, columns: IntArray
     partner[mine] = theirs
     match_distance = np.full(count, np.inf)
     match_distance[mine] = distances
-    is_forced = np.zeros(count, dtype=bool)
-    is_forced[mine] = forced
     lengths = np.asarray(sampler.lengths(), dtype=np.float64)
+    members = sampler.samples(MEMBER_SAMPLES)
+    ends = np.hypot(*(members[:, -1] - members[:, 0]).T)
+    usable = (lengths > 0.0) & (ends > LOOP_SHARE * lengths)
     return _Side(sampler.curves, lengths, sampler.centroids(), sampler.samples(TRACE_SAMPLES),
-                 sampler.samples(MEMBER_SAMPLES), partner, match_distance, is_forced,
-                 _loops(sampler.curves, lengths))
+                 members, partner, match_distance, confident, usable)
 
 
-def _candidates_along(single: int, mine: _Side, theirs: _Side, bound: float, floor: float,
+def _candidates_along(single: int, mine: _Side, theirs: _Side, bound: float,
                       ) -> list[tuple[float, int, bool]]:
     """The other side's strokes that may join a run along stroke ``single``: ``(position
     along it, index, reversed)``, by position."""
     length = float(mine.lengths[single])
     gaps = np.hypot(*(theirs.centroids - mine.centroids[single]).T)
-    # a stroke matched within the floor (or forced) is never taken from its match
-    free = ~theirs.forced & ((theirs.partner < 0) | (theirs.partner == single)
-                             | (theirs.match_distance > floor))
+    # a confident match is never taken from its stroke, except a match with the single one
+    free = theirs.usable & (~theirs.confident | (theirs.partner == single))
     near = np.flatnonzero((gaps <= 0.5 * length + bound)
-                          & (theirs.lengths <= MEMBER_LENGTH_SHARE * length)
-                          & (theirs.lengths > 0.0) & ~theirs.loops & free)
+                          & (theirs.lengths <= MEMBER_LENGTH_SHARE * length) & free)
     if near.shape[0] < 2:
         return []
     trace = mine.trace[single]  # (T, 2)
@@ -242,10 +243,7 @@ def _runs_of(single: int, side: Side, mine: _Side, theirs: _Side, prepared: Prep
     bound = min(limit, (best_one - floor) / RUN_ADVANTAGE)
     if bound <= 0.0:
         return []
-    if mine.partner[single] >= 0 and (mine.forced[single] or mine.match_distance[single]
-                                      <= floor):
-        return []
-    candidates = _candidates_along(single, mine, theirs, bound, floor)
+    candidates = _candidates_along(single, mine, theirs, bound)
     if len(candidates) < 2:
         return []
     single_points = mine.curves[single]
@@ -300,16 +298,24 @@ def find_runs(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
     """
     if prepared.distance is None or prepared.distance.size == 0:
         return []
-    side_a = _side(prepared, "a", rows, columns, distances, forced)
-    side_b = _side(prepared, "b", rows, columns, distances, forced)
+    count_a, count_b = prepared.distance.shape
+    confident_distance = CONFIDENT_SHARE * (prepared.auto_cut if prepared.auto_cut is not None
+                                            else CONFIDENT_FLOORS * prepared.floor)
+    sure = forced | (distances <= confident_distance)
+    confident_a = np.zeros(count_a, dtype=bool)
+    confident_a[rows] = sure
+    confident_b = np.zeros(count_b, dtype=bool)
+    confident_b[columns] = sure
+    if confident_a.all() and confident_b.all():
+        return []  # no stroke is left unmatched or poorly matched
+    side_a = _side(prepared, "a", rows, columns, distances, confident_a)
+    side_b = _side(prepared, "b", rows, columns, distances, confident_b)
     banned = set(forbidden)
     offers: list[Run] = []
     directions: tuple[tuple[Side, _Side, _Side], ...] = (("a", side_a, side_b),
                                                          ("b", side_b, side_a))
     for side, mine, theirs in directions:
-        for single in range(len(mine.curves)):
-            if mine.loops[single] or mine.lengths[single] <= 0.0:
-                continue
+        for single in np.flatnonzero(~mine.confident & mine.usable).tolist():
             offers.extend(_runs_of(single, side, mine, theirs, prepared, limit, banned))
     offers.sort(key=lambda run: (run.distance, run.side, run.single, run.members))
     used_a: set[int] = set()
