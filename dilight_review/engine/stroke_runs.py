@@ -7,16 +7,17 @@ unmatched or poorly matched (its match neither forced nor within :data:`CONFIDEN
 the automatic cut: such a match is confident and never replaced) is compared with runs of
 the other key's strokes, themselves unmatched, poorly matched or matched to it, that lie
 along it: strokes whose samples are near it, ordered by where they lie along it and turned
-to run its way, each one's end within :data:`JOIN_SHARE` of the single stroke's length (plus
-the distance floor) of the next one's start. A run's strokes are joined end to end (a
-straight segment bridges each gap) and the join is measured against the single stroke by
-Eq. (1), key i's side carried by the layer's fitted motion M∘A∘A_p (the prepared layer's
-carried art). A run is taken when it is within the layer's threshold and clearly better
-than every one-to-one match it would replace: each of those (the single stroke's own
-match and every member's) and the single stroke's best one-to-one distance to any stroke
-are at least :data:`RUN_ADVANTAGE` times the run's distance plus the floor; a forced match
-or a forbidden pair is never part of one. Runs are taken best first, a stroke in one run
-at most. Only the dense path (layers of at most ``prepared.DENSE_LIMIT`` curves a side)
+to run its way, chained in that order (other strokes may lie between), each one's end
+within :data:`JOIN_SHARE` of the single stroke's length (plus the distance floor) of the
+next one's start. A run's strokes are joined end to end (a straight segment bridges each
+gap) and the join is measured against the single stroke by Eq. (1), key i's side carried
+by the layer's fitted motion M∘A∘A_p (the prepared layer's carried art). A run is taken
+when it is within the layer's threshold and clearly better than every one-to-one match it
+would replace: each of those (the single stroke's own match and every member's) and the
+single stroke's best one-to-one distance to any stroke are at least :data:`RUN_ADVANTAGE`
+times the run's distance plus :data:`ADVANTAGE_FLOORS` distance floors; a forced match or
+a forbidden pair is never part of one. Runs are taken best first, a stroke in one run at
+most. Only the dense path (layers of at most ``prepared.DENSE_LIMIT`` curves a side)
 searches for runs.
 
 Interpolation cuts the single stroke into one piece per member at arc-length fractions
@@ -26,7 +27,6 @@ with its member (``span_plan``).
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -56,6 +56,8 @@ JOIN_SHARE = 0.15
 #: the run (plus the distance floor), and the single stroke has no one-to-one partner as
 #: near as that.
 RUN_ADVANTAGE = 2.0
+#: Distance floors added to the run's distance times :data:`RUN_ADVANTAGE`.
+ADVANTAGE_FLOORS = 1.0
 #: A member's length is at most this share of the single stroke's.
 MEMBER_LENGTH_SHARE = 1.05
 #: Nearest strokes along a single stroke considered as members.
@@ -235,12 +237,12 @@ def _candidates_along(single: int, mine: _Side, theirs: _Side, bound: float,
 
 def _runs_of(single: int, side: Side, mine: _Side, theirs: _Side, prepared: PreparedLayer,
              limit: float, banned: set[tuple[int, int]]) -> list[Run]:
-    """The acceptable runs of one single stroke, each window of its candidates."""
+    """The acceptable runs of one single stroke, each chain of its candidates."""
     floor = prepared.floor
     assert prepared.distance is not None
     row = prepared.distance[single] if side == "a" else prepared.distance[:, single]
     best_one = float(row.min()) if row.shape[0] else np.inf
-    bound = min(limit, (best_one - floor) / RUN_ADVANTAGE)
+    bound = min(limit, (best_one - ADVANTAGE_FLOORS * floor) / RUN_ADVANTAGE)
     if bound <= 0.0:
         return []
     candidates = _candidates_along(single, mine, theirs, bound)
@@ -248,36 +250,49 @@ def _runs_of(single: int, side: Side, mine: _Side, theirs: _Side, prepared: Prep
         return []
     single_points = mine.curves[single]
     tolerance = JOIN_SHARE * float(mine.lengths[single]) + floor
+    allowed = [not ((single, m) in banned if side == "a" else (m, single) in banned)
+               for _, m, _ in candidates]
+    oriented = [theirs.curves[m][::-1] if back else theirs.curves[m]
+                for _, m, back in candidates]
     found: list[Run] = []
-    for first in range(len(candidates)):
-        for stop in range(first + 2, min(first + MAX_RUN, len(candidates)) + 1):
-            window = candidates[first:stop]
-            members = tuple(index for _, index, _ in window)
-            flags = tuple(back for _, _, back in window)
-            if any((single, m) in banned if side == "a" else (m, single) in banned
-                   for m in members):
-                break
-            oriented = [theirs.curves[m][::-1] if back else theirs.curves[m]
-                        for m, back in zip(members, flags, strict=True)]
-            if any(float(np.hypot(*(after[0] - before[-1]))) > tolerance
-                   for before, after in itertools.pairwise(oriented)):
-                break
-            joined = join_run([theirs.curves[m] for m in members], flags)
-            distance, turned = curve_distance(single_points, joined)
-            if turned or distance > limit:
-                continue
-            needed = RUN_ADVANTAGE * distance + floor
-            replaced = [float(mine.match_distance[single])] if mine.partner[single] >= 0 \
-                else []
-            replaced += [float(theirs.match_distance[m]) for m in members
-                         if theirs.partner[m] >= 0]
-            if best_one < needed or any(value < needed for value in replaced):
-                continue
-            lengths = theirs.lengths[list(members)]
-            cuts = np.cumsum(lengths)[:-1] / lengths.sum()
-            found.append(Run(side, single, members, flags,
-                             tuple(float(c) for c in cuts), float(distance)))
+    for chain in _chains(oriented, allowed, tolerance):
+        members = tuple(candidates[k][1] for k in chain)
+        flags = tuple(candidates[k][2] for k in chain)
+        distance, turned = curve_distance(single_points, join_run(
+            [theirs.curves[m] for m in members], flags))
+        if turned or distance > limit:
+            continue
+        needed = RUN_ADVANTAGE * distance + ADVANTAGE_FLOORS * floor
+        replaced = [float(mine.match_distance[single])] if mine.partner[single] >= 0 else []
+        replaced += [float(theirs.match_distance[m]) for m in members if theirs.partner[m] >= 0]
+        if best_one < needed or any(value < needed for value in replaced):
+            continue
+        lengths = theirs.lengths[list(members)]
+        cuts = np.cumsum(lengths)[:-1] / lengths.sum()
+        found.append(Run(side, single, members, flags, tuple(float(c) for c in cuts),
+                         float(distance)))
     return found
+
+
+def _chains(oriented: Sequence[FloatArray], allowed: Sequence[bool], tolerance: float,
+            ) -> list[tuple[int, ...]]:
+    """Every chain of 2 to :data:`MAX_RUN` of the curves ``oriented`` (``(3n+1, 2)`` each,
+    turned to run along the single stroke, by position along it), in their order, each
+    one's start within ``tolerance`` of the previous one's end; ``allowed`` false leaves a
+    curve out (a forbidden pair)."""
+    count = len(oriented)
+    follows = [[later for later in range(first + 1, count) if allowed[later]
+                and float(np.hypot(*(oriented[later][0] - oriented[first][-1]))) <= tolerance]
+               for first in range(count)]
+    chains: list[tuple[int, ...]] = []
+    pending: list[tuple[int, ...]] = [(first,) for first in range(count) if allowed[first]]
+    while pending:
+        chain = pending.pop()
+        if len(chain) >= 2:
+            chains.append(chain)
+        if len(chain) < MAX_RUN:
+            pending += [(*chain, after) for after in follows[chain[-1]]]
+    return sorted(chains)
 
 
 def find_runs(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
