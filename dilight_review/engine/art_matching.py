@@ -461,9 +461,12 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
 def _articulated_groups(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
                         orientation: BoolArray) -> tuple[ArticulatedGroup, ...]:
     """The layer's articulated groups (``articulation.articulated_groups``) for its matched
-    pairs; none on the sparse path."""
+    pairs; none on the sparse path, and none on a layer with guidelines (they give its
+    motion; a part that moves on its own there is a sub-layer with guidelines of its own,
+    section 5.3)."""
     drawn_a = prepared.drawn_a
-    if (prepared.sparse or drawn_a is None or len(drawn_a) != len(prepared.ids_a)
+    if (prepared.sparse or not prepared.guides_from_art or drawn_a is None
+            or len(drawn_a) != len(prepared.ids_a)
             or not MIN_GROUP_PAIRS <= len(rows) <= MAX_PAIRS):
         return ()
     rows = np.asarray(rows, dtype=np.intp)
