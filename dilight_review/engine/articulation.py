@@ -245,23 +245,23 @@ def articulated_groups(curves_a: Curves, curves_b: Curves,
         picked = [h for h in np.argsort(-first_gains, kind="stable")[:REFINED_HYPOTHESES]
                   if first_gains[h] > 0.0]
         best: tuple[float, IntArray, complex, complex, FloatArray] | None = None
+        def explained(factor: complex, shift: complex) -> tuple[FloatArray, IntArray]:
+            """Each pair's residual under ``z ↦ factor·z + shift``, and the largest touching
+            set of free pairs it explains better than the layer's similarity."""
+            residual = _residuals(np.array([factor]), np.array([shift]), source, target)[0]
+            inside = np.flatnonzero(free & (residual <= tolerance)
+                                    & (residual < BETTER_SHARE * layer_residual))
+            return residual, _largest_connected(inside, touching)
+
         for h in picked:
             factor, shift = complex(factors[h]), complex(shifts[h])
             for _ in range(REFIT_ROUNDS + 1):
-                residual = _residuals(np.array([factor]), np.array([shift]), source,
-                                      target)[0]
-                inside = np.flatnonzero(free & (residual <= tolerance)
-                                        & (residual < BETTER_SHARE * layer_residual))
-                members = _largest_connected(inside, touching)
+                residual, members = explained(factor, shift)
                 if members.shape[0] < MIN_GROUP_PAIRS:
                     break
                 factor, shift = _fit(source[members].ravel(), target[members].ravel())
             else:
-                residual = _residuals(np.array([factor]), np.array([shift]), source,
-                                      target)[0]
-                inside = np.flatnonzero(free & (residual <= tolerance)
-                                        & (residual < BETTER_SHARE * layer_residual))
-                members = _largest_connected(inside, touching)
+                residual, members = explained(factor, shift)
                 if members.shape[0] < MIN_GROUP_PAIRS:
                     continue
                 gain = float(np.sum(layer_residual[members] - residual[members]))

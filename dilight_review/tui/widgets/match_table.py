@@ -189,6 +189,21 @@ STRIP_CACHE_SIZE = 1024
 LineKey = tuple[object, int, bool, bool]
 
 
+class _RowMessage(Message):
+    """A message about one row of a :class:`MatchTable`: the table, the row (``None`` when
+    the table is empty) and the cursor's line."""
+
+    def __init__(self, table: MatchTable, row: MatchRow | None, cursor_row: int) -> None:
+        super().__init__()
+        self.table = table
+        self.row = row
+        self.cursor_row = cursor_row
+
+    @property
+    def control(self) -> MatchTable:
+        return self.table
+
+
 class MatchTable(ScrollView, can_focus=True):
     """Rows of key-i curve, key-j curve, distance, confidence and state, in the sort and
     filter chosen (kept across pairs and layers); the cursor stays on its curve when either
@@ -267,31 +282,11 @@ class MatchTable(ScrollView, can_focus=True):
     }
     """
 
-    class RowHighlighted(Message):
+    class RowHighlighted(_RowMessage):
         """The cursor reached another row (or the row under it became another)."""
 
-        def __init__(self, table: MatchTable, row: MatchRow | None, cursor_row: int) -> None:
-            super().__init__()
-            self.table = table
-            self.row = row
-            self.cursor_row = cursor_row
-
-        @property
-        def control(self) -> MatchTable:
-            return self.table
-
-    class RowSelected(Message):
+    class RowSelected(_RowMessage):
         """Enter on the cursor's row, or a click on it."""
-
-        def __init__(self, table: MatchTable, row: MatchRow | None, cursor_row: int) -> None:
-            super().__init__()
-            self.table = table
-            self.row = row
-            self.cursor_row = cursor_row
-
-        @property
-        def control(self) -> MatchTable:
-            return self.table
 
     def __init__(self, *, id: str | None = None) -> None:
         super().__init__(id=id)
