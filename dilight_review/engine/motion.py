@@ -178,7 +178,10 @@ def voted_offset(points_a: FloatArray, points_b: FloatArray) -> FloatArray:
     extent = max(float(np.ptp(points_a, axis=0).max()), float(np.ptp(points_b, axis=0).max()))
     cell = VOTE_CELL_SHARE * extent if extent > 0.0 else 1.0
     cells = np.floor(offsets / cell).astype(np.int64)
-    _, which, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
+    cells -= cells.min(axis=0)
+    # one number per cell, ordered as the cells (x, then y): ties go to the same cell
+    codes = cells[:, 0] * (int(cells[:, 1].max()) + 1) + cells[:, 1]
+    _, which, counts = np.unique(codes, return_inverse=True, return_counts=True)
     fullest = int(np.argmax(counts))
     return np.asarray(offsets[which.reshape(-1) == fullest].mean(axis=0), dtype=np.float64)
 
