@@ -142,21 +142,19 @@ def _farthest_centroids(centroids_a: FloatArray, centroids_b: FloatArray) -> flo
 def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: LayerKey,
                content_j: LayerKey, parent_similarity: Similarity, similarity: Similarity,
                warp: PointMap | None, guide_matches: tuple[Match, ...], from_art: bool,
-               floor: float, carried: Curves | None = None,
-               art_b: Curves | None = None) -> PreparedLayer:
+               floor: float, drawn_a: Curves, art_b: Curves,
+               carried: Curves | None = None) -> PreparedLayer:
     """Warp key i's art, compute distances (dense or sparse) and the automatic threshold.
 
-    ``carried``, when given, already holds key i's art carried by ``warp ∘ similarity ∘
-    parent_similarity``; ``art_b``, when given, key j's art.
+    ``drawn_a`` and ``art_b`` are key i's and key j's final art as drawn
+    (``KeyCurves.art``); ``carried``, when given, already holds key i's art carried by
+    ``warp ∘ similarity ∘ parent_similarity``.
     """
-    drawn_a = Curves([curve.points for curve in content_i.curves])
     if carried is None:
         full = similarity.compose(parent_similarity)
         carried = (drawn_a.moved(full) if warp is None
                    else Curves(carry(drawn_a.curves, full, warp)))
     art_a = carried
-    if art_b is None:
-        art_b = Curves([curve.points for curve in content_j.curves])
     prepared = PreparedLayer(
         layer=layer, key_i=key_i, key_j=key_j,
         frame_i=scene.keys[key_i].frame, frame_j=scene.keys[key_j].frame,

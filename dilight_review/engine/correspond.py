@@ -142,8 +142,8 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     with timed(timings, STAGE_ART):
         return art_stage(scene, layer, key_i, key_j, content_i, content_j,
                          parent_similarity, alignment.similarity, alignment.warp,
-                         guide_matches, from_art, floor, alignment.carried,
-                         alignment.art_b)
+                         guide_matches, from_art, floor, curves_i.art, curves_j.art,
+                         alignment.carried)
 
 
 def _judged_motion(searched: Alignment, art_a: Curves, art_b: Curves, bounds: Box | None,
@@ -173,9 +173,10 @@ def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
     """
     content_i = scene.keys[key_i].layer(layer)
     content_j = scene.keys[key_j].layer(layer)
+    curves_i, curves_j = key_curves(content_i), key_curves(content_j)
     return art_stage(scene, layer, key_i, key_j, content_i, content_j, parent_similarity,
-                     similarity, warp, (), False,
-                     distance_floor(key_curves(content_i), key_curves(content_j)))
+                     similarity, warp, (), False, distance_floor(curves_i, curves_j),
+                     curves_i.art, curves_j.art)
 
 
 def prepare_layer_cached(cache: PreparedLayers, layer: str, key_i: int, key_j: int,

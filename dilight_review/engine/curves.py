@@ -61,6 +61,11 @@ def segment_count(points: FloatArray) -> int:
     return (points.shape[0] - 1) // 3
 
 
+def as_curves(curves: Sequence[FloatArray] | Curves) -> Curves:
+    """``curves`` as a :class:`Curves` (itself when it is one)."""
+    return curves if isinstance(curves, Curves) else Curves(curves)
+
+
 class Curves:
     """Cubic Bézier curves, stacked (see the module docstring).
 

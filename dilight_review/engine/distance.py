@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves
+from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves, as_curves
 from dilight_review.engine.kernels.compiled import curves as curve_kernels
 from dilight_review.engine.types import IDENTITY, Similarity
 
@@ -69,8 +69,7 @@ def distance_matrix(curves_a: Sequence[FloatArray] | Curves,
         ``(distance, reversed)``: the distances, float64 ``(Na, Nb)`` in canvas units, and
         ``reversed[i, j]`` true when ``b[j]`` runs the other way (dfw > dbw).
     """
-    sampler_a = curves_a if isinstance(curves_a, Curves) else Curves(curves_a)
-    sampler_b = curves_b if isinstance(curves_b, Curves) else Curves(curves_b)
+    sampler_a, sampler_b = as_curves(curves_a), as_curves(curves_b)
     distance, flipped = moved_distance_matrices(sampler_a, [IDENTITY], sampler_b)
     return distance[0], flipped[0]
 
@@ -91,8 +90,7 @@ def moved_distance_matrices(sampler_a: Curves, moves: Sequence[Similarity],
     factors = np.empty(count_h, dtype=np.complex128)
     shifts = np.empty(count_h, dtype=np.complex128)
     for index, move in enumerate(moves):
-        placed = sampler_a if move is IDENTITY else sampler_a.moved(move)
-        _, factors[index], shifts[index] = placed.placed_batch()
+        _, factors[index], shifts[index] = sampler_a.moved(move).placed_batch()
     return curve_kernels.distance_matrix_mixed(*batch_a, factors, shifts,
                                                 *sampler_b.batch(),
                                                 SAMPLES_PER_SEGMENT, MIXED_TABLE_ELEMENTS)
@@ -113,8 +111,7 @@ def pair_distances(curves_a: Sequence[FloatArray] | Curves,
     Returns:
         ``(distance, reversed)``, each of shape ``(P,)``.
     """
-    sampler_a = curves_a if isinstance(curves_a, Curves) else Curves(curves_a)
-    sampler_b = curves_b if isinstance(curves_b, Curves) else Curves(curves_b)
+    sampler_a, sampler_b = as_curves(curves_a), as_curves(curves_b)
     row_index = np.asarray(rows, dtype=np.intp).ravel()
     column_index = np.asarray(columns, dtype=np.intp).ravel()
     distance = np.zeros(row_index.shape[0])

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves
+from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves, as_curves
 from dilight_review.engine.distance import MIXED_TABLE_ELEMENTS
 from dilight_review.engine.kernels.compiled import guides as guide_kernels
 from dilight_review.engine.kernels.compiled import matching as match_kernels
@@ -168,8 +168,7 @@ def match_guides(guides_a: Sequence[FloatArray] | Curves,
     Raises:
         ValueError: a control point is not finite.
     """
-    curves_a = guides_a if isinstance(guides_a, Curves) else Curves(guides_a)
-    curves_b = guides_b if isinstance(guides_b, Curves) else Curves(guides_b)
+    curves_a, curves_b = as_curves(guides_a), as_curves(guides_b)
     if not len(curves_a) or not len(curves_b):
         return GuideMatching((), np.zeros(0), np.zeros(0, dtype=bool), IDENTITY, 0.0)
     (status, fitted, angle, chosen_a, chosen_b, rows, columns, distance,

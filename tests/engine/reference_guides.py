@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dilight_review.engine.bezier import segment_lengths
-from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves
+from dilight_review.engine.curves import SAMPLES_PER_SEGMENT, Curves, as_curves
 from dilight_review.engine.distance import moved_distance_matrices
 from dilight_review.engine.kernels.compiled import curves as curve_kernels
 from dilight_review.engine.kernels.compiled import matching as match_kernels
@@ -57,8 +57,7 @@ def paired_samples(curves_a: Sequence[FloatArray] | Curves,
     Each pair contributes ``n = 5·max(n_a, n_b)`` samples per side, ``b``'s in reverse where
     ``flipped`` says the pair runs the other way.
     """
-    sampler_a = curves_a if isinstance(curves_a, Curves) else Curves(curves_a)
-    sampler_b = curves_b if isinstance(curves_b, Curves) else Curves(curves_b)
+    sampler_a, sampler_b = as_curves(curves_a), as_curves(curves_b)
     if not pairs:
         return np.zeros((0, 2)), np.zeros((0, 2))
     rows = np.array([r for r, _ in pairs], dtype=np.intp)
