@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from textual.pilot import Pilot
 from textual.widgets import Input, OptionList
-from tui_helpers import press, review_screen, saved, settle
+from tui_helpers import press, review_screen, reviewing, saved, settle
 
 from dilight_review.session import Session
 from dilight_review.tui.app import make_app
@@ -76,10 +76,7 @@ async def click_cell(pilot: Pilot[Any], preview: Preview, cell: tuple[int, int])
 
 async def test_the_candidate_under_the_cursor_is_drawn_in_the_preview(
         session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (app, pilot, screen):
         row = screen.match_table.selected
         assert row is not None and row.a is not None
         await press(pilot, "m")
@@ -110,10 +107,7 @@ async def test_the_candidate_under_the_cursor_is_drawn_in_the_preview(
 
 async def test_typing_filters_the_candidates_and_keys_stay_in_the_field(
         session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         screen.select_layer(HEAD)
         await settle(pilot)
         await press(pilot, "m")
@@ -168,10 +162,7 @@ async def test_escape_closes_the_picker_and_restores_the_view(session: Session) 
 
 
 async def test_a_click_on_a_stroke_selects_its_row(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (app, pilot, screen):
         table = screen.match_table
         drawn = screen.drawn_curves()
         assert drawn is not None
@@ -199,10 +190,7 @@ async def test_a_click_on_a_stroke_selects_its_row(session: Session) -> None:
 
 async def test_a_click_picks_the_partner_and_the_fix_survives_a_restart(
         session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         row = screen.match_table.selected
         assert row is not None and row.a is not None
         layer = screen.layer_path
@@ -234,10 +222,7 @@ async def test_a_click_picks_the_partner_and_the_fix_survives_a_restart(
 
 
 async def test_a_click_beside_every_stroke_changes_nothing(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (app, pilot, screen):
         table = screen.match_table
         before = table.selected
         drawn = screen.drawn_curves()

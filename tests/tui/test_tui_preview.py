@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-from tui_helpers import press, review_screen, settle
+from tui_helpers import press, review_screen, reviewing, settle
 
 from dilight_review.export.sequence import ExportOptions, export_sequence
 from dilight_review.session import Session
@@ -38,10 +38,7 @@ def shown(screen: object) -> tuple[bytes, bytes]:
 
 
 async def test_zoom_draws_other_cells_and_0_fits_again(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         screen.preview.focus()
         await settle(pilot)
         fitted = shown(screen)
@@ -64,10 +61,7 @@ async def test_zoom_draws_other_cells_and_0_fits_again(session: Session) -> None
 
 
 async def test_zoom_centres_on_the_selected_stroke(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         await press(pilot, "j")
         selected = screen.match_table.selected
         assert selected is not None and selected.b is not None
@@ -87,10 +81,7 @@ async def test_zoom_centres_on_the_selected_stroke(session: Session) -> None:
 
 
 async def test_onion_skin_adds_the_frames_before_and_after_dimmed(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         screen.select_layer("upper_arm/forearm")  # the layer that moves most
         await settle(pilot)
         await press(pilot, "full_stop", "full_stop")
@@ -207,10 +198,7 @@ async def test_a_slow_light_table_keeps_the_drawing_then_says_so(
         release.wait(30)
         return warp(pair_index, layer, guides)
 
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         shown_before = screen.preview.picture
         assert shown_before.strokes
         monkeypatch.setattr(session, "warped_curves", slow)

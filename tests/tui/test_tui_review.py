@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from textual.widgets import Input, OptionList, Static
 from textual.widgets._toast import Toast
-from tui_helpers import press, review_screen, saved, settle
+from tui_helpers import press, review_screen, reviewing, saved, settle
 
 from dilight_review.scene.project import UNMATCHED_POLICIES, Fix, Project
 from dilight_review.session import MatchChange, Session
@@ -34,10 +34,7 @@ def fixes_on_disk(session: Session) -> list[tuple[str, str, str, str]]:
 
 
 async def test_opens_on_the_first_pair_with_its_matches(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, _pilot, screen):
         frame_i, frame_j = session.pair_frames(0)
         bar = str(screen.query_one("#pair-bar").render())
         assert f"keys {frame_i} → {frame_j} (pair 1/{session.pair_count})" in bar
@@ -52,10 +49,7 @@ async def test_opens_on_the_first_pair_with_its_matches(session: Session) -> Non
 
 
 async def test_pair_keys_step_through_pairs(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         await press(pilot, "left_square_bracket")
         assert screen.pair_index == 0
         await press(pilot, "right_square_bracket")
@@ -158,10 +152,7 @@ async def test_typed_threshold_is_checked_before_saving(session: Session) -> Non
 
 
 async def test_unmatch_forbids_the_selected_pair(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         row = screen.match_table.selected
         assert row is not None and row.match is not None
         await press(pilot, "x")
@@ -172,10 +163,7 @@ async def test_unmatch_forbids_the_selected_pair(session: Session) -> None:
 
 
 async def test_lock_keeps_the_automatic_match(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         row = screen.match_table.selected
         assert row is not None and row.match is not None and row.match.source == "auto"
         await press(pilot, "l")
@@ -187,10 +175,7 @@ async def test_lock_keeps_the_automatic_match(session: Session) -> None:
 
 async def test_picker_lists_candidates_nearest_first_and_forces_the_choice(
         session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (app, pilot, screen):
         row = screen.match_table.selected
         assert row is not None and row.a is not None
         await press(pilot, "m")
@@ -214,10 +199,7 @@ async def test_picker_lists_candidates_nearest_first_and_forces_the_choice(
 
 
 async def test_enter_on_a_row_opens_the_picker_and_escape_cancels(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (app, pilot, screen):
         await press(pilot, "enter")
         assert isinstance(screen.picker, PartnerPicker)
         await press(pilot, "escape")
@@ -227,10 +209,7 @@ async def test_enter_on_a_row_opens_the_picker_and_escape_cancels(session: Sessi
 
 
 async def test_picker_no_partner_unmatches(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         row = screen.match_table.selected
         assert row is not None and row.b is not None
         await press(pilot, "m")
@@ -253,10 +232,7 @@ async def test_clear_keys_remove_fixes(session: Session) -> None:
 
 
 async def test_next_doubtful_goes_lowest_confidence_first(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         ranked = session.doubtful(include_forced=False)
         await press(pilot, "n")
         first = ranked[0]
@@ -293,10 +269,7 @@ def key_layer_on_disk(session: Session, frame: int, layer: str) -> dict[str, obj
 
 
 async def test_z_keys_move_the_layer_in_the_edited_key(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         layer = screen.layer_path
         _, key_j = session.pair_keys(0)
         frame_j = session.scene.keys[key_j].frame
@@ -312,10 +285,7 @@ async def test_z_keys_move_the_layer_in_the_edited_key(session: Session) -> None
 
 
 async def test_arrow_keys_on_the_preview_move_the_pivot(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         layer = screen.layer_path
         key_j = session.pair_keys(0)[1]
         frame_j = session.scene.keys[key_j].frame
@@ -379,10 +349,7 @@ async def test_easing_dialog_presets_and_typed_curves(session: Session) -> None:
 
 
 async def test_view_toggles(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         plain = len(screen.preview.picture.strokes)
         await press(pilot, "g")
         assert screen.show_guides
@@ -400,10 +367,7 @@ async def test_view_toggles(session: Session) -> None:
 
 
 async def test_stepping_and_playback(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         await press(pilot, "full_stop")
         assert screen.frame_position == 0
         await press(pilot, "full_stop", "full_stop")
@@ -473,10 +437,7 @@ async def test_help_lists_every_binding(session: Session) -> None:
 
 
 async def test_command_palette_runs_namespaced_commands(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         row = screen.match_table.selected
         assert row is not None
         await press(pilot, "ctrl+p")
@@ -489,10 +450,7 @@ async def test_command_palette_runs_namespaced_commands(session: Session) -> Non
 
 
 async def test_command_palette_selects_layers_and_pairs(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         target = session.scene.layers[-1].path
         screen.select_layer(target)
         await settle(pilot)
@@ -516,10 +474,7 @@ async def test_quit_never_asks(session: Session) -> None:
 
 
 async def test_fixes_survive_a_restart(session: Session, tmp_path: Path) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         layer = screen.layer_path
         row = screen.match_table.selected
         assert row is not None
@@ -609,10 +564,7 @@ async def test_edits_are_written_by_a_worker_and_a_failed_write_takes_them_back(
 
 
 async def test_j_and_k_move_in_the_table_and_the_tree(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         table = screen.match_table
         assert table.cursor_row == 0
         await press(pilot, "j", "j")
@@ -638,10 +590,7 @@ def test_playback_rate_is_capped_unless_configured() -> None:
 
 
 async def test_reopens_at_the_last_pair_and_layer(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         await press(pilot, "right_square_bracket")
         layer = session.scene.layers[-1].path
         screen.select_layer(layer)
@@ -656,10 +605,7 @@ async def test_reopens_at_the_last_pair_and_layer(session: Session) -> None:
 
 
 async def test_reviewed_mark_and_accept_above(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (app, pilot, screen):
         row = screen.match_table.selected
         assert row is not None and row.a is not None and row.b is not None
         await press(pilot, "r")
@@ -685,10 +631,7 @@ async def test_reviewed_mark_and_accept_above(session: Session) -> None:
 
 
 async def test_slash_finds_strokes_across_the_shot(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (app, pilot, screen):
         target = next(layer.path for layer in session.scene.layers
                       if layer.path != screen.layer_path
                       and session.layer_curves(1, layer.path))
@@ -725,10 +668,7 @@ async def test_fix_list_flags_stale_fixes_and_goes_to_one(session: Session) -> N
     frame_i, frame_j = session.pair_frames(0)
     session.edit(session.project.with_fix(Fix(layer, frame_i, frame_j, "forbid", "erased",
                                                curves_j[0].id)), "stale")
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (app, pilot, screen):
         await press(pilot, "F")
         fixes = app.screen
         assert isinstance(fixes, FixesScreen)

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from textual.pilot import Pilot
 from textual.strip import Strip
 from textual.widgets import Static
-from tui_helpers import press, review_screen, settle
+from tui_helpers import press, review_screen, reviewing, settle
 
 from dilight_review.engine.types import Match
 from dilight_review.session import DOUBTFUL_CONFIDENCE, DoubtfulMatch, Session
@@ -84,10 +84,7 @@ def test_state_sort_follows_the_state_order(specs: list[tuple[float, bool, bool,
 
 
 async def test_sort_keys_order_the_table_and_keep_the_cursor(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         screen.select_layer(HEAD)
         await settle(pilot)
         table = screen.match_table
@@ -118,10 +115,7 @@ async def test_sort_keys_order_the_table_and_keep_the_cursor(session: Session) -
 
 async def test_filter_keys_show_only_their_rows(session: Session,
                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         screen.select_layer(HEAD)
         await settle(pilot)
         table = screen.match_table
@@ -161,10 +155,7 @@ async def test_filter_keys_show_only_their_rows(session: Session,
 
 
 async def test_next_doubtful_works_whatever_the_sort_and_filter(session: Session) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         table = screen.match_table
         ranked = session.doubtful(include_forced=False)
         # sorted by id, reversed, showing the fixes only: n still goes lowest confidence
@@ -223,10 +214,7 @@ async def drawn_after(pilot: Pilot[Any], drawn: list[int], *keys: str) -> list[i
 
 async def test_a_cursor_move_repaints_only_the_rows_it_leaves_and_reaches(
         session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         screen.select_layer(HEAD)
         await settle(pilot)
         table = screen.match_table
@@ -276,10 +264,7 @@ async def test_next_doubtful_ranks_the_shot_again_only_after_an_edit(
         return rank(include_forced, include_reviewed)
 
     monkeypatch.setattr(session, "doubtful", counted)
-    app = make_app(session, read_user_keymap=False)
-    async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
-        screen = review_screen(app)
+    async with reviewing(session, SIZE) as (_app, pilot, screen):
         table = screen.match_table
         ranked = rank(include_forced=False, include_reviewed=False)
         shown = []

@@ -3,8 +3,10 @@ reading the saved project."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
+from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Any
 
@@ -83,3 +85,14 @@ def saved(session: Session) -> dict[str, Any]:
     assert session.project_path is not None
     document: dict[str, Any] = json.loads(session.project_path.read_text(encoding="utf-8"))
     return document
+
+
+@contextlib.asynccontextmanager
+async def reviewing(session: Session, size: tuple[int, int],
+                    ) -> AsyncIterator[tuple[ReviewApp, Pilot[Any], ReviewScreen]]:
+    """The reviewer on ``session`` under the pilot at ``size``, its first screen settled:
+    the app, the pilot and the review screen."""
+    app = make_app(session, read_user_keymap=False)
+    async with app.run_test(size=size) as pilot:
+        await settle(pilot)
+        yield app, pilot, review_screen(app)
