@@ -28,7 +28,11 @@ Corpora:
 (b) the bundled samples, ground truth from their ``data-dilight-truth`` attributes;
 (c) the realart corpus (``REALART``, default ``../shared/corpora/realart`` from the
     repository): curve ids are stable per layer there, so a match pairing two different ids
-    is wrong. The matcher never reads ids; they are compared after matching.
+    is wrong. The key pairs are matched as the engine matches them: where the files keep
+    ids (``art_matching.ids_trusted``) ids are evidence in the matching and in the
+    confidence. So on this corpus the ids are both the ground truth and evidence; the
+    ``[shape only]`` line gives the confidence without the ids' likelihood ratio
+    (``engine.confidence.id_likelihood_ratios``) for the same matches.
 
 ``--fit`` refits the confidence's weights (``engine.confidence.WEIGHTS``, ``BIASES``)
 on generated scenes of other seeds (:data:`FIT_SEED_BASE` ``…``, never the samples or
@@ -57,7 +61,7 @@ from benchmarks.scenes import (
     GroundTruth,
     generate_scene,
 )
-from dilight_review.engine.art_matching import solve_layer
+from dilight_review.engine.art_matching import ID_AGREEMENT, solve_layer
 from dilight_review.engine.confidence import (
     EVIDENCE,
     EVIDENCE_SENSE,
@@ -65,7 +69,12 @@ from dilight_review.engine.confidence import (
     match_confidences,
     match_evidence,
 )
-from dilight_review.engine.correspond import _ordered_layers, _parent_path, prepare_layer_cached
+from dilight_review.engine.correspond import (
+    _ordered_layers,
+    _parent_path,
+    ids_evidence,
+    prepare_layer_cached,
+)
 from dilight_review.engine.prepared import PreparedLayer, PreparedLayers
 from dilight_review.engine.thresholds import (
     confidences,
@@ -120,12 +129,14 @@ class Observations:
     ``(P,)``, wrong ``(P,)`` and the evidence ``(P, F)`` (``engine.confidence``)."""
 
     confidence: list[float] = field(default_factory=list)
+    shape: list[float] = field(default_factory=list)
     gap: list[float] = field(default_factory=list)
     wrong: list[bool] = field(default_factory=list)
     evidence: list[FloatArray] = field(default_factory=list)
 
     def add(self, other: Observations) -> None:
         self.confidence += other.confidence
+        self.shape += other.shape
         self.gap += other.gap
         self.wrong += other.wrong
         self.evidence += other.evidence
@@ -139,16 +150,18 @@ class Observations:
 
 
 def _layers(scene: Scene, key_i: int, key_j: int, threshold: float | None,
-            cache: PreparedLayers) -> Iterator[tuple[PreparedLayer, LayerCorrespondence]]:
+            cache: PreparedLayers, ids: bool
+            ) -> Iterator[tuple[PreparedLayer, LayerCorrespondence]]:
     """Every layer's prepared layer and correspondence for one key pair (as
-    ``correspond_pair`` does it, keeping the prepared layers for the evidence)."""
+    ``correspond_pair`` does it, keeping the prepared layers for the evidence); ``ids``:
+    whether curve ids are evidence for the pair (``correspond.ids_evidence``)."""
     compute, _ = _ordered_layers(scene, key_i, key_j, None)
     done: dict[str, LayerCorrespondence] = {}
     for path in compute:
         parent_path = _parent_path(scene, path)
         parent = done.get(parent_path) if parent_path is not None else None
         prepared = prepare_layer_cached(cache, path, key_i, key_j, parent)
-        done[path] = solve_layer(prepared, threshold)
+        done[path] = solve_layer(prepared, threshold, ids=ids)
         yield prepared, done[path]
 
 
@@ -166,7 +179,9 @@ def observe(scene: Scene, judge: Judge, threshold: float | None = None,
     cache = PreparedLayers(scene)
     rng = np.random.default_rng(seed)
     for key_i, key_j in scene.pairs:
-        for prepared, result in _layers(scene, key_i, key_j, threshold, cache):
+        ids = ids_evidence(cache, key_i, key_j)
+        agreement = ID_AGREEMENT if ids else None
+        for prepared, result in _layers(scene, key_i, key_j, threshold, cache, ids):
             matches = [m for m in result.matches if m.source == "auto"]
             if not matches:
                 continue
@@ -184,8 +199,10 @@ def observe(scene: Scene, judge: Judge, threshold: float | None = None,
                 rivals = nearest_rivals_sparse(prepared.candidates, rows, columns, shape, ())
             evidence = match_evidence(prepared, rows, columns, distances, rivals)
             gap = confidences(distances, rivals, prepared.floor)
+            shape_only = match_confidences(prepared, rows, columns, distances, rivals)
             if swaps > 0.0:
-                confidence = match_confidences(prepared, rows, columns, distances, rivals)
+                confidence = match_confidences(prepared, rows, columns, distances, rivals,
+                                               id_agreement=agreement)
             for k, (row, column) in enumerate(zip(rows.tolist(), columns.tolist(),
                                                   strict=True)):
                 verdict = judge(prepared.layer, key_i, key_j, prepared.ids_a[row],
@@ -193,6 +210,7 @@ def observe(scene: Scene, judge: Judge, threshold: float | None = None,
                 if verdict is None:
                     continue
                 found.confidence.append(float(confidence[k]))
+                found.shape.append(float(shape_only[k]))
                 found.gap.append(float(gap[k]))
                 found.wrong.append(not verdict)
                 found.evidence.append(evidence[k:k + 1])
@@ -396,11 +414,17 @@ def main(argv: list[str] | None = None) -> int:
         for name, found in parts:
             total.add(found)
             confidence, gap, wrong, _ = found.arrays()
+            shape = np.asarray(found.shape)
             print(summary(f"{name} [rival gap]", gap, wrong))
+            if not np.array_equal(shape, confidence):
+                print(summary(f"{name} [shape only]", shape, wrong))
             print(summary(f"{name} [confidence]", confidence, wrong), flush=True)
         confidence, gap, wrong, _ = total.arrays()
+        shape = np.asarray(total.shape)
         if confidence.shape[0]:
             print(summary("all [rival gap]", gap, wrong))
+            if not np.array_equal(shape, confidence):
+                print(summary("all [shape only]", shape, wrong))
             print(summary("all [confidence]", confidence, wrong))
             print("  reliability of the engine's confidence")
             print("\n".join(reliability(confidence, wrong)))

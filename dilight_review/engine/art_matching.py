@@ -423,7 +423,8 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
                                       forbidden)
     values, orientation = prepared.pairs(assignment.rows, assignment.columns)
     confidence = match_confidences(prepared, assignment.rows, assignment.columns, values,
-                                   np.asarray(rivals), assignment.forced)
+                                   np.asarray(rivals), assignment.forced,
+                                   ID_AGREEMENT if ids else None)
     ids_a, ids_b = prepared.ids_a, prepared.ids_b
     runs = stroke_runs.find_runs(prepared, assignment.rows, assignment.columns, values,
                                  assignment.forced, limit, forbidden)

@@ -31,7 +31,14 @@ with injected wrong matches only (``python -m benchmarks.doubt --fit``:
 ``benchmarks.scenes``, seeds 2000–2002, three motions; the automatic threshold's own
 errors, a 100 % threshold's forced pairs of strokes only one key has, swapped partners of
 neighbouring matches, strokes traced twice), never on the bundled samples or artists'
-drawings, which are the benchmark's test. A match a person forced gets 1.
+drawings, which are the benchmark's test.
+
+When a key pair's files keep curve ids (``art_matching.ids_trusted``), a match's ids are
+evidence independent of its shape: the shape's confidence, read as odds, is multiplied by
+the likelihood ratio of the match's ids (:func:`id_likelihood_ratios`), so a match that
+pairs different ids against the files' own naming comes up early in the doubt order and one
+the ids confirm comes later. With ids that are not evidence nothing changes. A match a
+person forced gets 1.
 """
 
 from __future__ import annotations
@@ -102,14 +109,57 @@ def calibrated(evidence: FloatArray, weights: Sequence[float] = WEIGHTS,
     return np.asarray(rival * stroke, dtype=np.float64)
 
 
+def id_likelihood_ratios(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
+                         agreement: float) -> FloatArray:
+    """How much more likely each match's ids are if it is right than if it is wrong,
+    ``(P,)``, for a key pair whose files keep curve ids (``art_matching.ids_trusted``).
+
+    A curve keeps its id with chance ``agreement``; so a right match joins the same id with
+    that chance, and a wrong one only when the right partner's id went to another of the
+    ``n − 1`` other shared ids: ``(1 − agreement)/(n − 1)``. With ``n`` the ids both keys of
+    the layer have, the ratio is ``agreement·(n − 1)/(1 − agreement)`` for a pair of one id
+    and ``(1 − agreement)/(1 − (1 − agreement)/(n − 1))`` for a pair of two different ids of
+    which one is shared. 1 (no evidence) where neither id is shared or ``n < 2``.
+    """
+    rows = np.asarray(rows, dtype=np.intp)
+    columns = np.asarray(columns, dtype=np.intp)
+    ratios = np.ones(rows.shape[0])
+    shared = set(prepared.ids_a) & set(prepared.ids_b)
+    count = len(shared)
+    if count < 2 or rows.shape[0] == 0:
+        return ratios
+    stray = (1.0 - agreement) / (count - 1)
+    for k, (row, column) in enumerate(zip(rows.tolist(), columns.tolist(), strict=True)):
+        id_a, id_b = prepared.ids_a[row], prepared.ids_b[column]
+        if id_a == id_b:
+            ratios[k] = agreement / stray
+        elif id_a in shared or id_b in shared:
+            ratios[k] = (1.0 - agreement) / (1.0 - stray)
+    return ratios
+
+
+def with_likelihood_ratios(confidence: FloatArray, ratios: FloatArray) -> FloatArray:
+    """Bayes' rule on odds: each confidence ``(P,)`` (a probability of being right) updated
+    by the likelihood ratio ``(P,)`` of further evidence independent of the shape's."""
+    probability = np.clip(np.asarray(confidence, dtype=np.float64), 1e-12, 1.0 - 1e-12)
+    odds = probability / (1.0 - probability) * np.asarray(ratios, dtype=np.float64)
+    return np.asarray(odds / (1.0 + odds), dtype=np.float64)
+
+
 def match_confidences(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
                       distances: FloatArray, rivals: FloatArray,
-                      forced: BoolArray | None = None) -> FloatArray:
+                      forced: BoolArray | None = None,
+                      id_agreement: float | None = None) -> FloatArray:
     """Confidence ``(P,)`` in [0, 1] of matched pairs ``(rows[k], columns[k])`` of
     ``prepared`` at Eq. (1) ``distances`` with nearest ``rivals`` (``(P,)`` each, canvas
-    units): :func:`calibrated` of :func:`match_evidence`; 1 where ``forced`` ``(P,)`` (a
+    units): :func:`calibrated` of :func:`match_evidence`, then, when the key pair's files
+    keep curve ids (``id_agreement``: the chance a curve keeps its id; ``None`` when ids are
+    not evidence), updated by :func:`id_likelihood_ratios`; 1 where ``forced`` ``(P,)`` (a
     person decided them)."""
     confidence = calibrated(match_evidence(prepared, rows, columns, distances, rivals))
+    if id_agreement is not None:
+        confidence = with_likelihood_ratios(
+            confidence, id_likelihood_ratios(prepared, rows, columns, id_agreement))
     if forced is not None:
         confidence = np.where(np.asarray(forced, dtype=bool), 1.0, confidence)
     return confidence

@@ -6,6 +6,7 @@ import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from dilight_review.engine.confidence import with_likelihood_ratios
 from dilight_review.engine.correspond import correspond_pair
 from dilight_review.engine.types import LayerCorrespondence
 from dilight_review.scene.model import Curve, Key, Layer, LayerKey, Scene
@@ -89,3 +90,46 @@ def test_shuffled_ids_give_exactly_the_matches_of_ids_that_say_nothing(
     assert [m.distance for m in with_ids.matches] == [m.distance for m in without.matches]
     assert [m.confidence for m in with_ids.matches] == [m.confidence
                                                         for m in without.matches]
+
+
+def confidence_by_position(layer: LayerCorrespondence, ids_a: list[str],
+                           ids_b: list[str]) -> dict[tuple[int, int], float]:
+    return {(ids_a.index(m.a), ids_b.index(m.b)): m.confidence for m in layer.matches}
+
+
+def test_matches_against_kept_ids_come_first_in_the_doubt_order() -> None:
+    art_a, art_b = crossing_strands()
+    traded = list(STABLE)
+    traded[0], traded[5] = traded[5], traded[0]  # two far-apart strokes trade ids in key j
+    with_ids = confidence_by_position(art_layer(scene_of(art_a, STABLE, art_b, traded)),
+                                      STABLE, traded)
+    by_shape = confidence_by_position(art_layer(scene_of(art_a, STABLE, art_b, ELSEWHERE)),
+                                      STABLE, ELSEWHERE)
+    against = {(0, 0), (5, 5)}  # matched by shape, against the files' ids
+    assert against <= set(with_ids) & set(by_shape)
+    confirmed = [pair for pair in with_ids if pair[0] == pair[1] and pair not in against
+                 and by_shape.get(pair, 0.0) > 0.99]  # ids agree and shape has no rival
+    assert len(confirmed) == 6
+    assert max(with_ids[pair] for pair in against) < min(with_ids[pair] for pair in confirmed)
+    for pair in set(with_ids) & set(by_shape):
+        confidence = with_ids[pair]
+        if pair in against:
+            assert confidence < by_shape[pair]
+        else:
+            assert confidence >= by_shape[pair]
+
+
+@given(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=20),
+       st.floats(1e-3, 1e3))
+def test_evidence_updates_confidence_by_its_likelihood_ratio(
+        confidences: list[float], ratio: float) -> None:
+    values = np.asarray(confidences)
+    assert np.allclose(with_likelihood_ratios(values, np.ones_like(values)),
+                       np.clip(values, 1e-12, 1 - 1e-12))
+    updated = with_likelihood_ratios(values, np.full_like(values, ratio))
+    assert np.all((updated >= 0.0) & (updated <= 1.0))
+    inner = (values > 1e-9) & (values < 1 - 1e-9)
+    odds = values[inner] / (1 - values[inner])
+    assert np.allclose(updated[inner] / (1 - updated[inner]), odds * ratio, rtol=1e-6)
+    order = np.argsort(values, kind="stable")
+    assert np.all(np.diff(updated[order]) >= -1e-12)  # the order of equal evidence stays
