@@ -459,6 +459,39 @@ def print_table(title: str, table: dict[str, Any]) -> None:
           f"{', '.join(worse) if worse else 'none'}")
 
 
+SCOPES = (("keyed", "keyed layers"), ("whole", "all layers"))
+
+
+def report(cases: Sequence[Case], windows: Sequence[int], id_modes: Sequence[str],
+           printed: bool = True) -> dict[str, dict[str, Any]]:
+    """The tables of :func:`summary` for every window size, id mode and scope, by
+    ``"w{window}/{ids}/{scope}"``; each printed under its title when ``printed``."""
+    tables = {}
+    for window in windows:
+        for ids in id_modes:
+            chosen = [case for case in cases if case.window == window and case.ids == ids]
+            for scope, label in SCOPES:
+                table = summary(chosen, scope)
+                tables[f"w{window}/{ids}/{scope}"] = table
+                if printed:
+                    print_table(f"window {window}, ids {ids}, {label}", table)
+    return tables
+
+
+def score_corpus(root: Path, windows: Sequence[int], id_modes: Sequence[str],
+                 names: Sequence[str] | None = None, project: Project | None = None,
+                 unmatched: UnmatchedPolicy | None = None, progress: bool = True,
+                 printed: bool = True) -> tuple[list[Case], dict[str, dict[str, Any]]]:
+    """Every held-out case of the corpus folder ``root`` (:func:`read_corpus`,
+    :func:`run`) and its tables (:func:`report`).
+
+    Raises:
+        InputError: when ``root`` holds no sequence or a named sequence is missing.
+    """
+    cases = run(read_corpus(root, names), windows, id_modes, project, progress, unmatched)
+    return cases, report(cases, windows, id_modes, printed)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.realart",
                                      description=__doc__.splitlines()[0])
@@ -486,14 +519,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{time.perf_counter() - started:.0f} s; errors are symmetric Chamfer distances, "
           f"canvas px (lower is better); '>x' is the share of held-out drawings where the "
           f"engine beats x")
-    tables = {}
-    for window in args.windows:
-        for ids in args.ids:
-            chosen = [case for case in cases if case.window == window and case.ids == ids]
-            for scope, label in (("keyed", "keyed layers"), ("whole", "all layers")):
-                table = summary(chosen, scope)
-                tables[f"w{window}/{ids}/{scope}"] = table
-                print_table(f"window {window}, ids {ids}, {label}", table)
+    tables = report(cases, args.windows, args.ids)
     if "shuffled" in args.ids and "none" in args.ids:
         by_ids: dict[str, dict[tuple[str, int, tuple[int, int, int]], tuple[float, float]]] = {
             ids: {(case.sequence, case.window, case.frames): (case.keyed["engine"],
