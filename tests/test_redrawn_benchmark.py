@@ -90,9 +90,9 @@ def test_the_engine_beats_the_draw_order_blend_when_strokes_come_in_a_new_order(
     kept, _ = score_corpus(tmp_path / "kept", [3], ["stable"], progress=False, printed=False)
     shuffled, _ = score_corpus(tmp_path / "shuffled", [3], ["stable"], progress=False,
                                printed=False)
-    assert len(shuffled) == 3
+    assert len(shuffled) == len(kept) == 3
     for case in shuffled:
         assert case.keyed["engine"] < case.keyed["blend"]
-    # document order is no evidence: the engine's inbetweens do not depend on it
+    # document order is no evidence: in another order the engine makes the same inbetweens
     assert [case.keyed["engine"] for case in shuffled] == pytest.approx(
         [case.keyed["engine"] for case in kept], rel=1e-6)
