@@ -164,16 +164,25 @@ def plausible_scale(similarity: Similarity, size_ratio: float) -> bool:
     return 1.0 / MAX_SCALE_DEPARTURE <= similarity.scale <= MAX_SCALE_DEPARTURE
 
 
+def _spread_points(points: FloatArray, count: int) -> FloatArray:
+    """Up to ``count`` of ``points`` ``(N, 2)`` at even steps through them ordered by x,
+    then y: the same choice whatever order the points come in."""
+    ordered = points[np.lexsort((points[:, 1], points[:, 0]))]
+    return ordered[np.unique(np.linspace(0, ordered.shape[0] - 1, count).astype(int))]
+
+
 def voted_offset(points_a: FloatArray, points_b: FloatArray) -> FloatArray:
     """The offset most pairs of points agree on: of up to :data:`VOTE_POINTS` points of
-    each side ``(N, 2)``, ``(M, 2)``, every pairwise offset ``b − a`` counted in cells of
-    :data:`VOTE_CELL_SHARE` of the larger extent; the mean offset of the fullest cell.
+    each side ``(N, 2)``, ``(M, 2)`` (taken at even steps through the points ordered by x,
+    then y, so that the vote does not depend on the order the strokes were drawn in), every
+    pairwise offset ``b − a`` counted in cells of :data:`VOTE_CELL_SHARE` of the larger
+    extent; the mean offset of the fullest cell.
 
     Strokes that only one key has add votes spread over many cells, so they do not move
     the peak the way they move a median.
     """
-    pick_a = points_a[np.unique(np.linspace(0, points_a.shape[0] - 1, VOTE_POINTS).astype(int))]
-    pick_b = points_b[np.unique(np.linspace(0, points_b.shape[0] - 1, VOTE_POINTS).astype(int))]
+    pick_a = _spread_points(points_a, VOTE_POINTS)
+    pick_b = _spread_points(points_b, VOTE_POINTS)
     offsets = (pick_b[np.newaxis, :, :] - pick_a[:, np.newaxis, :]).reshape(-1, 2)
     extent = max(float(np.ptp(points_a, axis=0).max()), float(np.ptp(points_b, axis=0).max()))
     cell = VOTE_CELL_SHARE * extent if extent > 0.0 else 1.0
@@ -416,7 +425,8 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     longest of each), either way along the second. Its members are the strokes of key i (the
     :data:`MAX_SCORED_STROKES` farthest from a partner when there are more) that it carries
     to within ``cut`` of some stroke of key j (the mean distance of corresponding samples,
-    the better way along, as Eq. 1) and nearer than ``current``. The
+    the better way along, as Eq. 1) and nearer than ``current``; they are measured against
+    key j's lone strokes and its :data:`MAX_SCORED_STROKES` longest. The
     :data:`REFINED_HYPOTHESES` with the most members with distinct partners (then the
     smallest total distance) are refined into affine maps fitted on their members
     (:func:`_refined`, so that a squash is followed too); the best is a group when it has at
@@ -446,7 +456,7 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     samples = stacked_a.complex_samples(GROUP_SAMPLES)
     forward = stacked_b.complex_samples(GROUP_SAMPLES)
     columns_scored = np.sort(np.union1d(
-        lone_columns, np.arange(forward.shape[0])[:MAX_SCORED_STROKES]))
+        lone_columns, np.argsort(-stacked_b.lengths(), kind="stable")[:MAX_SCORED_STROKES]))
     ways = np.concatenate((forward[columns_scored], forward[columns_scored][:, ::-1]))
     live_a = lone_rows[np.argsort(-stacked_a.lengths()[lone_rows],
                                   kind="stable")[:MAX_GROUP_STROKES]]
