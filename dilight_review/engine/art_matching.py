@@ -28,7 +28,11 @@ from dilight_review.engine.alignment import carry
 from dilight_review.engine.articulation import MAX_PAIRS, MIN_GROUP_PAIRS, articulated_groups
 from dilight_review.engine.confidence import match_confidences
 from dilight_review.engine.curves import Curves
-from dilight_review.engine.distance import distance_matrix, pair_distances
+from dilight_review.engine.distance import (
+    distance_matrix,
+    oriented_pair_distances,
+    pair_distances,
+)
 from dilight_review.engine.kernels.compiled import curves as curve_kernels
 from dilight_review.engine.matching import Assignment, match_dense, match_sparse
 from dilight_review.engine.prepared import (
@@ -78,6 +82,20 @@ ID_AGREEMENT = 0.95
 #: get there at most once in this many key pairs). On the real-art corpus a shuffled key
 #: pair reaches at most e^3.6 ≈ 37, most that keep their ids e^16 to e^36.
 ID_TRUST_ODDS = 400.0
+#: A sure pair's orientation is clear by shape when Eq. (1)'s centred distance the other way
+#: is at least this many times the chosen way's, plus the distance floor (the pair's shape,
+#: not a motion left half a turn off, decides which way it runs).
+CLEAR_ORIENTATION_RATIO = 2.0
+#: The chance that a clearly oriented sure pair runs forward when the files keep each
+#: stroke's drawn direction (the rest: a stroke redrawn the other way, or a layer whose
+#: motion is still wrong when the evidence is gathered).
+DIRECTION_AGREEMENT = 0.9
+#: Drawn directions are used when the clearly oriented sure pairs of a key pair's layers
+#: make "strokes keep their direction" this many times likelier than "strokes run either
+#: way" (the same bar as ids'). Under the second a forward pair adds log 1.8 ≈ 0.59 and a
+#: reversed one log 0.2 ≈ −1.61, so about ten more forward pairs than the reversed ones
+#: outweigh get there, and a share of reversed pairs above 27 % never does.
+DIRECTION_TRUST_ODDS = 400.0
 #: Group search: the motions of groups are fitted on strokes whose mutual nearest partner is
 #: farther than this share of the automatic cut (or that have none).
 LOOSE_SHARE = 0.5
@@ -263,12 +281,70 @@ def ids_trusted(layers: Iterable[PreparedLayer]) -> bool:
     return sum(id_log_odds(prepared) for prepared in layers) >= math.log(ID_TRUST_ODDS)
 
 
+def clear_orientations(prepared: PreparedLayer) -> tuple[int, int]:
+    """How many of the layer's :func:`sure_pairs` run forward and how many reversed, among
+    those whose orientation is clear by shape: Eq. (1)'s centred distance the other way at
+    least :data:`CLEAR_ORIENTATION_RATIO` times the chosen way's plus the floor."""
+    pairs = sure_pairs(prepared)
+    if not pairs:
+        return 0, 0
+    rows = np.array([row for row, _ in pairs], dtype=np.intp)
+    columns = np.array([column for _, column in pairs], dtype=np.intp)
+    ways = oriented_pair_distances(prepared.art_a, prepared.art_b, rows, columns)
+    forward = ways.backward_shape >= (CLEAR_ORIENTATION_RATIO * ways.forward_shape
+                                      + prepared.floor)
+    backward = ways.forward_shape >= (CLEAR_ORIENTATION_RATIO * ways.backward_shape
+                                      + prepared.floor)
+    return int(forward.sum()), int(backward.sum())
+
+
+def direction_log_odds(layers: Iterable[PreparedLayer]) -> float:
+    """The evidence that a key pair's files keep each stroke's drawn direction: the
+    log-likelihood ratio of "a stroke runs the way it ran" (a clearly oriented sure pair runs
+    forward with chance :data:`DIRECTION_AGREEMENT`) against "strokes are drawn either way"
+    (chance 1/2), over the :func:`clear_orientations` of all ``layers``."""
+    forward = backward = 0
+    for prepared in layers:
+        ahead, back = clear_orientations(prepared)
+        forward, backward = forward + ahead, backward + back
+    return (forward * math.log(2.0 * DIRECTION_AGREEMENT)
+            + backward * math.log(2.0 * (1.0 - DIRECTION_AGREEMENT)))
+
+
+def directions_trusted(layers: Iterable[PreparedLayer]) -> bool:
+    """Whether drawn directions count as evidence for a key pair whose layers are
+    ``layers`` (all of them): :func:`direction_log_odds` at least ``log``
+    :data:`DIRECTION_TRUST_ODDS`."""
+    return direction_log_odds(layers) >= math.log(DIRECTION_TRUST_ODDS)
+
+
 def _id_preference(prepared: PreparedLayer) -> float:
     """What a pair of curves with different ids costs more when ids are trusted, canvas
     units (:data:`ID_PREFERENCE_SHARE` of the automatic cut, or of its least value)."""
     cut = (prepared.auto_cut if prepared.auto_cut is not None
            else MIN_CUT_FLOORS * prepared.floor)
     return ID_PREFERENCE_SHARE * cut
+
+
+def _kept_directions(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
+                     distances: FloatArray, orientation: BoolArray,
+                     ) -> tuple[FloatArray, BoolArray]:
+    """Matched pairs' Eq. (1) distances and orientations ``(P,)`` each when the files keep
+    each stroke's drawn direction: a pair that shape reverses (``orientation``) runs forward,
+    at its forward distance, unless its reversal is clear by shape (Eq. 1's centred distance
+    forward at least :data:`CLEAR_ORIENTATION_RATIO` times the reversed one plus the floor,
+    the test :func:`clear_orientations` counts with): the evidence never overrides a clear
+    shape, as a shared id never wins over a clearly closer rival."""
+    back = np.flatnonzero(orientation)
+    if back.shape[0] == 0:
+        return distances, orientation
+    ways = oriented_pair_distances(prepared.art_a, prepared.art_b, rows[back], columns[back])
+    kept = ways.forward_shape < (CLEAR_ORIENTATION_RATIO * ways.backward_shape
+                                 + prepared.floor)
+    distances, orientation = distances.copy(), orientation.copy()
+    distances[back[kept]] = ways.forward[kept]
+    orientation[back[kept]] = False
+    return distances, orientation
 
 
 def _same_ids(prepared: PreparedLayer, rows: IntArray, columns: IntArray) -> BoolArray:
@@ -376,7 +452,10 @@ def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
         timings: optional dict adding up seconds per stage (the matching is
             :data:`STAGE_ART`).
         ids: whether curve ids are evidence for this key pair (:func:`ids_trusted` of all
-            its layers): a pair of different ids then costs :func:`_id_preference` more.
+            its layers): a pair of different ids then costs :func:`_id_preference`
+            more. Drawn directions are the prepared layer's own (``prepared.directed``):
+            its matches then keep a stroke's direction unless reversing it is clearly
+            closer (:func:`_kept_directions`).
 
     Returns:
         the layer's correspondence.
@@ -421,11 +500,14 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
         assignment = match_sparse(rows_kept, columns_kept, costs, shape, forced, forbidden)
         rivals = nearest_rivals_sparse(candidates, assignment.rows, assignment.columns, shape,
                                       forbidden)
-    values, orientation = prepared.pairs(assignment.rows, assignment.columns)
+    shape_values, shape_orientation = prepared.pairs(assignment.rows, assignment.columns)
+    values, orientation = (_kept_directions(prepared, assignment.rows, assignment.columns,
+                                            shape_values, shape_orientation)
+                           if prepared.directed else (shape_values, shape_orientation))
     confidence = match_confidences(prepared, assignment.rows, assignment.columns, values,
                                    np.asarray(rivals), assignment.forced)
     ids_a, ids_b = prepared.ids_a, prepared.ids_b
-    runs = stroke_runs.find_runs(prepared, assignment.rows, assignment.columns, values,
+    runs = stroke_runs.find_runs(prepared, assignment.rows, assignment.columns, shape_values,
                                  assignment.forced, limit, forbidden)
     in_runs_a = {row for run in runs for row in run.rows()}
     in_runs_b = {column for run in runs for column in run.columns()}

@@ -26,7 +26,8 @@ confidences in :mod:`.thresholds`. This module is their public entry.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
@@ -38,8 +39,14 @@ from dilight_review.engine.alignment import (
     art_alignment,
     guide_warp,
 )
-from dilight_review.engine.art_matching import art_stage, ids_trusted, solve_layer
+from dilight_review.engine.art_matching import (
+    art_stage,
+    directions_trusted,
+    ids_trusted,
+    solve_layer,
+)
 from dilight_review.engine.curves import Curves
+from dilight_review.engine.mffd import MFFDWarp
 from dilight_review.engine.prepared import (
     Box,
     PreparedKey,
@@ -67,7 +74,8 @@ from dilight_review.scene.project import Project
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["STAGE_ART", "STAGE_GUIDES", "STAGE_WARP", "PreparedLayer", "PreparedLayers",
-           "candidates", "correspond_layer", "correspond_pair", "ids_evidence",
+           "candidates", "correspond_layer", "correspond_pair", "direction_evidence",
+           "ids_evidence",
            "prepare_layer",
            "prepare_layer_cached", "prepare_with_transform", "solve_layer", "warp_curve"]
 
@@ -126,6 +134,7 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     alignment = Alignment(IDENTITY, None)
     guide_matches: tuple[Match, ...] = ()
     from_art = False
+    options: tuple[Alignment, ...] = ()
     if len(content_i.guides) >= MIN_GUIDES and len(content_j.guides) >= MIN_GUIDES:
         guides_a = curves_i.guides.moved(parent_similarity)
         with timed(timings, STAGE_GUIDES):
@@ -138,27 +147,71 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
         from_art = True
         alignment = art_alignment(art_a, curves_j.art, drawing_bounds, floor, timings)
         with timed(timings, STAGE_WARP):
-            alignment = _judged_motion(alignment, art_a, curves_j.art, drawing_bounds, floor)
+            alignment, options = _judged_motion((alignment,), art_a, curves_j.art,
+                                                drawing_bounds, floor, False)
     with timed(timings, STAGE_ART):
-        return art_stage(scene, layer, key_i, key_j, content_i, content_j,
-                         parent_similarity, alignment.similarity, alignment.warp,
-                         guide_matches, from_art, floor, curves_i.art, curves_j.art,
-                         alignment.carried)
+        prepared = art_stage(scene, layer, key_i, key_j, content_i, content_j,
+                             parent_similarity, alignment.similarity, alignment.warp,
+                             guide_matches, from_art, floor, curves_i.art, curves_j.art,
+                             alignment.carried)
+    prepared.motions = tuple((option.similarity, option.warp) for option in options)
+    return prepared
 
 
-def _judged_motion(searched: Alignment, art_a: Curves, art_b: Curves, bounds: Box | None,
-                   floor: float) -> Alignment:
-    """The alignment of a layer without guidelines that explains the whole final art best:
-    the searched one, or no motion or a translation (:mod:`.motion`), each as it is and as
-    the start of the fitting rounds; the searched one stands when it is decisive."""
-    judge = motion.MotionJudge(art_a.curves, art_b.curves)
-    if judge.decisive(searched.similarity):
-        return searched
-    starts = judge.hypotheses()
-    competing = [searched, *(Alignment(start, None) for start in starts),
-                 *(art_alignment(art_a, art_b, bounds, floor, start=start)
-                   for start in starts)]
-    return competing[judge.choose([option.similarity for option in competing])]
+def _judged_motion(built: Sequence[Alignment], art_a: Curves, art_b: Curves,
+                   bounds: Box | None, floor: float, directed: bool,
+                   ) -> tuple[Alignment, tuple[Alignment, ...]]:
+    """The alignment of a layer without guidelines that explains the whole final art best,
+    and the alignments it was chosen from: the searched one (``built[0]``), or no motion or a
+    translation (:mod:`.motion`), each as it is and as the start of the fitting rounds; the
+    searched one stands when it is decisive. ``built``: the searched alignment alone, or
+    every competitor when they were built already; ``directed``: the judge's
+    (``motion.MotionJudge``)."""
+    judge = motion.MotionJudge(art_a.curves, art_b.curves, directed)
+    searched = built[0]
+    competing = list(built)
+    if len(competing) == 1:
+        if judge.decisive(searched.similarity):
+            return searched, (searched,)
+        starts = judge.hypotheses()
+        competing += [*(Alignment(start, None) for start in starts),
+                      *(art_alignment(art_a, art_b, bounds, floor, start=start)
+                        for start in starts)]
+    return (competing[judge.choose([option.similarity for option in competing])],
+            tuple(competing))
+
+
+def _directed_layer(cache: PreparedLayers, undirected: PreparedLayer,
+                    timings: Timings | None) -> PreparedLayer:
+    """A layer prepared with drawn directions as evidence, from its preparation without
+    (``undirected``, under the same parent similarity): a layer with guidelines is that one;
+    one without has its motion judged again, directed, among the motions it was chosen from
+    (and the other hypotheses when the searched one won outright before), and its final art
+    matched again only when another motion wins."""
+    if not undirected.guides_from_art or not undirected.motions:
+        return undirected
+    scene = cache.scene
+    layer, key_i, key_j = undirected.layer, undirected.key_i, undirected.key_j
+    content_i, content_j = scene.keys[key_i].layer(layer), scene.keys[key_j].layer(layer)
+    curves_i, curves_j = cache.key_curves(key_i, layer), cache.key_curves(key_j, layer)
+    parent_similarity = undirected.parent_similarity
+    floor = undirected.floor
+    built = [Alignment(similarity, warp if isinstance(warp, MFFDWarp) else None)
+             for similarity, warp in undirected.motions]
+    with timed(timings, STAGE_WARP):
+        chosen, options = _judged_motion(
+            built, curves_i.art.moved(parent_similarity), curves_j.art,
+            union_bounds(curves_j.art_box, curves_j.guides_box), floor, True)
+    if chosen.similarity == undirected.similarity and chosen.warp is undirected.warp:
+        prepared = replace(undirected, directed=True)
+    else:
+        with timed(timings, STAGE_ART):
+            prepared = art_stage(scene, layer, key_i, key_j, content_i, content_j,
+                                 parent_similarity, chosen.similarity, chosen.warp, (), True,
+                                 floor, curves_i.art, curves_j.art, chosen.carried)
+        prepared.directed = True
+    prepared.motions = tuple((option.similarity, option.warp) for option in options)
+    return prepared
 
 
 def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
@@ -181,19 +234,51 @@ def prepare_with_transform(scene: Scene, layer: str, key_i: int, key_j: int, *,
 
 def prepare_layer_cached(cache: PreparedLayers, layer: str, key_i: int, key_j: int,
                          parent: LayerCorrespondence | None = None,
-                         timings: Timings | None = None) -> PreparedLayer:
-    """:func:`prepare_layer` of the cache's scene, kept in ``cache`` under the layer, keys and
-    parent similarity, so that asking again with another threshold or other fixes only
-    solves (``timings``, as :func:`prepare_layer`'s, only add up when it is computed)."""
+                         timings: Timings | None = None,
+                         directed: bool | None = None) -> PreparedLayer:
+    """:func:`prepare_layer` of the cache's scene, kept in ``cache`` under the layer, keys,
+    parent similarity and ``directed``, so that asking again with another threshold or other
+    fixes only solves (``timings``, as :func:`prepare_layer`'s, only add up when it is
+    computed). ``directed``: whether the key pair's drawn directions are evidence
+    (:func:`direction_evidence`, worked out here when ``None``); a directed layer is
+    prepared from the undirected one (:func:`_directed_layer`)."""
+    if directed is None:
+        directed = direction_evidence(cache, key_i, key_j, timings)
     parent_similarity = parent.full_similarity if parent is not None else IDENTITY
     key: PreparedKey = (layer, key_i, key_j, (parent_similarity.scale, parent_similarity.angle,
-                                              parent_similarity.tx, parent_similarity.ty))
+                                              parent_similarity.tx, parent_similarity.ty),
+                        directed)
     found = cache.get(key)
     if found is not None:
         return found
-    prepared = prepare_layer(cache.scene, layer, key_i, key_j, parent, timings, cache)
+    if directed:
+        prepared = _directed_layer(cache, prepare_layer_cached(
+            cache, layer, key_i, key_j, parent, timings, directed=False), timings)
+    else:
+        prepared = prepare_layer(cache.scene, layer, key_i, key_j, parent, timings, cache)
     cache.put(key, prepared)
     return prepared
+
+
+def _undirected_layers(cache: PreparedLayers, key_i: int, key_j: int,
+                       timings: Timings | None) -> list[PreparedLayer]:
+    """Every layer of a key pair prepared without drawn directions as evidence (and kept in
+    ``cache``), parents first: what the evidence of ids and directions is read from."""
+    compute, _ = _ordered_layers(cache.scene, key_i, key_j, None)
+    motions: dict[str, LayerCorrespondence] = {}
+    prepared_layers = []
+    for path in compute:
+        parent_path = _parent_path(cache.scene, path)
+        prepared = prepare_layer_cached(
+            cache, path, key_i, key_j,
+            motions.get(parent_path) if parent_path is not None else None, timings,
+            directed=False)
+        # a sub-layer's preparation reads only its parent's similarities
+        motions[path] = LayerCorrespondence(
+            layer=path, key_i=key_i, key_j=key_j, similarity=prepared.similarity,
+            parent_similarity=prepared.parent_similarity)
+        prepared_layers.append(prepared)
+    return prepared_layers
 
 
 def ids_evidence(cache: PreparedLayers, key_i: int, key_j: int,
@@ -211,23 +296,29 @@ def ids_evidence(cache: PreparedLayers, key_i: int, key_j: int,
         {curve.id for curve in content.curves}
         & {curve.id for curve in second.layers[path].curves}
         for path, content in first.layers.items() if path in second.layers)
-    trusted = False
-    if shared:
-        compute, _ = _ordered_layers(scene, key_i, key_j, None)
-        motions: dict[str, LayerCorrespondence] = {}
-        prepared_layers = []
-        for path in compute:
-            parent_path = _parent_path(scene, path)
-            prepared = prepare_layer_cached(
-                cache, path, key_i, key_j,
-                motions.get(parent_path) if parent_path is not None else None, timings)
-            # a sub-layer's preparation reads only its parent's similarities
-            motions[path] = LayerCorrespondence(
-                layer=path, key_i=key_i, key_j=key_j, similarity=prepared.similarity,
-                parent_similarity=prepared.parent_similarity)
-            prepared_layers.append(prepared)
-        trusted = ids_trusted(prepared_layers)
+    trusted = shared and ids_trusted(_undirected_layers(cache, key_i, key_j, timings))
     cache.ids[(key_i, key_j)] = trusted
+    return trusted
+
+
+def direction_evidence(cache: PreparedLayers, key_i: int, key_j: int,
+                       timings: Timings | None = None) -> bool:
+    """Whether the files of keys ``key_i`` and ``key_j`` keep each stroke's drawn direction
+    (``art_matching.directions_trusted`` over every layer either key draws, each prepared
+    without that evidence), worked out once per key pair and kept in ``cache``. The evidence
+    is used on layers without guidelines only, so keys where every layer both draw has
+    guidelines are answered without preparing anything."""
+    found = cache.directions.get((key_i, key_j))
+    if found is not None:
+        return found
+    first, second = cache.scene.keys[key_i], cache.scene.keys[key_j]
+    unguided = any(
+        content.curves and second.layers[path].curves
+        and min(len(content.guides), len(second.layers[path].guides)) < MIN_GUIDES
+        for path, content in first.layers.items() if path in second.layers)
+    trusted = unguided and directions_trusted(_undirected_layers(cache, key_i, key_j,
+                                                                 timings))
+    cache.directions[(key_i, key_j)] = trusted
     return trusted
 
 
@@ -273,7 +364,7 @@ def correspond_layer(scene: Scene, layer: str, key_i: int, key_j: int, project: 
     parent_path = _parent_path(scene, layer)
     if parent is None and parent_path is not None:
         parent = correspond_layer(scene, parent_path, key_i, key_j, project, cache=cache)
-    prepared = prepare_layer_cached(cache, layer, key_i, key_j, parent)
+    prepared = prepare_layer_cached(cache, layer, key_i, key_j, parent)  # directed if trusted
     if threshold is None:
         threshold = project.threshold_for(layer, prepared.frame_i, prepared.frame_j)
     fixes = project.fixes_for(layer, prepared.frame_i, prepared.frame_j)
@@ -325,12 +416,13 @@ def correspond_pair(scene: Scene, key_i: int, key_j: int, project: Project,
     cache = _cache_for(scene, cache)
     compute, wanted = _ordered_layers(scene, key_i, key_j, layers)
     ids = ids_evidence(cache, key_i, key_j, timings)
+    directed = direction_evidence(cache, key_i, key_j, timings)
     done: dict[str, LayerCorrespondence] = {}
     for path in compute:
         parent_path = _parent_path(scene, path)
         parent = done.get(parent_path) if parent_path is not None else None
         explicit = thresholds.get(path) if thresholds is not None else None
-        prepared = prepare_layer_cached(cache, path, key_i, key_j, parent, timings)
+        prepared = prepare_layer_cached(cache, path, key_i, key_j, parent, timings, directed)
         threshold = (explicit if explicit is not None
                      else project.threshold_for(path, prepared.frame_i, prepared.frame_j))
         done[path] = solve_layer(prepared, threshold, project.fixes_for(

@@ -24,6 +24,7 @@ point, a zero-length curve likewise; nothing divides by a length, so no NaN can 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -122,6 +123,57 @@ def pair_distances(curves_a: Sequence[FloatArray] | Curves,
     return curve_kernels.distance_pairs_mixed(
         *batch_a, factor_a, shift_a, *sampler_b.batch(),
         row_index, column_index, SAMPLES_PER_SEGMENT)
+
+
+class OrientedDistances(NamedTuple):
+    """Eq. (1) of chosen pairs both ways, ``(P,)`` each, canvas units.
+
+    Attributes:
+        forward: the mean distance of corresponding samples, ``b`` taken as it runs.
+        backward: the same with ``b`` reversed.
+        forward_shape: ``dfw / n``: the same after both curves are centred on their sample
+            means (Eq. 1's orientation test compares this ...)
+        backward_shape: ``dbw / n``: ... with this.
+    """
+
+    forward: FloatArray
+    backward: FloatArray
+    forward_shape: FloatArray
+    backward_shape: FloatArray
+
+
+def oriented_pair_distances(curves_a: Sequence[FloatArray] | Curves,
+                            curves_b: Sequence[FloatArray] | Curves,
+                            rows: npt.ArrayLike, columns: npt.ArrayLike) -> OrientedDistances:
+    """Eq. (1)'s terms both ways for chosen pairs ``(a[rows[k]], b[columns[k]])``, each pair at
+    its own count ``n`` (:func:`sample_count`); :func:`pair_distances` is the smaller way's
+    distance, reversed exactly when ``backward_shape < forward_shape``.
+
+    Meant for a few pairs (a layer's sure or matched pairs): the samples are compared in
+    numpy, one count at a time.
+    """
+    sampler_a, sampler_b = as_curves(curves_a), as_curves(curves_b)
+    row_index = np.asarray(rows, dtype=np.intp).ravel()
+    column_index = np.asarray(columns, dtype=np.intp).ravel()
+    values = np.zeros((4, row_index.shape[0]))
+    if row_index.shape[0] == 0:
+        return OrientedDistances(*values)
+    batch_a, factor_a, shift_a = sampler_a.placed_batch()
+    batch_b, factor_b, shift_b = sampler_b.placed_batch()
+    counts = SAMPLES_PER_SEGMENT * np.maximum(np.maximum(
+        sampler_a.segment_counts[row_index], sampler_b.segment_counts[column_index]), 1)
+    for count in np.unique(counts).tolist():
+        chosen = np.flatnonzero(counts == count)
+        za = factor_a * curve_kernels.sample_curves(*batch_a, row_index[chosen], count) + shift_a
+        zb = factor_b * curve_kernels.sample_curves(*batch_b, column_index[chosen],
+                                                    count) + shift_b
+        centred_a = za - za.mean(axis=1, keepdims=True)
+        centred_b = zb - zb.mean(axis=1, keepdims=True)
+        values[0, chosen] = np.abs(za - zb).mean(axis=1)
+        values[1, chosen] = np.abs(za - zb[:, ::-1]).mean(axis=1)
+        values[2, chosen] = np.abs(centred_a - centred_b).mean(axis=1)
+        values[3, chosen] = np.abs(centred_a - centred_b[:, ::-1]).mean(axis=1)
+    return OrientedDistances(*values)
 
 
 def distance_matrix_fixed(samples_a: FloatArray, samples_b: FloatArray,

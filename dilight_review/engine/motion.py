@@ -19,7 +19,12 @@ every curve, :func:`art_samples`); its cost is the truncated symmetric nearest-p
 distance to key j's art (:func:`alignment_cost`: a stroke in one key only costs at most the
 cap, whatever the motion), multiplied by a prior against rotation and scale change
 (:func:`motion_prior`), so that a large rotation or scale change wins only when the drawings
-show it clearly. When the two drawings differ in size by under 10 % (:data:`SAME_SIZE`), a
+show it clearly. When the key pair's files keep each stroke's drawn direction
+(``art_matching.directions_trusted``) the judge is *directed*: a point's nearest partner
+counts only where the two strokes run the same way (tangents within
+:data:`DIRECTION_TOLERANCE_DEG`), so a motion that fits only by laying strokes onto their
+partners backwards (a half-turn that maps a swinging tail onto itself reversed) pays the cap
+for them. When the two drawings differ in size by under 10 % (:data:`SAME_SIZE`), a
 candidate scaling by 1.5× or more either way (:data:`MAX_SCALE_DEPARTURE`) cannot be the
 layer's motion and is never chosen (:func:`plausible_scale`).
 
@@ -57,6 +62,13 @@ COST_CAP_SHARE = 0.25
 ROTATION_PRIOR = 0.25
 #: The prior's weight of a scale change: the cost is multiplied by ``1 + SCALE_PRIOR·|log2 s|``.
 SCALE_PRIOR = 0.5
+#: Directed costs: a point and its nearest partner run the same way when their tangents are
+#: within this angle (the strokes' drawn directions agree; a stroke that bends between keys
+#: keeps agreeing, one laid on its partner backwards is 180° off) ...
+DIRECTION_TOLERANCE_DEG = 90.0
+#: ... and a point's partner is the nearest such among this many nearest points within the
+#: cap (one curve's samples: a stroke running the other way close by hides one behind it).
+DIRECTED_NEIGHBOURS = SAMPLES_PER_CURVE
 #: Drawings whose sizes differ by a factor under this are of one size.
 SAME_SIZE = 1.1
 #: A similarity between drawings of one size scales by less than this factor either way.
@@ -96,6 +108,12 @@ class ArtSamples:
     weights: FloatArray
     normals: FloatArray
 
+    @property
+    def tangents(self) -> FloatArray:
+        """``(K, 2)`` unit tangents, the way each curve was drawn (``(0, 0)`` where it has no
+        direction)."""
+        return np.stack((self.normals[:, 1], -self.normals[:, 0]), axis=-1)
+
 
 def art_samples(curves: Sequence[FloatArray]) -> ArtSamples:
     """:class:`ArtSamples` of curves given as control points ``(3n+1, 2)`` each (at most
@@ -128,18 +146,53 @@ def drawing_size(samples: ArtSamples) -> float:
     return float(np.sqrt(np.average(spread, weights=samples.weights)))
 
 
+def _rotated(vectors: FloatArray, angle: float) -> FloatArray:
+    """Vectors ``(K, 2)`` turned by ``angle`` radians."""
+    cosine, sine = math.cos(angle), math.sin(angle)
+    return np.stack((cosine * vectors[:, 0] - sine * vectors[:, 1],
+                     sine * vectors[:, 0] + cosine * vectors[:, 1]), axis=-1)
+
+
+def _nearest(tree: cKDTree, partners: ArtSamples, points: FloatArray,
+             tangents: FloatArray | None, bound: float) -> FloatArray:
+    """The distance ``(K,)`` of each of ``points`` ``(K, 2)`` to its nearest point of
+    ``partners`` (``tree``: their k-d tree), infinite beyond ``bound``. With ``tangents``
+    ``(K, 2)`` (the points' own, in the partners' frame) only a partner whose tangent is
+    within :data:`DIRECTION_TOLERANCE_DEG` counts (a point or partner without direction
+    agrees with any), looked for among the :data:`DIRECTED_NEIGHBOURS` nearest."""
+    if tangents is None:
+        distances, _ = tree.query(points, distance_upper_bound=bound)
+        return np.asarray(distances, dtype=np.float64)
+    count = partners.points.shape[0]
+    distances, index = tree.query(points, k=min(DIRECTED_NEIGHBOURS, count),
+                                  distance_upper_bound=bound)
+    distances = np.asarray(distances, dtype=np.float64).reshape(points.shape[0], -1)
+    index = np.minimum(np.asarray(index).reshape(points.shape[0], -1), count - 1)
+    theirs = partners.tangents[index]  # (K, k, 2)
+    agreement = np.einsum("pkd,pd->pk", theirs, tangents)
+    undirected = ((np.abs(theirs).sum(axis=2) == 0.0)
+                  | (np.abs(tangents).sum(axis=1) == 0.0)[:, None])
+    agrees = (agreement > math.cos(math.radians(DIRECTION_TOLERANCE_DEG))) | undirected
+    return np.asarray(np.where(agrees, distances, np.inf).min(axis=1), dtype=np.float64)
+
+
 def alignment_cost(samples_a: ArtSamples, tree_a: cKDTree, samples_b: ArtSamples,
-                   tree_b: cKDTree, similarity: Similarity, cap: float) -> float:
+                   tree_b: cKDTree, similarity: Similarity, cap: float,
+                   directed: bool = False) -> float:
     """Truncated symmetric nearest-point distance between key i's art carried by
     ``similarity`` and key j's (``tree_a``, ``tree_b``: k-d trees of their points): the
     length-weighted mean of ``min(d, cap)`` from each side to the other, averaged; canvas
     units. Key j's points are measured against key i's through the inverse similarity
-    (distances scale by ``s``), so no tree is built per candidate."""
+    (distances scale by ``s``), so no tree is built per candidate. ``directed``: a point's
+    partner must run its way (:func:`_nearest`; the cap otherwise), the files keeping each
+    stroke's drawn direction."""
     if samples_a.points.shape[0] == 0 or samples_b.points.shape[0] == 0:
         return cap
-    forward, _ = tree_b.query(similarity.apply(samples_a.points), distance_upper_bound=cap)
-    backward, _ = tree_a.query(similarity.inverse().apply(samples_b.points),
-                               distance_upper_bound=cap / similarity.scale)
+    tangents_a = _rotated(samples_a.tangents, similarity.angle) if directed else None
+    tangents_b = _rotated(samples_b.tangents, -similarity.angle) if directed else None
+    forward = _nearest(tree_b, samples_b, similarity.apply(samples_a.points), tangents_a, cap)
+    backward = _nearest(tree_a, samples_a, similarity.inverse().apply(samples_b.points),
+                        tangents_b, cap / similarity.scale)
     return 0.5 * (float(np.average(np.minimum(forward, cap), weights=samples_a.weights))
                   + float(np.average(np.minimum(similarity.scale * backward, cap),
                                      weights=samples_b.weights)))
@@ -244,11 +297,15 @@ class MotionJudge:
         curves_a: key i's final art (control points ``(3n+1, 2)`` each), after the parent's
             similarity; non-empty.
         curves_b: key j's final art; non-empty.
+        directed: whether the files keep each stroke's drawn direction (the costs are then
+            :func:`alignment_cost`'s directed ones).
     """
 
-    def __init__(self, curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]) -> None:
+    def __init__(self, curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray],
+                 directed: bool = False) -> None:
         from scipy.spatial import cKDTree
 
+        self.directed = directed
         self.samples_a, self.samples_b = art_samples(curves_a), art_samples(curves_b)
         size_a, size_b = drawing_size(self.samples_a), drawing_size(self.samples_b)
         self.size_ratio = size_b / size_a if size_a > 0.0 and size_b > 0.0 else 0.0
@@ -275,7 +332,7 @@ class MotionJudge:
                       and math.isfinite(similarity.angle) and math.isfinite(similarity.tx)
                       and math.isfinite(similarity.ty))
             costs.append(alignment_cost(self.samples_a, self.tree_a, self.samples_b,
-                                        self.tree_b, similarity, self.cap)
+                                        self.tree_b, similarity, self.cap, self.directed)
                          * motion_prior(similarity) if possible and finite else math.inf)
         return costs
 

@@ -104,6 +104,12 @@ class PreparedLayer:
             to base it on (everything is kept).
         drawn_a: key i's final art as drawn (before any similarity; the articulated groups
             are fitted on it), ``None`` when not given.
+        motions: a layer without guidelines: the motions ``(A, M)`` its motion was chosen
+            from, the searched one first (only it when it won outright); empty otherwise.
+        directed: whether the layer has no guidelines and its key pair's files keep each
+            stroke's drawn direction (``correspond.direction_evidence``): its motion was
+            judged with the directions, and its matches keep a stroke's direction unless
+            reversing it is clearly closer (``art_matching.solve_layer``).
     """
 
     layer: str
@@ -130,6 +136,8 @@ class PreparedLayer:
     candidates: CandidateEdges | None = None
     auto_cut: float | None = None
     drawn_a: Curves | None = None
+    motions: tuple[tuple[Similarity, PointMap | None], ...] = ()
+    directed: bool = False
     _index_a: dict[str, int] = field(default_factory=dict)
     _index_b: dict[str, int] = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
@@ -322,9 +330,9 @@ def _prepared_size(prepared: PreparedLayer) -> int:
     return total
 
 
-#: A prepared layer's key in :class:`PreparedLayers`: layer path, key indices and the
-#: parent's full similarity ``(scale, angle, tx, ty)``.
-PreparedKey = tuple[str, int, int, tuple[float, float, float, float]]
+#: A prepared layer's key in :class:`PreparedLayers`: layer path, key indices, the parent's
+#: full similarity ``(scale, angle, tx, ty)`` and whether drawn directions are evidence.
+PreparedKey = tuple[str, int, int, tuple[float, float, float, float], bool]
 
 
 class PreparedLayers:
@@ -347,6 +355,9 @@ class PreparedLayers:
         self._keys: dict[tuple[int, str], KeyCurves] = {}
         #: per key pair ``(i, j)``: whether curve ids are evidence (``correspond.ids_evidence``)
         self.ids: dict[tuple[int, int], bool] = {}
+        #: per key pair ``(i, j)``: whether drawn directions are evidence
+        #: (``correspond.direction_evidence``)
+        self.directions: dict[tuple[int, int], bool] = {}
         self._lock = threading.Lock()
 
     def key_curves(self, key_index: int, layer: str) -> KeyCurves:
@@ -387,6 +398,7 @@ class PreparedLayers:
             self._prepared.clear()
             self._keys.clear()
             self.ids.clear()
+            self.directions.clear()
 
     def __len__(self) -> int:
         with self._lock:
