@@ -326,7 +326,7 @@ def _id_preference(prepared: PreparedLayer) -> float:
     return ID_PREFERENCE_SHARE * cut
 
 
-def _kept_directions(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
+def kept_directions(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
                      distances: FloatArray, orientation: BoolArray,
                      ) -> tuple[FloatArray, BoolArray]:
     """Matched pairs' Eq. (1) distances and orientations ``(P,)`` each when the files keep
@@ -455,7 +455,7 @@ def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
             its layers): a pair of different ids then costs :func:`_id_preference`
             more. Drawn directions are the prepared layer's own (``prepared.directed``):
             its matches then keep a stroke's direction unless reversing it is clearly
-            closer (:func:`_kept_directions`).
+            closer (:func:`kept_directions`).
 
     Returns:
         the layer's correspondence.
@@ -501,7 +501,7 @@ def _solve_prepared(prepared: PreparedLayer, threshold: float | None,
         rivals = nearest_rivals_sparse(candidates, assignment.rows, assignment.columns, shape,
                                       forbidden)
     shape_values, shape_orientation = prepared.pairs(assignment.rows, assignment.columns)
-    values, orientation = (_kept_directions(prepared, assignment.rows, assignment.columns,
+    values, orientation = (kept_directions(prepared, assignment.rows, assignment.columns,
                                             shape_values, shape_orientation)
                            if prepared.directed else (shape_values, shape_orientation))
     confidence = match_confidences(prepared, assignment.rows, assignment.columns, values,

@@ -43,6 +43,7 @@ from dilight_review.engine.art_matching import (
     art_stage,
     directions_trusted,
     ids_trusted,
+    kept_directions,
     solve_layer,
 )
 from dilight_review.engine.curves import Curves
@@ -450,7 +451,9 @@ def candidates(prepared: PreparedLayer, side: Side, curve_id: str,
         limit: at most this many.
 
     Returns:
-        ``(id on the other side, Eq. (1) distance after M∘A∘A_p, reversed)`` tuples.
+        ``(id on the other side, Eq. (1) distance after M∘A∘A_p, reversed)`` tuples; on a
+        layer whose drawn directions are evidence, each oriented as a match of that pair
+        would be (``art_matching.kept_directions``).
 
     Raises:
         KeyError: when that side of the layer has no such curve.
@@ -461,5 +464,10 @@ def candidates(prepared: PreparedLayer, side: Side, curve_id: str,
                        f"no curve {curve_id}")
     distances, flipped = prepared.row(side, index)
     others = prepared.ids_b if side == "a" else prepared.ids_a
+    if prepared.directed:
+        own = np.full(distances.shape, index, dtype=np.intp)
+        every = np.arange(distances.shape[0], dtype=np.intp)
+        rows, columns = (own, every) if side == "a" else (every, own)
+        distances, flipped = kept_directions(prepared, rows, columns, distances, flipped)
     order = np.argsort(distances, kind="stable")[:max(0, limit)]
     return [(others[k], float(distances[k]), bool(flipped[k])) for k in order]

@@ -15,6 +15,7 @@ from reference_sampling import sample_uniform
 from dilight_review.engine import motion
 from dilight_review.engine.art_matching import solve_layer
 from dilight_review.engine.correspond import (
+    candidates,
     correspond_pair,
     direction_evidence,
     prepare_with_transform,
@@ -193,3 +194,7 @@ def test_a_pair_shape_barely_reverses_keeps_its_drawn_direction() -> None:
     # pairs that run forwards already are as shape left them
     assert all(kept[k].distance == by_shape[k].distance and not kept[k].reversed
                for k in kept if k != "s6")
+    # the picker offers the pair as the matching would make it
+    offered = {other: (distance, back) for other, distance, back in candidates(
+        replace(prepared, directed=True), "a", "s6")}
+    assert offered["s6"] == (kept["s6"].distance, False)
