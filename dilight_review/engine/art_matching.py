@@ -92,9 +92,13 @@ CLEAR_ORIENTATION_RATIO = 2.0
 DIRECTION_AGREEMENT = 0.9
 #: Drawn directions are used when the clearly oriented sure pairs of a key pair's layers
 #: make "strokes keep their direction" this many times likelier than "strokes run either
-#: way" (the same bar as ids'). Under the second a forward pair adds log 1.8 ≈ 0.59 and a
-#: reversed one log 0.2 ≈ −1.61, so about ten more forward pairs than the reversed ones
-#: outweigh get there, and a share of reversed pairs above 27 % never does.
+#: way" (the same bar as ids'). A forward pair adds log 1.8 ≈ 0.59 and a reversed one
+#: log 0.2 ≈ −1.61: eleven forward pairs and none reversed get there, each reversed one takes
+#: nearly three forward ones more, and a key pair with over 27 % of them reversed never does.
+#: On the real-art corpus (186 key pairs two drawings apart) 3,426 of these pairs run forward
+#: and 7 reversed; 127 key pairs reach e^6.5 to e^21, the others have under eleven such pairs
+#: (most layers changed). With half of key j's strokes reversed at random (1,700 forward,
+#: 1,732 reversed) none gets past e^2.9.
 DIRECTION_TRUST_ODDS = 400.0
 #: Group search: the motions of groups are fitted on strokes whose mutual nearest partner is
 #: farther than this share of the automatic cut (or that have none).
@@ -454,8 +458,8 @@ def solve_layer(prepared: PreparedLayer, threshold: float | None = None,
         ids: whether curve ids are evidence for this key pair (:func:`ids_trusted` of all
             its layers): a pair of different ids then costs :func:`_id_preference`
             more. Drawn directions are the prepared layer's own (``prepared.directed``):
-            its matches then keep a stroke's direction unless reversing it is clearly
-            closer (:func:`kept_directions`).
+            its matches then keep a stroke's direction unless its reversal is clear by
+            shape (:func:`kept_directions`).
 
     Returns:
         the layer's correspondence.

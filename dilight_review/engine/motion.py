@@ -67,7 +67,8 @@ SCALE_PRIOR = 0.5
 #: keeps agreeing, one laid on its partner backwards is 180° off) ...
 DIRECTION_TOLERANCE_DEG = 90.0
 #: ... and a point's partner is the nearest such among this many nearest points within the
-#: cap (one curve's samples: a stroke running the other way close by hides one behind it).
+#: cap (as many as one curve has samples, so that a stroke running the other way close by
+#: does not hide the partner behind it).
 DIRECTED_NEIGHBOURS = SAMPLES_PER_CURVE
 #: Drawings whose sizes differ by a factor under this are of one size.
 SAME_SIZE = 1.1
