@@ -136,6 +136,7 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
     guide_matches: tuple[Match, ...] = ()
     from_art = False
     options: tuple[Alignment, ...] = ()
+    judge: motion.MotionJudge | None = None
     if len(content_i.guides) >= MIN_GUIDES and len(content_j.guides) >= MIN_GUIDES:
         guides_a = curves_i.guides.moved(parent_similarity)
         with timed(timings, STAGE_GUIDES):
@@ -148,27 +149,28 @@ def prepare_layer(scene: Scene, layer: str, key_i: int, key_j: int,
         from_art = True
         alignment = art_alignment(art_a, curves_j.art, drawing_bounds, floor, timings)
         with timed(timings, STAGE_WARP):
+            judge = motion.MotionJudge(art_a.curves, curves_j.art.curves)
             alignment, options = _judged_motion((alignment,), art_a, curves_j.art,
-                                                drawing_bounds, floor, False)
+                                                drawing_bounds, floor, judge)
     with timed(timings, STAGE_ART):
         prepared = art_stage(scene, layer, key_i, key_j, content_i, content_j,
                              parent_similarity, alignment.similarity, alignment.warp,
                              guide_matches, from_art, floor, curves_i.art, curves_j.art,
                              alignment.carried)
     prepared.motions = tuple((option.similarity, option.warp) for option in options)
+    prepared.judge = judge
     return prepared
 
 
 def _judged_motion(built: Sequence[Alignment], art_a: Curves, art_b: Curves,
-                   bounds: Box | None, floor: float, directed: bool,
+                   bounds: Box | None, floor: float, judge: motion.MotionJudge,
                    ) -> tuple[Alignment, tuple[Alignment, ...]]:
     """The alignment of a layer without guidelines that explains the whole final art best,
     and the alignments it was chosen from: the searched one (``built[0]``), or no motion or a
     translation (:mod:`.motion`), each as it is and as the start of the fitting rounds; the
     searched one stands when it is decisive. ``built``: the searched alignment alone, or
-    every competitor when they were built already; ``directed``: the judge's
-    (``motion.MotionJudge``)."""
-    judge = motion.MotionJudge(art_a.curves, art_b.curves, directed)
+    every competitor when they were built already; ``judge``: the layer's, directed or
+    not."""
     searched = built[0]
     competing = list(built)
     if len(competing) == 1:
@@ -186,11 +188,17 @@ def _directed_layer(cache: PreparedLayers, undirected: PreparedLayer,
                     timings: Timings | None) -> PreparedLayer:
     """A layer prepared with drawn directions as evidence, from its preparation without
     (``undirected``, under the same parent similarity): a layer with guidelines is that one;
-    one without has its motion judged again, directed, among the motions it was chosen from
-    (and the other hypotheses when the searched one won outright before), and its final art
-    matched again only when another motion wins."""
-    if not undirected.guides_from_art or not undirected.motions:
+    so is one without whose motion carries every point of its art to a nearest partner that
+    runs its way (``MotionJudge.misdirected``; directed costs are never below undirected
+    ones, so that motion still wins). Otherwise the motion is judged again, directed, among
+    the motions it was chosen from (and the other hypotheses when the searched one had won
+    outright), and the final art matched again when another motion wins."""
+    judge = undirected.judge
+    if not undirected.guides_from_art or not undirected.motions or judge is None:
         return undirected
+    directed = judge.with_directions()
+    if not directed.misdirected(undirected.similarity):
+        return replace(undirected, directed=True)
     scene = cache.scene
     layer, key_i, key_j = undirected.layer, undirected.key_i, undirected.key_j
     content_i, content_j = scene.keys[key_i].layer(layer), scene.keys[key_j].layer(layer)
@@ -202,7 +210,7 @@ def _directed_layer(cache: PreparedLayers, undirected: PreparedLayer,
     with timed(timings, STAGE_WARP):
         chosen, options = _judged_motion(
             built, curves_i.art.moved(parent_similarity), curves_j.art,
-            union_bounds(curves_j.art_box, curves_j.guides_box), floor, True)
+            union_bounds(curves_j.art_box, curves_j.guides_box), floor, directed)
     if chosen.similarity == undirected.similarity and chosen.warp is undirected.warp:
         prepared = replace(undirected, directed=True)
     else:
@@ -212,6 +220,7 @@ def _directed_layer(cache: PreparedLayers, undirected: PreparedLayer,
                                  floor, curves_i.art, curves_j.art, chosen.carried)
         prepared.directed = True
     prepared.motions = tuple((option.similarity, option.warp) for option in options)
+    prepared.judge = directed
     return prepared
 
 

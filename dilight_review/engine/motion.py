@@ -33,6 +33,7 @@ All functions take and return plain arrays (canvas units) and :class:`Similarity
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -169,12 +170,18 @@ def _nearest(tree: cKDTree, partners: ArtSamples, points: FloatArray,
                                   distance_upper_bound=bound)
     distances = np.asarray(distances, dtype=np.float64).reshape(points.shape[0], -1)
     index = np.minimum(np.asarray(index).reshape(points.shape[0], -1), count - 1)
-    theirs = partners.tangents[index]  # (K, k, 2)
-    agreement = np.einsum("pkd,pd->pk", theirs, tangents)
-    undirected = ((np.abs(theirs).sum(axis=2) == 0.0)
-                  | (np.abs(tangents).sum(axis=1) == 0.0)[:, None])
-    agrees = (agreement > math.cos(math.radians(DIRECTION_TOLERANCE_DEG))) | undirected
+    agrees = _same_way(tangents[:, None, :], partners.tangents[index])
     return np.asarray(np.where(agrees, distances, np.inf).min(axis=1), dtype=np.float64)
+
+
+def _same_way(own: FloatArray, theirs: FloatArray) -> npt.NDArray[np.bool_]:
+    """Whether unit tangents ``own`` and ``theirs`` (``(..., 2)``, broadcast) are within
+    :data:`DIRECTION_TOLERANCE_DEG` of each other, or either has no direction (``(0, 0)``):
+    ``(...)``."""
+    agreement = np.sum(own * theirs, axis=-1)
+    undirected = (np.abs(own).sum(axis=-1) == 0.0) | (np.abs(theirs).sum(axis=-1) == 0.0)
+    return np.asarray((agreement > math.cos(math.radians(DIRECTION_TOLERANCE_DEG)))
+                      | undirected)
 
 
 def alignment_cost(samples_a: ArtSamples, tree_a: cKDTree, samples_b: ArtSamples,
@@ -313,6 +320,31 @@ class MotionJudge:
         self.cap = COST_CAP_SHARE * size_b if size_b > 0.0 else 1.0
         self.tree_a = cKDTree(self.samples_a.points)
         self.tree_b = cKDTree(self.samples_b.points)
+
+    def with_directions(self) -> MotionJudge:
+        """This judge with directed costs (the same samples and trees)."""
+        judge = copy.copy(self)
+        judge.directed = True
+        return judge
+
+    def misdirected(self, similarity: Similarity) -> bool:
+        """Whether some point of either drawing, under ``similarity``, has its nearest point
+        of the other (within the cap) running the other way. When none has, the directed
+        :func:`alignment_cost` of ``similarity`` is its undirected one (it is never below:
+        a directed partner is never nearer than the nearest)."""
+        sides = ((self.samples_a, similarity.apply(self.samples_a.points), similarity.angle,
+                  self.tree_b, self.samples_b, self.cap),
+                 (self.samples_b, similarity.inverse().apply(self.samples_b.points),
+                  -similarity.angle, self.tree_a, self.samples_a, self.cap / similarity.scale))
+        for own, points, turn, tree, partners, bound in sides:
+            if own.points.shape[0] == 0 or partners.points.shape[0] == 0:
+                continue
+            distances, index = tree.query(points, distance_upper_bound=bound)
+            found = np.isfinite(distances)
+            if not _same_way(_rotated(own.tangents[found], turn),
+                             partners.tangents[np.asarray(index)[found]]).all():
+                return True
+        return False
 
     def hypotheses(self) -> list[Similarity]:
         """The motions that compete with the searched one as they are and as starts of the

@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from dilight_review.engine.curves import Box, Curves
 from dilight_review.engine.distance import pair_distances
+from dilight_review.engine.motion import MotionJudge
 from dilight_review.engine.types import ArticulatedGroup, Match, PointMap, Similarity
 from dilight_review.scene.model import LayerKey, Region, Scene
 
@@ -106,6 +107,8 @@ class PreparedLayer:
             are fitted on it), ``None`` when not given.
         motions: a layer without guidelines: the motions ``(A, M)`` its motion was chosen
             from, the searched one first (only it when it won outright); empty otherwise.
+        judge: a layer without guidelines: the ``motion.MotionJudge`` that chose its
+            motion (both drawings sampled), ``None`` otherwise.
         directed: whether the layer has no guidelines and its key pair's files keep each
             stroke's drawn direction (``correspond.direction_evidence``): its motion was
             judged with the directions, and its matches keep a stroke's direction unless
@@ -137,6 +140,7 @@ class PreparedLayer:
     auto_cut: float | None = None
     drawn_a: Curves | None = None
     motions: tuple[tuple[Similarity, PointMap | None], ...] = ()
+    judge: MotionJudge | None = None
     directed: bool = False
     _index_a: dict[str, int] = field(default_factory=dict)
     _index_b: dict[str, int] = field(default_factory=dict)
