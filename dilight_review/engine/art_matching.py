@@ -182,6 +182,8 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
         frame_i=scene.keys[key_i].frame, frame_j=scene.keys[key_j].frame,
         ids_a=tuple(curve.id for curve in content_i.curves),
         ids_b=tuple(curve.id for curve in content_j.curves),
+        labels_a=tuple(curve.label for curve in content_i.curves),
+        labels_b=tuple(curve.label for curve in content_j.curves),
         regions_a=content_i.regions, regions_b=content_j.regions,
         similarity=similarity, parent_similarity=parent_similarity, warp=warp,
         guides=guide_matches, guides_from_art=from_art,
@@ -258,23 +260,23 @@ def sure_pairs(prepared: PreparedLayer) -> list[tuple[int, int]]:
 
 
 def id_log_odds(prepared: PreparedLayer) -> float:
-    """One layer's evidence that its two keys keep curve ids: the log-likelihood ratio of
-    "a stroke keeps its id" (a sure pair's ids agree with chance :data:`ID_AGREEMENT`) against
-    "ids are shuffled within the layer" (chance ``1/n`` with ``n`` the ids both keys have),
-    summed over the layer's :func:`sure_pairs`. 0 for a layer whose keys share fewer than two
-    ids (a lone shared id agrees under either)."""
-    shared = set(prepared.ids_a) & set(prepared.ids_b)
-    count = len(shared)
+    """One layer's evidence that its two keys keep curve names (ids, or labels, as
+    :meth:`PreparedLayer.name_partners` pairs them): the log-likelihood ratio of "a stroke
+    keeps its name" (a sure pair is named alike with chance :data:`ID_AGREEMENT`) against
+    "names are shuffled within the layer" (chance ``1/n`` with ``n`` the names both keys
+    have), summed over the layer's :func:`sure_pairs`. 0 for a layer whose keys share fewer
+    than two names (a lone shared name agrees under either)."""
+    named_b, named_a = prepared.name_partners()
+    count = int(np.count_nonzero(named_b >= 0))
     if count < 2:
         return 0.0
     agree = math.log(ID_AGREEMENT * count)
     disagree = math.log((1.0 - ID_AGREEMENT) / (1.0 - 1.0 / count))
     total = 0.0
     for row, column in sure_pairs(prepared):
-        id_a, id_b = prepared.ids_a[row], prepared.ids_b[column]
-        if id_a == id_b:
+        if named_b[row] == column or named_a[column] == row:
             total += agree
-        elif id_a in shared or id_b in shared:
+        elif named_b[row] >= 0 or named_a[column] >= 0:
             total += disagree
     return total
 
@@ -352,12 +354,14 @@ def kept_directions(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
 
 
 def _same_ids(prepared: PreparedLayer, rows: IntArray, columns: IntArray) -> BoolArray:
-    """Whether each pair ``(rows[k], columns[k])`` joins two curves of the same id."""
-    ids_a, ids_b = np.asarray(prepared.ids_a, dtype=object), np.asarray(prepared.ids_b,
-                                                                        dtype=object)
+    """Whether each pair ``(rows[k], columns[k])`` joins two curves the files name alike
+    (the same id, or label: :meth:`PreparedLayer.name_partners`)."""
+    rows = np.asarray(rows, dtype=np.intp)
+    columns = np.asarray(columns, dtype=np.intp)
     if rows.shape[0] == 0:
         return np.zeros(0, dtype=bool)
-    return np.asarray(ids_a[rows] == ids_b[columns], dtype=bool)
+    named_b, named_a = prepared.name_partners()
+    return np.asarray((named_b[rows] == columns) | (named_a[columns] == rows), dtype=bool)
 
 
 def _dense_distances(prepared: PreparedLayer) -> tuple[FloatArray, IntArray, IntArray]:

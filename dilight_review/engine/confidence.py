@@ -111,30 +111,30 @@ def calibrated(evidence: FloatArray, weights: Sequence[float] = WEIGHTS,
 
 def id_likelihood_ratios(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
                          agreement: float) -> FloatArray:
-    """How much more likely each match's ids are if it is right than if it is wrong,
-    ``(P,)``, for a key pair whose files keep curve ids (``art_matching.ids_trusted``).
+    """How much more likely each match's names are if it is right than if it is wrong,
+    ``(P,)``, for a key pair whose files keep curve ids or labels
+    (``art_matching.ids_trusted``; names paired by :meth:`PreparedLayer.name_partners`).
 
-    A curve keeps its id with chance ``agreement``; so a right match joins the same id with
-    that chance, and a wrong one only when the right partner's id went to another of the
-    ``n − 1`` other shared ids: ``(1 − agreement)/(n − 1)``. With ``n`` the ids both keys of
-    the layer have, the ratio is ``agreement·(n − 1)/(1 − agreement)`` for a pair of one id
-    and ``(1 − agreement)/(1 − (1 − agreement)/(n − 1))`` for a pair of two different ids of
-    which one is shared. 1 (no evidence) where neither id is shared or ``n < 2``.
+    A curve keeps its name with chance ``agreement``; so a right match joins curves named
+    alike with that chance, and a wrong one only when the right partner's name went to
+    another of the ``n − 1`` other shared names: ``(1 − agreement)/(n − 1)``. With ``n`` the
+    names both keys of the layer have, the ratio is ``agreement·(n − 1)/(1 − agreement)``
+    for a pair named alike and ``(1 − agreement)/(1 − (1 − agreement)/(n − 1))`` for a pair
+    named otherwise of which one curve has a namesake on the other side. 1 (no evidence)
+    where neither has one or ``n < 2``.
     """
     rows = np.asarray(rows, dtype=np.intp)
     columns = np.asarray(columns, dtype=np.intp)
     ratios = np.ones(rows.shape[0])
-    shared = set(prepared.ids_a) & set(prepared.ids_b)
-    count = len(shared)
+    named_b, named_a = prepared.name_partners()
+    count = int(np.count_nonzero(named_b >= 0))
     if count < 2 or rows.shape[0] == 0:
         return ratios
     stray = (1.0 - agreement) / (count - 1)
-    for k, (row, column) in enumerate(zip(rows.tolist(), columns.tolist(), strict=True)):
-        id_a, id_b = prepared.ids_a[row], prepared.ids_b[column]
-        if id_a == id_b:
-            ratios[k] = agreement / stray
-        elif id_a in shared or id_b in shared:
-            ratios[k] = (1.0 - agreement) / (1.0 - stray)
+    alike = (named_b[rows] == columns) | (named_a[columns] == rows)
+    known = (named_b[rows] >= 0) | (named_a[columns] >= 0)
+    ratios[known & ~alike] = (1.0 - agreement) / (1.0 - stray)
+    ratios[alike] = agreement / stray
     return ratios
 
 

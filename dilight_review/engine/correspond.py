@@ -293,10 +293,11 @@ def _undirected_layers(cache: PreparedLayers, key_i: int, key_j: int,
 
 def ids_evidence(cache: PreparedLayers, key_i: int, key_j: int,
                  timings: Timings | None = None) -> bool:
-    """Whether curve ids are evidence in the final-art matching of keys ``key_i`` and
-    ``key_j`` (``art_matching.ids_trusted`` over every layer either key draws), worked out
-    once per key pair and kept in ``cache``. Keys that share no curve id within any layer
-    are answered without preparing anything; otherwise every layer is prepared (and kept)."""
+    """Whether curve names (ids, or labels: ``PreparedLayer.name_partners``) are evidence in
+    the final-art matching of keys ``key_i`` and ``key_j`` (``art_matching.ids_trusted``
+    over every layer either key draws), worked out once per key pair and kept in ``cache``.
+    Keys that share no curve id or label within any layer are answered without preparing
+    anything; otherwise every layer is prepared (and kept)."""
     found = cache.ids.get((key_i, key_j))
     if found is not None:
         return found
@@ -305,6 +306,8 @@ def ids_evidence(cache: PreparedLayers, key_i: int, key_j: int,
     shared = any(
         {curve.id for curve in content.curves}
         & {curve.id for curve in second.layers[path].curves}
+        or {curve.label for curve in content.curves if curve.label}
+        & {curve.label for curve in second.layers[path].curves}
         for path, content in first.layers.items() if path in second.layers)
     trusted = shared and ids_trusted(_undirected_layers(cache, key_i, key_j, timings))
     cache.ids[(key_i, key_j)] = trusted

@@ -83,6 +83,9 @@ class PreparedLayer:
         frame_j: key j's frame number.
         ids_a: key i's final-art curve ids, document order.
         ids_b: key j's final-art curve ids, document order.
+        labels_a: key i's final-art curve labels (``Curve.label``), document order; empty
+            when not given.
+        labels_b: key j's, likewise.
         regions_a: key i's regions.
         regions_b: key j's regions.
         similarity: A.
@@ -142,6 +145,9 @@ class PreparedLayer:
     motions: tuple[tuple[Similarity, PointMap | None], ...] = ()
     judge: MotionJudge | None = None
     directed: bool = False
+    labels_a: tuple[str, ...] = ()
+    labels_b: tuple[str, ...] = ()
+    _partners: tuple[IntArray, IntArray] | None = None
     _index_a: dict[str, int] = field(default_factory=dict)
     _index_b: dict[str, int] = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
@@ -181,6 +187,18 @@ class PreparedLayer:
     def index(self, side: Side, curve_id: str) -> int | None:
         """Position of a curve id on a side, ``None`` when that side has no such curve."""
         return (self._index_a if side == "a" else self._index_b).get(curve_id)
+
+    def name_partners(self) -> tuple[IntArray, IntArray]:
+        """The curves the files name alike: for each curve of key i the position of key j's
+        curve of the same name, ``(Na,)``, and for each of key j's the position of key i's,
+        ``(Nb,)`` (−1: none). Two curves share a name when they have the same id or, failing
+        that, the same label where each key gives that label to one curve of the layer only
+        (a stroke duplicated and redrawn keeps its label while the program gives it a new
+        id)."""
+        if self._partners is None:
+            self._partners = (_named(self.ids_a, self.ids_b, self.labels_a, self.labels_b),
+                              _named(self.ids_b, self.ids_a, self.labels_b, self.labels_a))
+        return self._partners
 
     def pairs(self, rows: IntArray, columns: IntArray) -> tuple[FloatArray, BoolArray]:
         """Eq. (1) distances and orientations of pairs ``(rows[k], columns[k])``, ``(P,)``
@@ -279,6 +297,27 @@ def curve_bounds(curves: Sequence[FloatArray]) -> Box | None:
     points = np.concatenate([c.reshape(-1, 2) for c in curves])
     low, high = points.min(axis=0), points.max(axis=0)
     return float(low[0]), float(low[1]), float(high[0]), float(high[1])
+
+
+def _named(ids: Sequence[str], other_ids: Sequence[str], labels: Sequence[str],
+           other_labels: Sequence[str]) -> IntArray:
+    """For each curve (``ids``, ``labels``), the position of the other side's curve of the
+    same id, else of the same label when both sides give it to one curve only; −1: none
+    (:meth:`PreparedLayer.name_partners`)."""
+    by_id = {curve_id: k for k, curve_id in enumerate(other_ids)}
+    result = np.array([by_id.get(curve_id, -1) for curve_id in ids], dtype=np.intp)
+    if labels and other_labels:
+        def unique(values: Sequence[str]) -> dict[str, int]:
+            seen: dict[str, int] = {}
+            for k, value in enumerate(values):
+                if value:
+                    seen[value] = -1 if value in seen else k
+            return {value: k for value, k in seen.items() if k >= 0}
+        own, other = unique(labels), unique(other_labels)
+        for label, k in own.items():
+            if result[k] < 0 and label in other:
+                result[k] = other[label]
+    return result
 
 
 def union_bounds(*boxes: tuple[float, float, float, float] | None,

@@ -15,13 +15,16 @@ from tests.engine.test_motion import drawing
 
 
 def scene_of(art_a: list[np.ndarray], ids_a: list[str], art_b: list[np.ndarray],
-             ids_b: list[str]) -> Scene:
-    def key(frame: int, art: list[np.ndarray], ids: list[str]) -> Key:
-        curves = tuple(Curve(curve_id, points) for curve_id, points in zip(ids, art,
-                                                                          strict=True))
+             ids_b: list[str], labels_a: list[str] | None = None,
+             labels_b: list[str] | None = None) -> Scene:
+    def key(frame: int, art: list[np.ndarray], ids: list[str],
+            labels: list[str] | None) -> Key:
+        names = labels if labels is not None else [""] * len(ids)
+        curves = tuple(Curve(curve_id, points, label=label) for curve_id, points, label
+                       in zip(ids, art, names, strict=True))
         return Key(frame, "", {"art": LayerKey(curves=curves)})
     return Scene(512.0, 512.0, 24.0, (Layer("art", "art"),),
-                 (key(1, art_a, ids_a), key(9, art_b, ids_b)))
+                 (key(1, art_a, ids_a, labels_a), key(9, art_b, ids_b, labels_b)))
 
 
 def hline(x0: float, y: float, length: float) -> np.ndarray:
@@ -133,3 +136,21 @@ def test_evidence_updates_confidence_by_its_likelihood_ratio(
     assert np.allclose(updated[inner] / (1 - updated[inner]), odds * ratio, rtol=1e-6)
     order = np.argsort(values, kind="stable")
     assert np.all(np.diff(updated[order]) >= -1e-12)  # the order of equal evidence stays
+
+
+NAMES = [f"stroke {k}" for k in range(10)]  # an artist's labels for the strokes
+
+
+def test_kept_labels_settle_crossing_strands_when_the_ids_are_new() -> None:
+    art_a, art_b = crossing_strands()
+    with_labels = pairs_by_position(
+        art_layer(scene_of(art_a, STABLE, art_b, ELSEWHERE, NAMES, NAMES)), STABLE, ELSEWHERE)
+    assert {(k, k) for k in range(10)} == {(a, b) for a, b, _ in with_labels}
+
+
+def test_labels_given_to_several_strokes_are_no_evidence() -> None:
+    art_a, art_b = crossing_strands()
+    repeated = ["line"] * 10
+    by_shape = art_layer(scene_of(art_a, STABLE, art_b, ELSEWHERE))
+    with_labels = art_layer(scene_of(art_a, STABLE, art_b, ELSEWHERE, repeated, repeated))
+    assert with_labels.matches == by_shape.matches
