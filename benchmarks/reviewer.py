@@ -177,7 +177,7 @@ class Terminal:
                 stamp = time.perf_counter()
                 self.chunks.append((stamp, len(data)))
                 self.output.append((stamp, data))
-                self.text += data[-4096:]
+                self.text += data
                 del self.text[:-65536]
 
     def cpu_seconds(self) -> float:

@@ -14,11 +14,13 @@ from tui_helpers import press, review_screen, reviewing, saved, settle
 from dilight_review.scene.project import UNMATCHED_POLICIES, Fix, Project
 from dilight_review.session import MatchChange, Session
 from dilight_review.tui.app import make_app
+from dilight_review.tui.screens import review as review_module
 from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
 from dilight_review.tui.screens.fixes import STALE_MARK, FixesScreen
 from dilight_review.tui.screens.review import (
     DEFAULT_MAX_FPS,
     MAX_FPS_VARIABLE,
+    ReviewScreen,
     describe_match_changes,
     playback_fps_cap,
 )
@@ -63,6 +65,12 @@ async def test_pair_keys_step_through_pairs(session: Session) -> None:
         assert screen.pair_index == 0
 
 
+def status_line(screen: ReviewScreen) -> str:
+    """What the status line at the bottom shows, without the padding."""
+    bar = screen.query_one("#key-bar", Static)
+    return "".join(segment.text for segment in bar.render_line(0)).strip()
+
+
 def pair_thresholds_on_disk(session: Session) -> dict[tuple[str, int, int], float | None]:
     """The saved thresholds of single key pairs, by ``(layer, from_frame, to_frame)``."""
     return {(entry["layer"], entry["from_frame"], entry["to_frame"]): entry["threshold"]
@@ -85,10 +93,11 @@ async def test_threshold_keys_rematch_this_pair_and_save(session: Session) -> No
         assert result is not None and result.threshold == lowered
         # the other pairs keep their automatic threshold
         assert session.project.threshold_for(layer, *session.pair_frames(1)) is None
-        toasts = [str(toast._notification.message) for toast in app.screen.query(Toast)]
-        assert any(f"keys {span[1]} → {span[2]}" in text and ("appear" in text or "go" in text
-                                                               or "no match" in text)
-                   for text in toasts)
+        # the status line says what the step changed (a notice would lay the screen out)
+        report = status_line(screen)
+        assert f"keys {span[1]} → {span[2]}" in report
+        assert "matches +" in report or "matches −" in report or "no match" in report
+        assert not [toast for toast in app.screen.query(Toast)]
         # back up: the automatic threshold again, not a step of the grid
         await press(pilot, "plus")
         assert span not in pair_thresholds_on_disk(session)
@@ -102,7 +111,8 @@ async def test_threshold_keys_rematch_this_pair_and_save(session: Session) -> No
 
 
 async def test_threshold_notice_counts_the_matches_that_appear_and_go(
-        session: Session) -> None:
+        session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(review_module, "REPORT_SECONDS", 2.0)
     app = make_app(session, read_user_keymap=False)
     async with app.run_test(size=SIZE, notifications=True) as pilot:
         await settle(pilot)
@@ -117,8 +127,10 @@ async def test_threshold_notice_counts_the_matches_that_appear_and_go(
             expected = describe_match_changes(
                 session, session.history[-1].description,
                 [MatchChange(0, len(after - before), len(before - after))])
-            notices = [note.message for note in app._notifications]
-            assert notices[-1] == expected
+            assert status_line(screen) == f"✓ {expected}"
+        # the keys come back once the report has been read
+        await pilot.pause(review_module.REPORT_SECONDS + 0.2)
+        assert status_line(screen).startswith("[ ] pair")
 
 
 async def test_typed_threshold_is_checked_before_saving(session: Session) -> None:

@@ -113,6 +113,8 @@ COMPILE_POLL_SECONDS = 1.0
 #: Seconds an edit's new matches (or a layer's light table) may take before the table's
 #: title says "updating…" (the preview "warping…").
 UPDATING_NOTICE_SECONDS = 0.3
+#: Seconds the status line shows what a threshold change did before the keys come back.
+REPORT_SECONDS = 6.0
 #: Seconds the screen stays on a pair and layer before they are saved as where to reopen.
 REMEMBER_VIEW_SECONDS = 0.5
 #: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
@@ -155,18 +157,13 @@ def parse_threshold(text: str, field: str) -> float | None:
 
 def describe_match_changes(session: Session, description: str,
                            changes: Sequence[MatchChange]) -> str:
-    """One line for people: an edit and how many matches it made appear or go, pair by pair
-    (``threshold of arm in keys 1 → 13: 40% · 2 matches appear, 1 goes``)."""
+    """One line for people: an edit and how many matches it made appear (``+``) or go
+    (``−``), pair by pair (``threshold of arm in keys 1 → 13: 40% · matches +2 −1``)."""
     def counted(appeared: int, gone: int) -> str:
         if not appeared and not gone:
             return "no match changes"
-        parts = []
-        if appeared:
-            parts.append(f"{appeared} match{'es' if appeared > 1 else ''} "
-                         f"appear{'s' if appeared == 1 else ''}")
-        if gone:
-            parts.append(f"{gone} go{'es' if gone == 1 else ''}")
-        return ", ".join(parts)
+        return "matches " + " ".join([*([f"+{appeared}"] if appeared else []),
+                                      *([f"−{gone}"] if gone else [])])
 
     if not changes:
         return f"{description} · no pair follows it"
@@ -279,7 +276,12 @@ class ReviewScreen(Screen[None]):
         self._doubt_order: tuple[Project, list[DoubtfulMatch]] | None = None
         self._pending_report: PendingReport | None = None
         self._doubt_found: DoubtfulMatch | None = None
+        #: The match the next ``n`` shows while the doubt order holds.
+        self._next_doubtful: DoubtfulMatch | None = None
+        #: The views the prefetch worker was last asked for, and for which project.
+        self._prefetched: tuple[int, tuple[tuple[int, str], ...]] | None = None
         self._updating_timer: Timer | None = None
+        self._report_timer: Timer | None = None
         self._warping_timer: Timer | None = None
 
     # Layout --------------------------------------------------------------------------------
@@ -408,6 +410,20 @@ class ReviewScreen(Screen[None]):
             self._keys_shown = shown
             self.query_one("#key-bar", KeyBar).show_context(context, keys)
 
+    def say(self, message: str) -> None:
+        """Show what an edit did in the status line for ``REPORT_SECONDS`` (then the keys
+        again): a notice would lay the whole screen out as it comes and again as it
+        goes."""
+        self.query_one("#key-bar", KeyBar).say(message)
+        if self._report_timer is not None:
+            self._report_timer.stop()
+        self._report_timer = self.set_timer(REPORT_SECONDS, self.end_report)
+
+    def end_report(self) -> None:
+        """The keys again in the status line."""
+        self._report_timer = None
+        self.query_one("#key-bar", KeyBar).show_keys()
+
     def watch_playing(self) -> None:
         self.show_preview()
 
@@ -484,6 +500,7 @@ class ReviewScreen(Screen[None]):
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
         self.report_shown_changes()
+        self.prefetch_likely_views()
 
     def show_updating(self) -> None:
         """Say in the table's title that its rows are being recomputed (when that is slow)."""
@@ -595,8 +612,12 @@ class ReviewScreen(Screen[None]):
                            f"{found.match.confidence:.2f}", style="bold yellow")
         if self.last_edit:
             bar.append(f"  ✓ {printable(self.last_edit)}", style="green")
-        # one line whatever it says: no layout of the screen for a new text
-        self.query_one("#pair-bar", Static).update(bar, layout=False)
+        # one line whatever it says (cut with an ellipsis): no layout of the screen for a
+        # new text, and no repaint for the same one
+        bar.no_wrap, bar.overflow = True, "ellipsis"
+        if self._line_texts.get("pair-bar") != bar:
+            self._line_texts["pair-bar"] = bar
+            self.query_one("#pair-bar", Static).update(bar, layout=False)
 
     def show_table(self, result: LayerCorrespondence) -> None:
         """Fill the match table from a layer's correspondence."""
@@ -806,6 +827,46 @@ class ReviewScreen(Screen[None]):
             return
         if not worker.is_cancelled:
             self.post_message(ViewComputed(request.pair_index))
+
+    def likely_views(self) -> list[tuple[int, str]]:
+        """``(pair, layer)`` views the next keys may well show: the layer on screen in the
+        pairs either side (``]``, ``[``) and the next doubtful match's (``n``)."""
+        views = [(pair_index, self.layer_path)
+                 for pair_index in (self.pair_index + 1, self.pair_index - 1)
+                 if 0 <= pair_index < self.session.pair_count]
+        following = self._next_doubtful
+        ranked = self._doubt_order
+        if (following is not None and ranked is not None
+                and self.ranked_for_current_project(ranked[0])):
+            views.insert(0, (following.pair_index, following.layer))
+        return views
+
+    def prefetch_likely_views(self) -> None:
+        """Match and warp the likely views that are not ready yet, in a worker, so that the
+        key that shows one finds it ready (no worker, no second frame)."""
+        missing = tuple(view for view in self.likely_views()
+                        if view != (self.pair_index, self.layer_path)
+                        and self.session.cached_warped_curves(*view) is None)
+        stamp = (id(self.session.project), missing)
+        if not missing or self._prefetched == stamp:
+            return
+        self._prefetched = stamp
+        self.prefetch_views(missing)
+
+    @work(thread=True, exclusive=True, group="prefetch", exit_on_error=False)
+    def prefetch_views(self, views: Sequence[tuple[int, str]]) -> None:
+        """Fill the session's caches for views not on screen yet (in a worker)."""
+        worker = get_current_worker()
+        for pair_index, layer in views:
+            if worker.is_cancelled:
+                return
+            try:
+                self.session.correspondence(pair_index)
+                self.session.warped_curves(pair_index, layer)
+            except Exception:
+                # nothing is shown from here: the view worker reports the failure when
+                # the view is asked for
+                return
 
     def on_view_computed(self, message: ViewComputed) -> None:
         self._requested = None
@@ -1322,13 +1383,16 @@ class ReviewScreen(Screen[None]):
         # the header line names the match found (it changes with the pair and layer
         # anyway: no notice to lay out and take away again)
         self._doubt_found = target
+        # the match after it is where the next ``n`` goes: its light table is warped
+        # while this one is looked at
+        self._next_doubtful = later[1] if len(later) > 1 else found[0]
         self._go_to(target.pair_index, target.layer, ("a", target.match.a))
 
     # Actions: layer settings ---------------------------------------------------------------
 
     def action_threshold_step(self, steps: int) -> None:
         """Move the layer's threshold in this pair by whole steps (live re-matching follows;
-        a notice says how many matches appear or go)."""
+        the status line says how many matches appear or go)."""
         if self.ready_or_notice() is None:
             return
         self._remember_cursor()
@@ -1388,8 +1452,7 @@ class ReviewScreen(Screen[None]):
         new = {(match.a, match.b) for match in result.matches}
         change = MatchChange(pending.pair_index, len(new - pending.matches),
                              len(pending.matches - new))
-        self.notify(describe_match_changes(self.session, pending.description, [change]),
-                    timeout=6)
+        self.say(describe_match_changes(self.session, pending.description, [change]))
 
     def report_pending_from_worker(self) -> None:
         """Hand a report still waiting for its pair's matches to a worker."""
@@ -1411,8 +1474,12 @@ class ReviewScreen(Screen[None]):
         self.post_message(MatchesChanged(description, changes))
 
     def on_matches_changed(self, message: MatchesChanged) -> None:
-        self.notify(describe_match_changes(self.session, message.description,
-                                           message.changes), timeout=6)
+        report = describe_match_changes(self.session, message.description, message.changes)
+        if len(message.changes) > 1:
+            # the pairs touched, one by one, need more room than the status line
+            self.notify(report, timeout=REPORT_SECONDS)
+        else:
+            self.say(report)
 
     def action_edit_threshold(self) -> None:
         """Type the layer's threshold in this pair and its shot-wide threshold."""

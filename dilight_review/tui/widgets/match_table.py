@@ -21,6 +21,7 @@ from textual.geometry import Region, Size
 from textual.message import Message
 from textual.scroll_view import ScrollView
 from textual.strip import Strip
+from textual.widget import Widget
 
 from dilight_review.engine.types import LayerCorrespondence, Match
 from dilight_review.session import DOUBTFUL_CONFIDENCE
@@ -611,10 +612,9 @@ class MatchTable(ScrollView, can_focus=True):
         self.cursor_row = cursor_row
         lines = len(visible) if message is None else 1
         size = Size(sum(widths) + 2 * CELL_PADDING * len(widths), lines + 1)
-        resized = size != self.virtual_size
-        self.virtual_size = size
+        scroll_bars_changed = size != self.virtual_size and self._set_virtual_size(size)
         self._scroll_to_cursor()
-        if widths_changed or resized or round(self.scroll_y) != top:
+        if widths_changed or scroll_bars_changed or round(self.scroll_y) != top:
             self.refresh()
         else:
             if labels_changed:
@@ -623,6 +623,18 @@ class MatchTable(ScrollView, can_focus=True):
                 if self._line_key(index) != before:
                     self._refresh_row(index)
         self._announce()
+
+    def _set_virtual_size(self, size: Size) -> bool:
+        """Make ``size`` the size of the rows. The table is as tall as its panel whatever
+        its rows, so the screen is laid out again only when a scroll bar comes or goes
+        (true then): a layout of the whole screen costs more than the table's new lines."""
+        before = (self.show_vertical_scrollbar, self.show_horizontal_scrollbar)
+        self.set_reactive(Widget.virtual_size, size)
+        self._scroll_update(size)
+        if (self.show_vertical_scrollbar, self.show_horizontal_scrollbar) == before:
+            return False
+        self.refresh(layout=True)
+        return True
 
     def _refresh_row(self, index: int) -> None:
         """Repaint the line of the ``index``-th row, if on screen."""
