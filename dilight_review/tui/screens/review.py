@@ -182,6 +182,18 @@ def describe_match_changes(session: Session, description: str,
     return f"{description} · {len(changes)} pairs: {total}{detail}"
 
 
+def describe_run(row: MatchRow) -> str:
+    """One line for people on the run a row is a member of (``split: arm → arm-1 + arm-2 ·
+    piece 2 of 2``)."""
+    run = row.run
+    if run is None:
+        return ""
+    joined_a = " + ".join(map(printable, run.a))
+    joined_b = " + ".join(map(printable, run.b))
+    return (f"{run.kind}: {joined_a} → {joined_b} · piece {(row.member or 0) + 1} of "
+            f"{len(run.members)}")
+
+
 def describe_error(error: BaseException) -> str:
     """One line for people: an ``InputError``'s own line, else the type and message."""
     if isinstance(error, InputError):
@@ -681,8 +693,8 @@ class ReviewScreen(Screen[None]):
             preview.picture = key_picture(
                 self.session.layer_curves(key_i, self.layer_path),
                 self.session.layer_guides(key_i, self.layer_path) if self.show_guides else (),
-                selected=selected.a if selected else None, pivot=pivot, canvas=canvas,
-                fit_canvas=self.fit_canvas)
+                selected=selected.highlighted[0] if selected else (), pivot=pivot,
+                canvas=canvas, fit_canvas=self.fit_canvas)
             self.set_border_title(preview, f"key {scene.keys[key_i].frame} as drawn")
             self.show_info()
             return
@@ -711,8 +723,8 @@ class ReviewScreen(Screen[None]):
             key_j_guides=self.session.layer_guides(key_j, self.layer_path) if self.show_guides
             else (),
             warped_i_guides=warped_guides,
-            selected_a=selected.a if selected else None,
-            selected_b=selected.b if selected else None,
+            selected_a=selected.highlighted[0] if selected else (),
+            selected_b=selected.highlighted[1] if selected else (),
             candidate_a=self._candidate if picker and picker.candidate_side == "a" else None,
             candidate_b=self._candidate if picker and picker.candidate_side == "b" else None,
             unmatched_a=result.unmatched_a, unmatched_b=result.unmatched_b,
@@ -762,6 +774,9 @@ class ReviewScreen(Screen[None]):
         if alpha is not None:
             info.append("▶ " if self.playing else "❚❚ ", style="bold")
             info.append(f"{frame}  α {alpha:.2f}  " if frame else f"α {alpha:.2f}  ")
+        selected = self.match_table.selected
+        if self.frame_position is None and selected is not None and selected.run is not None:
+            info.append(f"{describe_run(selected)}  ", style="cyan")
         pivot = self.session.resolved_pivot(self.current_key, self.layer_path)
         z = self.session.resolved_z(self.current_key, self.layer_path)
         key_frame = self.session.scene.keys[self.current_key].frame
@@ -1168,6 +1183,11 @@ class ReviewScreen(Screen[None]):
         if row is None:
             return None
         a, b = row.a, row.b
+        if row.run is not None:
+            self.notify(f"only a match of one stroke to one can be {action}: a "
+                        f"{row.run.kind} changes with m (another partner) or x (forbid the "
+                        "pair)", severity="warning")
+            return None
         if row.match is None or a is None or b is None:
             self.notify(f"only a match can be {action}", severity="warning")
             return None

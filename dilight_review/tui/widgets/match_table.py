@@ -23,7 +23,7 @@ from textual.scroll_view import ScrollView
 from textual.strip import Strip
 from textual.widget import Widget
 
-from dilight_review.engine.types import LayerCorrespondence, Match
+from dilight_review.engine.types import LayerCorrespondence, Match, RunMatch
 from dilight_review.session import DOUBTFUL_CONFIDENCE
 from dilight_review.terminal_text import printable
 from dilight_review.tui import keymap
@@ -36,10 +36,11 @@ MIN_ID_WIDTH, MAX_ID_WIDTH, DEFAULT_ID_WIDTH = 6, 24, 9
 #: Widths of the number and state columns.
 DISTANCE_WIDTH, CONFIDENCE_WIDTH, STATE_WIDTH = 4, 4, 6
 
-RowState = Literal["doubtful", "alone", "forbid", "auto", "reviewed", "fixed"]
+RowState = Literal["doubtful", "alone", "forbid", "auto", "split", "merge", "reviewed",
+                   "fixed"]
 #: States in the order the state sort puts them: what needs a look first.
-STATE_ORDER: tuple[RowState, ...] = ("doubtful", "alone", "forbid", "auto", "reviewed",
-                                     "fixed")
+STATE_ORDER: tuple[RowState, ...] = ("doubtful", "alone", "forbid", "auto", "split", "merge",
+                                     "reviewed", "fixed")
 
 SortKey = Literal["drawing", "confidence", "state", "id"]
 #: The sorts ``s`` steps through, and how the table's subtitle names them.
@@ -59,12 +60,16 @@ FILTER_NAMES: dict[RowFilter, str] = {"all": "all", "doubtful": "doubtful",
 class MatchRow:
     """What a row of the table stands for.
 
+    A stroke matched to a run of strokes of the other key (a split or a merge) has a row per
+    member of the run: the single stroke beside each member in turn.
+
     Attributes:
         a: the curve of key i, or ``None`` for an unmatched curve of key j.
         b: the curve of key j, or ``None`` for an unmatched curve of key i.
         match: the match, for a matched pair.
         forbidden: for an unmatched curve, the partners a user forbade.
         reviewed: for a match, whether a user marked it as reviewed.
+        run: for a member of a split or merge, the run.
     """
 
     a: str | None
@@ -72,6 +77,7 @@ class MatchRow:
     match: Match | None = None
     forbidden: tuple[str, ...] = ()
     reviewed: bool = False
+    run: RunMatch | None = None
 
     @property
     def key(self) -> str:
@@ -84,16 +90,38 @@ class MatchRow:
 
     @property
     def cursor(self) -> tuple[str, str]:
-        """``(side, curve id)`` naming this row: its key-i curve, else its key-j curve."""
+        """``(side, curve id)`` naming this row: its key-i curve, else its key-j curve (the
+        member's side for a member of a run: the single stroke is on every row of it)."""
+        if self.run is not None and self.run.kind == "split":
+            return "b", self.b or ""
         return ("a", self.a) if self.a is not None else ("b", self.b or "")
+
+    @property
+    def highlighted(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """The key-i and the key-j strokes the preview highlights for this row: the row's
+        two, or the whole run for a member of one."""
+        if self.run is not None:
+            return self.run.a, self.run.b
+        return ((self.a,) if self.a is not None else (),
+                (self.b,) if self.b is not None else ())
+
+    @property
+    def member(self) -> int | None:
+        """For a member of a run, its place along the single stroke (0 first)."""
+        run = self.run
+        if run is None:
+            return None
+        return run.members.index((self.b if run.kind == "split" else self.a) or "")
 
     @property
     def state(self) -> RowState:
         """What the state column says: ``doubtful`` for an automatic match below
         ``DOUBTFUL_CONFIDENCE`` nobody marked reviewed, ``alone`` or ``forbid`` for an
         unmatched curve (``forbid`` when a user forbade partners of it), ``fixed`` for a
-        match a user chose."""
+        match a user chose, ``split`` or ``merge`` for a member of a run."""
         match = self.match
+        if self.run is not None:
+            return self.run.kind
         if match is None:
             return "forbid" if self.forbidden else "alone"
         if match.source == "forced":
@@ -164,18 +192,34 @@ def format_distance(distance: float) -> str:
     return f"{distance:.0e}".replace("e+0", "e")
 
 
+def run_rows(run: RunMatch) -> list[MatchRow]:
+    """A run's rows: the single stroke beside each member, in order along it."""
+    if run.kind == "split":
+        return [MatchRow(run.a[0], member, run=run) for member in run.b]
+    return [MatchRow(member, run.b[0], run=run) for member in run.a]
+
+
 def rows_of(result: LayerCorrespondence, forbidden: Iterable[tuple[str, str]] = (),
             order_a: Iterable[str] = (),
             reviewed: Collection[tuple[str, str]] = ()) -> list[MatchRow]:
-    """The table's rows: matches and key i's unmatched curves in key i's drawing order, then
-    key j's unmatched curves; ``reviewed`` names the ``(a, b)`` matches marked reviewed."""
+    """The table's rows: matches, runs (a row per member, together, where the run's first
+    key-i stroke is drawn) and key i's unmatched curves in key i's drawing order, then key
+    j's unmatched curves; ``reviewed`` names the ``(a, b)`` matches marked reviewed."""
     forbids = list(forbidden)
     position = {curve_id: index for index, curve_id in enumerate(order_a)}
-    rows = [MatchRow(match.a, match.b, match, reviewed=(match.a, match.b) in reviewed)
-            for match in result.matches]
-    rows += [MatchRow(a, None, forbidden=tuple(b for fa, b in forbids if fa == a))
-             for a in result.unmatched_a]
-    rows.sort(key=lambda row: position.get(row.a or "", len(position)))
+    last = len(position)
+    placed: list[tuple[int, int, MatchRow]] = [
+        (position.get(match.a, last), 0, MatchRow(match.a, match.b, match,
+                                                  reviewed=(match.a, match.b) in reviewed))
+        for match in result.matches]
+    for run in result.runs:
+        first = min(position.get(a, last) for a in run.a)
+        placed += [(first, index, row) for index, row in enumerate(run_rows(run))]
+    placed += [(position.get(a, last), 0,
+                MatchRow(a, None, forbidden=tuple(b for fa, b in forbids if fa == a)))
+               for a in result.unmatched_a]
+    placed.sort(key=lambda entry: entry[:2])
+    rows = [row for _, _, row in placed]
     rows += [MatchRow(None, b, forbidden=tuple(a for a, fb in forbids if fb == b))
              for b in result.unmatched_b]
     return rows
@@ -739,6 +783,13 @@ class MatchTable(ScrollView, can_focus=True):
         b = Text(short_id(printable(row.b), id_width) if row.b is not None else NO_PARTNER)
         match = row.match
         state = row.state
+        run = row.run
+        if run is not None:
+            member = row.member or 0
+            shown = Text(state, style="cyan")
+            if run.reversed[member]:
+                shown.append("↺", style="dim")
+            return a, b, Text(format_distance(run.distance), justify="right"), Text(), shown
         if match is None:
             return a, b, Text(), Text(), Text(state, style="red")
         distance = Text(format_distance(match.distance), justify="right")

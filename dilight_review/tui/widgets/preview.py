@@ -6,7 +6,7 @@ with focus, the arrow keys move the layer's pivot, ``+`` ``-`` zoom on the selec
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -82,8 +82,8 @@ def light_table_picture(
     *,
     key_j_guides: Sequence[Curve] = (),
     warped_i_guides: Sequence[Curve] = (),
-    selected_a: str | None = None,
-    selected_b: str | None = None,
+    selected_a: Collection[str] = (),
+    selected_b: Collection[str] = (),
     candidate_a: str | None = None,
     candidate_b: str | None = None,
     unmatched_a: Iterable[str] = (),
@@ -92,19 +92,20 @@ def light_table_picture(
     canvas: tuple[float, float, float, float],
     fit_canvas: bool = False,
 ) -> Picture:
-    """Key j in one ink, key i warped into key j's space in another, the selected pair in
-    the highlight ink, unmatched curves marked, guidelines dim; ``candidate_a`` (key i) or
+    """Key j in one ink, key i warped into key j's space in another, the selected strokes
+    (``selected_a`` of key i, ``selected_b`` of key j: a pair, or a split or merge) in the
+    highlight inks, unmatched curves marked, guidelines dim; ``candidate_a`` (key i) or
     ``candidate_b`` (key j), the partner picker's candidate under its cursor, above all."""
     alone_a, alone_b = set(unmatched_a), set(unmatched_b)
     strokes = [Stroke(curve.points, Ink.GUIDE) for curve in (*key_j_guides, *warped_i_guides)]
     for curve in warped_i_curves:
         ink = (Ink.CANDIDATE if curve.id == candidate_a else
-               Ink.SELECTED_I if curve.id == selected_a else
+               Ink.SELECTED_I if curve.id in selected_a else
                Ink.UNMATCHED if curve.id in alone_a else Ink.KEY_I)
         strokes.append(Stroke(curve.points, ink))
     for curve in key_j_curves:
         ink = (Ink.CANDIDATE if curve.id == candidate_b else
-               Ink.SELECTED if curve.id == selected_b else
+               Ink.SELECTED if curve.id in selected_b else
                Ink.UNMATCHED if curve.id in alone_b else Ink.KEY_J)
         strokes.append(Stroke(curve.points, ink))
     drawn = [stroke.points for stroke in strokes]
@@ -117,13 +118,14 @@ def light_table_picture(
                    focus=focus)
 
 
-def key_picture(curves: Sequence[Curve], guides: Sequence[Curve], *, selected: str | None,
-                pivot: tuple[float, float] | None,
+def key_picture(curves: Sequence[Curve], guides: Sequence[Curve], *,
+                selected: Collection[str], pivot: tuple[float, float] | None,
                 canvas: tuple[float, float, float, float], fit_canvas: bool,
                 ink: Ink = Ink.KEY_I) -> Picture:
-    """One key's drawing of a layer as drawn, for editing that key's pivot and z."""
+    """One key's drawing of a layer as drawn, for editing that key's pivot and z; the
+    ``selected`` strokes highlighted."""
     strokes = [Stroke(curve.points, Ink.GUIDE) for curve in guides]
-    strokes += [Stroke(curve.points, Ink.SELECTED if curve.id == selected else ink)
+    strokes += [Stroke(curve.points, Ink.SELECTED if curve.id in selected else ink)
                 for curve in curves]
     drawn = [stroke.points for stroke in strokes]
     if pivot is not None:
