@@ -608,9 +608,13 @@ class BrailleCanvas(Widget):
         # a cell changed when its character or its ink did (a blank looks the same in any
         # ink); a line is repainted from its start to its last change
         changed = (cells[0] != previous_cells[0]) | (cells[1] != previous_cells[1])
-        for y in np.flatnonzero(changed.any(axis=1)).tolist():
-            last = int(np.flatnonzero(changed[y])[-1])
-            self.refresh(Region(0, y, last + 1, 1))
+        rows = np.flatnonzero(changed.any(axis=1))
+        if not len(rows):
+            return
+        # the last changed cell of each changed line: one refresh for them all
+        lasts = changed.shape[1] - np.argmax(changed[rows, ::-1], axis=1)
+        self.refresh(*(Region(0, y, last, 1)
+                       for y, last in zip(rows.tolist(), lasts.tolist(), strict=True)))
 
     def _rebuild(self) -> None:
         size = self.content_size
