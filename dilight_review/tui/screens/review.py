@@ -182,6 +182,29 @@ def describe_match_changes(session: Session, description: str,
     return f"{description} · {len(changes)} pairs: {total}{detail}"
 
 
+#: Where a match stands in the doubt order: confidence, pair, layer's rank, key i's curve.
+DoubtRank = tuple[float, int, int, str]
+
+
+def doubt_rank(item: DoubtfulMatch, layer_ranks: Mapping[str, int]) -> DoubtRank:
+    """Where a match stands in the doubt order (lowest confidence first, then the shot's
+    order)."""
+    return (item.match.confidence, item.pair_index, layer_ranks.get(item.layer, 0),
+            item.match.a)
+
+
+def next_in_doubt_order(found: Sequence[DoubtfulMatch], mark: DoubtRank | None,
+                        layer_ranks: Mapping[str, int],
+                        ) -> tuple[DoubtfulMatch, DoubtfulMatch]:
+    """The first of ``found`` (not empty, in the doubt order) after ``mark`` (the first
+    when none is left), and the one after it (wrapping round likewise)."""
+    later = [item for item in found
+             if mark is None or doubt_rank(item, layer_ranks) > mark]
+    target = later[0] if later else found[0]
+    rest = later[1:] if later else found[1:]
+    return target, rest[0] if rest else found[0]
+
+
 def describe_run(row: MatchRow) -> str:
     """One line for people on the run a row is a member of (``split: arm → arm-1 + arm-2 ·
     piece 2 of 2``)."""
@@ -277,7 +300,7 @@ class ReviewScreen(Screen[None]):
         self._timer: Timer | None = None
         self._keep_cursor: tuple[str, str] | None = None
         self._exporting = False
-        self._review_mark: tuple[float, int, int, str] | None = None
+        self._review_mark: DoubtRank | None = None
         self._showing: tuple[int, str] | None = None
         self._reveal = False
         self._candidate: str | None = None
@@ -797,13 +820,20 @@ class ReviewScreen(Screen[None]):
         """Show ``text`` in a one-line ``Static`` when it differs from what it shows: every
         update repaints the line (a frame of playback changes the info line, not the
         legend)."""
+        line = self.query_one(f"#{widget_id}", Static)
+        width = line.content_size.width
+
+        def height() -> int | None:
+            return len(text.wrap(self.app.console, width)) if width > 0 else None
+
         if self._line_texts.get(widget_id) == text:
+            if self._line_heights.get(widget_id) is None:
+                # shown before the screen was laid out: its height is known now
+                self._line_heights[widget_id] = height()
             return
         self._line_texts[widget_id] = text
-        line = self.query_one(f"#{widget_id}", Static)
         # the screen is laid out again only when the text needs another number of lines
-        width = line.content_size.width
-        lines = len(text.wrap(self.app.console, width)) if width > 0 else None
+        lines = height()
         same_height = lines is not None and self._line_heights.get(widget_id) == lines
         self._line_heights[widget_id] = lines
         line.update(text, layout=not same_height)
@@ -1360,7 +1390,7 @@ class ReviewScreen(Screen[None]):
             # no edit since the shot was ranked: the order holds
             self.go_to_next_doubtful(ranked[1])
             return
-        self.find_doubtful()
+        self.find_doubtful(self._review_mark)
 
     def ranked_for_current_project(self, project: Project) -> bool:
         """Whether the doubt order ranked for ``project`` holds now: no edit since (where
@@ -1369,11 +1399,15 @@ class ReviewScreen(Screen[None]):
         return project is current or project.with_last_view(current.last_view) == current
 
     @work(thread=True, exclusive=True, group="doubtful", exit_on_error=False)
-    def find_doubtful(self) -> None:
-        """Match every pair (in a worker) and rank the automatic matches."""
+    def find_doubtful(self, mark: DoubtRank | None) -> None:
+        """Match every pair (in a worker) and rank the automatic matches; the light table of
+        the one ``n`` goes to (the first after ``mark``) is warped here too."""
         project = self.session.project
         try:
             found = self.session.doubtful(include_forced=False, include_reviewed=False)
+            if found:
+                target, _ = next_in_doubt_order(found, mark, self.layer_ranks)
+                self.session.warped_curves(target.pair_index, target.layer)
         except Exception as error:
             self.post_message(WorkFailed("finding doubtful matches", describe_error(error)))
             return
@@ -1390,23 +1424,20 @@ class ReviewScreen(Screen[None]):
         if not found:
             self.notify("no automatic match left to review")
             return
-        rank = {layer.path: index for index, layer in enumerate(self.session.scene.layers)}
-
-        def order(item: DoubtfulMatch) -> tuple[float, int, int, str]:
-            return (item.match.confidence, item.pair_index, rank.get(item.layer, 0),
-                    item.match.a)
-
-        mark = self._review_mark
-        later = [item for item in found if mark is None or order(item) > mark]
-        target = later[0] if later else found[0]
-        self._review_mark = order(target)
+        target, following = next_in_doubt_order(found, self._review_mark, self.layer_ranks)
+        self._review_mark = doubt_rank(target, self.layer_ranks)
         # the header line names the match found (it changes with the pair and layer
         # anyway: no notice to lay out and take away again)
         self._doubt_found = target
         # the match after it is where the next ``n`` goes: its light table is warped
         # while this one is looked at
-        self._next_doubtful = later[1] if len(later) > 1 else found[0]
+        self._next_doubtful = following
         self._go_to(target.pair_index, target.layer, ("a", target.match.a))
+
+    @property
+    def layer_ranks(self) -> dict[str, int]:
+        """Each layer's place in the shot's order."""
+        return {layer.path: index for index, layer in enumerate(self.session.scene.layers)}
 
     # Actions: layer settings ---------------------------------------------------------------
 
