@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 from typing import ClassVar
 
 from rich.text import Text
 from textual.binding import BindingType
+from textual.strip import Strip
 from textual.widgets import Tree
 from textual.widgets.tree import TreeNode
 
@@ -19,6 +20,8 @@ from dilight_review.tui import keymap
 REVIEW_MARK = "!"
 #: Mark shown after the threshold of a layer that has its own threshold in this pair.
 OWN_THRESHOLD_MARK = "pair"
+#: Lines of the tree kept drawn (per label, cursor, hover and focus).
+LINE_CACHE_SIZE = 512
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,7 @@ class LayerTree(Tree[str]):
         self.scene = scene
         self.nodes_by_path: dict[str, TreeNode[str]] = {}
         self._summaries: dict[str, LayerSummary | None] = {}
+        self._lines: dict[Hashable, Strip] = {}
         self._add_layers()
         self.show_root = False
         self.guide_depth = 2
@@ -102,6 +106,28 @@ class LayerTree(Tree[str]):
             self._summaries[layer.path] = summary
             node = self.nodes_by_path[layer.path]
             node.set_label(layer_label(layer.name, layer.hidden, summary))
+
+    def render_line(self, y: int) -> Strip:
+        # each pair relabels the layers, and the tree draws a relabelled line afresh: lines
+        # are kept by what they show, so that the labels of a pair seen before (``]`` then
+        # ``[``) are not drawn again
+        offset = self.scroll_offset
+        node = self.get_node_at_line(y + offset.y)
+        layer = node.data if node is not None else None
+        key = (y, offset, self.size.width, self.virtual_size.width, layer,
+               self._summaries.get(layer) if layer is not None else None, self.cursor_line,
+               self.hover_line, self.get_pseudo_class_state(), self.app.current_theme.name,
+               tuple(node.is_expanded for node in self.nodes_by_path.values()))
+        strip = self._lines.get(key)
+        if strip is None:
+            if len(self._lines) > LINE_CACHE_SIZE:
+                self._lines.clear()
+            strip = self._lines[key] = super().render_line(y)
+        return strip
+
+    def notify_style_update(self) -> None:
+        super().notify_style_update()
+        self._lines.clear()
 
     def select_layer(self, path: str) -> None:
         """Move the cursor to a layer."""
