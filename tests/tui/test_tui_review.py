@@ -14,7 +14,6 @@ from tui_helpers import press, review_screen, reviewing, saved, settle
 from dilight_review.scene.project import UNMATCHED_POLICIES, Fix, Project
 from dilight_review.session import MatchChange, Session
 from dilight_review.tui.app import make_app
-from dilight_review.tui.screens import review as review_module
 from dilight_review.tui.screens.dialogs import EasingDialog, ValueDialog
 from dilight_review.tui.screens.fixes import STALE_MARK, FixesScreen
 from dilight_review.tui.screens.review import (
@@ -111,8 +110,7 @@ async def test_threshold_keys_rematch_this_pair_and_save(session: Session) -> No
 
 
 async def test_threshold_notice_counts_the_matches_that_appear_and_go(
-        session: Session, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(review_module, "REPORT_SECONDS", 2.0)
+        session: Session) -> None:
     app = make_app(session, read_user_keymap=False)
     async with app.run_test(size=SIZE, notifications=True) as pilot:
         await settle(pilot)
@@ -128,8 +126,8 @@ async def test_threshold_notice_counts_the_matches_that_appear_and_go(
                 session, session.history[-1].description,
                 [MatchChange(0, len(after - before), len(before - after))])
             assert status_line(screen) == f"✓ {expected}"
-        # the keys come back once the report has been read
-        await pilot.pause(review_module.REPORT_SECONDS + 0.2)
+        # the keys come back with the next key
+        await press(pilot, "down")
         assert status_line(screen).startswith("[ ] pair")
 
 

@@ -113,8 +113,6 @@ COMPILE_POLL_SECONDS = 1.0
 #: Seconds an edit's new matches (or a layer's light table) may take before the table's
 #: title says "updating…" (the preview "warping…").
 UPDATING_NOTICE_SECONDS = 0.3
-#: Seconds the status line shows what a threshold change did before the keys come back.
-REPORT_SECONDS = 6.0
 #: Seconds the screen stays on a pair and layer before they are saved as where to reopen.
 REMEMBER_VIEW_SECONDS = 0.5
 #: A session edit ready to run: a call of a ``Session`` editing method, true when it changed
@@ -316,7 +314,6 @@ class ReviewScreen(Screen[None]):
         #: The views the prefetch worker was last asked for, and for which project.
         self._prefetched: tuple[int, tuple[tuple[int, str], ...]] | None = None
         self._updating_timer: Timer | None = None
-        self._report_timer: Timer | None = None
         self._warping_timer: Timer | None = None
 
     # Layout --------------------------------------------------------------------------------
@@ -446,17 +443,13 @@ class ReviewScreen(Screen[None]):
             self.query_one("#key-bar", KeyBar).show_context(context, keys)
 
     def say(self, message: str) -> None:
-        """Show what an edit did in the status line for ``REPORT_SECONDS`` (then the keys
-        again): a notice would lay the whole screen out as it comes and again as it
-        goes."""
+        """Show what an edit did in the status line until the next key (as a pager does): a
+        notice would lay the whole screen out as it comes and again as it goes, and a
+        timer would write to the terminal while nothing is pressed."""
         self.query_one("#key-bar", KeyBar).say(message)
-        if self._report_timer is not None:
-            self._report_timer.stop()
-        self._report_timer = self.set_timer(REPORT_SECONDS, self.end_report)
 
-    def end_report(self) -> None:
-        """The keys again in the status line."""
-        self._report_timer = None
+    def on_key(self, event: events.Key) -> None:
+        # the keys come back with the next key, in the frame that key draws anyway
         self.query_one("#key-bar", KeyBar).show_keys()
 
     def watch_playing(self) -> None:
@@ -1528,7 +1521,7 @@ class ReviewScreen(Screen[None]):
         report = describe_match_changes(self.session, message.description, message.changes)
         if len(message.changes) > 1:
             # the pairs touched, one by one, need more room than the status line
-            self.notify(report, timeout=REPORT_SECONDS)
+            self.notify(report, timeout=6)
         else:
             self.say(report)
 
