@@ -19,6 +19,7 @@ from dilight_review.tui.screens.fixes import STALE_MARK, FixesScreen
 from dilight_review.tui.screens.review import (
     DEFAULT_MAX_FPS,
     MAX_FPS_VARIABLE,
+    ReviewScreen,
     describe_match_changes,
     playback_fps_cap,
 )
@@ -63,6 +64,12 @@ async def test_pair_keys_step_through_pairs(session: Session) -> None:
         assert screen.pair_index == 0
 
 
+def status_line(screen: ReviewScreen) -> str:
+    """What the status line at the bottom shows, without the padding."""
+    bar = screen.query_one("#key-bar", Static)
+    return "".join(segment.text for segment in bar.render_line(0)).strip()
+
+
 def pair_thresholds_on_disk(session: Session) -> dict[tuple[str, int, int], float | None]:
     """The saved thresholds of single key pairs, by ``(layer, from_frame, to_frame)``."""
     return {(entry["layer"], entry["from_frame"], entry["to_frame"]): entry["threshold"]
@@ -85,10 +92,11 @@ async def test_threshold_keys_rematch_this_pair_and_save(session: Session) -> No
         assert result is not None and result.threshold == lowered
         # the other pairs keep their automatic threshold
         assert session.project.threshold_for(layer, *session.pair_frames(1)) is None
-        toasts = [str(toast._notification.message) for toast in app.screen.query(Toast)]
-        assert any(f"keys {span[1]} → {span[2]}" in text and ("appear" in text or "go" in text
-                                                               or "no match" in text)
-                   for text in toasts)
+        # the status line says what the step changed (a notice would lay the screen out)
+        report = status_line(screen)
+        assert f"keys {span[1]} → {span[2]}" in report
+        assert "matches +" in report or "matches −" in report or "no match" in report
+        assert not [toast for toast in app.screen.query(Toast)]
         # back up: the automatic threshold again, not a step of the grid
         await press(pilot, "plus")
         assert span not in pair_thresholds_on_disk(session)
@@ -117,8 +125,10 @@ async def test_threshold_notice_counts_the_matches_that_appear_and_go(
             expected = describe_match_changes(
                 session, session.history[-1].description,
                 [MatchChange(0, len(after - before), len(before - after))])
-            notices = [note.message for note in app._notifications]
-            assert notices[-1] == expected
+            assert status_line(screen) == f"✓ {expected}"
+        # the keys come back with the next key
+        await press(pilot, "down")
+        assert status_line(screen).startswith("[ ] pair")
 
 
 async def test_typed_threshold_is_checked_before_saving(session: Session) -> None:

@@ -155,18 +155,13 @@ def parse_threshold(text: str, field: str) -> float | None:
 
 def describe_match_changes(session: Session, description: str,
                            changes: Sequence[MatchChange]) -> str:
-    """One line for people: an edit and how many matches it made appear or go, pair by pair
-    (``threshold of arm in keys 1 → 13: 40% · 2 matches appear, 1 goes``)."""
+    """One line for people: an edit and how many matches it made appear (``+``) or go
+    (``−``), pair by pair (``threshold of arm in keys 1 → 13: 40% · matches +2 −1``)."""
     def counted(appeared: int, gone: int) -> str:
         if not appeared and not gone:
             return "no match changes"
-        parts = []
-        if appeared:
-            parts.append(f"{appeared} match{'es' if appeared > 1 else ''} "
-                         f"appear{'s' if appeared == 1 else ''}")
-        if gone:
-            parts.append(f"{gone} go{'es' if gone == 1 else ''}")
-        return ", ".join(parts)
+        return "matches " + " ".join([*([f"+{appeared}"] if appeared else []),
+                                      *([f"−{gone}"] if gone else [])])
 
     if not changes:
         return f"{description} · no pair follows it"
@@ -183,6 +178,41 @@ def describe_match_changes(session: Session, description: str,
             if len(touched) > MAX_LISTED_PAIRS else "")
     detail = f" ({listed}{more})" if touched else ""
     return f"{description} · {len(changes)} pairs: {total}{detail}"
+
+
+#: Where a match stands in the doubt order: confidence, pair, layer's rank, key i's curve.
+DoubtRank = tuple[float, int, int, str]
+
+
+def doubt_rank(item: DoubtfulMatch, layer_ranks: Mapping[str, int]) -> DoubtRank:
+    """Where a match stands in the doubt order (lowest confidence first, then the shot's
+    order)."""
+    return (item.match.confidence, item.pair_index, layer_ranks.get(item.layer, 0),
+            item.match.a)
+
+
+def next_in_doubt_order(found: Sequence[DoubtfulMatch], mark: DoubtRank | None,
+                        layer_ranks: Mapping[str, int],
+                        ) -> tuple[DoubtfulMatch, DoubtfulMatch]:
+    """The first of ``found`` (not empty, in the doubt order) after ``mark`` (the first
+    when none is left), and the one after it (wrapping round likewise)."""
+    later = [item for item in found
+             if mark is None or doubt_rank(item, layer_ranks) > mark]
+    target = later[0] if later else found[0]
+    rest = later[1:] if later else found[1:]
+    return target, rest[0] if rest else found[0]
+
+
+def describe_run(row: MatchRow) -> str:
+    """One line for people on the run a row is a member of (``split: arm → arm-1 + arm-2 ·
+    piece 2 of 2``)."""
+    run = row.run
+    if run is None:
+        return ""
+    joined_a = " + ".join(map(printable, run.a))
+    joined_b = " + ".join(map(printable, run.b))
+    return (f"{run.kind}: {joined_a} → {joined_b} · piece {(row.member or 0) + 1} of "
+            f"{len(run.members)}")
 
 
 def describe_error(error: BaseException) -> str:
@@ -268,7 +298,7 @@ class ReviewScreen(Screen[None]):
         self._timer: Timer | None = None
         self._keep_cursor: tuple[str, str] | None = None
         self._exporting = False
-        self._review_mark: tuple[float, int, int, str] | None = None
+        self._review_mark: DoubtRank | None = None
         self._showing: tuple[int, str] | None = None
         self._reveal = False
         self._candidate: str | None = None
@@ -279,6 +309,10 @@ class ReviewScreen(Screen[None]):
         self._doubt_order: tuple[Project, list[DoubtfulMatch]] | None = None
         self._pending_report: PendingReport | None = None
         self._doubt_found: DoubtfulMatch | None = None
+        #: The match the next ``n`` shows while the doubt order holds.
+        self._next_doubtful: DoubtfulMatch | None = None
+        #: The views the prefetch worker was last asked for, and for which project.
+        self._prefetched: tuple[int, tuple[tuple[int, str], ...]] | None = None
         self._updating_timer: Timer | None = None
         self._warping_timer: Timer | None = None
 
@@ -408,6 +442,16 @@ class ReviewScreen(Screen[None]):
             self._keys_shown = shown
             self.query_one("#key-bar", KeyBar).show_context(context, keys)
 
+    def say(self, message: str) -> None:
+        """Show what an edit did in the status line until the next key (as a pager does): a
+        notice would lay the whole screen out as it comes and again as it goes, and a
+        timer would write to the terminal while nothing is pressed."""
+        self.query_one("#key-bar", KeyBar).say(message)
+
+    def on_key(self, event: events.Key) -> None:
+        # the keys come back with the next key, in the frame that key draws anyway
+        self.query_one("#key-bar", KeyBar).show_keys()
+
     def watch_playing(self) -> None:
         self.show_preview()
 
@@ -484,6 +528,7 @@ class ReviewScreen(Screen[None]):
         self.show_table(pair.layers[self.layer_path])
         self.show_preview()
         self.report_shown_changes()
+        self.prefetch_likely_views()
 
     def show_updating(self) -> None:
         """Say in the table's title that its rows are being recomputed (when that is slow)."""
@@ -595,8 +640,12 @@ class ReviewScreen(Screen[None]):
                            f"{found.match.confidence:.2f}", style="bold yellow")
         if self.last_edit:
             bar.append(f"  ✓ {printable(self.last_edit)}", style="green")
-        # one line whatever it says: no layout of the screen for a new text
-        self.query_one("#pair-bar", Static).update(bar, layout=False)
+        # one line whatever it says (cut with an ellipsis): no layout of the screen for a
+        # new text, and no repaint for the same one
+        bar.no_wrap, bar.overflow = True, "ellipsis"
+        if self._line_texts.get("pair-bar") != bar:
+            self._line_texts["pair-bar"] = bar
+            self.query_one("#pair-bar", Static).update(bar, layout=False)
 
     def show_table(self, result: LayerCorrespondence) -> None:
         """Fill the match table from a layer's correspondence."""
@@ -660,8 +709,8 @@ class ReviewScreen(Screen[None]):
             preview.picture = key_picture(
                 self.session.layer_curves(key_i, self.layer_path),
                 self.session.layer_guides(key_i, self.layer_path) if self.show_guides else (),
-                selected=selected.a if selected else None, pivot=pivot, canvas=canvas,
-                fit_canvas=self.fit_canvas)
+                selected=selected.highlighted[0] if selected else (), pivot=pivot,
+                canvas=canvas, fit_canvas=self.fit_canvas)
             self.set_border_title(preview, f"key {scene.keys[key_i].frame} as drawn")
             self.show_info()
             return
@@ -690,8 +739,8 @@ class ReviewScreen(Screen[None]):
             key_j_guides=self.session.layer_guides(key_j, self.layer_path) if self.show_guides
             else (),
             warped_i_guides=warped_guides,
-            selected_a=selected.a if selected else None,
-            selected_b=selected.b if selected else None,
+            selected_a=selected.highlighted[0] if selected else (),
+            selected_b=selected.highlighted[1] if selected else (),
             candidate_a=self._candidate if picker and picker.candidate_side == "a" else None,
             candidate_b=self._candidate if picker and picker.candidate_side == "b" else None,
             unmatched_a=result.unmatched_a, unmatched_b=result.unmatched_b,
@@ -741,6 +790,9 @@ class ReviewScreen(Screen[None]):
         if alpha is not None:
             info.append("▶ " if self.playing else "❚❚ ", style="bold")
             info.append(f"{frame}  α {alpha:.2f}  " if frame else f"α {alpha:.2f}  ")
+        selected = self.match_table.selected
+        if self.frame_position is None and selected is not None and selected.run is not None:
+            info.append(f"{describe_run(selected)}  ", style="cyan")
         pivot = self.session.resolved_pivot(self.current_key, self.layer_path)
         z = self.session.resolved_z(self.current_key, self.layer_path)
         key_frame = self.session.scene.keys[self.current_key].frame
@@ -761,13 +813,20 @@ class ReviewScreen(Screen[None]):
         """Show ``text`` in a one-line ``Static`` when it differs from what it shows: every
         update repaints the line (a frame of playback changes the info line, not the
         legend)."""
+        line = self.query_one(f"#{widget_id}", Static)
+        width = line.content_size.width
+
+        def height() -> int | None:
+            return len(text.wrap(self.app.console, width)) if width > 0 else None
+
         if self._line_texts.get(widget_id) == text:
+            if self._line_heights.get(widget_id) is None:
+                # shown before the screen was laid out: its height is known now
+                self._line_heights[widget_id] = height()
             return
         self._line_texts[widget_id] = text
-        line = self.query_one(f"#{widget_id}", Static)
         # the screen is laid out again only when the text needs another number of lines
-        width = line.content_size.width
-        lines = len(text.wrap(self.app.console, width)) if width > 0 else None
+        lines = height()
         same_height = lines is not None and self._line_heights.get(widget_id) == lines
         self._line_heights[widget_id] = lines
         line.update(text, layout=not same_height)
@@ -806,6 +865,46 @@ class ReviewScreen(Screen[None]):
             return
         if not worker.is_cancelled:
             self.post_message(ViewComputed(request.pair_index))
+
+    def likely_views(self) -> list[tuple[int, str]]:
+        """``(pair, layer)`` views the next keys may well show: the layer on screen in the
+        pairs either side (``]``, ``[``) and the next doubtful match's (``n``)."""
+        views = [(pair_index, self.layer_path)
+                 for pair_index in (self.pair_index + 1, self.pair_index - 1)
+                 if 0 <= pair_index < self.session.pair_count]
+        following = self._next_doubtful
+        ranked = self._doubt_order
+        if (following is not None and ranked is not None
+                and self.ranked_for_current_project(ranked[0])):
+            views.insert(0, (following.pair_index, following.layer))
+        return views
+
+    def prefetch_likely_views(self) -> None:
+        """Match and warp the likely views that are not ready yet, in a worker, so that the
+        key that shows one finds it ready (no worker, no second frame)."""
+        missing = tuple(view for view in self.likely_views()
+                        if view != (self.pair_index, self.layer_path)
+                        and self.session.cached_warped_curves(*view) is None)
+        stamp = (id(self.session.project), missing)
+        if not missing or self._prefetched == stamp:
+            return
+        self._prefetched = stamp
+        self.prefetch_views(missing)
+
+    @work(thread=True, exclusive=True, group="prefetch", exit_on_error=False)
+    def prefetch_views(self, views: Sequence[tuple[int, str]]) -> None:
+        """Fill the session's caches for views not on screen yet (in a worker)."""
+        worker = get_current_worker()
+        for pair_index, layer in views:
+            if worker.is_cancelled:
+                return
+            try:
+                self.session.correspondence(pair_index)
+                self.session.warped_curves(pair_index, layer)
+            except Exception:
+                # nothing is shown from here: the view worker reports the failure when
+                # the view is asked for
+                return
 
     def on_view_computed(self, message: ViewComputed) -> None:
         self._requested = None
@@ -1107,6 +1206,11 @@ class ReviewScreen(Screen[None]):
         if row is None:
             return None
         a, b = row.a, row.b
+        if row.run is not None:
+            self.notify(f"only a match of one stroke to one can be {action}: a "
+                        f"{row.run.kind} changes with m (another partner) or x (forbid the "
+                        "pair)", severity="warning")
+            return None
         if row.match is None or a is None or b is None:
             self.notify(f"only a match can be {action}", severity="warning")
             return None
@@ -1279,7 +1383,7 @@ class ReviewScreen(Screen[None]):
             # no edit since the shot was ranked: the order holds
             self.go_to_next_doubtful(ranked[1])
             return
-        self.find_doubtful()
+        self.find_doubtful(self._review_mark)
 
     def ranked_for_current_project(self, project: Project) -> bool:
         """Whether the doubt order ranked for ``project`` holds now: no edit since (where
@@ -1288,11 +1392,15 @@ class ReviewScreen(Screen[None]):
         return project is current or project.with_last_view(current.last_view) == current
 
     @work(thread=True, exclusive=True, group="doubtful", exit_on_error=False)
-    def find_doubtful(self) -> None:
-        """Match every pair (in a worker) and rank the automatic matches."""
+    def find_doubtful(self, mark: DoubtRank | None) -> None:
+        """Match every pair (in a worker) and rank the automatic matches; the light table of
+        the one ``n`` goes to (the first after ``mark``) is warped here too."""
         project = self.session.project
         try:
             found = self.session.doubtful(include_forced=False, include_reviewed=False)
+            if found:
+                target, _ = next_in_doubt_order(found, mark, self.layer_ranks)
+                self.session.warped_curves(target.pair_index, target.layer)
         except Exception as error:
             self.post_message(WorkFailed("finding doubtful matches", describe_error(error)))
             return
@@ -1309,26 +1417,26 @@ class ReviewScreen(Screen[None]):
         if not found:
             self.notify("no automatic match left to review")
             return
-        rank = {layer.path: index for index, layer in enumerate(self.session.scene.layers)}
-
-        def order(item: DoubtfulMatch) -> tuple[float, int, int, str]:
-            return (item.match.confidence, item.pair_index, rank.get(item.layer, 0),
-                    item.match.a)
-
-        mark = self._review_mark
-        later = [item for item in found if mark is None or order(item) > mark]
-        target = later[0] if later else found[0]
-        self._review_mark = order(target)
+        target, following = next_in_doubt_order(found, self._review_mark, self.layer_ranks)
+        self._review_mark = doubt_rank(target, self.layer_ranks)
         # the header line names the match found (it changes with the pair and layer
         # anyway: no notice to lay out and take away again)
         self._doubt_found = target
+        # the match after it is where the next ``n`` goes: its light table is warped
+        # while this one is looked at
+        self._next_doubtful = following
         self._go_to(target.pair_index, target.layer, ("a", target.match.a))
+
+    @property
+    def layer_ranks(self) -> dict[str, int]:
+        """Each layer's place in the shot's order."""
+        return {layer.path: index for index, layer in enumerate(self.session.scene.layers)}
 
     # Actions: layer settings ---------------------------------------------------------------
 
     def action_threshold_step(self, steps: int) -> None:
         """Move the layer's threshold in this pair by whole steps (live re-matching follows;
-        a notice says how many matches appear or go)."""
+        the status line says how many matches appear or go)."""
         if self.ready_or_notice() is None:
             return
         self._remember_cursor()
@@ -1388,8 +1496,7 @@ class ReviewScreen(Screen[None]):
         new = {(match.a, match.b) for match in result.matches}
         change = MatchChange(pending.pair_index, len(new - pending.matches),
                              len(pending.matches - new))
-        self.notify(describe_match_changes(self.session, pending.description, [change]),
-                    timeout=6)
+        self.say(describe_match_changes(self.session, pending.description, [change]))
 
     def report_pending_from_worker(self) -> None:
         """Hand a report still waiting for its pair's matches to a worker."""
@@ -1411,8 +1518,12 @@ class ReviewScreen(Screen[None]):
         self.post_message(MatchesChanged(description, changes))
 
     def on_matches_changed(self, message: MatchesChanged) -> None:
-        self.notify(describe_match_changes(self.session, message.description,
-                                           message.changes), timeout=6)
+        report = describe_match_changes(self.session, message.description, message.changes)
+        if len(message.changes) > 1:
+            # the pairs touched, one by one, need more room than the status line
+            self.notify(report, timeout=6)
+        else:
+            self.say(report)
 
     def action_edit_threshold(self) -> None:
         """Type the layer's threshold in this pair and its shot-wide threshold."""
