@@ -314,6 +314,8 @@ class ReviewScreen(Screen[None]):
         #: The views the prefetch worker was last asked for, and for which project.
         self._prefetched: tuple[int, tuple[tuple[int, str], ...]] | None = None
         self._updating_timer: Timer | None = None
+        #: Whether a key came since the status line's report.
+        self._report_read = False
         self._warping_timer: Timer | None = None
 
     # Layout --------------------------------------------------------------------------------
@@ -446,11 +448,19 @@ class ReviewScreen(Screen[None]):
         """Show what an edit did in the status line until the next key (as a pager does): a
         notice would lay the whole screen out as it comes and again as it goes, and a
         timer would write to the terminal while nothing is pressed."""
+        self._report_read = False
         self.query_one("#key-bar", KeyBar).say(message)
 
     def on_key(self, event: events.Key) -> None:
-        # the keys come back with the next key, in the frame that key draws anyway
-        self.query_one("#key-bar", KeyBar).show_keys()
+        # the keys come back with the next key, when it draws (here the key's own action
+        # has not run yet: a repaint now would be a frame of its own)
+        self._report_read = True
+
+    def end_read_report(self) -> None:
+        """The keys again in the status line once a key came after its report."""
+        if self._report_read:
+            self._report_read = False
+            self.query_one("#key-bar", KeyBar).show_keys()
 
     def watch_playing(self) -> None:
         self.show_preview()
@@ -488,6 +498,7 @@ class ReviewScreen(Screen[None]):
 
     def refresh_view(self) -> None:
         """Show everything from the session's caches; ask a worker for what is missing."""
+        self.end_read_report()
         self.remember_view()
         self.show_bar()
         if not self.has_pairs or not self.layer_path:
@@ -673,6 +684,7 @@ class ReviewScreen(Screen[None]):
 
     def show_preview(self) -> None:
         """Draw the light table, key i, or the current frame of the span."""
+        self.end_read_report()
         if not self.has_pairs or not self.layer_path:
             return
         scene = self.session.scene
