@@ -289,9 +289,12 @@ def measure_terminal(sample: str, size: tuple[int, int],
                           if play_start <= stamp < play_end]
                 shown = b"".join(data for stamp, data in terminal.output
                                  if play_start <= stamp < play_end)
-            # each frame shown writes its number under the preview once; without them (a
+            # each frame shown writes its number under the preview (a frame whose other
+            # lines change may write it twice in a row: one frame still); without them (a
             # screen that does not say), a burst of output after a quiet moment is a frame
-            repaints = len(FRAME_COUNTER.findall(shown)) or 1 + sum(
+            counters = FRAME_COUNTER.findall(shown)
+            repaints = sum(1 for k, counter in enumerate(counters)
+                           if k == 0 or counter != counters[k - 1]) or 1 + sum(
                 1 for first, second in itertools.pairwise(stamps) if second - first > 0.02)
             written = terminal.written_between(play_start, play_end)
             figures["playback frame"] = [(PLAYBACK_SECONDS / repaints, written // repaints,
