@@ -454,14 +454,27 @@ def _fitted_similarities(points_a: npt.NDArray[np.complex128],
     return factor, mean_b[None, :] - factor * mean_a[:, None]
 
 
+def group_prior(transform: FloatArray) -> float:
+    """:func:`motion_prior` of the similarity part of a group's affine map ``(2, 3)`` (the
+    nearest similarity to its linear part, in key j's space: relative to the layer's
+    motion)."""
+    factor = complex(0.5 * (transform[0, 0] + transform[1, 1]),
+                     0.5 * (transform[1, 0] - transform[0, 1]))
+    if not abs(factor) > 0.0:
+        return math.inf
+    return motion_prior(Similarity(abs(factor), math.atan2(factor.imag, factor.real)))
+
+
 def _members(carried: npt.NDArray[np.complex128], ways: npt.NDArray[np.complex128],
              columns: NDIntArray, scored: NDIntArray, remaining: FloatArray, cut: float,
-             ) -> list[tuple[int, float, NDIntArray, NDIntArray]]:
+             priors: FloatArray) -> list[tuple[int, float, NDIntArray, NDIntArray]]:
     """For each hypothesis's carried strokes ``(H, A', n)`` (rows ``scored`` of key i)
-    against ``ways`` ``(2W, n)`` (key j's strokes ``columns``, each both ways): the member
-    count (members with distinct partners), their total distance, the members and the
-    partners' way rows."""
+    against ``ways`` ``(2W, n)`` (key j's strokes ``columns``, each both ways), each distance
+    weighed by the hypothesis's :func:`motion_prior` (``priors`` ``(H,)``): the member
+    count (members with distinct partners), their total weighed distance, the members and
+    the partners' way rows."""
     gaps = np.abs(carried[:, :, None, :] - ways[None, None, :, :]).mean(axis=3)
+    gaps *= np.asarray(priors, dtype=np.float64)[:, None, None]
     nearest, way = gaps.min(axis=2), gaps.argmin(axis=2)
     inside = (nearest <= cut) & (nearest < remaining[scored][None, :])
     result = []
@@ -487,7 +500,8 @@ def _refined(transform: FloatArray, samples: npt.NDArray[np.complex128],
         carried = (linear[0] * points.real + linear[1] * points.imag
                    + (transform[0, 2] + 1j * transform[1, 2]))
         count, total, members, way_rows = _members(carried[None], ways, columns, scored,
-                                                   remaining, cut)[0]
+                                                   remaining, cut,
+                                                   np.array([group_prior(transform)]))[0]
         if best is not None and (count, -total) <= (best[0], -best[1]):
             break
         best = (count, total, members, columns[way_rows % columns.shape[0]], transform)
@@ -515,7 +529,11 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     longest of each), either way along the second. Its members are the strokes of key i (the
     :data:`MAX_SCORED_STROKES` farthest from a partner when there are more) that it carries
     to within ``cut`` of some stroke of key j (the mean distance of corresponding samples,
-    the better way along, as Eq. 1) and nearer than ``current``; they are measured against
+    the better way along, as Eq. 1, times :func:`group_prior` of the hypothesis: the prior
+    of layer motions against rotation and scale change, relative to the layer's motion) and
+    nearer than ``current``, so that a far-fetched map (strokes of a waving arm turned 137°
+    and grown 1.35× onto a leg that does not move) must fit far closer than a small move to
+    win the same members; they are measured against
     key j's lone strokes and its :data:`MAX_SCORED_STROKES` longest. The
     :data:`REFINED_HYPOTHESES` with the most members with distinct partners (then the
     smallest total distance) are refined into affine maps fitted on their members
@@ -567,8 +585,12 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
             block = slice(first, first + HYPOTHESES_PER_BLOCK)
             carried = (factors[block, None, None] * samples[scored][None]
                        + shifts[block, None, None])
+            priors = np.array([group_prior(np.array([[z.real, -z.imag, 0.0],
+                                                      [z.imag, z.real, 0.0]]))
+                               for z in factors[block]])
             for h, (count, total, _, _) in enumerate(_members(carried, ways, columns_scored,
-                                                                scored, remaining, cut)):
+                                                                scored, remaining, cut,
+                                                                priors)):
                 candidates.append((count, total, first + h))
         candidates.sort(key=lambda entry: (-entry[0], entry[1], entry[2]))
         best: tuple[int, float, NDIntArray, NDIntArray, FloatArray] | None = None
