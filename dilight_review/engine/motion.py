@@ -390,7 +390,10 @@ class MotionJudge:
 
         The cost measures the art carried by ``A`` alone: the similarity is what the
         inbetweens move the layer by (turns on arcs, growth), and a warp fitted after a
-        wrong similarity can hide it at the keys but not between them.
+        wrong similarity can hide it at the keys but not between them (on a figure that
+        stretches as it hops and raises its arms, the searched motion's warp, fitted while
+        the rounds paired each arm with the other one, lays key i's art on key j's closer
+        than a translation does, and its inbetweens swing the arms through the body).
         """
         if len(candidates) <= 1:
             return 0
