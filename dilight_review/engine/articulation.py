@@ -17,7 +17,7 @@ groups that move rigidly together (:func:`articulated_groups`):
    its members are the pairs it carries to within the tolerance and to under
    :data:`BETTER_SHARE` of their residual under ``A``; it is refitted on all its members
    (:data:`REFIT_ROUNDS` times) and its members are cut to the largest set of strokes of
-   key i that touch one another (:func:`_touching`), so a group is one contiguous part;
+   key i that touch one another (:func:`touching_strokes`), so a group is one contiguous part;
 4. the hypothesis that lowers the members' summed residual the most is a group when it has
    at least :data:`MIN_GROUP_PAIRS` members; its pairs leave the search and the next group is
    sought, up to :data:`MAX_GROUPS`;
@@ -129,7 +129,7 @@ def _similarity(factor: complex, shift: complex) -> Similarity:
     return Similarity(abs(factor), cmath.phase(factor), shift.real, shift.imag)
 
 
-def _touching(source: ComplexArray, reach: float) -> BoolArray:
+def touching_strokes(source: ComplexArray, reach: float) -> BoolArray:
     """Whether each two strokes ``(P, n)`` come within ``reach`` of each other (some
     samples of theirs do): ``(P, P)``, true on the diagonal."""
     result = np.zeros((source.shape[0], source.shape[0]), dtype=bool)
@@ -139,7 +139,7 @@ def _touching(source: ComplexArray, reach: float) -> BoolArray:
     return result
 
 
-def _largest_connected(members: IntArray, touching: BoolArray) -> IntArray:
+def largest_connected(members: IntArray, touching: BoolArray) -> IntArray:
     """The largest set of ``members`` joined through ``touching`` (ties: the one holding the
     earliest member), increasing."""
     graph = touching[np.ix_(members, members)]
@@ -230,7 +230,7 @@ def articulated_groups(curves_a: Curves, curves_b: Curves,
         return ()
     lengths = np.abs(np.diff(target, axis=1)).sum(axis=1)
     seeds = disagreeing[np.argsort(-lengths[disagreeing], kind="stable")[:MAX_SEEDS]]
-    touching = _touching(source, tolerance + TOUCH_SHARE * size)
+    touching = touching_strokes(source, tolerance + TOUCH_SHARE * size)
     free = np.ones(count, dtype=bool)
     found: list[tuple[IntArray, complex, complex, FloatArray]] = []
     while len(found) < MAX_GROUPS:
@@ -251,7 +251,7 @@ def articulated_groups(curves_a: Curves, curves_b: Curves,
             residual = _residuals(np.array([factor]), np.array([shift]), source, target)[0]
             inside = np.flatnonzero(free & (residual <= tolerance)
                                     & (residual < BETTER_SHARE * layer_residual))
-            return residual, _largest_connected(inside, touching)
+            return residual, largest_connected(inside, touching)
 
         for h in picked:
             factor, shift = complex(factors[h]), complex(shifts[h])

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from dilight_review.engine.articulation import largest_connected, touching_strokes
 from dilight_review.engine.curves import Curves
 from dilight_review.engine.types import IDENTITY, Similarity
 
@@ -540,9 +541,12 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     key j's lone strokes and its :data:`MAX_SCORED_STROKES` longest. The
     :data:`REFINED_HYPOTHESES` with the most members with distinct partners (then the
     smallest total distance) are refined into affine maps fitted on their members
-    (:func:`_refined`, so that a squash is followed too); the best is a group when it has at
-    least :data:`MIN_GROUP_STROKES` members; its strokes and their partners leave the
-    search and the next group is sought, up to :data:`MAX_GROUPS`.
+    (:func:`_refined`, so that a squash is followed too); the best keeps the largest set of
+    its members that touch one another within ``cut`` (``articulation.touching_strokes``:
+    a group is one part, not strokes of both arms and a leg that one map happens to carry
+    near partners) and is a group when that has at least :data:`MIN_GROUP_STROKES`
+    members; its strokes and their partners leave the search and the next group is
+    sought, up to :data:`MAX_GROUPS`.
 
     Args:
         curves_a: key i's strokes, control points ``(3n+1, 2)`` each, in key j's space.
@@ -609,6 +613,12 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
         if best is None or best[0] < MIN_GROUP_STROKES:
             break
         _, _, members, partners, transform = best
+        # one part: the members that touch one another (within the cut), the most of them
+        joined = largest_connected(np.arange(members.shape[0]),
+                                   touching_strokes(samples[members], cut))
+        if joined.shape[0] < MIN_GROUP_STROKES:
+            break
+        members, partners = members[joined], partners[joined]
         groups.append(GroupMotion(transform, tuple(int(k) for k in members)))
         remaining[members] = 0.0  # taken: no later group claims them
         live_a = live_a[~np.isin(live_a, members)]
