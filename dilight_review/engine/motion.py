@@ -42,7 +42,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from dilight_review.engine.articulation import largest_connected, touching_strokes
+from dilight_review.engine.articulation import (
+    TOUCH_SHARE,
+    largest_connected,
+    touching_strokes,
+)
 from dilight_review.engine.curves import Curves
 from dilight_review.engine.types import IDENTITY, Similarity
 
@@ -542,7 +546,8 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     :data:`REFINED_HYPOTHESES` with the most members with distinct partners (then the
     smallest total distance) are refined into affine maps fitted on their members
     (:func:`_refined`, so that a squash is followed too); the best keeps the largest set of
-    its members that touch one another within ``cut`` (``articulation.touching_strokes``:
+    its members that touch one another (``articulation.touching_strokes``, within ``cut``
+    and :data:`~.articulation.TOUCH_SHARE` of the drawing's size, as articulated groups:
     a group is one part, not strokes of both arms and a leg that one map happens to carry
     near partners) and is a group when that has at least :data:`MIN_GROUP_STROKES`
     members; its strokes and their partners leave the search and the next group is
@@ -577,6 +582,8 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
                                   kind="stable")[:MAX_GROUP_STROKES]]
     live_b = lone_columns[np.argsort(-stacked_b.lengths()[lone_columns],
                                      kind="stable")[:MAX_GROUP_STROKES]]
+    size = float(np.sqrt(np.mean(np.abs(samples - samples.mean()) ** 2)))
+    reach = cut + TOUCH_SHARE * size
     groups: list[GroupMotion] = []
     while (len(groups) < MAX_GROUPS and live_a.shape[0] >= MIN_GROUP_STROKES
            and live_b.shape[0] >= MIN_GROUP_STROKES):
@@ -613,9 +620,9 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
         if best is None or best[0] < MIN_GROUP_STROKES:
             break
         _, _, members, partners, transform = best
-        # one part: the members that touch one another (within the cut), the most of them
+        # one part: the members that touch one another, the most of them
         joined = largest_connected(np.arange(members.shape[0]),
-                                   touching_strokes(samples[members], cut))
+                                   touching_strokes(samples[members], reach))
         if joined.shape[0] < MIN_GROUP_STROKES:
             break
         members, partners = members[joined], partners[joined]
