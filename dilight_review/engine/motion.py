@@ -42,6 +42,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from dilight_review.engine.articulation import (
+    TOUCH_SHARE,
+    largest_connected,
+    touching_strokes,
+)
 from dilight_review.engine.curves import Curves
 from dilight_review.engine.types import IDENTITY, Similarity
 
@@ -390,7 +395,10 @@ class MotionJudge:
 
         The cost measures the art carried by ``A`` alone: the similarity is what the
         inbetweens move the layer by (turns on arcs, growth), and a warp fitted after a
-        wrong similarity can hide it at the keys but not between them.
+        wrong similarity can hide it at the keys but not between them (on a figure that
+        stretches as it hops and raises its arms, the searched motion's warp, fitted while
+        the rounds paired each arm with the other one, lays key i's art on key j's closer
+        than a translation does, and its inbetweens swing the arms through the body).
         """
         if len(candidates) <= 1:
             return 0
@@ -454,14 +462,27 @@ def _fitted_similarities(points_a: npt.NDArray[np.complex128],
     return factor, mean_b[None, :] - factor * mean_a[:, None]
 
 
+def group_prior(transform: FloatArray) -> float:
+    """:func:`motion_prior` of the similarity part of a group's affine map ``(2, 3)`` (the
+    nearest similarity to its linear part, in key j's space: relative to the layer's
+    motion)."""
+    factor = complex(0.5 * (transform[0, 0] + transform[1, 1]),
+                     0.5 * (transform[1, 0] - transform[0, 1]))
+    if not abs(factor) > 0.0:
+        return math.inf
+    return motion_prior(Similarity(abs(factor), math.atan2(factor.imag, factor.real)))
+
+
 def _members(carried: npt.NDArray[np.complex128], ways: npt.NDArray[np.complex128],
              columns: NDIntArray, scored: NDIntArray, remaining: FloatArray, cut: float,
-             ) -> list[tuple[int, float, NDIntArray, NDIntArray]]:
+             priors: FloatArray) -> list[tuple[int, float, NDIntArray, NDIntArray]]:
     """For each hypothesis's carried strokes ``(H, A', n)`` (rows ``scored`` of key i)
-    against ``ways`` ``(2W, n)`` (key j's strokes ``columns``, each both ways): the member
-    count (members with distinct partners), their total distance, the members and the
-    partners' way rows."""
+    against ``ways`` ``(2W, n)`` (key j's strokes ``columns``, each both ways), each distance
+    weighed by the hypothesis's :func:`motion_prior` (``priors`` ``(H,)``): the member
+    count (members with distinct partners), their total weighed distance, the members and
+    the partners' way rows."""
     gaps = np.abs(carried[:, :, None, :] - ways[None, None, :, :]).mean(axis=3)
+    gaps *= np.asarray(priors, dtype=np.float64)[:, None, None]
     nearest, way = gaps.min(axis=2), gaps.argmin(axis=2)
     inside = (nearest <= cut) & (nearest < remaining[scored][None, :])
     result = []
@@ -487,7 +508,8 @@ def _refined(transform: FloatArray, samples: npt.NDArray[np.complex128],
         carried = (linear[0] * points.real + linear[1] * points.imag
                    + (transform[0, 2] + 1j * transform[1, 2]))
         count, total, members, way_rows = _members(carried[None], ways, columns, scored,
-                                                   remaining, cut)[0]
+                                                   remaining, cut,
+                                                   np.array([group_prior(transform)]))[0]
         if best is not None and (count, -total) <= (best[0], -best[1]):
             break
         best = (count, total, members, columns[way_rows % columns.shape[0]], transform)
@@ -515,13 +537,21 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
     longest of each), either way along the second. Its members are the strokes of key i (the
     :data:`MAX_SCORED_STROKES` farthest from a partner when there are more) that it carries
     to within ``cut`` of some stroke of key j (the mean distance of corresponding samples,
-    the better way along, as Eq. 1) and nearer than ``current``; they are measured against
+    the better way along, as Eq. 1, times :func:`group_prior` of the hypothesis: the prior
+    of layer motions against rotation and scale change, relative to the layer's motion) and
+    nearer than ``current``, so that a far-fetched map (strokes of a waving arm turned 137°
+    and grown 1.35× onto a leg that does not move) must fit far closer than a small move to
+    win the same members; they are measured against
     key j's lone strokes and its :data:`MAX_SCORED_STROKES` longest. The
     :data:`REFINED_HYPOTHESES` with the most members with distinct partners (then the
     smallest total distance) are refined into affine maps fitted on their members
-    (:func:`_refined`, so that a squash is followed too); the best is a group when it has at
-    least :data:`MIN_GROUP_STROKES` members; its strokes and their partners leave the
-    search and the next group is sought, up to :data:`MAX_GROUPS`.
+    (:func:`_refined`, so that a squash is followed too); the best keeps the largest set of
+    its members that touch one another (``articulation.touching_strokes``, within ``cut``
+    and :data:`~.articulation.TOUCH_SHARE` of the drawing's size, as articulated groups:
+    a group is one part, not strokes of both arms and a leg that one map happens to carry
+    near partners) and is a group when that has at least :data:`MIN_GROUP_STROKES`
+    members; its strokes and their partners leave the search and the next group is
+    sought, up to :data:`MAX_GROUPS`.
 
     Args:
         curves_a: key i's strokes, control points ``(3n+1, 2)`` each, in key j's space.
@@ -552,6 +582,8 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
                                   kind="stable")[:MAX_GROUP_STROKES]]
     live_b = lone_columns[np.argsort(-stacked_b.lengths()[lone_columns],
                                      kind="stable")[:MAX_GROUP_STROKES]]
+    size = float(np.sqrt(np.mean(np.abs(samples - samples.mean()) ** 2)))
+    reach = cut + TOUCH_SHARE * size
     groups: list[GroupMotion] = []
     while (len(groups) < MAX_GROUPS and live_a.shape[0] >= MIN_GROUP_STROKES
            and live_b.shape[0] >= MIN_GROUP_STROKES):
@@ -567,8 +599,12 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
             block = slice(first, first + HYPOTHESES_PER_BLOCK)
             carried = (factors[block, None, None] * samples[scored][None]
                        + shifts[block, None, None])
+            priors = np.array([group_prior(np.array([[z.real, -z.imag, 0.0],
+                                                      [z.imag, z.real, 0.0]]))
+                               for z in factors[block]])
             for h, (count, total, _, _) in enumerate(_members(carried, ways, columns_scored,
-                                                                scored, remaining, cut)):
+                                                                scored, remaining, cut,
+                                                                priors)):
                 candidates.append((count, total, first + h))
         candidates.sort(key=lambda entry: (-entry[0], entry[1], entry[2]))
         best: tuple[int, float, NDIntArray, NDIntArray, FloatArray] | None = None
@@ -584,6 +620,12 @@ def group_motions(curves_a: Sequence[FloatArray], curves_b: Sequence[FloatArray]
         if best is None or best[0] < MIN_GROUP_STROKES:
             break
         _, _, members, partners, transform = best
+        # one part: the members that touch one another, the most of them
+        joined = largest_connected(np.arange(members.shape[0]),
+                                   touching_strokes(samples[members], reach))
+        if joined.shape[0] < MIN_GROUP_STROKES:
+            break
+        members, partners = members[joined], partners[joined]
         groups.append(GroupMotion(transform, tuple(int(k) for k in members)))
         remaining[members] = 0.0  # taken: no later group claims them
         live_a = live_a[~np.isin(live_a, members)]
