@@ -31,9 +31,25 @@ def printable(text: str) -> str:
     return _CONTROL.sub("?", text)
 
 
+#: What Rich/Textual markup reads in plain text: a ``[`` with the backslashes before it,
+#: either opening a tag (``[`` then a letter, ``#``, ``/`` or ``@`` … ``]``, as Rich's own
+#: pattern) or alone; and backslashes at the end, before whatever markup follows.
+_MARKUP = re.compile(r"(\\*)(\[(?:[a-z#/@][^\[]*?\])?)|(\\+)$")
+
+
+def _escaped(found: re.Match[str]) -> str:
+    """One :data:`_MARKUP` match written so that markup shows it as it is: before a tag the
+    backslashes are pairs and one more escapes the ``[``; before a lone ``[`` one more
+    backslash is taken away with it; at the end they are pairs."""
+    backslashes, bracket, trailing = found.group(1), found.group(2), found.group(3)
+    if trailing is not None:
+        return trailing * 2
+    if len(bracket) > 1:
+        return backslashes * 2 + "\\" + bracket
+    return backslashes + "\\" + bracket
+
+
 def markup_safe(text: str) -> str:
     """``text`` made :func:`printable` and escaped for Rich/Textual markup, so that a name such
-    as ``[/]`` or ``[bold]`` is shown as written and never parsed."""
-    from rich.markup import escape
-
-    return escape(printable(text))
+    as ``[/]``, ``[bold]`` or ``\\[`` is shown as written and never parsed."""
+    return _MARKUP.sub(_escaped, printable(text))

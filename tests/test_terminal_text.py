@@ -26,6 +26,8 @@ def test_lone_surrogate_is_replaced() -> None:
 def test_markup_is_shown_as_written() -> None:
     assert Text.from_markup(markup_safe("[/]")).plain == "[/]"
     assert Text.from_markup(markup_safe("[bold]x[/bold]")).plain == "[bold]x[/bold]"
+    for name in ("\\[", "a\\[b", "\\[x]", "\\\\[x]", "end\\", "[a[b]"):
+        assert Text.from_markup(f"[bold]{markup_safe(name)}[/bold]").plain == name
 
 
 @given(st.text())
