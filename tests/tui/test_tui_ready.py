@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-from tui_helpers import press, reviewing, settle
+from tui_helpers import press, record_calls, reviewing, settle
 
 from dilight_review.session import Session
 from dilight_review.tui.screens.review import ReviewScreen, ViewRequest
@@ -21,15 +21,7 @@ SIZE = (120, 36)
 def record_view_requests(screen: ReviewScreen,
                          monkeypatch: pytest.MonkeyPatch) -> list[ViewRequest]:
     """Make the screen's view worker record what it is asked for (and compute it)."""
-    requests: list[ViewRequest] = []
-    compute = screen.compute_view
-
-    def recorded(request: ViewRequest) -> Any:
-        requests.append(request)
-        return compute(request)
-
-    monkeypatch.setattr(screen, "compute_view", recorded)
-    return requests
+    return record_calls(screen, "compute_view", monkeypatch)
 
 
 def drawn_selection(screen: ReviewScreen) -> list[Any]:

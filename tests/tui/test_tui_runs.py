@@ -93,6 +93,12 @@ async def test_each_stroke_of_a_split_has_a_row_that_names_the_run(tmp_path: Pat
         assert saved(session)["fixes"] == []
 
 
+def assert_split_undone(screen: ReviewScreen, piece: str) -> None:
+    """No row says split, and s0 is not paired with ``piece``."""
+    assert run_rows(screen) == []
+    assert ("s0", piece) not in {(row.a, row.b) for row in screen.match_table.visible_rows}
+
+
 async def test_forbidding_a_piece_of_a_split_is_saved_and_kept_after_a_restart(
         tmp_path: Path) -> None:
     path, names = split_shot(tmp_path)
@@ -102,16 +108,11 @@ async def test_forbidding_a_piece_of_a_split_is_saved_and_kept_after_a_restart(
         await press(pilot, "x")
         assert [(fix["layer"], fix["kind"], fix["a"], fix["b"])
                 for fix in saved(session)["fixes"]] == [(LAYER, "forbid", "s0", names[0])]
-        # the run is undone: no row says split, and s0 is not with its first piece
-        assert run_rows(screen) == []
-        assert ("s0", names[0]) not in {(row.a, row.b) for row in
-                                        screen.match_table.visible_rows}
+        assert_split_undone(screen, names[0])
     again = open_shot(path)
     async with reviewing(again, SIZE) as (_app, _pilot, screen):
         assert again.project.fixes == session.project.fixes
-        assert run_rows(screen) == []
-        assert ("s0", names[0]) not in {(row.a, row.b) for row in
-                                        screen.match_table.visible_rows}
+        assert_split_undone(screen, names[0])
 
 
 async def test_another_partner_for_a_split_stroke_is_saved_and_kept_after_a_restart(

@@ -11,9 +11,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from textual.pilot import Pilot
-from textual.strip import Strip
 from textual.widgets import Static
-from tui_helpers import press, review_screen, reviewing, settle
+from tui_helpers import press, record_calls, review_screen, reviewing, settle
 
 from dilight_review.engine.types import Match
 from dilight_review.session import DOUBTFUL_CONFIDENCE, DoubtfulMatch, Session
@@ -178,15 +177,7 @@ def line_text(table: MatchTable, y: int) -> str:
 
 def count_drawn_lines(table: MatchTable, monkeypatch: pytest.MonkeyPatch) -> list[int]:
     """The lines the screen asks the table for from now on, in order."""
-    drawn: list[int] = []
-    draw = table.render_line
-
-    def counting(y: int) -> Strip:
-        drawn.append(y)
-        return draw(y)
-
-    monkeypatch.setattr(table, "render_line", counting)
-    return drawn
+    return record_calls(table, "render_line", monkeypatch)
 
 
 async def until_quiet(pilot: Pilot[Any], drawn: list[int]) -> None:

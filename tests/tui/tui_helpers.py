@@ -10,6 +10,7 @@ from collections.abc import AsyncIterator
 from pathlib import Path
 from typing import Any
 
+import pytest
 from textual.app import App
 from textual.pilot import Pilot
 
@@ -96,3 +97,17 @@ async def reviewing(session: Session, size: tuple[int, int],
     async with app.run_test(size=size) as pilot:
         await settle(pilot)
         yield app, pilot, review_screen(app)
+
+
+def record_calls(target: object, method: str, monkeypatch: pytest.MonkeyPatch) -> list[Any]:
+    """Make ``target.method`` record the first argument of every call from now on (and still
+    do its work); the list of those arguments, in order."""
+    calls: list[Any] = []
+    original = getattr(target, method)
+
+    def recorded(argument: Any, *rest: Any, **named: Any) -> Any:
+        calls.append(argument)
+        return original(argument, *rest, **named)
+
+    monkeypatch.setattr(target, method, recorded)
+    return calls
