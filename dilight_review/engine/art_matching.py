@@ -197,7 +197,9 @@ def art_stage(scene: Scene, layer: str, key_i: int, key_j: int, content_i: Layer
     if max(count_a, count_b) <= DENSE_LIMIT:
         best, mutual_rows, mutual_columns = _dense_distances(prepared)
         cut = automatic_threshold(best, floor)
-        grouped = (None if cut is None
+        # guidelines give a layer's motion: a part with a motion of its own there is a
+        # sub-layer with guidelines of its own (section 5.3)
+        grouped = (None if cut is None or not from_art
                    else _grouped(prepared, cut, mutual_rows, mutual_columns))
         if grouped is not None and cut is not None:
             # the groups stand when they leave more strokes paired under the automatic cut
