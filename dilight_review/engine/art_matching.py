@@ -268,19 +268,15 @@ def id_log_odds(prepared: PreparedLayer) -> float:
     "names are shuffled within the layer" (chance ``1/n`` with ``n`` the names both keys
     have), summed over the layer's :func:`sure_pairs`. 0 for a layer whose keys share fewer
     than two names (a lone shared name agrees under either)."""
-    named_b, named_a = prepared.name_partners()
-    count = int(np.count_nonzero(named_b >= 0))
-    if count < 2:
+    count = prepared.shared_names()
+    sure = sure_pairs(prepared)
+    if count < 2 or not sure:
         return 0.0
     agree = math.log(ID_AGREEMENT * count)
     disagree = math.log((1.0 - ID_AGREEMENT) / (1.0 - 1.0 / count))
-    total = 0.0
-    for row, column in sure_pairs(prepared):
-        if named_b[row] == column or named_a[column] == row:
-            total += agree
-        elif named_b[row] >= 0 or named_a[column] >= 0:
-            total += disagree
-    return total
+    rows, columns = (np.array(side, dtype=np.intp) for side in zip(*sure, strict=True))
+    alike, known = prepared.names_alike(rows, columns)
+    return float(agree * np.count_nonzero(alike) + disagree * np.count_nonzero(known & ~alike))
 
 
 def ids_trusted(layers: Iterable[PreparedLayer]) -> bool:
@@ -358,12 +354,7 @@ def kept_directions(prepared: PreparedLayer, rows: IntArray, columns: IntArray,
 def _same_ids(prepared: PreparedLayer, rows: IntArray, columns: IntArray) -> BoolArray:
     """Whether each pair ``(rows[k], columns[k])`` joins two curves the files name alike
     (the same id, or label: :meth:`PreparedLayer.name_partners`)."""
-    rows = np.asarray(rows, dtype=np.intp)
-    columns = np.asarray(columns, dtype=np.intp)
-    if rows.shape[0] == 0:
-        return np.zeros(0, dtype=bool)
-    named_b, named_a = prepared.name_partners()
-    return np.asarray((named_b[rows] == columns) | (named_a[columns] == rows), dtype=bool)
+    return prepared.names_alike(rows, columns)[0]
 
 
 def _dense_distances(prepared: PreparedLayer) -> tuple[FloatArray, IntArray, IntArray]:

@@ -123,16 +123,12 @@ def id_likelihood_ratios(prepared: PreparedLayer, rows: IntArray, columns: IntAr
     named otherwise of which one curve has a namesake on the other side. 1 (no evidence)
     where neither has one or ``n < 2``.
     """
-    rows = np.asarray(rows, dtype=np.intp)
-    columns = np.asarray(columns, dtype=np.intp)
-    ratios = np.ones(rows.shape[0])
-    named_b, named_a = prepared.name_partners()
-    count = int(np.count_nonzero(named_b >= 0))
-    if count < 2 or rows.shape[0] == 0:
+    ratios = np.ones(np.asarray(rows).shape[0])
+    count = prepared.shared_names()
+    if count < 2 or ratios.shape[0] == 0:
         return ratios
     stray = (1.0 - agreement) / (count - 1)
-    alike = (named_b[rows] == columns) | (named_a[columns] == rows)
-    known = (named_b[rows] >= 0) | (named_a[columns] >= 0)
+    alike, known = prepared.names_alike(rows, columns)
     ratios[known & ~alike] = (1.0 - agreement) / (1.0 - stray)
     ratios[alike] = agreement / stray
     return ratios

@@ -200,6 +200,20 @@ class PreparedLayer:
                               _named(self.ids_b, self.ids_a, self.labels_b, self.labels_a))
         return self._partners
 
+    def names_alike(self, rows: IntArray, columns: IntArray) -> tuple[BoolArray, BoolArray]:
+        """For pairs ``(rows[k], columns[k])``, ``(P,)`` each: whether the files name the two
+        curves alike (:meth:`name_partners`), and whether either has a namesake on the other
+        side at all."""
+        rows = np.asarray(rows, dtype=np.intp)
+        columns = np.asarray(columns, dtype=np.intp)
+        named_b, named_a = self.name_partners()
+        alike = (named_b[rows] == columns) | (named_a[columns] == rows)
+        return alike, (named_b[rows] >= 0) | (named_a[columns] >= 0)
+
+    def shared_names(self) -> int:
+        """How many of key i's curves have a namesake in key j (:meth:`name_partners`)."""
+        return int(np.count_nonzero(self.name_partners()[0] >= 0))
+
     def pairs(self, rows: IntArray, columns: IntArray) -> tuple[FloatArray, BoolArray]:
         """Eq. (1) distances and orientations of pairs ``(rows[k], columns[k])``, ``(P,)``
         each (read from the matrix or the candidates, computed for the others)."""
